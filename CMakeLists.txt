@@ -1,0 +1,64 @@
+cmake_minimum_required(VERSION 3.25)
+project(skysweep VERSION 0.1.0 LANGUAGES CXX)
+
+# ---------------------------------------------------------------------------
+# Options
+option(SKYSWEEP_WITH_TORCH "Build the LibTorch building detector (module detect)" ON)
+option(SKYSWEEP_WITH_CUDA "Build CUDA kernels (.cu files) with nvcc" OFF)
+option(SKYSWEEP_WERROR "Treat compiler warnings as errors" OFF)
+option(SKYSWEEP_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(SKYSWEEP_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+set(SKYSWEEP_SANITIZE "" CACHE STRING "Sanitizer build: address | undefined | thread | address,undefined")
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(SkysweepHelpers)
+
+if(SKYSWEEP_WITH_CUDA)
+  enable_language(CUDA)
+endif()
+
+# ---------------------------------------------------------------------------
+# Dependencies (Debian 12 packages; see scripts/install-deps.sh)
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+if(SKYSWEEP_WITH_TORCH)
+  find_package(Torch REQUIRED)
+endif()
+if(SKYSWEEP_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+endif()
+if(SKYSWEEP_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+endif()
+
+# Root of ../shared/data, used by `data`-labelled tests (they skip when absent).
+set(SKYSWEEP_SHARED_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH
+    "Directory holding the shared real data sets")
+
+# ---------------------------------------------------------------------------
+# Modules: core -> io -> synth | depth | detect -> pipeline -> apps
+add_subdirectory(src/core)
+add_subdirectory(src/io)
+add_subdirectory(src/depth)
+add_subdirectory(src/synth)
+if(SKYSWEEP_WITH_TORCH)
+  add_subdirectory(src/detect)
+endif()
+add_subdirectory(src/pipeline)
+add_subdirectory(apps)
+if(SKYSWEEP_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

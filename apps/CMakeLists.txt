@@ -1,0 +1,14 @@
+add_executable(skysweep
+  main.cc
+  commands/import.cc
+  commands/info.cc)
+target_include_directories(skysweep PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(skysweep PRIVATE skysweep::core skysweep::io CLI11::CLI11
+  nlohmann_json::nlohmann_json skysweep_compile_options)
+set_target_properties(skysweep PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+install(TARGETS skysweep RUNTIME DESTINATION bin)
+
+# CLI tests run the built binary (error paths, --help).
+skysweep_add_test(cli_test SOURCES cli_test.cc DEPS skysweep::core)
+target_compile_definitions(cli_test PRIVATE SKYSWEEP_BINARY="$<TARGET_FILE:skysweep>")
+add_dependencies(cli_test skysweep)

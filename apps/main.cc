@@ -1,0 +1,68 @@
+// skysweep: building-aware selective depth estimation from oblique aerial image sequences.
+// One binary, one table of subcommands; `skysweep --help` is generated from the table.
+#include <cstring>
+#include <iostream>
+#include <string_view>
+
+#include "commands/commands.h"
+#include "skysweep/core/error.h"
+
+namespace {
+
+struct Command {
+  const char* name;
+  const char* summary;
+  int (*run)(int argc, char** argv);
+};
+
+// The one table of subcommands (keep in the order a user meets them).
+constexpr Command kCommands[] = {
+    {"info", "summarise a sparse model and its images, report inconsistencies",
+     skysweep::apps::RunInfoCommand},
+    {"import", "import a data set (strecha) as a COLMAP text model", skysweep::apps::RunImportCommand},
+};
+
+void PrintUsage(std::ostream& os) {
+  os << "skysweep - building-aware selective depth from oblique aerial image sequences\n\n"
+        "usage: skysweep <command> [options]    (skysweep <command> --help for its options)\n\n"
+        "commands:\n";
+  for (const Command& c : kCommands) {
+    os << "  " << c.name;
+    for (std::size_t i = std::strlen(c.name); i < 14; ++i) os << ' ';
+    os << c.summary << '\n';
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    PrintUsage(std::cerr);
+    return 2;
+  }
+  const std::string_view name = argv[1];
+  if (name == "--help" || name == "-h" || name == "help") {
+    PrintUsage(std::cout);
+    return 0;
+  }
+  if (name == "--version") {
+    std::cout << "skysweep 0.1.0\n";
+    return 0;
+  }
+  for (const Command& c : kCommands) {
+    if (name == c.name) {
+      try {
+        return c.run(argc - 1, argv + 1);
+      } catch (const skysweep::Error& e) {
+        std::cerr << "skysweep " << c.name << ": error: " << e.what() << '\n';
+        return 1;
+      } catch (const std::exception& e) {
+        std::cerr << "skysweep " << c.name << ": error: " << e.what() << '\n';
+        return 1;
+      }
+    }
+  }
+  std::cerr << "skysweep: unknown command '" << name << "'\n\n";
+  PrintUsage(std::cerr);
+  return 2;
+}

@@ -1,0 +1,59 @@
+# Shared compile settings and helpers for skysweep targets.
+
+add_library(skysweep_compile_options INTERFACE)
+target_compile_options(skysweep_compile_options INTERFACE
+  $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic -Wno-sign-compare>)
+if(SKYSWEEP_WERROR)
+  target_compile_options(skysweep_compile_options INTERFACE $<$<COMPILE_LANGUAGE:CXX>:-Werror>)
+endif()
+if(SKYSWEEP_SANITIZE)
+  target_compile_options(skysweep_compile_options INTERFACE
+    -fsanitize=${SKYSWEEP_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  target_link_options(skysweep_compile_options INTERFACE -fsanitize=${SKYSWEEP_SANITIZE})
+endif()
+
+# skysweep_add_library(NAME SOURCES ... DEPS ...)
+#   Module library skysweep_<NAME>, public headers under include/skysweep/<NAME>/.
+function(skysweep_add_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(skysweep_${name} ${ARG_SOURCES})
+  add_library(skysweep::${name} ALIAS skysweep_${name})
+  target_include_directories(skysweep_${name} PUBLIC
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)
+  target_link_libraries(skysweep_${name} PUBLIC ${ARG_DEPS} PRIVATE skysweep_compile_options ${ARG_PRIVATE_DEPS})
+endfunction()
+
+# skysweep_add_test(NAME SOURCES ... DEPS ... LABELS unit|data|slow|gpu [TIMEOUT s])
+function(skysweep_add_test name)
+  if(NOT SKYSWEEP_BUILD_TESTS)
+    return()
+  endif()
+  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} skysweep_compile_options GTest::gtest GTest::gtest_main GTest::gmock)
+  target_compile_definitions(${name} PRIVATE
+    SKYSWEEP_SHARED_DATA_DIR="${SKYSWEEP_SHARED_DATA_DIR}"
+    SKYSWEEP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    SKYSWEEP_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  add_test(NAME ${name} COMMAND ${name})
+  if(NOT ARG_LABELS)
+    set(ARG_LABELS unit)
+  endif()
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 600)
+  endif()
+  set_tests_properties(${name} PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT}
+    WORKING_DIRECTORY ${PROJECT_BINARY_DIR})
+endfunction()
+
+# skysweep_add_benchmark(NAME SOURCES ... DEPS ...)
+function(skysweep_add_benchmark name)
+  if(NOT SKYSWEEP_BUILD_BENCHMARKS)
+    return()
+  endif()
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} skysweep_compile_options benchmark::benchmark)
+  target_compile_definitions(${name} PRIVATE SKYSWEEP_SHARED_DATA_DIR="${SKYSWEEP_SHARED_DATA_DIR}")
+endfunction()

@@ -1,0 +1,52 @@
+// Region of interest: an axis-aligned box in continuous pixel coordinates.
+//
+// Pixel i spans [i, i+1) (see camera.h): x0, y0 are inclusive, x1, y1 exclusive, so the box
+// {0, 0, W, H} is the whole W x H image and its area in pixels is (x1 - x0) * (y1 - y0).
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace skysweep {
+
+// Integer pixel rectangle [x0, x1) x [y0, y1).
+struct PixelRect {
+  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+  int width() const { return x1 - x0; }
+  int height() const { return y1 - y0; }
+  long long area() const { return empty() ? 0 : static_cast<long long>(width()) * height(); }
+  bool empty() const { return x1 <= x0 || y1 <= y0; }
+  bool operator==(const PixelRect&) const = default;
+};
+
+struct Roi {
+  double x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+  float score = 1.0f;
+  std::string label = "building";
+
+  double width() const { return x1 - x0; }
+  double height() const { return y1 - y0; }
+  double area() const { return empty() ? 0.0 : width() * height(); }
+  bool empty() const { return !(x1 > x0 && y1 > y0); }
+  bool IsFinite() const;
+
+  // Clipped to [0, width) x [0, height); may become empty.
+  Roi Clipped(int width, int height) const;
+  // Coordinates multiplied by `factor` (an image resized by factor).
+  Roi Scaled(double factor) const;
+  // The pixels the box touches (floor of the start, ceil of the end), clipped to the image.
+  PixelRect CoveredPixels(int width, int height) const;
+};
+
+// Intersection box (empty() when the boxes do not overlap); score/label taken from `a`.
+Roi Intersection(const Roi& a, const Roi& b);
+// Smallest box enclosing both; score = max, label from `a`.
+Roi Union(const Roi& a, const Roi& b);
+// Intersection over union of the areas, 0 when either is empty.
+double IoU(const Roi& a, const Roi& b);
+
+// Throws InputError unless every box is finite, non-empty and lies within the W x H image
+// (tolerance 1e-3 px). `what` names the source (a file name) in the message.
+void ValidateRois(const std::vector<Roi>& rois, int width, int height, const std::string& what);
+
+}  // namespace skysweep

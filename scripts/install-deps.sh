@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages skysweep needs. Idempotent: does nothing when all
+# are present and runs `apt-get update` only when something is missing.
+#   SKYSWEEP_WITH_TORCH=OFF scripts/install-deps.sh   skips LibTorch (detector off).
+set -euo pipefail
+
+packages=(
+  build-essential cmake pkg-config git
+  libopencv-dev libopencv-contrib-dev
+  libeigen3-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+  libcli11-dev nlohmann-json3-dev libtbb-dev
+  python3 python3-numpy
+)
+if [[ "${SKYSWEEP_WITH_TORCH:-ON}" != "OFF" ]]; then
+  # libopenblas0-openmp: without it LibTorch's fully connected layers run ~50x slower.
+  packages+=(libtorch-dev libopenblas0-openmp)
+fi
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [[ ${#missing[@]} -eq 0 ]]; then
+  echo "install-deps: all ${#packages[@]} packages present"
+  exit 0
+fi
+
+echo "install-deps: installing ${missing[*]}"
+SUDO=""
+if [[ $(id -u) -ne 0 ]]; then SUDO="sudo"; fi
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"

@@ -1,0 +1,7 @@
+skysweep_add_library(core
+  SOURCES bundle.cc camera.cc logging.cc parallel.cc roi.cc timer.cc
+  DEPS Eigen3::Eigen Threads::Threads)
+
+skysweep_add_test(core_test
+  SOURCES camera_test.cc roi_test.cc bundle_test.cc error_test.cc parallel_test.cc
+  DEPS skysweep::core)

@@ -1,0 +1,1 @@
+# module depth: sources are added by its issue

@@ -1,0 +1,1 @@
+# module detect: sources are added by its issue

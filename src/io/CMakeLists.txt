@@ -1,0 +1,1 @@
+# module io: sources are added by its issue

@@ -1,0 +1,1 @@
+# module pipeline: sources are added by its issue

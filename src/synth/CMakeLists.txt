@@ -1,0 +1,1 @@
+# module synth: sources are added by its issue
