@@ -1,0 +1,241 @@
+// Tests of the LibTorch-free detector parts: Soft-NMS, anchors / box coding, AP, data readers.
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "skysweep/core/error.h"
+#include "skysweep/detect/box_coding.h"
+#include "skysweep/detect/datasets.h"
+#include "skysweep/detect/detection_eval.h"
+#include "skysweep/detect/soft_nms.h"
+
+namespace skysweep::detect {
+namespace {
+namespace fs = std::filesystem;
+
+Roi R(double x0, double y0, double x1, double y1, float s = 1) { return Roi{x0, y0, x1, y1, s, "building"}; }
+
+// Three boxes: B (0.8) overlaps A (0.9) with IoU 50/150 = 1/3 >= 0.3; C is disjoint.
+TEST(SoftNms, LinearHandComputed) {
+  std::vector<Roi> boxes = {R(0, 0, 10, 10, 0.9f), R(5, 0, 15, 10, 0.8f), R(100, 100, 110, 110, 0.7f)};
+  const auto out = SoftNms(boxes, SoftNmsOptions{});
+  ASSERT_EQ(out.size(), 3u);
+  EXPECT_FLOAT_EQ(out[0].score, 0.9f);
+  EXPECT_FLOAT_EQ(out[1].score, 0.7f);  // C untouched
+  // B: 0.8 * (1 - 1/3) = 0.5333
+  EXPECT_NEAR(out[2].score, 0.8 * (2.0 / 3.0), 1e-6);
+  EXPECT_DOUBLE_EQ(out[2].x0, 5);
+}
+
+TEST(SoftNms, LinearBelowThresholdUntouchedAndCascade) {
+  // IoU(A, B) = 20/180 = 0.111 < 0.3: unchanged. IoU(A, C) = 1 (same box): C -> 0 -> dropped.
+  std::vector<Roi> boxes = {R(0, 0, 10, 10, 0.9f), R(8, 0, 18, 10, 0.6f), R(0, 0, 10, 10, 0.5f)};
+  const auto out = SoftNms(boxes, SoftNmsOptions{});
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_FLOAT_EQ(out[1].score, 0.6f);
+}
+
+TEST(SoftNms, GaussianAndHard) {
+  std::vector<Roi> boxes = {R(0, 0, 10, 10, 0.9f), R(5, 0, 15, 10, 0.8f)};
+  SoftNmsOptions g;
+  g.method = NmsMethod::kGaussian;
+  g.sigma = 0.5;
+  auto out = SoftNms(boxes, g);
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_NEAR(out[1].score, 0.8 * std::exp(-(1.0 / 9.0) / 0.5), 1e-6);
+  SoftNmsOptions h;
+  h.method = NmsMethod::kHard;
+  out = SoftNms(boxes, h);
+  ASSERT_EQ(out.size(), 1u);
+  h.iou_threshold = 0.5;
+  EXPECT_EQ(SoftNms(boxes, h).size(), 2u);
+  EXPECT_EQ(NmsMethodFromString("gaussian"), NmsMethod::kGaussian);
+  EXPECT_THROW(NmsMethodFromString("x"), InputError);
+  SoftNmsOptions bad;
+  bad.iou_threshold = 0;
+  EXPECT_FALSE(bad.Validate().empty());
+}
+
+TEST(HardNmsSorted, Basic) {
+  const float b[] = {0, 0, 10, 10, 1, 0, 11, 10, 20, 20, 30, 30, 0, 0, 10, 9};
+  const auto keep = HardNmsSorted(b, 4, 0.7f, 0);
+  EXPECT_EQ(keep, (std::vector<int>{0, 2}));
+  EXPECT_EQ(HardNmsSorted(b, 4, 0.7f, 1), (std::vector<int>{0}));
+}
+
+TEST(Anchors, LayoutAndSizes) {
+  AnchorOptions o;
+  o.scales = {2, 8};
+  o.ratios = {0.5f, 1, 2};
+  const auto a = GenerateAnchors(o, 3, 2);
+  ASSERT_EQ(a.size(), 3u * 2u * 6u);
+  // cell (x=1, y=1), ratio 1 (index 1), scale 8 (index 1): a = 1*2+1 = 3
+  const Box& b = a[(1 * 3 + 1) * 6 + 3];
+  EXPECT_FLOAT_EQ(0.5f * (b[0] + b[2]), 24);
+  EXPECT_FLOAT_EQ(0.5f * (b[1] + b[3]), 24);
+  EXPECT_FLOAT_EQ(b[2] - b[0], 128);
+  // ratio 2 = h/w: area kept, h = 2 w
+  const Box& c = a[4];
+  EXPECT_NEAR((c[2] - c[0]) * (c[3] - c[1]), 32.0f * 32.0f, 1e-2);
+  EXPECT_NEAR((c[3] - c[1]) / (c[2] - c[0]), 2.0f, 1e-5);
+}
+
+TEST(BoxCoding, RoundTrip) {
+  const Box anchor = {10, 20, 74, 52};
+  const std::array<float, 4> w1 = {1, 1, 1, 1}, w2 = {10, 10, 5, 5};
+  for (const Box& box : {Box{12, 18, 80, 60}, Box{0, 0, 5, 7}, Box{30, 30, 300, 90}}) {
+    for (const auto& w : {w1, w2}) {
+      const Box back = DecodeBox(EncodeBox(box, anchor, w), anchor, w);
+      for (int k = 0; k < 4; ++k) EXPECT_NEAR(back[k], box[k], 1e-3);
+    }
+  }
+  const Delta d = EncodeBox({10, 20, 74, 52}, anchor, w1);
+  for (float v : d) EXPECT_NEAR(v, 0, 1e-6);
+  const Delta e = EncodeBox({42, 20, 106, 52}, anchor, w1);
+  EXPECT_NEAR(e[0], 0.5, 1e-6);
+  EXPECT_NEAR(BoxIoU({0, 0, 10, 10}, {5, 0, 15, 10}), 1.0f / 3.0f, 1e-6);
+}
+
+TEST(Eval, AllPointApHandComputed) {
+  // GT: 2 boxes in image 0, 1 in image 1. Detections by score: TP, FP, TP, (dup) FP, TP
+  std::vector<GroundTruthImage> gt(2);
+  gt[0].boxes = {R(0, 0, 10, 10), R(20, 20, 30, 30)};
+  gt[1].boxes = {R(0, 0, 10, 10)};
+  std::vector<std::vector<Roi>> det(2);
+  det[0] = {R(0, 0, 10, 10, 0.9f), R(50, 50, 60, 60, 0.8f), R(0, 0, 10, 11, 0.6f), R(20, 20, 30, 31, 0.5f)};
+  det[1] = {R(1, 0, 10, 10, 0.7f)};
+  PrecisionRecall pr;
+  const double ap = AveragePrecision(gt, det, 0.5, true, &pr);
+  // Order: 0.9 TP (1/3, 1), 0.8 FP (1/3, 1/2), 0.7 TP (2/3, 2/3), 0.6 FP dup (2/3, 1/2), 0.5 TP (1, 3/5)
+  ASSERT_EQ(pr.recall.size(), 5u);
+  EXPECT_NEAR(pr.precision[4], 0.6, 1e-12);
+  // Monotone precision: r<=1/3: 1; r<=2/3: 2/3; r<=1: 3/5
+  EXPECT_NEAR(ap, 1.0 / 3 + (1.0 / 3) * (2.0 / 3) + (1.0 / 3) * 0.6, 1e-12);
+  const auto res = EvaluateDetections(gt, det);
+  EXPECT_NEAR(res.ap50, ap, 1e-12);
+  EXPECT_EQ(res.num_ground_truth, 3);
+  EXPECT_EQ(res.coco_ap_per_iou.size(), 10u);
+  EXPECT_LE(res.coco_ap, res.ap50 + 1e-9);
+  // Perfect detections: AP 1 everywhere.
+  std::vector<std::vector<Roi>> perfect = {gt[0].boxes, gt[1].boxes};
+  const auto p = EvaluateDetections(gt, perfect);
+  EXPECT_NEAR(p.ap50, 1.0, 1e-12);
+  EXPECT_NEAR(p.coco_ap, 1.0, 1e-12);
+}
+
+TEST(Eval, IgnoredBoxesNeitherTpNorFp) {
+  std::vector<GroundTruthImage> gt(1);
+  gt[0].boxes = {R(0, 0, 10, 10), R(50, 50, 60, 60)};
+  gt[0].ignore = {false, true};
+  std::vector<std::vector<Roi>> det = {{R(50, 50, 60, 60, 0.9f), R(0, 0, 10, 10, 0.8f)}};
+  EXPECT_NEAR(AveragePrecision(gt, det, 0.5, true), 1.0, 1e-12);
+}
+
+class Fixture : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("skysweep_detect_core_" + std::to_string(::getpid()));
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string Write(const std::string& name, const std::string& text) {
+    const fs::path p = dir_ / name;
+    fs::create_directories(p.parent_path());
+    std::ofstream(p) << text;
+    return p.string();
+  }
+  fs::path dir_;
+};
+
+TEST_F(Fixture, CocoReader) {
+  const std::string path = Write("ann.json", R"({
+    "images": [{"id": 7, "file_name": "a.png", "width": 100, "height": 50},
+               {"id": 8, "file_name": "b.png", "width": 20, "height": 20}],
+    "categories": [{"id": 1, "name": "building"}, {"id": 2, "name": "tree"}],
+    "annotations": [{"id": 1, "image_id": 7, "category_id": 1, "bbox": [10, 5, 20, 10]},
+                    {"id": 2, "image_id": 7, "category_id": 1, "bbox": [90, 40, 20, 20], "iscrowd": 1},
+                    {"id": 3, "image_id": 7, "category_id": 2, "bbox": [0, 0, 5, 5]}]})");
+  const auto all = ReadCocoDataset(path);
+  ASSERT_EQ(all.size(), 2u);
+  EXPECT_EQ(all[0].boxes.size(), 3u);
+  const auto s = ReadCocoDataset(path, "/imgs", {"building"});
+  ASSERT_EQ(s[0].boxes.size(), 2u);
+  EXPECT_EQ(s[0].image_path, "/imgs/a.png");
+  EXPECT_DOUBLE_EQ(s[0].boxes[0].x1, 30);
+  EXPECT_DOUBLE_EQ(s[0].boxes[0].y1, 15);
+  EXPECT_FALSE(s[0].ignore[0]);
+  EXPECT_TRUE(s[0].ignore[1]);
+  EXPECT_DOUBLE_EQ(s[0].boxes[1].x1, 100);  // clipped
+  EXPECT_TRUE(s[1].boxes.empty());
+  // Round trip through the writer.
+  const std::string back = Write("back.json", SamplesToCocoJson(s));
+  const auto s2 = ReadCocoDataset(back, "/imgs");
+  ASSERT_EQ(s2[0].boxes.size(), 2u);
+  EXPECT_TRUE(s2[0].ignore[1]);
+  EXPECT_THROW(ReadCocoDataset(Write("bad.json", R"({"images": [{"id": 1}]})")), InputError);
+}
+
+TEST_F(Fixture, VocReader) {
+  Write("Annotations/000001.xml", R"(<?xml version="1.0"?>
+<!-- a comment -->
+<annotation>
+  <folder>VOC</folder><filename>000001.jpg</filename>
+  <size><width>353</width><height>500</height><depth>3</depth></size>
+  <object><name>building</name><difficult>0</difficult>
+    <bndbox><xmin>48</xmin><ymin>240</ymin><xmax>195</xmax><ymax>371</ymax></bndbox></object>
+  <object><name>person</name><bndbox><xmin>8</xmin><ymin>12</ymin><xmax>352</xmax><ymax>498</ymax></bndbox></object>
+  <object><name>building</name><difficult>1</difficult>
+    <bndbox><xmin>1</xmin><ymin>1</ymin><xmax>10</xmax><ymax>10</ymax></bndbox></object>
+</annotation>)");
+  const auto v = ReadVocDataset((dir_ / "Annotations").string(), "/jpg", {"building"});
+  ASSERT_EQ(v.size(), 1u);
+  EXPECT_EQ(v[0].image_path, "/jpg/000001.jpg");
+  EXPECT_EQ(v[0].width, 353);
+  ASSERT_EQ(v[0].boxes.size(), 2u);
+  EXPECT_DOUBLE_EQ(v[0].boxes[0].x0, 47);
+  EXPECT_DOUBLE_EQ(v[0].boxes[0].x1, 195);
+  EXPECT_TRUE(v[0].ignore[1]);
+  EXPECT_DOUBLE_EQ(v[0].boxes[1].x0, 0);
+  EXPECT_THROW(ReadVocAnnotation(Write("bad.xml", "<annotation><size></annotation>"), ""), InputError);
+}
+
+TEST_F(Fixture, CityscapesReader) {
+  Write("gtFine/aachen/aachen_000000_000019_gtFine_polygons.json", R"({
+    "imgHeight": 1024, "imgWidth": 2048,
+    "objects": [{"label": "building", "polygon": [[10, 20], [110, 25], [60, 220]]},
+                {"label": "road", "polygon": [[0, 0], [5, 5], [0, 5]]},
+                {"label": "buildinggroup", "polygon": [[2000, 1000], [2100, 1030], [2010, 1010]]}]})");
+  const auto c = ReadCityscapesDataset((dir_ / "gtFine").string(), "/left");
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_EQ(c[0].image_path, "/left/aachen/aachen_000000_000019_leftImg8bit.png");
+  ASSERT_EQ(c[0].boxes.size(), 2u);
+  EXPECT_DOUBLE_EQ(c[0].boxes[0].x0, 10);
+  EXPECT_DOUBLE_EQ(c[0].boxes[0].x1, 111);
+  EXPECT_DOUBLE_EQ(c[0].boxes[0].y1, 221);
+  EXPECT_TRUE(c[0].ignore[1]);
+  EXPECT_DOUBLE_EQ(c[0].boxes[1].x1, 2048);
+}
+
+TEST_F(Fixture, BoxCsvRegions) {
+  const std::string csv = Write("b.csv",
+                                "component_id,xmin,ymin,xmax,ymax,area_px,touches_border\n"
+                                "1,0,0,90,60,2751,1\n"
+                                "2,284,0,297,5,37,1\n"
+                                "3,480,10,560,40,2000,0\n"   // centre x 520 -> right region, clipped
+                                "4,600,600,700,700,5000,0\n");
+  const std::vector<PixelRect> regions = {{0, 0, 500, 500}, {500, 0, 1000, 500}, {500, 500, 1000, 1000}};
+  const auto s = ReadBoxCsvRegions(csv, "img.tif", regions, 50);
+  ASSERT_EQ(s.size(), 3u);
+  ASSERT_EQ(s[0].boxes.size(), 1u);  // tiny fragment dropped
+  ASSERT_EQ(s[1].boxes.size(), 1u);
+  EXPECT_DOUBLE_EQ(s[1].boxes[0].x0, 0);
+  EXPECT_DOUBLE_EQ(s[1].boxes[0].x1, 60);
+  ASSERT_EQ(s[2].boxes.size(), 1u);
+  EXPECT_DOUBLE_EQ(s[2].boxes[0].x0, 100);
+  EXPECT_EQ(s[2].crop, (PixelRect{500, 500, 1000, 1000}));
+}
+
+}  // namespace
+}  // namespace skysweep::detect

@@ -1,0 +1,140 @@
+// AP@0.5 with VOC all-point interpolation and COCO AP@[.5:.95] (101 recall points). Greedy
+// matching per image in descending score order, as the VOC devkit and pycocotools do; a
+// detection whose best match is an ignored ground truth box is discarded (neither TP nor FP).
+// Deviation from pycocotools: no area ranges and no maxDets cap (all detections count).
+#include "skysweep/detect/detection_eval.h"
+
+#include <algorithm>
+#include <cmath>
+#include <iomanip>
+#include <numeric>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "skysweep/core/error.h"
+
+namespace skysweep::detect {
+
+double AllPointAp(const std::vector<double>& recall, const std::vector<double>& precision) {
+  std::vector<double> mrec = {0.0}, mpre = {0.0};
+  mrec.insert(mrec.end(), recall.begin(), recall.end());
+  mpre.insert(mpre.end(), precision.begin(), precision.end());
+  mrec.push_back(1.0);
+  mpre.push_back(0.0);
+  for (int i = static_cast<int>(mpre.size()) - 2; i >= 0; --i) mpre[i] = std::max(mpre[i], mpre[i + 1]);
+  double ap = 0;
+  for (std::size_t i = 1; i < mrec.size(); ++i) ap += (mrec[i] - mrec[i - 1]) * mpre[i];
+  return ap;
+}
+
+namespace {
+double CocoAp(const std::vector<double>& recall, const std::vector<double>& precision) {
+  std::vector<double> pre = precision;
+  for (int i = static_cast<int>(pre.size()) - 2; i >= 0; --i) pre[i] = std::max(pre[i], pre[i + 1]);
+  double sum = 0;
+  for (int t = 0; t <= 100; ++t) {
+    const double r = t / 100.0;
+    const auto it = std::lower_bound(recall.begin(), recall.end(), r - 1e-12);
+    if (it != recall.end()) sum += pre[it - recall.begin()];
+  }
+  return sum / 101.0;
+}
+}  // namespace
+
+double AveragePrecision(const std::vector<GroundTruthImage>& gt,
+                        const std::vector<std::vector<Roi>>& dets, double iou_threshold,
+                        bool all_point, PrecisionRecall* pr) {
+  SKYSWEEP_REQUIRE(gt.size() == dets.size())
+      << "evaluation: " << gt.size() << " ground-truth images but " << dets.size() << " detection lists";
+  struct Det { float score; int image; int index; };
+  std::vector<Det> all;
+  int num_gt = 0;
+  for (std::size_t i = 0; i < gt.size(); ++i) {
+    SKYSWEEP_CHECK(gt[i].ignore.empty() || gt[i].ignore.size() == gt[i].boxes.size());
+    for (std::size_t k = 0; k < gt[i].boxes.size(); ++k)
+      if (gt[i].ignore.empty() || !gt[i].ignore[k]) ++num_gt;
+    for (std::size_t k = 0; k < dets[i].size(); ++k)
+      all.push_back({dets[i][k].score, static_cast<int>(i), static_cast<int>(k)});
+  }
+  std::stable_sort(all.begin(), all.end(), [](const Det& a, const Det& b) { return a.score > b.score; });
+  std::vector<std::vector<char>> used(gt.size());
+  for (std::size_t i = 0; i < gt.size(); ++i) used[i].assign(gt[i].boxes.size(), 0);
+  std::vector<double> recall, precision;
+  std::vector<float> scores;
+  int tp = 0, fp = 0;
+  for (const Det& d : all) {
+    const GroundTruthImage& g = gt[d.image];
+    const Roi& box = dets[d.image][d.index];
+    // Best unmatched non-ignored box first (pycocotools prefers real over ignored matches).
+    double best_iou = iou_threshold;
+    int best = -1;
+    bool best_ignored = false;
+    for (std::size_t k = 0; k < g.boxes.size(); ++k) {
+      const bool ign = !g.ignore.empty() && g.ignore[k];
+      if (!ign && used[d.image][k]) continue;
+      if (best >= 0 && !best_ignored && ign) continue;
+      const double iou = IoU(box, g.boxes[k]);
+      if (iou >= best_iou || (best_ignored && !ign && iou >= iou_threshold)) {
+        best_iou = iou;
+        best = static_cast<int>(k);
+        best_ignored = ign;
+      }
+    }
+    if (best >= 0 && best_ignored) continue;
+    if (best >= 0) {
+      used[d.image][best] = 1;
+      ++tp;
+    } else {
+      ++fp;
+    }
+    recall.push_back(num_gt > 0 ? static_cast<double>(tp) / num_gt : 0.0);
+    precision.push_back(static_cast<double>(tp) / (tp + fp));
+    scores.push_back(d.score);
+  }
+  if (pr) *pr = {recall, precision, scores};
+  if (num_gt == 0) return 0.0;
+  return all_point ? AllPointAp(recall, precision) : CocoAp(recall, precision);
+}
+
+DetectionEvalResult EvaluateDetections(const std::vector<GroundTruthImage>& gt,
+                                       const std::vector<std::vector<Roi>>& dets) {
+  DetectionEvalResult r;
+  r.ap50 = AveragePrecision(gt, dets, 0.5, true, &r.pr50);
+  r.ap75 = AveragePrecision(gt, dets, 0.75, true, nullptr);
+  double sum = 0;
+  for (int t = 0; t < 10; ++t) {
+    const double ap = AveragePrecision(gt, dets, 0.5 + 0.05 * t, false, nullptr);
+    r.coco_ap_per_iou.push_back(ap);
+    sum += ap;
+  }
+  r.coco_ap = sum / 10.0;
+  for (const auto& g : gt)
+    for (std::size_t k = 0; k < g.boxes.size(); ++k)
+      if (g.ignore.empty() || !g.ignore[k]) ++r.num_ground_truth;
+  for (const auto& d : dets) r.num_detections += static_cast<int>(d.size());
+  return r;
+}
+
+std::string EvalResultToJson(const DetectionEvalResult& r) {
+  nlohmann::json j;
+  j["ap50"] = r.ap50;
+  j["ap75"] = r.ap75;
+  j["coco_ap"] = r.coco_ap;
+  j["coco_ap_per_iou"] = r.coco_ap_per_iou;
+  j["num_ground_truth"] = r.num_ground_truth;
+  j["num_detections"] = r.num_detections;
+  j["ap50_interpolation"] = "VOC all-point";
+  j["coco_ap_interpolation"] = "COCO 101-point, IoU 0.50:0.05:0.95";
+  return j.dump(2) + "\n";
+}
+
+std::string PrCurveToCsv(const PrecisionRecall& pr) {
+  std::ostringstream os;
+  os << "recall,precision,score\n" << std::setprecision(6);
+  for (std::size_t i = 0; i < pr.recall.size(); ++i)
+    os << pr.recall[i] << ',' << pr.precision[i] << ',' << pr.score[i] << '\n';
+  return os.str();
+}
+
+}  // namespace skysweep::detect
