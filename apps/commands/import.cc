@@ -1,0 +1,75 @@
+// `skysweep import strecha DIR --out SPARSE_DIR`: a Strecha data set (images + .camera files) as a
+// COLMAP text model. All inputs are read and validated before anything is written; a new --out
+// folder appears complete or not at all.
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <iomanip>
+#include <iostream>
+
+#include "commands/commands.h"
+#include "skysweep/core/error.h"
+#include "skysweep/io/sparse_model.h"
+#include "skysweep/io/strecha.h"
+
+namespace skysweep::apps {
+namespace {
+
+struct ImportOptions {
+  std::string format = "strecha";  // data set layout; only "strecha" so far
+  std::string input_dir;           // data set folder
+  std::string out_dir;             // COLMAP text model folder (created)
+};
+
+// Parses argv; returns -1 to continue, otherwise the exit code (help printed or one-line error).
+int Parse(CLI::App& app, int argc, char** argv, const char* command) {
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e, std::cout, std::cerr);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e, std::cout, std::cerr);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "skysweep " << command << ": error: " << e.what() << " (see --help)\n";
+    return 2;
+  }
+  return -1;
+}
+
+}  // namespace
+
+int RunImportCommand(int argc, char** argv) {
+  ImportOptions options;
+  CLI::App app("Import a data set as a COLMAP text model.", "skysweep import");
+  app.require_subcommand(1);
+  CLI::App* strecha = app.add_subcommand(
+      "strecha", "Strecha et al. layout: DIR/images/*.jpg + DIR/gt_dense_cameras/NAME.camera");
+  strecha->add_option("DIR", options.input_dir, "data set folder")->required();
+  strecha->add_option("--out", options.out_dir, "output folder for the COLMAP text model")
+      ->required();
+  if (const int code = Parse(app, argc, argv, "import"); code >= 0) return code;
+
+  const SparseModel model = ImportStrecha(options.input_dir);
+  WriteSparseModelText(model, options.out_dir);
+
+  double min_base = 0, max_base = 0;
+  const std::vector<int> ids = model.ImageIdsInNameOrder();
+  for (std::size_t i = 1; i < ids.size(); ++i) {
+    const double b = (model.CameraOf(ids[i]).C() - model.CameraOf(ids[i - 1]).C()).norm();
+    min_base = i == 1 ? b : std::min(min_base, b);
+    max_base = i == 1 ? b : std::max(max_base, b);
+  }
+  std::cout << "imported " << model.images.size() << " images (" << model.cameras.size()
+            << " PINHOLE cameras) from " << options.input_dir << "\n";
+  std::cout << "wrote COLMAP text model to " << options.out_dir
+            << " (cameras.txt, images.txt, points3D.txt)\n";
+  std::cout << "sequence: " << model.images.at(ids.front()).name << " .. "
+            << model.images.at(ids.back()).name;
+  if (ids.size() > 1) {
+    std::cout << std::fixed << std::setprecision(3) << ", consecutive baselines " << min_base
+              << " - " << max_base << " m";
+  }
+  std::cout << "\n";
+  return 0;
+}
+
+}  // namespace skysweep::apps

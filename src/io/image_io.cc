@@ -1,0 +1,199 @@
+// Image files <-> skysweep images (OpenCV imgcodecs; skysweep keeps R,G,B order, OpenCV B,G,R),
+// and atomic output (temporary name in the target folder, then rename). EXIF orientation is
+// ignored: cameras refer to the stored pixel grid (as COLMAP). PNG/JPEG sizes come from headers.
+#include "skysweep/io/image_io.h"
+
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <system_error>
+
+#include "skysweep/core/error.h"
+#include "skysweep/io/opencv_image.h"
+
+namespace skysweep {
+namespace fs = std::filesystem;
+namespace {
+
+cv::Mat ReadMat(const std::string& path, int flags) {
+  std::error_code ec;
+  SKYSWEEP_REQUIRE(fs::is_regular_file(path, ec)) << path << ": image file not found";
+  cv::Mat mat;
+  try {
+    mat = cv::imread(path, flags);
+  } catch (const cv::Exception& e) {
+    SKYSWEEP_FAIL() << path << ": cannot decode image (" << e.err << ")";
+  }
+  SKYSWEEP_REQUIRE(!mat.empty()) << path << ": cannot decode image (corrupt or unsupported format)";
+  return mat;
+}
+
+void WriteMat(const std::string& path, const cv::Mat& mat) {
+  WriteFileAtomically(path, [&](const std::string& temp) {
+    bool ok = false;
+    try {
+      ok = cv::imwrite(temp, mat);
+    } catch (const cv::Exception& e) {
+      SKYSWEEP_FAIL() << path << ": cannot write image (" << e.err << ")";
+    }
+    SKYSWEEP_REQUIRE(ok) << path << ": cannot write image (unsupported extension or folder not writable)";
+  });
+}
+
+// Size from a PNG IHDR chunk; false when the file is not a PNG.
+bool ReadPngSize(const std::string& path, int* w, int* h) {
+  std::ifstream in(path, std::ios::binary);
+  unsigned char b[24];
+  if (!in.read(reinterpret_cast<char*>(b), 24)) return false;
+  static const unsigned char kSig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
+  if (std::memcmp(b, kSig, 8) != 0 || std::memcmp(b + 12, "IHDR", 4) != 0) return false;
+  const auto be32 = [](const unsigned char* p) {
+    return (std::uint32_t(p[0]) << 24) | (std::uint32_t(p[1]) << 16) | (std::uint32_t(p[2]) << 8) | p[3];
+  };
+  const std::uint32_t width = be32(b + 16), height = be32(b + 20);
+  SKYSWEEP_REQUIRE(width > 0 && height > 0 && width < (1u << 30) && height < (1u << 30))
+      << path << ": corrupt PNG header (size " << width << "x" << height << ")";
+  *w = static_cast<int>(width);
+  *h = static_cast<int>(height);
+  return true;
+}
+
+// Size from the first JPEG start-of-frame marker; false when the file is not a JPEG or the
+// marker is not found before the scan data (callers then decode).
+bool ReadJpegSize(const std::string& path, int* w, int* h) {
+  std::ifstream in(path, std::ios::binary);
+  auto get = [&]() { return in.get(); };
+  if (get() != 0xFF || get() != 0xD8) return false;
+  for (;;) {
+    int c = get();
+    if (c == EOF) return false;
+    if (c != 0xFF) return false;  // not at a marker: malformed, let the decoder judge
+    int marker;
+    do {
+      marker = get();
+    } while (marker == 0xFF);
+    if (marker == EOF) return false;
+    if (marker == 0xD8 || marker == 0x01 || (marker >= 0xD0 && marker <= 0xD7)) continue;
+    if (marker == 0xD9 || marker == 0xDA) return false;  // end of image / start of scan
+    const int hi = get(), lo = get();
+    if (hi == EOF || lo == EOF) return false;
+    const int length = (hi << 8) | lo;
+    if (length < 2) return false;
+    const bool sof = (marker >= 0xC0 && marker <= 0xCF) && marker != 0xC4 && marker != 0xC8 &&
+                     marker != 0xCC;
+    if (sof) {
+      unsigned char b[5];
+      if (length < 7 || !in.read(reinterpret_cast<char*>(b), 5)) return false;
+      const int height = (b[1] << 8) | b[2], width = (b[3] << 8) | b[4];
+      if (width <= 0 || height <= 0) return false;
+      *w = width;
+      *h = height;
+      return true;
+    }
+    in.seekg(length - 2, std::ios::cur);
+    if (!in) return false;
+  }
+}
+
+}  // namespace
+
+ImageU8 ReadImageRgb(const std::string& path) {
+  cv::Mat mat = ReadMat(path, cv::IMREAD_COLOR | cv::IMREAD_IGNORE_ORIENTATION);
+  cv::Mat rgb;
+  cv::cvtColor(mat, rgb, cv::COLOR_BGR2RGB);
+  return ImageFromMatU8(rgb);
+}
+
+ImageU8 ReadImageGray(const std::string& path) {
+  return ImageFromMatU8(ReadMat(path, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION));
+}
+
+void ReadImageSize(const std::string& path, int* width, int* height) {
+  std::error_code ec;
+  SKYSWEEP_REQUIRE(fs::is_regular_file(path, ec)) << path << ": image file not found";
+  int w = 0, h = 0;
+  if (!ReadPngSize(path, &w, &h) && !ReadJpegSize(path, &w, &h)) {
+    // Other formats (or headers we do not parse): decode.
+    cv::Mat mat = ReadMat(path, cv::IMREAD_UNCHANGED);
+    w = mat.cols;
+    h = mat.rows;
+  }
+  if (width != nullptr) *width = w;
+  if (height != nullptr) *height = h;
+}
+
+void WriteImage(const std::string& path, ImageView<const std::uint8_t> image) {
+  SKYSWEEP_REQUIRE(!image.empty()) << path << ": refusing to write an empty image";
+  SKYSWEEP_REQUIRE(image.channels == 1 || image.channels == 3 || image.channels == 4)
+      << path << ": cannot write an image with " << image.channels << " channels";
+  cv::Mat mat = AsMat(image);
+  cv::Mat out;
+  if (image.channels == 3) {
+    cv::cvtColor(mat, out, cv::COLOR_RGB2BGR);
+  } else if (image.channels == 4) {
+    cv::cvtColor(mat, out, cv::COLOR_RGBA2BGRA);
+  } else {
+    out = mat;
+  }
+  WriteMat(path, out);
+}
+
+void WriteImage16(const std::string& path, ImageView<const std::uint16_t> image) {
+  SKYSWEEP_REQUIRE(!image.empty()) << path << ": refusing to write an empty image";
+  SKYSWEEP_REQUIRE(image.channels == 1 || image.channels == 3)
+      << path << ": cannot write a 16-bit image with " << image.channels << " channels";
+  cv::Mat mat = AsMat(image);
+  cv::Mat out;
+  if (image.channels == 3) {
+    cv::cvtColor(mat, out, cv::COLOR_RGB2BGR);
+  } else {
+    out = mat;
+  }
+  WriteMat(path, out);
+}
+
+void WriteFileAtomically(const std::string& path,
+                         const std::function<void(const std::string& temp_path)>& write) {
+  static std::atomic<unsigned> counter{0};
+  const fs::path target(path);
+  SKYSWEEP_REQUIRE(!target.filename().empty()) << path << ": output path names no file";
+  const fs::path parent = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  std::error_code ec;
+  SKYSWEEP_REQUIRE(fs::is_directory(parent, ec))
+      << path << ": output folder " << parent.string() << " does not exist";
+  // Same folder (rename stays on one file system), same extension (encoders pick the format by it).
+  const auto stamp = std::chrono::steady_clock::now().time_since_epoch().count();
+  std::ostringstream temp_name;
+  temp_name << '.' << target.stem().string() << ".tmp" << stamp % 1000000007 << '_'
+            << counter.fetch_add(1) << target.extension().string();
+  const fs::path temp = parent / temp_name.str();
+  try {
+    write(temp.string());
+    SKYSWEEP_REQUIRE(fs::is_regular_file(temp, ec)) << path << ": writer produced no file";
+    fs::rename(temp, target, ec);
+    SKYSWEEP_REQUIRE(!ec) << path << ": cannot rename temporary file into place (" << ec.message()
+                          << ")";
+  } catch (...) {
+    std::error_code ignore;
+    fs::remove(temp, ignore);
+    throw;
+  }
+}
+
+void EnsureDirectory(const std::string& dir) {
+  SKYSWEEP_REQUIRE(!dir.empty()) << "output folder name is empty";
+  std::error_code ec;
+  if (fs::is_directory(dir, ec)) return;
+  SKYSWEEP_REQUIRE(!fs::exists(dir, ec)) << dir << ": exists and is not a folder";
+  fs::create_directories(dir, ec);
+  SKYSWEEP_REQUIRE(!ec && fs::is_directory(dir)) << dir << ": cannot create folder (" << ec.message()
+                                                 << ")";
+}
+
+}  // namespace skysweep
