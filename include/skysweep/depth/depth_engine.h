@@ -1,0 +1,80 @@
+// Selective multi-view plane-sweep depth estimation (Ruf, Thiel & Weinmann, ISPRS 2018, Sec. 3.2):
+// 9x7 Census, plane-induced homographies, occlusion-aware subset costs (Kang et al. 2001), 8-path
+// SGM with LSD-adaptive P2, WTA + parabola refinement, ray-plane depth, 3x3 median.
+// Deviation: warping is fused with matching and evaluated only at RoI pixels (the paper warps the
+// whole image per plane on the GPU); the Census of each matching image is computed once, whole.
+//
+// Coordinates: RoIs are given in the bundle's INPUT reference-image pixels (roi.h); every output
+// is at PROCESSING scale (options.scale), with DepthResult::camera the matching camera.
+// Selective mode: each RoI box (scaled, CoveredPixels) is its own SGM domain. Overlapping boxes:
+// each pixel takes the result of the box with the higher confidence there (ties: earlier box).
+// Outside every box: depth 0, confidence 0, plane_index -1.
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+#include <vector>
+
+#include "skysweep/core/bundle.h"
+#include "skysweep/core/camera.h"
+#include "skysweep/core/image.h"
+#include "skysweep/core/roi.h"
+#include "skysweep/core/timer.h"
+#include "skysweep/depth/depth_options.h"
+
+namespace skysweep::depth {
+
+struct DepthResult {
+  ImageF32 depth;        // z-depth in metres, 0 = invalid (outside RoIs, low confidence, miss)
+  ImageF32 confidence;   // (S2 - S1) / S2 in [0, 1]: S1 best aggregated cost, S2 best cost at
+                         // least two planes away from the winner; 0 outside RoIs
+  ImageF32 plane_index;  // winning plane (fractional after refinement), -1 outside RoIs
+  StageTimings timings;  // preprocess, census, lsd, cost, sgm, wta, depth, median (ms)
+  double roi_area_share = 1.0;  // pixels inside >= 1 box / all pixels (1 for the full image)
+  Camera camera;                // reference camera at processing scale (matches depth's size)
+};
+
+struct DepthRange {
+  double min_depth = 0;
+  double max_depth = 0;
+};
+
+// z-depth range of the points in front of `camera` that project into its image: the
+// [low, high] percentiles (0..100) widened by `margin` (relative: min * (1 - margin),
+// max * (1 + margin)). Throws InputError when fewer than 8 points qualify.
+DepthRange DepthRangeFromPoints(const Camera& camera, const std::vector<Eigen::Vector3d>& points,
+                                double low_percentile = 2.0, double high_percentile = 98.0,
+                                double margin = 0.1);
+
+// The planes of the sweep in the reference frame at processing scale, in cost-volume order
+// (set 0 first, each set from near to far).
+struct SweepPlane {
+  Eigen::Vector3d normal;
+  double distance = 0;  // > 0
+  int set = 0;          // index into DepthOptions::plane_sets
+};
+std::vector<SweepPlane> MakeSweepPlanes(const Camera& reference, const DepthOptions& options);
+
+// Reusable engine: owns the scratch buffers (cost volume, SGM sums, path buffers, Census images),
+// which grow to the largest request and are then reused, so a sequence of key frames allocates
+// once. Not thread-safe: one Run at a time per engine (it parallelises internally).
+class DepthEngine {
+ public:
+  // Throws InputError with options.Validate()'s message when the options are invalid.
+  static std::unique_ptr<DepthEngine> Create(const DepthOptions& options);
+  virtual ~DepthEngine() = default;
+  virtual const DepthOptions& options() const = 0;
+  // `rois` empty = the full image. Throws InputError for an invalid bundle or boxes.
+  virtual DepthResult Run(const Bundle& bundle, const std::vector<Roi>& rois) = 0;
+  // Bytes currently held by the scratch buffers.
+  virtual std::size_t ScratchBytes() const = 0;
+};
+
+// One-shot convenience: DepthEngine::Create(options)->Run(bundle, rois).
+DepthResult EstimateDepth(const Bundle& bundle, const std::vector<Roi>& rois,
+                          const DepthOptions& options);
+
+// Which kernels the optimized path uses on this CPU: "avx512", "avx2" or "scalar".
+const char* ActiveSimdLevel();
+
+}  // namespace skysweep::depth

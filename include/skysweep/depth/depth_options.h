@@ -1,0 +1,82 @@
+// Options of the selective multi-view plane-sweep depth engine (Ruf, Thiel & Weinmann, ISPRS 2018,
+// Sec. 3.2): plane sets, matching cost, SGM penalties, refinement and post-processing.
+//
+// Cost scale (defines what P1 / P2 mean): the matching cost of a pixel and plane is the Hamming
+// distance of 9x7 Census descriptors (62 bits, 0..62) averaged over the two views of the better
+// subset ({ref-1, ref-2} or {ref+1, ref+2}). P1 and P2 are in these units ("bits per view"), so the
+// paper-like defaults P1 = 5, P2 = 50 mean "5 resp. 50 differing Census bits". Internally the
+// engine works in half-bits (cost = sum of the two views' Hamming distances, 0..124; penalties
+// 2 * P1, 2 * P2) so all SGM arithmetic is exact integer arithmetic.
+#pragma once
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+
+namespace skysweep::depth {
+
+// A set of planes sharing one normal, their distances sampled uniformly in inverse distance.
+// The distance range of a set follows from the depth range: the plane of the set through the
+// point at depth z on the reference principal ray has distance d = -z * n^T K^-1 (cx, cy, 1).
+struct PlaneSet {
+  // Unit normal in the REFERENCE camera frame, pointing towards the camera (see camera.h);
+  // normalised on use. Default: fronto-parallel to the reference camera. Must satisfy
+  // n_z < -0.05 (the plane must face the camera along the principal ray).
+  std::array<double, 3> normal = {0.0, 0.0, -1.0};
+  // Number of planes of this set, [2, 512].
+  int num_planes = 128;
+};
+
+struct DepthOptions {
+  // Processing scale relative to the bundle's input images, (0, 1]. The paper halves the images
+  // (0.5). All outputs (depth, confidence, plane index, camera) are at this scale.
+  double scale = 0.5;
+  // Depth range in metres (z-depth along the reference optical axis), 0 < min_depth < max_depth.
+  // Required: give it, or derive it with DepthRangeFromPoints (depth_engine.h).
+  double min_depth = 0.0;
+  double max_depth = 0.0;
+  // Plane sets; all planes compete in one cost volume. Total planes in [2, 1024]. The optimized
+  // SGM kernels need the total to be a multiple of 16 (as OpenCV's numDisparities); other totals
+  // run on the scalar reference kernels (same results, slower).
+  std::vector<PlaneSet> plane_sets = {PlaneSet{}};
+  // SGM penalties in "bits per view" (see the cost scale above), 0 <= P1 <= P2 <= 1000.
+  // P1 applies to a plane-index change of 1 along a path, P2 to larger changes.
+  double p1 = 5.0;
+  double p2 = 50.0;
+  // Replace P2 by P1 at pixels on line segments of the reference image found by the LSD
+  // (cv::LineSegmentDetector), so depth may jump along building edges (the paper's scheme).
+  bool lsd_adaptive_p2 = true;
+  // LSD segments shorter than this (pixels at processing scale) are ignored, [0, 1e4].
+  double lsd_min_length = 8.0;
+  // Width in pixels of the rasterised segments, [1, 9].
+  int lsd_line_width = 1;
+  // Sub-plane refinement by a parabola through the aggregated costs of the winner and its two
+  // neighbours in index space (inverse distance is interpolated). Off = the paper's WTA.
+  bool refine = true;
+  // 3x3 median of the depth map over the valid pixels of each window (the paper's median).
+  bool median = true;
+  // Pixels whose confidence (relative cost margin, see DepthResult) is below this are set to
+  // invalid (depth 0), [0, 1]. 0 keeps every pixel.
+  double min_confidence = 0.0;
+  // Worker threads, 0 = the default (hardware concurrency), [0, 256]. Results do not depend on it.
+  int num_threads = 0;
+  // Use the SIMD kernels (AVX2 / AVX-512 with runtime dispatch). Off = scalar reference kernels
+  // (bit-identical results, for testing and for CPUs without AVX2).
+  bool use_simd = true;
+
+  int TotalPlanes() const;
+  // Empty when valid, else one line naming the field and the accepted range.
+  std::string Validate() const;
+};
+
+void to_json(nlohmann::json& j, const PlaneSet& s);
+void from_json(const nlohmann::json& j, PlaneSet& s);
+void to_json(nlohmann::json& j, const DepthOptions& o);
+// Missing keys keep their defaults; unknown keys are an InputError naming them.
+void from_json(const nlohmann::json& j, DepthOptions& o);
+std::string ToJsonString(const DepthOptions& o);
+DepthOptions DepthOptionsFromJsonString(const std::string& text);
+
+}  // namespace skysweep::depth

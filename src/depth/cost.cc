@@ -1,0 +1,68 @@
+// Warp + cost + occlusion-aware subset aggregation: plane-induced homographies (Ruf et al. 2018,
+// Sec. 3.2), Hamming distance of Census descriptors, min of the left / right subset sums (Kang et
+// al. 2001). Nearest-neighbour sampling; out-of-image samples are excluded from their subset.
+#include <vector>
+
+#include "depth/cost_kernel.h"
+#include "depth/stages.h"
+#include "skysweep/core/error.h"
+#include "skysweep/core/parallel.h"
+
+namespace skysweep::depth {
+
+void CostRowsAvx2(const CostInput& in, const PixelRect& rect, int y0, int y1, std::uint8_t* cost);
+void CostRowsAvx512(const CostInput& in, const PixelRect& rect, int y0, int y1,
+                    std::uint8_t* cost);
+
+namespace {
+int PaddedPlanes(const WarpTable& t) { return static_cast<int>(t.h[0][0].size()); }
+
+void CheckInput(const CostInput& in, const PixelRect& rect) {
+  SKYSWEEP_CHECK(in.warps != nullptr && in.warps->num_planes > 0) << "no warp table";
+  SKYSWEEP_CHECK(PaddedPlanes(*in.warps) % 16 == 0 &&
+                 PaddedPlanes(*in.warps) >= in.warps->num_planes)
+      << "warp table not padded";
+  SKYSWEEP_CHECK(rect.x0 >= 0 && rect.y0 >= 0 && rect.x1 <= in.ref_census.width &&
+                 rect.y1 <= in.ref_census.height && !rect.empty())
+      << "cost rect outside the reference image";
+  for (int v = 0; v < 4; ++v) {
+    SKYSWEEP_CHECK(in.census[v].width == in.warps->width[v] &&
+                   in.census[v].height == in.warps->height[v])
+        << "census / warp size mismatch for view " << v;
+  }
+}
+
+void CostRowsScalar(const CostInput& in, const PixelRect& rect, int y0, int y1,
+                    std::uint8_t* cost) {
+  const int P = in.warps->num_planes, stride = PaddedPlanes(*in.warps);
+  std::vector<float> rc(12 * stride);
+  for (int y = y0; y < y1; ++y) {
+    internal::CostRowConstants(*in.warps, y, stride, rc.data());
+    std::uint8_t* row = cost + static_cast<std::ptrdiff_t>(y - rect.y0) * rect.width() * P;
+    for (int x = rect.x0; x < rect.x1; ++x) {
+      internal::CostPixelScalar(in, x, y, 0, P, rc.data(), stride, row + (x - rect.x0) * P);
+    }
+  }
+}
+}  // namespace
+
+void CostVolumeReference(const CostInput& in, const PixelRect& rect, std::uint8_t* cost) {
+  CheckInput(in, rect);
+  CostRowsScalar(in, rect, rect.y0, rect.y1, cost);
+}
+
+void CostVolume(const CostInput& in, const PixelRect& rect, std::uint8_t* cost, int num_threads) {
+  CheckInput(in, rect);
+  const int level = SimdLevel();
+  ParallelFor(rect.y0, rect.y1, 4, num_threads, [&](int y0, int y1) {
+    if (level >= 2) {
+      CostRowsAvx512(in, rect, y0, y1, cost);
+    } else if (level >= 1) {
+      CostRowsAvx2(in, rect, y0, y1, cost);
+    } else {
+      CostRowsScalar(in, rect, y0, y1, cost);
+    }
+  });
+}
+
+}  // namespace skysweep::depth

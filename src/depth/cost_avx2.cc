@@ -1,0 +1,109 @@
+// AVX2 warp + cost kernel: 8 planes of one pixel per iteration, 64-bit gathers, Hamming distance
+// by the nibble-LUT popcount. Bit-identical to CostVolumeReference (same float operations).
+#include <immintrin.h>
+
+#include <vector>
+
+#include "depth/cost_kernel.h"
+#include "depth/stages.h"
+
+namespace skysweep::depth {
+namespace {
+
+inline __m256i Popcount64(__m256i x) {
+  const __m256i lut = _mm256_setr_epi8(0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4, 0, 1, 1, 2,
+                                       1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4);
+  const __m256i low = _mm256_set1_epi8(0x0F);
+  const __m256i lo = _mm256_and_si256(x, low);
+  const __m256i hi = _mm256_and_si256(_mm256_srli_epi16(x, 4), low);
+  const __m256i cnt = _mm256_add_epi8(_mm256_shuffle_epi8(lut, lo), _mm256_shuffle_epi8(lut, hi));
+  return _mm256_sad_epu8(cnt, _mm256_setzero_si256());
+}
+
+// 8 view costs in the low 8 bytes (kMissing where invalid) of planes [p, p + 8).
+inline __m128i ViewCost8(const CostInput& in, int v, int p, __m256 xc, const float* rc, int stride,
+                         __m256i ref) {
+  const auto& h = in.warps->h[v];
+  const __m256 nu = _mm256_add_ps(_mm256_mul_ps(_mm256_loadu_ps(h[0].data() + p), xc),
+                                  _mm256_loadu_ps(rc + (v * 3 + 0) * stride + p));
+  const __m256 nv = _mm256_add_ps(_mm256_mul_ps(_mm256_loadu_ps(h[3].data() + p), xc),
+                                  _mm256_loadu_ps(rc + (v * 3 + 1) * stride + p));
+  const __m256 nw = _mm256_add_ps(_mm256_mul_ps(_mm256_loadu_ps(h[6].data() + p), xc),
+                                  _mm256_loadu_ps(rc + (v * 3 + 2) * stride + p));
+  const __m256 u = _mm256_div_ps(nu, nw);
+  const __m256 vv = _mm256_div_ps(nv, nw);
+  const __m256 zero = _mm256_setzero_ps();
+  __m256 valid = _mm256_cmp_ps(nw, zero, _CMP_GT_OQ);
+  valid = _mm256_and_ps(valid, _mm256_cmp_ps(u, zero, _CMP_GE_OQ));
+  valid = _mm256_and_ps(valid, _mm256_cmp_ps(vv, zero, _CMP_GE_OQ));
+  valid = _mm256_and_ps(
+      valid, _mm256_cmp_ps(u, _mm256_set1_ps(static_cast<float>(in.warps->width[v])), _CMP_LT_OQ));
+  valid = _mm256_and_ps(
+      valid,
+      _mm256_cmp_ps(vv, _mm256_set1_ps(static_cast<float>(in.warps->height[v])), _CMP_LT_OQ));
+  const __m256i vmask = _mm256_castps_si256(valid);
+  const __m256i iu = _mm256_and_si256(_mm256_cvttps_epi32(u), vmask);
+  const __m256i iv = _mm256_and_si256(_mm256_cvttps_epi32(vv), vmask);
+  const __m256i idx = _mm256_add_epi32(
+      _mm256_mullo_epi32(iv, _mm256_set1_epi32(static_cast<int>(in.census[v].stride))), iu);
+  const long long* base = reinterpret_cast<const long long*>(in.census[v].data);
+  const __m128i idx0 = _mm256_castsi256_si128(idx), idx1 = _mm256_extracti128_si256(idx, 1);
+  const __m256i m0 = _mm256_cvtepi32_epi64(_mm256_castsi256_si128(vmask));
+  const __m256i m1 = _mm256_cvtepi32_epi64(_mm256_extracti128_si256(vmask, 1));
+  const __m256i g0 = _mm256_mask_i32gather_epi64(_mm256_setzero_si256(), base, idx0, m0, 8);
+  const __m256i g1 = _mm256_mask_i32gather_epi64(_mm256_setzero_si256(), base, idx1, m1, 8);
+  const __m256i c0 = Popcount64(_mm256_xor_si256(g0, ref));
+  const __m256i c1 = Popcount64(_mm256_xor_si256(g1, ref));
+  const __m256i even = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);
+  const __m128i p0 = _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(c0, even));
+  const __m128i p1 = _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(c1, even));
+  const __m128i w16 = _mm_packus_epi32(p0, p1);
+  const __m128i b = _mm_packus_epi16(w16, w16);
+  const __m128i inv32 = _mm_xor_si128(
+      _mm_packs_epi32(_mm256_castsi256_si128(vmask), _mm256_extracti128_si256(vmask, 1)),
+      _mm_set1_epi32(-1));
+  const __m128i inv8 = _mm_packs_epi16(inv32, inv32);
+  return _mm_or_si128(b, inv8);
+}
+
+inline __m128i Subset16(__m128i a, __m128i b) {
+  const __m128i m = _mm_set1_epi8(static_cast<char>(kMissing));
+  const __m128i ma = _mm_cmpeq_epi8(a, m), mb = _mm_cmpeq_epi8(b, m);
+  __m128i s = _mm_add_epi8(a, b);
+  s = _mm_blendv_epi8(s, _mm_add_epi8(b, b), ma);
+  s = _mm_blendv_epi8(s, _mm_add_epi8(a, a), mb);
+  return _mm_or_si128(s, _mm_and_si128(ma, mb));
+}
+
+}  // namespace
+
+void CostRowsAvx2(const CostInput& in, const PixelRect& rect, int y0, int y1, std::uint8_t* cost) {
+  const int P = in.warps->num_planes;
+  const int stride = static_cast<int>(in.warps->h[0][0].size());
+  const int P8 = P / 8 * 8;
+  std::vector<float> rc(12 * stride);
+  const __m128i m = _mm_set1_epi8(static_cast<char>(kMissing));
+  const __m128i outside = _mm_set1_epi8(static_cast<char>(kOutsideCost));
+  for (int y = y0; y < y1; ++y) {
+    internal::CostRowConstants(*in.warps, y, stride, rc.data());
+    std::uint8_t* row = cost + static_cast<std::ptrdiff_t>(y - rect.y0) * rect.width() * P;
+    const std::uint64_t* ref_row = in.ref_census.Row(y);
+    for (int x = rect.x0; x < rect.x1; ++x) {
+      const __m256 xc = _mm256_set1_ps(static_cast<float>(x) + 0.5f);
+      const __m256i ref = _mm256_set1_epi64x(static_cast<long long>(ref_row[x]));
+      std::uint8_t* out = row + (x - rect.x0) * P;
+      for (int p = 0; p < P8; p += 8) {
+        const __m128i c0 = ViewCost8(in, 0, p, xc, rc.data(), stride, ref);
+        const __m128i c1 = ViewCost8(in, 1, p, xc, rc.data(), stride, ref);
+        const __m128i c2 = ViewCost8(in, 2, p, xc, rc.data(), stride, ref);
+        const __m128i c3 = ViewCost8(in, 3, p, xc, rc.data(), stride, ref);
+        __m128i c = _mm_min_epu8(Subset16(c1, c0), Subset16(c2, c3));
+        c = _mm_blendv_epi8(c, outside, _mm_cmpeq_epi8(c, m));
+        _mm_storel_epi64(reinterpret_cast<__m128i*>(out + p), c);
+      }
+      if (P8 < P) internal::CostPixelScalar(in, x, y, P8, P, rc.data(), stride, out);
+    }
+  }
+}
+
+}  // namespace skysweep::depth

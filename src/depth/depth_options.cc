@@ -1,0 +1,134 @@
+// Options of the depth engine: validation and JSON round trip (see depth_options.h).
+#include "skysweep/depth/depth_options.h"
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+
+#include "skysweep/core/error.h"
+
+namespace skysweep::depth {
+
+int DepthOptions::TotalPlanes() const {
+  int n = 0;
+  for (const PlaneSet& s : plane_sets) n += s.num_planes;
+  return n;
+}
+
+std::string DepthOptions::Validate() const {
+  std::ostringstream e;
+  if (!(scale > 0 && scale <= 1)) {
+    e << "scale = " << scale << " must be in (0, 1]";
+  } else if (!(std::isfinite(min_depth) && std::isfinite(max_depth) && min_depth > 0 &&
+               max_depth > min_depth)) {
+    e << "depth range [" << min_depth << ", " << max_depth
+      << "] must satisfy 0 < min_depth < max_depth (give --depth-range MIN,MAX or a sparse model "
+         "with 3D points)";
+  } else if (plane_sets.empty()) {
+    e << "plane_sets must not be empty";
+  } else if (!(p1 >= 0 && p2 >= p1 && p2 <= 1000)) {
+    e << "penalties p1 = " << p1 << ", p2 = " << p2 << " must satisfy 0 <= p1 <= p2 <= 1000";
+  } else if (!(lsd_min_length >= 0 && lsd_min_length <= 1e4)) {
+    e << "lsd_min_length = " << lsd_min_length << " must be in [0, 1e4]";
+  } else if (lsd_line_width < 1 || lsd_line_width > 9) {
+    e << "lsd_line_width = " << lsd_line_width << " must be in [1, 9]";
+  } else if (!(min_confidence >= 0 && min_confidence <= 1)) {
+    e << "min_confidence = " << min_confidence << " must be in [0, 1]";
+  } else if (num_threads < 0 || num_threads > 256) {
+    e << "num_threads = " << num_threads << " must be in [0, 256]";
+  } else {
+    for (std::size_t i = 0; i < plane_sets.size(); ++i) {
+      const PlaneSet& s = plane_sets[i];
+      const double norm = std::sqrt(s.normal[0] * s.normal[0] + s.normal[1] * s.normal[1] +
+                                    s.normal[2] * s.normal[2]);
+      if (s.num_planes < 2 || s.num_planes > 512) {
+        e << "plane_sets[" << i << "].num_planes = " << s.num_planes << " must be in [2, 512]";
+        break;
+      }
+      if (!(norm > 1e-9) || !(s.normal[2] / norm < -0.05)) {
+        e << "plane_sets[" << i << "].normal must be non-zero with n_z / |n| < -0.05 (facing the "
+             "camera)";
+        break;
+      }
+    }
+    if (e.str().empty() && (TotalPlanes() < 2 || TotalPlanes() > 1024)) {
+      e << "total number of planes " << TotalPlanes() << " must be in [2, 1024]";
+    }
+  }
+  return e.str();
+}
+
+void to_json(nlohmann::json& j, const PlaneSet& s) {
+  j = nlohmann::json{{"normal", s.normal}, {"num_planes", s.num_planes}};
+}
+
+void from_json(const nlohmann::json& j, PlaneSet& s) {
+  for (const auto& [key, value] : j.items()) {
+    if (key == "normal") {
+      s.normal = value.get<std::array<double, 3>>();
+    } else if (key == "num_planes") {
+      s.num_planes = value.get<int>();
+    } else {
+      SKYSWEEP_FAIL() << "unknown plane set option '" << key << "'";
+    }
+  }
+}
+
+void to_json(nlohmann::json& j, const DepthOptions& o) {
+  j = nlohmann::json{{"scale", o.scale},
+                     {"min_depth", o.min_depth},
+                     {"max_depth", o.max_depth},
+                     {"plane_sets", o.plane_sets},
+                     {"p1", o.p1},
+                     {"p2", o.p2},
+                     {"lsd_adaptive_p2", o.lsd_adaptive_p2},
+                     {"lsd_min_length", o.lsd_min_length},
+                     {"lsd_line_width", o.lsd_line_width},
+                     {"refine", o.refine},
+                     {"median", o.median},
+                     {"min_confidence", o.min_confidence},
+                     {"num_threads", o.num_threads},
+                     {"use_simd", o.use_simd}};
+}
+
+void from_json(const nlohmann::json& j, DepthOptions& o) {
+  SKYSWEEP_REQUIRE(j.is_object()) << "depth options must be a JSON object";
+  for (const auto& [key, v] : j.items()) {
+    try {
+      if (key == "scale") o.scale = v.get<double>();
+      else if (key == "min_depth") o.min_depth = v.get<double>();
+      else if (key == "max_depth") o.max_depth = v.get<double>();
+      else if (key == "plane_sets") o.plane_sets = v.get<std::vector<PlaneSet>>();
+      else if (key == "p1") o.p1 = v.get<double>();
+      else if (key == "p2") o.p2 = v.get<double>();
+      else if (key == "lsd_adaptive_p2") o.lsd_adaptive_p2 = v.get<bool>();
+      else if (key == "lsd_min_length") o.lsd_min_length = v.get<double>();
+      else if (key == "lsd_line_width") o.lsd_line_width = v.get<int>();
+      else if (key == "refine") o.refine = v.get<bool>();
+      else if (key == "median") o.median = v.get<bool>();
+      else if (key == "min_confidence") o.min_confidence = v.get<double>();
+      else if (key == "num_threads") o.num_threads = v.get<int>();
+      else if (key == "use_simd") o.use_simd = v.get<bool>();
+      else SKYSWEEP_FAIL() << "unknown depth option '" << key << "'";
+    } catch (const nlohmann::json::exception& ex) {
+      SKYSWEEP_FAIL() << "depth option '" << key << "': " << ex.what();
+    }
+  }
+}
+
+std::string ToJsonString(const DepthOptions& o) { return nlohmann::json(o).dump(2); }
+
+DepthOptions DepthOptionsFromJsonString(const std::string& text) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::exception& ex) {
+    SKYSWEEP_FAIL() << "depth options: invalid JSON: " << ex.what();
+  }
+  DepthOptions o;
+  from_json(j, o);
+  return o;
+}
+
+}  // namespace skysweep::depth

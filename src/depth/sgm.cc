@@ -1,0 +1,96 @@
+// Semi-global matching over the plane-index dimension, 8 paths (Hirschmueller, PAMI 2008), with
+// the paper's LSD-adaptive P2 (P2 := P1 on line-segment pixels, Ruf et al. 2018, Sec. 3.2).
+// Deviation: none in the recursion; costs are the engine's half-bit integers (stages.h).
+#include <algorithm>
+#include <vector>
+
+#include "depth/stages.h"
+#include "skysweep/core/error.h"
+#include "skysweep/core/parallel.h"
+
+namespace skysweep::depth {
+
+void SgmGroupAvx2(const std::uint8_t* cost, int width, int height, int num_planes,
+                  const std::uint8_t* line_mask, const SgmParams& params, int sign,
+                  std::uint16_t* sum, std::uint16_t* buffer);
+std::size_t SgmGroupBufferElements(int width, int num_planes);
+void AddSumsAvx2(std::uint16_t* dst, const std::uint16_t* src, std::size_t n);
+
+namespace {
+void CheckParams(int width, int height, int num_planes, const SgmParams& params) {
+  SKYSWEEP_CHECK(width > 0 && height > 0 && num_planes > 0) << "sgm size";
+  SKYSWEEP_CHECK(params.p1 >= 0 && params.p2 >= params.p1 && 8 * (124 + params.p2) < 65536)
+      << "sgm penalties p1=" << params.p1 << " p2=" << params.p2;
+}
+}  // namespace
+
+void SgmReference(const std::uint8_t* cost, int width, int height, int num_planes,
+                  const std::uint8_t* line_mask, const SgmParams& params, std::uint16_t* sum) {
+  CheckParams(width, height, num_planes, params);
+  const int D = num_planes;
+  const std::size_t n = static_cast<std::size_t>(width) * height;
+  std::fill(sum, sum + n * D, std::uint16_t{0});
+  std::vector<std::uint16_t> L(n * D);
+  std::vector<int> min_l(n);
+  for (int dy = -1; dy <= 1; ++dy) {
+    for (int dx = -1; dx <= 1; ++dx) {
+      if (dx == 0 && dy == 0) continue;
+      for (int yi = 0; yi < height; ++yi) {
+        const int y = dy >= 0 ? yi : height - 1 - yi;
+        for (int xi = 0; xi < width; ++xi) {
+          const int x = dx >= 0 ? xi : width - 1 - xi;
+          const std::size_t i = static_cast<std::size_t>(y) * width + x;
+          const std::uint8_t* c = cost + i * D;
+          std::uint16_t* l = L.data() + i * D;
+          const int px = x - dx, py = y - dy;
+          if (px < 0 || py < 0 || px >= width || py >= height) {
+            for (int d = 0; d < D; ++d) l[d] = c[d];
+          } else {
+            const std::size_t j = static_cast<std::size_t>(py) * width + px;
+            const std::uint16_t* prev = L.data() + j * D;
+            const int mp = min_l[j];
+            const int p2 = (line_mask != nullptr && line_mask[i] != 0) ? params.p1 : params.p2;
+            for (int d = 0; d < D; ++d) {
+              int v = std::min<int>(prev[d], mp + p2);
+              if (d > 0) v = std::min(v, prev[d - 1] + params.p1);
+              if (d + 1 < D) v = std::min(v, prev[d + 1] + params.p1);
+              l[d] = static_cast<std::uint16_t>(c[d] + v - mp);
+            }
+          }
+          min_l[i] = *std::min_element(l, l + D);
+          for (int d = 0; d < D; ++d) sum[i * D + d] = static_cast<std::uint16_t>(sum[i * D + d] + l[d]);
+        }
+      }
+    }
+  }
+}
+
+void Sgm(const std::uint8_t* cost, int width, int height, int num_planes,
+         const std::uint8_t* line_mask, const SgmParams& params, std::uint16_t* sum,
+         SgmScratch* scratch, int num_threads) {
+  CheckParams(width, height, num_planes, params);
+  if (SimdLevel() < 1 || num_planes % 16 != 0) {
+    SgmReference(cost, width, height, num_planes, line_mask, params, sum);
+    return;
+  }
+  const std::size_t group = SgmGroupBufferElements(width, num_planes);
+  const std::size_t n = static_cast<std::size_t>(width) * height * num_planes;
+  if (scratch->buffer.size() < 2 * group) scratch->buffer.resize(2 * group);
+  if (scratch->sum_b.size() < n) scratch->sum_b.resize(n);
+  // Group 0: the 4 forward paths into `sum`; group 1: the 4 backward paths into sum_b. Each group
+  // is sequential, the two run concurrently; integer sums make the result thread-independent.
+  ParallelFor(0, 2, 1, num_threads, [&](int g0, int g1) {
+    for (int g = g0; g < g1; ++g) {
+      SgmGroupAvx2(cost, width, height, num_planes, line_mask, params, g == 0 ? 1 : -1,
+                   g == 0 ? sum : scratch->sum_b.data(), scratch->buffer.data() + g * group);
+    }
+  });
+  const int rows = height;
+  const std::size_t row_elems = static_cast<std::size_t>(width) * num_planes;
+  ParallelFor(0, rows, 16, num_threads, [&](int y0, int y1) {
+    AddSumsAvx2(sum + y0 * row_elems, scratch->sum_b.data() + y0 * row_elems,
+                (y1 - y0) * row_elems);
+  });
+}
+
+}  // namespace skysweep::depth

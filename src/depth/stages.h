@@ -1,0 +1,112 @@
+// Stage kernels of the depth engine (libSGM-style split). Each stage has a plain scalar
+// *Reference function (the test oracle) and an optimized function with the same signature plus a
+// thread count; the optimized integer stages are bit-identical to their references.
+//
+// Memory layouts:
+//  * Census: Image<uint64_t> views, one descriptor per pixel (stride in elements).
+//  * Cost volume: uint8 [row][col][plane], packed (row stride = width * num_planes), in half-bits
+//    (sum of two views' Hamming distances, 0..124; kOutsideCost when no subset sees the pixel).
+//  * SGM sums: uint16 [row][col][plane], packed, sum over 8 paths of the path costs L_r.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "skysweep/core/image.h"
+#include "skysweep/core/roi.h"
+
+namespace skysweep::depth {
+
+// ---- Census 9x7 ------------------------------------------------------------------------------
+// Bit order: window offsets in raster order (dy = -3..3, dx = -4..4, the centre skipped), each
+// shifted in from the right, so the first offset ends up in bit 61. Bit = neighbour < centre.
+// Border: neighbour coordinates are clamped into the image (replicated border).
+constexpr int kCensusWidth = 9;
+constexpr int kCensusHeight = 7;
+constexpr int kCensusBits = kCensusWidth * kCensusHeight - 1;  // 62
+void CensusReference(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out);
+void Census(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out, int num_threads);
+
+// ---- Warp + cost + subset aggregation --------------------------------------------------------
+// Per matching view v (0..3 = ref-2, ref-1, ref+1, ref+2) and plane p the homography H (row major,
+// float) maps the reference pixel centre (x + 0.5, y + 0.5, 1) to homogeneous matching-image
+// coordinates (u', v', w'). The sample is valid when w' > 0 and 0 <= u = u'/w' < width_v,
+// 0 <= v = v'/w' < height_v; it then takes the descriptor of pixel (int(u), int(v)) (nearest
+// neighbour, the pixel containing the point). Arithmetic (identical in every kernel, no FMA):
+//   xc = float(x) + 0.5f; u' = h0 * xc + ru; v' = h3 * xc + rv; w' = h6 * xc + rw,
+//   with row constants ru = h1 * yc + h2, rv = h4 * yc + h5, rw = h7 * yc + h8 (yc = y + 0.5f).
+// Per view cost c_v = popcount(census_ref ^ census_v) (0..62), or "missing".
+// Subset cost (left {ref-1, ref-2}, right {ref+1, ref+2}): both valid: c_a + c_b; one valid:
+// 2 * c_valid; none: missing. Pixel cost = min over the non-missing subsets, kOutsideCost when
+// both are missing.
+constexpr std::uint8_t kOutsideCost = 62;  // half-bits: 31 bits per view, an uninformative cost
+constexpr std::uint8_t kMissing = 0xFF;
+
+struct WarpTable {
+  int num_planes = 0;
+  // h[v][k][p]: coefficient k (0..8, row major) of the homography of view v and plane p (SoA so
+  // the SIMD kernels load 8 / 16 planes at once). Padded to a multiple of 16 planes (copies of
+  // the last plane) so vector loads never run past the end.
+  std::array<std::array<std::vector<float>, 9>, 4> h;
+  std::array<int, 4> width{}, height{};
+};
+
+struct CostInput {
+  ImageView<const std::uint64_t> ref_census;
+  std::array<ImageView<const std::uint64_t>, 4> census;  // matching views, same order as WarpTable
+  const WarpTable* warps = nullptr;
+};
+
+// Fills cost[(y - rect.y0) * rect.width() * P + (x - rect.x0) * P + p] for the pixels of `rect`
+// (reference-image coordinates) and all P = warps->num_planes planes.
+void CostVolumeReference(const CostInput& in, const PixelRect& rect, std::uint8_t* cost);
+void CostVolume(const CostInput& in, const PixelRect& rect, std::uint8_t* cost, int num_threads);
+
+// ---- SGM, 8 paths ----------------------------------------------------------------------------
+// L_r(p, d) = C(p, d) + min(L_r(p - r, d), L_r(p - r, d +- 1) + P1, min_k L_r(p - r, k) + P2(p))
+//             - min_k L_r(p - r, k);   L_r(p, d) = C(p, d) at the first pixel of a path.
+// P2(p) = p1 where line_mask(p) != 0, else p2 (penalties in the cost volume's half-bit units).
+// sum(p, d) = sum of L_r over the 8 directions (dx, dy) in {-1, 0, 1}^2 \ {0}. Requires
+// 8 * (124 + p2) < 65536 so nothing saturates. line_mask: width * height bytes or nullptr.
+struct SgmParams {
+  int p1 = 10;
+  int p2 = 100;
+};
+void SgmReference(const std::uint8_t* cost, int width, int height, int num_planes,
+                  const std::uint8_t* line_mask, const SgmParams& params, std::uint16_t* sum);
+
+// Optimized SGM: scratch for the path buffers is owned by the caller and reused.
+class SgmScratch {
+ public:
+  std::vector<std::uint16_t> buffer;  // grown on demand, never shrunk
+  std::vector<std::uint16_t> sum_b;   // second-half sums (backward pass)
+};
+void Sgm(const std::uint8_t* cost, int width, int height, int num_planes,
+         const std::uint8_t* line_mask, const SgmParams& params, std::uint16_t* sum,
+         SgmScratch* scratch, int num_threads);
+
+// ---- Winner-take-all + refinement + confidence -----------------------------------------------
+// best = argmin_d sum(d) (lowest index on ties). With refine and refinable[best] != 0 (both
+// neighbours exist and belong to the same plane set), index = best + delta,
+// delta = (s[-1] - s[+1]) / (2 * (s[-1] - 2 s[0] + s[+1])) in float, clamped to [-0.5, 0.5]
+// (0 when the denominator is 0). confidence = (S2 - S1) / S2 (float; 0 when S2 = 0) with S2 the
+// minimum over |d - best| >= 2 (S1 when there are fewer than 4 planes).
+// Outputs are written to row y, column x of plane_index / confidence (views of width x height).
+void WtaReference(const std::uint16_t* sum, int width, int height, int num_planes,
+                  const std::uint8_t* refinable, bool refine, ImageView<float> plane_index,
+                  ImageView<float> confidence);
+void Wta(const std::uint16_t* sum, int width, int height, int num_planes,
+         const std::uint8_t* refinable, bool refine, ImageView<float> plane_index,
+         ImageView<float> confidence, int num_threads);
+
+// ---- 3x3 median over valid pixels --------------------------------------------------------------
+// out(x, y) = 0 where in(x, y) is invalid (0 or non-finite); else the median of the valid values
+// of the 3x3 window (window clipped at the border; even count: the lower of the two middle ones).
+void Median3x3Reference(ImageView<const float> in, ImageView<float> out);
+void Median3x3(ImageView<const float> in, ImageView<float> out, int num_threads);
+
+// Runtime dispatch: 2 = AVX-512 (F, BW, VPOPCNTDQ), 1 = AVX2 (+FMA, POPCNT), 0 = scalar.
+int SimdLevel();
+
+}  // namespace skysweep::depth

@@ -1,0 +1,65 @@
+// AVX2 winner-take-all: vector minimum + phminposuw for S1 and the first arg-min, a masked copy for
+// the second-best cost; the float tail is shared with the reference (wta_kernel.h).
+#include <immintrin.h>
+
+#include <cstdint>
+
+#include "depth/stages.h"
+#include "depth/wta_kernel.h"
+
+namespace skysweep::depth {
+namespace {
+inline unsigned HorizontalMin(__m256i v) {
+  const __m128i m = _mm_min_epu16(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1));
+  return static_cast<unsigned>(_mm_cvtsi128_si32(_mm_minpos_epu16(m)) & 0xFFFF);
+}
+}  // namespace
+
+void WtaRowsAvx2(const std::uint16_t* sum, int width, int num_planes, const std::uint8_t* refinable,
+                 bool refine, ImageView<float> plane_index, ImageView<float> confidence, int y0,
+                 int y1) {
+  const int D = num_planes;
+  alignas(32) std::uint16_t tmp[1024];
+  for (int y = y0; y < y1; ++y) {
+    for (int x = 0; x < width; ++x) {
+      const std::uint16_t* s = sum + (static_cast<std::size_t>(y) * width + x) * D;
+      __m256i m = _mm256_set1_epi16(-1);
+      for (int k = 0; k < D; k += 16) {
+        m = _mm256_min_epu16(m, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(s + k)));
+      }
+      const unsigned s1 = HorizontalMin(m);
+      const __m256i s1v = _mm256_set1_epi16(static_cast<short>(s1));
+      int best = 0;
+      for (int k = 0; k < D; k += 16) {
+        const __m256i eq = _mm256_cmpeq_epi16(
+            _mm256_loadu_si256(reinterpret_cast<const __m256i*>(s + k)), s1v);
+        const unsigned mask = static_cast<unsigned>(_mm256_movemask_epi8(eq));
+        if (mask != 0) {
+          best = k + __builtin_ctz(mask) / 2;
+          break;
+        }
+      }
+      unsigned s2;
+      if (D >= 4) {
+        for (int k = 0; k < D; k += 16) {
+          _mm256_store_si256(reinterpret_cast<__m256i*>(tmp + k),
+                             _mm256_loadu_si256(reinterpret_cast<const __m256i*>(s + k)));
+        }
+        for (int d = best - 1; d <= best + 1; ++d) {
+          if (d >= 0 && d < D) tmp[d] = 0xFFFF;
+        }
+        __m256i m2 = _mm256_set1_epi16(-1);
+        for (int k = 0; k < D; k += 16) {
+          m2 = _mm256_min_epu16(m2, _mm256_load_si256(reinterpret_cast<const __m256i*>(tmp + k)));
+        }
+        s2 = HorizontalMin(m2);
+      } else {
+        s2 = s1;
+      }
+      internal::WtaFinish(s, D, best, s1, s2, refinable, refine, &plane_index(x, y),
+                          &confidence(x, y));
+    }
+  }
+}
+
+}  // namespace skysweep::depth
