@@ -88,6 +88,9 @@ class Renderer {
   virtual ~Renderer() = default;
   // Renders image, depth, mask and boxes (boxes flagged with `rules`). The town must outlive it.
   virtual RenderedFrame Render(const Camera& camera, const AnnotationRules& rules = {}) const = 0;
+  // Same with other sensor effects (per-image jitter without rebuilding the shadow map).
+  virtual RenderedFrame Render(const Camera& camera, const AnnotationRules& rules,
+                               const SensorOptions& sensor) const = 0;
 };
 
 // One-shot convenience: Renderer::Create(town, options)->Render(camera).

@@ -51,6 +51,9 @@ struct FlightOptions {
   // viewing distance at the default altitude and tilt) suits five-image bundles.
   double speed_m_per_frame = 3.5;
   double heading_deg = 0.0;       // strip: flight direction, degrees clockwise from north
+  // strip: viewing azimuth relative to the heading, degrees (90 = looking to the right side,
+  // baselines across the line of sight; 0 = looking forward along the track).
+  double look_offset_deg = 90.0;
   // false: straight oblique strip over the town centre, looking sideways-forward along the
   // heading; true: low orbit around the building nearest the town centre, looking at it.
   bool orbit = false;

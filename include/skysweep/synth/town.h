@@ -97,7 +97,10 @@ struct GroundLayout {
   double road_width_m = 10.0;
   double sidewalk_m = 3.0;
   Rect2 town;                          // the built-up square
-  std::vector<GroundPatch> patches;    // inside blocks; later patches win
+  // Patches inside blocks, grouped by block (block b = bx + by * (road_x.size() - 1) owns
+  // patches [block_first_patch[b], block_first_patch[b + 1])); later patches win.
+  std::vector<GroundPatch> patches;
+  std::vector<int> block_first_patch;
   double extent_m = 6000.0;            // ground square side
   std::uint32_t seed = 0;
 };

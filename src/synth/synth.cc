@@ -1,0 +1,565 @@
+// Synthetic data set modes: the paper's view protocol (Ruf et al., ISPRS 2018: off-nadir 0/30/60
+// deg x 100..300 m, 1920x1080), continuous flights (oblique strip / low orbit) for five-image
+// bundles, and detector data sets; plus the output folder writer (COLMAP, PFM, masks, COCO).
+// Deviation: towns are procedural, not GoogleEarth meshes; the drone orbit uses one altitude.
+#include "skysweep/synth/synth.h"
+
+#include <unistd.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+
+#include "skysweep/core/error.h"
+#include "skysweep/core/logging.h"
+#include "skysweep/core/timer.h"
+#include "skysweep/io/depth_io.h"
+#include "skysweep/io/image_io.h"
+#include "skysweep/io/sparse_model.h"
+#include "synth/random.h"
+
+namespace skysweep::synth {
+
+namespace fs = std::filesystem;
+using internal::Rng;
+
+namespace {
+constexpr double kDeg = M_PI / 180.0;
+
+std::string SizeError(const char* what, int w, int h) {
+  std::ostringstream e;
+  if (w < 16 || h < 16 || w > 8192 || h > 8192)
+    e << what << " image size must be within [16, 8192] x [16, 8192], got " << w << "x" << h;
+  return e.str();
+}
+std::string FovError(double hfov) {
+  std::ostringstream e;
+  if (!(hfov > 5 && hfov < 150)) e << "hfov_deg must be in (5, 150), got " << hfov;
+  return e.str();
+}
+std::string FirstError(std::initializer_list<std::string> errors) {
+  for (const std::string& e : errors)
+    if (!e.empty()) return e;
+  return {};
+}
+
+std::string FrameName(int k) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%06d", k);
+  return buf;
+}
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// Cameras
+
+Camera MakeCamera(int width, int height, double hfov_deg, const Vector3d& centre,
+                  const Vector3d& viewing_direction, const Vector3d& right_hint) {
+  const Vector3d z = viewing_direction.normalized();
+  Vector3d x = right_hint - right_hint.dot(z) * z;
+  SKYSWEEP_REQUIRE(x.norm() > 1e-9) << "camera right_hint is parallel to the viewing direction";
+  x.normalize();
+  const Vector3d y = z.cross(x);
+  Matrix3d R;
+  R.col(0) = x;
+  R.col(1) = y;
+  R.col(2) = z;
+  const double f = 0.5 * width / std::tan(0.5 * hfov_deg * kDeg);
+  Matrix3d K = Matrix3d::Identity();
+  K(0, 0) = K(1, 1) = f;
+  K(0, 2) = 0.5 * width;
+  K(1, 2) = 0.5 * height;
+  return Camera(K, R, centre, width, height);
+}
+
+Camera LookAtCamera(int width, int height, double hfov_deg, const Vector3d& target,
+                    double distance_m, double off_nadir_deg, double azimuth_deg) {
+  const double az = azimuth_deg * kDeg, th = off_nadir_deg * kDeg;
+  const Vector3d h(std::sin(az), std::cos(az), 0);
+  const Vector3d f = std::sin(th) * h + std::cos(th) * Vector3d(0, 0, -1);
+  const Vector3d right = h.cross(Vector3d(0, 0, 1));
+  return MakeCamera(width, height, hfov_deg, target - distance_m * f, f, right);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Options
+
+std::string FlightOptions::Validate() const {
+  std::ostringstream e;
+  if (frames < 1 || frames > 100000) e << "frames must be in [1, 100000], got " << frames;
+  else if (!(altitude_m > 2 && altitude_m <= 5000)) e << "altitude_m must be in (2, 5000], got " << altitude_m;
+  else if (!(off_nadir_deg >= 0 && off_nadir_deg <= 80)) e << "off_nadir_deg must be in [0, 80], got " << off_nadir_deg;
+  else if (!(speed_m_per_frame > 0 && speed_m_per_frame < 1000))
+    e << "speed_m_per_frame must be in (0, 1000), got " << speed_m_per_frame;
+  else if (!(orbit_radius_m > 0 && orbit_radius_m < 5000)) e << "orbit_radius_m must be in (0, 5000), got " << orbit_radius_m;
+  else if (!std::isfinite(heading_deg) || !std::isfinite(look_offset_deg)) e << "heading_deg / look_offset_deg must be finite";
+  if (!e.str().empty()) return e.str();
+  return FirstError({SizeError("flight", width, height), FovError(hfov_deg), town.Validate(),
+                     render.Validate(), rules.Validate()});
+}
+
+std::string ViewsOptions::Validate() const {
+  std::ostringstream e;
+  if (scenes < 1 || scenes > 10000) e << "scenes must be in [1, 10000], got " << scenes;
+  else if (off_nadir_deg.empty() || distance_m.empty()) e << "views need at least one off-nadir angle and distance";
+  for (double a : off_nadir_deg)
+    if (e.str().empty() && !(a >= 0 && a <= 80)) e << "off_nadir_deg values must be in [0, 80], got " << a;
+  for (double d : distance_m)
+    if (e.str().empty() && !(d > 1 && d <= 5000)) e << "distance_m values must be in (1, 5000], got " << d;
+  if (!e.str().empty()) return e.str();
+  return FirstError({SizeError("views", width, height), FovError(hfov_deg), town.Validate(),
+                     render.Validate(), rules.Validate()});
+}
+
+std::string DatasetOptions::Validate() const {
+  std::ostringstream e;
+  if (train < 0 || val < 0 || train + val < 1) e << "dataset needs train >= 0, val >= 0 and train + val >= 1";
+  else if (images_per_scene < 1) e << "images_per_scene must be >= 1, got " << images_per_scene;
+  else if (!(min_distance_m > 1 && min_distance_m <= max_distance_m && max_distance_m <= 5000))
+    e << "distances must satisfy 1 < min_distance_m <= max_distance_m <= 5000";
+  else if (!(max_off_nadir_deg >= 0 && max_off_nadir_deg <= 80)) e << "max_off_nadir_deg must be in [0, 80]";
+  else if (!(min_hfov_deg > 5 && min_hfov_deg <= max_hfov_deg && max_hfov_deg < 150))
+    e << "fields of view must satisfy 5 < min_hfov_deg <= max_hfov_deg < 150";
+  if (!e.str().empty()) return e.str();
+  return FirstError({SizeError("dataset", width, height), town.Validate(), render.Validate(), rules.Validate()});
+}
+
+void to_json(nlohmann::json& j, const FlightOptions& o) {
+  j = nlohmann::json{{"frames", o.frames},
+                     {"width", o.width},
+                     {"height", o.height},
+                     {"hfov_deg", o.hfov_deg},
+                     {"altitude_m", o.altitude_m},
+                     {"off_nadir_deg", o.off_nadir_deg},
+                     {"speed_m_per_frame", o.speed_m_per_frame},
+                     {"heading_deg", o.heading_deg},
+                     {"look_offset_deg", o.look_offset_deg},
+                     {"orbit", o.orbit},
+                     {"orbit_radius_m", o.orbit_radius_m},
+                     {"town", o.town},
+                     {"render", o.render},
+                     {"rules", o.rules}};
+}
+void from_json(const nlohmann::json& j, FlightOptions& o) {
+  FlightOptions d;
+  o.frames = j.value("frames", d.frames);
+  o.width = j.value("width", d.width);
+  o.height = j.value("height", d.height);
+  o.hfov_deg = j.value("hfov_deg", d.hfov_deg);
+  o.altitude_m = j.value("altitude_m", d.altitude_m);
+  o.off_nadir_deg = j.value("off_nadir_deg", d.off_nadir_deg);
+  o.speed_m_per_frame = j.value("speed_m_per_frame", d.speed_m_per_frame);
+  o.heading_deg = j.value("heading_deg", d.heading_deg);
+  o.look_offset_deg = j.value("look_offset_deg", d.look_offset_deg);
+  o.orbit = j.value("orbit", d.orbit);
+  o.orbit_radius_m = j.value("orbit_radius_m", d.orbit_radius_m);
+  if (j.contains("town")) o.town = j.at("town").get<TownOptions>();
+  if (j.contains("render")) o.render = j.at("render").get<RenderOptions>();
+  if (j.contains("rules")) o.rules = j.at("rules").get<AnnotationRules>();
+}
+void to_json(nlohmann::json& j, const ViewsOptions& o) {
+  j = nlohmann::json{{"scenes", o.scenes},       {"width", o.width},
+                     {"height", o.height},       {"hfov_deg", o.hfov_deg},
+                     {"off_nadir_deg", o.off_nadir_deg}, {"distance_m", o.distance_m},
+                     {"town", o.town},           {"render", o.render},
+                     {"rules", o.rules}};
+}
+void from_json(const nlohmann::json& j, ViewsOptions& o) {
+  ViewsOptions d;
+  o.scenes = j.value("scenes", d.scenes);
+  o.width = j.value("width", d.width);
+  o.height = j.value("height", d.height);
+  o.hfov_deg = j.value("hfov_deg", d.hfov_deg);
+  o.off_nadir_deg = j.value("off_nadir_deg", d.off_nadir_deg);
+  o.distance_m = j.value("distance_m", d.distance_m);
+  if (j.contains("town")) o.town = j.at("town").get<TownOptions>();
+  if (j.contains("render")) o.render = j.at("render").get<RenderOptions>();
+  if (j.contains("rules")) o.rules = j.at("rules").get<AnnotationRules>();
+}
+void to_json(nlohmann::json& j, const DatasetOptions& o) {
+  j = nlohmann::json{{"train", o.train},
+                     {"val", o.val},
+                     {"width", o.width},
+                     {"height", o.height},
+                     {"images_per_scene", o.images_per_scene},
+                     {"min_distance_m", o.min_distance_m},
+                     {"max_distance_m", o.max_distance_m},
+                     {"max_off_nadir_deg", o.max_off_nadir_deg},
+                     {"min_hfov_deg", o.min_hfov_deg},
+                     {"max_hfov_deg", o.max_hfov_deg},
+                     {"sensor_effects", o.sensor_effects},
+                     {"vary_sun", o.vary_sun},
+                     {"town", o.town},
+                     {"render", o.render},
+                     {"rules", o.rules}};
+}
+void from_json(const nlohmann::json& j, DatasetOptions& o) {
+  DatasetOptions d;
+  o.train = j.value("train", d.train);
+  o.val = j.value("val", d.val);
+  o.width = j.value("width", d.width);
+  o.height = j.value("height", d.height);
+  o.images_per_scene = j.value("images_per_scene", d.images_per_scene);
+  o.min_distance_m = j.value("min_distance_m", d.min_distance_m);
+  o.max_distance_m = j.value("max_distance_m", d.max_distance_m);
+  o.max_off_nadir_deg = j.value("max_off_nadir_deg", d.max_off_nadir_deg);
+  o.min_hfov_deg = j.value("min_hfov_deg", d.min_hfov_deg);
+  o.max_hfov_deg = j.value("max_hfov_deg", d.max_hfov_deg);
+  o.sensor_effects = j.value("sensor_effects", d.sensor_effects);
+  o.vary_sun = j.value("vary_sun", d.vary_sun);
+  if (j.contains("town")) o.town = j.at("town").get<TownOptions>();
+  if (j.contains("render")) o.render = j.at("render").get<RenderOptions>();
+  if (j.contains("rules")) o.rules = j.at("rules").get<AnnotationRules>();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Flights
+
+namespace {
+// The building whose footprint centre is nearest to (x, y); nullptr for an empty town.
+const Building* NearestBuilding(const Town& town, double x, double y) {
+  const Building* best = nullptr;
+  double bd = 1e300;
+  for (const Building& b : town.buildings) {
+    const double cx = 0.5 * (b.bounds_min.x() + b.bounds_max.x()), cy = 0.5 * (b.bounds_min.y() + b.bounds_max.y());
+    const double d = std::hypot(cx - x, cy - y);
+    if (d < bd) {
+      bd = d;
+      best = &b;
+    }
+  }
+  return best;
+}
+}  // namespace
+
+std::vector<Camera> FlightCameras(const Town& town, const FlightOptions& o) {
+  const std::string error = o.Validate();
+  SKYSWEEP_REQUIRE(error.empty()) << error;
+  std::vector<Camera> cams;
+  cams.reserve(o.frames);
+  const double mid = 0.5 * (o.frames - 1);
+  if (o.orbit) {
+    const Building* b = NearestBuilding(town, 0, 0);
+    Vector3d target(0, 0, 5);
+    if (b != nullptr) {
+      target = 0.5 * (b->bounds_min + b->bounds_max);
+      target.z() = 0.5 * b->top_height_m;
+    }
+    const double step = o.speed_m_per_frame / o.orbit_radius_m;  // radians per frame
+    const double phi0 = o.heading_deg * kDeg;
+    for (int k = 0; k < o.frames; ++k) {
+      const double phi = phi0 + (k - mid) * step;
+      const Vector3d c(target.x() + o.orbit_radius_m * std::sin(phi),
+                       target.y() + o.orbit_radius_m * std::cos(phi), o.altitude_m);
+      const Vector3d f = (target - c).normalized();
+      Vector3d right = f.cross(Vector3d(0, 0, 1));
+      if (right.norm() < 1e-9) right = Vector3d(std::cos(phi), -std::sin(phi), 0);
+      cams.push_back(MakeCamera(o.width, o.height, o.hfov_deg, c, f, right));
+    }
+    return cams;
+  }
+  const double hd = o.heading_deg * kDeg, la = (o.heading_deg + o.look_offset_deg) * kDeg;
+  const double th = o.off_nadir_deg * kDeg;
+  const Vector3d h(std::sin(hd), std::cos(hd), 0);
+  const Vector3d look(std::sin(la), std::cos(la), 0);
+  const Vector3d f = std::sin(th) * look + std::cos(th) * Vector3d(0, 0, -1);
+  const Vector3d right = look.cross(Vector3d(0, 0, 1));
+  // The middle frame looks at the town centre.
+  const Vector3d c_mid = Vector3d(0, 0, o.altitude_m) - o.altitude_m * std::tan(th) * look;
+  for (int k = 0; k < o.frames; ++k)
+    cams.push_back(MakeCamera(o.width, o.height, o.hfov_deg, c_mid + (k - mid) * o.speed_m_per_frame * h, f, right));
+  return cams;
+}
+
+std::vector<RenderedFrame> RenderFlight(const FlightOptions& options, std::uint64_t seed) {
+  const Town town = GenerateTown(options.town, seed);
+  const std::vector<Camera> cams = FlightCameras(town, options);
+  const auto renderer = Renderer::Create(town, options.render);
+  std::vector<RenderedFrame> frames;
+  frames.reserve(cams.size());
+  for (std::size_t k = 0; k < cams.size(); ++k) {
+    frames.push_back(renderer->Render(cams[k], options.rules));
+    frames.back().name = FrameName(static_cast<int>(k)) + ".png";
+  }
+  return frames;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Output folder
+
+struct SynthFolderWriter::State {
+  std::string out_dir, tmp_dir;
+  bool finished = false;
+  std::vector<Camera> cameras;
+  std::vector<std::vector<BuildingBox>> boxes;
+  std::vector<std::pair<int, int>> sizes;
+};
+
+SynthFolderWriter::SynthFolderWriter(const std::string& out_dir) : state_(std::make_unique<State>()) {
+  SKYSWEEP_REQUIRE(!out_dir.empty()) << "--out must name a folder";
+  fs::path out = fs::path(out_dir).lexically_normal();
+  if (out.filename().empty()) out = out.parent_path();
+  state_->out_dir = out.string();
+  state_->tmp_dir = state_->out_dir + ".tmp-" + std::to_string(::getpid());
+  std::error_code ec;
+  fs::remove_all(state_->tmp_dir, ec);
+  for (const char* sub : {"images", "depth", "masks", "sparse"}) EnsureDirectory(state_->tmp_dir + "/" + sub);
+}
+
+SynthFolderWriter::~SynthFolderWriter() {
+  if (state_ && !state_->finished) {
+    std::error_code ec;
+    fs::remove_all(state_->tmp_dir, ec);
+  }
+}
+
+int SynthFolderWriter::num_frames() const { return static_cast<int>(state_->cameras.size()); }
+
+void SynthFolderWriter::Add(const RenderedFrame& frame) {
+  SKYSWEEP_CHECK(!state_->finished) << "Add() after Finish()";
+  const std::string name = FrameName(num_frames());
+  const std::string& t = state_->tmp_dir;
+  WriteImage(t + "/images/" + name + ".png", frame.image);
+  WritePfm(t + "/depth/" + name + ".pfm", frame.depth);
+  WriteImage16(t + "/masks/" + name + ".png", frame.instance_mask);
+  state_->cameras.push_back(frame.camera);
+  state_->boxes.push_back(frame.boxes);
+  state_->sizes.emplace_back(frame.image.width(), frame.image.height());
+}
+
+void SynthFolderWriter::Finish(const SceneInfo& info) {
+  SKYSWEEP_CHECK(!state_->finished) << "Finish() twice";
+  State& s = *state_;
+  SparseModel model;
+  for (int k = 0; k < num_frames(); ++k) model.AddImage(FrameName(k) + ".png", s.cameras[k]);
+  WriteSparseModelText(model, s.tmp_dir + "/sparse");
+
+  nlohmann::json coco;
+  coco["info"] = {{"description", "skysweep synthetic oblique aerial images (" + info.mode + ")"},
+                  {"version", "1"}};
+  coco["categories"] = nlohmann::json::array({{{"id", 1}, {"name", "building"}, {"supercategory", "structure"}}});
+  nlohmann::json images = nlohmann::json::array(), anns = nlohmann::json::array();
+  long long ann_id = 1;
+  for (int k = 0; k < num_frames(); ++k) {
+    const int image_id = k + 1;
+    images.push_back({{"id", image_id},
+                      {"file_name", FrameName(k) + ".png"},
+                      {"width", s.sizes[k].first},
+                      {"height", s.sizes[k].second}});
+    for (const BuildingBox& b : s.boxes[k]) {
+      anns.push_back({{"id", ann_id++},
+                      {"image_id", image_id},
+                      {"category_id", 1},
+                      {"bbox", {b.x0, b.y0, b.x1 - b.x0, b.y1 - b.y0}},
+                      {"area", b.visible_pixels},
+                      {"iscrowd", b.ignore ? 1 : 0},
+                      {"ignore", b.ignore ? 1 : 0},
+                      {"instance_id", b.instance},
+                      {"visible_fraction", std::round(b.visible_fraction * 1e4) / 1e4},
+                      {"in_image_fraction", std::round(b.in_image_fraction * 1e4) / 1e4},
+                      {"truncated", b.truncated}});
+    }
+  }
+  coco["images"] = std::move(images);
+  coco["annotations"] = std::move(anns);
+  auto write_text = [](const std::string& path, const std::string& text) {
+    WriteFileAtomically(path, [&](const std::string& temp) {
+      std::ofstream out(temp, std::ios::binary | std::ios::trunc);
+      SKYSWEEP_REQUIRE(out.good()) << path << ": cannot open for writing";
+      out << text;
+      SKYSWEEP_REQUIRE(out.good()) << path << ": write failed";
+    });
+  };
+  write_text(s.tmp_dir + "/annotations.json", coco.dump(1) + "\n");
+
+  nlohmann::json scene;
+  scene["generator"] = "skysweep synth";
+  scene["mode"] = info.mode;
+  scene["seeds"] = info.seeds;
+  scene["frames"] = num_frames();
+  if (!info.frame_scene.empty()) scene["frame_scene"] = info.frame_scene;
+  scene["options"] = info.options_json.empty() ? nlohmann::json::object() : nlohmann::json::parse(info.options_json);
+  write_text(s.tmp_dir + "/scene.json", scene.dump(2) + "\n");
+
+  // Swap into place: the old folder (if any) is removed only after the new one is complete.
+  std::error_code ec;
+  const std::string old = s.out_dir + ".old-" + std::to_string(::getpid());
+  const bool had_old = fs::exists(s.out_dir);
+  if (had_old) {
+    fs::rename(s.out_dir, old, ec);
+    SKYSWEEP_REQUIRE(!ec) << s.out_dir << ": cannot move the existing folder aside: " << ec.message();
+  }
+  fs::rename(s.tmp_dir, s.out_dir, ec);
+  SKYSWEEP_REQUIRE(!ec) << s.out_dir << ": cannot rename " << s.tmp_dir << ": " << ec.message();
+  if (had_old) fs::remove_all(old, ec);
+  s.finished = true;
+}
+
+void WriteSynthFolder(const std::vector<RenderedFrame>& frames, const SceneInfo& info,
+                      const std::string& out_dir) {
+  SynthFolderWriter writer(out_dir);
+  for (const RenderedFrame& f : frames) writer.Add(f);
+  writer.Finish(info);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Run entry points
+
+void RunSynthFlight(const FlightOptions& options, std::uint64_t seed, const std::string& out_dir) {
+  const std::string error = options.Validate();
+  SKYSWEEP_REQUIRE(error.empty()) << error;
+  Timer timer;
+  const Town town = GenerateTown(options.town, seed);
+  const std::vector<Camera> cams = FlightCameras(town, options);
+  const auto renderer = Renderer::Create(town, options.render);
+  SynthFolderWriter writer(out_dir);
+  for (std::size_t k = 0; k < cams.size(); ++k) {
+    writer.Add(renderer->Render(cams[k], options.rules));
+    SKYSWEEP_LOG(kInfo) << "synth flight: frame " << k + 1 << "/" << cams.size();
+  }
+  SceneInfo info;
+  info.mode = "flight";
+  info.seeds = {seed};
+  info.options_json = nlohmann::json(options).dump();
+  writer.Finish(info);
+  SKYSWEEP_LOG(kInfo) << "synth flight: " << cams.size() << " frames, " << town.buildings.size()
+                      << " buildings, " << town.triangles.size() << " triangles -> " << out_dir << " in "
+                      << timer.ElapsedSeconds() << " s";
+}
+
+void RunSynthViews(const ViewsOptions& options, std::uint64_t seed, const std::string& out_dir) {
+  const std::string error = options.Validate();
+  SKYSWEEP_REQUIRE(error.empty()) << error;
+  Timer timer;
+  SynthFolderWriter writer(out_dir);
+  SceneInfo info;
+  info.mode = "views";
+  for (int s = 0; s < options.scenes; ++s) {
+    const std::uint64_t scene_seed = seed + static_cast<std::uint64_t>(s);
+    info.seeds.push_back(scene_seed);
+    const Town town = GenerateTown(options.town, scene_seed);
+    const auto renderer = Renderer::Create(town, options.render);
+    Rng rng(scene_seed ^ 0x7669657773ULL);
+    const double azimuth = rng.Uniform(0, 360);
+    // Target: the building nearest the town centre at ground level (the scene's subject).
+    const Building* b = NearestBuilding(town, 0, 0);
+    Vector3d target(0, 0, 0);
+    if (b != nullptr) target = Vector3d(0.5 * (b->bounds_min.x() + b->bounds_max.x()), 0.5 * (b->bounds_min.y() + b->bounds_max.y()), 0);
+    for (double off : options.off_nadir_deg) {
+      for (double dist : options.distance_m) {
+        const Camera cam = LookAtCamera(options.width, options.height, options.hfov_deg, target, dist, off, azimuth);
+        writer.Add(renderer->Render(cam, options.rules));
+        info.frame_scene.push_back(s);
+      }
+    }
+    SKYSWEEP_LOG(kInfo) << "synth views: scene " << s + 1 << "/" << options.scenes << " done";
+  }
+  info.options_json = nlohmann::json(options).dump();
+  writer.Finish(info);
+  SKYSWEEP_LOG(kInfo) << "synth views: " << writer.num_frames() << " images -> " << out_dir << " in "
+                      << timer.ElapsedSeconds() << " s";
+}
+
+namespace {
+
+void DatasetSplit(const DatasetOptions& o, const std::vector<std::uint64_t>& scene_seeds, int count,
+                  const std::string& mode, const std::string& dir) {
+  SynthFolderWriter writer(dir);
+  SceneInfo info;
+  info.mode = mode;
+  int done = 0;
+  for (std::size_t s = 0; s < scene_seeds.size() && done < count; ++s) {
+    const std::uint64_t seed = scene_seeds[s];
+    info.seeds.push_back(seed);
+    Rng rng(seed ^ 0x64617461ULL);
+    TownOptions town = o.town;
+    town.density = std::clamp(town.density + rng.Uniform(-0.25, 0.2), 0.2, 1.0);
+    town.vegetation = std::clamp(town.vegetation + rng.Uniform(-0.2, 0.25), 0.0, 1.0);
+    town.max_storeys = std::clamp(rng.UniformInt(town.min_storeys, std::max(town.min_storeys, town.max_storeys) + 4),
+                                  town.min_storeys, 20);
+    RenderOptions render = o.render;
+    if (o.vary_sun) {
+      render.sun_azimuth_deg = rng.Uniform(0, 359.9);
+      render.sun_elevation_deg = rng.Uniform(25, 70);
+      render.sun_intensity = o.render.sun_intensity * rng.Uniform(0.7, 1.2);
+      render.sky_intensity = o.render.sky_intensity * rng.Uniform(0.8, 1.3);
+    }
+    const Town t = GenerateTown(town, seed);
+    const auto renderer = Renderer::Create(t, render);
+    const Rect2& area = t.ground.town;
+    for (int i = 0; i < o.images_per_scene && done < count; ++i, ++done) {
+      Vector3d target(rng.Uniform(area.x0, area.x1) * 0.8, rng.Uniform(area.y0, area.y1) * 0.8, 0);
+      const double dist = rng.Uniform(o.min_distance_m, o.max_distance_m);
+      const double off = rng.Uniform(0, o.max_off_nadir_deg);
+      const double az = rng.Uniform(0, 360);
+      const double fov = rng.Uniform(o.min_hfov_deg, o.max_hfov_deg);
+      SensorOptions sensor = render.sensor;
+      if (o.sensor_effects) {
+        sensor.exposure = std::clamp(sensor.exposure * rng.Uniform(0.75, 1.3), 0.05, 8.0);
+        sensor.white_balance_r = std::clamp(sensor.white_balance_r * rng.Uniform(0.88, 1.12), 0.1, 4.0);
+        sensor.white_balance_b = std::clamp(sensor.white_balance_b * rng.Uniform(0.88, 1.12), 0.1, 4.0);
+        sensor.noise_sigma = std::min(50.0, sensor.noise_sigma + rng.Uniform(0, 4));
+        sensor.blur_sigma_px = rng.Bernoulli(0.3) ? std::min(10.0, sensor.blur_sigma_px + rng.Uniform(0.3, 1.0))
+                                                  : sensor.blur_sigma_px;
+        sensor.noise_seed = rng.Next();
+      }
+      const Camera cam = LookAtCamera(o.width, o.height, fov, target, dist, off, az);
+      writer.Add(renderer->Render(cam, o.rules, sensor));
+      info.frame_scene.push_back(static_cast<int>(s));
+    }
+    SKYSWEEP_LOG(kInfo) << "synth dataset (" << mode << "): " << done << "/" << count << " images";
+  }
+  info.options_json = nlohmann::json(o).dump();
+  writer.Finish(info);
+}
+
+}  // namespace
+
+void RunSynthDataset(const DatasetOptions& options, std::uint64_t seed, const std::string& out_dir) {
+  const std::string error = options.Validate();
+  SKYSWEEP_REQUIRE(error.empty()) << error;
+  // Disjoint scene seeds: two independent streams, collisions (never seen) skipped explicitly.
+  const int per = options.images_per_scene;
+  const int n_train = (options.train + per - 1) / per, n_val = (options.val + per - 1) / per;
+  std::set<std::uint64_t> used;
+  auto draw = [&used](std::uint64_t stream, int n) {
+    std::vector<std::uint64_t> out;
+    Rng rng(stream);
+    while (static_cast<int>(out.size()) < n) {
+      const std::uint64_t s = rng.Next();
+      if (used.insert(s).second) out.push_back(s);
+    }
+    return out;
+  };
+  const std::vector<std::uint64_t> train_seeds = draw(internal::Mix64(seed) ^ 0x747261696eULL, n_train);
+  const std::vector<std::uint64_t> val_seeds = draw(internal::Mix64(seed) ^ 0x76616cULL, n_val);
+  // Both splits go into one temporary parent that replaces out_dir at the end.
+  const std::string parent_tmp = fs::path(out_dir).lexically_normal().string() + ".parts-" + std::to_string(::getpid());
+  std::error_code ec;
+  fs::remove_all(parent_tmp, ec);
+  EnsureDirectory(parent_tmp);
+  try {
+    DatasetSplit(options, train_seeds, options.train, "dataset-train", parent_tmp + "/train");
+    DatasetSplit(options, val_seeds, options.val, "dataset-val", parent_tmp + "/val");
+    const std::string old = out_dir + ".old-" + std::to_string(::getpid());
+    const bool had_old = fs::exists(out_dir);
+    if (had_old) {
+      fs::rename(out_dir, old, ec);
+      SKYSWEEP_REQUIRE(!ec) << out_dir << ": cannot move the existing folder aside: " << ec.message();
+    }
+    fs::rename(parent_tmp, out_dir, ec);
+    SKYSWEEP_REQUIRE(!ec) << out_dir << ": cannot rename " << parent_tmp << ": " << ec.message();
+    if (had_old) fs::remove_all(old, ec);
+  } catch (...) {
+    fs::remove_all(parent_tmp, ec);
+    throw;
+  }
+}
+
+}  // namespace skysweep::synth
