@@ -1,1 +1,219 @@
-// placeholder
+// Runs the built skysweep binary: --help for every command, and bad inputs that must end with one
+// line on stderr, a non-zero exit and no output left behind.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+class TempDir {
+ public:
+  TempDir() {
+    const auto stamp = std::chrono::steady_clock::now().time_since_epoch().count();
+    path_ = fs::temp_directory_path() /
+            ("skysweep_cli_test_" + std::to_string(::getpid()) + "_" + std::to_string(stamp));
+    fs::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  std::string operator/(const std::string& name) const { return (path_ / name).string(); }
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+};
+
+struct Result {
+  int code = -1;
+  std::string out, err;
+  int ErrLines() const {
+    int n = 0;
+    for (char c : err) n += c == '\n';
+    if (!err.empty() && err.back() != '\n') ++n;
+    return n;
+  }
+};
+
+std::string Slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+void WriteFile(const fs::path& p, const std::string& text) {
+  fs::create_directories(p.parent_path());
+  std::ofstream out(p, std::ios::binary);
+  out << text;
+}
+
+// Binary PPM (OpenCV reads it), so this test needs no image library.
+void WritePpm(const fs::path& p, int w, int h) {
+  std::string data = "P6\n" + std::to_string(w) + " " + std::to_string(h) + "\n255\n";
+  data.append(static_cast<std::size_t>(w) * h * 3, '\x40');
+  WriteFile(p, data);
+}
+
+std::string CameraText(double cx, int w = 32, int h = 24) {
+  std::ostringstream s;
+  s << "30 0 16\n0 31 12\n0 0 1\n0 0 0\n1 0 0\n0 0 1\n0 -1 0\n" << cx << " -10 1\n" << w << " " << h << "\n";
+  return s.str();
+}
+
+Result RunSkysweep(const std::string& args) {
+  static int counter = 0;
+  const fs::path base = fs::temp_directory_path() /
+                        ("skysweep_cli_run_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
+  const std::string cmd = std::string("'") + SKYSWEEP_BINARY + "' " + args + " > '" + base.string() +
+                          ".out' 2> '" + base.string() + ".err'";
+  const int status = std::system(cmd.c_str());
+  Result r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = Slurp(base.string() + ".out");
+  r.err = Slurp(base.string() + ".err");
+  fs::remove(base.string() + ".out");
+  fs::remove(base.string() + ".err");
+  return r;
+}
+
+void MakeDataSet(const TempDir& tmp, int n = 5) {
+  for (int i = 0; i < n; ++i) {
+    const std::string name = "000" + std::to_string(i) + ".ppm";
+    WritePpm(tmp.path() / "ds/images" / name, 32, 24);
+    WriteFile(tmp.path() / "ds/gt_dense_cameras" / (name + ".camera"), CameraText(2.0 * i));
+  }
+}
+
+TEST(CliTest, HelpListsCommands) {
+  const Result r = RunSkysweep("--help");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_THAT(r.out, HasSubstr("info"));
+  EXPECT_THAT(r.out, HasSubstr("import"));
+  const Result none = RunSkysweep("");
+  EXPECT_NE(none.code, 0);
+  const Result unknown = RunSkysweep("frobnicate");
+  EXPECT_NE(unknown.code, 0);
+  EXPECT_THAT(unknown.err, HasSubstr("unknown command 'frobnicate'"));
+}
+
+TEST(CliTest, EverySubcommandHasHelp) {
+  const Result info = RunSkysweep("info --help");
+  EXPECT_EQ(info.code, 0);
+  EXPECT_THAT(info.out, HasSubstr("--sparse"));
+  EXPECT_THAT(info.out, HasSubstr("--strict"));
+  const Result import = RunSkysweep("import --help");
+  EXPECT_EQ(import.code, 0);
+  EXPECT_THAT(import.out, HasSubstr("strecha"));
+  const Result strecha = RunSkysweep("import strecha --help");
+  EXPECT_EQ(strecha.code, 0);
+  EXPECT_THAT(strecha.out, HasSubstr("--out"));
+}
+
+TEST(CliTest, ImportThenInfo) {
+  TempDir tmp;
+  MakeDataSet(tmp);
+  const Result imp = RunSkysweep("import strecha '" + tmp / "ds" + "' --out '" + tmp / "out/sparse" + "'");
+  ASSERT_EQ(imp.code, 0) << imp.err;
+  EXPECT_THAT(imp.out, HasSubstr("imported 5 images"));
+  EXPECT_TRUE(fs::is_regular_file(tmp.path() / "out/sparse/cameras.txt"));
+  EXPECT_TRUE(fs::is_regular_file(tmp.path() / "out/sparse/images.txt"));
+  EXPECT_TRUE(fs::is_regular_file(tmp.path() / "out/sparse/points3D.txt"));
+  const Result info = RunSkysweep("info --sparse '" + tmp / "out/sparse" + "' --images '" + tmp / "ds/images" + "'");
+  ASSERT_EQ(info.code, 0) << info.err;
+  EXPECT_THAT(info.out, HasSubstr("images: 5"));
+  EXPECT_THAT(info.out, HasSubstr("0000.ppm"));
+  EXPECT_THAT(info.out, HasSubstr("image sizes found: 32x24"));
+  EXPECT_THAT(info.out, HasSubstr("inconsistencies: none"));
+  EXPECT_TRUE(info.err.empty()) << info.err;
+}
+
+TEST(CliTest, InfoReportsInconsistenciesAndStrictFails) {
+  TempDir tmp;
+  MakeDataSet(tmp);
+  ASSERT_EQ(RunSkysweep("import strecha '" + tmp / "ds" + "' --out '" + tmp / "sparse" + "'").code, 0);
+  fs::remove(tmp.path() / "ds/images/0002.ppm");
+  WritePpm(tmp.path() / "ds/images/0003.ppm", 16, 12);
+  const std::string args = "info --sparse '" + tmp / "sparse" + "' --images '" + tmp / "ds/images" + "'";
+  const Result warn = RunSkysweep(args);
+  EXPECT_EQ(warn.code, 0);
+  EXPECT_THAT(warn.out, HasSubstr("inconsistencies: 2"));
+  EXPECT_THAT(warn.out, HasSubstr("0002.ppm"));
+  EXPECT_THAT(warn.out, HasSubstr("file is 16x12 but camera"));
+  const Result strict = RunSkysweep(args + " --strict");
+  EXPECT_EQ(strict.code, 1);
+  EXPECT_EQ(strict.ErrLines(), 1) << strict.err;
+  EXPECT_THAT(strict.err, HasSubstr("2 inconsistencies"));
+}
+
+TEST(CliTest, BadArgumentsGiveOneLine) {
+  for (const char* args : {"info", "info --sparse", "info --bogus 1 --sparse x", "import",
+                           "import strecha", "import strecha somedir", "import nosuchformat x"}) {
+    const Result r = RunSkysweep(args);
+    EXPECT_NE(r.code, 0) << args;
+    EXPECT_EQ(r.ErrLines(), 1) << args << ": " << r.err;
+  }
+}
+
+TEST(CliTest, BadModelGivesOneLineNamingFileAndLine) {
+  TempDir tmp;
+  const Result missing = RunSkysweep("info --sparse '" + tmp / "nothing" + "'");
+  EXPECT_EQ(missing.code, 1);
+  EXPECT_EQ(missing.ErrLines(), 1) << missing.err;
+  EXPECT_THAT(missing.err, HasSubstr("nothing"));
+  WriteFile(tmp.path() / "m/cameras.txt", "# c\n1 PINHOLE 32 24 30 x 16 12\n");
+  WriteFile(tmp.path() / "m/images.txt", "");
+  const Result bad = RunSkysweep("info --sparse '" + tmp / "m" + "'");
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_EQ(bad.ErrLines(), 1) << bad.err;
+  EXPECT_THAT(bad.err, HasSubstr("cameras.txt:2"));
+  WriteFile(tmp.path() / "m/cameras.txt", "1 OPENCV 32 24 30 30 16 12 0.1 0 0 0\n");
+  const Result dist = RunSkysweep("info --sparse '" + tmp / "m" + "'");
+  EXPECT_EQ(dist.code, 1);
+  EXPECT_EQ(dist.ErrLines(), 1) << dist.err;
+  EXPECT_THAT(dist.err, HasSubstr("OPENCV"));
+}
+
+TEST(CliTest, FailedImportLeavesNoOutput) {
+  TempDir tmp;
+  MakeDataSet(tmp);
+  // Corrupt the last camera file: everything before it was valid.
+  WriteFile(tmp.path() / "ds/gt_dense_cameras/0004.ppm.camera", "30 0 16\n0 31 12\ngarbage\n");
+  const Result r = RunSkysweep("import strecha '" + tmp / "ds" + "' --out '" + tmp / "out/sparse" + "'");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.ErrLines(), 1) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("0004.ppm.camera"));
+  EXPECT_FALSE(fs::exists(tmp.path() / "out/sparse"));
+  // Nothing half-made next to it either.
+  std::error_code ec;
+  int leftovers = 0;
+  for (auto it = fs::directory_iterator(tmp.path() / "out", ec); !ec && it != fs::directory_iterator(); ++it) {
+    ++leftovers;
+  }
+  EXPECT_EQ(leftovers, 0);
+  // An existing (empty) output folder stays empty.
+  fs::create_directories(tmp.path() / "existing");
+  const Result r2 = RunSkysweep("import strecha '" + tmp / "ds" + "' --out '" + tmp / "existing" + "'");
+  EXPECT_EQ(r2.code, 1);
+  EXPECT_TRUE(fs::is_empty(tmp.path() / "existing"));
+  // Corrupt image instead of camera.
+  MakeDataSet(tmp);
+  WriteFile(tmp.path() / "ds/images/0001.ppm", "P6\n32 24\n255\nshort");
+  const Result r3 = RunSkysweep("import strecha '" + tmp / "ds" + "' --out '" + tmp / "out/sparse" + "'");
+  EXPECT_EQ(r3.code, 1);
+  EXPECT_EQ(r3.ErrLines(), 1) << r3.err;
+  EXPECT_THAT(r3.err, HasSubstr("0001.ppm"));
+  EXPECT_FALSE(fs::exists(tmp.path() / "out/sparse"));
+}
+
+}  // namespace

@@ -6,7 +6,7 @@ skysweep_add_library(io
 
 skysweep_add_test(io_test
   SOURCES sparse_model_test.cc depth_io_test.cc image_io_test.cc roi_json_test.cc
-          point_cloud_test.cc model_info_test.cc
+          point_cloud_test.cc model_info_test.cc strecha_test.cc
   DEPS skysweep::io
   LABELS unit)
 

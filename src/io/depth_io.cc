@@ -1,5 +1,6 @@
 // Depth map files (PFM, 16-bit PNG, float TIFF) and the colourised depth rendering of the paper's
-// figures (red near -> blue far, a reversed "jet" ramp; invalid pixels black).
+// figures (red near -> yellow -> green -> cyan -> blue far, the bright middle of "jet" reversed;
+// invalid pixels black).
 #include "skysweep/io/depth_io.h"
 
 #include <algorithm>
@@ -14,6 +15,7 @@
 #include "skysweep/core/error.h"
 #include "skysweep/io/image_io.h"
 #include "skysweep/io/opencv_image.h"
+#include "opencv_quiet.h"
 
 namespace skysweep {
 namespace fs = std::filesystem;
@@ -37,11 +39,16 @@ cv::Mat ReadUnchanged(const std::string& path) {
   std::error_code ec;
   SKYSWEEP_REQUIRE(fs::is_regular_file(path, ec)) << path << ": depth file not found";
   cv::Mat mat;
-  try {
-    mat = cv::imread(path, cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception& e) {
-    SKYSWEEP_FAIL() << path << ": cannot decode depth image (" << e.err << ")";
+  std::string cv_error;
+  {
+    internal::ScopedCerrCapture quiet;
+    try {
+      mat = cv::imread(path, cv::IMREAD_UNCHANGED);
+    } catch (const cv::Exception& e) {
+      cv_error = e.err;
+    }
   }
+  SKYSWEEP_REQUIRE(cv_error.empty()) << path << ": cannot decode depth image (" << cv_error << ")";
   SKYSWEEP_REQUIRE(!mat.empty()) << path << ": cannot decode depth image (corrupt or unsupported)";
   return mat;
 }
@@ -243,7 +250,8 @@ ImageU8 ColorizeDepth(ImageView<const float> depth, const DepthColorRange& range
       const float d = depth(x, y);
       if (!ValidDepth(d)) continue;
       const double t = std::clamp((d - lo) / span, 0.0, 1.0);  // 0 near, 1 far
-      Jet(1.0 - t, &out(x, y, 0));                             // near -> red, far -> blue
+      // The bright part of jet, [0.125, 0.875]: pure red (near) .. pure blue (far).
+      Jet(0.875 - 0.75 * t, &out(x, y, 0));
     }
   }
   return out;

@@ -3,6 +3,7 @@
 // ignored: cameras refer to the stored pixel grid (as COLMAP). PNG/JPEG sizes come from headers.
 #include "skysweep/io/image_io.h"
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <chrono>
@@ -16,21 +17,44 @@
 
 #include "skysweep/core/error.h"
 #include "skysweep/io/opencv_image.h"
+#include "opencv_quiet.h"
 
 namespace skysweep {
 namespace fs = std::filesystem;
 namespace {
 
+// libjpeg decodes a truncated JPEG "successfully" (grey fill, a warning on stderr). A complete
+// one ends with the EOI marker FF D9, possibly followed by a little padding.
+bool IsTruncatedJpeg(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  unsigned char soi[2] = {0, 0};
+  if (!in.read(reinterpret_cast<char*>(soi), 2) || soi[0] != 0xFF || soi[1] != 0xD8) return false;
+  in.seekg(0, std::ios::end);
+  const std::streamoff size = in.tellg();
+  const std::streamoff tail = std::min<std::streamoff>(size, 4096);
+  std::string bytes(static_cast<std::size_t>(tail), '\0');
+  in.seekg(size - tail);
+  if (!in.read(bytes.data(), tail)) return false;
+  return bytes.find("\xFF\xD9") == std::string::npos;
+}
+
 cv::Mat ReadMat(const std::string& path, int flags) {
   std::error_code ec;
   SKYSWEEP_REQUIRE(fs::is_regular_file(path, ec)) << path << ": image file not found";
   cv::Mat mat;
-  try {
-    mat = cv::imread(path, flags);
-  } catch (const cv::Exception& e) {
-    SKYSWEEP_FAIL() << path << ": cannot decode image (" << e.err << ")";
+  std::string cv_error;
+  {
+    internal::ScopedCerrCapture quiet;
+    try {
+      mat = cv::imread(path, flags);
+    } catch (const cv::Exception& e) {
+      cv_error = e.err;
+    }
   }
+  SKYSWEEP_REQUIRE(cv_error.empty()) << path << ": cannot decode image (" << cv_error << ")";
   SKYSWEEP_REQUIRE(!mat.empty()) << path << ": cannot decode image (corrupt or unsupported format)";
+  SKYSWEEP_REQUIRE(!IsTruncatedJpeg(path))
+      << path << ": cannot decode image (truncated JPEG: no end-of-image marker)";
   return mat;
 }
 

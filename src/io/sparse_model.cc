@@ -414,7 +414,10 @@ void WriteFilesTogether(const std::vector<std::pair<fs::path, std::function<void
   std::vector<fs::path> temps;
   try {
     for (const auto& [path, write] : files) {
-      fs::path temp = path.parent_path() / ("." + path.filename().string() + ".tmp");
+      fs::path name(".");
+      name += path.filename();
+      name += ".tmp";
+      fs::path temp = path.parent_path() / name;
       temps.push_back(temp);
       std::ofstream out(temp, binary ? std::ios::binary | std::ios::trunc : std::ios::trunc);
       SKYSWEEP_REQUIRE(out.good()) << path.string() << ": cannot open for writing";
@@ -452,7 +455,10 @@ void WriteModelFolder(const std::string& dir, const std::function<void(const fs:
   if (target.filename().empty()) target = target.parent_path();  // trailing slash
   const fs::path parent = target.has_parent_path() ? target.parent_path() : fs::path(".");
   EnsureDirectory(parent.string());
-  const fs::path temp = parent / ("." + target.filename().string() + ".partial");
+  fs::path temp_name(".");
+  temp_name += target.filename();
+  temp_name += ".partial";
+  const fs::path temp = parent / temp_name;
   fs::remove_all(temp, ec);
   try {
     EnsureDirectory(temp.string());
@@ -500,7 +506,9 @@ Camera SparseModel::CameraOf(int image_id) const {
   SKYSWEEP_REQUIRE(cit != cameras.end())
       << "image " << img.name << " refers to unknown camera id " << img.camera_id;
   const ColmapCamera& cam = cit->second;
-  ValidateCamera(cam, "camera " + std::to_string(cam.id) + " of image " + img.name);
+  std::ostringstream where;
+  where << "camera " << cam.id << " of image " << img.name;
+  ValidateCamera(cam, where.str());
   double fx, fy, cx, cy;
   if (cam.model == "SIMPLE_PINHOLE") {
     fx = fy = cam.params[0];
@@ -512,7 +520,7 @@ Camera SparseModel::CameraOf(int image_id) const {
     cx = cam.params[2];
     cy = cam.params[3];
   }
-  ValidateQuaternion(img.qvec, "image " + img.name);
+  ValidateQuaternion(img.qvec, std::string("image ").append(img.name));
   SKYSWEEP_REQUIRE(img.tvec.allFinite()) << "image " << img.name << ": tvec is not finite";
   const Eigen::Matrix3d Rwc = QuaternionToRotation(img.qvec);  // world -> camera
   const Eigen::Matrix3d R = Rwc.transpose();
@@ -574,7 +582,9 @@ int SparseModel::AddImage(const std::string& name, const Camera& camera) {
   img.name = name;
   img.camera_id = cam.id;
   img.qvec = RotationToQuaternion(camera.RotationWorldToCamera());
-  img.tvec = camera.TranslationWorldToCamera();
+  // t from the quaternion's (exactly orthonormal) rotation, so the centre C = -R(q)^T t is kept
+  // exactly even when the input R was orthonormal only to a few digits (Strecha files: ~1e-6).
+  img.tvec = -QuaternionToRotation(img.qvec) * camera.C();
   images.emplace(img.id, img);
   return img.id;
 }

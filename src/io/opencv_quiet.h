@@ -1,0 +1,39 @@
+// Private to io: OpenCV 4.6 prints decoder exceptions straight to std::cerr ("imread_(...): can't
+// read data: ..."). A bad image must give exactly one error line, so decodes run with std::cerr
+// captured; the captured text goes to the debug log. libjpeg's own C-stdio warnings are not caught.
+#pragma once
+
+#include <iostream>
+#include <mutex>
+#include <sstream>
+#include <string>
+
+#include "skysweep/core/logging.h"
+
+namespace skysweep::internal {
+
+class ScopedCerrCapture {
+ public:
+  ScopedCerrCapture() : lock_(Mutex()), old_(std::cerr.rdbuf(buffer_.rdbuf())) {}
+  ~ScopedCerrCapture() {
+    std::cerr.rdbuf(old_);
+    std::string text = buffer_.str();
+    while (!text.empty() && (text.back() == '\n' || text.back() == '\r')) text.pop_back();
+    if (!text.empty()) {
+      SKYSWEEP_LOG(kDebug) << "opencv: " << text;
+    }
+  }
+  ScopedCerrCapture(const ScopedCerrCapture&) = delete;
+  ScopedCerrCapture& operator=(const ScopedCerrCapture&) = delete;
+
+ private:
+  static std::mutex& Mutex() {
+    static std::mutex m;
+    return m;
+  }
+  std::lock_guard<std::mutex> lock_;
+  std::ostringstream buffer_;
+  std::streambuf* old_;
+};
+
+}  // namespace skysweep::internal
