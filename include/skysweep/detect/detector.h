@@ -1,0 +1,115 @@
+// Faster R-CNN building detector (Ren et al., NIPS 2015) as configured by Ruf et al. (ISPRS 2018,
+// Sec. 3.1): a stride-16 backbone (VGG-16 conv5_3, or ResNet-18 C4 with res5 as RoI head), an RPN
+// on the shared feature map, RoI max pooling to 7x7 (RoIAlign optional), a 2-way softmax and an
+// 8-output box regressor, Soft-NMS post-processing. LibTorch lives only in src/detect/*.cc.
+//
+// Model file: one LibTorch archive (torch::serialize) holding every parameter / buffer (float16
+// or float32) plus "config_json", the serialised DetectorConfig. Images are RGB uint8; boxes
+// come back in input-image pixels (roi.h conventions).
+#pragma once
+
+#include <array>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "skysweep/core/image.h"
+#include "skysweep/core/roi.h"
+#include "skysweep/detect/box_coding.h"
+#include "skysweep/detect/soft_nms.h"
+
+namespace skysweep::detect {
+
+enum class BackboneType { kResNet18, kVgg16 };
+std::string_view ToString(BackboneType type);
+BackboneType BackboneTypeFromString(std::string_view name);  // "resnet18" | "vgg16"
+
+enum class RoiPoolType { kMax, kAlign };
+std::string_view ToString(RoiPoolType type);
+RoiPoolType RoiPoolTypeFromString(std::string_view name);  // "max" | "align"
+
+// Everything needed to rebuild the network; stored inside the model file.
+struct DetectorConfig {
+  BackboneType backbone = BackboneType::kResNet18;
+  AnchorOptions anchors;  // stride must be 16 (both backbones)
+  RoiPoolType roi_pool = RoiPoolType::kMax;
+  // RoI pooling output side (the paper: 7). ResNet-18's res5 halves it (7 -> 4). Range [2, 32].
+  int pool_size = 7;
+  // RoIAlign samples per bin side. Range [1, 4].
+  int align_sampling = 2;
+  // VGG-16: conv blocks 1..n frozen (the paper: 2). ResNet-18: n >= 1 freezes the stem (conv1,
+  // bn1) and layer1..layer(n-1). Use 0 when training from scratch (no ImageNet weights). [0, 4].
+  int frozen_blocks = 2;
+  // ResNet-18 BatchNorm: false = batch statistics while training (needed without ImageNet
+  // weights), true = frozen affine (the usual choice when fine-tuning an ImageNet model).
+  bool freeze_batchnorm = false;
+  // VGG-16 fc6/fc7 width (the paper: 4096). Range [64, 4096].
+  int vgg_fc_dim = 4096;
+
+  // RPN proposals kept before / after NMS (the paper: 12000 before NMS in training).
+  int rpn_pre_nms_train = 12000, rpn_post_nms_train = 2000;
+  int rpn_pre_nms_test = 3000, rpn_post_nms_test = 100;
+  double rpn_nms_iou = 0.7;       // proposal NMS IoU. (0, 1]
+  double rpn_min_size = 4;        // proposals with a side below this (input px) are dropped. >= 0
+  int rpn_batch = 256;            // anchors sampled per image for the RPN loss. >= 2
+  double rpn_positive_fraction = 0.5;
+  double rpn_positive_iou = 0.7;  // anchor is positive at IoU >= this (or best for a GT box)
+  double rpn_negative_iou = 0.3;  // negative below this
+  int roi_batch = 128;            // RoIs sampled per image for the head loss. >= 2
+  double roi_positive_fraction = 0.25;
+  double roi_foreground_iou = 0.5;  // foreground at IoU >= this, background below
+  std::array<float, 4> box_weights = {10, 10, 5, 5};  // head box-delta weights
+  // Input normalisation (ImageNet statistics, RGB, 0..1 scale).
+  std::array<float, 3> mean = {0.485f, 0.456f, 0.406f};
+  std::array<float, 3> std = {0.229f, 0.224f, 0.225f};
+
+  std::string Validate() const;  // empty when valid
+  std::string ToJson() const;
+  static DetectorConfig FromJson(const std::string& text, const std::string& source_name);
+};
+
+struct DetectOptions {
+  // Resize factor applied before the network (boxes are mapped back). Range (0, 8].
+  double scale = 1.0;
+  // Detections below this class score (after Soft-NMS) are dropped. Range [0, 1).
+  float score_threshold = 0.5f;
+  SoftNmsOptions nms;  // default: linear Soft-NMS, Nt = 0.3
+  // Tiling: 0 = whole image; otherwise tiles of tile_width x tile_height (after scaling) with
+  // `tile_overlap` px overlap, detections merged by a final Soft-NMS over all tiles.
+  int tile_width = 0, tile_height = 0, tile_overlap = 64;
+  int max_detections = 200;  // per image, after NMS. >= 1
+  int num_threads = 2;       // at::set_num_threads; 0 = leave as is
+
+  std::string Validate() const;
+};
+
+class Detector {
+ public:
+  // Reads a model file (InputError naming the file when it is missing or not a skysweep model).
+  static std::unique_ptr<Detector> Load(const std::string& model_path);
+  // A randomly initialised network (tests, benchmarks, training start).
+  static std::unique_ptr<Detector> Create(const DetectorConfig& config, unsigned seed = 0);
+  ~Detector();
+
+  const DetectorConfig& config() const;
+  // RGB (3 channels) or gray image; boxes in its pixel coordinates, highest score first.
+  std::vector<Roi> Detect(ImageView<const std::uint8_t> image, const DetectOptions& options) const;
+  // Writes the model file atomically; float16 storage halves the size (converted back on load).
+  void Save(const std::string& model_path, bool float16 = true) const;
+
+  struct Impl;
+  Impl* impl() const { return impl_.get(); }
+
+ private:
+  explicit Detector(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+// Copies the matching tensors of a torchvision ImageNet checkpoint (a torch.save'd state_dict
+// such as resnet18-f37072fd.pth or vgg16-397923af.pth) into the detector's backbone (and the
+// VGG-16 fc6/fc7 when their shapes match). Returns the number of tensors copied; InputError when
+// the file cannot be read or nothing matches.
+int LoadTorchvisionCheckpoint(Detector* detector, const std::string& checkpoint_path);
+
+}  // namespace skysweep::detect

@@ -1,0 +1,91 @@
+// Short overfit run: a handful of synthetic images with rectangular "buildings" -> train the
+// ResNet-18 detector from scratch through RunTrain and evaluate through RunEvalDetect on the same
+// images; a working detector reaches AP50 > 0.9 (a broken loss, sampler or decoder does not).
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "skysweep/detect/training.h"
+#include "skysweep/io/image_io.h"
+
+namespace skysweep::detect {
+namespace {
+namespace fs = std::filesystem;
+
+TEST(DetectOverfit, HandfulOfSyntheticImagesReachesAp50) {
+  const fs::path dir = fs::temp_directory_path() / ("skysweep_detect_overfit_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  std::mt19937 rng(7);
+  std::vector<DetectionSample> samples;
+  const int kSize = 224;
+  for (int i = 0; i < 4; ++i) {
+    ImageU8 im(kSize, kSize, 3);
+    std::uniform_int_distribution<int> noise(60, 110);
+    for (int y = 0; y < kSize; ++y)
+      for (int x = 0; x < kSize; ++x) {
+        const int g = noise(rng);
+        im(x, y, 0) = static_cast<std::uint8_t>(g);
+        im(x, y, 1) = static_cast<std::uint8_t>(g + 30);
+        im(x, y, 2) = static_cast<std::uint8_t>(g - 20);
+      }
+    DetectionSample s;
+    s.image_path = (dir / ("img" + std::to_string(i) + ".png")).string();
+    s.width = s.height = kSize;
+    // Non-overlapping roofs on a 3 x 3 grid of 74 px cells.
+    std::vector<int> cells = {0, 1, 2, 3, 4, 5, 6, 7, 8};
+    std::shuffle(cells.begin(), cells.end(), rng);
+    for (int k = 0; k < 3; ++k) {
+      const int cx = (cells[k] % 3) * 74, cy = (cells[k] / 3) * 74;
+      const int w = std::uniform_int_distribution<int>(32, 64)(rng), h = std::uniform_int_distribution<int>(32, 64)(rng);
+      const int x0 = cx + std::uniform_int_distribution<int>(2, 72 - w)(rng);
+      const int y0 = cy + std::uniform_int_distribution<int>(2, 72 - h)(rng);
+      const int shade = std::uniform_int_distribution<int>(170, 240)(rng);
+      for (int y = y0; y < y0 + h; ++y)
+        for (int x = x0; x < x0 + w; ++x) {
+          const bool edge = x < x0 + 3 || y < y0 + 3 || x >= x0 + w - 3 || y >= y0 + h - 3;
+          for (int c = 0; c < 3; ++c) im(x, y, c) = static_cast<std::uint8_t>(edge ? 30 : shade - 25 * c);
+        }
+      s.boxes.push_back(Roi{double(x0), double(y0), double(x0 + w), double(y0 + h)});
+      s.ignore.push_back(false);
+    }
+    WriteImage(s.image_path, im.view());
+    samples.push_back(s);
+  }
+  std::ofstream((dir / "ann.json").string()) << SamplesToCocoJson(samples);
+
+  TrainOptions o;
+  o.model.frozen_blocks = 0;
+  o.model.anchors.scales = {2, 4};
+  o.model.rpn_pre_nms_train = 2000;
+  o.model.rpn_post_nms_train = 300;
+  o.model.roi_batch = 64;
+  DatasetSpec d;
+  d.name = "overfit";
+  d.annotations = (dir / "ann.json").string();
+  o.datasets = {d};
+  o.output_model = (dir / "overfit.skym").string();
+  o.iterations = 160;
+  o.base_lr = 0.02;
+  o.warmup_iterations = 20;
+  o.lr_steps = {130};
+  o.num_threads = 2;
+  o.log_every = 20;
+  o.checkpoint_every = 1000;
+  const TrainResult r = RunTrain(o);
+  EXPECT_EQ(r.iterations_done, 160);
+
+  EvalDetectOptions e;
+  e.model = o.output_model;
+  e.samples = samples;
+  e.out_dir = (dir / "eval").string();
+  const DetectionEvalResult m = RunEvalDetect(e);
+  EXPECT_GT(m.ap50, 0.9) << "COCO AP " << m.coco_ap;
+  EXPECT_TRUE(fs::exists(dir / "eval" / "pr_curve.png"));
+  EXPECT_TRUE(fs::exists(dir / "eval" / "metrics.json"));
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace skysweep::detect

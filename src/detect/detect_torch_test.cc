@@ -1,0 +1,170 @@
+// Tests of the LibTorch detector: RoI pooling against a direct computation, tensor box coding
+// against the reference, model-file round trip, torchvision checkpoint import.
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include "detector_impl.h"
+#include "faster_rcnn.h"
+#include "roi_ops.h"
+#include "skysweep/core/error.h"
+#include "skysweep/detect/box_coding.h"
+#include "skysweep/detect/detector.h"
+
+namespace skysweep::detect {
+namespace {
+namespace fs = std::filesystem;
+
+torch::Tensor TestBoxes() {
+  return torch::tensor({0.f, 0.f, 160.f, 160.f, 17.f, 33.f, 95.f, 70.f, 100.f, 5.f, 108.f, 12.f, 3.f, 40.f, 250.f, 155.f,
+                        150.f, 150.f, 400.f, 400.f})
+      .view({5, 4});
+}
+
+TEST(RoiOps, MaxPoolMatchesDirectComputation) {
+  torch::manual_seed(3);
+  const torch::Tensor f = torch::randn({1, 5, 11, 13});
+  const torch::Tensor b = TestBoxes();
+  const torch::Tensor fast = RoiMaxPool(f, b, 16, 7);
+  const torch::Tensor ref = RoiMaxPoolReference(f, b, 16, 7);
+  ASSERT_EQ(fast.sizes(), (std::vector<int64_t>{5, 5, 7, 7}));
+  EXPECT_TRUE(torch::equal(fast, ref));
+  // Hand check: box 0 covers cells [0, 10) x [0, 10); bin (0, 0) spans [0, 2) x [0, 2).
+  const float m = f.index({0, 2, torch::indexing::Slice(0, 2), torch::indexing::Slice(0, 2)}).max().item<float>();
+  EXPECT_FLOAT_EQ(fast[0][2][0][0].item<float>(), m);
+  // Gradient flows to the arg-max cell only.
+  torch::Tensor g = f.clone().requires_grad_(true);
+  RoiMaxPool(g, b.index({torch::indexing::Slice(2, 3)}), 16, 2).sum().backward();
+  EXPECT_GT(g.grad().abs().sum().item<float>(), 0);
+}
+
+TEST(RoiOps, AlignOfLinearFieldIsExact) {
+  // Bilinear sampling of f(x, y) = x + 2 y (feature-cell centres at i + 0.5) reproduces the
+  // field at the bin centres exactly; bin centre of bin k: x0 + (k + 0.5) * w / P.
+  const int h = 12, w = 15;
+  torch::Tensor f = torch::empty({1, 1, h, w});
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) f[0][0][y][x] = (x + 0.5f) + 2 * (y + 0.5f);
+  const torch::Tensor b = torch::tensor({32.f, 48.f, 96.f, 144.f}).view({1, 4});  // cells [2, 6) x [3, 9)
+  const torch::Tensor out = RoiAlign(f, b, 16, 4, 2);
+  for (int py = 0; py < 4; ++py)
+    for (int px = 0; px < 4; ++px) {
+      const float cx = 2 + (px + 0.5f) * 1.0f, cy = 3 + (py + 0.5f) * 1.5f;
+      EXPECT_NEAR(out[0][0][py][px].item<float>(), cx + 2 * cy, 1e-4);
+    }
+}
+
+TEST(BoxTensors, MatchReference) {
+  const std::vector<Box> anchors = GenerateAnchors(AnchorOptions{}, 3, 2);
+  const torch::Tensor a = torch::from_blob(const_cast<Box*>(anchors.data()), {30, 4}, torch::kFloat).clone();
+  torch::manual_seed(1);
+  const torch::Tensor d = torch::randn({30, 4}) * 0.5;
+  const std::array<float, 4> wt = {10, 10, 5, 5};
+  const torch::Tensor dec = DecodeBoxes(d, a, wt);
+  const torch::Tensor enc = EncodeBoxes(dec, a, wt);
+  for (int i = 0; i < 30; ++i) {
+    const Delta di = {d[i][0].item<float>(), d[i][1].item<float>(), d[i][2].item<float>(), d[i][3].item<float>()};
+    const Box r = DecodeBox(di, anchors[i], wt);
+    for (int k = 0; k < 4; ++k) {
+      EXPECT_NEAR(dec[i][k].item<float>(), r[k], 1e-3);
+      EXPECT_NEAR(enc[i][k].item<float>(), di[k], 1e-4);
+    }
+  }
+  const torch::Tensor iou = BoxIouMatrix(a.index({torch::indexing::Slice(0, 3)}), a.index({torch::indexing::Slice(0, 2)}));
+  EXPECT_NEAR(iou[1][1].item<float>(), 1.0f, 1e-6);
+  EXPECT_NEAR(iou[0][1].item<float>(), BoxIoU(anchors[0], anchors[1]), 1e-6);
+}
+
+class TempDir : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("skysweep_detect_torch_" + std::to_string(::getpid()));
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  fs::path dir_;
+};
+
+TEST_F(TempDir, ModelFileRoundTripAndDetect) {
+  DetectorConfig c;
+  c.rpn_post_nms_test = 20;
+  auto det = Detector::Create(c, 5);
+  const std::string path = (dir_ / "m.skym").string();
+  det->Save(path, /*float16=*/false);
+  auto back = Detector::Load(path);
+  EXPECT_EQ(back->config().ToJson(), c.ToJson());
+  auto p0 = det->impl()->net->named_parameters();
+  for (const auto& p : back->impl()->net->named_parameters()) ASSERT_TRUE(torch::equal(p.value(), p0[p.key()])) << p.key();
+  // float16 storage: values within half precision.
+  det->Save(path, true);
+  back = Detector::Load(path);
+  for (const auto& p : back->impl()->net->named_parameters())
+    ASSERT_TRUE(torch::allclose(p.value(), p0[p.key()], 1e-3, 1e-4)) << p.key();
+  ImageU8 image(200, 150, 3);
+  for (int y = 0; y < 150; ++y)
+    for (int x = 0; x < 200; ++x) image(x, y, 0) = static_cast<std::uint8_t>((x * 7 + y * 3) & 255);
+  DetectOptions o;
+  o.score_threshold = 0.0f;
+  o.num_threads = 1;
+  const auto rois = back->Detect(image.view(), o);
+  for (const Roi& r : rois) {
+    EXPECT_GE(r.x0, 0);
+    EXPECT_LE(r.x1, 200);
+    EXPECT_LE(r.y1, 150);
+  }
+  o.tile_width = o.tile_height = 128;
+  o.tile_overlap = 32;
+  EXPECT_NO_THROW(back->Detect(image.view(), o));
+  std::ofstream(dir_ / "bad.skym") << "not a model";
+  EXPECT_THROW(Detector::Load((dir_ / "bad.skym").string()), InputError);
+  EXPECT_THROW(Detector::Load((dir_ / "missing.skym").string()), InputError);
+}
+
+TEST(DetectorConfig, JsonRoundTripAndValidation) {
+  DetectorConfig c;
+  c.backbone = BackboneType::kVgg16;
+  c.roi_pool = RoiPoolType::kAlign;
+  c.anchors.scales = {1, 2};
+  const DetectorConfig d = DetectorConfig::FromJson(c.ToJson(), "test");
+  EXPECT_EQ(d.ToJson(), c.ToJson());
+  EXPECT_THROW(DetectorConfig::FromJson(R"({"backbone": "resnet50"})", "t"), InputError);
+  EXPECT_THROW(DetectorConfig::FromJson(R"({"pool_sise": 7})", "t"), InputError);
+}
+
+TEST_F(TempDir, TorchvisionCheckpointLandsInTheRightLayers) {
+  if (std::system("/usr/bin/python3 -c 'import torch' > /dev/null 2>&1") != 0) GTEST_SKIP() << "python3-torch absent";
+  const std::string ckpt = (dir_ / "resnet18-test.pth").string();
+  const std::string script = (dir_ / "make.py").string();
+  std::ofstream(script) << "import torch\n"
+                           "sd = {}\n"
+                           "sd['conv1.weight'] = torch.full((64, 3, 7, 7), 0.5)\n"
+                           "sd['bn1.running_var'] = torch.arange(64, dtype=torch.float32)\n"
+                           "sd['layer3.1.conv2.weight'] = torch.full((256, 256, 3, 3), -0.25)\n"
+                           "sd['layer2.0.downsample.1.weight'] = torch.full((128,), 3.0)\n"
+                           "sd['layer4.0.conv1.weight'] = torch.full((512, 256, 3, 3), 0.125)\n"
+                           "sd['fc.weight'] = torch.zeros(1000, 512)\n"
+                           "torch.save(sd, '" << ckpt << "')\n";
+  ASSERT_EQ(std::system(("/usr/bin/python3 " + script).c_str()), 0);
+  auto det = Detector::Create(DetectorConfig{}, 1);
+  EXPECT_EQ(LoadTorchvisionCheckpoint(det.get(), ckpt), 5);
+  auto p = det->impl()->net->named_parameters();
+  auto b = det->impl()->net->named_buffers();
+  EXPECT_TRUE(torch::all(p["backbone.conv1.weight"] == 0.5).item<bool>());
+  EXPECT_TRUE(torch::equal(b["backbone.bn1.running_var"], torch::arange(64, torch::kFloat)));
+  EXPECT_TRUE(torch::all(p["backbone.layer3.1.conv2.weight"] == -0.25).item<bool>());
+  EXPECT_TRUE(torch::all(p["backbone.layer2.0.downsample.1.weight"] == 3.0).item<bool>());
+  EXPECT_TRUE(torch::all(p["roi_head.layer4.0.conv1.weight"] == 0.125).item<bool>());
+  EXPECT_FALSE(torch::all(p["backbone.layer3.1.conv1.weight"] == -0.25).item<bool>());
+  // A VGG model finds nothing in a ResNet checkpoint.
+  DetectorConfig vc;
+  vc.backbone = BackboneType::kVgg16;
+  vc.vgg_fc_dim = 64;
+  auto vgg = Detector::Create(vc, 1);
+  EXPECT_THROW(LoadTorchvisionCheckpoint(vgg.get(), ckpt), InputError);
+}
+
+}  // namespace
+}  // namespace skysweep::detect

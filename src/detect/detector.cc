@@ -1,0 +1,221 @@
+// Public detector API: configuration (JSON), model files, torchvision checkpoint import and
+// inference with scaling, tiling and Soft-NMS (Bodla et al. 2017) post-processing.
+// Model file = one torch::serialize archive: every parameter and buffer by name + "config_json".
+#include "skysweep/detect/detector.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <iterator>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+#include <torch/torch.h>
+
+#include "detector_impl.h"
+#include "faster_rcnn.h"
+#include "skysweep/core/error.h"
+#include "skysweep/core/logging.h"
+#include "skysweep/io/image_io.h"
+
+namespace skysweep::detect {
+
+// ---- Detector -----------------------------------------------------------------------------------
+Detector::Detector(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Detector::~Detector() = default;
+const DetectorConfig& Detector::config() const { return impl_->config; }
+
+std::unique_ptr<Detector> Detector::Create(const DetectorConfig& config, unsigned seed) {
+  torch::manual_seed(seed);
+  auto impl = std::make_unique<Impl>(config);
+  impl->net->eval();
+  return std::unique_ptr<Detector>(new Detector(std::move(impl)));
+}
+
+Detector::Impl::Impl(const DetectorConfig& c) : config(c), net(FasterRcnn(c)) {}
+
+void SaveNet(FasterRcnnImpl& net, const DetectorConfig& config, const std::string& path, bool float16) {
+  torch::serialize::OutputArchive archive;
+  archive.write("config_json", c10::IValue(config.ToJson()));
+  archive.write("skysweep_model_version", c10::IValue(static_cast<int64_t>(1)));
+  for (const auto& p : net.named_parameters()) {
+    const torch::Tensor t = p.value().detach();
+    archive.write("p." + p.key(), float16 ? t.to(torch::kHalf) : t.clone());
+  }
+  for (const auto& b : net.named_buffers()) {
+    const torch::Tensor t = b.value().detach();
+    const bool is_float = t.scalar_type() == torch::kFloat;
+    archive.write("b." + b.key(), float16 && is_float ? t.to(torch::kHalf) : t.clone());
+  }
+  WriteFileAtomically(path, [&](const std::string& temp) { archive.save_to(temp); });
+}
+
+void LoadNetWeights(FasterRcnnImpl& net, torch::serialize::InputArchive& archive, const std::string& path) {
+  torch::NoGradGuard no_grad;
+  for (auto& p : net.named_parameters()) {
+    torch::Tensor t;
+    SKYSWEEP_REQUIRE(archive.try_read("p." + p.key(), t)) << path << ": missing tensor " << p.key();
+    SKYSWEEP_REQUIRE(t.sizes() == p.value().sizes()) << path << ": tensor " << p.key() << " has shape " << t.sizes()
+                                                     << ", expected " << p.value().sizes();
+    p.value().copy_(t.to(torch::kFloat));
+  }
+  for (auto& b : net.named_buffers()) {
+    torch::Tensor t;
+    SKYSWEEP_REQUIRE(archive.try_read("b." + b.key(), t)) << path << ": missing buffer " << b.key();
+    b.value().copy_(t.to(b.value().scalar_type()));
+  }
+}
+
+DetectorConfig ReadConfigFromArchive(torch::serialize::InputArchive& archive, const std::string& path) {
+  c10::IValue config_json;
+  SKYSWEEP_REQUIRE(archive.try_read("config_json", config_json) && config_json.isString())
+      << path << ": not a skysweep detector model (no config_json)";
+  return DetectorConfig::FromJson(config_json.toStringRef(), path + ":config_json");
+}
+
+std::unique_ptr<Detector> Detector::Load(const std::string& path) {
+  std::ifstream probe(path, std::ios::binary);
+  SKYSWEEP_REQUIRE(probe.good()) << path << ": cannot open model file";
+  torch::serialize::InputArchive archive;
+  try {
+    archive.load_from(path);
+  } catch (const c10::Error& e) {
+    SKYSWEEP_FAIL() << path << ": not a LibTorch archive (" << std::string(e.what_without_backtrace()).substr(0, 200) << ")";
+  }
+  const DetectorConfig config = ReadConfigFromArchive(archive, path);
+  auto impl = std::make_unique<Impl>(config);
+  LoadNetWeights(*impl->net, archive, path);
+  impl->net->eval();
+  return std::unique_ptr<Detector>(new Detector(std::move(impl)));
+}
+
+void Detector::Save(const std::string& path, bool float16) const { SaveNet(*impl_->net, impl_->config, path, float16); }
+
+namespace {
+ImageU8 Resize(ImageView<const std::uint8_t> image, double scale, int* out_w, int* out_h) {
+  const int w = std::max(1, static_cast<int>(std::lround(image.width * scale)));
+  const int h = std::max(1, static_cast<int>(std::lround(image.height * scale)));
+  *out_w = w;
+  *out_h = h;
+  ImageU8 out(w, h, image.channels);
+  const int type = image.channels == 3 ? CV_8UC3 : CV_8UC1;
+  const cv::Mat src(image.height, image.width, type, const_cast<std::uint8_t*>(image.data), image.stride);
+  cv::Mat dst(h, w, type, out.data(), out.stride());
+  cv::resize(src, dst, dst.size(), 0, 0, scale < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
+  return out;
+}
+
+std::vector<int> TileStarts(int size, int tile, int overlap) {
+  if (size <= tile) return {0};
+  std::vector<int> s;
+  const int step = tile - overlap;
+  for (int x = 0;; x += step) {
+    if (x + tile >= size) { s.push_back(size - tile); break; }
+    s.push_back(x);
+  }
+  return s;
+}
+}  // namespace
+
+std::vector<Roi> Detector::Impl::DetectRaw(ImageView<const std::uint8_t> image, float min_score) const {
+  const torch::Tensor x = ImageToTensor(image, config);
+  const auto [boxes, scores] = net->ForwardTest(x, min_score);
+  std::vector<Roi> out(boxes.size(0));
+  const auto b = boxes.accessor<float, 2>();
+  const auto s = scores.accessor<float, 1>();
+  for (int64_t i = 0; i < boxes.size(0); ++i) out[i] = Roi{b[i][0], b[i][1], b[i][2], b[i][3], s[i], "building"};
+  return out;
+}
+
+std::vector<Roi> Detector::Detect(ImageView<const std::uint8_t> image, const DetectOptions& options) const {
+  const std::string error = options.Validate();
+  SKYSWEEP_REQUIRE(error.empty()) << "detect options: " << error;
+  SKYSWEEP_REQUIRE(!image.empty()) << "detect: empty image";
+  if (options.num_threads > 0) at::set_num_threads(options.num_threads);
+  impl_->net->eval();
+  int w = image.width, h = image.height;
+  ImageU8 scaled;
+  ImageView<const std::uint8_t> view = image;
+  if (options.scale != 1.0) {
+    scaled = Resize(image, options.scale, &w, &h);
+    view = scaled.view();
+  }
+  // Raw candidates (score >= 0.01 before Soft-NMS; the threshold applies to decayed scores).
+  const float kMinRaw = std::min(0.01f, options.score_threshold);
+  std::vector<Roi> raw;
+  if (options.tile_width == 0 || (w <= options.tile_width && h <= options.tile_height)) {
+    raw = impl_->DetectRaw(view, kMinRaw);
+  } else {
+    const int tw = std::min(options.tile_width, w), th = std::min(options.tile_height, h);
+    for (int y0 : TileStarts(h, th, options.tile_overlap)) {
+      for (int x0 : TileStarts(w, tw, options.tile_overlap)) {
+        const ImageView<const std::uint8_t> tile(view.Row(y0) + static_cast<std::ptrdiff_t>(x0) * view.channels, tw, th,
+                                                 view.channels, view.stride);
+        for (Roi r : impl_->DetectRaw(tile, kMinRaw)) {
+          r.x0 += x0; r.x1 += x0; r.y0 += y0; r.y1 += y0;
+          raw.push_back(r);
+        }
+      }
+    }
+  }
+  SoftNmsOptions nms = options.nms;
+  nms.score_threshold = std::max<double>(nms.score_threshold, options.score_threshold);
+  nms.max_detections = nms.max_detections > 0 ? std::min(nms.max_detections, options.max_detections)
+                                               : options.max_detections;
+  std::vector<Roi> kept = SoftNms(raw, nms);
+  std::vector<Roi> out;
+  for (const Roi& r : kept) {
+    const Roi back = r.Scaled(1.0 / options.scale).Clipped(image.width, image.height);
+    if (!back.empty()) out.push_back(back);
+  }
+  return out;
+}
+
+// ---- torchvision checkpoints ------------------------------------------------------------------
+int LoadTorchvisionCheckpoint(Detector* detector, const std::string& path) {
+  SKYSWEEP_CHECK(detector != nullptr);
+  std::ifstream in(path, std::ios::binary);
+  SKYSWEEP_REQUIRE(in.good()) << path << ": cannot open checkpoint";
+  const std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  c10::IValue value;
+  try {
+    value = torch::pickle_load(bytes);
+  } catch (const c10::Error& e) {
+    SKYSWEEP_FAIL() << path << ": not a torch.save'd state_dict ("
+                    << std::string(e.what_without_backtrace()).substr(0, 200) << ")";
+  }
+  SKYSWEEP_REQUIRE(value.isGenericDict()) << path << ": expected a state_dict (dict of tensors)";
+  std::map<std::string, torch::Tensor> dict;
+  for (const auto& item : value.toGenericDict()) {
+    if (item.key().isString() && item.value().isTensor()) dict[item.key().toStringRef()] = item.value().toTensor();
+  }
+  FasterRcnnImpl& net = *detector->impl()->net;
+  torch::NoGradGuard no_grad;
+  int copied = 0;
+  auto copy = [&](const std::string& name, torch::Tensor& dst) {
+    // Our names are "<prefix>.<torchvision name>" with prefix backbone / roi_head.
+    const auto dot = name.find('.');
+    if (dot == std::string::npos) return;
+    const std::string prefix = name.substr(0, dot);
+    if (prefix != "backbone" && prefix != "roi_head") return;
+    const auto it = dict.find(name.substr(dot + 1));
+    if (it == dict.end()) return;
+    if (it->second.sizes() != dst.sizes()) {
+      SKYSWEEP_LOG(kWarning) << path << ": " << it->first << " has shape " << it->second.sizes() << ", model needs "
+                             << dst.sizes() << "; skipped";
+      return;
+    }
+    dst.copy_(it->second.to(dst.scalar_type()));
+    ++copied;
+  };
+  for (auto& p : net.named_parameters()) copy(p.key(), p.value());
+  for (auto& b : net.named_buffers()) copy(b.key(), b.value());
+  SKYSWEEP_REQUIRE(copied > 0) << path << ": no tensor matches the " << ToString(detector->config().backbone)
+                               << " backbone (is it a torchvision " << ToString(detector->config().backbone)
+                               << " checkpoint?)";
+  SKYSWEEP_LOG(kInfo) << path << ": copied " << copied << " tensors into the backbone";
+  return copied;
+}
+
+}  // namespace skysweep::detect

@@ -1,0 +1,27 @@
+// Detector::Impl and model-file helpers shared by detector.cc and trainer.cc (private; LibTorch).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <torch/torch.h>
+
+#include "faster_rcnn.h"
+#include "skysweep/detect/detector.h"
+
+namespace skysweep::detect {
+
+struct Detector::Impl {
+  explicit Impl(const DetectorConfig& config);
+  // Candidates before NMS with score >= min_score, in `image` pixels.
+  std::vector<Roi> DetectRaw(ImageView<const std::uint8_t> image, float min_score) const;
+
+  DetectorConfig config;
+  mutable FasterRcnn net;
+};
+
+void SaveNet(FasterRcnnImpl& net, const DetectorConfig& config, const std::string& path, bool float16);
+void LoadNetWeights(FasterRcnnImpl& net, torch::serialize::InputArchive& archive, const std::string& path);
+DetectorConfig ReadConfigFromArchive(torch::serialize::InputArchive& archive, const std::string& path);
+
+}  // namespace skysweep::detect

@@ -1,0 +1,78 @@
+// `eval-detect`: runs the detector over annotated images and reports AP50 (VOC all-point) and
+// COCO AP@[.5:.95] (detection_eval.h), the PR curve as CSV and PNG, and metrics.json.
+#include <filesystem>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "skysweep/core/error.h"
+#include "skysweep/core/logging.h"
+#include "skysweep/core/timer.h"
+#include "skysweep/detect/training.h"
+#include "skysweep/io/image_io.h"
+#include "skysweep/io/roi_json.h"
+
+namespace skysweep::detect {
+namespace fs = std::filesystem;
+
+DetectionEvalResult RunEvalDetect(const EvalDetectOptions& options) {
+  SKYSWEEP_REQUIRE(!options.samples.empty()) << "eval-detect: no images to evaluate";
+  SKYSWEEP_REQUIRE(!options.out_dir.empty()) << "eval-detect: --out must be set";
+  const std::unique_ptr<Detector> detector = Detector::Load(options.model);
+  std::vector<GroundTruthImage> gt;
+  std::vector<std::vector<Roi>> dets;
+  nlohmann::json all = nlohmann::json::array();
+  Timer timer;
+  for (std::size_t i = 0; i < options.samples.size(); ++i) {
+    const DetectionSample& s = options.samples[i];
+    ImageU8 full = ReadImageRgb(s.image_path);
+    ImageView<const std::uint8_t> view = full.view();
+    if (!s.crop.empty()) {
+      SKYSWEEP_REQUIRE(s.crop.x1 <= full.width() && s.crop.y1 <= full.height()) << s.image_path << ": region outside the image";
+      view = ImageView<const std::uint8_t>(full.Row(s.crop.y0) + static_cast<std::ptrdiff_t>(s.crop.x0) * full.channels(),
+                                           s.crop.width(), s.crop.height(), full.channels(), full.stride());
+    }
+    SKYSWEEP_REQUIRE(view.width == s.width && view.height == s.height)
+        << s.image_path << ": image is " << view.width << "x" << view.height << ", annotations say " << s.width << "x"
+        << s.height;
+    dets.push_back(detector->Detect(view, options.detect));
+    gt.push_back({s.boxes, s.ignore});
+    RoiList list;
+    list.image = fs::path(s.image_path).filename().string();
+    list.width = s.width;
+    list.height = s.height;
+    list.rois = dets.back();
+    all.push_back(nlohmann::json::parse(RoiListToJsonString(list)));
+    SKYSWEEP_LOG(kDebug) << s.image_path << ": " << dets.back().size() << " detections";
+  }
+  const double seconds = timer.ElapsedSeconds();
+  DetectionEvalResult result = EvaluateDetections(gt, dets);
+  EnsureDirectory(options.out_dir);
+  const fs::path out(options.out_dir);
+  nlohmann::json metrics = nlohmann::json::parse(EvalResultToJson(result));
+  metrics["model"] = options.model;
+  metrics["num_images"] = options.samples.size();
+  metrics["seconds_per_image"] = seconds / options.samples.size();
+  metrics["score_threshold"] = options.detect.score_threshold;
+  metrics["scale"] = options.detect.scale;
+  metrics["nms"] = std::string(ToString(options.detect.nms.method));
+  auto write_text = [](const fs::path& p, const std::string& text) {
+    WriteFileAtomically(p.string(), [&](const std::string& temp) {
+      std::ofstream f(temp);
+      f << text;
+      SKYSWEEP_REQUIRE(f.good()) << temp << ": write failed";
+    });
+  };
+  write_text(out / "metrics.json", metrics.dump(2) + "\n");
+  write_text(out / "pr_curve.csv", PrCurveToCsv(result.pr50));
+  write_text(out / "detections.json", all.dump(1) + "\n");
+  const ImageU8 plot = DrawPrCurve(result.pr50, options.title, result.ap50);
+  WriteImage((out / "pr_curve.png").string(), plot.view());
+  SKYSWEEP_LOG(kInfo) << "AP50 " << result.ap50 << "  COCO AP " << result.coco_ap << "  (" << result.num_ground_truth
+                      << " boxes, " << options.samples.size() << " images, " << seconds / options.samples.size()
+                      << " s/image)";
+  return result;
+}
+
+}  // namespace skysweep::detect

@@ -1,0 +1,404 @@
+// Faster R-CNN (Ren et al., NIPS 2015) with the backbones of Ruf et al. 2018: ResNet-18 C4 + res5
+// RoI head (He et al. 2016 / Detectron "C4" design) and VGG-16 conv5_3 + fc6/fc7. Approximate
+// joint training: RPN and head losses summed, no gradient through the proposal coordinates.
+// Deviations: the RPN objectness is one sigmoid logit per anchor (equivalent to the paper's
+// 2-way softmax); all anchors take part in training (torchvision), not only those inside the image.
+#include "faster_rcnn.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "roi_ops.h"
+#include "skysweep/core/error.h"
+
+namespace skysweep::detect {
+namespace nn = torch::nn;
+using torch::indexing::Slice;
+
+// ---- box tensors ------------------------------------------------------------------------------
+torch::Tensor EncodeBoxes(const torch::Tensor& boxes, const torch::Tensor& anchors, const std::array<float, 4>& wt) {
+  const auto aw = anchors.select(1, 2) - anchors.select(1, 0), ah = anchors.select(1, 3) - anchors.select(1, 1);
+  const auto acx = anchors.select(1, 0) + 0.5 * aw, acy = anchors.select(1, 1) + 0.5 * ah;
+  const auto bw = boxes.select(1, 2) - boxes.select(1, 0), bh = boxes.select(1, 3) - boxes.select(1, 1);
+  const auto bcx = boxes.select(1, 0) + 0.5 * bw, bcy = boxes.select(1, 1) + 0.5 * bh;
+  return torch::stack({wt[0] * (bcx - acx) / aw, wt[1] * (bcy - acy) / ah, wt[2] * torch::log(bw / aw),
+                       wt[3] * torch::log(bh / ah)}, 1);
+}
+
+torch::Tensor DecodeBoxes(const torch::Tensor& d, const torch::Tensor& anchors, const std::array<float, 4>& wt) {
+  static const double kClamp = std::log(1000.0 / 16.0);
+  const auto aw = anchors.select(1, 2) - anchors.select(1, 0), ah = anchors.select(1, 3) - anchors.select(1, 1);
+  const auto acx = anchors.select(1, 0) + 0.5 * aw, acy = anchors.select(1, 1) + 0.5 * ah;
+  const auto cx = acx + d.select(1, 0) / wt[0] * aw, cy = acy + d.select(1, 1) / wt[1] * ah;
+  const auto w = aw * torch::exp((d.select(1, 2) / wt[2]).clamp_max(kClamp));
+  const auto h = ah * torch::exp((d.select(1, 3) / wt[3]).clamp_max(kClamp));
+  return torch::stack({cx - 0.5 * w, cy - 0.5 * h, cx + 0.5 * w, cy + 0.5 * h}, 1);
+}
+
+torch::Tensor BoxIouMatrix(const torch::Tensor& a, const torch::Tensor& b) {
+  if (a.size(0) == 0 || b.size(0) == 0) return torch::zeros({a.size(0), b.size(0)}, a.options());
+  const auto area_a = (a.select(1, 2) - a.select(1, 0)).clamp_min(0) * (a.select(1, 3) - a.select(1, 1)).clamp_min(0);
+  const auto area_b = (b.select(1, 2) - b.select(1, 0)).clamp_min(0) * (b.select(1, 3) - b.select(1, 1)).clamp_min(0);
+  const auto lt = torch::max(a.index({Slice(), torch::indexing::None, Slice(0, 2)}), b.index({torch::indexing::None, Slice(), Slice(0, 2)}));
+  const auto rb = torch::min(a.index({Slice(), torch::indexing::None, Slice(2, 4)}), b.index({torch::indexing::None, Slice(), Slice(2, 4)}));
+  const auto wh = (rb - lt).clamp_min(0);
+  const auto inter = wh.select(2, 0) * wh.select(2, 1);
+  return inter / (area_a.unsqueeze(1) + area_b.unsqueeze(0) - inter).clamp_min(1e-9);
+}
+
+torch::Tensor ImageToTensor(ImageView<const std::uint8_t> image, const DetectorConfig& config) {
+  SKYSWEEP_REQUIRE(!image.empty() && (image.channels == 3 || image.channels == 1))
+      << "detector input must be a non-empty RGB or gray image (got " << image.width << "x" << image.height << "x"
+      << image.channels << ")";
+  torch::Tensor t = torch::empty({3, image.height, image.width});
+  auto a = t.accessor<float, 3>();
+  for (int c = 0; c < 3; ++c) {
+    const float scale = 1.0f / (255.0f * config.std[c]), offset = config.mean[c] / config.std[c];
+    const int src_c = image.channels == 3 ? c : 0;
+    for (int y = 0; y < image.height; ++y) {
+      const std::uint8_t* row = image.Row(y);
+      for (int x = 0; x < image.width; ++x) a[c][y][x] = row[x * image.channels + src_c] * scale - offset;
+    }
+  }
+  return t.unsqueeze(0);
+}
+
+// ---- backbone -----------------------------------------------------------------------------------
+namespace {
+
+nn::Conv2d Conv(int in, int out, int k, int stride, int pad, bool bias) {
+  return nn::Conv2d(nn::Conv2dOptions(in, out, k).stride(stride).padding(pad).bias(bias));
+}
+
+// torchvision BasicBlock: conv1, bn1, conv2, bn2, downsample.{0,1}.
+class BasicBlockImpl : public nn::Module {
+ public:
+  BasicBlockImpl(int in, int out, int stride) {
+    conv1 = register_module("conv1", Conv(in, out, 3, stride, 1, false));
+    bn1 = register_module("bn1", nn::BatchNorm2d(out));
+    conv2 = register_module("conv2", Conv(out, out, 3, 1, 1, false));
+    bn2 = register_module("bn2", nn::BatchNorm2d(out));
+    if (stride != 1 || in != out) {
+      downsample = register_module("downsample", nn::Sequential(Conv(in, out, 1, stride, 0, false), nn::BatchNorm2d(out)));
+    }
+  }
+  torch::Tensor forward(torch::Tensor x) {
+    torch::Tensor y = torch::relu(bn1(conv1(x)));
+    y = bn2(conv2(y));
+    return torch::relu(y + (downsample ? downsample->forward(x) : x));
+  }
+  nn::Conv2d conv1{nullptr}, conv2{nullptr};
+  nn::BatchNorm2d bn1{nullptr}, bn2{nullptr};
+  nn::Sequential downsample{nullptr};
+};
+TORCH_MODULE(BasicBlock);
+
+nn::Sequential ResLayer(int in, int out, int stride) {
+  return nn::Sequential(BasicBlock(in, out, stride), BasicBlock(out, out, 1));
+}
+
+// VGG-16 "features" up to relu5_3 (indices as torchvision: convs at 0,2,5,7,10,12,14,17,19,21,24,26,28).
+nn::Sequential VggFeatures() {
+  nn::Sequential s;
+  const int cfg[] = {64, 64, -1, 128, 128, -1, 256, 256, 256, -1, 512, 512, 512, -1, 512, 512, 512};
+  int in = 3;
+  for (int c : cfg) {
+    if (c < 0) {
+      s->push_back(nn::MaxPool2d(nn::MaxPool2dOptions(2).stride(2)));
+    } else {
+      s->push_back(Conv(in, c, 3, 1, 1, true));
+      s->push_back(nn::ReLU(nn::ReLUOptions(true)));
+      in = c;
+    }
+  }
+  return s;  // 30 modules (0..29); pool5 (30) is dropped: stride 16
+}
+
+void InitResNet(nn::Module& m) {
+  for (auto& sub : m.modules(false)) {
+    if (auto* c = sub->as<nn::Conv2d>()) {
+      nn::init::kaiming_normal_(c->weight, 0.0, torch::kFanOut, torch::kReLU);
+    } else if (auto* b = sub->as<nn::BatchNorm2d>()) {
+      nn::init::ones_(b->weight);
+      nn::init::zeros_(b->bias);
+    }
+  }
+}
+
+}  // namespace
+
+BackboneImpl::BackboneImpl(const DetectorConfig& config) : type_(config.backbone) {
+  if (type_ == BackboneType::kResNet18) {
+    conv1_ = register_module("conv1", Conv(3, 64, 7, 2, 3, false));
+    bn1_ = register_module("bn1", nn::BatchNorm2d(64));
+    layer1_ = register_module("layer1", ResLayer(64, 64, 1));
+    layer2_ = register_module("layer2", ResLayer(64, 128, 2));
+    layer3_ = register_module("layer3", ResLayer(128, 256, 2));
+    channels_ = 256;
+    InitResNet(*this);
+  } else {
+    features_ = register_module("features", VggFeatures());
+    channels_ = 512;
+  }
+}
+
+torch::Tensor BackboneImpl::forward(torch::Tensor x) {
+  if (type_ == BackboneType::kResNet18) {
+    x = torch::relu(bn1_(conv1_(x)));
+    x = torch::max_pool2d(x, 3, 2, 1);
+    return layer3_->forward(layer2_->forward(layer1_->forward(x)));
+  }
+  return features_->forward(x);
+}
+
+std::vector<std::shared_ptr<nn::Module>> BackboneImpl::FrozenModules(int n) {
+  std::vector<std::shared_ptr<nn::Module>> out;
+  if (type_ == BackboneType::kResNet18) {
+    if (n >= 1) { out.push_back(conv1_.ptr()); out.push_back(bn1_.ptr()); }
+    const nn::Sequential layers[] = {layer1_, layer2_, layer3_};
+    for (int k = 0; k + 1 < n && k < 3; ++k) out.push_back(layers[k].ptr());
+  } else {
+    const int block_end[] = {0, 5, 10, 17, 24};  // features index where block n+1 starts
+    const int end = block_end[std::clamp(n, 0, 4)];
+    for (int i = 0; i < end; ++i) out.push_back(features_[i]);
+  }
+  return out;
+}
+
+RoiHeadImpl::RoiHeadImpl(const DetectorConfig& config, int in_channels) : type_(config.backbone) {
+  if (type_ == BackboneType::kResNet18) {
+    layer4_ = register_module("layer4", ResLayer(in_channels, 512, 2));
+    dim_ = 512;
+    InitResNet(*this);
+  } else {
+    const int p = config.pool_size, d = config.vgg_fc_dim;
+    classifier_ = register_module("classifier", nn::Sequential(
+        nn::Linear(in_channels * p * p, d), nn::ReLU(nn::ReLUOptions(true)), nn::Dropout(0.5),
+        nn::Linear(d, d), nn::ReLU(nn::ReLUOptions(true)), nn::Dropout(0.5)));
+    dim_ = d;
+  }
+}
+
+torch::Tensor RoiHeadImpl::forward(torch::Tensor pooled) {
+  if (type_ == BackboneType::kResNet18) return layer4_->forward(pooled).mean({2, 3});
+  return classifier_->forward(pooled.flatten(1));
+}
+
+// ---- Faster R-CNN -------------------------------------------------------------------------------
+FasterRcnnImpl::FasterRcnnImpl(const DetectorConfig& config) : config_(config) {
+  const std::string error = config.Validate();
+  SKYSWEEP_REQUIRE(error.empty()) << "detector config: " << error;
+  backbone_ = register_module("backbone", Backbone(config));
+  const int c = backbone_->channels();
+  const int a = config.anchors.NumAnchorsPerCell();
+  rpn_conv_ = register_module("rpn_conv", Conv(c, c, 3, 1, 1, true));
+  rpn_cls_ = register_module("rpn_cls", Conv(c, a, 1, 1, 0, true));
+  rpn_box_ = register_module("rpn_box", Conv(c, 4 * a, 1, 1, 0, true));
+  roi_head_ = register_module("roi_head", RoiHead(config, c));
+  cls_score_ = register_module("cls_score", nn::Linear(roi_head_->dim(), 2));
+  bbox_pred_ = register_module("bbox_pred", nn::Linear(roi_head_->dim(), 8));
+  for (auto* conv : {&rpn_conv_, &rpn_cls_, &rpn_box_}) {
+    nn::init::normal_((*conv)->weight, 0.0, 0.01);
+    nn::init::zeros_((*conv)->bias);
+  }
+  nn::init::normal_(cls_score_->weight, 0.0, 0.01);
+  nn::init::zeros_(cls_score_->bias);
+  nn::init::normal_(bbox_pred_->weight, 0.0, 0.001);
+  nn::init::zeros_(bbox_pred_->bias);
+  frozen_ = backbone_->FrozenModules(config.frozen_blocks);
+  for (auto& m : frozen_)
+    for (auto& p : m->parameters()) p.set_requires_grad(false);
+  for (auto& m : modules(false))
+    if (m->as<nn::BatchNorm2d>()) batchnorms_.push_back(m);
+  if (config.freeze_batchnorm)
+    for (auto& m : batchnorms_)
+      for (auto& p : m->parameters()) p.set_requires_grad(false);
+}
+
+void FasterRcnnImpl::SetTraining(bool on) {
+  train(on);
+  if (!on) return;
+  for (auto& m : frozen_) m->eval();
+  if (config_.freeze_batchnorm)
+    for (auto& m : batchnorms_) m->eval();
+}
+
+std::vector<torch::Tensor> FasterRcnnImpl::TrainableParameters() {
+  std::vector<torch::Tensor> out;
+  for (auto& p : parameters())
+    if (p.requires_grad()) out.push_back(p);
+  return out;
+}
+
+torch::Tensor FasterRcnnImpl::Features(const torch::Tensor& image) { return backbone_->forward(image); }
+torch::Tensor FasterRcnnImpl::HeadFeatures(const torch::Tensor& pooled) { return roi_head_->forward(pooled); }
+
+torch::Tensor FasterRcnnImpl::Pool(const torch::Tensor& features, const torch::Tensor& rois) {
+  if (config_.roi_pool == RoiPoolType::kAlign)
+    return RoiAlign(features, rois, config_.anchors.stride, config_.pool_size, config_.align_sampling);
+  return RoiMaxPool(features, rois, config_.anchors.stride, config_.pool_size);
+}
+
+torch::Tensor FasterRcnnImpl::Anchors(int feat_w, int feat_h) {
+  if (feat_w != anchor_w_ || feat_h != anchor_h_) {
+    const std::vector<Box> a = GenerateAnchors(config_.anchors, feat_w, feat_h);
+    anchor_cache_ = torch::from_blob(const_cast<Box*>(a.data()), {static_cast<int64_t>(a.size()), 4}, torch::kFloat).clone();
+    anchor_w_ = feat_w;
+    anchor_h_ = feat_h;
+  }
+  return anchor_cache_;
+}
+
+namespace {
+torch::Tensor ClipBoxes(const torch::Tensor& b, int width, int height) {
+  return torch::stack({b.select(1, 0).clamp(0, width), b.select(1, 1).clamp(0, height),
+                       b.select(1, 2).clamp(0, width), b.select(1, 3).clamp(0, height)}, 1);
+}
+
+torch::Tensor Nms(const torch::Tensor& sorted_boxes, float iou, int max_keep) {
+  const torch::Tensor b = sorted_boxes.contiguous();
+  const std::vector<int> keep = HardNmsSorted(b.data_ptr<float>(), static_cast<int>(b.size(0)), iou, max_keep);
+  return torch::tensor(std::vector<int64_t>(keep.begin(), keep.end()), torch::kLong);
+}
+
+// Random subset of `idx` of size k (deterministic given rng).
+torch::Tensor Sample(const torch::Tensor& idx, int64_t k, std::mt19937* rng) {
+  std::vector<int64_t> v(idx.data_ptr<int64_t>(), idx.data_ptr<int64_t>() + idx.numel());
+  std::shuffle(v.begin(), v.end(), *rng);
+  v.resize(std::min<int64_t>(k, v.size()));
+  return torch::tensor(v, torch::kLong);
+}
+
+torch::Tensor SmoothL1Sum(const torch::Tensor& x, const torch::Tensor& y, double beta) {
+  const auto d = (x - y).abs();
+  return torch::where(d < beta, 0.5 * d * d / beta, d - 0.5 * beta).sum();
+}
+}  // namespace
+
+torch::Tensor FasterRcnnImpl::Proposals(const torch::Tensor& logits, const torch::Tensor& deltas,
+                                        const torch::Tensor& anchors, int width, int height, bool training) {
+  torch::NoGradGuard no_grad;
+  const int pre = training ? config_.rpn_pre_nms_train : config_.rpn_pre_nms_test;
+  const int post = training ? config_.rpn_post_nms_train : config_.rpn_post_nms_test;
+  const int64_t k = std::min<int64_t>(pre, logits.size(0));
+  const auto top = logits.topk(k);
+  const torch::Tensor idx = std::get<1>(top);
+  torch::Tensor boxes = ClipBoxes(DecodeBoxes(deltas.index({idx}), anchors.index({idx}), {1, 1, 1, 1}), width, height);
+  const auto w = boxes.select(1, 2) - boxes.select(1, 0), h = boxes.select(1, 3) - boxes.select(1, 1);
+  const torch::Tensor ok = torch::nonzero((w >= config_.rpn_min_size) & (h >= config_.rpn_min_size)).squeeze(1);
+  boxes = boxes.index({ok});
+  const torch::Tensor keep = Nms(boxes, static_cast<float>(config_.rpn_nms_iou), post);
+  return boxes.index({keep});
+}
+
+DetectionLosses FasterRcnnImpl::ForwardTrain(const torch::Tensor& image, const torch::Tensor& gt_all,
+                                             const torch::Tensor& gt_ignore, std::mt19937* rng) {
+  const int height = static_cast<int>(image.size(2)), width = static_cast<int>(image.size(3));
+  const torch::Tensor feat = Features(image);
+  const int fh = static_cast<int>(feat.size(2)), fw = static_cast<int>(feat.size(3));
+  const int a = config_.anchors.NumAnchorsPerCell();
+  const torch::Tensor t = torch::relu(rpn_conv_(feat));
+  const torch::Tensor logits = rpn_cls_(t).permute({0, 2, 3, 1}).reshape({-1});
+  const torch::Tensor deltas = rpn_box_(t).view({1, a, 4, fh, fw}).permute({0, 3, 4, 1, 2}).reshape({-1, 4});
+  const torch::Tensor anchors = Anchors(fw, fh);
+
+  const torch::Tensor keep_gt = torch::nonzero(gt_ignore.logical_not()).squeeze(1);
+  const torch::Tensor gt = gt_all.index({keep_gt});
+  const torch::Tensor ign = gt_all.index({torch::nonzero(gt_ignore).squeeze(1)});
+  const int64_t g = gt.size(0);
+  DetectionLosses losses;
+
+  // RPN targets (plain index tensors, no gradient).
+  torch::Tensor labels = torch::full({anchors.size(0)}, -1, torch::kLong);
+  torch::Tensor matched = torch::zeros({anchors.size(0)}, torch::kLong);
+  if (g > 0) {
+    const torch::Tensor iou = BoxIouMatrix(anchors, gt);
+    const auto [max_iou, arg] = iou.max(1);
+    matched = arg;
+    labels.index_put_({max_iou < config_.rpn_negative_iou}, 0);
+    labels.index_put_({max_iou >= config_.rpn_positive_iou}, 1);
+    const torch::Tensor gt_max = std::get<0>(iou.max(0));
+    const torch::Tensor best = ((iou == gt_max.unsqueeze(0)) & (gt_max.unsqueeze(0) > 0)).any(1);
+    labels.index_put_({best}, 1);
+  } else {
+    labels.fill_(0);
+  }
+  if (ign.size(0) > 0) {
+    const torch::Tensor near_ignored = std::get<0>(BoxIouMatrix(anchors, ign).max(1)) >= 0.5;
+    labels.index_put_({near_ignored & (labels == 0)}, -1);
+  }
+  const int max_pos = static_cast<int>(config_.rpn_batch * config_.rpn_positive_fraction);
+  const torch::Tensor pos = Sample(torch::nonzero(labels == 1).squeeze(1), max_pos, rng);
+  const torch::Tensor neg = Sample(torch::nonzero(labels == 0).squeeze(1), config_.rpn_batch - pos.size(0), rng);
+  const torch::Tensor sampled = torch::cat({pos, neg});
+  const double num_sampled = std::max<int64_t>(1, sampled.size(0));
+  losses.rpn_cls = torch::binary_cross_entropy_with_logits(logits.index({sampled}),
+                                                           labels.index({sampled}).to(torch::kFloat));
+  if (pos.size(0) > 0) {
+    const torch::Tensor target = EncodeBoxes(gt.index({matched.index({pos})}), anchors.index({pos}), {1, 1, 1, 1});
+    losses.rpn_box = SmoothL1Sum(deltas.index({pos}), target, 1.0 / 9.0) / num_sampled;
+  } else {
+    losses.rpn_box = deltas.sum() * 0.0;
+  }
+
+  // Proposals (no gradient) + ground truth -> sampled RoIs.
+  torch::Tensor props = Proposals(logits.detach(), deltas.detach(), anchors, width, height, true);
+  if (g > 0) props = torch::cat({props, gt});
+  torch::Tensor roi_labels, roi_targets, rois;
+  {
+    torch::NoGradGuard no_grad;
+    torch::Tensor fg_idx, bg_idx, arg;
+    if (g > 0) {
+      const auto [max_iou, a2] = BoxIouMatrix(props, gt).max(1);
+      arg = a2;
+      torch::Tensor bg_mask = max_iou < config_.roi_foreground_iou;
+      if (ign.size(0) > 0) bg_mask &= std::get<0>(BoxIouMatrix(props, ign).max(1)) < 0.5;
+      fg_idx = torch::nonzero(max_iou >= config_.roi_foreground_iou).squeeze(1);
+      bg_idx = torch::nonzero(bg_mask).squeeze(1);
+    } else {
+      fg_idx = torch::zeros({0}, torch::kLong);
+      bg_idx = torch::arange(props.size(0), torch::kLong);
+    }
+    const int max_fg = static_cast<int>(std::lround(config_.roi_batch * config_.roi_positive_fraction));
+    const torch::Tensor fg = Sample(fg_idx, max_fg, rng);
+    const torch::Tensor bg = Sample(bg_idx, config_.roi_batch - fg.size(0), rng);
+    const torch::Tensor sel = torch::cat({fg, bg});
+    rois = props.index({sel});
+    roi_labels = torch::cat({torch::ones({fg.size(0)}, torch::kLong), torch::zeros({bg.size(0)}, torch::kLong)});
+    roi_targets = fg.size(0) > 0 ? EncodeBoxes(gt.index({arg.index({fg})}), props.index({fg}), config_.box_weights)
+                                 : torch::zeros({0, 4});
+  }
+  const torch::Tensor head = HeadFeatures(Pool(feat, rois));
+  const torch::Tensor cls = cls_score_(head), box = bbox_pred_(head);
+  losses.head_cls = torch::nn::functional::cross_entropy(cls, roi_labels);
+  const int64_t nfg = roi_targets.size(0);
+  if (nfg > 0) {
+    losses.head_box = SmoothL1Sum(box.index({Slice(0, nfg), Slice(4, 8)}), roi_targets, 1.0) /
+                      static_cast<double>(std::max<int64_t>(1, rois.size(0)));
+  } else {
+    losses.head_box = box.sum() * 0.0;
+  }
+  return losses;
+}
+
+std::pair<torch::Tensor, torch::Tensor> FasterRcnnImpl::ForwardTest(const torch::Tensor& image, float min_score) {
+  torch::NoGradGuard no_grad;
+  const int height = static_cast<int>(image.size(2)), width = static_cast<int>(image.size(3));
+  const torch::Tensor feat = Features(image);
+  const int fh = static_cast<int>(feat.size(2)), fw = static_cast<int>(feat.size(3));
+  const int a = config_.anchors.NumAnchorsPerCell();
+  const torch::Tensor t = torch::relu(rpn_conv_(feat));
+  const torch::Tensor logits = rpn_cls_(t).permute({0, 2, 3, 1}).reshape({-1});
+  const torch::Tensor deltas = rpn_box_(t).view({1, a, 4, fh, fw}).permute({0, 3, 4, 1, 2}).reshape({-1, 4});
+  const torch::Tensor props = Proposals(logits, deltas, Anchors(fw, fh), width, height, false);
+  if (props.size(0) == 0) return {torch::zeros({0, 4}), torch::zeros({0})};
+  const torch::Tensor head = HeadFeatures(Pool(feat, props));
+  const torch::Tensor prob = torch::softmax(cls_score_(head), 1).select(1, 1);
+  const torch::Tensor box = ClipBoxes(DecodeBoxes(bbox_pred_(head).index({Slice(), Slice(4, 8)}), props, config_.box_weights),
+                                      width, height);
+  const torch::Tensor keep = torch::nonzero(prob >= min_score).squeeze(1);
+  return {box.index({keep}).contiguous(), prob.index({keep}).contiguous()};
+}
+
+}  // namespace skysweep::detect

@@ -1,0 +1,100 @@
+// The Faster R-CNN network as a LibTorch module (private to src/detect): backbones, RPN, RoI head,
+// training losses (approximate joint training, Ren et al. 2015 Sec. 3.2) and raw inference.
+// Parameter names follow torchvision under a one-word prefix ("backbone.", "roi_head.") so an
+// ImageNet checkpoint maps by stripping the prefix.
+#pragma once
+
+#include <random>
+#include <string>
+#include <vector>
+
+#include <torch/torch.h>
+
+#include "skysweep/core/image.h"
+#include "skysweep/detect/detector.h"
+
+namespace skysweep::detect {
+
+// Tensor versions of box_coding.h (boxes [N, 4] x0, y0, x1, y1).
+torch::Tensor EncodeBoxes(const torch::Tensor& boxes, const torch::Tensor& anchors, const std::array<float, 4>& w);
+torch::Tensor DecodeBoxes(const torch::Tensor& deltas, const torch::Tensor& anchors, const std::array<float, 4>& w);
+torch::Tensor BoxIouMatrix(const torch::Tensor& a, const torch::Tensor& b);  // [N, M]
+
+// RGB / gray uint8 view -> normalised float [1, 3, H, W].
+torch::Tensor ImageToTensor(ImageView<const std::uint8_t> image, const DetectorConfig& config);
+
+struct DetectionLosses {
+  torch::Tensor rpn_cls, rpn_box, head_cls, head_box;
+  torch::Tensor Total() const { return rpn_cls + rpn_box + head_cls + head_box; }
+};
+
+// ResNet-18 conv1..layer3 (C4, 256 channels) or VGG-16 conv1_1..conv5_3 (512 channels), stride 16.
+class BackboneImpl : public torch::nn::Module {
+ public:
+  explicit BackboneImpl(const DetectorConfig& config);
+  torch::Tensor forward(torch::Tensor x);
+  int channels() const { return channels_; }
+  // Modules of the frozen blocks (config.frozen_blocks).
+  std::vector<std::shared_ptr<torch::nn::Module>> FrozenModules(int frozen_blocks);
+
+ private:
+  BackboneType type_;
+  int channels_ = 0;
+  torch::nn::Conv2d conv1_{nullptr};
+  torch::nn::BatchNorm2d bn1_{nullptr};
+  torch::nn::Sequential layer1_{nullptr}, layer2_{nullptr}, layer3_{nullptr}, features_{nullptr};
+};
+TORCH_MODULE(Backbone);
+
+// ResNet-18 layer4 + global average pooling (512) or VGG-16 fc6, fc7 (4096).
+class RoiHeadImpl : public torch::nn::Module {
+ public:
+  explicit RoiHeadImpl(const DetectorConfig& config, int in_channels);
+  torch::Tensor forward(torch::Tensor pooled);  // [R, C, P, P] -> [R, D]
+  int dim() const { return dim_; }
+
+ private:
+  BackboneType type_;
+  int dim_ = 0;
+  torch::nn::Sequential layer4_{nullptr}, classifier_{nullptr};
+};
+TORCH_MODULE(RoiHead);
+
+class FasterRcnnImpl : public torch::nn::Module {
+ public:
+  explicit FasterRcnnImpl(const DetectorConfig& config);
+
+  // image [1, 3, H, W] normalised; gt [G, 4] boxes in its pixels; gt_ignore [G] bool.
+  DetectionLosses ForwardTrain(const torch::Tensor& image, const torch::Tensor& gt, const torch::Tensor& gt_ignore,
+                               std::mt19937* rng);
+  // Class-1 boxes [N, 4] (clipped to the image) and scores [N] before NMS, score >= min_score.
+  std::pair<torch::Tensor, torch::Tensor> ForwardTest(const torch::Tensor& image, float min_score);
+
+  // train(on) that keeps frozen parts (and frozen BatchNorm) in eval mode.
+  void SetTraining(bool on);
+  // Parameters that receive gradients (the frozen blocks excluded).
+  std::vector<torch::Tensor> TrainableParameters();
+  const DetectorConfig& config() const { return config_; }
+
+  torch::Tensor Features(const torch::Tensor& image);                 // [1, C, H/16, W/16]
+  torch::Tensor HeadFeatures(const torch::Tensor& pooled);            // [R, D]
+  torch::Tensor Pool(const torch::Tensor& features, const torch::Tensor& rois);
+
+ private:
+  torch::Tensor Anchors(int feat_w, int feat_h);
+  torch::Tensor Proposals(const torch::Tensor& logits, const torch::Tensor& deltas, const torch::Tensor& anchors,
+                          int width, int height, bool training);
+
+  DetectorConfig config_;
+  Backbone backbone_{nullptr};
+  RoiHead roi_head_{nullptr};
+  torch::nn::Conv2d rpn_conv_{nullptr}, rpn_cls_{nullptr}, rpn_box_{nullptr};
+  torch::nn::Linear cls_score_{nullptr}, bbox_pred_{nullptr};
+  std::vector<std::shared_ptr<torch::nn::Module>> frozen_;
+  std::vector<std::shared_ptr<torch::nn::Module>> batchnorms_;
+  torch::Tensor anchor_cache_;
+  int anchor_w_ = -1, anchor_h_ = -1;
+};
+TORCH_MODULE(FasterRcnn);
+
+}  // namespace skysweep::detect

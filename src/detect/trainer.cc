@@ -1,0 +1,308 @@
+// Detector training loop (Ruf et al. 2018 Sec. 4.1 on top of Faster R-CNN's approximate joint
+// training): data sets mixed by sampling weight, per-set scale sets, flip / 90-degree rotation,
+// random tiles of large images, SGD + momentum with linear warm-up and step decay, periodic
+// checkpoints (weights, optimizer, RNG state) and resume. Deviation: one image per step and no
+// aspect-ratio grouping; tiles cut randomly rather than on the paper's fixed 8 x 8 grid.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <map>
+#include <random>
+#include <sstream>
+
+#include <opencv2/imgproc.hpp>
+#include <torch/torch.h>
+
+#include "detector_impl.h"
+#include "faster_rcnn.h"
+#include "skysweep/core/error.h"
+#include "skysweep/core/logging.h"
+#include "skysweep/core/timer.h"
+#include "skysweep/detect/training.h"
+#include "skysweep/io/image_io.h"
+
+namespace skysweep::detect {
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Example {
+  ImageU8 image;
+  std::vector<Roi> boxes;
+  std::vector<bool> ignore;
+};
+
+cv::Mat Header(ImageU8& im) {
+  return cv::Mat(im.height(), im.width(), im.channels() == 3 ? CV_8UC3 : CV_8UC1, im.data(), im.stride());
+}
+
+ImageU8 FromMat(const cv::Mat& m) {
+  ImageU8 out(m.cols, m.rows, m.channels());
+  cv::Mat dst = Header(out);
+  m.copyTo(dst);
+  return out;
+}
+
+class ImageCache {
+ public:
+  const ImageU8& Get(const std::string& path) {
+    auto it = cache_.find(path);
+    if (it != cache_.end()) return it->second;
+    ImageU8 im = ReadImageRgb(path);
+    const std::size_t bytes = static_cast<std::size_t>(im.stride()) * im.height();
+    if (bytes_ + bytes > kMaxBytes) {
+      last_ = std::move(im);
+      return last_;
+    }
+    bytes_ += bytes;
+    return cache_.emplace(path, std::move(im)).first->second;
+  }
+
+ private:
+  static constexpr std::size_t kMaxBytes = std::size_t{1} << 31;  // 2 GiB of decoded images
+  std::map<std::string, ImageU8> cache_;
+  ImageU8 last_;
+  std::size_t bytes_ = 0;
+};
+
+// Crop -> scale -> random tile -> flip -> rot90.
+Example MakeExample(const DetectionSample& s, const ImageU8& full, double scale, int tile_w, int tile_h, bool flip,
+                    int rot, std::mt19937* rng) {
+  cv::Mat src(full.height(), full.width(), full.channels() == 3 ? CV_8UC3 : CV_8UC1,
+              const_cast<std::uint8_t*>(full.data()), full.stride());
+  if (!s.crop.empty()) {
+    SKYSWEEP_REQUIRE(s.crop.x1 <= full.width() && s.crop.y1 <= full.height())
+        << s.image_path << ": region [" << s.crop.x0 << "," << s.crop.y0 << "," << s.crop.x1 << "," << s.crop.y1
+        << ") exceeds the image " << full.width() << "x" << full.height();
+    src = src(cv::Rect(s.crop.x0, s.crop.y0, s.crop.width(), s.crop.height()));
+  }
+  SKYSWEEP_REQUIRE(src.cols == s.width && src.rows == s.height)
+      << s.image_path << ": image is " << src.cols << "x" << src.rows << ", annotations say " << s.width << "x" << s.height;
+  cv::Mat m;
+  if (scale != 1.0) {
+    cv::resize(src, m, cv::Size(std::max(1, static_cast<int>(std::lround(src.cols * scale))),
+                                std::max(1, static_cast<int>(std::lround(src.rows * scale)))),
+               0, 0, scale < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
+  } else {
+    m = src;
+  }
+  const double sx = static_cast<double>(m.cols) / src.cols, sy = static_cast<double>(m.rows) / src.rows;
+  std::vector<Roi> boxes;
+  std::vector<bool> ignore;
+  for (std::size_t k = 0; k < s.boxes.size(); ++k) {
+    const Roi& b = s.boxes[k];
+    boxes.push_back(Roi{b.x0 * sx, b.y0 * sy, b.x1 * sx, b.y1 * sy});
+    ignore.push_back(k < s.ignore.size() && s.ignore[k]);
+  }
+  // Random tile.
+  if (m.cols > tile_w || m.rows > tile_h) {
+    const int tw = std::min(tile_w, m.cols), th = std::min(tile_h, m.rows);
+    const int x0 = std::uniform_int_distribution<int>(0, m.cols - tw)(*rng);
+    const int y0 = std::uniform_int_distribution<int>(0, m.rows - th)(*rng);
+    m = m(cv::Rect(x0, y0, tw, th));
+    std::vector<Roi> nb;
+    std::vector<bool> ni;
+    for (std::size_t k = 0; k < boxes.size(); ++k) {
+      const Roi moved{boxes[k].x0 - x0, boxes[k].y0 - y0, boxes[k].x1 - x0, boxes[k].y1 - y0};
+      const Roi c = moved.Clipped(tw, th);
+      if (c.empty() || c.width() < 2 || c.height() < 2) continue;
+      // Mostly cut-off buildings are neither positive nor negative.
+      nb.push_back(c);
+      ni.push_back(ignore[k] || c.area() < 0.5 * moved.area());
+    }
+    boxes = nb;
+    ignore = ni;
+  }
+  cv::Mat out = m.clone();
+  if (flip) {
+    cv::flip(out, out, 1);
+    for (Roi& b : boxes) { const double x0 = out.cols - b.x1; b.x1 = out.cols - b.x0; b.x0 = x0; }
+  }
+  for (int k = 0; k < rot; ++k) {  // 90 degrees clockwise: (x, y) -> (H - y, x)
+    const int h = out.rows;
+    cv::rotate(out, out, cv::ROTATE_90_CLOCKWISE);
+    for (Roi& b : boxes) b = Roi{h - b.y1, b.x0, h - b.y0, b.x1};
+  }
+  Example e;
+  e.image = FromMat(out);
+  e.boxes = boxes;
+  e.ignore = ignore;
+  return e;
+}
+
+std::string FormatDuration(double s) {
+  std::ostringstream os;
+  const int t = static_cast<int>(s + 0.5);
+  if (t >= 3600) os << t / 3600 << "h";
+  os << std::setw(2) << std::setfill('0') << (t / 60) % 60 << "m" << std::setw(2) << t % 60 << "s";
+  return os.str();
+}
+
+double LearningRate(const TrainOptions& o, int it) {
+  double lr = o.base_lr;
+  for (int s : o.lr_steps)
+    if (it >= s) lr *= o.lr_gamma;
+  if (it < o.warmup_iterations) {
+    const double a = static_cast<double>(it) / o.warmup_iterations;
+    lr *= o.warmup_factor * (1 - a) + a;
+  }
+  return lr;
+}
+
+}  // namespace
+
+TrainResult RunTrain(const TrainOptions& options) {
+  const std::string error = options.Validate();
+  SKYSWEEP_REQUIRE(error.empty()) << "training config: " << error;
+  at::set_num_threads(options.num_threads);
+  const std::string work_dir =
+      options.work_dir.empty() ? fs::absolute(options.output_model).parent_path().string() : options.work_dir;
+  EnsureDirectory(work_dir);
+  const std::string checkpoint = (fs::path(work_dir) / "checkpoint.pt").string();
+  std::ofstream log_file((fs::path(work_dir) / "train_log.txt").string(), std::ios::app);
+  auto log = [&](const std::string& line) {
+    SKYSWEEP_LOG(kInfo) << line;
+    log_file << line << '\n';
+    log_file.flush();
+  };
+
+  // Data.
+  std::vector<std::vector<DetectionSample>> data;
+  std::vector<double> weights;
+  for (const auto& spec : options.datasets) {
+    data.push_back(LoadDataset(spec));
+    SKYSWEEP_REQUIRE(!data.back().empty()) << "dataset '" << spec.name << "' (" << spec.annotations << ") is empty";
+    std::size_t nb = 0;
+    for (const auto& s : data.back()) nb += s.boxes.size();
+    weights.push_back(spec.weight);
+    log("dataset '" + spec.name + "': " + std::to_string(data.back().size()) + " images, " + std::to_string(nb) +
+        " boxes, weight " + std::to_string(spec.weight));
+  }
+
+  torch::manual_seed(options.seed);
+  FasterRcnn net(options.model);
+  if (!options.pretrained.empty()) {
+    // Reuse the public loader on a Detector wrapping this net.
+    std::unique_ptr<Detector> tmp = Detector::Create(options.model, options.seed);
+    LoadTorchvisionCheckpoint(tmp.get(), options.pretrained);
+    torch::NoGradGuard ng;
+    auto src = tmp->impl()->net->named_parameters();
+    for (auto& p : net->named_parameters()) p.value().copy_(src[p.key()]);
+    auto srcb = tmp->impl()->net->named_buffers();
+    for (auto& b : net->named_buffers()) b.value().copy_(srcb[b.key()]);
+  }
+  torch::optim::SGD sgd(net->TrainableParameters(), torch::optim::SGDOptions(options.base_lr)
+                                                        .momentum(options.momentum)
+                                                        .weight_decay(options.weight_decay));
+  std::mt19937 rng(options.seed);
+  int start_it = 0;
+  if (options.resume && fs::exists(checkpoint)) {
+    torch::serialize::InputArchive archive;
+    archive.load_from(checkpoint);
+    LoadNetWeights(*net, archive, checkpoint);
+    torch::serialize::InputArchive opt;
+    SKYSWEEP_REQUIRE(archive.try_read("optimizer", opt)) << checkpoint << ": no optimizer state";
+    sgd.load(opt);
+    c10::IValue it_value, rng_value;
+    SKYSWEEP_REQUIRE(archive.try_read("iteration", it_value) && archive.try_read("rng", rng_value))
+        << checkpoint << ": no iteration / rng state";
+    start_it = static_cast<int>(it_value.toInt());
+    std::istringstream rs(rng_value.toStringRef());
+    rs >> rng;
+    log("resumed from " + checkpoint + " at iteration " + std::to_string(start_it));
+  }
+  auto save_checkpoint = [&](int it) {
+    torch::serialize::OutputArchive archive;
+    archive.write("config_json", c10::IValue(options.model.ToJson()));
+    for (const auto& p : net->named_parameters()) archive.write("p." + p.key(), p.value().detach());
+    for (const auto& b : net->named_buffers()) archive.write("b." + b.key(), b.value().detach());
+    torch::serialize::OutputArchive opt;
+    sgd.save(opt);
+    archive.write("optimizer", opt);
+    archive.write("iteration", c10::IValue(static_cast<int64_t>(it)));
+    std::ostringstream rs;
+    rs << rng;
+    archive.write("rng", c10::IValue(rs.str()));
+    WriteFileAtomically(checkpoint, [&](const std::string& temp) { archive.save_to(temp); });
+  };
+
+  log("training " + std::string(ToString(options.model.backbone)) + " for " + std::to_string(options.iterations) +
+      " iterations on " + std::to_string(options.num_threads) + " thread(s), seed " + std::to_string(options.seed));
+  net->SetTraining(true);
+  ImageCache cache;
+  std::discrete_distribution<int> pick_set(weights.begin(), weights.end());
+  Timer total, window;
+  double sum[5] = {0, 0, 0, 0, 0};
+  int window_n = 0;
+  TrainResult result;
+  int it = start_it;
+  for (; it < options.iterations; ++it) {
+    if (options.time_limit_s > 0 && total.ElapsedSeconds() > options.time_limit_s) {
+      result.stopped_by_time_limit = true;
+      log("time limit reached at iteration " + std::to_string(it));
+      break;
+    }
+    const int d = pick_set(rng);
+    const DatasetSpec& spec = options.datasets[d];
+    const DetectionSample& s = data[d][std::uniform_int_distribution<std::size_t>(0, data[d].size() - 1)(rng)];
+    const double scale = spec.scales[std::uniform_int_distribution<std::size_t>(0, spec.scales.size() - 1)(rng)];
+    const bool flip = options.flip && std::uniform_int_distribution<int>(0, 1)(rng) == 1;
+    const int rot = options.rotate90 ? std::uniform_int_distribution<int>(0, 3)(rng) : 0;
+    const int tw = spec.tile_width > 0 ? spec.tile_width : options.max_side;
+    const int th = spec.tile_height > 0 ? spec.tile_height : options.max_side;
+    const Example ex = MakeExample(s, cache.Get(s.image_path), scale, tw, th, flip, rot, &rng);
+    const torch::Tensor x = ImageToTensor(ex.image.view(), options.model);
+    torch::Tensor gt = torch::zeros({static_cast<int64_t>(ex.boxes.size()), 4});
+    torch::Tensor ign = torch::zeros({static_cast<int64_t>(ex.boxes.size())}, torch::kBool);
+    for (std::size_t k = 0; k < ex.boxes.size(); ++k) {
+      const Roi& b = ex.boxes[k];
+      gt[k] = torch::tensor({static_cast<float>(b.x0), static_cast<float>(b.y0), static_cast<float>(b.x1),
+                             static_cast<float>(b.y1)});
+      ign[k] = static_cast<bool>(ex.ignore[k]);
+    }
+    const double lr = LearningRate(options, it);
+    for (auto& group : sgd.param_groups()) static_cast<torch::optim::SGDOptions&>(group.options()).lr(lr);
+    const DetectionLosses losses = net->ForwardTrain(x, gt, ign, &rng);
+    const torch::Tensor loss = losses.Total();
+    SKYSWEEP_REQUIRE(std::isfinite(loss.item<double>()))
+        << "training diverged at iteration " << it << " (loss " << loss.item<double>() << "); lower base_lr";
+    sgd.zero_grad();
+    loss.backward();
+    if (options.grad_clip > 0) torch::nn::utils::clip_grad_norm_(net->TrainableParameters(), options.grad_clip);
+    sgd.step();
+    sum[0] += loss.item<double>();
+    sum[1] += losses.rpn_cls.item<double>();
+    sum[2] += losses.rpn_box.item<double>();
+    sum[3] += losses.head_cls.item<double>();
+    sum[4] += losses.head_box.item<double>();
+    ++window_n;
+    if ((it + 1) % options.log_every == 0 || it + 1 == options.iterations) {
+      const double ips = window_n / std::max(1e-9, window.ElapsedSeconds());
+      std::ostringstream os;
+      os << std::fixed << std::setprecision(4) << "it " << it + 1 << "/" << options.iterations << "  loss "
+         << sum[0] / window_n << " (rpn_cls " << sum[1] / window_n << " rpn_box " << sum[2] / window_n << " cls "
+         << sum[3] / window_n << " box " << sum[4] / window_n << ")  lr " << std::setprecision(5) << lr
+         << std::setprecision(2) << "  " << ips << " it/s  ETA "
+         << FormatDuration((options.iterations - it - 1) / std::max(1e-9, ips));
+      log(os.str());
+      result.mean_loss_last = sum[0] / window_n;
+      for (double& v : sum) v = 0;
+      window_n = 0;
+      window.Restart();
+    }
+    if ((it + 1) % options.checkpoint_every == 0) save_checkpoint(it + 1);
+  }
+  result.iterations_done = it;
+  result.seconds = total.ElapsedSeconds();
+  save_checkpoint(it);
+  net->eval();
+  SaveNet(*net, options.model, options.output_model, true);
+  log("saved " + options.output_model + " after " + std::to_string(it) + " iterations, " +
+      FormatDuration(result.seconds) + " this run");
+  return result;
+}
+
+}  // namespace skysweep::detect
