@@ -73,6 +73,7 @@ class DepthEngineImpl final : public DepthEngine {
  private:
   DepthOptions options_;
   std::array<ImageU8, 5> gray_;  // 0 = reference, 1..4 = matching 0..3
+  ImageU8 smooth_;               // pre-filtered gray image of the current view
   std::array<Image<std::uint64_t>, 5> census_;
   WarpTable warps_;
   std::vector<std::uint8_t> cost_;
@@ -110,13 +111,26 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
   // ---- census of all five images (whole images, once).
   timer.Restart();
   for (int i = 0; i < 5; ++i) {
+    const ImageU8* src = &gray_[i];
+    if (o.census_prefilter_sigma > 0) {
+      if (smooth_.width() != gray_[i].width() || smooth_.height() != gray_[i].height()) {
+        smooth_.Reset(gray_[i].width(), gray_[i].height());
+      }
+      const cv::Mat in_mat(gray_[i].height(), gray_[i].width(), CV_8UC1, gray_[i].data(),
+                           static_cast<std::size_t>(gray_[i].stride()));
+      cv::Mat out_mat(smooth_.height(), smooth_.width(), CV_8UC1, smooth_.data(),
+                      static_cast<std::size_t>(smooth_.stride()));
+      cv::GaussianBlur(in_mat, out_mat, cv::Size(0, 0), o.census_prefilter_sigma,
+                       o.census_prefilter_sigma, cv::BORDER_REPLICATE);
+      src = &smooth_;
+    }
     if (census_[i].width() != gray_[i].width() || census_[i].height() != gray_[i].height()) {
       census_[i].Reset(gray_[i].width(), gray_[i].height());
     }
     if (simd) {
-      Census(gray_[i].view(), census_[i].view(), threads);
+      Census(src->view(), census_[i].view(), threads);
     } else {
-      CensusReference(gray_[i].view(), census_[i].view());
+      CensusReference(src->view(), census_[i].view());
     }
   }
   result.timings.Add("census", timer.ElapsedMs());

@@ -1,0 +1,229 @@
+// End-to-end tests of the depth engine on a rendered two-plane scene: accuracy against the exact
+// ground truth, SIMD == scalar engine, thread independence, selective vs full, options JSON.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <nlohmann/json.hpp>
+
+#include "depth/depth_test_scene.h"
+#include "skysweep/core/error.h"
+#include "skysweep/depth/depth_engine.h"
+
+namespace skysweep::depth {
+namespace {
+
+using testing::RenderBundle;
+using testing::SceneSpec;
+
+DepthOptions SceneOptions() {
+  DepthOptions o;
+  o.min_depth = 6.0;
+  o.max_depth = 14.0;
+  o.plane_sets = {PlaneSet{{0, 0, -1}, 64}};
+  return o;
+}
+
+double PlaneStep(const DepthOptions& o) {
+  return (1.0 / o.min_depth - 1.0 / o.max_depth) / (o.TotalPlanes() - 1);
+}
+
+// Share of pixels (border excluded, inside `rect` when given) within `steps` plane steps.
+double ShareWithin(const ImageF32& est, const ImageF32& gt, double step, double steps, int border,
+                   const PixelRect* rect = nullptr) {
+  long long good = 0, total = 0;
+  for (int y = border; y < gt.height() - border; ++y) {
+    for (int x = border; x < gt.width() - border; ++x) {
+      if (rect && (x < rect->x0 || x >= rect->x1 || y < rect->y0 || y >= rect->y1)) continue;
+      ++total;
+      const float e = est(x, y);
+      if (e > 0 && std::abs(1.0 / e - 1.0 / gt(x, y)) <= steps * step) ++good;
+    }
+  }
+  return total ? static_cast<double>(good) / total : 0.0;
+}
+
+bool SameImage(const ImageF32& a, const ImageF32& b) {
+  if (a.width() != b.width() || a.height() != b.height()) return false;
+  for (int y = 0; y < a.height(); ++y)
+    for (int x = 0; x < a.width(); ++x)
+      if (std::memcmp(&a(x, y), &b(x, y), sizeof(float)) != 0) return false;
+  return true;
+}
+
+class DepthEngineTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    spec_ = new SceneSpec();
+    bundle_ = new Bundle(RenderBundle(*spec_));
+  }
+  static void TearDownTestSuite() {
+    delete bundle_;
+    delete spec_;
+  }
+  static SceneSpec* spec_;
+  static Bundle* bundle_;
+};
+SceneSpec* DepthEngineTest::spec_ = nullptr;
+Bundle* DepthEngineTest::bundle_ = nullptr;
+
+TEST_F(DepthEngineTest, FullImageAccuracy) {
+  const DepthOptions o = SceneOptions();
+  const DepthResult r = EstimateDepth(*bundle_, {}, o);
+  ASSERT_EQ(r.depth.width(), 160);
+  ASSERT_EQ(r.depth.height(), 120);
+  EXPECT_DOUBLE_EQ(r.camera.fx(), 200.0);
+  EXPECT_DOUBLE_EQ(r.roi_area_share, 1.0);
+  const ImageF32 gt = testing::GroundTruth(*spec_, r.camera);
+  const double within1 = ShareWithin(r.depth, gt, PlaneStep(o), 1.0, 10);
+  std::printf("scene: share within 1 plane step = %.4f\n", within1);
+  EXPECT_GT(within1, 0.90);
+  for (const char* stage : {"census", "cost", "sgm", "wta", "depth", "median"}) {
+    EXPECT_GT(r.timings.Get(stage), 0.0) << stage;
+  }
+  // Confidence in [0, 1], plane index in range.
+  for (int y = 0; y < 120; ++y) {
+    for (int x = 0; x < 160; ++x) {
+      ASSERT_GE(r.confidence(x, y), 0.0f);
+      ASSERT_LE(r.confidence(x, y), 1.0f);
+      ASSERT_GE(r.plane_index(x, y), 0.0f);
+      ASSERT_LE(r.plane_index(x, y), 63.0f);
+    }
+  }
+}
+
+TEST_F(DepthEngineTest, WithoutRefinementOrMedianStillAccurate) {
+  DepthOptions o = SceneOptions();
+  o.refine = false;
+  o.median = false;
+  o.lsd_adaptive_p2 = false;
+  const DepthResult r = EstimateDepth(*bundle_, {}, o);
+  const ImageF32 gt = testing::GroundTruth(*spec_, r.camera);
+  EXPECT_GT(ShareWithin(r.depth, gt, PlaneStep(o), 1.0, 10), 0.85);
+  for (int y = 0; y < 120; ++y)
+    for (int x = 0; x < 160; ++x)
+      ASSERT_EQ(r.plane_index(x, y), std::floor(r.plane_index(x, y)));
+}
+
+TEST_F(DepthEngineTest, SimdEqualsScalarAndThreadIndependent) {
+  DepthOptions o = SceneOptions();
+  o.num_threads = 1;
+  const DepthResult a = EstimateDepth(*bundle_, {}, o);
+  o.num_threads = 2;
+  auto engine = DepthEngine::Create(o);
+  const DepthResult b = engine->Run(*bundle_, {});
+  const DepthResult b2 = engine->Run(*bundle_, {});  // reused scratch
+  o.use_simd = false;
+  const DepthResult c = EstimateDepth(*bundle_, {}, o);
+  EXPECT_TRUE(SameImage(a.depth, b.depth));
+  EXPECT_TRUE(SameImage(b.depth, b2.depth));
+  EXPECT_TRUE(SameImage(a.depth, c.depth));
+  EXPECT_TRUE(SameImage(a.plane_index, c.plane_index));
+  EXPECT_TRUE(SameImage(a.confidence, c.confidence));
+}
+
+TEST_F(DepthEngineTest, SelectiveAgreesWithFullInsideRois) {
+  const DepthOptions o = SceneOptions();
+  const DepthResult full = EstimateDepth(*bundle_, {}, o);
+  // Two overlapping boxes in INPUT pixels (320x240): around the square and a part of the ground.
+  Roi a{100, 50, 250, 180};
+  Roi b{200, 120, 300, 230};
+  const DepthResult sel = EstimateDepth(*bundle_, {a, b}, o);
+  const PixelRect ra{50, 25, 125, 90}, rb{100, 60, 150, 115};
+  long long inside = 0, agree = 0, covered = 0;
+  for (int y = 0; y < 120; ++y) {
+    for (int x = 0; x < 160; ++x) {
+      const bool in_a = x >= ra.x0 && x < ra.x1 && y >= ra.y0 && y < ra.y1;
+      const bool in_b = x >= rb.x0 && x < rb.x1 && y >= rb.y0 && y < rb.y1;
+      if (!in_a && !in_b) {
+        ASSERT_EQ(sel.depth(x, y), 0.0f);
+        ASSERT_EQ(sel.confidence(x, y), 0.0f);
+        ASSERT_EQ(sel.plane_index(x, y), -1.0f);
+        continue;
+      }
+      ++covered;
+      ++inside;
+      const float fi = full.plane_index(x, y), si = sel.plane_index(x, y);
+      if (si >= 0 && std::abs(fi - si) <= 1.0f) ++agree;
+    }
+  }
+  EXPECT_NEAR(sel.roi_area_share, static_cast<double>(covered) / (160 * 120), 1e-12);
+  const double share = static_cast<double>(agree) / inside;
+  std::printf("scene: selective vs full agreement within one plane step = %.4f\n", share);
+  EXPECT_GE(share, 0.95);
+  EXPECT_LT(sel.timings.Get("cost"), full.timings.Get("cost"));
+}
+
+TEST(DepthOptions, ValidateAndJsonRoundTrip) {
+  DepthOptions o;
+  EXPECT_NE(o.Validate().find("--depth-range"), std::string::npos);
+  o.min_depth = 2;
+  o.max_depth = 30;
+  EXPECT_EQ(o.Validate(), "");
+  o.plane_sets.push_back(PlaneSet{{0, 0.7, -0.7}, 32});
+  o.p1 = 7;
+  o.refine = false;
+  const DepthOptions back = DepthOptionsFromJsonString(ToJsonString(o));
+  EXPECT_EQ(ToJsonString(back), ToJsonString(o));
+  EXPECT_EQ(back.TotalPlanes(), 160);
+  DepthOptions bad = o;
+  bad.scale = 0;
+  EXPECT_NE(bad.Validate().find("scale"), std::string::npos);
+  bad = o;
+  bad.p2 = 1;
+  EXPECT_NE(bad.Validate().find("p2"), std::string::npos);
+  bad = o;
+  bad.plane_sets[1].normal = {0, 1, 0};
+  EXPECT_NE(bad.Validate().find("plane_sets[1].normal"), std::string::npos);
+  EXPECT_THROW(DepthOptionsFromJsonString("{\"scael\": 0.5}"), InputError);
+  EXPECT_THROW(DepthEngine::Create(bad), InputError);
+}
+
+TEST(DepthRange, FromPointsPercentilesAndMargin) {
+  const Camera cam = Camera::FromIntrinsics(100, 100, 50, 50, 100, 100);
+  std::vector<Eigen::Vector3d> pts;
+  for (int i = 0; i <= 100; ++i) pts.emplace_back(0.01 * (i % 7), 0.0, 10.0 + i * 0.1);
+  pts.emplace_back(0, 0, -5);     // behind
+  pts.emplace_back(100, 0, 10);   // outside the image
+  const DepthRange r = DepthRangeFromPoints(cam, pts, 0.0, 100.0, 0.1);
+  EXPECT_NEAR(r.min_depth, 9.0, 1e-9);
+  EXPECT_NEAR(r.max_depth, 22.0, 1e-9);
+  const DepthRange r2 = DepthRangeFromPoints(cam, pts, 10.0, 90.0, 0.0);
+  EXPECT_NEAR(r2.min_depth, 11.0, 1e-9);
+  EXPECT_NEAR(r2.max_depth, 19.0, 1e-9);
+  EXPECT_THROW(DepthRangeFromPoints(cam, {}, 2, 98, 0.1), InputError);
+}
+
+TEST(SweepPlanes, UniformInverseDepthAndTiltedSets) {
+  DepthOptions o;
+  o.min_depth = 5;
+  o.max_depth = 20;
+  o.plane_sets = {PlaneSet{{0, 0, -1}, 4}, PlaneSet{{0, 0.6, -0.8}, 3}};
+  const Camera cam = Camera::FromIntrinsics(100, 100, 50, 50, 100, 100);
+  const auto planes = MakeSweepPlanes(cam, o);
+  ASSERT_EQ(planes.size(), 7u);
+  EXPECT_NEAR(planes[0].distance, 5, 1e-12);
+  EXPECT_NEAR(planes[3].distance, 20, 1e-12);
+  EXPECT_NEAR(1 / planes[1].distance - 1 / planes[0].distance,
+              1 / planes[2].distance - 1 / planes[1].distance, 1e-12);
+  // The tilted set passes through the principal-ray points at depths 5 and 20.
+  EXPECT_NEAR(RayPlaneDepth(cam, Vector2d(50, 50), planes[4].normal, planes[4].distance), 5, 1e-9);
+  EXPECT_NEAR(RayPlaneDepth(cam, Vector2d(50, 50), planes[6].normal, planes[6].distance), 20, 1e-9);
+  EXPECT_EQ(planes[5].set, 1);
+}
+
+TEST(DepthEngine, RejectsBadBundles) {
+  SceneSpec s;
+  s.width = 40;
+  s.height = 30;
+  Bundle b = RenderBundle(s);
+  DepthOptions o = SceneOptions();
+  b.matching[2].image.Reset(0, 0);
+  EXPECT_THROW(EstimateDepth(b, {}, o), InputError);
+  b = RenderBundle(s);
+  EXPECT_THROW(EstimateDepth(b, {Roi{10, 10, 50, 20}}, o), InputError);  // outside the image
+}
+
+}  // namespace
+}  // namespace skysweep::depth

@@ -27,6 +27,8 @@ std::string DepthOptions::Validate() const {
          "with 3D points)";
   } else if (plane_sets.empty()) {
     e << "plane_sets must not be empty";
+  } else if (!(census_prefilter_sigma >= 0 && census_prefilter_sigma <= 5)) {
+    e << "census_prefilter_sigma = " << census_prefilter_sigma << " must be in [0, 5]";
   } else if (!(p1 >= 0 && p2 >= p1 && p2 <= 1000)) {
     e << "penalties p1 = " << p1 << ", p2 = " << p2 << " must satisfy 0 <= p1 <= p2 <= 1000";
   } else if (!(lsd_min_length >= 0 && lsd_min_length <= 1e4)) {
@@ -80,6 +82,7 @@ void to_json(nlohmann::json& j, const DepthOptions& o) {
                      {"min_depth", o.min_depth},
                      {"max_depth", o.max_depth},
                      {"plane_sets", o.plane_sets},
+                     {"census_prefilter_sigma", o.census_prefilter_sigma},
                      {"p1", o.p1},
                      {"p2", o.p2},
                      {"lsd_adaptive_p2", o.lsd_adaptive_p2},
@@ -100,6 +103,7 @@ void from_json(const nlohmann::json& j, DepthOptions& o) {
       else if (key == "min_depth") o.min_depth = v.get<double>();
       else if (key == "max_depth") o.max_depth = v.get<double>();
       else if (key == "plane_sets") o.plane_sets = v.get<std::vector<PlaneSet>>();
+      else if (key == "census_prefilter_sigma") o.census_prefilter_sigma = v.get<double>();
       else if (key == "p1") o.p1 = v.get<double>();
       else if (key == "p2") o.p2 = v.get<double>();
       else if (key == "lsd_adaptive_p2") o.lsd_adaptive_p2 = v.get<bool>();

@@ -293,6 +293,18 @@ TEST(Wta, ParabolaRefinementAndConfidence) {
   WtaReference(t.data(), 1, 1, D, refinable.data(), true, idx.view(), conf.view());
   EXPECT_EQ(idx(0, 0), 0.0f);
   EXPECT_EQ(conf(0, 0), 0.0f);  // the competitor at 9 is as good
+  // Plateau of equal minima [5, 7] -> its centre 6; S2 excludes [4, 8].
+  std::vector<std::uint16_t> p(D, 90);
+  p[5] = p[6] = p[7] = 20;
+  p[4] = p[8] = 25;
+  p[12] = 60;
+  WtaReference(p.data(), 1, 1, D, refinable.data(), true, idx.view(), conf.view());
+  EXPECT_EQ(idx(0, 0), 6.0f);
+  EXPECT_FLOAT_EQ(conf(0, 0), (60.0f - 20.0f) / 60.0f);
+  // Plateau of two -> the first, refined by +0.5 to the middle.
+  p[7] = 25;
+  WtaReference(p.data(), 1, 1, D, refinable.data(), true, idx.view(), conf.view());
+  EXPECT_FLOAT_EQ(idx(0, 0), 5.5f);
 }
 
 TEST(Wta, OptimizedMatchesReference) {

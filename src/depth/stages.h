@@ -87,11 +87,14 @@ void Sgm(const std::uint8_t* cost, int width, int height, int num_planes,
          SgmScratch* scratch, int num_threads);
 
 // ---- Winner-take-all + refinement + confidence -----------------------------------------------
-// best = argmin_d sum(d) (lowest index on ties). With refine and refinable[best] != 0 (both
+// Plateau rule: first = the lowest index of the minimum S1, [first, last] the run of equal values
+// that follows; best = first + (last - first) / 2 (nearest-neighbour sampling makes costs
+// piecewise constant over planes finer than a pixel, so a lowest-index rule would bias towards
+// near planes). With refine and refinable[best] != 0 (both
 // neighbours exist and belong to the same plane set), index = best + delta,
 // delta = (s[-1] - s[+1]) / (2 * (s[-1] - 2 s[0] + s[+1])) in float, clamped to [-0.5, 0.5]
 // (0 when the denominator is 0). confidence = (S2 - S1) / S2 (float; 0 when S2 = 0) with S2 the
-// minimum over |d - best| >= 2 (S1 when there are fewer than 4 planes).
+// minimum over d outside [first - 1, last + 1] (S1 when no plane is left).
 // Outputs are written to row y, column x of plane_index / confidence (views of width x height).
 void WtaReference(const std::uint16_t* sum, int width, int height, int num_planes,
                   const std::uint8_t* refinable, bool refine, ImageView<float> plane_index,

@@ -19,13 +19,16 @@ void WtaRowsScalar(const std::uint16_t* sum, int width, int num_planes,
   for (int y = y0; y < y1; ++y) {
     for (int x = 0; x < width; ++x) {
       const std::uint16_t* s = sum + (static_cast<std::size_t>(y) * width + x) * D;
-      int best = 0;
+      int first = 0;
       for (int d = 1; d < D; ++d) {
-        if (s[d] < s[best]) best = d;
+        if (s[d] < s[first]) first = d;
       }
+      int last = first;
+      while (last + 1 < D && s[last + 1] == s[first]) ++last;
+      const int best = first + (last - first) / 2;
       unsigned s2 = 0xFFFFFFFFu;
       for (int d = 0; d < D; ++d) {
-        if (d >= best - 1 && d <= best + 1) continue;
+        if (d >= first - 1 && d <= last + 1) continue;
         if (s[d] < s2) s2 = s[d];
       }
       if (s2 == 0xFFFFFFFFu) s2 = s[best];

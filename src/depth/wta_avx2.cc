@@ -29,23 +29,26 @@ void WtaRowsAvx2(const std::uint16_t* sum, int width, int num_planes, const std:
       }
       const unsigned s1 = HorizontalMin(m);
       const __m256i s1v = _mm256_set1_epi16(static_cast<short>(s1));
-      int best = 0;
+      int first = 0;
       for (int k = 0; k < D; k += 16) {
         const __m256i eq = _mm256_cmpeq_epi16(
             _mm256_loadu_si256(reinterpret_cast<const __m256i*>(s + k)), s1v);
         const unsigned mask = static_cast<unsigned>(_mm256_movemask_epi8(eq));
         if (mask != 0) {
-          best = k + __builtin_ctz(mask) / 2;
+          first = k + __builtin_ctz(mask) / 2;
           break;
         }
       }
+      int last = first;
+      while (last + 1 < D && s[last + 1] == s1) ++last;
+      const int best = first + (last - first) / 2;
       unsigned s2;
-      if (D >= 4) {
+      if (first - 1 > 0 || last + 1 < D - 1) {
         for (int k = 0; k < D; k += 16) {
           _mm256_store_si256(reinterpret_cast<__m256i*>(tmp + k),
                              _mm256_loadu_si256(reinterpret_cast<const __m256i*>(s + k)));
         }
-        for (int d = best - 1; d <= best + 1; ++d) {
+        for (int d = first - 1; d <= last + 1; ++d) {
           if (d >= 0 && d < D) tmp[d] = 0xFFFF;
         }
         __m256i m2 = _mm256_set1_epi16(-1);

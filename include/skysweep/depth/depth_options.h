@@ -41,6 +41,11 @@ struct DepthOptions {
   // SGM kernels need the total to be a multiple of 16 (as OpenCV's numDisparities); other totals
   // run on the scalar reference kernels (same results, slower).
   std::vector<PlaneSet> plane_sets = {PlaneSet{}};
+  // Standard deviation (pixels at processing scale) of a Gaussian applied to the gray images
+  // before the Census transform, [0, 5]; 0 = off. Deviation from the paper (which does not say it
+  // pre-filters): Census bits of near-uniform regions flip with sensor noise; sigma 0.8 roughly
+  // halves the Tsukuba bad-pixel rate (docs/depth.md). LSD always sees the unfiltered image.
+  double census_prefilter_sigma = 0.8;
   // SGM penalties in "bits per view" (see the cost scale above), 0 <= P1 <= P2 <= 1000.
   // P1 applies to a plane-index change of 1 along a path, P2 to larger changes.
   double p1 = 5.0;
