@@ -45,7 +45,8 @@ inline float Detail(float a, float b, std::uint32_t s, float coarse_scale, float
   const float c = Noise(a * coarse_scale, b * coarse_scale, s) - 0.5f;
   const float f = Noise(a * fine_scale, b * fine_scale, s + 7) - 0.5f;
   const float g = Noise(a * fine_scale * 2.7f, b * fine_scale * 2.7f, s + 13) - 0.5f;
-  return 1.0f + coarse_amp * c + fine_amp * (f + 0.6f * g);
+  const float m = Noise(a * fine_scale * 0.37f, b * fine_scale * 0.37f, s + 19) - 0.5f;
+  return std::max(0.15f, 1.0f + coarse_amp * c + 1.4f * fine_amp * (0.8f * m + f + 0.6f * g));
 }
 
 V3 Ground(const SurfacePoint& p) {
