@@ -20,6 +20,15 @@ constexpr Command kCommands[] = {
     {"info", "summarise a sparse model and its images, report inconsistencies",
      skysweep::apps::RunInfoCommand},
     {"import", "import a data set (strecha) as a COLMAP text model", skysweep::apps::RunImportCommand},
+    {"synth", "synthetic oblique aerial scenes with exact depth, masks and COCO boxes (views|flight|dataset)",
+     skysweep::apps::RunSynthCommand},
+    {"depth", "selective multi-view depth of one reference image (plane sweep + SGM)",
+     skysweep::apps::RunDepthCommand},
+    {"train", "train the Faster R-CNN building detector from a JSON config", skysweep::apps::RunTrainCommand},
+    {"eval-detect", "evaluate a detector model: AP50, COCO AP, PR curve", skysweep::apps::RunEvalDetectCommand},
+    {"detect", "detect buildings in an image -> RoI JSON (+ overlay)", skysweep::apps::RunDetectCommand},
+    {"run", "the end-to-end job: detect buildings and estimate selective depth for a sequence",
+     skysweep::apps::RunRunCommand},
 };
 
 void PrintUsage(std::ostream& os) {

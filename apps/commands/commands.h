@@ -6,5 +6,12 @@ namespace skysweep::apps {
 
 int RunInfoCommand(int argc, char** argv);
 int RunImportCommand(int argc, char** argv);
+int RunDepthCommand(int argc, char** argv);
+int RunSynthCommand(int argc, char** argv);
+// Detector commands (issue 5); without LibTorch they fail with "built without LibTorch".
+int RunTrainCommand(int argc, char** argv);
+int RunEvalDetectCommand(int argc, char** argv);
+int RunDetectCommand(int argc, char** argv);
+int RunRunCommand(int argc, char** argv);
 
 }  // namespace skysweep::apps

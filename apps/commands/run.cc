@@ -1,0 +1,109 @@
+// `skysweep run`: the end-to-end job (issue 6). Parses options into pipeline::RunOptions and calls
+// pipeline::RunPipeline. Ctrl-C asks the pipeline to stop after the current stage: finished
+// key-frames, summary.json and report.html stay intact; a second Ctrl-C exits at once.
+#include <CLI/CLI.hpp>
+#include <csignal>
+#include <iostream>
+
+#include "commands/commands.h"
+#include "skysweep/core/error.h"
+#include "skysweep/core/logging.h"
+#include "skysweep/pipeline/pipeline.h"
+
+namespace skysweep::apps {
+namespace {
+
+std::atomic<bool> g_stop{false};
+
+extern "C" void OnInterrupt(int) {
+  if (g_stop.exchange(true)) std::_Exit(130);  // second Ctrl-C: leave now
+}
+
+}  // namespace
+
+int RunRunCommand(int argc, char** argv) {
+  pipeline::RunOptions o;
+  CLI::App app{
+      "Building-aware selective depth for a sequence: for each key-frame with two frames on "
+      "either side, detect buildings, estimate depth inside the boxes, write results, summary and "
+      "an HTML report.",
+      "skysweep run"};
+  app.add_option("--sparse", o.sparse_dir, "COLMAP sparse model (text or binary)")->required();
+  app.add_option("--images", o.images_dir, "folder with the frames named in the model")->required();
+  app.add_option("--out", o.out_dir, "output folder (created)")->required();
+  app.add_option("--model", o.model_path, "detector model (default: the shipped model)");
+  app.add_option("--rois-dir", o.rois_dir,
+                 "use RoI files DIR/<frame>.json instead of the detector");
+  app.add_option("--key-every", o.key_every, "every N-th frame is a key-frame")
+      ->capture_default_str();
+  app.add_option("--scale", o.depth.scale, "depth processing scale (the paper: 0.5)")
+      ->capture_default_str();
+  app.add_option("--score-threshold", o.score_threshold, "minimum detection score")
+      ->capture_default_str();
+  app.add_option("--detect-scale", o.detect_scale, "detector input scale")->capture_default_str();
+  app.add_flag("--full", o.full, "depth for the whole image, no detection");
+  app.add_flag("--compare-full", o.compare_full,
+               "also compute full-image depth: speed-up and agreement inside the RoIs");
+  std::string follow;
+  app.add_option("--follow", follow,
+                 "online mode: 'dir' watches --images for new frames, 'stdin' reads frame names "
+                 "from standard input")
+      ->check(CLI::IsMember({"dir", "stdin"}));
+  app.add_option("--idle-timeout", o.follow_idle_timeout_s,
+                 "--follow dir: stop after this many seconds without a new frame")
+      ->capture_default_str();
+  std::vector<double> range;
+  app.add_option("--depth-range", range, "MIN,MAX depth in metres (default: from sparse points)")
+      ->delimiter(',')
+      ->expected(2);
+  int planes = o.depth.plane_sets[0].num_planes;
+  app.add_option("--planes", planes, "number of fronto-parallel planes")->capture_default_str();
+  app.add_option("--p1", o.depth.p1, "SGM penalty P1 (Census bits per view)")->capture_default_str();
+  app.add_option("--p2", o.depth.p2, "SGM penalty P2")->capture_default_str();
+  bool no_lsd = false, no_refine = false, no_report = false;
+  app.add_flag("--no-lsd", no_lsd, "constant P2 (no LSD-adaptive penalty)");
+  app.add_flag("--no-refine", no_refine, "no sub-plane refinement (the paper's WTA)");
+  app.add_flag("--no-report", no_report, "do not write report.html");
+  app.add_option("--threads", o.num_threads, "worker threads (0 = all cores)")->capture_default_str();
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e, std::cout, std::cerr);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "skysweep run: error: " << e.what() << " (see --help)\n";
+    return 2;
+  }
+  if (follow == "dir") o.follow = pipeline::FollowMode::kDirectory;
+  if (follow == "stdin") o.follow = pipeline::FollowMode::kStdin;
+  if (!range.empty()) {
+    o.min_depth = range[0];
+    o.max_depth = range[1];
+  }
+  o.depth.plane_sets[0].num_planes = planes;
+  o.depth.lsd_adaptive_p2 = !no_lsd;
+  o.depth.refine = !no_refine;
+  o.write_report = !no_report;
+
+  g_stop = false;
+  std::signal(SIGINT, OnInterrupt);
+  std::signal(SIGTERM, OnInterrupt);
+  const pipeline::RunSummary s = pipeline::RunPipeline(o, &g_stop);
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+
+  double latency = 0, full = 0;
+  for (const auto& k : s.key_frames) {
+    latency += k.latency_ms;
+    full += k.full_depth_ms;
+  }
+  const double n = std::max<std::size_t>(1, s.key_frames.size());
+  std::cout << "skysweep run: " << s.key_frames.size() << " key-frames of " << s.frames_seen
+            << " frames in " << s.total_s << " s; mean latency " << latency / n << " ms";
+  if (o.compare_full) std::cout << ", mean full-image depth " << full / n << " ms";
+  std::cout << (s.interrupted ? " (interrupted)" : "") << "\n";
+  std::cout << "summary: " << o.out_dir << "/summary.json\n";
+  if (o.write_report) std::cout << "report:  " << o.out_dir << "/report.html\n";
+  return s.interrupted ? 130 : 0;
+}
+
+}  // namespace skysweep::apps

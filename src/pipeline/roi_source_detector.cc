@@ -1,0 +1,50 @@
+// The detector as a RoI source. Compiled in both builds; without LibTorch it explains why it
+// cannot run instead of silently falling back.
+#include "roi_source.h"
+#include "skysweep/core/error.h"
+
+#ifdef SKYSWEEP_HAVE_TORCH
+#include "skysweep/detect/detector.h"
+#endif
+
+namespace skysweep::pipeline {
+
+#ifdef SKYSWEEP_HAVE_TORCH
+namespace {
+class DetectorRoiSource final : public RoiSource {
+ public:
+  DetectorRoiSource(const std::string& path, float threshold, double scale, int threads)
+      : path_(path), detector_(detect::Detector::Load(path)) {
+    options_.score_threshold = threshold;
+    options_.scale = scale;
+    options_.num_threads = threads;
+    const std::string err = options_.Validate();
+    SKYSWEEP_REQUIRE(err.empty()) << err;
+  }
+  std::vector<Roi> Find(const std::string&, ImageView<const std::uint8_t> image) override {
+    return detector_->Detect(image, options_);
+  }
+  std::string Describe() const override { return "detector " + path_; }
+
+ private:
+  std::string path_;
+  std::unique_ptr<detect::Detector> detector_;
+  detect::DetectOptions options_;
+};
+}  // namespace
+
+std::unique_ptr<RoiSource> MakeDetectorRoiSource(const std::string& model_path,
+                                                 float score_threshold, double scale,
+                                                 int num_threads) {
+  SKYSWEEP_REQUIRE(!model_path.empty())
+      << "no detector model: pass --model FILE (no shipped model was found; see models/)";
+  return std::make_unique<DetectorRoiSource>(model_path, score_threshold, scale, num_threads);
+}
+#else
+std::unique_ptr<RoiSource> MakeDetectorRoiSource(const std::string&, float, double, int) {
+  SKYSWEEP_FAIL() << "this skysweep was built without LibTorch (SKYSWEEP_WITH_TORCH=OFF): "
+                     "use --full or --rois-dir DIR";
+}
+#endif
+
+}  // namespace skysweep::pipeline
