@@ -41,7 +41,8 @@ cv::Mat ReadUnchanged(const std::string& path) {
   cv::Mat mat;
   std::string cv_error;
   {
-    internal::ScopedCerrCapture quiet;
+    std::unique_ptr<internal::ScopedCerrCapture> quiet;
+    if (internal::DecoderMayPrint(path)) quiet = std::make_unique<internal::ScopedCerrCapture>();
     try {
       mat = cv::imread(path, cv::IMREAD_UNCHANGED);
     } catch (const cv::Exception& e) {

@@ -44,7 +44,8 @@ cv::Mat ReadMat(const std::string& path, int flags) {
   cv::Mat mat;
   std::string cv_error;
   {
-    internal::ScopedCerrCapture quiet;
+    std::unique_ptr<internal::ScopedCerrCapture> quiet;
+    if (internal::DecoderMayPrint(path)) quiet = std::make_unique<internal::ScopedCerrCapture>();
     try {
       mat = cv::imread(path, flags);
     } catch (const cv::Exception& e) {

@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <filesystem>
+#include <iostream>
 
 #include "io_test_util.h"
 #include "skysweep/io/sparse_model.h"
@@ -49,10 +51,14 @@ TEST(StrechaDataTest, HerzJesuImportRoundTripAndGeometry) {
     b += P * c.C();
   }
   const Eigen::Vector3d X = A.ldlt().solve(b);
+  double max_miss = 0, min_z = 1e9, max_z = 0, min_base = 1e9, max_base = 0;
   for (const Camera& c : cams) {
     const Eigen::Vector3d d = c.OpticalAxis().normalized();
     const Eigen::Vector3d v = X - c.C();
     const double dist = (v - v.dot(d) * d).norm();
+    max_miss = std::max(max_miss, dist);
+    min_z = std::min(min_z, c.WorldToCamera(X).z());
+    max_z = std::max(max_z, c.WorldToCamera(X).z());
     EXPECT_LT(dist, 2.0) << "optical axis misses the common point by " << dist << " m";
     // The point lies in front of every camera, near the image centre (not behind: R not transposed).
     EXPECT_GT(c.WorldToCamera(X).z(), 15.0);
@@ -62,7 +68,12 @@ TEST(StrechaDataTest, HerzJesuImportRoundTripAndGeometry) {
     const double baseline = (cams[i].C() - cams[i - 1].C()).norm();
     EXPECT_GE(baseline, 1.9) << i;
     EXPECT_LE(baseline, 3.3) << i;
+    min_base = std::min(min_base, baseline);
+    max_base = std::max(max_base, baseline);
   }
+  std::cout << "herzjesu-p8: optical axes miss their common point by <= " << max_miss
+            << " m at z-depth " << min_z << "-" << max_z << " m; consecutive baselines " << min_base
+            << "-" << max_base << " m\n";
 }
 
 }  // namespace
