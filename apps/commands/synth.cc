@@ -119,6 +119,9 @@ int RunSynthCommand(int argc, char** argv) {
   AddTown(d, &dataset.town);
   AddRender(d, &dataset.render, &no_shadows);
 
+  v->add_flag("--previews", views.previews, "also write previews/ (colourised depth, boxes overlay)");
+  f->add_flag("--previews", flight.previews, "also write previews/ (colourised depth, boxes overlay)");
+  d->add_flag("--previews", dataset.previews, "also write previews/ (colourised depth, boxes overlay)");
   for (CLI::App* c : {v, f, d}) {
     c->add_option("--seed", seed, "scene seed (same seed + options -> identical files)")->capture_default_str();
     c->add_option("--out", out_dir, "output folder (written atomically)")->required();

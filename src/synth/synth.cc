@@ -142,6 +142,7 @@ void to_json(nlohmann::json& j, const FlightOptions& o) {
                      {"look_offset_deg", o.look_offset_deg},
                      {"orbit", o.orbit},
                      {"orbit_radius_m", o.orbit_radius_m},
+                     {"previews", o.previews},
                      {"town", o.town},
                      {"render", o.render},
                      {"rules", o.rules}};
@@ -159,6 +160,7 @@ void from_json(const nlohmann::json& j, FlightOptions& o) {
   o.look_offset_deg = j.value("look_offset_deg", d.look_offset_deg);
   o.orbit = j.value("orbit", d.orbit);
   o.orbit_radius_m = j.value("orbit_radius_m", d.orbit_radius_m);
+  o.previews = j.value("previews", d.previews);
   if (j.contains("town")) o.town = j.at("town").get<TownOptions>();
   if (j.contains("render")) o.render = j.at("render").get<RenderOptions>();
   if (j.contains("rules")) o.rules = j.at("rules").get<AnnotationRules>();
@@ -167,6 +169,7 @@ void to_json(nlohmann::json& j, const ViewsOptions& o) {
   j = nlohmann::json{{"scenes", o.scenes},       {"width", o.width},
                      {"height", o.height},       {"hfov_deg", o.hfov_deg},
                      {"off_nadir_deg", o.off_nadir_deg}, {"distance_m", o.distance_m},
+                     {"previews", o.previews},
                      {"town", o.town},           {"render", o.render},
                      {"rules", o.rules}};
 }
@@ -178,6 +181,7 @@ void from_json(const nlohmann::json& j, ViewsOptions& o) {
   o.hfov_deg = j.value("hfov_deg", d.hfov_deg);
   o.off_nadir_deg = j.value("off_nadir_deg", d.off_nadir_deg);
   o.distance_m = j.value("distance_m", d.distance_m);
+  o.previews = j.value("previews", d.previews);
   if (j.contains("town")) o.town = j.at("town").get<TownOptions>();
   if (j.contains("render")) o.render = j.at("render").get<RenderOptions>();
   if (j.contains("rules")) o.rules = j.at("rules").get<AnnotationRules>();
@@ -195,6 +199,7 @@ void to_json(nlohmann::json& j, const DatasetOptions& o) {
                      {"max_hfov_deg", o.max_hfov_deg},
                      {"sensor_effects", o.sensor_effects},
                      {"vary_sun", o.vary_sun},
+                     {"previews", o.previews},
                      {"town", o.town},
                      {"render", o.render},
                      {"rules", o.rules}};
@@ -213,6 +218,7 @@ void from_json(const nlohmann::json& j, DatasetOptions& o) {
   o.max_hfov_deg = j.value("max_hfov_deg", d.max_hfov_deg);
   o.sensor_effects = j.value("sensor_effects", d.sensor_effects);
   o.vary_sun = j.value("vary_sun", d.vary_sun);
+  o.previews = j.value("previews", d.previews);
   if (j.contains("town")) o.town = j.at("town").get<TownOptions>();
   if (j.contains("render")) o.render = j.at("render").get<RenderOptions>();
   if (j.contains("rules")) o.rules = j.at("rules").get<AnnotationRules>();
@@ -296,12 +302,15 @@ std::vector<RenderedFrame> RenderFlight(const FlightOptions& options, std::uint6
 struct SynthFolderWriter::State {
   std::string out_dir, tmp_dir;
   bool finished = false;
+  bool previews = false;
   std::vector<Camera> cameras;
   std::vector<std::vector<BuildingBox>> boxes;
   std::vector<std::pair<int, int>> sizes;
 };
 
-SynthFolderWriter::SynthFolderWriter(const std::string& out_dir) : state_(std::make_unique<State>()) {
+SynthFolderWriter::SynthFolderWriter(const std::string& out_dir, bool previews)
+    : state_(std::make_unique<State>()) {
+  state_->previews = previews;
   SKYSWEEP_REQUIRE(!out_dir.empty()) << "--out must name a folder";
   fs::path out = fs::path(out_dir).lexically_normal();
   if (out.filename().empty()) out = out.parent_path();
@@ -310,6 +319,7 @@ SynthFolderWriter::SynthFolderWriter(const std::string& out_dir) : state_(std::m
   std::error_code ec;
   fs::remove_all(state_->tmp_dir, ec);
   for (const char* sub : {"images", "depth", "masks", "sparse"}) EnsureDirectory(state_->tmp_dir + "/" + sub);
+  if (previews) EnsureDirectory(state_->tmp_dir + "/previews");
 }
 
 SynthFolderWriter::~SynthFolderWriter() {
@@ -328,6 +338,10 @@ void SynthFolderWriter::Add(const RenderedFrame& frame) {
   WriteImage(t + "/images/" + name + ".png", frame.image);
   WritePfm(t + "/depth/" + name + ".pfm", frame.depth);
   WriteImage16(t + "/masks/" + name + ".png", frame.instance_mask);
+  if (state_->previews) {
+    WriteColorizedDepth(t + "/previews/" + name + "_depth.png", frame.depth);
+    WriteImage(t + "/previews/" + name + "_boxes.png", BoxOverlay(frame));
+  }
   state_->cameras.push_back(frame.camera);
   state_->boxes.push_back(frame.boxes);
   state_->sizes.emplace_back(frame.image.width(), frame.image.height());
@@ -401,6 +415,35 @@ void SynthFolderWriter::Finish(const SceneInfo& info) {
   s.finished = true;
 }
 
+ImageU8 BoxOverlay(const RenderedFrame& frame) {
+  ImageU8 out = frame.image;
+  const int W = out.width(), H = out.height();
+  SKYSWEEP_REQUIRE(frame.instance_mask.width() == W && frame.instance_mask.height() == H && out.channels() == 3)
+      << "BoxOverlay: image and mask sizes differ";
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const int id = frame.instance_mask(x, y);
+      if (id == 0) continue;
+      const std::uint32_t h = internal::Hash32(static_cast<std::uint32_t>(id) * 2654435761u);
+      for (int c = 0; c < 3; ++c) {
+        const int tint = static_cast<int>((h >> (8 * c)) & 0xff);
+        out(x, y, c) = static_cast<std::uint8_t>((out(x, y, c) * 3 + tint) / 4);
+      }
+    }
+  const int t = std::max(1, std::min(W, H) / 360);
+  for (const BuildingBox& b : frame.boxes) {
+    const std::uint8_t col[3] = {static_cast<std::uint8_t>(b.ignore ? 255 : 40), 255,
+                                 static_cast<std::uint8_t>(b.ignore ? 0 : 40)};
+    for (int y = b.y0; y < b.y1; ++y)
+      for (int x = b.x0; x < b.x1; ++x) {
+        const bool edge = x < b.x0 + t || x >= b.x1 - t || y < b.y0 + t || y >= b.y1 - t;
+        if (!edge) continue;
+        for (int c = 0; c < 3; ++c) out(x, y, c) = col[c];
+      }
+  }
+  return out;
+}
+
 void WriteSynthFolder(const std::vector<RenderedFrame>& frames, const SceneInfo& info,
                       const std::string& out_dir) {
   SynthFolderWriter writer(out_dir);
@@ -418,7 +461,7 @@ void RunSynthFlight(const FlightOptions& options, std::uint64_t seed, const std:
   const Town town = GenerateTown(options.town, seed);
   const std::vector<Camera> cams = FlightCameras(town, options);
   const auto renderer = Renderer::Create(town, options.render);
-  SynthFolderWriter writer(out_dir);
+  SynthFolderWriter writer(out_dir, options.previews);
   for (std::size_t k = 0; k < cams.size(); ++k) {
     writer.Add(renderer->Render(cams[k], options.rules));
     SKYSWEEP_LOG(kInfo) << "synth flight: frame " << k + 1 << "/" << cams.size();
@@ -437,7 +480,7 @@ void RunSynthViews(const ViewsOptions& options, std::uint64_t seed, const std::s
   const std::string error = options.Validate();
   SKYSWEEP_REQUIRE(error.empty()) << error;
   Timer timer;
-  SynthFolderWriter writer(out_dir);
+  SynthFolderWriter writer(out_dir, options.previews);
   SceneInfo info;
   info.mode = "views";
   for (int s = 0; s < options.scenes; ++s) {
@@ -470,7 +513,7 @@ namespace {
 
 void DatasetSplit(const DatasetOptions& o, const std::vector<std::uint64_t>& scene_seeds, int count,
                   const std::string& mode, const std::string& dir) {
-  SynthFolderWriter writer(dir);
+  SynthFolderWriter writer(dir, o.previews);
   SceneInfo info;
   info.mode = mode;
   int done = 0;

@@ -3,6 +3,8 @@
 // compare with, so the ratio printed is against the 2 s budget.
 #include <benchmark/benchmark.h>
 
+#include <chrono>
+
 #include "skysweep/core/parallel.h"
 #include "skysweep/synth/synth.h"
 

@@ -17,6 +17,7 @@
 //                         in_image_fraction, truncated.
 //   scene.json            mode, seed(s), every option: the same seed + options give
 //                         byte-identical files on any thread count.
+//   previews/             optional (--previews): colourised depth and box overlays.
 #pragma once
 
 #include <cstdint>
@@ -58,6 +59,7 @@ struct FlightOptions {
   // heading; true: low orbit around the building nearest the town centre, looking at it.
   bool orbit = false;
   double orbit_radius_m = 60.0;   // orbit: horizontal distance from the building, > 0
+  bool previews = false;          // also write previews/ (colourised depth, boxes overlay)
   TownOptions town;
   RenderOptions render;
   AnnotationRules rules;
@@ -76,6 +78,7 @@ struct ViewsOptions {
   double hfov_deg = 60.0;                          // horizontal field of view
   std::vector<double> off_nadir_deg = {0, 30, 60}; // paper protocol
   std::vector<double> distance_m = {100, 150, 200, 250, 300};
+  bool previews = false;                           // also write previews/
   TownOptions town;
   RenderOptions render;
   AnnotationRules rules;
@@ -92,6 +95,7 @@ struct DatasetOptions {
   double min_hfov_deg = 45, max_hfov_deg = 75;
   bool sensor_effects = true;         // random exposure, white balance, noise, blur per image
   bool vary_sun = true;               // random sun per scene
+  bool previews = false;              // also write previews/ in each split
   TownOptions town;                   // knobs are also jittered per scene (density, storeys)
   RenderOptions render;
   AnnotationRules rules;
@@ -113,7 +117,9 @@ struct SceneInfo {
 // writer is destroyed without Finish(), the temporary folder is removed.
 class SynthFolderWriter {
  public:
-  explicit SynthFolderWriter(const std::string& out_dir);
+  // previews: also write previews/NNNNNN_depth.png (colourised, red = near) and
+  // previews/NNNNNN_boxes.png (BoxOverlay) - for looking at, not part of the ground truth.
+  explicit SynthFolderWriter(const std::string& out_dir, bool previews = false);
   ~SynthFolderWriter();
   SynthFolderWriter(const SynthFolderWriter&) = delete;
   SynthFolderWriter& operator=(const SynthFolderWriter&) = delete;
@@ -126,6 +132,9 @@ class SynthFolderWriter {
   struct State;
   std::unique_ptr<State> state_;
 };
+
+// The image with building masks tinted and boxes drawn (green: kept, yellow: ignore). RGB.
+ImageU8 BoxOverlay(const RenderedFrame& frame);
 
 // Convenience: all frames at once.
 void WriteSynthFolder(const std::vector<RenderedFrame>& frames, const SceneInfo& info,
