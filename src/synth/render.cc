@@ -131,7 +131,46 @@ using V3f = Eigen::Vector3f;
 
 constexpr int kStripeRows = 16;
 
-// Depth-tested id buffer: id of the nearest triangle per pixel (-1 = none); larger key = nearer.
+// Bins triangles into fixed stripes of `stripe_rows` rows and, per stripe, rasterises them into a
+// depth-tested id buffer (nearest triangle per pixel, -1 = none; larger key = nearer), then calls
+// fn(row0, row1, ids, keys) with the stripe's buffers (row-major, `width` wide, thread-local
+// scratch reused across stripes). Stripes are fixed and processed in triangle order, so the
+// result does not depend on the thread count.
+template <typename Fn>
+void RasterizeStripes(const std::vector<ScreenTriangle>& tris, int width, int height, int stripe_rows,
+                      int num_threads, Fn&& fn) {
+  const int stripes = (height + stripe_rows - 1) / stripe_rows;
+  std::vector<std::vector<int>> bins(stripes);
+  for (int i = 0; i < static_cast<int>(tris.size()); ++i) {
+    const ScreenTriangle& t = tris[i];
+    if (t.row0 >= t.row1) continue;
+    for (int s = t.row0 / stripe_rows; s <= (t.row1 - 1) / stripe_rows; ++s) bins[s].push_back(i);
+  }
+  ParallelFor(0, stripes, 1, num_threads, [&](int s0, int s1) {
+    thread_local std::vector<std::int32_t> ids;
+    thread_local std::vector<float> keys;
+    for (int s = s0; s < s1; ++s) {
+      const int r0 = s * stripe_rows, r1 = std::min(height, r0 + stripe_rows);
+      const std::size_t n = static_cast<std::size_t>(width) * (r1 - r0);
+      ids.assign(n, -1);
+      keys.assign(n, -std::numeric_limits<float>::infinity());
+      for (int i : bins[s]) {
+        const ScreenTriangle& t = tris[i];
+        RasterizeTriangle(t, r0, r1, width, [&](int x, int y, double key) {
+          const std::size_t k = static_cast<std::size_t>(y - r0) * width + x;
+          const float kf = static_cast<float>(key);
+          if (kf > keys[k]) {
+            keys[k] = kf;
+            ids[k] = t.id;
+          }
+        });
+      }
+      fn(r0, r1, ids.data(), keys.data());
+    }
+  });
+}
+
+// Whole-image id buffer (for the pixel-centre pass) and key buffer (shadow map).
 struct IdBuffer {
   int width = 0, height = 0;
   std::vector<std::int32_t> id;
@@ -139,34 +178,18 @@ struct IdBuffer {
 };
 
 void RasterizeIds(const std::vector<ScreenTriangle>& tris, int width, int height, int num_threads,
-                  IdBuffer* out) {
+                  IdBuffer* out, bool keep_ids = true) {
   out->width = width;
   out->height = height;
-  out->id.assign(static_cast<std::size_t>(width) * height, -1);
-  out->key.assign(static_cast<std::size_t>(width) * height, -std::numeric_limits<float>::infinity());
-  const int stripes = (height + kStripeRows - 1) / kStripeRows;
-  std::vector<std::vector<int>> bins(stripes);
-  for (int i = 0; i < static_cast<int>(tris.size()); ++i) {
-    const ScreenTriangle& t = tris[i];
-    if (t.row0 >= t.row1) continue;
-    for (int s = t.row0 / kStripeRows; s <= (t.row1 - 1) / kStripeRows; ++s) bins[s].push_back(i);
-  }
-  ParallelFor(0, stripes, 1, num_threads, [&](int s0, int s1) {
-    for (int s = s0; s < s1; ++s) {
-      const int r0 = s * kStripeRows, r1 = std::min(height, r0 + kStripeRows);
-      for (int i : bins[s]) {
-        const ScreenTriangle& t = tris[i];
-        RasterizeTriangle(t, r0, r1, width, [&](int x, int y, double key) {
-          const std::size_t k = static_cast<std::size_t>(y) * width + x;
-          const float kf = static_cast<float>(key);
-          if (kf > out->key[k]) {
-            out->key[k] = kf;
-            out->id[k] = t.id;
-          }
-        });
-      }
-    }
-  });
+  if (keep_ids) out->id.resize(static_cast<std::size_t>(width) * height);
+  out->key.resize(static_cast<std::size_t>(width) * height);
+  RasterizeStripes(tris, width, height, kStripeRows, num_threads,
+                   [&](int r0, int r1, const std::int32_t* ids, const float* keys) {
+                     const std::size_t off = static_cast<std::size_t>(r0) * width;
+                     const std::size_t n = static_cast<std::size_t>(r1 - r0) * width;
+                     if (keep_ids) std::copy(ids, ids + n, out->id.begin() + off);
+                     std::copy(keys, keys + n, out->key.begin() + off);
+                   });
 }
 
 inline float SrgbEncode(float x) { return x <= 0.0031308f ? 12.92f * x : 1.055f * std::pow(x, 1 / 2.4f) - 0.055f; }
@@ -249,17 +272,14 @@ class RendererImpl final : public Renderer {
       }
     });
 
-    // Supersampled shading.
-    IdBuffer ss_buffer;
-    const IdBuffer* ids = &centre;
-    Camera ss_camera = camera;
-    if (s > 1) {
-      ss_camera = camera.Scaled(s);
-      RasterizeIds(Project(ss_camera, 1.0, nullptr), W * s, H * s, threads, &ss_buffer);
-      ids = &ss_buffer;
-    }
+    // Supersampled shading, stripe by stripe (8 output rows each) straight from the stripe's
+    // id buffer: no full-size supersampled buffers.
     std::vector<float> linear(static_cast<std::size_t>(W) * H * 3);
-    Shade(ss_camera, *ids, s, W, H, &linear);
+    const Camera ss_camera = s > 1 ? camera.Scaled(s) : camera;
+    RasterizeStripes(Project(ss_camera, 1.0, nullptr), W * s, H * s, 8 * s, threads,
+                     [&](int r0, int r1, const std::int32_t* ids, const float*) {
+                       Shade(ss_camera, ids, r0, r1, s, W, &linear);
+                     });
     f.image = PostProcess(linear, W, H, sensor);
     f.boxes = Boxes(camera, f.instance_mask, rules);
     return f;
@@ -375,7 +395,7 @@ class RendererImpl final : public Renderer {
       st.push_back(t);
     }
     IdBuffer buf;
-    RasterizeIds(st, map_size_, map_size_, o_.num_threads, &buf);
+    RasterizeIds(st, map_size_, map_size_, o_.num_threads, &buf, /*keep_ids=*/false);
     shadow_key_ = std::move(buf.key);  // -infinity = nothing
   }
 
@@ -434,34 +454,33 @@ class RendererImpl final : public Renderer {
     return albedo.cwiseProduct(light);
   }
 
-  void Shade(const Camera& ss_camera, const IdBuffer& ids, int s, int W, int H,
+  // Shades output rows [r0 / s, r1 / s) from the supersampled ids of rows [r0, r1).
+  void Shade(const Camera& ss_camera, const std::int32_t* ids, int r0, int r1, int s, int W,
              std::vector<float>* linear) const {
     const Vector3d C = ss_camera.C();
     const Matrix3d R = ss_camera.R();
     const Vector3d r00 = R * Vector3d(-ss_camera.cx() / ss_camera.fx(), -ss_camera.cy() / ss_camera.fy(), 1.0);
     const Vector3d rdx = R.col(0) / ss_camera.fx(), rdy = R.col(1) / ss_camera.fy();
-    const int SW = ids.width;
+    const int SW = W * s;
     const float inv = 1.0f / (s * s);
-    ParallelFor(0, H, 8, o_.num_threads, [&](int y0, int y1) {
-      for (int y = y0; y < y1; ++y) {
-        for (int x = 0; x < W; ++x) {
-          V3f acc = V3f::Zero();
-          for (int b = 0; b < s; ++b) {
-            const int sy = y * s + b;
-            for (int a = 0; a < s; ++a) {
-              const int sx = x * s + a;
-              const int id = ids.id[static_cast<std::size_t>(sy) * SW + sx];
-              const Vector3d r = r00 + (sx + 0.5) * rdx + (sy + 0.5) * rdy;
-              acc += ShadeSample(id, C, r);
-            }
+    for (int y = r0 / s; y < r1 / s; ++y) {
+      for (int x = 0; x < W; ++x) {
+        V3f acc = V3f::Zero();
+        for (int b = 0; b < s; ++b) {
+          const int sy = y * s + b;
+          for (int a = 0; a < s; ++a) {
+            const int sx = x * s + a;
+            const int id = ids[static_cast<std::size_t>(sy - r0) * SW + sx];
+            const Vector3d r = r00 + (sx + 0.5) * rdx + (sy + 0.5) * rdy;
+            acc += ShadeSample(id, C, r);
           }
-          float* out = &(*linear)[(static_cast<std::size_t>(y) * W + x) * 3];
-          out[0] = acc.x() * inv;
-          out[1] = acc.y() * inv;
-          out[2] = acc.z() * inv;
         }
+        float* out = &(*linear)[(static_cast<std::size_t>(y) * W + x) * 3];
+        out[0] = acc.x() * inv;
+        out[1] = acc.y() * inv;
+        out[2] = acc.z() * inv;
       }
-    });
+    }
   }
 
   ImageU8 PostProcess(std::vector<float>& linear, int W, int H, const SensorOptions& so) const {

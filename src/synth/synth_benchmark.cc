@@ -4,6 +4,7 @@
 #include <benchmark/benchmark.h>
 
 #include <chrono>
+#include <ctime>
 
 #include "skysweep/core/parallel.h"
 #include "skysweep/synth/synth.h"
@@ -33,13 +34,17 @@ void BM_Render1080p(benchmark::State& state) {
   const auto renderer = Renderer::Create(town, ro);
   const Camera cam = LookAtCamera(1920, 1080, 60, Vector3d(0, 0, 0), static_cast<double>(state.range(1)),
                                   static_cast<double>(state.range(0)), 30);
-  double seconds = 0;
+  // Process CPU time: on a shared machine the single-core cost, independent of other load.
+  double cpu_seconds = 0;
   for (auto _ : state) {
-    const auto t0 = std::chrono::steady_clock::now();
+    timespec t0, t1;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t0);
     benchmark::DoNotOptimize(renderer->Render(cam).image.data());
-    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t1);
+    cpu_seconds += (t1.tv_sec - t0.tv_sec) + 1e-9 * (t1.tv_nsec - t0.tv_nsec);
   }
-  state.counters["budget_ratio"] = (seconds / state.iterations()) / 2.0;  // < 1: within 2 s
+  state.counters["cpu_s"] = cpu_seconds / state.iterations();
+  state.counters["ratio_to_2s_budget"] = (cpu_seconds / state.iterations()) / 2.0;  // < 1: within
 }
 BENCHMARK(BM_Render1080p)
     ->Args({0, 100, 2})
