@@ -1,6 +1,6 @@
 // Warp + cost + occlusion-aware subset aggregation: plane-induced homographies (Ruf et al. 2018,
 // Sec. 3.2), Hamming distance of Census descriptors, min of the left / right subset sums (Kang et
-// al. 2001). Nearest-neighbour sampling; out-of-image samples are excluded from their subset.
+// al. 2001). Nearest-neighbour sampling; an out-of-image sample costs a fixed 31 bits.
 #include <vector>
 
 #include "depth/cost_kernel.h"

@@ -53,8 +53,9 @@ inline __m128i Subset16(__m128i a, __m128i b) {
   const __m128i m = _mm_set1_epi8(static_cast<char>(kMissing));
   const __m128i ma = _mm_cmpeq_epi8(a, m), mb = _mm_cmpeq_epi8(b, m);
   __m128i s = _mm_add_epi8(a, b);
-  s = _mm_blendv_epi8(s, _mm_add_epi8(b, b), ma);
-  s = _mm_blendv_epi8(s, _mm_add_epi8(a, a), mb);
+  const __m128i missing_view = _mm_set1_epi8(static_cast<char>(kMissingViewCost));
+  s = _mm_blendv_epi8(s, _mm_add_epi8(b, missing_view), ma);
+  s = _mm_blendv_epi8(s, _mm_add_epi8(a, missing_view), mb);
   return _mm_or_si128(s, _mm_and_si128(ma, mb));
 }
 

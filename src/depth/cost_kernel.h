@@ -44,8 +44,8 @@ static inline std::uint8_t ViewCost(const CostInput& in, int v, int p, float xc,
 
 static inline std::uint8_t SubsetCost(std::uint8_t a, std::uint8_t b) {
   if (a == kMissing && b == kMissing) return kMissing;
-  if (a == kMissing) return static_cast<std::uint8_t>(2 * b);
-  if (b == kMissing) return static_cast<std::uint8_t>(2 * a);
+  if (a == kMissing) return static_cast<std::uint8_t>(b + kMissingViewCost);
+  if (b == kMissing) return static_cast<std::uint8_t>(a + kMissingViewCost);
   return static_cast<std::uint8_t>(a + b);
 }
 

@@ -140,7 +140,11 @@ TEST(Cost, HandExampleSubsetRules) {
   std::uint8_t out[2];
   CostVolumeReference(in, PixelRect{0, 0, 1, 1}, out);
   EXPECT_EQ(out[0], 4);      // min(1 + 3, 5 + 7)
-  EXPECT_EQ(out[1], 2 * 3);  // left subset has only ref-2: 2 * 3 = 6 < 12
+  EXPECT_EQ(out[1], 12);  // left subset has only ref-2: 3 + 31 = 34 > right 5 + 7 = 12
+  // Plane 1 also maps ref+2 outside: right = 5 + 31 = 36 > left 34.
+  t.h[3][2][1] = 9.0f;
+  CostVolumeReference(in, PixelRect{0, 0, 1, 1}, out);
+  EXPECT_EQ(out[1], 3 + kMissingViewCost);
   // Everything outside -> kOutsideCost.
   for (int v = 0; v < 4; ++v) t.h[v][2][1] = -3.0f;
   CostVolumeReference(in, PixelRect{0, 0, 1, 1}, out);

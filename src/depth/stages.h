@@ -38,9 +38,11 @@ void Census(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out, in
 //   with row constants ru = h1 * yc + h2, rv = h4 * yc + h5, rw = h7 * yc + h8 (yc = y + 0.5f).
 // Per view cost c_v = popcount(census_ref ^ census_v) (0..62), or "missing".
 // Subset cost (left {ref-1, ref-2}, right {ref+1, ref+2}): both valid: c_a + c_b; one valid:
-// 2 * c_valid; none: missing. Pixel cost = min over the non-missing subsets, kOutsideCost when
-// both are missing.
-constexpr std::uint8_t kOutsideCost = 62;  // half-bits: 31 bits per view, an uninformative cost
+// c_valid + kMissingViewCost (the missing view counts as an uninformative 31 bits, so planes that
+// leave the images are not favoured by a single lucky view); none: missing. Pixel cost = min over
+// the non-missing subsets, kOutsideCost when both are missing. Range 0..124.
+constexpr std::uint8_t kMissingViewCost = 31;  // half of the 62 Census bits
+constexpr std::uint8_t kOutsideCost = 62;      // both views missing: 2 * kMissingViewCost
 constexpr std::uint8_t kMissing = 0xFF;
 
 struct WarpTable {
