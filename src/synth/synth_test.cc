@@ -348,3 +348,55 @@ TEST(SynthTown, VariedBuildingsAndContent) {
 
 }  // namespace
 }  // namespace skysweep::synth
+
+namespace skysweep::synth {
+namespace {
+
+TEST(SynthCameras, StripLooksAtTheTownCentreAndOrbitAtItsBuilding) {
+  const Town town = GenerateTown({}, 2);
+  FlightOptions o;
+  o.frames = 5;
+  const std::vector<Camera> strip = FlightCameras(town, o);
+  ASSERT_EQ(strip.size(), 5u);
+  // Middle frame: the optical axis meets the ground at the origin; constant baseline, altitude.
+  const Camera& mid = strip[2];
+  const Vector3d axis = mid.OpticalAxis();
+  const Vector3d hit = mid.C() + (-mid.C().z() / axis.z()) * axis;
+  EXPECT_LT(hit.head<2>().norm(), 1e-6);
+  EXPECT_NEAR(std::acos(-axis.z()) * 180 / M_PI, o.off_nadir_deg, 1e-9);
+  for (int k = 1; k < 5; ++k) {
+    EXPECT_NEAR((strip[k].C() - strip[k - 1].C()).norm(), o.speed_m_per_frame, 1e-9);
+    EXPECT_NEAR(strip[k].C().z(), o.altitude_m, 1e-9);
+  }
+  // Image x axis stays horizontal (no roll).
+  EXPECT_NEAR(mid.R().col(0).z(), 0, 1e-12);
+
+  o.orbit = true;
+  o.altitude_m = 15;
+  o.orbit_radius_m = 40;
+  o.speed_m_per_frame = 2;
+  const std::vector<Camera> orbit = FlightCameras(town, o);
+  for (const Camera& c : orbit) {
+    EXPECT_NEAR(c.C().z(), 15, 1e-9);
+    const auto p = c.Project(c.C() + 50 * c.OpticalAxis());
+    ASSERT_TRUE(p.has_value());
+    EXPECT_NEAR(p->x(), c.width() / 2.0, 1e-6);
+  }
+  EXPECT_NEAR((orbit[1].C() - orbit[0].C()).norm(), 2.0, 0.01);
+}
+
+TEST(SynthCameras, LookAtCameraConvention) {
+  // Nadir, azimuth 0: image x = east, image y = south, principal point at the image centre.
+  const Camera c = LookAtCamera(200, 100, 90, Vector3d(10, 20, 0), 50, 0, 0);
+  EXPECT_LT((c.C() - Vector3d(10, 20, 50)).norm(), 1e-12);
+  EXPECT_LT((c.R().col(0) - Vector3d(1, 0, 0)).norm(), 1e-12);
+  EXPECT_LT((c.R().col(1) - Vector3d(0, -1, 0)).norm(), 1e-12);
+  EXPECT_NEAR(c.fx(), 100.0, 1e-12);  // hfov 90: f = W / 2
+  const auto p = c.Project(Vector3d(10, 20, 0));
+  ASSERT_TRUE(p.has_value());
+  EXPECT_NEAR(p->x(), 100, 1e-9);
+  EXPECT_NEAR(p->y(), 50, 1e-9);
+}
+
+}  // namespace
+}  // namespace skysweep::synth
