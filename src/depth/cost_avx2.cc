@@ -30,8 +30,9 @@ inline __m128i ViewCost8(const CostInput& in, int v, int p, __m256 xc, const flo
                                   _mm256_loadu_ps(rc + (v * 3 + 1) * stride + p));
   const __m256 nw = _mm256_add_ps(_mm256_mul_ps(_mm256_loadu_ps(h[6].data() + p), xc),
                                   _mm256_loadu_ps(rc + (v * 3 + 2) * stride + p));
-  const __m256 u = _mm256_div_ps(nu, nw);
-  const __m256 vv = _mm256_div_ps(nv, nw);
+  const __m256 inv = _mm256_div_ps(_mm256_set1_ps(1.0f), nw);
+  const __m256 u = _mm256_mul_ps(nu, inv);
+  const __m256 vv = _mm256_mul_ps(nv, inv);
   const __m256 zero = _mm256_setzero_ps();
   __m256 valid = _mm256_cmp_ps(nw, zero, _CMP_GT_OQ);
   valid = _mm256_and_ps(valid, _mm256_cmp_ps(u, zero, _CMP_GE_OQ));

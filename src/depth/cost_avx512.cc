@@ -23,8 +23,9 @@ inline __m128i ViewCost16(const CostInput& in, int v, int p, __m512 xc, const fl
                                   _mm512_loadu_ps(rc + (v * 3 + 1) * stride + p));
   const __m512 nw = _mm512_add_ps(_mm512_mul_ps(_mm512_loadu_ps(h[6].data() + p), xc),
                                   _mm512_loadu_ps(rc + (v * 3 + 2) * stride + p));
-  const __m512 u = _mm512_div_ps(nu, nw);
-  const __m512 vv = _mm512_div_ps(nv, nw);
+  const __m512 inv = _mm512_div_ps(_mm512_set1_ps(1.0f), nw);
+  const __m512 u = _mm512_mul_ps(nu, inv);
+  const __m512 vv = _mm512_mul_ps(nv, inv);
   const __m512 zero = _mm512_setzero_ps();
   __mmask16 valid = _mm512_cmp_ps_mask(nw, zero, _CMP_GT_OQ);
   valid &= _mm512_cmp_ps_mask(u, zero, _CMP_GE_OQ);

@@ -33,7 +33,8 @@ static inline std::uint8_t ViewCost(const CostInput& in, int v, int p, float xc,
   const float b = h[3][p] * xc;
   const float c = h[6][p] * xc;
   const float nu = a + ru, nv = b + rv, nw = c + rw;
-  const float u = nu / nw, vv = nv / nw;
+  const float rw_inv = 1.0f / nw;
+  const float u = nu * rw_inv, vv = nv * rw_inv;
   if (!(nw > 0.0f) || !(u >= 0.0f) || !(u < static_cast<float>(in.warps->width[v])) ||
       !(vv >= 0.0f) || !(vv < static_cast<float>(in.warps->height[v]))) {
     return kMissing;

@@ -64,7 +64,7 @@ class DepthEngineImpl final : public DepthEngine {
   DepthResult Run(const Bundle& bundle, const std::vector<Roi>& rois) override;
   std::size_t ScratchBytes() const override {
     std::size_t b = cost_.capacity() + 2 * sum_.capacity() + 2 * sgm_.buffer.capacity() +
-                    2 * sgm_.sum_b.capacity() + line_mask_.capacity() + dom_mask_.capacity();
+                    2 * sgm_.sum_b.capacity() + dom_mask_.capacity();
     for (const auto& c : census_) b += 8 * c.stride() * c.height();
     for (const auto& g : gray_) b += g.stride() * g.height();
     return b;
@@ -79,8 +79,37 @@ class DepthEngineImpl final : public DepthEngine {
   std::vector<std::uint8_t> cost_;
   std::vector<std::uint16_t> sum_;
   SgmScratch sgm_;
-  std::vector<std::uint8_t> line_mask_, dom_mask_;
+  std::vector<std::uint8_t> dom_mask_;
   ImageF32 dom_index_, dom_conf_, pre_median_;
+
+  // LSD segments (cv::LineSegmentDetector) of the reference gray image in `rect` grown by a
+  // margin, rasterised into the rect's mask (row-major, rect.width() x rect.height()). Per domain,
+  // so the cost scales with the RoI area.
+  void LineMask(const PixelRect& rect, int w, int h, std::vector<std::uint8_t>* mask) {
+    constexpr int kMargin = 8;
+    const int x0 = std::max(0, rect.x0 - kMargin), y0 = std::max(0, rect.y0 - kMargin);
+    const int x1 = std::min(w, rect.x1 + kMargin), y1 = std::min(h, rect.y1 + kMargin);
+    const cv::Mat gray(h, w, CV_8UC1, gray_[0].data(), static_cast<std::size_t>(gray_[0].stride()));
+    const cv::Mat crop = gray(cv::Rect(x0, y0, x1 - x0, y1 - y0)).clone();
+    if (!lsd_) lsd_ = cv::createLineSegmentDetector(cv::LSD_REFINE_STD);
+    std::vector<cv::Vec4f> lines;
+    lsd_->detect(crop, lines);
+    // Segment coordinates are in the crop's pixel-index frame (centre of pixel i at i).
+    cv::Mat m(rect.height(), rect.width(), CV_8UC1, mask->data());
+    const cv::Point shift(x0 - rect.x0, y0 - rect.y0);
+    int used = 0;
+    for (const cv::Vec4f& l : lines) {
+      const double len = std::hypot(l[2] - l[0], l[3] - l[1]);
+      if (len < options_.lsd_min_length) continue;
+      cv::line(m, cv::Point(cvRound(l[0]), cvRound(l[1])) + shift,
+               cv::Point(cvRound(l[2]), cvRound(l[3])) + shift, cv::Scalar(255),
+               options_.lsd_line_width, cv::LINE_8);
+      ++used;
+    }
+    SKYSWEEP_LOG(kDebug) << "depth: LSD found " << lines.size() << " segments, " << used
+                         << " used";
+  }
+  cv::Ptr<cv::LineSegmentDetector> lsd_;
 };
 
 DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& rois) {
@@ -157,28 +186,6 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
   std::vector<double> inv_distance(D);
   for (int d = 0; d < D; ++d) inv_distance[d] = 1.0 / planes[d].distance;
 
-  // ---- LSD line mask (reference, processing scale).
-  timer.Restart();
-  line_mask_.assign(static_cast<std::size_t>(w) * h, 0);
-  if (o.lsd_adaptive_p2) {
-    cv::Mat gray(h, w, CV_8UC1, gray_[0].data(), static_cast<std::size_t>(gray_[0].stride()));
-    cv::Ptr<cv::LineSegmentDetector> lsd = cv::createLineSegmentDetector(cv::LSD_REFINE_STD);
-    std::vector<cv::Vec4f> lines;
-    lsd->detect(gray, lines);
-    cv::Mat mask(h, w, CV_8UC1, line_mask_.data());
-    int used = 0;
-    for (const cv::Vec4f& l : lines) {
-      const double len = std::hypot(l[2] - l[0], l[3] - l[1]);
-      if (len < o.lsd_min_length) continue;
-      cv::line(mask, cv::Point(cvRound(l[0]), cvRound(l[1])), cv::Point(cvRound(l[2]), cvRound(l[3])),
-               cv::Scalar(255), o.lsd_line_width, cv::LINE_8);
-      ++used;
-    }
-    SKYSWEEP_LOG(kDebug) << "depth: LSD found " << lines.size() << " segments, " << used
-                         << " used";
-  }
-  result.timings.Add("lsd", timer.ElapsedMs());
-
   // ---- domains: the full image or the RoI boxes at processing scale.
   std::vector<PixelRect> domains;
   if (rois.empty()) {
@@ -222,11 +229,11 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
     result.timings.Add("cost", timer.ElapsedMs());
 
     timer.Restart();
-    dom_mask_.resize(static_cast<std::size_t>(dw) * dh);
-    for (int y = 0; y < dh; ++y) {
-      std::copy_n(line_mask_.data() + static_cast<std::size_t>(rect.y0 + y) * w + rect.x0, dw,
-                  dom_mask_.data() + static_cast<std::size_t>(y) * dw);
-    }
+    dom_mask_.assign(static_cast<std::size_t>(dw) * dh, 0);
+    if (o.lsd_adaptive_p2) LineMask(rect, w, h, &dom_mask_);
+    result.timings.Add("lsd", timer.ElapsedMs());
+
+    timer.Restart();
     if (simd) {
       Sgm(cost_.data(), dw, dh, D, dom_mask_.data(), sgm_params, sum_.data(), &sgm_, threads);
     } else {

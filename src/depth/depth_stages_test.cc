@@ -4,6 +4,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -348,7 +349,9 @@ TEST(Median, HandExampleAndOptimized) {
   std::uniform_real_distribution<float> dist(-1, 10);
   ImageF32 big(31, 17, 1, 35), r(31, 17), o(31, 17, 1, 33);
   for (int y = 0; y < 17; ++y)
-    for (int x = 0; x < 31; ++x) big(x, y) = std::max(0.0f, dist(rng));
+    for (int x = 0; x < 31; ++x) big(x, y) = y < 8 ? dist(rng) + 2.0f : std::max(0.0f, dist(rng));
+  big(20, 3) = std::numeric_limits<float>::quiet_NaN();
+  big(5, 2) = std::numeric_limits<float>::infinity();
   Median3x3Reference(big.view(), r.view());
   for (int threads : {1, 2}) {
     Median3x3(big.view(), o.view(), threads);

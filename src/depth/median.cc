@@ -9,13 +9,18 @@
 #include "skysweep/core/parallel.h"
 
 namespace skysweep::depth {
+void MedianRowsAvx2(ImageView<const float> in, ImageView<float> out, int y0, int y1);
+
 namespace {
 inline bool Valid(float v) { return v > 0.0f && std::isfinite(v); }
+}  // namespace
 
-void MedianRows(ImageView<const float> in, ImageView<float> out, int y0, int y1) {
+// Scalar rows [y0, y1), columns [x0, x1) (also the AVX2 kernel's fallback).
+void MedianRowsScalar(ImageView<const float> in, ImageView<float> out, int y0, int y1, int x0,
+                      int x1) {
   const int w = in.width, h = in.height;
   for (int y = y0; y < y1; ++y) {
-    for (int x = 0; x < w; ++x) {
+    for (int x = x0; x < x1; ++x) {
       const float c = in(x, y);
       if (!Valid(c)) {
         out(x, y) = 0.0f;
@@ -41,7 +46,6 @@ void MedianRows(ImageView<const float> in, ImageView<float> out, int y0, int y1)
     }
   }
 }
-}  // namespace
 
 void Median3x3Reference(ImageView<const float> in, ImageView<float> out) {
   SKYSWEEP_CHECK(in.width == out.width && in.height == out.height) << "median sizes";
@@ -69,8 +73,14 @@ void Median3x3Reference(ImageView<const float> in, ImageView<float> out) {
 void Median3x3(ImageView<const float> in, ImageView<float> out, int num_threads) {
   SKYSWEEP_CHECK(in.width == out.width && in.height == out.height) << "median sizes";
   SKYSWEEP_CHECK(in.data != out.data) << "median cannot run in place";
-  ParallelFor(0, in.height, 32, num_threads,
-              [&](int y0, int y1) { MedianRows(in, out, y0, y1); });
+  const bool avx2 = SimdLevel() >= 1;
+  ParallelFor(0, in.height, 32, num_threads, [&](int y0, int y1) {
+    if (avx2) {
+      MedianRowsAvx2(in, out, y0, y1);
+    } else {
+      MedianRowsScalar(in, out, y0, y1, 0, in.width);
+    }
+  });
 }
 
 }  // namespace skysweep::depth

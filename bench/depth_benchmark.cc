@@ -1,0 +1,199 @@
+// End-to-end benchmark of the depth engine at 960x540, 128 planes, 5 views (issue 4): full image,
+// selective with RoIs covering 25% and 50%, and in the same process on the same reference image
+// OpenCV StereoSGBM MODE_HH and MODE_SGBM with 128 disparities (the peer). Prints the median time
+// per stage, total, Mpixel-planes/s, peak RSS and the ratios against the targets.
+// Input: Herz-Jesu (../shared/data/herzjesu-p8) 0001..0005, centre-cropped to 16:9 and resized to
+// 960x540. The peer runs on the (unrectified) pair 0003/0004 - only its time is compared.
+#include <benchmark/benchmark.h>
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+#include <string>
+#include <vector>
+
+#include "skysweep/core/parallel.h"
+#include "skysweep/depth/depth_engine.h"
+#include "skysweep/io/image_io.h"
+#include "skysweep/io/opencv_image.h"
+#include "skysweep/io/strecha.h"
+
+namespace {
+
+using namespace skysweep;
+
+constexpr int kWidth = 960, kHeight = 540, kPlanes = 128;
+const std::string kDir = std::string(SKYSWEEP_SHARED_DATA_DIR) + "/herzjesu-p8";
+
+struct Results {
+  std::map<std::string, double> median_ms;
+  std::map<std::string, double> rss_mb;
+};
+Results& GetResults() {
+  static Results r;
+  return r;
+}
+
+double PeakRssMb() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_maxrss / 1024.0;
+}
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : v[(v.size() - 1) / 2];
+}
+
+// A view centre-cropped to 16:9 and resized to 960x540, with its exact camera.
+BundleView LoadView(const SparseModel& model, const std::string& name) {
+  const ColmapImage* im = model.FindImage(name);
+  BundleView v;
+  v.name = name;
+  const ImageU8 full = ReadImageRgb(kDir + "/images/" + name);
+  const Camera cam = model.CameraOf(im->id);
+  const int crop_h = full.width() * 9 / 16, y0 = (full.height() - crop_h) / 2;
+  const cv::Mat roi = AsMat(full.view())(cv::Rect(0, y0, full.width(), crop_h));
+  cv::Mat small;
+  cv::resize(roi, small, cv::Size(kWidth, kHeight), 0, 0, cv::INTER_AREA);
+  v.image = ImageFromMatU8(small);
+  const Camera cropped = Camera::FromIntrinsics(cam.fx(), cam.fy(), cam.cx(), cam.cy() - y0,
+                                                full.width(), crop_h, cam.R(), cam.C());
+  v.camera = cropped.Resized(kWidth, kHeight);
+  return v;
+}
+
+const Bundle* GetBundle() {
+  static std::unique_ptr<Bundle> bundle = [] {
+    std::unique_ptr<Bundle> b;
+    if (!std::filesystem::exists(kDir + "/images/0003.jpg")) return b;
+    const SparseModel model = ImportStrecha(kDir);
+    b = std::make_unique<Bundle>();
+    b->reference = LoadView(model, "0003.jpg");
+    const char* names[4] = {"0001.jpg", "0002.jpg", "0004.jpg", "0005.jpg"};
+    for (int v = 0; v < 4; ++v) b->matching[v] = LoadView(model, names[v]);
+    return b;
+  }();
+  return bundle.get();
+}
+
+// Building-like boxes of 240x270 px (12.5% each): 2 for ~25%, 4 for ~50%.
+std::vector<Roi> Boxes(int n) {
+  const Roi all[4] = {{60, 40, 300, 310, 1, "building"},
+                      {620, 200, 860, 470, 1, "building"},
+                      {330, 250, 570, 520, 1, "building"},
+                      {700, 0, 940, 270, 1, "building"}};
+  return std::vector<Roi>(all, all + n);
+}
+
+void BM_Depth(benchmark::State& state, const std::string& label, int num_boxes) {
+  const Bundle* bundle = GetBundle();
+  if (bundle == nullptr) {
+    state.SkipWithError(("shared data " + kDir + " is absent").c_str());
+    return;
+  }
+  depth::DepthOptions o;
+  o.scale = 1.0;
+  o.min_depth = 2.5;
+  o.max_depth = 25.0;
+  o.plane_sets = {depth::PlaneSet{{0, 0, -1}, kPlanes}};
+  auto engine = depth::DepthEngine::Create(o);
+  const std::vector<Roi> rois = Boxes(num_boxes);
+  engine->Run(*bundle, rois);  // warm-up: sizes the scratch buffers once
+  std::map<std::string, std::vector<double>> stages;
+  std::vector<double> totals;
+  double share = 1.0;
+  for (auto _ : state) {
+    Timer t;
+    const depth::DepthResult r = engine->Run(*bundle, rois);
+    totals.push_back(t.ElapsedMs());
+    for (const auto& [name, ms] : r.timings.stages) stages[name].push_back(ms);
+    share = r.roi_area_share;
+    benchmark::DoNotOptimize(r.depth.data());
+  }
+  const double total = Median(totals);
+  for (const auto& [name, v] : stages) state.counters[name + "_ms"] = Median(v);
+  state.counters["total_ms"] = total;
+  state.counters["roi_share"] = share;
+  state.counters["Mpx_planes_per_s"] = kWidth * kHeight * static_cast<double>(kPlanes) / total / 1e3;
+  state.counters["peak_rss_MB"] = PeakRssMb();
+  GetResults().median_ms[label] = total;
+  GetResults().median_ms[label + "_share"] = share;
+  GetResults().rss_mb[label] = PeakRssMb();
+}
+
+void BM_StereoSgbm(benchmark::State& state, const std::string& label, int mode) {
+  const Bundle* bundle = GetBundle();
+  if (bundle == nullptr) {
+    state.SkipWithError(("shared data " + kDir + " is absent").c_str());
+    return;
+  }
+  const cv::Mat left = AsMat(bundle->reference.image.view()).clone();
+  const cv::Mat right = AsMat(bundle->matching[2].image.view()).clone();
+  const int block = mode == cv::StereoSGBM::MODE_HH ? 3 : 5, cn = 3;
+  cv::Ptr<cv::StereoSGBM> sgbm = cv::StereoSGBM::create(
+      0, kPlanes, block, 8 * cn * block * block, 32 * cn * block * block, -1, 0, 0, 0, 0, mode);
+  cv::Mat disp;
+  sgbm->compute(left, right, disp);  // warm-up
+  std::vector<double> totals;
+  for (auto _ : state) {
+    Timer t;
+    sgbm->compute(left, right, disp);
+    totals.push_back(t.ElapsedMs());
+    benchmark::DoNotOptimize(disp.data);
+  }
+  state.counters["total_ms"] = Median(totals);
+  state.counters["Mpx_disp_per_s"] = kWidth * kHeight * static_cast<double>(kPlanes) / Median(totals) / 1e3;
+  state.counters["peak_rss_MB"] = PeakRssMb();
+  GetResults().median_ms[label] = Median(totals);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // Ours first, so peak RSS after them is the engine's own (the peer allocates afterwards).
+  benchmark::RegisterBenchmark("depth/full", BM_Depth, std::string("full"), 0)
+      ->Unit(benchmark::kMillisecond)->Iterations(5)->UseRealTime();
+  benchmark::RegisterBenchmark("depth/selective_25", BM_Depth, std::string("sel25"), 2)
+      ->Unit(benchmark::kMillisecond)->Iterations(5)->UseRealTime();
+  benchmark::RegisterBenchmark("depth/selective_50", BM_Depth, std::string("sel50"), 4)
+      ->Unit(benchmark::kMillisecond)->Iterations(5)->UseRealTime();
+  benchmark::RegisterBenchmark("peer/StereoSGBM_MODE_HH", BM_StereoSgbm, std::string("hh"),
+                               static_cast<int>(cv::StereoSGBM::MODE_HH))
+      ->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
+  benchmark::RegisterBenchmark("peer/StereoSGBM_MODE_SGBM", BM_StereoSgbm, std::string("sgbm"),
+                               static_cast<int>(cv::StereoSGBM::MODE_SGBM))
+      ->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+
+  const auto& m = GetResults().median_ms;
+  auto get = [&](const std::string& k) { auto it = m.find(k); return it == m.end() ? 0.0 : it->second; };
+  const double full = get("full"), hh = get("hh"), sgbm = get("sgbm");
+  std::printf("\nsummary (%dx%d, %d planes, 5 views, %d threads, simd %s; medians):\n", kWidth,
+              kHeight, kPlanes, ResolveNumThreads(0), depth::ActiveSimdLevel());
+  if (full > 0 && hh > 0) {
+    std::printf("  full           %8.1f ms   = %.3f x StereoSGBM MODE_HH (%.1f ms)  [target <= 0.5]\n",
+                full, full / hh, hh);
+    std::printf("                              = %.3f x StereoSGBM MODE_SGBM (%.1f ms)\n",
+                full / sgbm, sgbm);
+  }
+  for (const char* s : {"sel25", "sel50"}) {
+    const double t = get(s), share = get(std::string(s) + "_share");
+    if (t > 0 && full > 0) {
+      std::printf("  selective %.0f%%  %8.1f ms   = %.3f x full  [target <= share + 0.1 = %.3f]\n",
+                  100 * share, t, t / full, share + 0.1);
+    }
+  }
+  const auto& rss = GetResults().rss_mb;
+  if (rss.count("sel50")) {
+    std::printf("  peak RSS of the engine runs: %.1f MB  [target <= 512]\n", rss.at("sel50"));
+  }
+  std::printf("  paper (Titan X): 510 ms full / 226 ms selective at 960x540, 128 planes\n");
+  return 0;
+}
