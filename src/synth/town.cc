@@ -259,8 +259,9 @@ struct FacadeStyle {
 };
 
 // Gabled or hipped roof on rectangle r at eave height z0 with pitch `slope` (rise / run).
+// ridge_axis: 0 = ridge along x, 1 = along y, -1 = along the longer side.
 void Roof(Builder& b, const Rect2& r, double z0, RoofKind kind, double slope, Material m,
-          Material wall, std::uint16_t inst, std::uint32_t seed, double storey_h) {
+          Material wall, std::uint16_t inst, std::uint32_t seed, double storey_h, int ridge_axis) {
   const double w = r.x1 - r.x0, d = r.y1 - r.y0;
   if (kind == RoofKind::kFlat) {
     Uv uv;
@@ -270,7 +271,7 @@ void Roof(Builder& b, const Rect2& r, double z0, RoofKind kind, double slope, Ma
            inst, seed, uv);
     return;
   }
-  const bool along_x = w >= d;  // ridge direction
+  const bool along_x = ridge_axis < 0 ? w >= d : ridge_axis == 0;  // ridge direction
   const double half = 0.5 * (along_x ? d : w);
   const double rise = half * slope;
   const double zr = z0 + rise;
@@ -338,7 +339,7 @@ void Roof(Builder& b, const Rect2& r, double z0, RoofKind kind, double slope, Ma
 
 // Emits a building from its footprint rectangles; returns its record (id assigned by caller).
 void EmitBuilding(Builder& b, Building* bd, const FacadeStyle& style, Material roof_m,
-                  bool balconies, double roof_slope) {
+                  bool balconies, double roof_slope, int ridge_axis = -1) {
   const std::uint16_t inst = bd->id;
   const std::uint32_t seed = b.rng().Seed32();
   Rng& rng = b.rng();
@@ -355,9 +356,10 @@ void EmitBuilding(Builder& b, Building* bd, const FacadeStyle& style, Material r
            inst, seed);
     b.Wall(r.x1, r.y0, r.x1, r.y1, h, style.storey_h, style.column_w, Outward(1, 0), style.wall,
            inst, seed);
-    Roof(b, r, h, bd->roof, roof_slope, roof_m, style.wall, inst, seed, style.storey_h);
+    Roof(b, r, h, bd->roof, roof_slope, roof_m, style.wall, inst, seed, style.storey_h, ridge_axis);
     if (bd->roof != RoofKind::kFlat) {
-      const double half = 0.5 * std::min(r.x1 - r.x0, r.y1 - r.y0);
+      const bool along_x = ridge_axis < 0 ? r.x1 - r.x0 >= r.y1 - r.y0 : ridge_axis == 0;
+      const double half = 0.5 * (along_x ? r.y1 - r.y0 : r.x1 - r.x0);
       top = std::max(top, h + half * roof_slope);
     } else if (bd->kind == BuildingKind::kBlock) {
       // Roof furniture: a stair house / HVAC boxes.
@@ -632,6 +634,8 @@ class TownGenerator {
     const RoofKind roof = rng.Bernoulli(0.8) ? RoofKind::kGabled : RoofKind::kFlat;
     const double slope = rng.Uniform(0.6, 1.0);
     const Material wall_base = RandomWall(rng, true);
+    // Ridges parallel to the street (eaves to the street) or gables to the street.
+    const int ridge_axis = rng.Bernoulli(0.6) ? 0 : 1;
     for (int side = 0; side < 2; ++side) {
       if (side == 1 && d < 2 * (depth + front) + 6) break;
       const double y0 = side == 0 ? c.area.y0 + front : c.area.y1 - front - depth;
@@ -647,9 +651,7 @@ class TownGenerator {
         bd.roof = roof;
         FacadeStyle style{rng.Bernoulli(0.7) ? wall_base : RandomWall(rng, true), sh, hw / 2};
         EmitBuilding(b_, &bd, style, roof == RoofKind::kFlat ? Material::kRoofGravel : Material::kRoofTiles,
-                     false, slope);
-        // Terrace ridges run along x: EmitBuilding chooses the long axis, so force x-ridges by
-        // keeping hw < depth (gables then face the neighbours, as in real terraces).
+                     false, ridge_axis == 0 ? slope * 0.8 : slope, ridge_axis);
         x += hw;
       }
       if (rng.Bernoulli(0.6) && w > 20) {
