@@ -1,0 +1,72 @@
+// `skysweep detect --model M --image IMG [--scale S] [--score-threshold T] [--tile WxH]
+//  [--nms linear|gaussian|hard] --out rois.json [--overlay out.png]`: building RoIs of one image
+// (io/roi_json.h, input-image pixels).
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+#include "commands/commands.h"
+#include "skysweep/core/error.h"
+#include "skysweep/io/image_io.h"
+#include "skysweep/io/roi_json.h"
+#ifdef SKYSWEEP_WITH_TORCH
+#include "skysweep/detect/detector.h"
+#endif
+
+namespace skysweep::apps {
+
+int RunDetectCommand(int argc, char** argv) {
+  std::string model, image_path, out, overlay, tile, nms = "linear";
+  double scale = 1.0, nt = 0.3;
+  float threshold = 0.5f;
+  int threads = 2;
+  CLI::App app("Detect buildings in one image with a trained Faster R-CNN model.", "skysweep detect");
+  app.add_option("--model", model, "model file (models/*.skym)")->required();
+  app.add_option("--image", image_path, "input image")->required();
+  app.add_option("--out", out, "output RoI JSON")->required();
+  app.add_option("--overlay", overlay, "also write the image with the boxes drawn");
+  app.add_option("--scale", scale, "resize factor before the network (boxes mapped back)");
+  app.add_option("--score-threshold", threshold, "minimum score after Soft-NMS");
+  app.add_option("--tile", tile, "tile size WxH (after scaling), e.g. 960x540");
+  app.add_option("--nms", nms, "linear | gaussian | hard");
+  app.add_option("--nms-iou", nt, "Nt of linear / hard NMS");
+  app.add_option("--threads", threads, "LibTorch threads");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e, std::cout, std::cerr);
+  }
+#ifdef SKYSWEEP_WITH_TORCH
+  detect::DetectOptions options;
+  options.scale = scale;
+  options.score_threshold = threshold;
+  options.num_threads = threads;
+  options.nms.method = detect::NmsMethodFromString(nms);
+  options.nms.iou_threshold = nt;
+  if (!tile.empty()) {
+    SKYSWEEP_REQUIRE(std::sscanf(tile.c_str(), "%dx%d", &options.tile_width, &options.tile_height) == 2)
+        << "--tile: expected WxH, got '" << tile << "'";
+  }
+  const std::string error = options.Validate();
+  SKYSWEEP_REQUIRE(error.empty()) << error;
+  const auto detector = detect::Detector::Load(model);
+  const ImageU8 image = ReadImageRgb(image_path);
+  RoiList list;
+  list.image = std::filesystem::path(image_path).filename().string();
+  list.width = image.width();
+  list.height = image.height();
+  list.rois = detector->Detect(image.view(), options);
+  WriteRoiJson(out, list);
+  if (!overlay.empty()) {
+    const ImageU8 drawn = DrawRoiOverlay(image.view(), list.rois);
+    WriteFileAtomically(overlay, [&](const std::string& temp) { WriteImage(temp, drawn.view()); });
+  }
+  std::cout << list.rois.size() << " buildings -> " << out << '\n';
+  return 0;
+#else
+  SKYSWEEP_FAIL() << "skysweep was built without LibTorch (SKYSWEEP_WITH_TORCH=OFF): detect is unavailable";
+#endif
+}
+
+}  // namespace skysweep::apps

@@ -1,0 +1,65 @@
+// `skysweep eval-detect --model M (--coco ANN.json [--images DIR] | --dataset spec.json) --out DIR`:
+// AP50 (VOC all-point), COCO AP@[.5:.95], PR curve (pr_curve.png / .csv), metrics.json.
+#include <CLI/CLI.hpp>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "commands/commands.h"
+#include "skysweep/core/error.h"
+#ifdef SKYSWEEP_WITH_TORCH
+#include "skysweep/detect/training.h"
+#endif
+
+namespace skysweep::apps {
+
+int RunEvalDetectCommand(int argc, char** argv) {
+  std::string model, coco, images, dataset, out, nms = "linear", title = "building detector";
+  double scale = 1.0;
+  float threshold = 0.01f;
+  int threads = 2;
+  CLI::App app("Evaluate a detector model: AP50, COCO AP, PR curve.", "skysweep eval-detect");
+  app.add_option("--model", model, "model file")->required();
+  app.add_option("--coco", coco, "COCO annotation JSON");
+  app.add_option("--images", images, "image folder of the COCO file (default: its folder)");
+  app.add_option("--dataset", dataset, "data set JSON object (type coco|voc|cityscapes|box_csv, see docs/detector.md)");
+  app.add_option("--out", out, "output folder")->required();
+  app.add_option("--scale", scale, "resize factor before the network");
+  app.add_option("--score-threshold", threshold, "lowest score kept (low = full PR curve)");
+  app.add_option("--nms", nms, "linear | gaussian | hard");
+  app.add_option("--threads", threads, "LibTorch threads");
+  app.add_option("--title", title, "plot title");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e, std::cout, std::cerr);
+  }
+#ifdef SKYSWEEP_WITH_TORCH
+  SKYSWEEP_REQUIRE(coco.empty() != dataset.empty()) << "give exactly one of --coco and --dataset";
+  detect::EvalDetectOptions options;
+  options.model = model;
+  options.out_dir = out;
+  options.title = title;
+  options.detect.scale = scale;
+  options.detect.score_threshold = threshold;
+  options.detect.num_threads = threads;
+  options.detect.nms.method = detect::NmsMethodFromString(nms);
+  if (!coco.empty()) {
+    options.samples = detect::ReadCocoDataset(coco, images);
+  } else {
+    std::ifstream in(dataset);
+    SKYSWEEP_REQUIRE(in.good()) << dataset << ": cannot open";
+    std::stringstream ss;
+    ss << in.rdbuf();
+    options.samples = detect::LoadDataset(detect::DatasetSpecFromJson(ss.str(), dataset));
+  }
+  const detect::DetectionEvalResult r = detect::RunEvalDetect(options);
+  std::cout << "AP50 " << r.ap50 << "  COCO AP " << r.coco_ap << "  (" << r.num_ground_truth << " boxes, "
+            << options.samples.size() << " images) -> " << out << "/metrics.json\n";
+  return 0;
+#else
+  SKYSWEEP_FAIL() << "skysweep was built without LibTorch (SKYSWEEP_WITH_TORCH=OFF): eval-detect is unavailable";
+#endif
+}
+
+}  // namespace skysweep::apps

@@ -1,0 +1,52 @@
+// `skysweep train --config cfg.json [--resume] [--threads N] [--iterations N]`: trains the
+// Faster R-CNN building detector (detect/training.h); the config is TrainOptions as JSON.
+#include <CLI/CLI.hpp>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "commands/commands.h"
+#include "skysweep/core/error.h"
+#ifdef SKYSWEEP_WITH_TORCH
+#include "skysweep/detect/training.h"
+#endif
+
+namespace skysweep::apps {
+
+int RunTrainCommand(int argc, char** argv) {
+  std::string config_path;
+  bool resume = false;
+  int threads = 0, iterations = 0;
+  double time_limit = -1;
+  CLI::App app("Train the Faster R-CNN building detector from a JSON config (data sets, schedule, model).",
+               "skysweep train");
+  app.add_option("--config", config_path, "training config JSON (see docs/detector.md)")->required();
+  app.add_flag("--resume", resume, "continue from <work_dir>/checkpoint.pt when present");
+  app.add_option("--threads", threads, "override num_threads (LibTorch intra-op threads)");
+  app.add_option("--iterations", iterations, "override the total iteration count");
+  app.add_option("--time-limit", time_limit, "override time_limit_s (stop and save after this many seconds)");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e, std::cout, std::cerr);
+  }
+#ifdef SKYSWEEP_WITH_TORCH
+  std::ifstream in(config_path);
+  SKYSWEEP_REQUIRE(in.good()) << config_path << ": cannot open";
+  std::stringstream ss;
+  ss << in.rdbuf();
+  detect::TrainOptions options = detect::TrainOptions::FromJson(ss.str(), config_path);
+  if (resume) options.resume = true;
+  if (threads > 0) options.num_threads = threads;
+  if (iterations > 0) options.iterations = iterations;
+  if (time_limit >= 0) options.time_limit_s = time_limit;
+  const detect::TrainResult r = detect::RunTrain(options);
+  std::cout << "trained " << r.iterations_done << " iterations in " << r.seconds << " s"
+            << (r.stopped_by_time_limit ? " (time limit)" : "") << "; model: " << options.output_model << '\n';
+  return 0;
+#else
+  SKYSWEEP_FAIL() << "skysweep was built without LibTorch (SKYSWEEP_WITH_TORCH=OFF): train is unavailable";
+#endif
+}
+
+}  // namespace skysweep::apps
