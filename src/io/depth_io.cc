@@ -126,12 +126,17 @@ ImageF32 ReadPfm(const std::string& path) {
   const bool file_little = scale < 0;
   const bool swap = file_little != (std::endian::native == std::endian::little);
   const std::size_t n = static_cast<std::size_t>(width) * height;
-  std::vector<float> data(n);
-  in.read(reinterpret_cast<char*>(data.data()), static_cast<std::streamsize>(n * sizeof(float)));
-  const auto got = static_cast<std::size_t>(in.gcount());
-  SKYSWEEP_REQUIRE(got == n * sizeof(float))
+  // Check the size before allocating: a corrupt header must not trigger a huge allocation.
+  const auto header_end = static_cast<std::uintmax_t>(in.tellg());
+  const std::uintmax_t file_size = fs::file_size(path, ec);
+  const std::uintmax_t got = file_size > header_end ? file_size - header_end : 0;
+  SKYSWEEP_REQUIRE(!ec && got >= n * sizeof(float))
       << path << ": truncated PFM: " << got << " of " << n * sizeof(float) << " data bytes ("
       << width << "x" << height << ")";
+  std::vector<float> data(n);
+  in.read(reinterpret_cast<char*>(data.data()), static_cast<std::streamsize>(n * sizeof(float)));
+  SKYSWEEP_REQUIRE(static_cast<std::size_t>(in.gcount()) == n * sizeof(float))
+      << path << ": read error in the PFM data";
   ImageF32 depth(static_cast<int>(width), static_cast<int>(height), 1);
   for (long long y = 0; y < height; ++y) {
     const float* src = data.data() + (height - 1 - y) * width;

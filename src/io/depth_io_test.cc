@@ -82,6 +82,9 @@ TEST(DepthIoTest, PfmErrors) {
   EXPECT_THAT(InputErrorOf([&] { ReadPfm(tmp / "p6.pfm"); }), HasSubstr("not a PFM"));
   WriteTextFile(tmp / "rgb.pfm", "PF\n1 1\n-1.0\nxxxxxxxxxxxx");
   EXPECT_THAT(InputErrorOf([&] { ReadPfm(tmp / "rgb.pfm"); }), HasSubstr("colour PFM"));
+  // A huge header on a tiny file fails on the size check, before any allocation.
+  WriteTextFile(tmp / "huge.pfm", "Pf\n1000000 1000000\n-1.0\nxxxxxxxx");
+  EXPECT_THAT(InputErrorOf([&] { ReadPfm(tmp / "huge.pfm"); }), HasSubstr("truncated PFM: 8 of"));
   WriteTextFile(tmp / "hdr.pfm", "Pf\n-3 2\n-1.0\n");
   EXPECT_THAT(InputErrorOf([&] { ReadPfm(tmp / "hdr.pfm"); }), HasSubstr("bad PFM header"));
   WriteTextFile(tmp / "scale.pfm", "Pf\n1 1\n0\nxxxx");
