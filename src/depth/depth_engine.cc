@@ -64,7 +64,8 @@ class DepthEngineImpl final : public DepthEngine {
   DepthResult Run(const Bundle& bundle, const std::vector<Roi>& rois) override;
   std::size_t ScratchBytes() const override {
     std::size_t b = cost_.capacity() + 2 * sum_.capacity() + 2 * sgm_.buffer.capacity() +
-                    2 * sgm_.sum_b.capacity() + dom_mask_.capacity();
+                    2 * sgm_.sum_b.capacity();
+    for (const auto& m : line_masks_) b += m.capacity();
     for (const auto& c : census_) b += 8 * c.stride() * c.height();
     for (const auto& g : gray_) b += g.stride() * g.height();
     return b;
@@ -73,27 +74,28 @@ class DepthEngineImpl final : public DepthEngine {
  private:
   DepthOptions options_;
   std::array<ImageU8, 5> gray_;  // 0 = reference, 1..4 = matching 0..3
-  ImageU8 smooth_;               // pre-filtered gray image of the current view
+  std::array<ImageU8, 5> smooth_;  // pre-filtered gray images
   std::array<Image<std::uint64_t>, 5> census_;
   WarpTable warps_;
   std::vector<std::uint8_t> cost_;
   std::vector<std::uint16_t> sum_;
   SgmScratch sgm_;
-  std::vector<std::uint8_t> dom_mask_;
+  std::vector<std::vector<std::uint8_t>> line_masks_;  // per domain
   ImageF32 dom_index_, dom_conf_, pre_median_;
 
   // LSD segments (cv::LineSegmentDetector) of the reference gray image in `rect` grown by a
   // margin, rasterised into the rect's mask (row-major, rect.width() x rect.height()). Per domain,
   // so the cost scales with the RoI area.
-  void LineMask(const PixelRect& rect, int w, int h, std::vector<std::uint8_t>* mask) {
+  void LineMask(const PixelRect& rect, int w, int h, std::vector<std::uint8_t>* mask) const {
     constexpr int kMargin = 8;
     const int x0 = std::max(0, rect.x0 - kMargin), y0 = std::max(0, rect.y0 - kMargin);
     const int x1 = std::min(w, rect.x1 + kMargin), y1 = std::min(h, rect.y1 + kMargin);
-    const cv::Mat gray(h, w, CV_8UC1, gray_[0].data(), static_cast<std::size_t>(gray_[0].stride()));
+    const cv::Mat gray(h, w, CV_8UC1, const_cast<std::uint8_t*>(gray_[0].data()), static_cast<std::size_t>(gray_[0].stride()));
     const cv::Mat crop = gray(cv::Rect(x0, y0, x1 - x0, y1 - y0)).clone();
-    if (!lsd_) lsd_ = cv::createLineSegmentDetector(cv::LSD_REFINE_STD);
+    // One detector per call: calls run concurrently (one per domain task).
+    cv::Ptr<cv::LineSegmentDetector> lsd = cv::createLineSegmentDetector(cv::LSD_REFINE_STD);
     std::vector<cv::Vec4f> lines;
-    lsd_->detect(crop, lines);
+    lsd->detect(crop, lines);
     // Segment coordinates are in the crop's pixel-index frame (centre of pixel i at i).
     cv::Mat m(rect.height(), rect.width(), CV_8UC1, mask->data());
     const cv::Point shift(x0 - rect.x0, y0 - rect.y0);
@@ -109,7 +111,6 @@ class DepthEngineImpl final : public DepthEngine {
     SKYSWEEP_LOG(kDebug) << "depth: LSD found " << lines.size() << " segments, " << used
                          << " used";
   }
-  cv::Ptr<cv::LineSegmentDetector> lsd_;
 };
 
 DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& rois) {
@@ -137,32 +138,66 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
   result.camera = ref_cam;
   result.timings.Add("preprocess", timer.ElapsedMs());
 
-  // ---- census of all five images (whole images, once).
+  // ---- domains: the full image or the RoI boxes at processing scale.
+  std::vector<PixelRect> domains;
+  if (rois.empty()) {
+    domains.push_back(PixelRect{0, 0, w, h});
+  } else {
+    const double sx = static_cast<double>(w) / W, sy = static_cast<double>(h) / H;
+    for (const Roi& r : rois) {
+      Roi s = r;
+      s.x0 *= sx;
+      s.x1 *= sx;
+      s.y0 *= sy;
+      s.y1 *= sy;
+      const PixelRect rect = s.CoveredPixels(w, h);
+      if (!rect.empty()) domains.push_back(rect);
+    }
+  }
+
+  // ---- Census of all five images (whole images, once) and the LSD masks of the domains, as
+  // independent tasks (LSD is single-threaded; running it beside the Census keeps both cores busy).
   timer.Restart();
-  for (int i = 0; i < 5; ++i) {
+  line_masks_.resize(domains.size());
+  const int num_tasks = 5 + static_cast<int>(o.lsd_adaptive_p2 ? domains.size() : 0);
+  auto task = [&](int t) {
+    if (t >= 5) {
+      const PixelRect& rect = domains[t - 5];
+      line_masks_[t - 5].assign(static_cast<std::size_t>(rect.width()) * rect.height(), 0);
+      LineMask(rect, w, h, &line_masks_[t - 5]);
+      return;
+    }
+    const int i = t;
     const ImageU8* src = &gray_[i];
     if (o.census_prefilter_sigma > 0) {
-      if (smooth_.width() != gray_[i].width() || smooth_.height() != gray_[i].height()) {
-        smooth_.Reset(gray_[i].width(), gray_[i].height());
+      ImageU8& sm = smooth_[i];
+      if (sm.width() != gray_[i].width() || sm.height() != gray_[i].height()) {
+        sm.Reset(gray_[i].width(), gray_[i].height());
       }
       const cv::Mat in_mat(gray_[i].height(), gray_[i].width(), CV_8UC1, gray_[i].data(),
                            static_cast<std::size_t>(gray_[i].stride()));
-      cv::Mat out_mat(smooth_.height(), smooth_.width(), CV_8UC1, smooth_.data(),
-                      static_cast<std::size_t>(smooth_.stride()));
+      cv::Mat out_mat(sm.height(), sm.width(), CV_8UC1, sm.data(),
+                      static_cast<std::size_t>(sm.stride()));
       cv::GaussianBlur(in_mat, out_mat, cv::Size(0, 0), o.census_prefilter_sigma,
                        o.census_prefilter_sigma, cv::BORDER_REPLICATE);
-      src = &smooth_;
+      src = &sm;
     }
     if (census_[i].width() != gray_[i].width() || census_[i].height() != gray_[i].height()) {
       census_[i].Reset(gray_[i].width(), gray_[i].height());
     }
     if (simd) {
-      Census(src->view(), census_[i].view(), threads);
+      Census(src->view(), census_[i].view(), 1);
     } else {
       CensusReference(src->view(), census_[i].view());
     }
+  };
+  if (!o.lsd_adaptive_p2) {
+    for (auto& m : line_masks_) m.clear();
   }
-  result.timings.Add("census", timer.ElapsedMs());
+  ParallelFor(0, num_tasks, 1, simd ? threads : 1, [&](int t0, int t1) {
+    for (int t = t0; t < t1; ++t) task(t);
+  });
+  result.timings.Add("census_lsd", timer.ElapsedMs());
 
   // ---- planes and homographies.
   const std::vector<SweepPlane> planes = MakeSweepPlanes(ref_cam, o);
@@ -185,23 +220,6 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
   }
   std::vector<double> inv_distance(D);
   for (int d = 0; d < D; ++d) inv_distance[d] = 1.0 / planes[d].distance;
-
-  // ---- domains: the full image or the RoI boxes at processing scale.
-  std::vector<PixelRect> domains;
-  if (rois.empty()) {
-    domains.push_back(PixelRect{0, 0, w, h});
-  } else {
-    const double sx = static_cast<double>(w) / W, sy = static_cast<double>(h) / H;
-    for (const Roi& r : rois) {
-      Roi s = r;
-      s.x0 *= sx;
-      s.x1 *= sx;
-      s.y0 *= sy;
-      s.y1 *= sy;
-      const PixelRect rect = s.CoveredPixels(w, h);
-      if (!rect.empty()) domains.push_back(rect);
-    }
-  }
 
   result.plane_index.Reset(w, h);
   result.plane_index.Fill(-1.0f);
@@ -229,15 +247,12 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
     result.timings.Add("cost", timer.ElapsedMs());
 
     timer.Restart();
-    dom_mask_.assign(static_cast<std::size_t>(dw) * dh, 0);
-    if (o.lsd_adaptive_p2) LineMask(rect, w, h, &dom_mask_);
-    result.timings.Add("lsd", timer.ElapsedMs());
-
-    timer.Restart();
+    const std::uint8_t* mask = o.lsd_adaptive_p2 ? line_masks_[&rect - domains.data()].data()
+                                                 : nullptr;
     if (simd) {
-      Sgm(cost_.data(), dw, dh, D, dom_mask_.data(), sgm_params, sum_.data(), &sgm_, threads);
+      Sgm(cost_.data(), dw, dh, D, mask, sgm_params, sum_.data(), &sgm_, threads);
     } else {
-      SgmReference(cost_.data(), dw, dh, D, dom_mask_.data(), sgm_params, sum_.data());
+      SgmReference(cost_.data(), dw, dh, D, mask, sgm_params, sum_.data());
     }
     result.timings.Add("sgm", timer.ElapsedMs());
 

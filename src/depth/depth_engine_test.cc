@@ -79,7 +79,7 @@ TEST_F(DepthEngineTest, FullImageAccuracy) {
   const double within1 = ShareWithin(r.depth, gt, PlaneStep(o), 1.0, 10);
   std::printf("scene: share within 1 plane step = %.4f\n", within1);
   EXPECT_GT(within1, 0.90);
-  for (const char* stage : {"census", "cost", "sgm", "wta", "depth", "median"}) {
+  for (const char* stage : {"census_lsd", "cost", "sgm", "wta", "depth", "median"}) {
     EXPECT_GT(r.timings.Get(stage), 0.0) << stage;
   }
   // Confidence in [0, 1], plane index in range.

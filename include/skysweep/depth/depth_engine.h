@@ -29,7 +29,8 @@ struct DepthResult {
   ImageF32 confidence;   // (S2 - S1) / S2 in [0, 1]: S1 best aggregated cost, S2 best cost at
                          // least two planes away from the winner; 0 outside RoIs
   ImageF32 plane_index;  // winning plane (fractional after refinement), -1 outside RoIs
-  StageTimings timings;  // preprocess, census, lsd, cost, sgm, wta, depth, median (ms)
+  StageTimings timings;  // preprocess, census_lsd (Census of the 5 images and LSD of the
+                         // domains run as concurrent tasks), cost, sgm, wta, depth, median (ms)
   double roi_area_share = 1.0;  // pixels inside >= 1 box / all pixels (1 for the full image)
   Camera camera;                // reference camera at processing scale (matches depth's size)
 };
