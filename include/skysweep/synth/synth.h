@@ -8,7 +8,8 @@
 //                         empty points3D.txt); image names "NNNNNN.png"
 //   depth/NNNNNN.pfm      ground-truth z-depth, float32, metres, 0 = nothing hit
 //   masks/NNNNNN.png      16-bit building instance ids, 0 = no building
-//   annotations.json      COCO detection format, category 1 "building". One annotation per
+//   annotations.json      COCO detection format, category 1 "building" (file_name relative to
+//                         images/, image ids 1..N in frame order). One annotation per
 //                         building with >= 1 visible pixel in an image; bbox [x, y, w, h] is
 //                         exactly the extent of its visible mask pixels; area = visible pixels.
 //                         Tiny, mostly hidden and border-truncated buildings (AnnotationRules) are
