@@ -400,3 +400,37 @@ TEST(SynthCameras, LookAtCameraConvention) {
 
 }  // namespace
 }  // namespace skysweep::synth
+
+namespace skysweep::synth {
+namespace {
+
+TEST(SynthSensor, EffectsChangeOnlyTheImage) {
+  const Town town = GenerateTown({}, 8);
+  RenderOptions ro;
+  ro.shadow_map_size = 1024;
+  const auto renderer = Renderer::Create(town, ro);
+  const Camera cam = LookAtCamera(320, 180, 60, Vector3d(0, 0, 0), 150, 30, 10);
+  const RenderedFrame clean = renderer->Render(cam);
+  SensorOptions s;
+  s.noise_sigma = 4;
+  s.blur_sigma_px = 1;
+  s.exposure = 1.3;
+  s.white_balance_r = 1.1;
+  const RenderedFrame noisy = renderer->Render(cam, {}, s);
+  const int n = 320 * 180;
+  EXPECT_TRUE(std::equal(clean.depth.data(), clean.depth.data() + n, noisy.depth.data()));
+  EXPECT_TRUE(std::equal(clean.instance_mask.data(), clean.instance_mask.data() + n, noisy.instance_mask.data()));
+  double diff = 0, mean_clean = 0, mean_noisy = 0;
+  for (int k = 0; k < 3 * n; ++k) {
+    diff += std::abs(clean.image.data()[k] - noisy.image.data()[k]);
+    mean_clean += clean.image.data()[k];
+    mean_noisy += noisy.image.data()[k];
+  }
+  EXPECT_GT(diff / (3 * n), 3.0);
+  EXPECT_GT(mean_noisy, mean_clean * 1.05);  // exposure 1.3 brightens
+  s.exposure = 0;
+  EXPECT_THROW(renderer->Render(cam, {}, s), InputError);
+}
+
+}  // namespace
+}  // namespace skysweep::synth
