@@ -24,3 +24,9 @@ skysweep_add_test(depth_tsukuba_test
   SOURCES depth_tsukuba_test.cc
   DEPS skysweep::depth opencv_calib3d opencv_imgcodecs
   LABELS data)
+# Synthetic flight rendered in memory by skysweep::synth (no shared data needed).
+skysweep_add_test(depth_synth_test
+  SOURCES depth_synth_test.cc
+  DEPS skysweep::depth skysweep::synth
+  LABELS unit
+  TIMEOUT 120)

@@ -139,9 +139,11 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
   result.timings.Add("preprocess", timer.ElapsedMs());
 
   // ---- domains: the full image or the RoI boxes at processing scale.
-  std::vector<PixelRect> domains;
+  // domains[i]: the SGM domain (box grown by roi_margin), boxes[i]: the pixels it writes.
+  std::vector<PixelRect> domains, boxes;
   if (rois.empty()) {
     domains.push_back(PixelRect{0, 0, w, h});
+    boxes.push_back(domains.back());
   } else {
     const double sx = static_cast<double>(w) / W, sy = static_cast<double>(h) / H;
     for (const Roi& r : rois) {
@@ -151,7 +153,11 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
       s.y0 *= sy;
       s.y1 *= sy;
       const PixelRect rect = s.CoveredPixels(w, h);
-      if (!rect.empty()) domains.push_back(rect);
+      if (rect.empty()) continue;
+      boxes.push_back(rect);
+      const int m = o.roi_margin;
+      domains.push_back(PixelRect{std::max(0, rect.x0 - m), std::max(0, rect.y0 - m),
+                                  std::min(w, rect.x1 + m), std::min(h, rect.y1 + m)});
     }
   }
 
@@ -269,12 +275,14 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
                    dom_conf_.view());
     }
     // Fuse: the higher confidence wins, the earlier box on ties.
-    for (int y = 0; y < dh; ++y) {
-      for (int x = 0; x < dw; ++x) {
-        float& fc = result.confidence(rect.x0 + x, rect.y0 + y);
-        if (dom_conf_(x, y) > fc) {
-          fc = dom_conf_(x, y);
-          result.plane_index(rect.x0 + x, rect.y0 + y) = dom_index_(x, y);
+    const PixelRect& box = boxes[&rect - domains.data()];
+    for (int y = box.y0; y < box.y1; ++y) {
+      for (int x = box.x0; x < box.x1; ++x) {
+        float& fc = result.confidence(x, y);
+        const float c = dom_conf_(x - rect.x0, y - rect.y0);
+        if (c > fc) {
+          fc = c;
+          result.plane_index(x, y) = dom_index_(x - rect.x0, y - rect.y0);
         }
       }
     }

@@ -37,6 +37,8 @@ std::string DepthOptions::Validate() const {
     e << "lsd_line_width = " << lsd_line_width << " must be in [1, 9]";
   } else if (!(min_confidence >= 0 && min_confidence <= 1)) {
     e << "min_confidence = " << min_confidence << " must be in [0, 1]";
+  } else if (roi_margin < 0 || roi_margin > 256) {
+    e << "roi_margin = " << roi_margin << " must be in [0, 256]";
   } else if (num_threads < 0 || num_threads > 256) {
     e << "num_threads = " << num_threads << " must be in [0, 256]";
   } else {
@@ -88,6 +90,7 @@ void to_json(nlohmann::json& j, const DepthOptions& o) {
                      {"lsd_adaptive_p2", o.lsd_adaptive_p2},
                      {"lsd_min_length", o.lsd_min_length},
                      {"lsd_line_width", o.lsd_line_width},
+                     {"roi_margin", o.roi_margin},
                      {"refine", o.refine},
                      {"median", o.median},
                      {"min_confidence", o.min_confidence},
@@ -109,6 +112,7 @@ void from_json(const nlohmann::json& j, DepthOptions& o) {
       else if (key == "lsd_adaptive_p2") o.lsd_adaptive_p2 = v.get<bool>();
       else if (key == "lsd_min_length") o.lsd_min_length = v.get<double>();
       else if (key == "lsd_line_width") o.lsd_line_width = v.get<int>();
+      else if (key == "roi_margin") o.roi_margin = v.get<int>();
       else if (key == "refine") o.refine = v.get<bool>();
       else if (key == "median") o.median = v.get<bool>();
       else if (key == "min_confidence") o.min_confidence = v.get<double>();

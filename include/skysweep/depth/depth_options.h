@@ -57,6 +57,10 @@ struct DepthOptions {
   double lsd_min_length = 8.0;
   // Width in pixels of the rasterised segments, [1, 9].
   int lsd_line_width = 1;
+  // Selective mode: each RoI box is grown by this many pixels (processing scale, clipped to the
+  // image) to form its SGM domain, so paths enter the box with context; only the box's own
+  // pixels are written. [0, 256]; 0 = the box alone is the domain (the paper's scheme).
+  int roi_margin = 8;
   // Sub-plane refinement by a parabola through the aggregated costs of the winner and its two
   // neighbours in index space (inverse distance is interpolated). Off = the paper's WTA.
   bool refine = true;
