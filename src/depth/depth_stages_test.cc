@@ -255,8 +255,9 @@ TEST(Sgm, OneRowMatchesBruteForce) {
 }
 
 TEST(Sgm, OptimizedMatchesReferenceAndThreadCount) {
+  // 32 / 64: AVX-512 kernel (where available), 16 / 48: AVX2 kernel, 20: reference fallback.
   for (auto [w, h, D] : {std::tuple{13, 7, 32}, std::tuple{1, 5, 16}, std::tuple{9, 1, 48},
-                         std::tuple{6, 4, 20}}) {
+                         std::tuple{6, 4, 20}, std::tuple{11, 6, 64}}) {
     std::mt19937 rng(w * 100 + h);
     std::uniform_int_distribution<int> dist(0, 124), bit(0, 4);
     std::vector<std::uint8_t> cost(w * h * D), mask(w * h);

@@ -13,6 +13,9 @@ namespace skysweep::depth {
 void SgmGroupAvx2(const std::uint8_t* cost, int width, int height, int num_planes,
                   const std::uint8_t* line_mask, const SgmParams& params, int sign,
                   std::uint16_t* sum, std::uint16_t* buffer);
+void SgmGroupAvx512(const std::uint8_t* cost, int width, int height, int num_planes,
+                    const std::uint8_t* line_mask, const SgmParams& params, int sign,
+                    std::uint16_t* sum, std::uint16_t* buffer);
 std::size_t SgmGroupBufferElements(int width, int num_planes);
 void AddSumsAvx2(std::uint16_t* dst, const std::uint16_t* src, std::size_t n);
 
@@ -73,6 +76,7 @@ void Sgm(const std::uint8_t* cost, int width, int height, int num_planes,
     SgmReference(cost, width, height, num_planes, line_mask, params, sum);
     return;
   }
+  const bool avx512 = SimdLevel() >= 2 && num_planes % 32 == 0;
   const std::size_t group = SgmGroupBufferElements(width, num_planes);
   const std::size_t n = static_cast<std::size_t>(width) * height * num_planes;
   if (scratch->buffer.size() < 2 * group) scratch->buffer.resize(2 * group);
@@ -81,8 +85,15 @@ void Sgm(const std::uint8_t* cost, int width, int height, int num_planes,
   // is sequential, the two run concurrently; integer sums make the result thread-independent.
   ParallelFor(0, 2, 1, num_threads, [&](int g0, int g1) {
     for (int g = g0; g < g1; ++g) {
-      SgmGroupAvx2(cost, width, height, num_planes, line_mask, params, g == 0 ? 1 : -1,
-                   g == 0 ? sum : scratch->sum_b.data(), scratch->buffer.data() + g * group);
+      std::uint16_t* out = g == 0 ? sum : scratch->sum_b.data();
+      std::uint16_t* buf = scratch->buffer.data() + g * group;
+      if (avx512) {
+        SgmGroupAvx512(cost, width, height, num_planes, line_mask, params, g == 0 ? 1 : -1, out,
+                       buf);
+      } else {
+        SgmGroupAvx2(cost, width, height, num_planes, line_mask, params, g == 0 ? 1 : -1, out,
+                     buf);
+      }
     }
   });
   const int rows = height;

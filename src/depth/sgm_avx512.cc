@@ -1,0 +1,107 @@
+// AVX-512 (BW) SGM kernel: the AVX2 kernel (sgm_avx2.cc) with 32 planes per vector; requires
+// num_planes % 32 == 0. Bit-identical to SgmReference.
+#include <immintrin.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <utility>
+
+#include "depth/stages.h"
+
+namespace skysweep::depth {
+namespace {
+// Each pixel slot holds [16 pad][num_planes][16 pad] uint16; pads are 0xFFFF so the d-1 / d+1
+// unaligned loads at the ends see "infinite" neighbours.
+constexpr int kPad = 16;
+inline int SlotSize(int num_planes) { return num_planes + 2 * kPad; }
+
+inline std::uint16_t HorizontalMin(__m512i v512) {
+  const __m256i v = _mm256_min_epu16(_mm512_castsi512_si256(v512), _mm512_extracti64x4_epi64(v512, 1));
+  const __m128i m = _mm_min_epu16(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1));
+  return static_cast<std::uint16_t>(_mm_cvtsi128_si32(_mm_minpos_epu16(m)) & 0xFFFF);
+}
+}  // namespace
+
+void SgmGroupAvx512(const std::uint8_t* cost, int width, int height, int num_planes,
+                  const std::uint8_t* line_mask, const SgmParams& params, int sign,
+                  std::uint16_t* sum, std::uint16_t* buffer) {
+  const int D = num_planes, Ds = SlotSize(D), w = width, S = sign;
+  const std::size_t row = static_cast<std::size_t>(w) * Ds;
+  std::uint16_t* hrow = buffer;
+  std::uint16_t* prev[3] = {buffer + row, buffer + 2 * row, buffer + 3 * row};
+  std::uint16_t* cur[3] = {buffer + 4 * row, buffer + 5 * row, buffer + 6 * row};
+  std::uint16_t* zero = buffer + 7 * row;
+  std::uint16_t* minima = zero + Ds;
+  std::uint16_t* hmin = minima;
+  std::uint16_t* mprev[3] = {minima + w, minima + 2 * w, minima + 3 * w};
+  std::uint16_t* mcur[3] = {minima + 4 * w, minima + 5 * w, minima + 6 * w};
+  // Pads of every slot = 0xFFFF, the zero slot's planes = 0.
+  for (std::size_t s = 0; s < static_cast<std::size_t>(7 * w + 1); ++s) {
+    std::uint16_t* slot = buffer + s * Ds;
+    for (int i = 0; i < kPad; ++i) slot[i] = slot[kPad + D + i] = 0xFFFF;
+  }
+  for (int d = 0; d < D; ++d) zero[kPad + d] = 0;
+  const __m512i p1v = _mm512_set1_epi16(static_cast<short>(params.p1));
+  const std::uint16_t* zp = zero + kPad;
+
+  for (int yi = 0; yi < height; ++yi) {
+    const int y = S > 0 ? yi : height - 1 - yi;
+    const bool has_row = yi > 0;
+    for (int xi = 0; xi < w; ++xi) {
+      const int x = S > 0 ? xi : w - 1 - xi;
+      const std::size_t i = static_cast<std::size_t>(y) * w + x;
+      const std::uint8_t* c = cost + i * D;
+      const int p2 = (line_mask != nullptr && line_mask[i] != 0) ? params.p1 : params.p2;
+      const bool has_back = xi > 0, has_fwd = xi < w - 1;
+      // Predecessors of the 4 paths: (x - S, y), (x - S, y - S), (x, y - S), (x + S, y - S).
+      const std::uint16_t* pr[4];
+      std::uint16_t pm[4];
+      pr[0] = has_back ? hrow + (x - S) * Ds + kPad : zp;
+      pm[0] = has_back ? hmin[x - S] : 0;
+      pr[1] = (has_row && has_back) ? prev[0] + (x - S) * Ds + kPad : zp;
+      pm[1] = (has_row && has_back) ? mprev[0][x - S] : 0;
+      pr[2] = has_row ? prev[1] + x * Ds + kPad : zp;
+      pm[2] = has_row ? mprev[1][x] : 0;
+      pr[3] = (has_row && has_fwd) ? prev[2] + (x + S) * Ds + kPad : zp;
+      pm[3] = (has_row && has_fwd) ? mprev[2][x + S] : 0;
+      std::uint16_t* out[4] = {hrow + x * Ds + kPad, cur[0] + x * Ds + kPad,
+                               cur[1] + x * Ds + kPad, cur[2] + x * Ds + kPad};
+      __m512i mins[4], mp[4], mp2[4];
+      for (int j = 0; j < 4; ++j) {
+        mins[j] = _mm512_set1_epi16(-1);
+        mp[j] = _mm512_set1_epi16(static_cast<short>(pm[j]));
+        mp2[j] = _mm512_set1_epi16(static_cast<short>(pm[j] + p2));
+      }
+      std::uint16_t* s = sum + i * D;
+      for (int k = 0; k < D; k += 32) {
+        const __m512i cv =
+            _mm512_cvtepu8_epi16(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(c + k)));
+        __m512i acc = _mm512_setzero_si512();
+        for (int j = 0; j < 4; ++j) {
+          const std::uint16_t* p = pr[j] + k;
+          const __m512i a = _mm512_loadu_si512(p);
+          const __m512i am = _mm512_loadu_si512(p - 1);
+          const __m512i ap = _mm512_loadu_si512(p + 1);
+          __m512i t = _mm512_min_epu16(_mm512_adds_epu16(am, p1v), _mm512_adds_epu16(ap, p1v));
+          t = _mm512_min_epu16(t, a);
+          t = _mm512_min_epu16(t, mp2[j]);
+          const __m512i l = _mm512_sub_epi16(_mm512_add_epi16(cv, t), mp[j]);
+          _mm512_storeu_si512(out[j] + k, l);
+          mins[j] = _mm512_min_epu16(mins[j], l);
+          acc = _mm512_add_epi16(acc, l);
+        }
+        _mm512_storeu_si512(s + k, acc);
+      }
+      hmin[x] = HorizontalMin(mins[0]);
+      mcur[0][x] = HorizontalMin(mins[1]);
+      mcur[1][x] = HorizontalMin(mins[2]);
+      mcur[2][x] = HorizontalMin(mins[3]);
+    }
+    for (int j = 0; j < 3; ++j) {
+      std::swap(prev[j], cur[j]);
+      std::swap(mprev[j], mcur[j]);
+    }
+  }
+}
+
+}  // namespace skysweep::depth
