@@ -55,7 +55,11 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (name == "--version") {
-    std::cout << "skysweep 0.1.0\n";
+#ifdef SKYSWEEP_WITH_TORCH
+    std::cout << "skysweep 0.1.0 (detector: libtorch)\n";
+#else
+    std::cout << "skysweep 0.1.0 (detector: not built)\n";
+#endif
     return 0;
   }
   for (const Command& c : kCommands) {

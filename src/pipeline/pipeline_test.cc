@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <nlohmann/json.hpp>
 
 #include "skysweep/core/error.h"
@@ -28,8 +29,8 @@ class PipelineTest : public ::testing::Test {
     fs::create_directories(root_);
     synth::FlightOptions fo;
     fo.frames = 6;
-    fo.width = 320;
-    fo.height = 180;
+    fo.width = 480;
+    fo.height = 270;
     frames_ = synth::RenderFlight(fo, 7);
     synth::SceneInfo info;
     info.mode = "flight";
@@ -103,6 +104,8 @@ TEST_F(PipelineTest, SelectiveRunWritesEveryKeyFrameAndAgreesWithFull) {
     EXPECT_LT(k.roi_area_share, 1.0);
     EXPECT_GT(k.full_depth_ms, 0.0);
     // Inside the RoIs the selective result matches the full one (issue 4: >= 95 %).
+    std::cout << k.name << ": RoI share " << k.roi_area_share << ", agreement " << k.agreement
+              << ", speed-up " << k.speedup << "\n";
     EXPECT_GE(k.agreement, 0.95) << k.name;
     // Outside the RoIs there is no depth.
     const ImageF32 depth = ReadPfm((dir / "depth.pfm").string());
@@ -122,6 +125,27 @@ TEST_F(PipelineTest, SelectiveRunWritesEveryKeyFrameAndAgreesWithFull) {
   const auto j = nlohmann::json::parse(in);
   EXPECT_EQ(j["key_frames"].size(), 2u);
   EXPECT_TRUE(j["key_frames"][0]["timings_ms"].contains("depth.sgm"));
+}
+
+TEST_F(PipelineTest, DepthRangeFromSparsePoints) {
+  RunOptions o = Options("out_points");
+  o.min_depth = o.max_depth = 0;  // derive from the synthetic model's points
+  o.full = true;
+  o.rois_dir.clear();
+  const RunSummary s = RunPipeline(o);
+  ASSERT_EQ(s.key_frames.size(), 2u);
+  for (const auto& k : s.key_frames) {
+    // The derived range brackets the true depths of the frame (checked against the GT map).
+    const auto& gt = frames_[k.index].depth;
+    std::vector<float> d;
+    for (int y = 0; y < gt.height(); ++y)
+      for (int x = 0; x < gt.width(); ++x)
+        if (gt(x, y) > 0) d.push_back(gt(x, y));
+    std::sort(d.begin(), d.end());
+    EXPECT_LT(k.min_depth, d[d.size() / 20]) << k.name;
+    EXPECT_GT(k.max_depth, d[d.size() * 19 / 20]) << k.name;
+    EXPECT_GT(k.min_depth, 0.3 * d.front()) << k.name;
+  }
 }
 
 TEST_F(PipelineTest, KeyEveryAndStopFlag) {
@@ -156,9 +180,19 @@ TEST_F(PipelineTest, BadInputFailsWithoutHalfWrittenFrames) {
   for (const auto& entry : fs::directory_iterator(root_ / "out_broken")) {
     EXPECT_EQ(entry.path().filename().string().find(".tmp"), std::string::npos) << entry.path();
   }
+  // Without a fixed range the range comes from the sparse points; a model without points fails.
+  const fs::path no_points = root_ / "no_points";
+  fs::copy(root_ / "flight", no_points, fs::copy_options::recursive);
+  std::ofstream(no_points / "sparse" / "points3D.txt", std::ios::trunc) << "# no points\n";
   RunOptions no_range = Options("out_norange");
-  no_range.min_depth = no_range.max_depth = 0;  // the synthetic model has no 3D points
-  EXPECT_THROW(RunPipeline(no_range), InputError);
+  no_range.sparse_dir = (no_points / "sparse").string();
+  no_range.min_depth = no_range.max_depth = 0;
+  try {
+    RunPipeline(no_range);
+    FAIL() << "no depth range accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("--depth-range"), std::string::npos) << e.what();
+  }
   RunOptions bad = Options("out_bad");
   bad.key_every = 0;
   EXPECT_THROW(RunPipeline(bad), InputError);

@@ -306,7 +306,46 @@ struct SynthFolderWriter::State {
   std::vector<Camera> cameras;
   std::vector<std::vector<BuildingBox>> boxes;
   std::vector<std::pair<int, int>> sizes;
+  // Sparse "SfM" points: per frame, ground-truth surface points sampled on a grid, and a coarse
+  // depth map (every kCoarseStep-th pixel) to decide in which other frames a point is visible.
+  std::vector<std::vector<Eigen::Vector3d>> sampled_points;
+  std::vector<ImageF32> coarse_depth;
 };
+
+namespace {
+constexpr int kPointStep = 24;   // grid step (px) of the sampled sparse points
+constexpr int kCoarseStep = 4;   // subsampling of the visibility depth maps
+constexpr double kVisibleRelTol = 0.01;  // |z - z_gt| <= 1 % of z: the point is visible
+constexpr int kTrackFrames = 10;         // frames searched on either side for observations
+
+// Observations of `X` in the frames [first, last) whose coarse depth agrees with its depth.
+void AddTrack(const Eigen::Vector3d& X, std::int64_t id, int first, int last,
+              const std::vector<Camera>& cameras, const std::vector<ImageF32>& coarse,
+              SparseModel* model) {
+  ColmapPoint3D p;
+  p.id = id;
+  p.xyz = X;
+  p.rgb[0] = p.rgb[1] = p.rgb[2] = 128;
+  for (int k = first; k < last; ++k) {
+    const Camera& cam = cameras[k];
+    const auto px = cam.Project(X);
+    if (!px || !cam.InImage(*px)) continue;
+    const ImageF32& d = coarse[k];
+    const int cx = std::min(d.width() - 1, static_cast<int>(px->x()) / kCoarseStep);
+    const int cy = std::min(d.height() - 1, static_cast<int>(px->y()) / kCoarseStep);
+    const double z = cam.WorldToCamera(X).z();
+    const float gt = d(cx, cy);
+    if (!(gt > 0) || std::abs(gt - z) > kVisibleRelTol * z) continue;
+    ColmapImage& img = model->images.at(k + 1);  // AddImage numbers images 1, 2, ...
+    ColmapPoint2D obs;
+    obs.xy = *px;
+    obs.point3d_id = id;
+    p.track.emplace_back(img.id, static_cast<int>(img.points2d.size()));
+    img.points2d.push_back(obs);
+  }
+  if (!p.track.empty()) model->points3d.emplace(id, std::move(p));
+}
+}  // namespace
 
 SynthFolderWriter::SynthFolderWriter(const std::string& out_dir, bool previews)
     : state_(std::make_unique<State>()) {
@@ -345,6 +384,19 @@ void SynthFolderWriter::Add(const RenderedFrame& frame) {
   state_->cameras.push_back(frame.camera);
   state_->boxes.push_back(frame.boxes);
   state_->sizes.emplace_back(frame.image.width(), frame.image.height());
+  std::vector<Eigen::Vector3d> points;
+  for (int y = kPointStep / 2; y < frame.depth.height(); y += kPointStep) {
+    for (int x = kPointStep / 2; x < frame.depth.width(); x += kPointStep) {
+      const float z = frame.depth(x, y);
+      if (z > 0) points.push_back(frame.camera.BackProject(Vector2d(x + 0.5, y + 0.5), z));
+    }
+  }
+  state_->sampled_points.push_back(std::move(points));
+  ImageF32 coarse((frame.depth.width() + kCoarseStep - 1) / kCoarseStep,
+                  (frame.depth.height() + kCoarseStep - 1) / kCoarseStep);
+  for (int y = 0; y < coarse.height(); ++y)
+    for (int x = 0; x < coarse.width(); ++x) coarse(x, y) = frame.depth(x * kCoarseStep, y * kCoarseStep);
+  state_->coarse_depth.push_back(std::move(coarse));
 }
 
 void SynthFolderWriter::Finish(const SceneInfo& info) {
@@ -352,6 +404,21 @@ void SynthFolderWriter::Finish(const SceneInfo& info) {
   State& s = *state_;
   SparseModel model;
   for (int k = 0; k < num_frames(); ++k) model.AddImage(FrameName(k) + ".png", s.cameras[k]);
+  // Sparse points with tracks, as structure from motion would give them (the depth range of
+  // `skysweep run` / `depth` comes from them). Tracks stay within the frame's own scene.
+  std::int64_t next_id = 1;
+  for (int k = 0; k < num_frames(); ++k) {
+    const int scene = info.frame_scene.empty() ? 0 : info.frame_scene[k];
+    int first = k, last = k + 1;
+    while (first > 0 && (info.frame_scene.empty() ? 0 : info.frame_scene[first - 1]) == scene) --first;
+    while (last < num_frames() && (info.frame_scene.empty() ? 0 : info.frame_scene[last]) == scene) ++last;
+    // Long flights: a point is looked for in the neighbouring frames only (bundles span +-2).
+    first = std::max(first, k - kTrackFrames);
+    last = std::min(last, k + kTrackFrames + 1);
+    for (const Eigen::Vector3d& X : s.sampled_points[k]) {
+      AddTrack(X, next_id++, first, last, s.cameras, s.coarse_depth, &model);
+    }
+  }
   WriteSparseModelText(model, s.tmp_dir + "/sparse");
 
   nlohmann::json coco;

@@ -5,7 +5,9 @@
 // Output folder of every mode (written to DIR.tmp-XXXX next to DIR, renamed to DIR at the end):
 //   images/NNNNNN.png     RGB, 8 bit
 //   sparse/               COLMAP text model (cameras.txt: one PINHOLE per image, images.txt,
-//                         empty points3D.txt); image names "NNNNNN.png"
+//                         points3D.txt with ground-truth surface points sampled every 24 px
+//                         of each frame, tracked into the frames of the same scene where they
+//                         are visible - like SfM points); image names "NNNNNN.png"
 //   depth/NNNNNN.pfm      ground-truth z-depth, float32, metres, 0 = nothing hit
 //   masks/NNNNNN.png      16-bit building instance ids, 0 = no building
 //   annotations.json      COCO detection format, category 1 "building" (file_name relative to
