@@ -41,6 +41,9 @@ bool IsTruncatedJpeg(const std::string& path) {
 cv::Mat ReadMat(const std::string& path, int flags) {
   std::error_code ec;
   SKYSWEEP_REQUIRE(fs::is_regular_file(path, ec)) << path << ": image file not found";
+  // Before decoding, so libjpeg never gets to print its "Premature end" warning.
+  SKYSWEEP_REQUIRE(!IsTruncatedJpeg(path))
+      << path << ": cannot decode image (truncated JPEG: no end-of-image marker)";
   cv::Mat mat;
   std::string cv_error;
   {
@@ -54,8 +57,6 @@ cv::Mat ReadMat(const std::string& path, int flags) {
   }
   SKYSWEEP_REQUIRE(cv_error.empty()) << path << ": cannot decode image (" << cv_error << ")";
   SKYSWEEP_REQUIRE(!mat.empty()) << path << ": cannot decode image (corrupt or unsupported format)";
-  SKYSWEEP_REQUIRE(!IsTruncatedJpeg(path))
-      << path << ": cannot decode image (truncated JPEG: no end-of-image marker)";
   return mat;
 }
 
