@@ -19,7 +19,7 @@ TEST(DetectOverfit, HandfulOfSyntheticImagesReachesAp50) {
   fs::create_directories(dir);
   std::mt19937 rng(7);
   std::vector<DetectionSample> samples;
-  const int kSize = 224;
+  const int kSize = 160;
   for (int i = 0; i < 4; ++i) {
     ImageU8 im(kSize, kSize, 3);
     std::uniform_int_distribution<int> noise(60, 110);
@@ -33,14 +33,14 @@ TEST(DetectOverfit, HandfulOfSyntheticImagesReachesAp50) {
     DetectionSample s;
     s.image_path = (dir / ("img" + std::to_string(i) + ".png")).string();
     s.width = s.height = kSize;
-    // Non-overlapping roofs on a 3 x 3 grid of 74 px cells.
-    std::vector<int> cells = {0, 1, 2, 3, 4, 5, 6, 7, 8};
+    // Non-overlapping roofs on a 2 x 2 grid of 80 px cells.
+    std::vector<int> cells = {0, 1, 2, 3};
     std::shuffle(cells.begin(), cells.end(), rng);
     for (int k = 0; k < 3; ++k) {
-      const int cx = (cells[k] % 3) * 74, cy = (cells[k] / 3) * 74;
+      const int cx = (cells[k] % 2) * 80, cy = (cells[k] / 2) * 80;
       const int w = std::uniform_int_distribution<int>(32, 64)(rng), h = std::uniform_int_distribution<int>(32, 64)(rng);
-      const int x0 = cx + std::uniform_int_distribution<int>(2, 72 - w)(rng);
-      const int y0 = cy + std::uniform_int_distribution<int>(2, 72 - h)(rng);
+      const int x0 = cx + std::uniform_int_distribution<int>(4, 76 - w)(rng);
+      const int y0 = cy + std::uniform_int_distribution<int>(4, 76 - h)(rng);
       const int shade = std::uniform_int_distribution<int>(170, 240)(rng);
       for (int y = y0; y < y0 + h; ++y)
         for (int x = x0; x < x0 + w; ++x) {
@@ -59,22 +59,23 @@ TEST(DetectOverfit, HandfulOfSyntheticImagesReachesAp50) {
   o.model.frozen_blocks = 0;
   o.model.anchors.scales = {2, 4};
   o.model.rpn_pre_nms_train = 2000;
-  o.model.rpn_post_nms_train = 300;
-  o.model.roi_batch = 64;
+  o.model.rpn_post_nms_train = 100;
+  o.model.rpn_batch = 64;
+  o.model.roi_batch = 16;
   DatasetSpec d;
   d.name = "overfit";
   d.annotations = (dir / "ann.json").string();
   o.datasets = {d};
   o.output_model = (dir / "overfit.skym").string();
-  o.iterations = 160;
+  o.iterations = 150;
   o.base_lr = 0.02;
   o.warmup_iterations = 20;
-  o.lr_steps = {130};
-  o.num_threads = 2;
+  o.lr_steps = {120};
+  o.num_threads = 1;
   o.log_every = 20;
   o.checkpoint_every = 1000;
   const TrainResult r = RunTrain(o);
-  EXPECT_EQ(r.iterations_done, 160);
+  EXPECT_EQ(r.iterations_done, 150);
 
   EvalDetectOptions e;
   e.model = o.output_model;

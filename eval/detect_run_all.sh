@@ -1,0 +1,19 @@
+#!/bin/sh
+# Reproduces the shipped detector and its figures (docs/detector.md). Run from the repository root
+# after `cmake -S . -B build-detect -DCMAKE_BUILD_TYPE=Release && cmake --build build-detect -j2
+# --target skysweep detector_benchmark`. Times are for the 2-core shared machine of the session.
+set -e
+B=build-detect/bin/skysweep
+# 1. synthetic data: 400 train / 80 val images of disjoint scene seeds, 768x432
+$B synth dataset --train 400 --val 80 --width 768 --height 432 --supersampling 1 --seed 2026 \
+  --threads 1 --out build-detect/data/synth
+# 2. training: 1 thread until a time limit, then resume on 2 threads (the session's schedule)
+$B train --config models/building_resnet18_train.json --threads 1 --time-limit 1865
+$B train --config models/building_resnet18_train.json --resume --threads 2 --time-limit 1200
+# 3. evaluation: synthetic val split (unseen scene seeds) and the Inria bottom-right quadrant
+$B eval-detect --model models/building_resnet18.skym --coco build-detect/data/synth/val/annotations.json \
+  --images build-detect/data/synth/val/images --out eval/detect_synth_val --title "ResNet-18, synth val"
+$B eval-detect --model models/building_resnet18.skym --dataset models/inria_val_br.json \
+  --out eval/detect_inria_br --title "ResNet-18, Inria BR"
+# 4. inference time at 960x540, 2 threads (ResNet-18 beside VGG-16)
+SKYSWEEP_DETECT_MODEL=models/building_resnet18.skym build-detect/src/detect/detector_benchmark
