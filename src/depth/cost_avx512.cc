@@ -14,8 +14,14 @@ namespace skysweep::depth {
 namespace {
 
 // 16 view costs (bytes, kMissing where invalid) of planes [p, p + 16).
-inline __m128i ViewCost16(const CostInput& in, int v, int p, __m512 xc, const float* rc,
-                          int stride, __m512i ref) {
+struct ViewConst {
+  __m512 width, height;
+  __m512i stride;
+  const long long* base;
+};
+
+inline __m128i ViewCost16(const CostInput& in, const ViewConst& vc, int v, int p, __m512 xc,
+                          const float* rc, int stride, __m512i ref) {
   const auto& h = in.warps->h[v];
   const __m512 nu = _mm512_add_ps(_mm512_mul_ps(_mm512_loadu_ps(h[0].data() + p), xc),
                                   _mm512_loadu_ps(rc + (v * 3 + 0) * stride + p));
@@ -30,15 +36,12 @@ inline __m128i ViewCost16(const CostInput& in, int v, int p, __m512 xc, const fl
   __mmask16 valid = _mm512_cmp_ps_mask(nw, zero, _CMP_GT_OQ);
   valid &= _mm512_cmp_ps_mask(u, zero, _CMP_GE_OQ);
   valid &= _mm512_cmp_ps_mask(vv, zero, _CMP_GE_OQ);
-  valid &= _mm512_cmp_ps_mask(u, _mm512_set1_ps(static_cast<float>(in.warps->width[v])),
-                              _CMP_LT_OQ);
-  valid &= _mm512_cmp_ps_mask(vv, _mm512_set1_ps(static_cast<float>(in.warps->height[v])),
-                              _CMP_LT_OQ);
+  valid &= _mm512_cmp_ps_mask(u, vc.width, _CMP_LT_OQ);
+  valid &= _mm512_cmp_ps_mask(vv, vc.height, _CMP_LT_OQ);
   const __m512i iu = _mm512_maskz_cvttps_epi32(valid, u);
   const __m512i iv = _mm512_maskz_cvttps_epi32(valid, vv);
-  const __m512i idx = _mm512_add_epi32(
-      _mm512_mullo_epi32(iv, _mm512_set1_epi32(static_cast<int>(in.census[v].stride))), iu);
-  const long long* base = reinterpret_cast<const long long*>(in.census[v].data);
+  const __m512i idx = _mm512_add_epi32(_mm512_mullo_epi32(iv, vc.stride), iu);
+  const long long* base = vc.base;
   const __m512i g0 = _mm512_mask_i32gather_epi64(_mm512_setzero_si512(), valid & 0xFF,
                                                  _mm512_castsi512_si256(idx), base, 8);
   const __m512i g1 =
@@ -70,6 +73,13 @@ void CostRowsAvx512(const CostInput& in, const PixelRect& rect, int y0, int y1,
   std::vector<float> rc(12 * stride);
   const __m128i m = _mm_set1_epi8(static_cast<char>(kMissing));
   const __m128i outside = _mm_set1_epi8(static_cast<char>(kOutsideCost));
+  ViewConst vc[4];
+  for (int v = 0; v < 4; ++v) {
+    vc[v].width = _mm512_set1_ps(static_cast<float>(in.warps->width[v]));
+    vc[v].height = _mm512_set1_ps(static_cast<float>(in.warps->height[v]));
+    vc[v].stride = _mm512_set1_epi32(static_cast<int>(in.census[v].stride));
+    vc[v].base = reinterpret_cast<const long long*>(in.census[v].data);
+  }
   for (int y = y0; y < y1; ++y) {
     internal::CostRowConstants(*in.warps, y, stride, rc.data());
     std::uint8_t* row = cost + static_cast<std::ptrdiff_t>(y - rect.y0) * rect.width() * P;
@@ -80,10 +90,10 @@ void CostRowsAvx512(const CostInput& in, const PixelRect& rect, int y0, int y1,
       const __m512i ref = _mm512_set1_epi64(static_cast<long long>(ref_row[x]));
       std::uint8_t* out = row + (x - rect.x0) * P;
       for (int p = 0; p < P16; p += 16) {
-        const __m128i c0 = ViewCost16(in, 0, p, xc, rc.data(), stride, ref);
-        const __m128i c1 = ViewCost16(in, 1, p, xc, rc.data(), stride, ref);
-        const __m128i c2 = ViewCost16(in, 2, p, xc, rc.data(), stride, ref);
-        const __m128i c3 = ViewCost16(in, 3, p, xc, rc.data(), stride, ref);
+        const __m128i c0 = ViewCost16(in, vc[0], 0, p, xc, rc.data(), stride, ref);
+        const __m128i c1 = ViewCost16(in, vc[1], 1, p, xc, rc.data(), stride, ref);
+        const __m128i c2 = ViewCost16(in, vc[2], 2, p, xc, rc.data(), stride, ref);
+        const __m128i c3 = ViewCost16(in, vc[3], 3, p, xc, rc.data(), stride, ref);
         __m128i c = _mm_min_epu8(Subset16(c1, c0), Subset16(c2, c3));
         c = _mm_blendv_epi8(c, outside, _mm_cmpeq_epi8(c, m));
         _mm_storeu_si128(reinterpret_cast<__m128i*>(out + p), c);
