@@ -164,6 +164,23 @@ TEST_F(TempDir, TorchvisionCheckpointLandsInTheRightLayers) {
   vc.vgg_fc_dim = 64;
   auto vgg = Detector::Create(vc, 1);
   EXPECT_THROW(LoadTorchvisionCheckpoint(vgg.get(), ckpt), InputError);
+  // torchvision VGG-16 names: features.<i> convs, classifier.0 / .3 (shape-mismatched fc6 skipped).
+  const std::string vckpt = (dir_ / "vgg16-test.pth").string();
+  std::ofstream(script) << "import torch\n"
+                           "sd = {}\n"
+                           "sd['features.0.weight'] = torch.full((64, 3, 3, 3), 0.75)\n"
+                           "sd['features.28.bias'] = torch.arange(512, dtype=torch.float32)\n"
+                           "sd['classifier.0.weight'] = torch.zeros(4096, 25088)\n"
+                           "torch.save(sd, '" << vckpt << "')\n";
+  ASSERT_EQ(std::system(("/usr/bin/python3 " + script).c_str()), 0);
+  EXPECT_EQ(LoadTorchvisionCheckpoint(vgg.get(), vckpt), 2);
+  auto vp = vgg->impl()->net->named_parameters();
+  EXPECT_TRUE(torch::all(vp["backbone.features.0.weight"] == 0.75).item<bool>());
+  EXPECT_TRUE(torch::equal(vp["backbone.features.28.bias"], torch::arange(512, torch::kFloat)));
+  // The paper's configuration: conv blocks 1-2 frozen (features 0..9), block 3 on trains.
+  EXPECT_FALSE(vp["backbone.features.0.weight"].requires_grad());
+  EXPECT_FALSE(vp["backbone.features.7.weight"].requires_grad());
+  EXPECT_TRUE(vp["backbone.features.10.weight"].requires_grad());
 }
 
 }  // namespace
