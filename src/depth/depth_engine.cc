@@ -63,8 +63,7 @@ class DepthEngineImpl final : public DepthEngine {
   const DepthOptions& options() const override { return options_; }
   DepthResult Run(const Bundle& bundle, const std::vector<Roi>& rois) override;
   std::size_t ScratchBytes() const override {
-    std::size_t b = cost_.capacity() + 2 * sum_.capacity() + 2 * sgm_.buffer.capacity() +
-                    2 * sgm_.sum_b.capacity();
+    std::size_t b = cost_.size() + 2 * sum_.size() + 2 * sgm_.buffer.size() + 2 * sgm_.sum_b.size();
     for (const auto& m : line_masks_) b += m.capacity();
     for (const auto& c : census_) b += 8 * c.stride() * c.height();
     for (const auto& g : gray_) b += g.stride() * g.height();
@@ -77,8 +76,8 @@ class DepthEngineImpl final : public DepthEngine {
   std::array<ImageU8, 5> smooth_;  // pre-filtered gray images
   std::array<Image<std::uint64_t>, 5> census_;
   WarpTable warps_;
-  std::vector<std::uint8_t> cost_;
-  std::vector<std::uint16_t> sum_;
+  ScratchArray<std::uint8_t> cost_;
+  ScratchArray<std::uint16_t> sum_;
   SgmScratch sgm_;
   std::vector<std::vector<std::uint8_t>> line_masks_;  // per domain
   ImageF32 dom_index_, dom_conf_, pre_median_;
@@ -241,14 +240,14 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
   for (const PixelRect& rect : domains) {
     const int dw = rect.width(), dh = rect.height();
     const std::size_t volume = static_cast<std::size_t>(dw) * dh * D;
-    if (cost_.size() < volume) cost_.resize(volume);
-    if (sum_.size() < volume) sum_.resize(volume);
+    std::uint8_t* cost = cost_.Get(volume);
+    std::uint16_t* sum = sum_.Get(volume);
 
     timer.Restart();
     if (simd) {
-      CostVolume(in, rect, cost_.data(), threads);
+      CostVolume(in, rect, cost, threads);
     } else {
-      CostVolumeReference(in, rect, cost_.data());
+      CostVolumeReference(in, rect, cost);
     }
     result.timings.Add("cost", timer.ElapsedMs());
 
@@ -256,9 +255,9 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
     const std::uint8_t* mask = o.lsd_adaptive_p2 ? line_masks_[&rect - domains.data()].data()
                                                  : nullptr;
     if (simd) {
-      Sgm(cost_.data(), dw, dh, D, mask, sgm_params, sum_.data(), &sgm_, threads);
+      Sgm(cost, dw, dh, D, mask, sgm_params, sum, &sgm_, threads);
     } else {
-      SgmReference(cost_.data(), dw, dh, D, mask, sgm_params, sum_.data());
+      SgmReference(cost, dw, dh, D, mask, sgm_params, sum);
     }
     result.timings.Add("sgm", timer.ElapsedMs());
 
@@ -268,10 +267,10 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
       dom_conf_.Reset(dw, dh);
     }
     if (simd) {
-      Wta(sum_.data(), dw, dh, D, refinable.data(), o.refine, dom_index_.view(), dom_conf_.view(),
+      Wta(sum, dw, dh, D, refinable.data(), o.refine, dom_index_.view(), dom_conf_.view(),
           threads);
     } else {
-      WtaReference(sum_.data(), dw, dh, D, refinable.data(), o.refine, dom_index_.view(),
+      WtaReference(sum, dw, dh, D, refinable.data(), o.refine, dom_index_.view(),
                    dom_conf_.view());
     }
     // Fuse: the higher confidence wins, the earlier box on ties.

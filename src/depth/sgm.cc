@@ -79,14 +79,14 @@ void Sgm(const std::uint8_t* cost, int width, int height, int num_planes,
   const bool avx512 = SimdLevel() >= 2 && num_planes % 32 == 0;
   const std::size_t group = SgmGroupBufferElements(width, num_planes);
   const std::size_t n = static_cast<std::size_t>(width) * height * num_planes;
-  if (scratch->buffer.size() < 2 * group) scratch->buffer.resize(2 * group);
-  if (scratch->sum_b.size() < n) scratch->sum_b.resize(n);
+  std::uint16_t* buffer = scratch->buffer.Get(2 * group);
+  std::uint16_t* sum_b = scratch->sum_b.Get(n);
   // Group 0: the 4 forward paths into `sum`; group 1: the 4 backward paths into sum_b. Each group
   // is sequential, the two run concurrently; integer sums make the result thread-independent.
   ParallelFor(0, 2, 1, num_threads, [&](int g0, int g1) {
     for (int g = g0; g < g1; ++g) {
-      std::uint16_t* out = g == 0 ? sum : scratch->sum_b.data();
-      std::uint16_t* buf = scratch->buffer.data() + g * group;
+      std::uint16_t* out = g == 0 ? sum : sum_b;
+      std::uint16_t* buf = buffer + g * group;
       if (avx512) {
         SgmGroupAvx512(cost, width, height, num_planes, line_mask, params, g == 0 ? 1 : -1, out,
                        buf);
@@ -99,7 +99,7 @@ void Sgm(const std::uint8_t* cost, int width, int height, int num_planes,
   const int rows = height;
   const std::size_t row_elems = static_cast<std::size_t>(width) * num_planes;
   ParallelFor(0, rows, 16, num_threads, [&](int y0, int y1) {
-    AddSumsAvx2(sum + y0 * row_elems, scratch->sum_b.data() + y0 * row_elems,
+    AddSumsAvx2(sum + y0 * row_elems, sum_b + y0 * row_elems,
                 (y1 - y0) * row_elems);
   });
 }

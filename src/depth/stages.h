@@ -10,9 +10,15 @@
 #pragma once
 
 #include <array>
+#include <sys/mman.h>
+
+#include <cstddef>
 #include <cstdint>
+#include <cstdlib>
+#include <memory>
 #include <vector>
 
+#include "skysweep/core/error.h"
 #include "skysweep/core/image.h"
 #include "skysweep/core/roi.h"
 
@@ -78,11 +84,41 @@ struct SgmParams {
 void SgmReference(const std::uint8_t* cost, int width, int height, int num_planes,
                   const std::uint8_t* line_mask, const SgmParams& params, std::uint16_t* sum);
 
-// Optimized SGM: scratch for the path buffers is owned by the caller and reused.
-class SgmScratch {
+// Growable scratch array without value-initialisation (no zeroing pass over hundreds of MB; every
+// element is written before it is read). Grows on demand, never shrinks.
+// Large arrays are 2 MiB aligned and advised as transparent huge pages (Linux): first-touch page
+// faults of the ~200 MB SGM sums otherwise cost more than the SGM itself on a fresh engine.
+template <typename T>
+class ScratchArray {
  public:
-  std::vector<std::uint16_t> buffer;  // grown on demand, never shrunk
-  std::vector<std::uint16_t> sum_b;   // second-half sums (backward pass)
+  T* Get(std::size_t n) {
+    if (n > size_) {
+      constexpr std::size_t kAlign = std::size_t{2} << 20;
+      const std::size_t bytes = (n * sizeof(T) + kAlign - 1) / kAlign * kAlign;
+      void* p = std::aligned_alloc(kAlign, bytes);
+      SKYSWEEP_CHECK(p != nullptr) << "cannot allocate " << bytes << " bytes of depth scratch";
+#ifdef MADV_HUGEPAGE
+      madvise(p, bytes, MADV_HUGEPAGE);
+#endif
+      data_.reset(static_cast<T*>(p));
+      size_ = n;
+    }
+    return data_.get();
+  }
+  std::size_t size() const { return size_; }
+
+ private:
+  struct Free {
+    void operator()(T* p) const { std::free(p); }
+  };
+  std::unique_ptr<T, Free> data_;
+  std::size_t size_ = 0;
+};
+
+// Optimized SGM: scratch for the path buffers is owned by the caller and reused.
+struct SgmScratch {
+  ScratchArray<std::uint16_t> buffer;  // path rows and minima of the two sweeps
+  ScratchArray<std::uint16_t> sum_b;   // sums of the backward sweep
 };
 void Sgm(const std::uint8_t* cost, int width, int height, int num_planes,
          const std::uint8_t* line_mask, const SgmParams& params, std::uint16_t* sum,
