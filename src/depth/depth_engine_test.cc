@@ -129,7 +129,8 @@ TEST_F(DepthEngineTest, SelectiveAgreesWithFullInsideRois) {
   // Two overlapping boxes in INPUT pixels (320x240): around the square and a part of the ground.
   Roi a{100, 50, 250, 180};
   Roi b{200, 120, 300, 230};
-  const DepthResult sel = EstimateDepth(*bundle_, {a, b}, o);
+  auto sel_engine = DepthEngine::Create(o);
+  const DepthResult sel = sel_engine->Run(*bundle_, {a, b});
   const PixelRect ra{50, 25, 125, 90}, rb{100, 60, 150, 115};
   long long inside = 0, agree = 0, covered = 0;
   for (int y = 0; y < 120; ++y) {
@@ -152,7 +153,11 @@ TEST_F(DepthEngineTest, SelectiveAgreesWithFullInsideRois) {
   const double share = static_cast<double>(agree) / inside;
   std::printf("scene: selective vs full agreement within one plane step = %.4f\n", share);
   EXPECT_GE(share, 0.95);
-  EXPECT_LT(sel.timings.Get("cost"), full.timings.Get("cost"));
+  // Work and memory scale with the domains, not the image (checked on the scratch size, not on
+  // timings): the largest domain is 91x81 of 160x120 pixels.
+  auto full_engine = DepthEngine::Create(o);
+  full_engine->Run(*bundle_, {});
+  EXPECT_LT(sel_engine->ScratchBytes(), 0.6 * full_engine->ScratchBytes());
 }
 
 TEST(DepthOptions, ValidateAndJsonRoundTrip) {

@@ -172,7 +172,6 @@ TEST(SynthFlight, SelectiveAgreesWithFull) {
               full.timings.TotalMs());
   EXPECT_GE(share1, 0.88);
   EXPECT_GE(share2, 0.93);
-  EXPECT_LT(sel.timings.Get("cost"), full.timings.Get("cost"));
 }
 
 }  // namespace
