@@ -164,15 +164,17 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
   // independent tasks (LSD is single-threaded; running it beside the Census keeps both cores busy).
   timer.Restart();
   line_masks_.resize(domains.size());
-  const int num_tasks = 5 + static_cast<int>(o.lsd_adaptive_p2 ? domains.size() : 0);
+  // Tasks [0, num_lsd): LSD of each domain (the longest, scheduled first), then the 5 Census.
+  const int num_lsd = static_cast<int>(o.lsd_adaptive_p2 ? domains.size() : 0);
+  const int num_tasks = num_lsd + 5;
   auto task = [&](int t) {
-    if (t >= 5) {
-      const PixelRect& rect = domains[t - 5];
-      line_masks_[t - 5].assign(static_cast<std::size_t>(rect.width()) * rect.height(), 0);
-      LineMask(rect, w, h, &line_masks_[t - 5]);
+    if (t < num_lsd) {
+      const PixelRect& rect = domains[t];
+      line_masks_[t].assign(static_cast<std::size_t>(rect.width()) * rect.height(), 0);
+      LineMask(rect, w, h, &line_masks_[t]);
       return;
     }
-    const int i = t;
+    const int i = t - num_lsd;
     const ImageU8* src = &gray_[i];
     if (o.census_prefilter_sigma > 0) {
       ImageU8& sm = smooth_[i];
