@@ -10,3 +10,9 @@ if [[ ! -x "${bin}" ]]; then
   exit 1
 fi
 "${bin}" "$@"
+# Stage kernels: optimized vs scalar reference (speed-ups), when built.
+stages="${build_dir}/src/depth/depth_stages_benchmark"
+if [[ -x "${stages}" ]]; then
+  echo
+  "${stages}"
+fi

@@ -30,3 +30,7 @@ skysweep_add_test(depth_synth_test
   DEPS skysweep::depth skysweep::synth
   LABELS unit
   TIMEOUT 120)
+
+skysweep_add_benchmark(depth_stages_benchmark
+  SOURCES depth_stages_benchmark.cc
+  DEPS skysweep::depth)
