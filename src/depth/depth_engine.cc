@@ -16,6 +16,46 @@
 namespace skysweep::depth {
 namespace {
 
+// Overlapping SGM domains are merged into their bounding rectangle when that rectangle is not
+// much larger than the area they cover together (<= kDomainMergeSlack x the union of the two),
+// repeatedly until no pair qualifies. Merging removes the duplicated matching and SGM work of
+// overlapping boxes (clusters of detections on a town are common) and gives the paths of the
+// merged boxes the context of their neighbours; boxes that merely touch diagonally stay apart.
+constexpr double kDomainMergeSlack = 1.3;
+
+long long Area(const PixelRect& r) { return r.area(); }
+PixelRect Bounding(const PixelRect& a, const PixelRect& b) {
+  return {std::min(a.x0, b.x0), std::min(a.y0, b.y0), std::max(a.x1, b.x1), std::max(a.y1, b.y1)};
+}
+PixelRect Overlap(const PixelRect& a, const PixelRect& b) {
+  return {std::max(a.x0, b.x0), std::max(a.y0, b.y0), std::min(a.x1, b.x1), std::min(a.y1, b.y1)};
+}
+
+void MergeOverlappingDomains(std::vector<PixelRect>* domains,
+                             std::vector<std::vector<PixelRect>>* boxes) {
+  bool merged = true;
+  while (merged) {
+    merged = false;
+    for (std::size_t i = 0; i < domains->size() && !merged; ++i) {
+      for (std::size_t j = i + 1; j < domains->size() && !merged; ++j) {
+        const PixelRect& a = (*domains)[i];
+        const PixelRect& b = (*domains)[j];
+        const PixelRect inter = Overlap(a, b);
+        if (inter.empty()) continue;
+        const PixelRect bound = Bounding(a, b);
+        const long long covered = Area(a) + Area(b) - Area(inter);
+        if (Area(bound) > kDomainMergeSlack * covered) continue;
+        (*domains)[i] = bound;
+        auto& into = (*boxes)[i];
+        into.insert(into.end(), (*boxes)[j].begin(), (*boxes)[j].end());
+        domains->erase(domains->begin() + j);
+        boxes->erase(boxes->begin() + j);
+        merged = true;
+      }
+    }
+  }
+}
+
 cv::Mat MatHeader(ImageView<const std::uint8_t> v) {
   return cv::Mat(v.height, v.width, CV_8UC(v.channels), const_cast<std::uint8_t*>(v.data),
                  static_cast<std::size_t>(v.stride));
@@ -138,11 +178,12 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
   result.timings.Add("preprocess", timer.ElapsedMs());
 
   // ---- domains: the full image or the RoI boxes at processing scale.
-  // domains[i]: the SGM domain (box grown by roi_margin), boxes[i]: the pixels it writes.
-  std::vector<PixelRect> domains, boxes;
+  // domains[i]: the SGM domain (boxes grown by roi_margin), boxes[i]: the pixels it writes.
+  std::vector<PixelRect> domains;
+  std::vector<std::vector<PixelRect>> boxes;
   if (rois.empty()) {
     domains.push_back(PixelRect{0, 0, w, h});
-    boxes.push_back(domains.back());
+    boxes.push_back({domains.back()});
   } else {
     const double sx = static_cast<double>(w) / W, sy = static_cast<double>(h) / H;
     for (const Roi& r : rois) {
@@ -153,11 +194,12 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
       s.y1 *= sy;
       const PixelRect rect = s.CoveredPixels(w, h);
       if (rect.empty()) continue;
-      boxes.push_back(rect);
+      boxes.push_back({rect});
       const int m = o.roi_margin;
       domains.push_back(PixelRect{std::max(0, rect.x0 - m), std::max(0, rect.y0 - m),
                                   std::min(w, rect.x1 + m), std::min(h, rect.y1 + m)});
     }
+    MergeOverlappingDomains(&domains, &boxes);
   }
 
   // ---- Census of all five images (whole images, once) and the LSD masks of the domains, as
@@ -275,15 +317,16 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
       WtaReference(sum, dw, dh, D, refinable.data(), o.refine, dom_index_.view(),
                    dom_conf_.view());
     }
-    // Fuse: the higher confidence wins, the earlier box on ties.
-    const PixelRect& box = boxes[&rect - domains.data()];
-    for (int y = box.y0; y < box.y1; ++y) {
-      for (int x = box.x0; x < box.x1; ++x) {
-        float& fc = result.confidence(x, y);
-        const float c = dom_conf_(x - rect.x0, y - rect.y0);
-        if (c > fc) {
-          fc = c;
-          result.plane_index(x, y) = dom_index_(x - rect.x0, y - rect.y0);
+    // Fuse: the higher confidence wins, the earlier domain on ties.
+    for (const PixelRect& box : boxes[&rect - domains.data()]) {
+      for (int y = box.y0; y < box.y1; ++y) {
+        for (int x = box.x0; x < box.x1; ++x) {
+          float& fc = result.confidence(x, y);
+          const float c = dom_conf_(x - rect.x0, y - rect.y0);
+          if (c > fc) {
+            fc = c;
+            result.plane_index(x, y) = dom_index_(x - rect.x0, y - rect.y0);
+          }
         }
       }
     }

@@ -154,10 +154,15 @@ TEST_F(DepthEngineTest, SelectiveAgreesWithFullInsideRois) {
   std::printf("scene: selective vs full agreement within one plane step = %.4f\n", share);
   EXPECT_GE(share, 0.95);
   // Work and memory scale with the domains, not the image (checked on the scratch size, not on
-  // timings): the largest domain is 91x81 of 160x120 pixels.
+  // timings). Without margins the two boxes stay separate domains (their bounding box would be
+  // 1.31x their union, above the merge slack); the largest is 75x65 of 160x120 pixels.
+  DepthOptions bare = o;
+  bare.roi_margin = 0;
+  auto bare_engine = DepthEngine::Create(bare);
+  bare_engine->Run(*bundle_, {a, b});
   auto full_engine = DepthEngine::Create(o);
   full_engine->Run(*bundle_, {});
-  EXPECT_LT(sel_engine->ScratchBytes(), 0.6 * full_engine->ScratchBytes());
+  EXPECT_LT(bare_engine->ScratchBytes(), 0.4 * full_engine->ScratchBytes());
 }
 
 TEST(DepthOptions, ValidateAndJsonRoundTrip) {

@@ -146,10 +146,11 @@ TEST(SynthFlight, LsdAdaptiveP2HelpsAtDiscontinuities) {
 }
 
 TEST(SynthFlight, SelectiveAgreesWithFull) {
-  // Issue target: >= 95 % within one plane step. Measured 0.90 with the default 8-px domain
-  // margin (0.85 without): 128 planes over 67-181 m are 0.15-0.3 px of disparity apart, finer
-  // than the nearest-neighbour sampling, so flat cost plateaus span several planes and the
-  // truncated SGM paths of a box pick a different plane of the same plateau (docs/depth.md).
+  // Issue target: >= 95 % within one plane step. 128 planes over 67-181 m are 0.15-0.3 px of
+  // disparity apart, finer than the nearest-neighbour sampling, so cost plateaus span several
+  // planes and truncated SGM paths can pick another plane of the same plateau; the 16-px domain
+  // margin and the merging of overlapping domains give the paths enough context (measured
+  // 0.956; 0.85 with bare boxes, 0.90 with an 8-px margin and no merging).
   const Flight& f = GetFlight();
   const DepthResult full = EstimateDepth(f.bundle, {}, f.options);
   const DepthResult sel = EstimateDepth(f.bundle, f.rois, f.options);
@@ -170,8 +171,8 @@ TEST(SynthFlight, SelectiveAgreesWithFull) {
               "within two %.4f (RoI share %.3f; time %.0f vs %.0f ms)\n",
               n, share1, share2, sel.roi_area_share, sel.timings.TotalMs(),
               full.timings.TotalMs());
-  EXPECT_GE(share1, 0.88);
-  EXPECT_GE(share2, 0.93);
+  EXPECT_GE(share1, 0.95);
+  EXPECT_GE(share2, 0.95);
 }
 
 }  // namespace

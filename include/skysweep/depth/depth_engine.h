@@ -6,7 +6,8 @@
 //
 // Coordinates: RoIs are given in the bundle's INPUT reference-image pixels (roi.h); every output
 // is at PROCESSING scale (options.scale), with DepthResult::camera the matching camera.
-// Selective mode: each RoI box (scaled, CoveredPixels) is its own SGM domain. Overlapping boxes:
+// Selective mode: each RoI box (scaled, CoveredPixels, grown by roi_margin) is its own SGM domain;
+// overlapping domains are merged into their bounding box when it adds little area. Overlapping boxes:
 // each pixel takes the result of the box with the higher confidence there (ties: earlier box).
 // Outside every box: depth 0, confidence 0, plane_index -1.
 #pragma once

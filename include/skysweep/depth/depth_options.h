@@ -59,8 +59,10 @@ struct DepthOptions {
   int lsd_line_width = 1;
   // Selective mode: each RoI box is grown by this many pixels (processing scale, clipped to the
   // image) to form its SGM domain, so paths enter the box with context; only the box's own
-  // pixels are written. [0, 256]; 0 = the box alone is the domain (the paper's scheme).
-  int roi_margin = 8;
+  // pixels are written. Overlapping domains are merged when their bounding rectangle is at most
+  // 1.3x the area they cover (depth_engine.cc). [0, 256]; 0 = the box alone is the domain (the
+  // paper's scheme). 16 px: selective agrees with full on >= 95 % of RoI pixels (synth test).
+  int roi_margin = 16;
   // Sub-plane refinement by a parabola through the aggregated costs of the winner and its two
   // neighbours in index space (inverse distance is interpolated). Off = the paper's WTA.
   bool refine = true;
