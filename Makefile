@@ -1,13 +1,14 @@
 # skysweep: the two commands a user needs.
 #   make demo   install missing Debian packages, build, run the main job on the bundled default
 #   make test   install missing Debian packages, build, run the whole test suite (ctest)
-# Other targets: make build | make test-fast (unit label only) | make bench | make clean
+# Other targets: make build | make test-fast (unit label only) | make test-sanitize (ASan+UBSan
+# build of the unit tests, without LibTorch, in build-sanitize/) | make bench | make clean
 BUILD_DIR ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 CTEST_FLAGS ?=
 
-.PHONY: all deps configure build test test-fast demo bench clean
+.PHONY: all deps configure build test test-fast test-sanitize demo bench clean
 
 all: build
 
@@ -27,6 +28,15 @@ test: build
 test-fast: build
 	@cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS) -L unit $(CTEST_FLAGS)
 
+SANITIZE_DIR ?= build-sanitize
+test-sanitize: deps
+	@cmake -S . -B $(SANITIZE_DIR) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSKYSWEEP_WITH_TORCH=OFF \
+	  -DSKYSWEEP_BUILD_BENCHMARKS=OFF -DSKYSWEEP_SANITIZE=address,undefined > $(SANITIZE_DIR).configure.log 2>&1 || \
+	  { cat $(SANITIZE_DIR).configure.log; exit 1; }
+	@cmake --build $(SANITIZE_DIR) -j $(JOBS)
+	@cd $(SANITIZE_DIR) && ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 \
+	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest --output-on-failure -j $(JOBS) -L unit $(CTEST_FLAGS)
+
 demo: build
 	@scripts/demo.sh $(BUILD_DIR)
 
@@ -34,4 +44,4 @@ bench: build
 	@bench/run_benchmarks.sh $(BUILD_DIR)
 
 clean:
-	rm -rf $(BUILD_DIR) $(BUILD_DIR).configure.log
+	rm -rf $(BUILD_DIR) $(BUILD_DIR).configure.log $(SANITIZE_DIR) $(SANITIZE_DIR).configure.log
