@@ -42,14 +42,17 @@ void ProgressBar::Update(long long done, const std::string& status) {
     std::string bar(filled, '=');
     if (filled < kWidth) bar += '>';
     bar.resize(kWidth, ' ');
-    std::fprintf(stderr, "\r[%s] %lld/%lld %s  elapsed %s  ETA %s  %s\033[K", bar.c_str(), done,
-                 total_, what_.c_str(), FormatDuration(elapsed).c_str(), eta.c_str(), status.c_str());
+    const std::string count =
+        std::to_string(done) + (total_ > 0 ? "/" + std::to_string(total_) : "");
+    std::fprintf(stderr, "\r[%s] %s %s  elapsed %s  ETA %s  %s\033[K", bar.c_str(), count.c_str(),
+                 what_.c_str(), FormatDuration(elapsed).c_str(), eta.c_str(), status.c_str());
     std::fflush(stderr);
   } else {
     // Plain lines, at most one every 2 s unless something finished.
     if (elapsed - last_line_s_ < 2.0 && done < total_ && status.empty()) return;
     last_line_s_ = elapsed;
-    SKYSWEEP_LOG(kInfo) << "progress: " << done << "/" << total_ << " " << what_ << ", elapsed "
+    SKYSWEEP_LOG(kInfo) << "progress: " << done << (total_ > 0 ? "/" + std::to_string(total_) : "")
+                        << " " << what_ << ", elapsed "
                         << FormatDuration(elapsed) << ", ETA " << eta
                         << (status.empty() ? "" : ", ") << status;
   }
