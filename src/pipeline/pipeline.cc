@@ -466,7 +466,7 @@ RunSummary RunPipeline(const RunOptions& options, const std::atomic<bool>* stop)
 }
 
 std::string DefaultModelPath() {
-  constexpr const char* kName = "skysweep_resnet18.pt";
+  constexpr const char* kName = "building_resnet18.skym";
   if (const char* env = std::getenv("SKYSWEEP_MODEL"); env != nullptr && *env != '\0') return env;
   std::vector<fs::path> candidates;
   std::error_code ec;

@@ -81,8 +81,9 @@ struct RunSummary {
 // true the run ends after writing what is finished (summary.interrupted = true).
 RunSummary RunPipeline(const RunOptions& options, const std::atomic<bool>* stop = nullptr);
 
-// The shipped detector: $SKYSWEEP_MODEL if set, else models/skysweep_resnet18.pt next to the
-// installed binary (../share/skysweep/models) or in the source tree. Empty when none exists.
+// The shipped detector: $SKYSWEEP_MODEL if set, else the first that exists of the file next to the
+// installed binary (../share/skysweep/models/building_resnet18.skym) or models/ of the source
+// tree. Empty when none exists.
 std::string DefaultModelPath();
 
 // Whether this build can run the detector (LibTorch compiled in).
