@@ -43,6 +43,10 @@ function(skysweep_add_test name)
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 600)
   endif()
+  if(SKYSWEEP_SANITIZE)
+    # Sanitized code runs several times slower; the timeouts guard against hangs, not speed.
+    math(EXPR ARG_TIMEOUT "${ARG_TIMEOUT} * 6")
+  endif()
   set_tests_properties(${name} PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT}
     WORKING_DIRECTORY ${PROJECT_BINARY_DIR})
 endfunction()
