@@ -20,7 +20,7 @@ int RunDetectCommand(int argc, char** argv) {
   std::string model, image_path, out, overlay, tile, nms = "linear";
   double scale = 1.0, nt = 0.3;
   float threshold = 0.5f;
-  int threads = 2;
+  int threads = 2, proposals = 0;
   CLI::App app("Detect buildings in one image with a trained Faster R-CNN model.", "skysweep detect");
   app.add_option("--model", model, "model file (models/*.skym)")->required();
   app.add_option("--image", image_path, "input image")->required();
@@ -32,6 +32,7 @@ int RunDetectCommand(int argc, char** argv) {
   app.add_option("--nms", nms, "linear | gaussian | hard");
   app.add_option("--nms-iou", nt, "Nt of linear / hard NMS");
   app.add_option("--threads", threads, "LibTorch threads");
+  app.add_option("--proposals", proposals, "RPN proposals per image scored by the head (0 = model default)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -42,6 +43,7 @@ int RunDetectCommand(int argc, char** argv) {
   options.scale = scale;
   options.score_threshold = threshold;
   options.num_threads = threads;
+  options.max_proposals = proposals;
   options.nms.method = detect::NmsMethodFromString(nms);
   options.nms.iou_threshold = nt;
   if (!tile.empty()) {

@@ -118,9 +118,10 @@ std::vector<int> TileStarts(int size, int tile, int overlap) {
 }
 }  // namespace
 
-std::vector<Roi> Detector::Impl::DetectRaw(ImageView<const std::uint8_t> image, float min_score) const {
+std::vector<Roi> Detector::Impl::DetectRaw(ImageView<const std::uint8_t> image, float min_score,
+                                           int max_proposals) const {
   const torch::Tensor x = ImageToTensor(image, config);
-  const auto [boxes, scores] = net->ForwardTest(x, min_score);
+  const auto [boxes, scores] = net->ForwardTest(x, min_score, max_proposals);
   std::vector<Roi> out(boxes.size(0));
   const auto b = boxes.accessor<float, 2>();
   const auto s = scores.accessor<float, 1>();
@@ -145,14 +146,14 @@ std::vector<Roi> Detector::Detect(ImageView<const std::uint8_t> image, const Det
   const float kMinRaw = std::min(0.01f, options.score_threshold);
   std::vector<Roi> raw;
   if (options.tile_width == 0 || (w <= options.tile_width && h <= options.tile_height)) {
-    raw = impl_->DetectRaw(view, kMinRaw);
+    raw = impl_->DetectRaw(view, kMinRaw, options.max_proposals);
   } else {
     const int tw = std::min(options.tile_width, w), th = std::min(options.tile_height, h);
     for (int y0 : TileStarts(h, th, options.tile_overlap)) {
       for (int x0 : TileStarts(w, tw, options.tile_overlap)) {
         const ImageView<const std::uint8_t> tile(view.Row(y0) + static_cast<std::ptrdiff_t>(x0) * view.channels, tw, th,
                                                  view.channels, view.stride);
-        for (Roi r : impl_->DetectRaw(tile, kMinRaw)) {
+        for (Roi r : impl_->DetectRaw(tile, kMinRaw, options.max_proposals)) {
           r.x0 += x0; r.x1 += x0; r.y0 += y0; r.y1 += y0;
           raw.push_back(r);
         }

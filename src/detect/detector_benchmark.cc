@@ -29,7 +29,7 @@ double RunOnce(const Detector& d, const ImageU8& im, const DetectOptions& o) {
   return t.ElapsedSeconds();
 }
 
-void BM_Detect(benchmark::State& state, BackboneType backbone) {
+void BM_Detect(benchmark::State& state, BackboneType backbone, int proposals) {
   DetectorConfig c;
   c.backbone = backbone;
   const char* model = std::getenv("SKYSWEEP_DETECT_MODEL");
@@ -43,9 +43,10 @@ void BM_Detect(benchmark::State& state, BackboneType backbone) {
   DetectOptions o;
   o.num_threads = 2;
   o.score_threshold = 0.0f;
+  o.max_proposals = proposals;
   RunOnce(*d, im, o);  // warm-up (allocator, oneDNN primitive cache)
   for (auto _ : state) RunOnce(*d, im, o);
-  state.counters["proposals"] = d->config().rpn_post_nms_test;
+  state.counters["proposals"] = proposals > 0 ? proposals : d->config().rpn_post_nms_test;
 }
 
 void BM_Ratio(benchmark::State& state) {
@@ -67,8 +68,10 @@ void BM_Ratio(benchmark::State& state) {
   state.counters["vgg16_over_resnet18"] = tv / tr;
 }
 
-BENCHMARK_CAPTURE(BM_Detect, resnet18_960x540, BackboneType::kResNet18)->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK_CAPTURE(BM_Detect, vgg16_960x540, BackboneType::kVgg16)->Unit(benchmark::kMillisecond)->Iterations(2);
+BENCHMARK_CAPTURE(BM_Detect, resnet18_960x540, BackboneType::kResNet18, 0)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK_CAPTURE(BM_Detect, resnet18_960x540_30proposals, BackboneType::kResNet18, 30)
+    ->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK_CAPTURE(BM_Detect, vgg16_960x540, BackboneType::kVgg16, 0)->Unit(benchmark::kMillisecond)->Iterations(2);
 BENCHMARK(BM_Ratio)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 }  // namespace

@@ -133,6 +133,7 @@ std::string DetectOptions::Validate() const {
   if (tile_overlap < 0 || (tile_width > 0 && tile_overlap * 2 >= std::min(tile_width, tile_height)))
     os << "tile_overlap must be >= 0 and < half the tile side; ";
   if (max_detections < 1) os << "max_detections must be >= 1; ";
+  if (max_proposals < 0) os << "max_proposals must be >= 0; ";
   if (num_threads < 0) os << "num_threads must be >= 0; ";
   os << nms.Validate();
   return os.str();

@@ -14,7 +14,7 @@ namespace skysweep::detect {
 struct Detector::Impl {
   explicit Impl(const DetectorConfig& config);
   // Candidates before NMS with score >= min_score, in `image` pixels.
-  std::vector<Roi> DetectRaw(ImageView<const std::uint8_t> image, float min_score) const;
+  std::vector<Roi> DetectRaw(ImageView<const std::uint8_t> image, float min_score, int max_proposals = 0) const;
 
   DetectorConfig config;
   mutable FasterRcnn net;

@@ -277,10 +277,12 @@ torch::Tensor SmoothL1Sum(const torch::Tensor& x, const torch::Tensor& y, double
 }  // namespace
 
 torch::Tensor FasterRcnnImpl::Proposals(const torch::Tensor& logits, const torch::Tensor& deltas,
-                                        const torch::Tensor& anchors, int width, int height, bool training) {
+                                        const torch::Tensor& anchors, int width, int height, bool training,
+                                        int max_proposals) {
   torch::NoGradGuard no_grad;
   const int pre = training ? config_.rpn_pre_nms_train : config_.rpn_pre_nms_test;
-  const int post = training ? config_.rpn_post_nms_train : config_.rpn_post_nms_test;
+  const int post = training ? config_.rpn_post_nms_train
+                            : (max_proposals > 0 ? max_proposals : config_.rpn_post_nms_test);
   const int64_t k = std::min<int64_t>(pre, logits.size(0));
   const auto top = logits.topk(k);
   const torch::Tensor idx = std::get<1>(top);
@@ -382,7 +384,8 @@ DetectionLosses FasterRcnnImpl::ForwardTrain(const torch::Tensor& image, const t
   return losses;
 }
 
-std::pair<torch::Tensor, torch::Tensor> FasterRcnnImpl::ForwardTest(const torch::Tensor& image, float min_score) {
+std::pair<torch::Tensor, torch::Tensor> FasterRcnnImpl::ForwardTest(const torch::Tensor& image, float min_score,
+                                                                     int max_proposals) {
   torch::NoGradGuard no_grad;
   const int height = static_cast<int>(image.size(2)), width = static_cast<int>(image.size(3));
   const torch::Tensor feat = Features(image);
@@ -391,7 +394,7 @@ std::pair<torch::Tensor, torch::Tensor> FasterRcnnImpl::ForwardTest(const torch:
   const torch::Tensor t = torch::relu(rpn_conv_(feat));
   const torch::Tensor logits = rpn_cls_(t).permute({0, 2, 3, 1}).reshape({-1});
   const torch::Tensor deltas = rpn_box_(t).view({1, a, 4, fh, fw}).permute({0, 3, 4, 1, 2}).reshape({-1, 4});
-  const torch::Tensor props = Proposals(logits, deltas, Anchors(fw, fh), width, height, false);
+  const torch::Tensor props = Proposals(logits, deltas, Anchors(fw, fh), width, height, false, max_proposals);
   if (props.size(0) == 0) return {torch::zeros({0, 4}), torch::zeros({0})};
   const torch::Tensor head = HeadFeatures(Pool(feat, props));
   const torch::Tensor prob = torch::softmax(cls_score_(head), 1).select(1, 1);

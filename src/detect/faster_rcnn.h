@@ -68,7 +68,9 @@ class FasterRcnnImpl : public torch::nn::Module {
   DetectionLosses ForwardTrain(const torch::Tensor& image, const torch::Tensor& gt, const torch::Tensor& gt_ignore,
                                std::mt19937* rng);
   // Class-1 boxes [N, 4] (clipped to the image) and scores [N] before NMS, score >= min_score.
-  std::pair<torch::Tensor, torch::Tensor> ForwardTest(const torch::Tensor& image, float min_score);
+  // max_proposals > 0 overrides config.rpn_post_nms_test (the RoI head dominates CPU time).
+  std::pair<torch::Tensor, torch::Tensor> ForwardTest(const torch::Tensor& image, float min_score,
+                                                      int max_proposals = 0);
 
   // train(on) that keeps frozen parts (and frozen BatchNorm) in eval mode.
   void SetTraining(bool on);
@@ -83,7 +85,7 @@ class FasterRcnnImpl : public torch::nn::Module {
  private:
   torch::Tensor Anchors(int feat_w, int feat_h);
   torch::Tensor Proposals(const torch::Tensor& logits, const torch::Tensor& deltas, const torch::Tensor& anchors,
-                          int width, int height, bool training);
+                          int width, int height, bool training, int max_proposals = 0);
 
   DetectorConfig config_;
   Backbone backbone_{nullptr};

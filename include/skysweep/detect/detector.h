@@ -79,6 +79,9 @@ struct DetectOptions {
   // `tile_overlap` px overlap, detections merged by a final Soft-NMS over all tiles.
   int tile_width = 0, tile_height = 0, tile_overlap = 64;
   int max_detections = 200;  // per image, after NMS. >= 1
+  // RPN proposals scored by the RoI head per image (tile); 0 = the model's rpn_post_nms_test.
+  // The res5 / fc head dominates CPU time, so this trades recall for speed. >= 0
+  int max_proposals = 0;
   int num_threads = 2;       // at::set_num_threads; 0 = leave as is
 
   std::string Validate() const;
