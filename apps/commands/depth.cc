@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "commands/cli_parse.h"
 #include "commands/commands.h"
 #include "skysweep/core/bundle.h"
 #include "skysweep/core/error.h"
@@ -36,18 +37,6 @@ struct DepthCommandOptions {
   std::string out_dir;
   depth::DepthOptions engine;
 };
-
-int Parse(CLI::App& app, int argc, char** argv) {
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e, std::cout, std::cerr);
-  } catch (const CLI::ParseError& e) {
-    std::cerr << "skysweep depth: error: " << e.what() << " (see --help)\n";
-    return 2;
-  }
-  return -1;
-}
 
 BundleView LoadView(const SparseModel& model, const std::string& images_dir,
                     const std::string& name) {
@@ -119,7 +108,7 @@ int RunDepthCommand(int argc, char** argv) {
   app.add_option("--ply-stride", o.ply_stride, "write every N-th pixel into depth.ply")
       ->capture_default_str();
   app.add_option("--out", o.out_dir, "output folder")->required();
-  if (const int code = Parse(app, argc, argv); code >= 0) return code;
+  if (const int code = ParseCommandLine(app, argc, argv, "depth"); code >= 0) return code;
   o.engine.plane_sets = {depth::PlaneSet{{0, 0, -1}, planes}};
   o.engine.lsd_adaptive_p2 = !no_lsd;
   o.engine.refine = !no_refine;

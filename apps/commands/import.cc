@@ -6,6 +6,7 @@
 #include <iomanip>
 #include <iostream>
 
+#include "commands/cli_parse.h"
 #include "commands/commands.h"
 #include "skysweep/core/error.h"
 #include "skysweep/io/sparse_model.h"
@@ -20,21 +21,6 @@ struct ImportOptions {
   std::string out_dir;             // COLMAP text model folder (created)
 };
 
-// Parses argv; returns -1 to continue, otherwise the exit code (help printed or one-line error).
-int Parse(CLI::App& app, int argc, char** argv, const char* command) {
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e, std::cout, std::cerr);
-  } catch (const CLI::CallForAllHelp& e) {
-    return app.exit(e, std::cout, std::cerr);
-  } catch (const CLI::ParseError& e) {
-    std::cerr << "skysweep " << command << ": error: " << e.what() << " (see --help)\n";
-    return 2;
-  }
-  return -1;
-}
-
 }  // namespace
 
 int RunImportCommand(int argc, char** argv) {
@@ -46,7 +32,7 @@ int RunImportCommand(int argc, char** argv) {
   strecha->add_option("DIR", options.input_dir, "data set folder")->required();
   strecha->add_option("--out", options.out_dir, "output folder for the COLMAP text model")
       ->required();
-  if (const int code = Parse(app, argc, argv, "import"); code >= 0) return code;
+  if (const int code = ParseCommandLine(app, argc, argv, "import"); code >= 0) return code;
 
   const SparseModel model = ImportStrecha(options.input_dir);
   WriteSparseModelText(model, options.out_dir);

@@ -3,29 +3,12 @@
 #include <CLI/CLI.hpp>
 #include <iostream>
 
+#include "commands/cli_parse.h"
 #include "commands/commands.h"
 #include "skysweep/core/error.h"
 #include "skysweep/io/model_info.h"
 
 namespace skysweep::apps {
-namespace {
-
-int Parse(CLI::App& app, int argc, char** argv, const char* command) {
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e, std::cout, std::cerr);
-  } catch (const CLI::CallForAllHelp& e) {
-    return app.exit(e, std::cout, std::cerr);
-  } catch (const CLI::ParseError& e) {
-    std::cerr << "skysweep " << command << ": error: " << e.what() << " (see --help)\n";
-    return 2;
-  }
-  return -1;
-}
-
-}  // namespace
-
 int RunInfoCommand(int argc, char** argv) {
   ModelInfoOptions options;
   bool strict = false;
@@ -34,7 +17,7 @@ int RunInfoCommand(int argc, char** argv) {
   app.add_option("--images", options.images_dir,
                  "folder with the image files named in the model (checks presence and size)");
   app.add_flag("--strict", strict, "treat inconsistencies as an error (exit 1)");
-  if (const int code = Parse(app, argc, argv, "info"); code >= 0) return code;
+  if (const int code = ParseCommandLine(app, argc, argv, "info"); code >= 0) return code;
 
   const ModelInfo info = InspectSparseModel(options);
   std::cout << FormatModelInfo(info) << std::flush;

@@ -5,6 +5,7 @@
 #include <csignal>
 #include <iostream>
 
+#include "commands/cli_parse.h"
 #include "commands/commands.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/logging.h"
@@ -65,14 +66,7 @@ int RunRunCommand(int argc, char** argv) {
   app.add_flag("--no-refine", no_refine, "no sub-plane refinement (the paper's WTA)");
   app.add_flag("--no-report", no_report, "do not write report.html");
   app.add_option("--threads", o.num_threads, "worker threads (0 = all cores)")->capture_default_str();
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e, std::cout, std::cerr);
-  } catch (const CLI::ParseError& e) {
-    std::cerr << "skysweep run: error: " << e.what() << " (see --help)\n";
-    return 2;
-  }
+  if (const int code = ParseCommandLine(app, argc, argv, "run"); code >= 0) return code;
   if (follow == "dir") o.follow = pipeline::FollowMode::kDirectory;
   if (follow == "stdin") o.follow = pipeline::FollowMode::kStdin;
   if (!range.empty()) {

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "commands/cli_parse.h"
 #include "commands/commands.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/parallel.h"
@@ -16,20 +17,6 @@ namespace skysweep::apps {
 namespace {
 
 using namespace skysweep::synth;
-
-int Parse(CLI::App& app, int argc, char** argv) {
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e, std::cout, std::cerr);
-  } catch (const CLI::CallForAllHelp& e) {
-    return app.exit(e, std::cout, std::cerr);
-  } catch (const CLI::ParseError& e) {
-    std::cerr << "skysweep synth: error: " << e.what() << " (see --help)\n";
-    return 2;
-  }
-  return -1;
-}
 
 void AddTown(CLI::App* c, TownOptions* t) {
   c->add_option("--town-size", t->size_m, "side of the built-up square, metres [100, 3000]")->capture_default_str();
@@ -128,7 +115,7 @@ int RunSynthCommand(int argc, char** argv) {
     c->add_option("--options", options_file,
                   "JSON options (or a scene.json) to repeat a run: its values replace the flags (give --seed too)");
   }
-  if (const int code = Parse(app, argc, argv); code >= 0) return code;
+  if (const int code = ParseCommandLine(app, argc, argv, "synth"); code >= 0) return code;
   const int threads = views.render.num_threads + flight.render.num_threads + dataset.render.num_threads;
 
   if (v->parsed()) {
