@@ -101,6 +101,14 @@ class DepthEngineImpl final : public DepthEngine {
  public:
   explicit DepthEngineImpl(const DepthOptions& options) : options_(options) {}
   const DepthOptions& options() const override { return options_; }
+  void SetDepthRange(double min_depth, double max_depth) override {
+    DepthOptions o = options_;
+    o.min_depth = min_depth;
+    o.max_depth = max_depth;
+    const std::string error = o.Validate();
+    SKYSWEEP_REQUIRE(error.empty()) << "depth options: " << error;
+    options_ = o;
+  }
   DepthResult Run(const Bundle& bundle, const std::vector<Roi>& rois) override;
   std::size_t ScratchBytes() const override {
     std::size_t b = cost_.size() + 2 * sum_.size() + 2 * sgm_.buffer.size() + 2 * sgm_.sum_b.size();

@@ -165,6 +165,22 @@ TEST_F(DepthEngineTest, SelectiveAgreesWithFullInsideRois) {
   EXPECT_LT(bare_engine->ScratchBytes(), 0.4 * full_engine->ScratchBytes());
 }
 
+TEST_F(DepthEngineTest, SetDepthRangeMatchesAFreshEngine) {
+  DepthOptions o = SceneOptions();
+  auto engine = DepthEngine::Create(o);
+  engine->Run(*bundle_, {});
+  const double lo = 0.9 * o.min_depth, hi = 1.1 * o.max_depth;
+  engine->SetDepthRange(lo, hi);
+  const DepthResult reused = engine->Run(*bundle_, {});
+  o.min_depth = lo;
+  o.max_depth = hi;
+  const DepthResult fresh = EstimateDepth(*bundle_, {}, o);
+  EXPECT_TRUE(SameImage(reused.depth, fresh.depth));
+  EXPECT_TRUE(SameImage(reused.plane_index, fresh.plane_index));
+  EXPECT_THROW(engine->SetDepthRange(5.0, 1.0), InputError);
+  EXPECT_DOUBLE_EQ(engine->options().min_depth, lo);  // unchanged after the rejected call
+}
+
 TEST(DepthOptions, ValidateAndJsonRoundTrip) {
   DepthOptions o;
   EXPECT_NE(o.Validate().find("--depth-range"), std::string::npos);

@@ -110,6 +110,7 @@ class Runner {
   const std::atomic<bool>* stop_;
   CameraCatalog catalog_;
   std::unique_ptr<RoiSource> roi_source_;
+  std::unique_ptr<depth::DepthEngine> engine_;
   RunSummary summary_;
   std::vector<ReportFrame> report_frames_;
   Timer total_timer_;
@@ -270,8 +271,14 @@ void Runner::ProcessKeyFrame(const BundleIndices& indices, const std::deque<Fram
   }
   k.num_rois = static_cast<int>(rois.size());
 
-  // Selective (or full) depth. No RoI -> nothing to match: an empty depth map.
-  auto engine = depth::DepthEngine::Create(dopts);
+  // Selective (or full) depth. No RoI -> nothing to match: an empty depth map. One engine serves
+  // the whole sequence (its buffers are sized once); only the depth range changes per key-frame.
+  if (!engine_) {
+    engine_ = depth::DepthEngine::Create(dopts);
+  } else {
+    engine_->SetDepthRange(dopts.min_depth, dopts.max_depth);
+  }
+  depth::DepthEngine* engine = engine_.get();
   depth::DepthResult result;
   double selective_ms = 0;
   if (options_.full || !rois.empty()) {

@@ -66,6 +66,9 @@ class DepthEngine {
   static std::unique_ptr<DepthEngine> Create(const DepthOptions& options);
   virtual ~DepthEngine() = default;
   virtual const DepthOptions& options() const = 0;
+  // Changes the depth range of later runs (each key-frame of a sequence has its own), keeping
+  // the scratch buffers. Throws InputError unless 0 < min_depth < max_depth (finite).
+  virtual void SetDepthRange(double min_depth, double max_depth) = 0;
   // `rois` empty = the full image. Throws InputError for an invalid bundle or boxes.
   virtual DepthResult Run(const Bundle& bundle, const std::vector<Roi>& rois) = 0;
   // Bytes currently held by the scratch buffers.
