@@ -10,6 +10,7 @@ $B synth dataset --train 400 --val 80 --width 768 --height 432 --supersampling 1
 # 2. training: 1 thread until a time limit, then resume on 2 threads (the session's schedule)
 $B train --config models/building_resnet18_train.json --threads 1 --time-limit 1865
 $B train --config models/building_resnet18_train.json --resume --threads 2 --time-limit 1055
+$B train --config models/building_resnet18_train.json --resume --threads 2 --time-limit 1320
 # 3. evaluation: synthetic val split (unseen scene seeds) and the Inria bottom-right quadrant
 $B eval-detect --model models/building_resnet18.skym --coco build-detect/data/synth/val/annotations.json \
   --images build-detect/data/synth/val/images --out eval/detect_synth_val --title "ResNet-18, synth val"
