@@ -294,16 +294,23 @@ torch::Tensor FasterRcnnImpl::Proposals(const torch::Tensor& logits, const torch
   return boxes.index({keep});
 }
 
-DetectionLosses FasterRcnnImpl::ForwardTrain(const torch::Tensor& image, const torch::Tensor& gt_all,
-                                             const torch::Tensor& gt_ignore, std::mt19937* rng) {
-  const int height = static_cast<int>(image.size(2)), width = static_cast<int>(image.size(3));
-  const torch::Tensor feat = Features(image);
+FasterRcnnImpl::RpnOutput FasterRcnnImpl::Rpn(const torch::Tensor& feat) {
   const int fh = static_cast<int>(feat.size(2)), fw = static_cast<int>(feat.size(3));
   const int a = config_.anchors.NumAnchorsPerCell();
   const torch::Tensor t = torch::relu(rpn_conv_(feat));
   const torch::Tensor logits = rpn_cls_(t).permute({0, 2, 3, 1}).reshape({-1});
   const torch::Tensor deltas = rpn_box_(t).view({1, a, 4, fh, fw}).permute({0, 3, 4, 1, 2}).reshape({-1, 4});
-  const torch::Tensor anchors = Anchors(fw, fh);
+  return {logits, deltas, Anchors(fw, fh)};
+}
+
+DetectionLosses FasterRcnnImpl::ForwardTrain(const torch::Tensor& image, const torch::Tensor& gt_all,
+                                             const torch::Tensor& gt_ignore, std::mt19937* rng) {
+  const int height = static_cast<int>(image.size(2)), width = static_cast<int>(image.size(3));
+  const torch::Tensor feat = Features(image);
+  const RpnOutput rpn = Rpn(feat);
+  const torch::Tensor& logits = rpn.logits;
+  const torch::Tensor& deltas = rpn.deltas;
+  const torch::Tensor& anchors = rpn.anchors;
 
   const torch::Tensor keep_gt = torch::nonzero(gt_ignore.logical_not()).squeeze(1);
   const torch::Tensor gt = gt_all.index({keep_gt});
@@ -389,12 +396,9 @@ std::pair<torch::Tensor, torch::Tensor> FasterRcnnImpl::ForwardTest(const torch:
   torch::NoGradGuard no_grad;
   const int height = static_cast<int>(image.size(2)), width = static_cast<int>(image.size(3));
   const torch::Tensor feat = Features(image);
-  const int fh = static_cast<int>(feat.size(2)), fw = static_cast<int>(feat.size(3));
-  const int a = config_.anchors.NumAnchorsPerCell();
-  const torch::Tensor t = torch::relu(rpn_conv_(feat));
-  const torch::Tensor logits = rpn_cls_(t).permute({0, 2, 3, 1}).reshape({-1});
-  const torch::Tensor deltas = rpn_box_(t).view({1, a, 4, fh, fw}).permute({0, 3, 4, 1, 2}).reshape({-1, 4});
-  const torch::Tensor props = Proposals(logits, deltas, Anchors(fw, fh), width, height, false, max_proposals);
+  const RpnOutput rpn = Rpn(feat);
+  const torch::Tensor props =
+      Proposals(rpn.logits, rpn.deltas, rpn.anchors, width, height, false, max_proposals);
   if (props.size(0) == 0) return {torch::zeros({0, 4}), torch::zeros({0})};
   const torch::Tensor head = HeadFeatures(Pool(feat, props));
   const torch::Tensor prob = torch::softmax(cls_score_(head), 1).select(1, 1);

@@ -84,6 +84,12 @@ class FasterRcnnImpl : public torch::nn::Module {
 
  private:
   torch::Tensor Anchors(int feat_w, int feat_h);
+  // The RPN on a feature map: objectness logits [N], box deltas [N, 4] and anchors [N, 4], N =
+  // fh * fw * anchors per cell, in (y, x, anchor) order.
+  struct RpnOutput {
+    torch::Tensor logits, deltas, anchors;
+  };
+  RpnOutput Rpn(const torch::Tensor& feat);
   torch::Tensor Proposals(const torch::Tensor& logits, const torch::Tensor& deltas, const torch::Tensor& anchors,
                           int width, int height, bool training, int max_proposals = 0);
 
