@@ -18,12 +18,15 @@ int RunTrainCommand(int argc, char** argv) {
   bool resume = false;
   int threads = 0, iterations = 0;
   double time_limit = -1;
+  std::string init_model;
   CLI::App app("Train the Faster R-CNN building detector from a JSON config (data sets, schedule, model).",
                "skysweep train");
   app.add_option("--config", config_path, "training config JSON (see docs/detector.md)")->required();
   app.add_flag("--resume", resume, "continue from <work_dir>/checkpoint.pt when present");
   app.add_option("--threads", threads, "override num_threads (LibTorch intra-op threads)");
   app.add_option("--iterations", iterations, "override the total iteration count");
+  app.add_option("--init-model", init_model,
+                 "start from this model's weights (.skym or checkpoint.pt), fresh schedule: fine-tuning");
   app.add_option("--time-limit", time_limit, "override time_limit_s (stop and save after this many seconds)");
   try {
     app.parse(argc, argv);
@@ -40,6 +43,11 @@ int RunTrainCommand(int argc, char** argv) {
   if (threads > 0) options.num_threads = threads;
   if (iterations > 0) options.iterations = iterations;
   if (time_limit >= 0) options.time_limit_s = time_limit;
+  if (!init_model.empty()) {
+    options.init_model = init_model;
+    const std::string error = options.Validate();
+    SKYSWEEP_REQUIRE(error.empty()) << config_path << " with --init-model: " << error;
+  }
   const detect::TrainResult r = detect::RunTrain(options);
   std::cout << "trained " << r.iterations_done << " iterations in " << r.seconds << " s"
             << (r.stopped_by_time_limit ? " (time limit)" : "") << "; model: " << options.output_model << '\n';

@@ -13,6 +13,8 @@
 #include "skysweep/core/error.h"
 #include "skysweep/detect/box_coding.h"
 #include "skysweep/detect/detector.h"
+#include "skysweep/detect/training.h"
+#include "skysweep/io/image_io.h"
 
 namespace skysweep::detect {
 namespace {
@@ -181,6 +183,76 @@ TEST_F(TempDir, TorchvisionCheckpointLandsInTheRightLayers) {
   EXPECT_FALSE(vp["backbone.features.0.weight"].requires_grad());
   EXPECT_FALSE(vp["backbone.features.7.weight"].requires_grad());
   EXPECT_TRUE(vp["backbone.features.10.weight"].requires_grad());
+}
+
+// `init_model` starts a run from a model file's weights (fine-tuning / continuing a shipped model):
+// with a vanishing learning rate the trained model keeps the initial weights, not the seed's; a
+// model of another architecture is refused by name; `pretrained` and `init_model` are exclusive.
+TEST_F(TempDir, TrainingStartsFromInitModel) {
+  DetectorConfig c;
+  c.anchors.scales = {2, 4};
+  c.rpn_pre_nms_train = 200;
+  c.rpn_post_nms_train = 20;
+  c.rpn_batch = 32;
+  c.roi_batch = 8;
+  const std::string init = (dir_ / "init.skym").string();
+  Detector::Create(c, /*seed=*/7)->Save(init, /*float16=*/false);
+
+  ImageU8 im(64, 64, 3);
+  for (int y = 0; y < 64; ++y)
+    for (int x = 0; x < 64; ++x)
+      for (int ch = 0; ch < 3; ++ch) im(x, y, ch) = static_cast<std::uint8_t>((x > 16 && x < 48 && y > 20) ? 200 : 60);
+  DetectionSample s;
+  s.image_path = (dir_ / "img.png").string();
+  s.width = s.height = 64;
+  s.boxes = {Roi{17, 21, 48, 64}};
+  s.ignore = {false};
+  WriteImage(s.image_path, im.view());
+  std::ofstream((dir_ / "ann.json").string()) << SamplesToCocoJson({s});
+
+  TrainOptions o;
+  o.model = c;
+  DatasetSpec d;
+  d.name = "one";
+  d.annotations = (dir_ / "ann.json").string();
+  o.datasets = {d};
+  o.output_model = (dir_ / "out.skym").string();
+  o.init_model = init;
+  o.iterations = 1;
+  o.base_lr = 1e-30;
+  o.momentum = 0;
+  o.weight_decay = 0;
+  o.warmup_iterations = 0;
+  o.lr_steps = {};
+  o.seed = 1;
+  o.log_every = 1;
+  EXPECT_EQ(TrainOptions::FromJson(o.ToJson(), "t").init_model, init);
+  EXPECT_EQ(RunTrain(o).iterations_done, 1);
+  auto initial = Detector::Load(init)->impl()->net->named_parameters();
+  auto trained = Detector::Load(o.output_model)->impl()->net->named_parameters();
+  auto seeded = Detector::Create(c, 1)->impl()->net->named_parameters();
+  for (const char* name : {"backbone.conv1.weight", "backbone.layer3.1.conv2.weight", "roi_head.layer4.0.conv1.weight"}) {
+    // float16 storage of the output: equal to the initial weights within its rounding.
+    EXPECT_TRUE(torch::allclose(trained[name], initial[name], 1e-3, 1e-4)) << name;
+    EXPECT_FALSE(torch::allclose(seeded[name], initial[name], 1e-3, 1e-4)) << name;
+  }
+
+  TrainOptions other = o;
+  other.model.anchors.scales = {1, 2, 4};  // RPN head of another shape
+  other.work_dir = (dir_ / "other").string();
+  try {
+    RunTrain(other);
+    ADD_FAILURE() << "a model of another architecture was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("init.skym"), std::string::npos) << e.what();
+  }
+  TrainOptions both = o;
+  both.pretrained = "resnet18-f37072fd.pth";
+  EXPECT_NE(both.Validate().find("exclusive"), std::string::npos);
+  TrainOptions missing = o;
+  missing.init_model = (dir_ / "none.skym").string();
+  missing.work_dir = (dir_ / "missing").string();
+  EXPECT_THROW(RunTrain(missing), InputError);
 }
 
 }  // namespace

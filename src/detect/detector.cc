@@ -74,15 +74,19 @@ DetectorConfig ReadConfigFromArchive(torch::serialize::InputArchive& archive, co
   return DetectorConfig::FromJson(config_json.toStringRef(), path + ":config_json");
 }
 
-std::unique_ptr<Detector> Detector::Load(const std::string& path) {
+void OpenModelArchive(const std::string& path, torch::serialize::InputArchive* archive) {
   std::ifstream probe(path, std::ios::binary);
   SKYSWEEP_REQUIRE(probe.good()) << path << ": cannot open model file";
-  torch::serialize::InputArchive archive;
   try {
-    archive.load_from(path);
+    archive->load_from(path);
   } catch (const c10::Error& e) {
     SKYSWEEP_FAIL() << path << ": not a LibTorch archive (" << std::string(e.what_without_backtrace()).substr(0, 200) << ")";
   }
+}
+
+std::unique_ptr<Detector> Detector::Load(const std::string& path) {
+  torch::serialize::InputArchive archive;
+  OpenModelArchive(path, &archive);
   const DetectorConfig config = ReadConfigFromArchive(archive, path);
   auto impl = std::make_unique<Impl>(config);
   LoadNetWeights(*impl->net, archive, path);

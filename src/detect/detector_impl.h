@@ -20,6 +20,8 @@ struct Detector::Impl {
   mutable FasterRcnn net;
 };
 
+// Opens a model file or training checkpoint; one-line error when missing or not an archive.
+void OpenModelArchive(const std::string& path, torch::serialize::InputArchive* archive);
 void SaveNet(FasterRcnnImpl& net, const DetectorConfig& config, const std::string& path, bool float16);
 void LoadNetWeights(FasterRcnnImpl& net, torch::serialize::InputArchive& archive, const std::string& path);
 DetectorConfig ReadConfigFromArchive(torch::serialize::InputArchive& archive, const std::string& path);

@@ -194,12 +194,23 @@ TrainResult RunTrain(const TrainOptions& options) {
     auto srcb = tmp->impl()->net->named_buffers();
     for (auto& b : net->named_buffers()) b.value().copy_(srcb[b.key()]);
   }
+  const bool resuming = options.resume && fs::exists(checkpoint);
+  if (!options.init_model.empty() && !resuming) {
+    torch::serialize::InputArchive archive;
+    OpenModelArchive(options.init_model, &archive);
+    const DetectorConfig init = ReadConfigFromArchive(archive, options.init_model);
+    SKYSWEEP_REQUIRE(init.backbone == options.model.backbone)
+        << options.init_model << ": init_model has backbone " << ToString(init.backbone) << ", the config trains "
+        << ToString(options.model.backbone);
+    LoadNetWeights(*net, archive, options.init_model);  // checks every tensor's shape
+    log("initialised weights from " + options.init_model);
+  }
   torch::optim::SGD sgd(net->TrainableParameters(), torch::optim::SGDOptions(options.base_lr)
                                                         .momentum(options.momentum)
                                                         .weight_decay(options.weight_decay));
   std::mt19937 rng(options.seed);
   int start_it = 0;
-  if (options.resume && fs::exists(checkpoint)) {
+  if (resuming) {
     torch::serialize::InputArchive archive;
     archive.load_from(checkpoint);
     LoadNetWeights(*net, archive, checkpoint);

@@ -148,6 +148,7 @@ std::string TrainOptions::Validate() const {
   if (checkpoint_every < 1) os << "checkpoint_every must be >= 1; ";
   if (num_threads < 1) os << "num_threads must be >= 1; ";
   if (log_every < 1) os << "log_every must be >= 1; ";
+  if (!pretrained.empty() && !init_model.empty()) os << "pretrained and init_model are exclusive; ";
   if (!(time_limit_s >= 0)) os << "time_limit_s must be >= 0; ";
   return os.str();
 }
@@ -160,6 +161,7 @@ std::string TrainOptions::ToJson() const {
   j["output_model"] = output_model;
   j["work_dir"] = work_dir;
   j["pretrained"] = pretrained;
+  j["init_model"] = init_model;
   j["iterations"] = iterations;
   j["base_lr"] = base_lr;
   j["momentum"] = momentum;
@@ -201,6 +203,7 @@ TrainOptions TrainOptions::FromJson(const std::string& text, const std::string& 
       } else if (k == "output_model") o.output_model = v.get<std::string>();
       else if (k == "work_dir") o.work_dir = v.get<std::string>();
       else if (k == "pretrained") o.pretrained = v.get<std::string>();
+      else if (k == "init_model") o.init_model = v.get<std::string>();
       else if (k == "iterations") o.iterations = v.get<int>();
       else if (k == "base_lr") o.base_lr = v.get<double>();
       else if (k == "momentum") o.momentum = v.get<double>();

@@ -48,6 +48,11 @@ struct TrainOptions {
   std::string output_model;          // final model file (float16 weights)
   std::string work_dir;              // checkpoint.pt and train_log.txt; empty = output's folder
   std::string pretrained;            // optional torchvision ImageNet checkpoint for the backbone
+  // Optional skysweep model file (.skym) or training checkpoint (checkpoint.pt) whose weights start
+  // this run: fine-tuning, or continuing a shipped model with a new schedule. Only the weights are
+  // taken (iteration, optimizer state and RNG start fresh); its architecture must equal `model`'s.
+  // Exclusive with `pretrained`; ignored when `resume` finds a checkpoint (that one wins).
+  std::string init_model;
   int iterations = 2000;             // total SGD steps (one image each). >= 1
   double base_lr = 0.01;             // > 0
   double momentum = 0.9;             // [0, 1)
