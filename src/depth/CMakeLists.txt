@@ -7,10 +7,14 @@ skysweep_add_library(depth
 target_include_directories(skysweep_depth PUBLIC ${OpenCV_INCLUDE_DIRS})
 # Same float results in every kernel: no contraction into FMA anywhere in the module.
 target_compile_options(skysweep_depth PRIVATE -ffp-contract=off)
-set_source_files_properties(census_avx2.cc sgm_avx2.cc wta_avx2.cc cost_avx2.cc median_avx2.cc
-  PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma;-mpopcnt;-ffp-contract=off")
-set_source_files_properties(cost_avx512.cc sgm_avx512.cc
-  PROPERTIES COMPILE_OPTIONS "-mavx512f;-mavx512bw;-mavx512vl;-mavx512vpopcntdq;-mavx2;-mfma;-mpopcnt;-ffp-contract=off")
+# The SIMD files (*_avx2.cc, *_avx512.cc) select their instruction set per function region
+# (simd_target.h), not by per-file -m flags; simd_odr_check proves no shared COMDAT got AVX code.
+if(SKYSWEEP_BUILD_TESTS)
+  add_test(NAME simd_odr_check
+    COMMAND ${CMAKE_COMMAND} "-DOBJECTS=$<TARGET_OBJECTS:skysweep_depth>" -DNM=${CMAKE_NM}
+            -DOBJDUMP=${CMAKE_OBJDUMP} -P ${PROJECT_SOURCE_DIR}/cmake/CheckSimdComdats.cmake)
+  set_tests_properties(simd_odr_check PROPERTIES LABELS unit TIMEOUT 120)
+endif()
 
 skysweep_add_test(depth_stages_test
   SOURCES depth_stages_test.cc

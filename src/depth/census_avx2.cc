@@ -1,4 +1,9 @@
-// The Census row kernel compiled with -mavx2 (see census_kernel.h); selected at run time.
+// The Census row kernel compiled for AVX2 (see census_kernel.h); selected at run time.
+
+#include "depth/stages.h"
+#include "depth/simd_target.h"
+// Everything below is compiled for AVX2 only (simd_target.h); the headers above stay baseline.
+SKYSWEEP_TARGET_AVX2_BEGIN
 #include "depth/census_kernel.h"
 
 namespace skysweep::depth {
@@ -9,3 +14,5 @@ void CensusRowsAvx2(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t>
 }
 
 }  // namespace skysweep::depth
+
+SKYSWEEP_TARGET_END

@@ -1,6 +1,7 @@
 // Row kernel of the optimized Census transform: builds clamped, border-extended copies of the
 // seven source rows and shifts one comparison bit per window offset into all pixels of the row
-// (a loop the compiler vectorises; compiled twice: baseline and with -mavx2). Internal linkage
+// (a loop the compiler vectorises; compiled twice: baseline and inside the AVX2 region of
+// census_avx2.cc). Internal linkage
 // and no std:: templates, so the AVX2 instantiation cannot leak into the baseline build (ODR).
 #pragma once
 

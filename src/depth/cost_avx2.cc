@@ -1,11 +1,14 @@
 // AVX2 warp + cost kernel: 8 planes of one pixel per iteration, 64-bit gathers, Hamming distance
 // by the nibble-LUT popcount. Bit-identical to CostVolumeReference (same float operations).
-#include <immintrin.h>
 
 #include <vector>
 
-#include "depth/cost_kernel.h"
 #include "depth/stages.h"
+#include "depth/simd_target.h"
+
+// Everything below is compiled for AVX2 only (simd_target.h); the headers above stay baseline.
+SKYSWEEP_TARGET_AVX2_BEGIN
+#include "depth/cost_kernel.h"
 
 namespace skysweep::depth {
 namespace {
@@ -109,3 +112,5 @@ void CostRowsAvx2(const CostInput& in, const PixelRect& rect, int y0, int y1, st
 }
 
 }  // namespace skysweep::depth
+
+SKYSWEEP_TARGET_END

@@ -1,14 +1,17 @@
 // AVX-512 (F, BW, VL, VPOPCNTDQ) warp + cost kernel: 16 planes of one pixel per iteration, the
 // matching descriptors fetched by 64-bit gathers, Hamming distance by vpopcntq. Bit-identical to
 // CostVolumeReference (same float operations in the same order, no FMA).
-#include <immintrin.h>
 // GCC 12 false positive inside avx512fintrin.h (_mm512_undefined_* in the gather / convert).
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 
 #include <vector>
 
-#include "depth/cost_kernel.h"
 #include "depth/stages.h"
+#include "depth/simd_target.h"
+
+// Everything below is compiled for AVX-512 only (simd_target.h); the headers above stay baseline.
+SKYSWEEP_TARGET_AVX512_BEGIN
+#include "depth/cost_kernel.h"
 
 namespace skysweep::depth {
 namespace {
@@ -104,3 +107,5 @@ void CostRowsAvx512(const CostInput& in, const PixelRect& rect, int y0, int y1,
 }
 
 }  // namespace skysweep::depth
+
+SKYSWEEP_TARGET_END

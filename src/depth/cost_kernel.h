@@ -1,5 +1,6 @@
 // Shared scalar pieces of the warp + cost stage (see stages.h for the exact arithmetic). Internal
-// linkage and no std:: templates: included by the baseline and by the -mavx2 / -mavx512 files.
+// linkage and no std:: templates: included by the baseline and, inside their target regions
+// (simd_target.h), by the AVX2 / AVX-512 files.
 #pragma once
 
 #include <cstdint>

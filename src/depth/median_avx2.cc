@@ -1,9 +1,12 @@
 // AVX2 3x3 median rows: windows whose nine values are all valid use the 19-exchange median
 // network (Paeth / Devillard opt_med9) on 8 pixels at once; other pixels take the scalar path.
 // Selection is exact, so the result equals Median3x3Reference bit for bit.
-#include <immintrin.h>
 
 #include "depth/stages.h"
+#include "depth/simd_target.h"
+
+// Everything below is compiled for AVX2 only (simd_target.h); the headers above stay baseline.
+SKYSWEEP_TARGET_AVX2_BEGIN
 
 namespace skysweep::depth {
 
@@ -61,3 +64,5 @@ void MedianRowsAvx2(ImageView<const float> in, ImageView<float> out, int y0, int
 }
 
 }  // namespace skysweep::depth
+
+SKYSWEEP_TARGET_END

@@ -2,13 +2,16 @@
 // mirrored backward group) in one sweep, 16 planes per vector, uint16 path costs with saturated
 // neighbour terms. Bit-identical to SgmReference (exact integer arithmetic, no saturation occurs
 // for valid penalties).
-#include <immintrin.h>
 
 #include <cstddef>
 #include <cstdint>
 #include <utility>
 
 #include "depth/stages.h"
+#include "depth/simd_target.h"
+
+// Everything below is compiled for AVX2 only (simd_target.h); the headers above stay baseline.
+SKYSWEEP_TARGET_AVX2_BEGIN
 
 namespace skysweep::depth {
 namespace {
@@ -121,3 +124,5 @@ void SgmGroupAvx2(const std::uint8_t* cost, int width, int height, int num_plane
 }
 
 }  // namespace skysweep::depth
+
+SKYSWEEP_TARGET_END

@@ -1,12 +1,17 @@
 // AVX-512 (BW) SGM kernel: the AVX2 kernel (sgm_avx2.cc) with 32 planes per vector; requires
 // num_planes % 32 == 0. Bit-identical to SgmReference.
-#include <immintrin.h>
+// GCC 12 false positive inside avx512fintrin.h (_mm512_undefined_* behind the casts).
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 
 #include <cstddef>
 #include <cstdint>
 #include <utility>
 
 #include "depth/stages.h"
+#include "depth/simd_target.h"
+
+// Everything below is compiled for AVX-512 only (simd_target.h); the headers above stay baseline.
+SKYSWEEP_TARGET_AVX512_BEGIN
 
 namespace skysweep::depth {
 namespace {
@@ -105,3 +110,5 @@ void SgmGroupAvx512(const std::uint8_t* cost, int width, int height, int num_pla
 }
 
 }  // namespace skysweep::depth
+
+SKYSWEEP_TARGET_END

@@ -1,5 +1,5 @@
 // Runtime CPU dispatch for the depth kernels (OpenCV-style: baseline build, SIMD files compiled
-// with per-file flags, the level chosen once from cpuid).
+// in target regions (simd_target.h), the level chosen once from cpuid).
 #include "depth/stages.h"
 
 namespace skysweep::depth {

@@ -1,10 +1,13 @@
 // AVX2 winner-take-all: vector minimum + phminposuw for S1 and the first arg-min, a masked copy for
 // the second-best cost; the float tail is shared with the reference (wta_kernel.h).
-#include <immintrin.h>
 
 #include <cstdint>
 
 #include "depth/stages.h"
+#include "depth/simd_target.h"
+
+// Everything below is compiled for AVX2 only (simd_target.h); the headers above stay baseline.
+SKYSWEEP_TARGET_AVX2_BEGIN
 #include "depth/wta_kernel.h"
 
 namespace skysweep::depth {
@@ -66,3 +69,5 @@ void WtaRowsAvx2(const std::uint16_t* sum, int width, int num_planes, const std:
 }
 
 }  // namespace skysweep::depth
+
+SKYSWEEP_TARGET_END
