@@ -7,12 +7,13 @@ add_executable(skysweep
   commands/train.cc
   commands/eval_detect.cc
   commands/detect.cc
+  commands/plot_pr.cc
   commands/run.cc)
 target_include_directories(skysweep PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(skysweep PRIVATE skysweep::core skysweep::io skysweep::depth skysweep::synth skysweep::pipeline CLI11::CLI11
+target_link_libraries(skysweep PRIVATE skysweep::core skysweep::io skysweep::depth skysweep::synth skysweep::pipeline skysweep::detect_core CLI11::CLI11
   nlohmann_json::nlohmann_json skysweep_compile_options)
 if(SKYSWEEP_WITH_TORCH)
-  target_link_libraries(skysweep PRIVATE skysweep::detect skysweep::detect_core)
+  target_link_libraries(skysweep PRIVATE skysweep::detect)
   target_compile_definitions(skysweep PRIVATE SKYSWEEP_WITH_TORCH=1)
 endif()
 set_target_properties(skysweep PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

@@ -216,4 +216,27 @@ TEST(CliTest, FailedImportLeavesNoOutput) {
   EXPECT_FALSE(fs::exists(tmp.path() / "out/sparse"));
 }
 
+TEST(CliTest, PlotPrWritesOnePngOrNothing) {
+  TempDir tmp;
+  WriteFile(tmp.path() / "a.csv", "recall,precision,score\n0.1,1,0.9\n0.5,0.8,0.5\n");
+  WriteFile(tmp.path() / "b.csv", "recall,precision,score\n0.2,0.5,0.9\n0.4,0.4,0.5\n");
+  WriteFile(tmp.path() / "bad.csv", "recall,precision,score\n0.1,1,0.9\n0.5,seven,0.5\n");
+  const Result ok = RunSkysweep("plot-pr --curve 'A=" + tmp / "a.csv" + "' --curve 'B=" + tmp / "b.csv" + "' --out '" +
+                                tmp / "pr.png" + "'");
+  EXPECT_EQ(ok.code, 0) << ok.err;
+  EXPECT_GT(fs::file_size(tmp.path() / "pr.png"), 1000u);
+  const Result bad = RunSkysweep("plot-pr --curve 'A=" + tmp / "a.csv" + "' --curve 'B=" + tmp / "bad.csv" +
+                                 "' --out '" + tmp / "bad.png" + "'");
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_EQ(bad.ErrLines(), 1) << bad.err;
+  EXPECT_THAT(bad.err, HasSubstr("bad.csv:3"));
+  EXPECT_FALSE(fs::exists(tmp.path() / "bad.png"));
+  const Result missing = RunSkysweep("plot-pr --curve 'A=" + tmp / "none.csv" + "' --out '" + tmp / "m.png" + "'");
+  EXPECT_EQ(missing.code, 1);
+  EXPECT_THAT(missing.err, HasSubstr("none.csv: cannot open"));
+  const Result form = RunSkysweep("plot-pr --curve '" + tmp / "a.csv" + "' --out '" + tmp / "f.png" + "'");
+  EXPECT_EQ(form.code, 1);
+  EXPECT_THAT(form.err, HasSubstr("LABEL=path"));
+}
+
 }  // namespace

@@ -27,6 +27,7 @@ constexpr Command kCommands[] = {
     {"train", "train the Faster R-CNN building detector from a JSON config", skysweep::apps::RunTrainCommand},
     {"eval-detect", "evaluate a detector model: AP50, COCO AP, PR curve", skysweep::apps::RunEvalDetectCommand},
     {"detect", "detect buildings in an image -> RoI JSON (+ overlay)", skysweep::apps::RunDetectCommand},
+    {"plot-pr", "several precision-recall curves (eval-detect output) in one plot", skysweep::apps::RunPlotPrCommand},
     {"run", "the end-to-end job: detect buildings and estimate selective depth for a sequence",
      skysweep::apps::RunRunCommand},
 };

@@ -12,6 +12,7 @@ int RunSynthCommand(int argc, char** argv);
 int RunTrainCommand(int argc, char** argv);
 int RunEvalDetectCommand(int argc, char** argv);
 int RunDetectCommand(int argc, char** argv);
+int RunPlotPrCommand(int argc, char** argv);  // torch-free: PR curves of eval-detect in one plot
 int RunRunCommand(int argc, char** argv);
 
 }  // namespace skysweep::apps

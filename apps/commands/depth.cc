@@ -150,7 +150,9 @@ int RunDepthCommand(int argc, char** argv) {
         << bundle.reference.image.height();
     rois = list.rois;
   }
-  if (const std::string e = o.engine.Validate(); !e.empty()) SKYSWEEP_FAIL() << e;
+  if (const std::string e = o.engine.Validate(); !e.empty()) {
+    SKYSWEEP_FAIL() << e;
+  }
 
   // ---- compute.
   SKYSWEEP_LOG(kInfo) << "depth: " << o.ref << " (" << bundle.reference.image.width() << "x"

@@ -17,7 +17,7 @@ int RunEvalDetectCommand(int argc, char** argv) {
   std::string model, coco, images, dataset, out, nms = "linear", title = "building detector";
   double scale = 1.0;
   float threshold = 0.01f;
-  int threads = 2;
+  int threads = 2, proposals = 0;
   CLI::App app("Evaluate a detector model: AP50, COCO AP, PR curve.", "skysweep eval-detect");
   app.add_option("--model", model, "model file")->required();
   app.add_option("--coco", coco, "COCO annotation JSON");
@@ -27,6 +27,8 @@ int RunEvalDetectCommand(int argc, char** argv) {
   app.add_option("--scale", scale, "resize factor before the network");
   app.add_option("--score-threshold", threshold, "lowest score kept (low = full PR curve)");
   app.add_option("--nms", nms, "linear | gaussian | hard");
+  app.add_option("--proposals", proposals, "RPN proposals scored per image (0 = the model's rpn_post_nms_test)")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--threads", threads, "LibTorch threads");
   app.add_option("--title", title, "plot title");
   try {
@@ -43,6 +45,7 @@ int RunEvalDetectCommand(int argc, char** argv) {
   options.detect.scale = scale;
   options.detect.score_threshold = threshold;
   options.detect.num_threads = threads;
+  options.detect.max_proposals = proposals;
   options.detect.nms.method = detect::NmsMethodFromString(nms);
   if (!coco.empty()) {
     options.samples = detect::ReadCocoDataset(coco, images);

@@ -10,6 +10,7 @@
 #include "skysweep/detect/datasets.h"
 #include "skysweep/detect/detection_eval.h"
 #include "skysweep/detect/soft_nms.h"
+#include "skysweep/detect/training.h"
 
 namespace skysweep::detect {
 namespace {
@@ -131,6 +132,59 @@ TEST(Eval, IgnoredBoxesNeitherTpNorFp) {
   gt[0].ignore = {false, true};
   std::vector<std::vector<Roi>> det = {{R(50, 50, 60, 60, 0.9f), R(0, 0, 10, 10, 0.8f)}};
   EXPECT_NEAR(AveragePrecision(gt, det, 0.5, true), 1.0, 1e-12);
+}
+
+TEST(Eval, PrCurveCsvRoundTripAndErrors) {
+  PrecisionRecall pr;
+  pr.recall = {0.25, 0.5, 0.5, 0.75};
+  pr.precision = {1.0, 1.0, 2.0 / 3, 0.75};
+  pr.score = {0.9f, 0.8f, 0.7f, 0.6f};
+  const PrecisionRecall back = PrCurveFromCsv(PrCurveToCsv(pr), "t.csv");
+  ASSERT_EQ(back.recall.size(), 4u);
+  for (std::size_t i = 0; i < 4; ++i) {
+    EXPECT_NEAR(back.recall[i], pr.recall[i], 1e-6);
+    EXPECT_NEAR(back.precision[i], pr.precision[i], 1e-6);
+    EXPECT_NEAR(back.score[i], pr.score[i], 1e-6);
+  }
+  EXPECT_NEAR(AllPointAp(back.recall, back.precision), AllPointAp(pr.recall, pr.precision), 1e-6);
+  EXPECT_THROW(PrCurveFromCsv("a,b\n", "t"), InputError);                                  // header
+  EXPECT_THROW(PrCurveFromCsv("recall,precision,score\n0.5;1;0.9\n", "t"), InputError);  // separator
+  EXPECT_THROW(PrCurveFromCsv("recall,precision,score\n0.5,1.5,0.9\n", "t"), InputError);  // range
+  EXPECT_THROW(PrCurveFromCsv("recall,precision,score\n0.5,nan,0.9\n", "t"), InputError);  // finite
+  EXPECT_THROW(PrCurveFromCsv("recall,precision,score\n0.5,1,0.9\n0.25,1,0.8\n", "t"), InputError);
+  try {
+    PrCurveFromCsv("recall,precision,score\n0.5,1,0.9\nx\n", "c.csv");
+    ADD_FAILURE();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("c.csv:3"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Eval, PrCurvesPlotDrawsEachCurveInItsColour) {
+  PrecisionRecall high, low;
+  for (int i = 1; i <= 20; ++i) {
+    high.recall.push_back(i / 20.0);
+    high.precision.push_back(0.95);
+    high.score.push_back(1.0f - i / 40.0f);
+    low.recall.push_back(i / 40.0);
+    low.precision.push_back(0.3);
+    low.score.push_back(1.0f - i / 40.0f);
+  }
+  const ImageU8 plot = DrawPrCurves({{"high", high}, {"low", low}}, "two", 640, 480);
+  ASSERT_EQ(plot.width(), 640);
+  // Curve pixels at recall 0.25: red near precision 0.95, blue near 0.3 (the axes of pr_plot.cc).
+  auto near_colour = [&](double recall, double precision, int r, int g, int b) {
+    const int x = 60 + static_cast<int>(recall * 560 + 0.5), y = 40 + static_cast<int>((1 - precision) * 390 + 0.5);
+    for (int dy = -2; dy <= 2; ++dy)
+      if (std::abs(plot(x, y + dy, 0) - r) < 40 && std::abs(plot(x, y + dy, 1) - g) < 40 &&
+          std::abs(plot(x, y + dy, 2) - b) < 40)
+        return true;
+    return false;
+  };
+  EXPECT_TRUE(near_colour(0.25, 0.95, 200, 40, 40));
+  EXPECT_TRUE(near_colour(0.25, 0.3, 40, 80, 200));
+  EXPECT_FALSE(near_colour(0.25, 0.6, 200, 40, 40));
+  EXPECT_THROW(DrawPrCurves({}, "none"), InputError);
 }
 
 class Fixture : public ::testing::Test {

@@ -137,4 +137,30 @@ std::string PrCurveToCsv(const PrecisionRecall& pr) {
   return os.str();
 }
 
+PrecisionRecall PrCurveFromCsv(const std::string& text, const std::string& source) {
+  std::istringstream in(text);
+  std::string line;
+  SKYSWEEP_REQUIRE(std::getline(in, line) && line.rfind("recall,precision", 0) == 0)
+      << source << ": not a PR curve CSV (first line must be \"recall,precision,score\")";
+  PrecisionRecall pr;
+  for (int row = 2; std::getline(in, line); ++row) {
+    if (line.empty()) continue;
+    std::istringstream ls(line);
+    double recall = 0, precision = 0, score = 0;
+    char c1 = 0, c2 = 0;
+    ls >> recall >> c1 >> precision >> c2 >> score;
+    SKYSWEEP_REQUIRE(ls && c1 == ',' && c2 == ',' && (ls >> std::ws).eof())
+        << source << ":" << row << ": expected \"recall,precision,score\", got \"" << line << "\"";
+    SKYSWEEP_REQUIRE(std::isfinite(recall) && std::isfinite(precision) && std::isfinite(score) && recall >= 0 &&
+                     recall <= 1 && precision >= 0 && precision <= 1)
+        << source << ":" << row << ": recall and precision must be finite and in [0, 1]";
+    SKYSWEEP_REQUIRE(pr.recall.empty() || recall >= pr.recall.back())
+        << source << ":" << row << ": recall decreases (rows must be in descending score order)";
+    pr.recall.push_back(recall);
+    pr.precision.push_back(precision);
+    pr.score.push_back(static_cast<float>(score));
+  }
+  return pr;
+}
+
 }  // namespace skysweep::detect

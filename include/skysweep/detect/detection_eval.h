@@ -48,5 +48,8 @@ double AllPointAp(const std::vector<double>& recall, const std::vector<double>& 
 // metrics.json text and the PR curve as CSV ("recall,precision,score").
 std::string EvalResultToJson(const DetectionEvalResult& result);
 std::string PrCurveToCsv(const PrecisionRecall& pr);
+// Reads that CSV back (header line, then recall,precision,score rows with recall non-decreasing and
+// values in [0, 1]); `source` names it in the one-line error for malformed text.
+PrecisionRecall PrCurveFromCsv(const std::string& text, const std::string& source);
 
 }  // namespace skysweep::detect

@@ -100,4 +100,13 @@ DetectionEvalResult RunEvalDetect(const EvalDetectOptions& options);
 ImageU8 DrawPrCurve(const PrecisionRecall& pr, const std::string& title, double ap50, int width = 640,
                     int height = 480);
 
+// Several PR curves in one plot (e.g. the paper's Conf1/2/3), one colour each, with a legend of
+// "label  AP50 = x" where AP50 is the VOC all-point area of that curve. At most 8 curves.
+struct PrSeries {
+  std::string label;
+  PrecisionRecall pr;
+};
+ImageU8 DrawPrCurves(const std::vector<PrSeries>& series, const std::string& title, int width = 640,
+                     int height = 480);
+
 }  // namespace skysweep::detect
