@@ -5,7 +5,8 @@
 # seeds) and the real val quadrant (Inria BR). Results: eval/table1/, docs/detector_table1_*.png.
 # Run from the repository root after the build of eval/detect_run_all.sh and its step 1 (data).
 # Times: ~25 min per training on one thread of the 2-core machine (the three ran one after the
-# other, on one core, beside the shipped model's training on the other).
+# other, on one core, beside the shipped model's training on the other; in that session Conf1 hit
+# a 1850 s time limit at 1345 and was resumed to 1600 with --resume, which continues exactly).
 set -e
 B=build-detect/bin/skysweep
 V=build-detect/data/synth/val
