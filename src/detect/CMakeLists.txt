@@ -10,6 +10,10 @@ skysweep_add_test(detect_core_test
   SOURCES detect_core_test.cc
   DEPS skysweep::detect_core)
 
+if(NOT SKYSWEEP_WITH_TORCH)
+  return()
+endif()
+
 # The LibTorch network. Torch headers appear only in these TUs (and private src/detect headers).
 skysweep_add_library(detect
   SOURCES roi_ops.cc faster_rcnn.cc detector.cc trainer.cc evaluate.cc
