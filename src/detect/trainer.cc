@@ -212,7 +212,7 @@ TrainResult RunTrain(const TrainOptions& options) {
   int start_it = 0;
   if (resuming) {
     torch::serialize::InputArchive archive;
-    archive.load_from(checkpoint);
+    OpenModelArchive(checkpoint, &archive);  // one-line error for a truncated / foreign file
     LoadNetWeights(*net, archive, checkpoint);
     torch::serialize::InputArchive opt;
     SKYSWEEP_REQUIRE(archive.try_read("optimizer", opt)) << checkpoint << ": no optimizer state";
