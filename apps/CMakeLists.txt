@@ -25,5 +25,5 @@ target_compile_definitions(cli_test PRIVATE SKYSWEEP_BINARY="$<TARGET_FILE:skysw
 add_dependencies(cli_test skysweep)
 
 # The shipped detector, found by `skysweep run` at ../share/skysweep/models next to the binary.
-install(FILES ${PROJECT_SOURCE_DIR}/models/building_resnet18.skym
+install(FILES ${PROJECT_SOURCE_DIR}/models/building_mobilenetv3.skym
         DESTINATION share/skysweep/models OPTIONAL)

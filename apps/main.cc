@@ -19,7 +19,7 @@ struct Command {
 constexpr Command kCommands[] = {
     {"info", "summarise a sparse model and its images, report inconsistencies",
      skysweep::apps::RunInfoCommand},
-    {"import", "import a data set (strecha) as a COLMAP text model", skysweep::apps::RunImportCommand},
+    {"import", "import a data set (strecha) as a COLMAP text model, or pretrained TF.js weights", skysweep::apps::RunImportCommand},
     {"synth", "synthetic oblique aerial scenes with exact depth, masks and COCO boxes (views|flight|dataset)",
      skysweep::apps::RunSynthCommand},
     {"depth", "selective multi-view depth of one reference image (plane sweep + SGM)",

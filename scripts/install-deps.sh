@@ -11,7 +11,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev nlohmann-json3-dev libtbb-dev
   python3 python3-numpy
-  python3-torch
+  python3-torch python3-torchvision
 )
 if [[ "${SKYSWEEP_WITH_TORCH:-ON}" != "OFF" ]]; then
   # libopenblas0-openmp: without it LibTorch's fully connected layers run ~50x slower.

@@ -18,7 +18,7 @@ namespace skysweep::apps {
 
 int RunDetectCommand(int argc, char** argv) {
   std::string model, image_path, out, overlay, tile, nms = "linear";
-  double scale = 1.0, nt = 0.3;
+  double scale = 0.0, nt = 0.3;
   float threshold = 0.5f;
   int threads = 2, proposals = 0;
   CLI::App app("Detect buildings in one image with a trained Faster R-CNN model.", "skysweep detect");
@@ -26,7 +26,7 @@ int RunDetectCommand(int argc, char** argv) {
   app.add_option("--image", image_path, "input image")->required();
   app.add_option("--out", out, "output RoI JSON")->required();
   app.add_option("--overlay", overlay, "also write the image with the boxes drawn");
-  app.add_option("--scale", scale, "resize factor before the network (boxes mapped back)");
+  app.add_option("--scale", scale, "resize factor before the network (boxes mapped back); 0 = the model's input size");
   app.add_option("--score-threshold", threshold, "minimum score after Soft-NMS");
   app.add_option("--tile", tile, "tile size WxH (after scaling), e.g. 960x540");
   app.add_option("--nms", nms, "linear | gaussian | hard");

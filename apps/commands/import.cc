@@ -1,6 +1,8 @@
 // `skysweep import strecha DIR --out SPARSE_DIR`: a Strecha data set (images + .camera files) as a
 // COLMAP text model. All inputs are read and validated before anything is written; a new --out
 // folder appears complete or not at all.
+// `skysweep import tfjs-backbone MODEL_JSON --out backbone.pt`: the pretrained MobileNetV3 of a
+// TF.js graph model as a skysweep backbone file (training's "pretrained").
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <iomanip>
@@ -11,15 +13,31 @@
 #include "skysweep/core/error.h"
 #include "skysweep/io/sparse_model.h"
 #include "skysweep/io/strecha.h"
+#ifdef SKYSWEEP_WITH_TORCH
+#include "skysweep/detect/detector.h"
+#endif
 
 namespace skysweep::apps {
 namespace {
 
 struct ImportOptions {
-  std::string format = "strecha";  // data set layout; only "strecha" so far
-  std::string input_dir;           // data set folder
-  std::string out_dir;             // COLMAP text model folder (created)
+  std::string input_dir;   // strecha: data set folder
+  std::string out_dir;     // strecha: COLMAP text model folder (created)
+  std::string model_json;  // tfjs-backbone: the TF.js model.json
+  std::string out_file;    // tfjs-backbone: the backbone file written
 };
+
+int ImportTfjsBackboneCommand(const ImportOptions& options) {
+#ifdef SKYSWEEP_WITH_TORCH
+  const int tensors = skysweep::detect::ImportTfjsBackbone(options.model_json, options.out_file);
+  std::cout << "wrote " << options.out_file << " (MobileNetV3-Large x0.75, " << tensors << " tensors) from "
+            << options.model_json << "\n";
+  return 0;
+#else
+  SKYSWEEP_FAIL() << "skysweep was built without LibTorch (SKYSWEEP_WITH_TORCH=OFF): import tfjs-backbone is "
+                     "unavailable";
+#endif
+}
 
 }  // namespace
 
@@ -32,7 +50,12 @@ int RunImportCommand(int argc, char** argv) {
   strecha->add_option("DIR", options.input_dir, "data set folder")->required();
   strecha->add_option("--out", options.out_dir, "output folder for the COLMAP text model")
       ->required();
+  CLI::App* tfjs = app.add_subcommand(
+      "tfjs-backbone", "MobileNetV3 backbone of a TF.js graph model (model.json + shards) as a backbone file");
+  tfjs->add_option("MODEL_JSON", options.model_json, "TF.js model.json (scripts/fetch-pretrained.sh)")->required();
+  tfjs->add_option("--out", options.out_file, "backbone file to write (e.g. backbone.pt)")->required();
   if (const int code = ParseCommandLine(app, argc, argv, "import"); code >= 0) return code;
+  if (tfjs->parsed()) return ImportTfjsBackboneCommand(options);
 
   const SparseModel model = ImportStrecha(options.input_dir);
   WriteSparseModelText(model, options.out_dir);

@@ -1,8 +1,10 @@
-// Short overfit run: a handful of synthetic images with rectangular "buildings" -> train the
-// ResNet-18 detector from scratch through RunTrain and evaluate through RunEvalDetect on the same
-// images; a working detector reaches AP50 > 0.9 (a broken loss, sampler or decoder does not).
+// Short overfit runs: a handful of synthetic images with rectangular "buildings" -> train the
+// ResNet-18 detector from scratch, and the MobileNetV3-FPN detector from the pretrained backbone,
+// through RunTrain and evaluate through RunEvalDetect on the same images; a working detector
+// reaches AP50 > 0.9 (a broken loss, sampler, pyramid or decoder does not).
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -14,9 +16,8 @@ namespace skysweep::detect {
 namespace {
 namespace fs = std::filesystem;
 
-TEST(DetectOverfit, HandfulOfSyntheticImagesReachesAp50) {
-  const fs::path dir = fs::temp_directory_path() / ("skysweep_detect_overfit_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+// Four 160x160 images with three roofs each; writes them and dir/ann.json.
+std::vector<DetectionSample> MakeOverfitData(const fs::path& dir) {
   std::mt19937 rng(7);
   std::vector<DetectionSample> samples;
   const int kSize = 160;
@@ -54,7 +55,43 @@ TEST(DetectOverfit, HandfulOfSyntheticImagesReachesAp50) {
     samples.push_back(s);
   }
   std::ofstream((dir / "ann.json").string()) << SamplesToCocoJson(samples);
+  return samples;
+}
 
+// Trains `o` (datasets and schedule filled in here) on the images and returns AP50 on them.
+double TrainAndEvaluate(TrainOptions o, const std::vector<DetectionSample>& samples, const fs::path& dir) {
+  DatasetSpec d;
+  d.name = "overfit";
+  d.annotations = (dir / "ann.json").string();
+  o.datasets = {d};
+  o.output_model = (dir / "overfit.skym").string();
+  o.warmup_iterations = 20;
+  o.lr_steps = {o.iterations * 4 / 5};
+  o.num_threads = 1;
+  o.log_every = 20;
+  o.checkpoint_every = 1000;
+  const TrainResult r = RunTrain(o);
+  EXPECT_EQ(r.iterations_done, o.iterations);
+  EvalDetectOptions e;
+  e.model = o.output_model;
+  e.samples = samples;
+  e.out_dir = (dir / "eval").string();
+  const DetectionEvalResult m = RunEvalDetect(e);
+  EXPECT_TRUE(fs::exists(dir / "eval" / "pr_curve.png"));
+  EXPECT_TRUE(fs::exists(dir / "eval" / "metrics.json"));
+  std::cout << "AP50 " << m.ap50 << ", COCO AP " << m.coco_ap << "\n";
+  return m.ap50;
+}
+
+fs::path TestDir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("skysweep_detect_overfit_" + name + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  return dir;
+}
+
+TEST(DetectOverfit, HandfulOfSyntheticImagesReachesAp50) {
+  const fs::path dir = TestDir("resnet");
+  const std::vector<DetectionSample> samples = MakeOverfitData(dir);
   TrainOptions o;
   o.model.frozen_blocks = 0;
   o.model.anchors.scales = {2, 4};
@@ -62,29 +99,36 @@ TEST(DetectOverfit, HandfulOfSyntheticImagesReachesAp50) {
   o.model.rpn_post_nms_train = 100;
   o.model.rpn_batch = 64;
   o.model.roi_batch = 16;
-  DatasetSpec d;
-  d.name = "overfit";
-  d.annotations = (dir / "ann.json").string();
-  o.datasets = {d};
-  o.output_model = (dir / "overfit.skym").string();
-  o.iterations = 150;
   o.base_lr = 0.02;
-  o.warmup_iterations = 20;
-  o.lr_steps = {120};
-  o.num_threads = 1;
-  o.log_every = 20;
-  o.checkpoint_every = 1000;
-  const TrainResult r = RunTrain(o);
-  EXPECT_EQ(r.iterations_done, 150);
+  o.iterations = 150;
+  EXPECT_GT(TrainAndEvaluate(o, samples, dir), 0.9);
+  fs::remove_all(dir);
+}
 
-  EvalDetectOptions e;
-  e.model = o.output_model;
-  e.samples = samples;
-  e.out_dir = (dir / "eval").string();
-  const DetectionEvalResult m = RunEvalDetect(e);
-  EXPECT_GT(m.ap50, 0.9) << "COCO AP " << m.coco_ap;
-  EXPECT_TRUE(fs::exists(dir / "eval" / "pr_curve.png"));
-  EXPECT_TRUE(fs::exists(dir / "eval" / "metrics.json"));
+TEST(DetectOverfit, MobileNetFpnFromPretrainedBackboneReachesAp50) {
+  const std::string model_json = SKYSWEEP_SOURCE_DIR "/.cache/pretrained/mobilenetv3_centernet/model.json";
+  if (!fs::exists(model_json)) GTEST_SKIP() << model_json << " absent (scripts/fetch-pretrained.sh fetches it)";
+  const fs::path dir = TestDir("mobilenet");
+  const std::vector<DetectionSample> samples = MakeOverfitData(dir);
+  TrainOptions o;
+  o.model.backbone = BackboneType::kMobileNetV3Large075;
+  o.model.anchors.stride = 8;
+  o.model.anchors.scales = {2, 4, 8};
+  o.model.roi_pool = RoiPoolType::kAlign;
+  o.model.fpn_channels = 64;
+  o.model.box_head_dim = 128;
+  o.model.frozen_blocks = 2;
+  o.model.mean = {0, 0, 0};
+  o.model.std = {1, 1, 1};
+  o.model.rpn_pre_nms_train = 1000;
+  o.model.rpn_post_nms_train = 100;
+  o.model.rpn_batch = 64;
+  o.model.roi_batch = 16;
+  o.pretrained = (dir / "backbone.pt").string();
+  ImportTfjsBackbone(model_json, o.pretrained);
+  o.base_lr = 0.01;  // the folded, unnormalised backbone diverges at 0.02 with one image per step
+  o.iterations = 300;
+  EXPECT_GT(TrainAndEvaluate(o, samples, dir), 0.9);
   fs::remove_all(dir);
 }
 

@@ -257,3 +257,120 @@ TEST_F(TempDir, TrainingStartsFromInitModel) {
 
 }  // namespace
 }  // namespace skysweep::detect
+
+namespace skysweep::detect {
+namespace {
+
+DetectorConfig MobileNetTestConfig() {
+  DetectorConfig c;
+  c.backbone = BackboneType::kMobileNetV3Large075;
+  c.anchors.stride = 8;
+  c.anchors.scales = {2, 4};
+  c.roi_pool = RoiPoolType::kAlign;
+  c.fpn_channels = 32;
+  c.box_head_dim = 64;
+  c.rpn_post_nms_test = 30;
+  c.input_long_side = 160;
+  c.mean = {0, 0, 0};
+  c.std = {1, 1, 1};
+  return c;
+}
+
+TEST(MobileNetV3, TensorflowSamePaddingIsAsymmetric) {
+  // 3x3 stride 2 on an even side pads 0 before, 1 after; on an odd side 1 and 1; 5x5: 1 / 2.
+  const torch::Tensor even = PadSame(torch::ones({1, 1, 6, 8}), 3, 2);
+  EXPECT_EQ(even.sizes(), (std::vector<int64_t>{1, 1, 7, 9}));
+  EXPECT_EQ(even[0][0][0][0].item<float>(), 1.0f);  // nothing added at the top / left
+  EXPECT_EQ(even[0][0][6][8].item<float>(), 0.0f);
+  const torch::Tensor odd = PadSame(torch::ones({1, 1, 7, 7}), 3, 2);
+  EXPECT_EQ(odd.sizes(), (std::vector<int64_t>{1, 1, 9, 9}));
+  EXPECT_EQ(odd[0][0][0][0].item<float>(), 0.0f);
+  EXPECT_EQ(PadSame(torch::ones({1, 1, 8, 8}), 5, 2).sizes(), (std::vector<int64_t>{1, 1, 11, 11}));
+}
+
+TEST(MobileNetV3, FoldedConvReparametrisationKeepsTheFunction) {
+  FoldedConv conv(4, 6, 3, 2, 1);
+  const torch::Tensor w = torch::randn({6, 4, 3, 3}) * torch::linspace(0.01, 50, 6).view({6, 1, 1, 1});
+  const torch::Tensor b = torch::randn({6});
+  conv->SetFolded(w, b);
+  EXPECT_TRUE(torch::allclose(conv->EffectiveWeight(), w, 1e-5, 1e-6));
+  // The trainable part has the Kaiming scale of its fan-in whatever the folded magnitude.
+  const torch::Tensor rms = conv->weight.pow(2).mean({1, 2, 3}).sqrt();
+  EXPECT_TRUE(torch::allclose(rms, torch::full({6}, std::sqrt(2.0 / 36)), 1e-4, 1e-5));
+  const torch::Tensor x = torch::randn({1, 4, 9, 10});
+  const torch::Tensor ref = torch::conv2d(PadSame(x, 3, 2), w, b, 2);
+  EXPECT_TRUE(torch::allclose(conv->forward(x), ref, 1e-4, 1e-4));
+}
+
+TEST(MobileNetV3, PyramidStridesAndChannels) {
+  torch::manual_seed(3);
+  FasterRcnn net(MobileNetTestConfig());
+  net->eval();
+  torch::NoGradGuard no_grad;
+  const FeatureMaps f = net->Features(torch::rand({1, 3, 123, 201}));
+  ASSERT_EQ(f.maps.size(), 4u);
+  EXPECT_EQ(f.strides, (std::vector<int>{8, 16, 32, 64}));
+  // TF "SAME": each stride-2 step gives ceil(n / 2).
+  const int64_t h[] = {16, 8, 4, 2}, w[] = {26, 13, 7, 4};
+  for (int l = 0; l < 4; ++l) {
+    EXPECT_EQ(f.maps[l].size(1), 32);
+    EXPECT_EQ(f.maps[l].size(2), h[l]) << l;
+    EXPECT_EQ(f.maps[l].size(3), w[l]) << l;
+  }
+}
+
+TEST(MobileNetV3, EachRoiIsPooledFromTheLevelOfItsSize) {
+  torch::manual_seed(4);
+  FasterRcnn net(MobileNetTestConfig());
+  torch::NoGradGuard no_grad;
+  const FeatureMaps f = net->Features(torch::rand({1, 3, 512, 512}));
+  // sqrt(area) 40 -> P3 (stride 8), 150 -> P4, 300 -> P5.
+  const torch::Tensor rois = torch::tensor({10.f, 10.f, 50.f, 50.f, 100.f, 100.f, 250.f, 250.f, 0.f, 0.f, 300.f, 300.f})
+                                 .view({3, 4});
+  const torch::Tensor pooled = net->Pool(f, rois);
+  ASSERT_EQ(pooled.size(0), 3);
+  for (int i = 0; i < 3; ++i) {
+    const torch::Tensor direct = RoiAlign(f.maps[i], rois.slice(0, i, i + 1), f.strides[i], 7, 2);
+    EXPECT_TRUE(torch::allclose(pooled.slice(0, i, i + 1), direct)) << "roi " << i;
+  }
+}
+
+TEST_F(TempDir, MobileNetModelRoundTripUsesItsInputSize) {
+  auto det = Detector::Create(MobileNetTestConfig(), 5);
+  const std::string path = (dir_ / "m.skym").string();
+  det->Save(path, /*float16=*/false);
+  auto back = Detector::Load(path);
+  EXPECT_EQ(back->config().ToJson(), det->config().ToJson());
+  DetectOptions o;
+  o.score_threshold = 0.0f;
+  o.num_threads = 1;
+  // The model records its input size: a 640x480 frame goes in at 160x120.
+  EXPECT_DOUBLE_EQ(back->InputScale(640, 480, o), 0.25);
+  o.scale = 0.5;
+  EXPECT_DOUBLE_EQ(back->InputScale(640, 480, o), 0.5);
+  o.scale = 0;
+  ImageU8 image(640, 480, 3);
+  for (int y = 0; y < 480; ++y)
+    for (int x = 0; x < 640; ++x) image(x, y, 1) = static_cast<std::uint8_t>((x * 5 + y * 3) & 255);
+  for (const Roi& r : back->Detect(image.view(), o)) {
+    EXPECT_GE(r.x0, 0);
+    EXPECT_LE(r.x1, 640);
+    EXPECT_LE(r.y1, 480);
+  }
+  // Weights of the wrong shape are refused naming the tensor.
+  DetectorConfig other = MobileNetTestConfig();
+  other.fpn_channels = 48;
+  Detector::Create(other, 1)->Save((dir_ / "other.skym").string(), false);
+  auto net = FasterRcnn(MobileNetTestConfig());
+  torch::serialize::InputArchive archive;
+  OpenModelArchive((dir_ / "other.skym").string(), &archive);
+  try {
+    LoadNetWeights(*net, archive, "other.skym");
+    ADD_FAILURE() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("other.skym: tensor fpn."), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace skysweep::detect

@@ -63,6 +63,8 @@ void LoadNetWeights(FasterRcnnImpl& net, torch::serialize::InputArchive& archive
   for (auto& b : net.named_buffers()) {
     torch::Tensor t;
     SKYSWEEP_REQUIRE(archive.try_read("b." + b.key(), t)) << path << ": missing buffer " << b.key();
+    SKYSWEEP_REQUIRE(t.sizes() == b.value().sizes()) << path << ": buffer " << b.key() << " has shape " << t.sizes()
+                                                     << ", expected " << b.value().sizes();
     b.value().copy_(t.to(b.value().scalar_type()));
   }
 }
@@ -95,6 +97,13 @@ std::unique_ptr<Detector> Detector::Load(const std::string& path) {
 }
 
 void Detector::Save(const std::string& path, bool float16) const { SaveNet(*impl_->net, impl_->config, path, float16); }
+
+double Detector::InputScale(int width, int height, const DetectOptions& options) const {
+  if (options.scale > 0) return options.scale;
+  const int long_side = std::max(width, height);
+  if (impl_->config.input_long_side <= 0 || long_side <= 0) return 1.0;
+  return static_cast<double>(impl_->config.input_long_side) / long_side;
+}
 
 namespace {
 ImageU8 Resize(ImageView<const std::uint8_t> image, double scale, int* out_w, int* out_h) {
@@ -140,10 +149,11 @@ std::vector<Roi> Detector::Detect(ImageView<const std::uint8_t> image, const Det
   if (options.num_threads > 0) at::set_num_threads(options.num_threads);
   impl_->net->eval();
   int w = image.width, h = image.height;
+  const double scale = InputScale(image.width, image.height, options);
   ImageU8 scaled;
   ImageView<const std::uint8_t> view = image;
-  if (options.scale != 1.0) {
-    scaled = Resize(image, options.scale, &w, &h);
+  if (scale != 1.0) {
+    scaled = Resize(image, scale, &w, &h);
     view = scaled.view();
   }
   // Raw candidates (score >= 0.01 before Soft-NMS; the threshold applies to decayed scores).
@@ -171,7 +181,7 @@ std::vector<Roi> Detector::Detect(ImageView<const std::uint8_t> image, const Det
   std::vector<Roi> kept = SoftNms(raw, nms);
   std::vector<Roi> out;
   for (const Roi& r : kept) {
-    const Roi back = r.Scaled(1.0 / options.scale).Clipped(image.width, image.height);
+    const Roi back = r.Scaled(1.0 / scale).Clipped(image.width, image.height);
     if (!back.empty()) out.push_back(back);
   }
   return out;

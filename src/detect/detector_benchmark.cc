@@ -1,10 +1,13 @@
-// Inference time of the detector at 960x540 (the paper's use: one oblique frame) on 2 threads:
-// ResNet-18 C4 (the shipped CPU default) and VGG-16 (the paper's backbone) side by side, plus the
-// ratio. Random weights: the network cost does not depend on the weight values except through the
-// number of proposals, which is fixed by rpn_post_nms_test.
-//   build-detect/.../detector_benchmark [--benchmark_repetitions=3]
+// Inference time of the detector on a 960x540 frame (the paper's use: one oblique frame) on 2
+// threads: the MobileNetV3-FPN default (at the model's input size and at full frame size, 300 and
+// 1000 proposals), ResNet-18 C4 and VGG-16 (the paper's backbone). Random weights unless
+// SKYSWEEP_DETECT_MODEL names a model file (its backbone's rows then use it): the network cost
+// does not depend on the weight values except through the number of proposals, fixed by
+// max_proposals. bench/detector_vs_torchvision.py runs torchvision's peer in the same run.
+//   build/src/detect/detector_benchmark [--benchmark_filter=MobileNet]
 #include <benchmark/benchmark.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <random>
 
@@ -29,24 +32,39 @@ double RunOnce(const Detector& d, const ImageU8& im, const DetectOptions& o) {
   return t.ElapsedSeconds();
 }
 
-void BM_Detect(benchmark::State& state, BackboneType backbone, int proposals) {
+// The configuration of the shipped MobileNetV3 model (models/building_mobilenetv3_train.json).
+DetectorConfig MobileNetConfig() {
   DetectorConfig c;
+  c.backbone = BackboneType::kMobileNetV3Large075;
+  c.anchors.stride = 8;
+  c.anchors.scales = {2, 4, 8};
+  c.roi_pool = RoiPoolType::kAlign;
+  c.input_long_side = 768;
+  c.rpn_pre_nms_test = 1000;
+  c.rpn_post_nms_test = 300;
+  c.box_head_dim = 256;
+  c.mean = {0, 0, 0};
+  c.std = {1, 1, 1};
+  return c;
+}
+
+void BM_Detect(benchmark::State& state, BackboneType backbone, int proposals, double scale = 1.0) {
+  DetectorConfig c = backbone == BackboneType::kMobileNetV3Large075 ? MobileNetConfig() : DetectorConfig();
   c.backbone = backbone;
   const char* model = std::getenv("SKYSWEEP_DETECT_MODEL");
   std::unique_ptr<Detector> d;
-  if (model != nullptr && backbone == BackboneType::kResNet18) {
-    d = Detector::Load(model);
-  } else {
-    d = Detector::Create(c, 1);
-  }
+  if (model != nullptr && *model != '\0') d = Detector::Load(model);
+  if (!d || d->config().backbone != backbone) d = Detector::Create(c, 1);
   const ImageU8 im = TestImage();
   DetectOptions o;
   o.num_threads = 2;
   o.score_threshold = 0.0f;
   o.max_proposals = proposals;
+  o.scale = scale;
   RunOnce(*d, im, o);  // warm-up (allocator, oneDNN primitive cache)
   for (auto _ : state) RunOnce(*d, im, o);
   state.counters["proposals"] = proposals > 0 ? proposals : d->config().rpn_post_nms_test;
+  state.counters["input_long_side"] = std::lround(960 * d->InputScale(960, 540, o));
 }
 
 void BM_Ratio(benchmark::State& state) {
@@ -68,6 +86,15 @@ void BM_Ratio(benchmark::State& state) {
   state.counters["vgg16_over_resnet18"] = tv / tr;
 }
 
+// scale 0 = the model's input size (long side 768), 1 = the frame as it is.
+BENCHMARK_CAPTURE(BM_Detect, mobilenet_v3_fpn_960x540_model_size_300, BackboneType::kMobileNetV3Large075, 300, 0.0)
+    ->Unit(benchmark::kMillisecond)->Iterations(5);
+BENCHMARK_CAPTURE(BM_Detect, mobilenet_v3_fpn_960x540_model_size_1000, BackboneType::kMobileNetV3Large075, 1000, 0.0)
+    ->Unit(benchmark::kMillisecond)->Iterations(5);
+BENCHMARK_CAPTURE(BM_Detect, mobilenet_v3_fpn_960x540_full_size_300, BackboneType::kMobileNetV3Large075, 300, 1.0)
+    ->Unit(benchmark::kMillisecond)->Iterations(5);
+BENCHMARK_CAPTURE(BM_Detect, mobilenet_v3_fpn_960x540_full_size_1000, BackboneType::kMobileNetV3Large075, 1000, 1.0)
+    ->Unit(benchmark::kMillisecond)->Iterations(5);
 BENCHMARK_CAPTURE(BM_Detect, resnet18_960x540, BackboneType::kResNet18, 0)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK_CAPTURE(BM_Detect, resnet18_960x540_30proposals, BackboneType::kResNet18, 30)
     ->Unit(benchmark::kMillisecond)->Iterations(3);

@@ -8,11 +8,19 @@
 
 namespace skysweep::detect {
 
-std::string_view ToString(BackboneType type) { return type == BackboneType::kResNet18 ? "resnet18" : "vgg16"; }
+std::string_view ToString(BackboneType type) {
+  switch (type) {
+    case BackboneType::kResNet18: return "resnet18";
+    case BackboneType::kVgg16: return "vgg16";
+    case BackboneType::kMobileNetV3Large075: return "mobilenet_v3_large_075";
+  }
+  return "?";
+}
 BackboneType BackboneTypeFromString(std::string_view name) {
   if (name == "resnet18") return BackboneType::kResNet18;
   if (name == "vgg16") return BackboneType::kVgg16;
-  SKYSWEEP_FAIL() << "unknown backbone '" << name << "' (expected resnet18 or vgg16)";
+  if (name == "mobilenet_v3_large_075") return BackboneType::kMobileNetV3Large075;
+  SKYSWEEP_FAIL() << "unknown backbone '" << name << "' (expected resnet18, vgg16 or mobilenet_v3_large_075)";
 }
 std::string_view ToString(RoiPoolType type) { return type == RoiPoolType::kMax ? "max" : "align"; }
 RoiPoolType RoiPoolTypeFromString(std::string_view name) {
@@ -24,11 +32,19 @@ RoiPoolType RoiPoolTypeFromString(std::string_view name) {
 std::string DetectorConfig::Validate() const {
   std::ostringstream os;
   os << anchors.Validate();
-  if (anchors.stride != 16) os << "anchors.stride must be 16 for both backbones; ";
+  const bool pyramid = backbone == BackboneType::kMobileNetV3Large075;
+  if (!pyramid && anchors.stride != 16) os << "anchors.stride must be 16 for resnet18 and vgg16; ";
+  if (pyramid && anchors.stride != 8) os << "anchors.stride must be 8 (the finest pyramid level) for " << ToString(backbone) << "; ";
+  if (pyramid && roi_pool != RoiPoolType::kAlign) os << "roi_pool must be align for " << ToString(backbone) << "; ";
   if (pool_size < 2 || pool_size > 32) os << "pool_size must be in [2, 32]; ";
   if (align_sampling < 1 || align_sampling > 4) os << "align_sampling must be in [1, 4]; ";
-  if (frozen_blocks < 0 || frozen_blocks > 4) os << "frozen_blocks must be in [0, 4]; ";
+  const int max_frozen = pyramid ? 17 : 4;
+  if (frozen_blocks < 0 || frozen_blocks > max_frozen) os << "frozen_blocks must be in [0, " << max_frozen << "]; ";
   if (vgg_fc_dim < 64 || vgg_fc_dim > 4096) os << "vgg_fc_dim must be in [64, 4096]; ";
+  if (fpn_channels < 16 || fpn_channels > 512) os << "fpn_channels must be in [16, 512]; ";
+  if (box_head_dim < 64 || box_head_dim > 4096) os << "box_head_dim must be in [64, 4096]; ";
+  if (!(hard_swish_scale > 0 && hard_swish_scale < 1)) os << "hard_swish_scale must be in (0, 1); ";
+  if (input_long_side < 0 || input_long_side > 8192) os << "input_long_side must be in [0, 8192]; ";
   if (rpn_pre_nms_train < 1 || rpn_post_nms_train < 1 || rpn_pre_nms_test < 1 || rpn_post_nms_test < 1)
     os << "rpn proposal counts must be >= 1; ";
   if (!(rpn_nms_iou > 0 && rpn_nms_iou <= 1)) os << "rpn_nms_iou must be in (0, 1]; ";
@@ -54,6 +70,10 @@ std::string DetectorConfig::ToJson() const {
   j["frozen_blocks"] = frozen_blocks;
   j["freeze_batchnorm"] = freeze_batchnorm;
   j["vgg_fc_dim"] = vgg_fc_dim;
+  j["fpn_channels"] = fpn_channels;
+  j["box_head_dim"] = box_head_dim;
+  j["hard_swish_scale"] = hard_swish_scale;
+  j["input_long_side"] = input_long_side;
   j["rpn_pre_nms_train"] = rpn_pre_nms_train;
   j["rpn_post_nms_train"] = rpn_post_nms_train;
   j["rpn_pre_nms_test"] = rpn_pre_nms_test;
@@ -97,6 +117,10 @@ DetectorConfig DetectorConfig::FromJson(const std::string& text, const std::stri
       else if (k == "frozen_blocks") c.frozen_blocks = v.get<int>();
       else if (k == "freeze_batchnorm") c.freeze_batchnorm = v.get<bool>();
       else if (k == "vgg_fc_dim") c.vgg_fc_dim = v.get<int>();
+      else if (k == "fpn_channels") c.fpn_channels = v.get<int>();
+      else if (k == "box_head_dim") c.box_head_dim = v.get<int>();
+      else if (k == "hard_swish_scale") c.hard_swish_scale = v.get<float>();
+      else if (k == "input_long_side") c.input_long_side = v.get<int>();
       else if (k == "rpn_pre_nms_train") c.rpn_pre_nms_train = v.get<int>();
       else if (k == "rpn_post_nms_train") c.rpn_post_nms_train = v.get<int>();
       else if (k == "rpn_pre_nms_test") c.rpn_pre_nms_test = v.get<int>();
@@ -125,7 +149,7 @@ DetectorConfig DetectorConfig::FromJson(const std::string& text, const std::stri
 
 std::string DetectOptions::Validate() const {
   std::ostringstream os;
-  if (!(scale > 0 && scale <= 8)) os << "scale must be in (0, 8]; ";
+  if (!(scale >= 0 && scale <= 8)) os << "scale must be in [0, 8] (0 = the model's input size); ";
   if (!(score_threshold >= 0 && score_threshold < 1)) os << "score_threshold must be in [0, 1); ";
   if (tile_width < 0 || tile_height < 0 || (tile_width > 0) != (tile_height > 0))
     os << "tile must be WxH with both > 0 (or none); ";

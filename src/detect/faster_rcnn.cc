@@ -167,15 +167,22 @@ std::vector<std::shared_ptr<nn::Module>> BackboneImpl::FrozenModules(int n) {
 }
 
 RoiHeadImpl::RoiHeadImpl(const DetectorConfig& config, int in_channels) : type_(config.backbone) {
+  const int p = config.pool_size;
   if (type_ == BackboneType::kResNet18) {
     layer4_ = register_module("layer4", ResLayer(in_channels, 512, 2));
     dim_ = 512;
     InitResNet(*this);
-  } else {
-    const int p = config.pool_size, d = config.vgg_fc_dim;
+  } else if (type_ == BackboneType::kVgg16) {
+    const int d = config.vgg_fc_dim;
     classifier_ = register_module("classifier", nn::Sequential(
         nn::Linear(in_channels * p * p, d), nn::ReLU(nn::ReLUOptions(true)), nn::Dropout(0.5),
         nn::Linear(d, d), nn::ReLU(nn::ReLUOptions(true)), nn::Dropout(0.5)));
+    dim_ = d;
+  } else {
+    const int d = config.box_head_dim;
+    classifier_ = register_module("classifier", nn::Sequential(
+        nn::Linear(in_channels * p * p, d), nn::ReLU(nn::ReLUOptions(true)),
+        nn::Linear(d, d), nn::ReLU(nn::ReLUOptions(true))));
     dim_ = d;
   }
 }
@@ -185,12 +192,49 @@ torch::Tensor RoiHeadImpl::forward(torch::Tensor pooled) {
   return classifier_->forward(pooled.flatten(1));
 }
 
+FpnImpl::FpnImpl(const std::vector<int>& in_channels, int channels) {
+  for (std::size_t i = 0; i < in_channels.size(); ++i) {
+    lateral_.push_back(register_module("lateral" + std::to_string(i), Conv(in_channels[i], channels, 1, 1, 0, true)));
+    output_.push_back(register_module("output" + std::to_string(i), Conv(channels, channels, 3, 1, 1, true)));
+  }
+  for (auto& m : modules(false)) {
+    if (auto* c = m->as<nn::Conv2d>()) {
+      nn::init::kaiming_uniform_(c->weight, 1.0);
+      nn::init::zeros_(c->bias);
+    }
+  }
+}
+
+std::vector<torch::Tensor> FpnImpl::forward(const std::vector<torch::Tensor>& c) {
+  SKYSWEEP_CHECK(c.size() == lateral_.size());
+  std::vector<torch::Tensor> p(c.size());
+  torch::Tensor top = lateral_.back()(c.back());
+  p.back() = output_.back()(top);
+  for (int i = static_cast<int>(c.size()) - 2; i >= 0; --i) {
+    const torch::Tensor lat = lateral_[i](c[i]);
+    top = lat + torch::nn::functional::interpolate(
+                    top, torch::nn::functional::InterpolateFuncOptions()
+                             .size(std::vector<int64_t>{lat.size(2), lat.size(3)})
+                             .mode(torch::kNearest));
+    p[i] = output_[i](top);
+  }
+  p.push_back(torch::max_pool2d(p.back(), 1, 2));  // P6
+  return p;
+}
+
 // ---- Faster R-CNN -------------------------------------------------------------------------------
 FasterRcnnImpl::FasterRcnnImpl(const DetectorConfig& config) : config_(config) {
   const std::string error = config.Validate();
   SKYSWEEP_REQUIRE(error.empty()) << "detector config: " << error;
-  backbone_ = register_module("backbone", Backbone(config));
-  const int c = backbone_->channels();
+  int c = 0;
+  if (config.backbone == BackboneType::kMobileNetV3Large075) {
+    mobilenet_ = register_module("backbone", MobileNetV3(config.hard_swish_scale));
+    fpn_ = register_module("fpn", Fpn(MobileNetV3Impl::Channels(), config.fpn_channels));
+    c = config.fpn_channels;
+  } else {
+    backbone_ = register_module("backbone", Backbone(config));
+    c = backbone_->channels();
+  }
   const int a = config.anchors.NumAnchorsPerCell();
   rpn_conv_ = register_module("rpn_conv", Conv(c, c, 3, 1, 1, true));
   rpn_cls_ = register_module("rpn_cls", Conv(c, a, 1, 1, 0, true));
@@ -206,7 +250,7 @@ FasterRcnnImpl::FasterRcnnImpl(const DetectorConfig& config) : config_(config) {
   nn::init::zeros_(cls_score_->bias);
   nn::init::normal_(bbox_pred_->weight, 0.0, 0.001);
   nn::init::zeros_(bbox_pred_->bias);
-  frozen_ = backbone_->FrozenModules(config.frozen_blocks);
+  frozen_ = mobilenet_ ? mobilenet_->FrozenModules(config.frozen_blocks) : backbone_->FrozenModules(config.frozen_blocks);
   for (auto& m : frozen_)
     for (auto& p : m->parameters()) p.set_requires_grad(false);
   for (auto& m : modules(false))
@@ -231,23 +275,49 @@ std::vector<torch::Tensor> FasterRcnnImpl::TrainableParameters() {
   return out;
 }
 
-torch::Tensor FasterRcnnImpl::Features(const torch::Tensor& image) { return backbone_->forward(image); }
-torch::Tensor FasterRcnnImpl::HeadFeatures(const torch::Tensor& pooled) { return roi_head_->forward(pooled); }
-
-torch::Tensor FasterRcnnImpl::Pool(const torch::Tensor& features, const torch::Tensor& rois) {
-  if (config_.roi_pool == RoiPoolType::kAlign)
-    return RoiAlign(features, rois, config_.anchors.stride, config_.pool_size, config_.align_sampling);
-  return RoiMaxPool(features, rois, config_.anchors.stride, config_.pool_size);
+FeatureMaps FasterRcnnImpl::Features(const torch::Tensor& image) {
+  if (mobilenet_) return {fpn_->forward(mobilenet_->forward(image)), {8, 16, 32, 64}};
+  return {{backbone_->forward(image)}, {16}};
 }
 
-torch::Tensor FasterRcnnImpl::Anchors(int feat_w, int feat_h) {
-  if (feat_w != anchor_w_ || feat_h != anchor_h_) {
-    const std::vector<Box> a = GenerateAnchors(config_.anchors, feat_w, feat_h);
-    anchor_cache_ = torch::from_blob(const_cast<Box*>(a.data()), {static_cast<int64_t>(a.size()), 4}, torch::kFloat).clone();
-    anchor_w_ = feat_w;
-    anchor_h_ = feat_h;
+torch::Tensor FasterRcnnImpl::HeadFeatures(const torch::Tensor& pooled) { return roi_head_->forward(pooled); }
+
+torch::Tensor FasterRcnnImpl::Pool(const FeatureMaps& f, const torch::Tensor& rois) {
+  if (f.maps.size() == 1) {
+    if (config_.roi_pool == RoiPoolType::kAlign)
+      return RoiAlign(f.maps[0], rois, f.strides[0], config_.pool_size, config_.align_sampling);
+    return RoiMaxPool(f.maps[0], rois, f.strides[0], config_.pool_size);
   }
-  return anchor_cache_;
+  // Pyramid level of each RoI (FPN Eq. 1 with k0 = 5 since P2 is absent): k = floor(5 +
+  // log2(sqrt(w h) / 224)) clamped to P3..P5, so a RoI covers about 7 cells of its level (the
+  // pooled size): < 112 px -> P3, 112-224 -> P4, larger -> P5. P6 feeds the RPN only.
+  const int levels = std::min<int>(3, static_cast<int>(f.maps.size()));
+  const torch::Tensor w = (rois.select(1, 2) - rois.select(1, 0)).clamp_min(1e-3);
+  const torch::Tensor h = (rois.select(1, 3) - rois.select(1, 1)).clamp_min(1e-3);
+  const torch::Tensor k = torch::floor(5 + torch::log2(torch::sqrt(w * h) / 224.0 + 1e-8)).clamp(3, 2 + levels) - 3;
+  torch::Tensor out = torch::zeros({rois.size(0), f.maps[0].size(1), config_.pool_size, config_.pool_size},
+                                   f.maps[0].options());
+  for (int l = 0; l < levels; ++l) {
+    const torch::Tensor idx = torch::nonzero(k == l).squeeze(1);
+    if (idx.numel() == 0) continue;
+    out = out.index_put(
+        {idx}, RoiAlign(f.maps[l], rois.index({idx}), f.strides[l], config_.pool_size, config_.align_sampling));
+  }
+  return out;
+}
+
+torch::Tensor FasterRcnnImpl::Anchors(int level, int stride, int feat_w, int feat_h) {
+  if (static_cast<int>(anchor_cache_.size()) <= level) anchor_cache_.resize(level + 1);
+  AnchorCache& c = anchor_cache_[level];
+  if (feat_w != c.w || feat_h != c.h) {
+    AnchorOptions o = config_.anchors;
+    o.stride = stride;
+    const std::vector<Box> a = GenerateAnchors(o, feat_w, feat_h);
+    c.anchors = torch::from_blob(const_cast<Box*>(a.data()), {static_cast<int64_t>(a.size()), 4}, torch::kFloat).clone();
+    c.w = feat_w;
+    c.h = feat_h;
+  }
+  return c.anchors;
 }
 
 namespace {
@@ -276,17 +346,26 @@ torch::Tensor SmoothL1Sum(const torch::Tensor& x, const torch::Tensor& y, double
 }
 }  // namespace
 
-torch::Tensor FasterRcnnImpl::Proposals(const torch::Tensor& logits, const torch::Tensor& deltas,
-                                        const torch::Tensor& anchors, int width, int height, bool training,
+torch::Tensor FasterRcnnImpl::Proposals(const RpnOutput& rpn, int width, int height, bool training,
                                         int max_proposals) {
   torch::NoGradGuard no_grad;
   const int pre = training ? config_.rpn_pre_nms_train : config_.rpn_pre_nms_test;
   const int post = training ? config_.rpn_post_nms_train
                             : (max_proposals > 0 ? max_proposals : config_.rpn_post_nms_test);
-  const int64_t k = std::min<int64_t>(pre, logits.size(0));
-  const auto top = logits.topk(k);
-  const torch::Tensor idx = std::get<1>(top);
-  torch::Tensor boxes = ClipBoxes(DecodeBoxes(deltas.index({idx}), anchors.index({idx}), {1, 1, 1, 1}), width, height);
+  // The `pre` best anchors of each level (a pyramid's fine levels would otherwise crowd out the
+  // coarse ones), then one NMS over all levels.
+  std::vector<torch::Tensor> picked;
+  int64_t offset = 0;
+  for (const int64_t n : rpn.level_sizes) {
+    const int64_t k = std::min<int64_t>(pre, n);
+    const torch::Tensor top = std::get<1>(rpn.logits.narrow(0, offset, n).topk(k)) + offset;
+    picked.push_back(top);
+    offset += n;
+  }
+  torch::Tensor idx = torch::cat(picked);
+  if (rpn.level_sizes.size() > 1) idx = idx.index({std::get<1>(rpn.logits.index({idx}).sort(0, true))});
+  torch::Tensor boxes =
+      ClipBoxes(DecodeBoxes(rpn.deltas.index({idx}), rpn.anchors.index({idx}), {1, 1, 1, 1}), width, height);
   const auto w = boxes.select(1, 2) - boxes.select(1, 0), h = boxes.select(1, 3) - boxes.select(1, 1);
   const torch::Tensor ok = torch::nonzero((w >= config_.rpn_min_size) & (h >= config_.rpn_min_size)).squeeze(1);
   boxes = boxes.index({ok});
@@ -294,19 +373,29 @@ torch::Tensor FasterRcnnImpl::Proposals(const torch::Tensor& logits, const torch
   return boxes.index({keep});
 }
 
-FasterRcnnImpl::RpnOutput FasterRcnnImpl::Rpn(const torch::Tensor& feat) {
-  const int fh = static_cast<int>(feat.size(2)), fw = static_cast<int>(feat.size(3));
+FasterRcnnImpl::RpnOutput FasterRcnnImpl::Rpn(const FeatureMaps& f) {
   const int a = config_.anchors.NumAnchorsPerCell();
-  const torch::Tensor t = torch::relu(rpn_conv_(feat));
-  const torch::Tensor logits = rpn_cls_(t).permute({0, 2, 3, 1}).reshape({-1});
-  const torch::Tensor deltas = rpn_box_(t).view({1, a, 4, fh, fw}).permute({0, 3, 4, 1, 2}).reshape({-1, 4});
-  return {logits, deltas, Anchors(fw, fh)};
+  RpnOutput out;
+  std::vector<torch::Tensor> logits, deltas, anchors;
+  for (std::size_t l = 0; l < f.maps.size(); ++l) {
+    const torch::Tensor& feat = f.maps[l];
+    const int fh = static_cast<int>(feat.size(2)), fw = static_cast<int>(feat.size(3));
+    const torch::Tensor t = torch::relu(rpn_conv_(feat));
+    logits.push_back(rpn_cls_(t).permute({0, 2, 3, 1}).reshape({-1}));
+    deltas.push_back(rpn_box_(t).view({1, a, 4, fh, fw}).permute({0, 3, 4, 1, 2}).reshape({-1, 4}));
+    anchors.push_back(Anchors(static_cast<int>(l), f.strides[l], fw, fh));
+    out.level_sizes.push_back(logits.back().size(0));
+  }
+  out.logits = logits.size() == 1 ? logits[0] : torch::cat(logits);
+  out.deltas = deltas.size() == 1 ? deltas[0] : torch::cat(deltas);
+  out.anchors = anchors.size() == 1 ? anchors[0] : torch::cat(anchors);
+  return out;
 }
 
 DetectionLosses FasterRcnnImpl::ForwardTrain(const torch::Tensor& image, const torch::Tensor& gt_all,
                                              const torch::Tensor& gt_ignore, std::mt19937* rng) {
   const int height = static_cast<int>(image.size(2)), width = static_cast<int>(image.size(3));
-  const torch::Tensor feat = Features(image);
+  const FeatureMaps feat = Features(image);
   const RpnOutput rpn = Rpn(feat);
   const torch::Tensor& logits = rpn.logits;
   const torch::Tensor& deltas = rpn.deltas;
@@ -352,7 +441,7 @@ DetectionLosses FasterRcnnImpl::ForwardTrain(const torch::Tensor& image, const t
   }
 
   // Proposals (no gradient) + ground truth -> sampled RoIs.
-  torch::Tensor props = Proposals(logits.detach(), deltas.detach(), anchors, width, height, true);
+  torch::Tensor props = Proposals(rpn, width, height, true);
   if (g > 0) props = torch::cat({props, gt});
   torch::Tensor roi_labels, roi_targets, rois;
   {
@@ -395,10 +484,9 @@ std::pair<torch::Tensor, torch::Tensor> FasterRcnnImpl::ForwardTest(const torch:
                                                                      int max_proposals) {
   torch::NoGradGuard no_grad;
   const int height = static_cast<int>(image.size(2)), width = static_cast<int>(image.size(3));
-  const torch::Tensor feat = Features(image);
+  const FeatureMaps feat = Features(image);
   const RpnOutput rpn = Rpn(feat);
-  const torch::Tensor props =
-      Proposals(rpn.logits, rpn.deltas, rpn.anchors, width, height, false, max_proposals);
+  const torch::Tensor props = Proposals(rpn, width, height, false, max_proposals);
   if (props.size(0) == 0) return {torch::zeros({0, 4}), torch::zeros({0})};
   const torch::Tensor head = HeadFeatures(Pool(feat, props));
   const torch::Tensor prob = torch::softmax(cls_score_(head), 1).select(1, 1);

@@ -10,6 +10,7 @@
 
 #include <torch/torch.h>
 
+#include "mobilenet_v3.h"
 #include "skysweep/core/image.h"
 #include "skysweep/detect/detector.h"
 
@@ -46,7 +47,27 @@ class BackboneImpl : public torch::nn::Module {
 };
 TORCH_MODULE(Backbone);
 
-// ResNet-18 layer4 + global average pooling (512) or VGG-16 fc6, fc7 (4096).
+// Feature pyramid (Lin et al., CVPR 2017) on the MobileNetV3 strides 8 / 16 / 32: 1x1 laterals,
+// nearest-neighbour top-down sum, 3x3 smoothing; P6 = stride-2 subsampling of P5 (torchvision's
+// LastLevelMaxPool). All levels have `channels` channels.
+class FpnImpl : public torch::nn::Module {
+ public:
+  FpnImpl(const std::vector<int>& in_channels, int channels);
+  std::vector<torch::Tensor> forward(const std::vector<torch::Tensor>& c);  // {P3, P4, P5, P6}
+
+ private:
+  std::vector<torch::nn::Conv2d> lateral_, output_;
+};
+TORCH_MODULE(Fpn);
+
+// The feature maps the RPN and the RoI head see, finest first, with their strides in input px.
+struct FeatureMaps {
+  std::vector<torch::Tensor> maps;  // each [1, C, H_l, W_l]
+  std::vector<int> strides;
+};
+
+// ResNet-18 layer4 + global average pooling (512), VGG-16 fc6, fc7 (4096), or (MobileNetV3 FPN)
+// two fully connected layers of box_head_dim ("TwoMLPHead").
 class RoiHeadImpl : public torch::nn::Module {
  public:
   explicit RoiHeadImpl(const DetectorConfig& config, int in_channels);
@@ -78,30 +99,38 @@ class FasterRcnnImpl : public torch::nn::Module {
   std::vector<torch::Tensor> TrainableParameters();
   const DetectorConfig& config() const { return config_; }
 
-  torch::Tensor Features(const torch::Tensor& image);                 // [1, C, H/16, W/16]
+  FeatureMaps Features(const torch::Tensor& image);
   torch::Tensor HeadFeatures(const torch::Tensor& pooled);            // [R, D]
-  torch::Tensor Pool(const torch::Tensor& features, const torch::Tensor& rois);
+  // RoI features [R, C, P, P]; with a pyramid each RoI reads the level of its size (FPN Eq. 1).
+  torch::Tensor Pool(const FeatureMaps& features, const torch::Tensor& rois);
+  // The MobileNetV3 backbone (nullptr for the C4 backbones): the importer fills it.
+  MobileNetV3 mobilenet() { return mobilenet_; }
 
  private:
-  torch::Tensor Anchors(int feat_w, int feat_h);
-  // The RPN on a feature map: objectness logits [N], box deltas [N, 4] and anchors [N, 4], N =
-  // fh * fw * anchors per cell, in (y, x, anchor) order.
+  torch::Tensor Anchors(int level, int stride, int feat_w, int feat_h);
+  // The RPN on every level: objectness logits [N], box deltas [N, 4] and anchors [N, 4], levels
+  // concatenated, each in (y, x, anchor) order; level_sizes[l] = anchors of level l.
   struct RpnOutput {
     torch::Tensor logits, deltas, anchors;
+    std::vector<int64_t> level_sizes;
   };
-  RpnOutput Rpn(const torch::Tensor& feat);
-  torch::Tensor Proposals(const torch::Tensor& logits, const torch::Tensor& deltas, const torch::Tensor& anchors,
-                          int width, int height, bool training, int max_proposals = 0);
+  RpnOutput Rpn(const FeatureMaps& features);
+  torch::Tensor Proposals(const RpnOutput& rpn, int width, int height, bool training, int max_proposals = 0);
 
   DetectorConfig config_;
   Backbone backbone_{nullptr};
+  MobileNetV3 mobilenet_{nullptr};
+  Fpn fpn_{nullptr};
   RoiHead roi_head_{nullptr};
   torch::nn::Conv2d rpn_conv_{nullptr}, rpn_cls_{nullptr}, rpn_box_{nullptr};
   torch::nn::Linear cls_score_{nullptr}, bbox_pred_{nullptr};
   std::vector<std::shared_ptr<torch::nn::Module>> frozen_;
   std::vector<std::shared_ptr<torch::nn::Module>> batchnorms_;
-  torch::Tensor anchor_cache_;
-  int anchor_w_ = -1, anchor_h_ = -1;
+  struct AnchorCache {
+    torch::Tensor anchors;
+    int w = -1, h = -1;
+  };
+  std::vector<AnchorCache> anchor_cache_;
 };
 TORCH_MODULE(FasterRcnn);
 

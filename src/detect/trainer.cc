@@ -18,6 +18,7 @@
 
 #include "detector_impl.h"
 #include "faster_rcnn.h"
+#include "tfjs_import.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/logging.h"
 #include "skysweep/core/timer.h"
@@ -68,9 +69,35 @@ class ImageCache {
   std::size_t bytes_ = 0;
 };
 
+// Brightness, contrast, saturation in [1 - j, 1 + j] (in random order of effect: contrast about
+// the image mean after brightness), then grey with probability p. RGB in place.
+void PhotometricJitter(cv::Mat* rgb, double j, double gray_p, std::mt19937* rng) {
+  if (rgb->channels() != 3 || (j <= 0 && gray_p <= 0)) return;
+  std::uniform_real_distribution<double> factor(1 - j, 1 + j), unit(0, 1);
+  cv::Mat f;
+  rgb->convertTo(f, CV_32FC3);
+  if (j > 0) {
+    f *= factor(*rng);
+    const cv::Scalar m = cv::mean(f);
+    const double gray_mean = (m[0] + m[1] + m[2]) / 3, c = factor(*rng);
+    f = (f - cv::Scalar::all(gray_mean)) * c + cv::Scalar::all(gray_mean);
+    cv::Mat g, g3;
+    cv::cvtColor(f, g, cv::COLOR_RGB2GRAY);
+    cv::cvtColor(g, g3, cv::COLOR_GRAY2RGB);
+    const double s = factor(*rng);
+    f = g3 + (f - g3) * s;
+  }
+  if (gray_p > 0 && unit(*rng) < gray_p) {
+    cv::Mat g;
+    cv::cvtColor(f, g, cv::COLOR_RGB2GRAY);
+    cv::cvtColor(g, f, cv::COLOR_GRAY2RGB);
+  }
+  f.convertTo(*rgb, CV_8UC3);  // saturating
+}
+
 // Crop -> scale -> random tile -> flip -> rot90.
 Example MakeExample(const DetectionSample& s, const ImageU8& full, double scale, int tile_w, int tile_h, bool flip,
-                    int rot, std::mt19937* rng) {
+                    int rot, const TrainOptions& options, std::mt19937* rng) {
   cv::Mat src(full.height(), full.width(), full.channels() == 3 ? CV_8UC3 : CV_8UC1,
               const_cast<std::uint8_t*>(full.data()), full.stride());
   if (!s.crop.empty()) {
@@ -126,6 +153,7 @@ Example MakeExample(const DetectionSample& s, const ImageU8& full, double scale,
     cv::rotate(out, out, cv::ROTATE_90_CLOCKWISE);
     for (Roi& b : boxes) b = Roi{h - b.y1, b.x0, h - b.y0, b.x1};
   }
+  PhotometricJitter(&out, options.color_jitter, options.gray_probability, rng);
   Example e;
   e.image = FromMat(out);
   e.boxes = boxes;
@@ -184,7 +212,10 @@ TrainResult RunTrain(const TrainOptions& options) {
 
   torch::manual_seed(options.seed);
   FasterRcnn net(options.model);
-  if (!options.pretrained.empty()) {
+  if (!options.pretrained.empty() && net->mobilenet()) {
+    const int n = LoadBackboneFile(*net->mobilenet(), options.pretrained, options.model.hard_swish_scale);
+    log("pretrained backbone: " + std::to_string(n) + " tensors from " + options.pretrained);
+  } else if (!options.pretrained.empty()) {
     // Reuse the public loader on a Detector wrapping this net.
     std::unique_ptr<Detector> tmp = Detector::Create(options.model, options.seed);
     LoadTorchvisionCheckpoint(tmp.get(), options.pretrained);
@@ -264,7 +295,7 @@ TrainResult RunTrain(const TrainOptions& options) {
     const int rot = options.rotate90 ? std::uniform_int_distribution<int>(0, 3)(rng) : 0;
     const int tw = spec.tile_width > 0 ? spec.tile_width : options.max_side;
     const int th = spec.tile_height > 0 ? spec.tile_height : options.max_side;
-    const Example ex = MakeExample(s, cache.Get(s.image_path), scale, tw, th, flip, rot, &rng);
+    const Example ex = MakeExample(s, cache.Get(s.image_path), scale, tw, th, flip, rot, options, &rng);
     const torch::Tensor x = ImageToTensor(ex.image.view(), options.model);
     torch::Tensor gt = torch::zeros({static_cast<int64_t>(ex.boxes.size()), 4});
     torch::Tensor ign = torch::zeros({static_cast<int64_t>(ex.boxes.size())}, torch::kBool);

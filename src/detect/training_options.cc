@@ -150,6 +150,8 @@ std::string TrainOptions::Validate() const {
   if (log_every < 1) os << "log_every must be >= 1; ";
   if (!pretrained.empty() && !init_model.empty()) os << "pretrained and init_model are exclusive; ";
   if (!(time_limit_s >= 0)) os << "time_limit_s must be >= 0; ";
+  if (!(color_jitter >= 0 && color_jitter < 1)) os << "color_jitter must be in [0, 1); ";
+  if (!(gray_probability >= 0 && gray_probability <= 1)) os << "gray_probability must be in [0, 1]; ";
   return os.str();
 }
 
@@ -174,6 +176,8 @@ std::string TrainOptions::ToJson() const {
   j["seed"] = seed;
   j["flip"] = flip;
   j["rotate90"] = rotate90;
+  j["color_jitter"] = color_jitter;
+  j["gray_probability"] = gray_probability;
   j["max_side"] = max_side;
   j["checkpoint_every"] = checkpoint_every;
   j["resume"] = resume;
@@ -216,6 +220,8 @@ TrainOptions TrainOptions::FromJson(const std::string& text, const std::string& 
       else if (k == "seed") o.seed = v.get<unsigned>();
       else if (k == "flip") o.flip = v.get<bool>();
       else if (k == "rotate90") o.rotate90 = v.get<bool>();
+      else if (k == "color_jitter") o.color_jitter = v.get<double>();
+      else if (k == "gray_probability") o.gray_probability = v.get<double>();
       else if (k == "max_side") o.max_side = v.get<int>();
       else if (k == "checkpoint_every") o.checkpoint_every = v.get<int>();
       else if (k == "resume") o.resume = v.get<bool>();

@@ -451,7 +451,7 @@ std::string RunOptions::Validate() const {
   if (out_dir.empty()) return "--out is required";
   if (key_every < 1) return "--key-every must be >= 1";
   if (!(score_threshold >= 0 && score_threshold < 1)) return "--score-threshold must be in [0, 1)";
-  if (!(detect_scale > 0 && detect_scale <= 8)) return "--detect-scale must be in (0, 8]";
+  if (!(detect_scale >= 0 && detect_scale <= 8)) return "--detect-scale must be in [0, 8] (0 = the model's size)";
   if (min_depth != 0 || max_depth != 0) {
     if (!(min_depth > 0 && max_depth > min_depth && std::isfinite(max_depth))) {
       return "--depth-range must be MIN,MAX with 0 < MIN < MAX";
@@ -473,7 +473,7 @@ RunSummary RunPipeline(const RunOptions& options, const std::atomic<bool>* stop)
 }
 
 std::string DefaultModelPath() {
-  constexpr const char* kName = "building_resnet18.skym";
+  constexpr const char* kName = "building_mobilenetv3.skym";
   if (const char* env = std::getenv("SKYSWEEP_MODEL"); env != nullptr && *env != '\0') return env;
   std::vector<fs::path> candidates;
   std::error_code ec;

@@ -47,7 +47,9 @@ struct TrainOptions {
   std::vector<DatasetSpec> datasets;
   std::string output_model;          // final model file (float16 weights)
   std::string work_dir;              // checkpoint.pt and train_log.txt; empty = output's folder
-  std::string pretrained;            // optional torchvision ImageNet checkpoint for the backbone
+  // Optional pretrained backbone: a torchvision ImageNet checkpoint (resnet18, vgg16) or a
+  // skysweep backbone file from `skysweep import tfjs-backbone` (mobilenet_v3_large_075).
+  std::string pretrained;
   // Optional skysweep model file (.skym) or training checkpoint (checkpoint.pt) whose weights start
   // this run: fine-tuning, or continuing a shipped model with a new schedule. Only the weights are
   // taken (iteration, optimizer state and RNG start fresh); its architecture must equal `model`'s.
@@ -65,6 +67,11 @@ struct TrainOptions {
   unsigned seed = 1;                 // fixed seed => repeatable run (same thread count)
   bool flip = true;                  // random horizontal flip
   bool rotate90 = true;              // random rotation by k * 90 degrees
+  // Photometric jitter for sensors that differ: brightness, contrast and saturation each scaled
+  // by a random factor in [1 - j, 1 + j]. [0, 1); 0 = off.
+  double color_jitter = 0.0;
+  // Probability of turning a training image into grey (single-band aerial sensors). [0, 1]
+  double gray_probability = 0.0;
   int max_side = 800;                // default tile side for images larger than this. >= 64
   int checkpoint_every = 200;        // iterations between checkpoints. >= 1
   bool resume = false;               // continue from work_dir/checkpoint.pt when present

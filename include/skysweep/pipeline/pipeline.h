@@ -41,8 +41,9 @@ struct RunOptions {
   // Detections with a score below this are not used. Default 0.5 (the paper displays > 0.8; a
   // lower threshold trades some wasted matching for fewer missed buildings). [0, 1)
   float score_threshold = 0.5f;
-  // Detector input scale relative to the frame, (0, 8].
-  double detect_scale = 1.0;
+  // Detector input scale relative to the frame, [0, 8]; 0 = the model's own input size (frames
+  // are resized so their long side is the size the model was trained for).
+  double detect_scale = 0.0;
   bool full = false;          // depth for the whole image, no detection
   bool compare_full = false;  // also compute the full-image depth and compare inside the RoIs
   FollowMode follow = FollowMode::kOff;
@@ -82,7 +83,7 @@ struct RunSummary {
 RunSummary RunPipeline(const RunOptions& options, const std::atomic<bool>* stop = nullptr);
 
 // The shipped detector: $SKYSWEEP_MODEL if set, else the first that exists of the file next to the
-// installed binary (../share/skysweep/models/building_resnet18.skym) or models/ of the source
+// installed binary (../share/skysweep/models/building_mobilenetv3.skym) or models/ of the source
 // tree. Empty when none exists.
 std::string DefaultModelPath();
 
