@@ -3,12 +3,23 @@
 #   skysweep::detect       the LibTorch model, training and inference (torch only in these .cc).
 skysweep_add_library(detect_core
   SOURCES soft_nms.cc box_coding.cc detection_eval.cc datasets.cc detector_config.cc training_options.cc pr_plot.cc
+          tfjs_weights.cc
   DEPS skysweep::core
   PRIVATE_DEPS nlohmann_json::nlohmann_json opencv_core opencv_imgproc)
 
 skysweep_add_test(detect_core_test
   SOURCES detect_core_test.cc
   DEPS skysweep::detect_core)
+
+skysweep_add_test(tfjs_weights_test
+  SOURCES tfjs_weights_test.cc
+  DEPS skysweep::detect_core)
+
+# The real pretrained weights (scripts/fetch-pretrained.sh); skips when they are absent.
+skysweep_add_test(tfjs_weights_data_test
+  SOURCES tfjs_weights_data_test.cc
+  DEPS skysweep::detect_core
+  LABELS data)
 
 if(NOT SKYSWEEP_WITH_TORCH)
   return()
