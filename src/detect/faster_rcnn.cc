@@ -183,6 +183,14 @@ RoiHeadImpl::RoiHeadImpl(const DetectorConfig& config, int in_channels) : type_(
     classifier_ = register_module("classifier", nn::Sequential(
         nn::Linear(in_channels * p * p, d), nn::ReLU(nn::ReLUOptions(true)),
         nn::Linear(d, d), nn::ReLU(nn::ReLUOptions(true))));
+    // Variance-preserving init (Detectron's "c2_xavier_fill" = Kaiming-uniform, a = 1): with
+    // LibTorch's default the two layers shrink the pooled features ~36x and the head learns slowly.
+    for (auto& m : classifier_->modules(false)) {
+      if (auto* l = m->as<nn::Linear>()) {
+        nn::init::kaiming_uniform_(l->weight, 1.0);
+        nn::init::zeros_(l->bias);
+      }
+    }
     dim_ = d;
   }
 }
