@@ -201,6 +201,7 @@ torch::Tensor RoiHeadImpl::forward(torch::Tensor pooled) {
 }
 
 FpnImpl::FpnImpl(const std::vector<int>& in_channels, int channels) {
+  input_scale = register_buffer("input_scale", torch::ones({static_cast<int64_t>(in_channels.size())}));
   for (std::size_t i = 0; i < in_channels.size(); ++i) {
     lateral_.push_back(register_module("lateral" + std::to_string(i), Conv(in_channels[i], channels, 1, 1, 0, true)));
     output_.push_back(register_module("output" + std::to_string(i), Conv(channels, channels, 3, 1, 1, true)));
@@ -216,10 +217,11 @@ FpnImpl::FpnImpl(const std::vector<int>& in_channels, int channels) {
 std::vector<torch::Tensor> FpnImpl::forward(const std::vector<torch::Tensor>& c) {
   SKYSWEEP_CHECK(c.size() == lateral_.size());
   std::vector<torch::Tensor> p(c.size());
-  torch::Tensor top = lateral_.back()(c.back());
+  const int last = static_cast<int>(c.size()) - 1;
+  torch::Tensor top = lateral_.back()(c.back() * input_scale[last]);
   p.back() = output_.back()(top);
   for (int i = static_cast<int>(c.size()) - 2; i >= 0; --i) {
-    const torch::Tensor lat = lateral_[i](c[i]);
+    const torch::Tensor lat = lateral_[i](c[i] * input_scale[i]);
     top = lat + torch::nn::functional::interpolate(
                     top, torch::nn::functional::InterpolateFuncOptions()
                              .size(std::vector<int64_t>{lat.size(2), lat.size(3)})
@@ -228,6 +230,20 @@ std::vector<torch::Tensor> FpnImpl::forward(const std::vector<torch::Tensor>& c)
   }
   p.push_back(torch::max_pool2d(p.back(), 1, 2));  // P6
   return p;
+}
+
+void FpnImpl::SetInputScales(const std::vector<std::vector<torch::Tensor>>& samples) {
+  torch::NoGradGuard no_grad;
+  SKYSWEEP_CHECK(!samples.empty());
+  for (int64_t l = 0; l < input_scale.size(0); ++l) {
+    double sum_sq = 0, n = 0;
+    for (const auto& s : samples) {
+      sum_sq += s[l].pow(2).sum().item<double>();
+      n += static_cast<double>(s[l].numel());
+    }
+    const double rms = std::sqrt(sum_sq / std::max(1.0, n));
+    input_scale[l] = rms > 0 ? 1.0 / rms : 1.0;
+  }
 }
 
 // ---- Faster R-CNN -------------------------------------------------------------------------------

@@ -50,10 +50,17 @@ TORCH_MODULE(Backbone);
 // Feature pyramid (Lin et al., CVPR 2017) on the MobileNetV3 strides 8 / 16 / 32: 1x1 laterals,
 // nearest-neighbour top-down sum, 3x3 smoothing; P6 = stride-2 subsampling of P5 (torchvision's
 // LastLevelMaxPool). All levels have `channels` channels.
+// Each input level is multiplied by a fixed factor (buffer `input_scale`, 1 by default) before
+// its lateral: the folded backbone has no normalisation, and its stride-8 output has an RMS of
+// ~17 against ~0.3 at stride 32; SetInputScales() brings every level to RMS 1 (a data-dependent
+// initialisation done once when training starts from a pretrained backbone).
 class FpnImpl : public torch::nn::Module {
  public:
   FpnImpl(const std::vector<int>& in_channels, int channels);
   std::vector<torch::Tensor> forward(const std::vector<torch::Tensor>& c);  // {P3, P4, P5, P6}
+  // input_scale[l] = 1 / RMS of level l over `samples` (each a backbone output list).
+  void SetInputScales(const std::vector<std::vector<torch::Tensor>>& samples);
+  torch::Tensor input_scale;
 
  private:
   std::vector<torch::nn::Conv2d> lateral_, output_;
@@ -105,6 +112,7 @@ class FasterRcnnImpl : public torch::nn::Module {
   torch::Tensor Pool(const FeatureMaps& features, const torch::Tensor& rois);
   // The MobileNetV3 backbone (nullptr for the C4 backbones): the importer fills it.
   MobileNetV3 mobilenet() { return mobilenet_; }
+  Fpn fpn() { return fpn_; }
 
  private:
   torch::Tensor Anchors(int level, int stride, int feat_w, int feat_h);

@@ -226,6 +226,27 @@ TrainResult RunTrain(const TrainOptions& options) {
     for (auto& b : net->named_buffers()) b.value().copy_(srcb[b.key()]);
   }
   const bool resuming = options.resume && fs::exists(checkpoint);
+  if (!options.pretrained.empty() && net->mobilenet() && !resuming && options.init_model.empty()) {
+    // Data-dependent scales of the pyramid inputs (see FpnImpl): RMS over the first images of
+    // every data set at their first scale, backbone in eval mode.
+    std::vector<std::vector<torch::Tensor>> outputs;
+    torch::NoGradGuard no_grad;
+    net->mobilenet()->eval();
+    for (std::size_t d = 0; d < data.size(); ++d) {
+      for (std::size_t i = 0; i < std::min<std::size_t>(4, data[d].size()); ++i) {
+        const DetectionSample& s = data[d][i];
+        std::mt19937 crop_rng(static_cast<unsigned>(i));
+        const Example ex = MakeExample(s, ReadImageRgb(s.image_path), options.datasets[d].scales[0],
+                                       options.max_side, options.max_side, false, 0, TrainOptions(), &crop_rng);
+        outputs.push_back(net->mobilenet()->forward(ImageToTensor(ex.image.view(), options.model)));
+      }
+    }
+    net->fpn()->SetInputScales(outputs);
+    std::ostringstream os;
+    os << "pyramid input scales (1 / RMS of the backbone outputs):";
+    for (int64_t l = 0; l < net->fpn()->input_scale.size(0); ++l) os << " " << net->fpn()->input_scale[l].item<double>();
+    log(os.str());
+  }
   if (!options.init_model.empty() && !resuming) {
     torch::serialize::InputArchive archive;
     OpenModelArchive(options.init_model, &archive);
