@@ -66,4 +66,4 @@ set_tests_properties(tfjs_import_test PROPERTIES DEPENDS tfjs_oracle)
 
 skysweep_add_benchmark(detector_benchmark
   SOURCES detector_benchmark.cc
-  DEPS skysweep::detect)
+  DEPS skysweep::detect ${TORCH_LIBRARIES} opencv_core opencv_imgproc)

@@ -11,6 +11,12 @@
 #include <cstdlib>
 #include <random>
 
+#include <opencv2/imgproc.hpp>
+
+#include <torch/torch.h>
+
+#include "detector_impl.h"
+#include "faster_rcnn.h"
 #include "skysweep/core/timer.h"
 #include "skysweep/detect/detector.h"
 
@@ -66,6 +72,43 @@ void BM_Detect(benchmark::State& state, BackboneType backbone, int proposals, do
   state.counters["proposals"] = proposals > 0 ? proposals : d->config().rpn_post_nms_test;
   state.counters["input_long_side"] = std::lround(960 * d->InputScale(960, 540, o));
 }
+
+// Where the time of one MobileNetV3-FPN detection goes (768x432 network input, 300 proposals).
+void BM_MobileNetStages(benchmark::State& state) {
+  const char* model = std::getenv("SKYSWEEP_DETECT_MODEL");
+  std::unique_ptr<Detector> d;
+  if (model != nullptr && *model != '\0') d = Detector::Load(model);
+  if (!d || d->config().backbone != BackboneType::kMobileNetV3Large075) d = Detector::Create(MobileNetConfig(), 1);
+  at::set_num_threads(2);
+  FasterRcnnImpl& net = *d->impl()->net;
+  net.eval();
+  ImageU8 small(768, 432, 3);
+  const ImageU8 im = TestImage();
+  cv::Mat src(540, 960, CV_8UC3, const_cast<std::uint8_t*>(im.data()), im.stride());
+  cv::Mat dst(432, 768, CV_8UC3, small.data(), small.stride());
+  cv::resize(src, dst, dst.size(), 0, 0, cv::INTER_AREA);
+  torch::NoGradGuard no_grad;
+  double t_tensor = 0, t_backbone = 0, t_fpn = 0, t_rest = 0;
+  for (auto _ : state) {
+    Timer t;
+    const torch::Tensor x = ImageToTensor(small.view(), d->config());
+    t_tensor = t.ElapsedSeconds();
+    t.Restart();
+    const std::vector<torch::Tensor> c = net.mobilenet()->forward(x);
+    t_backbone = t.ElapsedSeconds();
+    t.Restart();
+    benchmark::DoNotOptimize(net.fpn()->forward(c));
+    t_fpn = t.ElapsedSeconds();
+    t.Restart();
+    benchmark::DoNotOptimize(net.ForwardTest(x, 0.01f, 300));
+    t_rest = t.ElapsedSeconds() - t_backbone - t_fpn;  // ForwardTest runs backbone + FPN again
+  }
+  state.counters["to_tensor_ms"] = t_tensor * 1e3;
+  state.counters["backbone_ms"] = t_backbone * 1e3;
+  state.counters["fpn_ms"] = t_fpn * 1e3;
+  state.counters["rpn_pool_head_ms"] = t_rest * 1e3;
+}
+BENCHMARK(BM_MobileNetStages)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 void BM_Ratio(benchmark::State& state) {
   DetectorConfig r, v;
