@@ -22,8 +22,9 @@ void AddSumsAvx2(std::uint16_t* dst, const std::uint16_t* src, std::size_t n);
 namespace {
 void CheckParams(int width, int height, int num_planes, const SgmParams& params) {
   SKYSWEEP_CHECK(width > 0 && height > 0 && num_planes > 0) << "sgm size";
-  SKYSWEEP_CHECK(params.p1 >= 0 && params.p2 >= params.p1 && 8 * (124 + params.p2) < 65536)
-      << "sgm penalties p1=" << params.p1 << " p2=" << params.p2;
+  const int p1 = params.p1_half_bits, p2 = params.p2_half_bits;
+  SKYSWEEP_CHECK(p1 >= 0 && p2 >= p1 && 8 * (124 + p2) < 65536)
+      << "sgm penalties p1_half_bits=" << p1 << " p2_half_bits=" << p2;
 }
 }  // namespace
 
@@ -52,16 +53,18 @@ void SgmReference(const std::uint8_t* cost, int width, int height, int num_plane
             const std::size_t j = static_cast<std::size_t>(py) * width + px;
             const std::uint16_t* prev = L.data() + j * D;
             const int mp = min_l[j];
-            const int p2 = (line_mask != nullptr && line_mask[i] != 0) ? params.p1 : params.p2;
+            const int p2 = (line_mask != nullptr && line_mask[i] != 0) ? params.p1_half_bits
+                                                                       : params.p2_half_bits;
             for (int d = 0; d < D; ++d) {
               int v = std::min<int>(prev[d], mp + p2);
-              if (d > 0) v = std::min(v, prev[d - 1] + params.p1);
-              if (d + 1 < D) v = std::min(v, prev[d + 1] + params.p1);
+              if (d > 0) v = std::min(v, prev[d - 1] + params.p1_half_bits);
+              if (d + 1 < D) v = std::min(v, prev[d + 1] + params.p1_half_bits);
               l[d] = static_cast<std::uint16_t>(c[d] + v - mp);
             }
           }
           min_l[i] = *std::min_element(l, l + D);
-          for (int d = 0; d < D; ++d) sum[i * D + d] = static_cast<std::uint16_t>(sum[i * D + d] + l[d]);
+          for (int d = 0; d < D; ++d)
+            sum[i * D + d] = static_cast<std::uint16_t>(sum[i * D + d] + l[d]);
         }
       }
     }
@@ -91,16 +94,14 @@ void Sgm(const std::uint8_t* cost, int width, int height, int num_planes,
         SgmGroupAvx512(cost, width, height, num_planes, line_mask, params, g == 0 ? 1 : -1, out,
                        buf);
       } else {
-        SgmGroupAvx2(cost, width, height, num_planes, line_mask, params, g == 0 ? 1 : -1, out,
-                     buf);
+        SgmGroupAvx2(cost, width, height, num_planes, line_mask, params, g == 0 ? 1 : -1, out, buf);
       }
     }
   });
   const int rows = height;
   const std::size_t row_elems = static_cast<std::size_t>(width) * num_planes;
   ParallelFor(0, rows, 16, num_threads, [&](int y0, int y1) {
-    AddSumsAvx2(sum + y0 * row_elems, sum_b + y0 * row_elems,
-                (y1 - y0) * row_elems);
+    AddSumsAvx2(sum + y0 * row_elems, sum_b + y0 * row_elems, (y1 - y0) * row_elems);
   });
 }
 

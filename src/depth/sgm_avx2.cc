@@ -7,8 +7,8 @@
 #include <cstdint>
 #include <utility>
 
-#include "depth/stages.h"
 #include "depth/simd_target.h"
+#include "depth/stages.h"
 
 // Everything below is compiled for AVX2 only (simd_target.h); the headers above stay baseline.
 SKYSWEEP_TARGET_AVX2_BEGIN
@@ -60,7 +60,7 @@ void SgmGroupAvx2(const std::uint8_t* cost, int width, int height, int num_plane
     for (int i = 0; i < kPad; ++i) slot[i] = slot[kPad + D + i] = 0xFFFF;
   }
   for (int d = 0; d < D; ++d) zero[kPad + d] = 0;
-  const __m256i p1v = _mm256_set1_epi16(static_cast<short>(params.p1));
+  const __m256i p1v = _mm256_set1_epi16(static_cast<short>(params.p1_half_bits));
   const std::uint16_t* zp = zero + kPad;
 
   for (int yi = 0; yi < height; ++yi) {
@@ -70,7 +70,8 @@ void SgmGroupAvx2(const std::uint8_t* cost, int width, int height, int num_plane
       const int x = S > 0 ? xi : w - 1 - xi;
       const std::size_t i = static_cast<std::size_t>(y) * w + x;
       const std::uint8_t* c = cost + i * D;
-      const int p2 = (line_mask != nullptr && line_mask[i] != 0) ? params.p1 : params.p2;
+      const int p2 =
+          (line_mask != nullptr && line_mask[i] != 0) ? params.p1_half_bits : params.p2_half_bits;
       const bool has_back = xi > 0, has_fwd = xi < w - 1;
       // Predecessors of the 4 paths: (x - S, y), (x - S, y - S), (x, y - S), (x + S, y - S).
       const std::uint16_t* pr[4];
@@ -83,8 +84,8 @@ void SgmGroupAvx2(const std::uint8_t* cost, int width, int height, int num_plane
       pm[2] = has_row ? mprev[1][x] : 0;
       pr[3] = (has_row && has_fwd) ? prev[2] + (x + S) * Ds + kPad : zp;
       pm[3] = (has_row && has_fwd) ? mprev[2][x + S] : 0;
-      std::uint16_t* out[4] = {hrow + x * Ds + kPad, cur[0] + x * Ds + kPad,
-                               cur[1] + x * Ds + kPad, cur[2] + x * Ds + kPad};
+      std::uint16_t* out[4] = {hrow + x * Ds + kPad, cur[0] + x * Ds + kPad, cur[1] + x * Ds + kPad,
+                               cur[2] + x * Ds + kPad};
       __m256i mins[4], mp[4], mp2[4];
       for (int j = 0; j < 4; ++j) {
         mins[j] = _mm256_set1_epi16(-1);

@@ -7,8 +7,8 @@
 #include <cstdint>
 #include <utility>
 
-#include "depth/stages.h"
 #include "depth/simd_target.h"
+#include "depth/stages.h"
 
 // Everything below is compiled for AVX-512 only (simd_target.h); the headers above stay baseline.
 SKYSWEEP_TARGET_AVX512_BEGIN
@@ -21,15 +21,16 @@ constexpr int kPad = 16;
 inline int SlotSize(int num_planes) { return num_planes + 2 * kPad; }
 
 inline std::uint16_t HorizontalMin(__m512i v512) {
-  const __m256i v = _mm256_min_epu16(_mm512_castsi512_si256(v512), _mm512_extracti64x4_epi64(v512, 1));
+  const __m256i v =
+      _mm256_min_epu16(_mm512_castsi512_si256(v512), _mm512_extracti64x4_epi64(v512, 1));
   const __m128i m = _mm_min_epu16(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1));
   return static_cast<std::uint16_t>(_mm_cvtsi128_si32(_mm_minpos_epu16(m)) & 0xFFFF);
 }
 }  // namespace
 
 void SgmGroupAvx512(const std::uint8_t* cost, int width, int height, int num_planes,
-                  const std::uint8_t* line_mask, const SgmParams& params, int sign,
-                  std::uint16_t* sum, std::uint16_t* buffer) {
+                    const std::uint8_t* line_mask, const SgmParams& params, int sign,
+                    std::uint16_t* sum, std::uint16_t* buffer) {
   const int D = num_planes, Ds = SlotSize(D), w = width, S = sign;
   const std::size_t row = static_cast<std::size_t>(w) * Ds;
   std::uint16_t* hrow = buffer;
@@ -46,7 +47,7 @@ void SgmGroupAvx512(const std::uint8_t* cost, int width, int height, int num_pla
     for (int i = 0; i < kPad; ++i) slot[i] = slot[kPad + D + i] = 0xFFFF;
   }
   for (int d = 0; d < D; ++d) zero[kPad + d] = 0;
-  const __m512i p1v = _mm512_set1_epi16(static_cast<short>(params.p1));
+  const __m512i p1v = _mm512_set1_epi16(static_cast<short>(params.p1_half_bits));
   const std::uint16_t* zp = zero + kPad;
 
   for (int yi = 0; yi < height; ++yi) {
@@ -56,7 +57,8 @@ void SgmGroupAvx512(const std::uint8_t* cost, int width, int height, int num_pla
       const int x = S > 0 ? xi : w - 1 - xi;
       const std::size_t i = static_cast<std::size_t>(y) * w + x;
       const std::uint8_t* c = cost + i * D;
-      const int p2 = (line_mask != nullptr && line_mask[i] != 0) ? params.p1 : params.p2;
+      const int p2 =
+          (line_mask != nullptr && line_mask[i] != 0) ? params.p1_half_bits : params.p2_half_bits;
       const bool has_back = xi > 0, has_fwd = xi < w - 1;
       // Predecessors of the 4 paths: (x - S, y), (x - S, y - S), (x, y - S), (x + S, y - S).
       const std::uint16_t* pr[4];
@@ -69,8 +71,8 @@ void SgmGroupAvx512(const std::uint8_t* cost, int width, int height, int num_pla
       pm[2] = has_row ? mprev[1][x] : 0;
       pr[3] = (has_row && has_fwd) ? prev[2] + (x + S) * Ds + kPad : zp;
       pm[3] = (has_row && has_fwd) ? mprev[2][x + S] : 0;
-      std::uint16_t* out[4] = {hrow + x * Ds + kPad, cur[0] + x * Ds + kPad,
-                               cur[1] + x * Ds + kPad, cur[2] + x * Ds + kPad};
+      std::uint16_t* out[4] = {hrow + x * Ds + kPad, cur[0] + x * Ds + kPad, cur[1] + x * Ds + kPad,
+                               cur[2] + x * Ds + kPad};
       __m512i mins[4], mp[4], mp2[4];
       for (int j = 0; j < 4; ++j) {
         mins[j] = _mm512_set1_epi16(-1);

@@ -77,9 +77,10 @@ void CostVolume(const CostInput& in, const PixelRect& rect, std::uint8_t* cost, 
 // P2(p) = p1 where line_mask(p) != 0, else p2 (penalties in the cost volume's half-bit units).
 // sum(p, d) = sum of L_r over the 8 directions (dx, dy) in {-1, 0, 1}^2 \ {0}. Requires
 // 8 * (124 + p2) < 65536 so nothing saturates. line_mask: width * height bytes or nullptr.
+// Penalties in the cost volume's half-bit units: twice DepthOptions::p1 / p2 (bits per view).
 struct SgmParams {
-  int p1 = 10;
-  int p2 = 100;
+  int p1_half_bits = 10;
+  int p2_half_bits = 100;
 };
 void SgmReference(const std::uint8_t* cost, int width, int height, int num_planes,
                   const std::uint8_t* line_mask, const SgmParams& params, std::uint16_t* sum);
