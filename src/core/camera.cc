@@ -66,10 +66,6 @@ std::optional<Vector2d> Camera::Project(const Vector3d& X) const {
   return Vector2d(x.x() / x.z(), x.y() / x.z());
 }
 
-Vector3d Camera::BackProjectToCamera(const Vector2d& pixel, double depth) const {
-  return Vector3d((pixel.x() - cx()) / fx() * depth, (pixel.y() - cy()) / fy() * depth, depth);
-}
-
 Vector3d Camera::BackProject(const Vector2d& pixel, double depth) const {
   return CameraToWorld(BackProjectToCamera(pixel, depth));
 }

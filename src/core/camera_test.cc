@@ -129,6 +129,21 @@ TEST(CameraTest, PlaneInducedHomographyAgreesWithBackProjection) {
   EXPECT_NEAR(RayPlaneDepth(ref, Vector2d(100, 100), Vector3d(0, 0, -1), 42.0), 42.0, 1e-12);
 }
 
+TEST(CameraTest, RayPlaneDepthFromInverseDistanceAgreesWithDistance) {
+  const Camera ref = Camera::FromIntrinsics(500, 520, 160, 120, 320, 240);
+  const Vector3d n = Vector3d(0.2, -0.3, -1.0).normalized();
+  for (double d : {3.0, 17.5, 250.0}) {
+    for (const Vector2d& px : {Vector2d(0.5, 0.5), Vector2d(160, 120), Vector2d(319.5, 10.25)}) {
+      const double z = RayPlaneDepthFromInverseDistance(ref, px, n, 1.0 / d);
+      EXPECT_NEAR(z, RayPlaneDepth(ref, px, n, d), 1e-9 * d);
+      EXPECT_NEAR(n.dot(ref.BackProjectToCamera(px, z)) + d, 0.0, 1e-9 * d);
+    }
+  }
+  // A plane seen edge-on or from behind gives a non-positive or non-finite depth.
+  EXPECT_FALSE(RayPlaneDepthFromInverseDistance(ref, Vector2d(160, 120), Vector3d(0, 0, 1), 0.1) >
+               0);
+}
+
 TEST(CameraTest, RejectsInvalidModels) {
   Matrix3d K;
   K << 800, 0, 320, 0, 800, 240, 0, 0, 1;

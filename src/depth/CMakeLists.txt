@@ -1,7 +1,8 @@
-# module depth: selective multi-view plane-sweep depth engine (issue 4).
+# module depth: selective multi-view plane-sweep depth engine.
 skysweep_add_library(depth
   SOURCES census.cc census_avx2.cc cost.cc cost_avx2.cc cost_avx512.cc sgm.cc sgm_avx2.cc sgm_avx512.cc
-          wta.cc wta_avx2.cc median.cc median_avx2.cc simd.cc depth_options.cc depth_engine.cc
+          wta.cc wta_avx2.cc median.cc median_avx2.cc simd.cc preprocess.cc domains.cc line_mask.cc
+          warp_table.cc depth_conversion.cc depth_options.cc depth_engine.cc
   DEPS skysweep::core opencv_core opencv_imgproc
   PRIVATE_DEPS nlohmann_json::nlohmann_json)
 target_include_directories(skysweep_depth PUBLIC ${OpenCV_INCLUDE_DIRS})
@@ -18,6 +19,12 @@ endif()
 
 skysweep_add_test(depth_stages_test
   SOURCES depth_stages_test.cc
+  DEPS skysweep::depth
+  LABELS unit)
+# The engine's own stages (domains, warp table, line mask, depth conversion, preprocessing).
+skysweep_add_test(depth_engine_parts_test
+  SOURCES domains_test.cc warp_table_test.cc line_mask_test.cc depth_conversion_test.cc
+          preprocess_test.cc
   DEPS skysweep::depth
   LABELS unit)
 skysweep_add_test(depth_engine_test

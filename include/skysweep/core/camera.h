@@ -56,8 +56,10 @@ class Camera {
   std::optional<Vector2d> Project(const Vector3d& X) const;
   // The world point at z-depth `depth` on the ray through continuous pixel `pixel`.
   Vector3d BackProject(const Vector2d& pixel, double depth) const;
-  // Same, in the camera frame.
-  Vector3d BackProjectToCamera(const Vector2d& pixel, double depth) const;
+  // Same, in the camera frame. Inline: the depth conversion calls it once per pixel.
+  Vector3d BackProjectToCamera(const Vector2d& pixel, double depth) const {
+    return Vector3d((pixel.x() - cx()) / fx() * depth, (pixel.y() - cy()) / fy() * depth, depth);
+  }
   // Unit ray direction through `pixel`, world frame.
   Vector3d RayDirection(const Vector2d& pixel) const;
   bool InImage(const Vector2d& pixel) const {
@@ -95,5 +97,11 @@ Matrix3d PlaneInducedHomography(const Camera& ref, const Camera& other, const Ve
 // {n^T X + d = 0}; non-positive or non-finite when the ray misses it in front of the camera.
 double RayPlaneDepth(const Camera& ref, const Vector2d& pixel, const Vector3d& normal,
                      double distance);
+// Same for the plane given by its inverse distance 1 / d (the plane sweep samples and
+// interpolates planes in inverse distance): -1 / (inverse_distance * n^T K^-1 (u, v, 1)).
+inline double RayPlaneDepthFromInverseDistance(const Camera& ref, const Vector2d& pixel,
+                                               const Vector3d& normal, double inverse_distance) {
+  return -1.0 / (inverse_distance * normal.dot(ref.BackProjectToCamera(pixel, 1.0)));
+}
 
 }  // namespace skysweep

@@ -43,7 +43,8 @@ struct DepthRange {
 
 // z-depth range of the points in front of `camera` that project into its image: the
 // [low, high] percentiles (0..100) widened by `margin` (relative: min * (1 - margin),
-// max * (1 + margin)). Throws InputError when fewer than 8 points qualify.
+// max * (1 + margin)). Throws InputError when fewer than 8 points qualify (the message names
+// min_depth and max_depth, the fields to set instead).
 DepthRange DepthRangeFromPoints(const Camera& camera, const std::vector<Eigen::Vector3d>& points,
                                 double low_percentile = 2.0, double high_percentile = 98.0,
                                 double margin = 0.1);

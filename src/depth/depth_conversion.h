@@ -1,0 +1,25 @@
+// Depth from the winning plane (Ruf et al. 2018, Sec. 3.2): the z-depth at which the ray of each
+// pixel meets its winning plane. Deviation: for a fractional (refined) plane index the inverse
+// plane distance is interpolated linearly between the two neighbouring planes (the sweep samples
+// planes uniformly in inverse distance), keeping the normal of the lower one.
+#pragma once
+
+#include <vector>
+
+#include "skysweep/core/camera.h"
+#include "skysweep/core/image.h"
+#include "skysweep/depth/depth_engine.h"
+
+namespace skysweep::depth {
+
+// For each pixel of the processing-scale maps (all reference.width() x reference.height()):
+//  * confidence < 0 (no domain covers the pixel): confidence becomes 0, depth 0;
+//  * else depth = RayPlaneDepthFromInverseDistance at the pixel centre for the plane at
+//    plane_index (interpolated as above; indices >= planes.size() - 1 take the last plane) when
+//    confidence >= min_confidence and plane_index >= 0 and the result is finite and > 0; else 0.
+// Returns the number of covered pixels (confidence >= 0 on entry).
+long long PlaneIndexToDepth(const Camera& reference, const std::vector<SweepPlane>& planes,
+                            double min_confidence, ImageView<const float> plane_index,
+                            ImageView<float> confidence, ImageView<float> depth);
+
+}  // namespace skysweep::depth

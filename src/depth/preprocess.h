@@ -1,0 +1,23 @@
+// Preprocessing of the plane sweep's images: gray at processing scale, and the Census transform
+// (9x7, Zabih & Woodfill 1994) of the optionally pre-filtered gray image.
+// Deviation from the paper: an optional Gaussian pre-filter before the Census (depth_options.h).
+#pragma once
+
+#include <cstdint>
+
+#include "skysweep/core/image.h"
+
+namespace skysweep::depth {
+
+// Gray image (RGB / RGBA converted with OpenCV's weights, gray copied) of `image` resized to
+// width x height: area interpolation when shrinking, bilinear when enlarging. `out` is reused
+// when it already has that size.
+void ToGrayResized(ImageView<const std::uint8_t> image, int width, int height, ImageU8* out);
+
+// Census descriptors of `gray` into `census` (resized when needed). With prefilter_sigma > 0 the
+// image is first blurred (Gaussian of that sigma, replicated border) into `smoothed`. `simd`
+// selects the optimized kernel (bit-identical to the reference).
+void CensusOfGray(const ImageU8& gray, double prefilter_sigma, bool simd, ImageU8* smoothed,
+                  Image<std::uint64_t>* census);
+
+}  // namespace skysweep::depth

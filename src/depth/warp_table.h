@@ -1,0 +1,27 @@
+// The plane-induced homographies of the sweep (Ruf et al. 2018, Sec. 3.2; Collins 1996): one
+// 3x3 homography per matching view and plane, mapping reference pixels to the view's pixels,
+// stored as the SoA table the cost kernels read (stages.h WarpTable).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "depth/stages.h"
+#include "skysweep/core/camera.h"
+#include "skysweep/depth/depth_engine.h"
+
+namespace skysweep::depth {
+
+// Fills `table` for the reference camera `ref` and the matching cameras `views` (all at
+// processing scale): h[v][k][p] = PlaneInducedHomography(ref, views[v], plane p)(k / 3, k % 3)
+// as float, for p < planes.size(), padded to a multiple of 16 with copies of the last plane.
+// Reuses the table's storage.
+void BuildWarpTable(const Camera& ref, const std::array<Camera, 4>& views,
+                    const std::vector<SweepPlane>& planes, WarpTable* table);
+
+// refinable[d] != 0 when plane d and its two neighbours in the cost volume belong to the same
+// plane set, so a parabola through their costs is meaningful (WTA sub-plane refinement).
+std::vector<std::uint8_t> RefinablePlanes(const std::vector<SweepPlane>& planes);
+
+}  // namespace skysweep::depth
