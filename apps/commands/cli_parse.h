@@ -4,6 +4,12 @@
 
 #include <CLI/CLI.hpp>
 #include <iostream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "skysweep/core/error.h"
+#include "skysweep/depth/depth_options.h"
 
 namespace skysweep::apps {
 
@@ -20,6 +26,89 @@ inline int ParseCommandLine(CLI::App& app, int argc, char** argv, const char* co
     return 2;
   }
   return -1;
+}
+
+// The depth-engine flags shared by `depth` and `run`: --scale, --planes, --depth-range, --p1,
+// --p2, --no-lsd, --no-refine, --threads. Bind them with AddDepthFlags, then Apply() after
+// parsing. The depth range and thread count go to the caller's own fields (the commands keep them
+// outside DepthOptions).
+struct DepthFlags {
+  int planes = 0;
+  std::vector<double> depth_range;  // MIN, MAX; empty = from the sparse points
+  bool no_lsd = false;
+  bool no_refine = false;
+
+  // Sets the fronto-parallel plane set, LSD and refinement of `options`, and min / max depth
+  // when --depth-range was given.
+  void Apply(depth::DepthOptions* options, double* min_depth, double* max_depth) const {
+    options->plane_sets = {depth::PlaneSet{{0, 0, -1}, planes}};
+    options->lsd_adaptive_p2 = !no_lsd;
+    options->refine = !no_refine;
+    if (!depth_range.empty()) {
+      *min_depth = depth_range[0];
+      *max_depth = depth_range[1];
+    }
+  }
+};
+
+inline void AddDepthFlags(CLI::App& app, depth::DepthOptions* options, int* num_threads,
+                          DepthFlags* flags) {
+  flags->planes = options->TotalPlanes();
+  app.add_option("--scale", options->scale, "depth processing scale (0, 1] (the paper: 0.5)")
+      ->capture_default_str();
+  app.add_option("--planes", flags->planes, "number of fronto-parallel planes")
+      ->capture_default_str();
+  app.add_option("--depth-range", flags->depth_range,
+                 "MIN,MAX z-depth in metres (default: percentiles of the sparse points)")
+      ->delimiter(',')
+      ->expected(2);
+  app.add_option("--p1", options->p1, "SGM penalty P1 (Census bits per view)")
+      ->capture_default_str();
+  app.add_option("--p2", options->p2, "SGM penalty P2 (Census bits per view)")
+      ->capture_default_str();
+  app.add_flag("--no-lsd", flags->no_lsd, "constant P2 (no LSD-adaptive P2)");
+  app.add_flag("--no-refine", flags->no_refine, "no sub-plane refinement (the paper's WTA)");
+  app.add_option("--threads", *num_threads, "worker threads (0 = all cores)")
+      ->capture_default_str();
+}
+
+// Library messages name option fields; a command reports them as its flags. Each pair is
+// (text in the library's message, what the command shows instead).
+using FieldFlags = std::vector<std::pair<std::string, std::string>>;
+
+inline std::string FieldsToFlags(std::string message, const FieldFlags& fields) {
+  for (const auto& [field, flag] : fields) {
+    for (std::size_t at = message.find(field); at != std::string::npos;
+         at = message.find(field, at + flag.size())) {
+      message.replace(at, field.size(), flag);
+    }
+  }
+  return message;
+}
+
+// Runs `body`, rethrowing its InputError with the fields named as flags.
+template <typename F>
+auto WithFlagNames(const FieldFlags& fields, F&& body) {
+  try {
+    return body();
+  } catch (const InputError& e) {
+    throw InputError(FieldsToFlags(e.what(), fields));
+  }
+}
+
+// The depth-engine fields of DepthFlags / AddDepthFlags as their flags, longest first.
+inline const FieldFlags& DepthFieldFlags() {
+  static const FieldFlags kFields = {
+      {"set min_depth and max_depth", "give --depth-range MIN,MAX"},
+      {"min_depth, max_depth", "--depth-range MIN,MAX"},
+      {"scale = ", "--scale "},
+      {"penalties p1 = ", "--p1 "},
+      {", p2 = ", ", --p2 "},
+      {"total number of planes", "--planes"},
+      {"plane_sets[0].num_planes = ", "--planes "},
+      {"num_threads = ", "--threads "},
+  };
+  return kFields;
 }
 
 }  // namespace skysweep::apps

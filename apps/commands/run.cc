@@ -1,4 +1,4 @@
-// `skysweep run`: the end-to-end job (issue 6). Parses options into pipeline::RunOptions and calls
+// `skysweep run`: the end-to-end job. Parses options into pipeline::RunOptions and calls
 // pipeline::RunPipeline. Ctrl-C asks the pipeline to stop after the current stage: finished
 // key-frames, summary.json and report.html stay intact; a second Ctrl-C exits at once.
 #include <CLI/CLI.hpp>
@@ -37,8 +37,6 @@ int RunRunCommand(int argc, char** argv) {
                  "use RoI files DIR/<frame>.json instead of the detector");
   app.add_option("--key-every", o.key_every, "every N-th frame is a key-frame")
       ->capture_default_str();
-  app.add_option("--scale", o.depth.scale, "depth processing scale (the paper: 0.5)")
-      ->capture_default_str();
   app.add_option("--score-threshold", o.score_threshold, "minimum detection score")
       ->capture_default_str();
   app.add_option("--detect-scale", o.detect_scale, "detector input scale")->capture_default_str();
@@ -53,35 +51,31 @@ int RunRunCommand(int argc, char** argv) {
   app.add_option("--idle-timeout", o.follow_idle_timeout_s,
                  "--follow dir: stop after this many seconds without a new frame")
       ->capture_default_str();
-  std::vector<double> range;
-  app.add_option("--depth-range", range, "MIN,MAX depth in metres (default: from sparse points)")
-      ->delimiter(',')
-      ->expected(2);
-  int planes = o.depth.plane_sets[0].num_planes;
-  app.add_option("--planes", planes, "number of fronto-parallel planes")->capture_default_str();
-  app.add_option("--p1", o.depth.p1, "SGM penalty P1 (Census bits per view)")->capture_default_str();
-  app.add_option("--p2", o.depth.p2, "SGM penalty P2")->capture_default_str();
-  bool no_lsd = false, no_refine = false, no_report = false;
-  app.add_flag("--no-lsd", no_lsd, "constant P2 (no LSD-adaptive penalty)");
-  app.add_flag("--no-refine", no_refine, "no sub-plane refinement (the paper's WTA)");
+  DepthFlags depth_flags;
+  AddDepthFlags(app, &o.depth, &o.num_threads, &depth_flags);
+  bool no_report = false;
   app.add_flag("--no-report", no_report, "do not write report.html");
-  app.add_option("--threads", o.num_threads, "worker threads (0 = all cores)")->capture_default_str();
   if (const int code = ParseCommandLine(app, argc, argv, "run"); code >= 0) return code;
   if (follow == "dir") o.follow = pipeline::FollowMode::kDirectory;
   if (follow == "stdin") o.follow = pipeline::FollowMode::kStdin;
-  if (!range.empty()) {
-    o.min_depth = range[0];
-    o.max_depth = range[1];
-  }
-  o.depth.plane_sets[0].num_planes = planes;
-  o.depth.lsd_adaptive_p2 = !no_lsd;
-  o.depth.refine = !no_refine;
+  depth_flags.Apply(&o.depth, &o.min_depth, &o.max_depth);
   o.write_report = !no_report;
 
   g_stop = false;
   std::signal(SIGINT, OnInterrupt);
   std::signal(SIGTERM, OnInterrupt);
-  const pipeline::RunSummary s = pipeline::RunPipeline(o, &g_stop);
+  FieldFlags fields = DepthFieldFlags();
+  fields.insert(fields.end(), {{"sparse_dir", "--sparse"},
+                               {"images_dir", "--images"},
+                               {"out_dir", "--out"},
+                               {"key_every", "--key-every"},
+                               {"score_threshold", "--score-threshold"},
+                               {"detect_scale", "--detect-scale"},
+                               {"compare_full", "--compare-full"},
+                               {"full and", "--full and"},
+                               {"follow_idle_timeout_s", "--idle-timeout"}});
+  const pipeline::RunSummary s =
+      WithFlagNames(fields, [&] { return pipeline::RunPipeline(o, &g_stop); });
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
 

@@ -183,7 +183,7 @@ TEST_F(DepthEngineTest, SetDepthRangeMatchesAFreshEngine) {
 
 TEST(DepthOptions, ValidateAndJsonRoundTrip) {
   DepthOptions o;
-  EXPECT_NE(o.Validate().find("--depth-range"), std::string::npos);
+  EXPECT_NE(o.Validate().find("min_depth < max_depth"), std::string::npos);  // names the fields
   o.min_depth = 2;
   o.max_depth = 30;
   EXPECT_EQ(o.Validate(), "");

@@ -23,8 +23,8 @@ std::string DepthOptions::Validate() const {
   } else if (!(std::isfinite(min_depth) && std::isfinite(max_depth) && min_depth > 0 &&
                max_depth > min_depth)) {
     e << "depth range [" << min_depth << ", " << max_depth
-      << "] must satisfy 0 < min_depth < max_depth (give --depth-range MIN,MAX or a sparse model "
-         "with 3D points)";
+      << "] must satisfy 0 < min_depth < max_depth (set them, or derive them from sparse points "
+         "with DepthRangeFromPoints)";
   } else if (plane_sets.empty()) {
     e << "plane_sets must not be empty";
   } else if (!(census_prefilter_sigma >= 0 && census_prefilter_sigma <= 5)) {

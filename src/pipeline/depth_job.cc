@@ -1,0 +1,176 @@
+// Depth of one reference image from files (depth_job.h).
+#include "skysweep/pipeline/depth_job.h"
+
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "frame_input.h"
+#include "skysweep/core/bundle.h"
+#include "skysweep/core/error.h"
+#include "skysweep/core/logging.h"
+#include "skysweep/core/parallel.h"
+#include "skysweep/io/depth_io.h"
+#include "skysweep/io/image_io.h"
+#include "skysweep/io/point_cloud.h"
+#include "skysweep/io/roi_json.h"
+#include "skysweep/io/sparse_model.h"
+
+namespace skysweep::pipeline {
+namespace {
+
+// Every `stride`-th pixel (starting at stride / 2) and the exact camera of that subsampled grid.
+void Subsample(const ImageF32& depth, const Camera& cam, int stride, ImageF32* out,
+               Camera* out_cam) {
+  const int w = depth.width() / stride, h = depth.height() / stride, c0 = stride / 2;
+  out->Reset(w, h);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) (*out)(x, y) = depth(x * stride + c0, y * stride + c0);
+  // Subsampled pixel centre u' = i + 0.5 is original u = stride * u' + (c0 + 0.5 - stride / 2.0).
+  const double off = c0 + 0.5 - stride / 2.0;
+  *out_cam = Camera::FromIntrinsics(cam.fx() / stride, cam.fy() / stride, (cam.cx() - off) / stride,
+                                    (cam.cy() - off) / stride, w, h, cam.R(), cam.C());
+}
+
+// The five images of the bundle with their cameras; `images` owns the pixels.
+Bundle LoadBundle(const DepthRequest& r, const SparseModel& model,
+                  std::array<ImageU8, 5>* images) {
+  const std::vector<std::string> names = model.ImageNamesInOrder();
+  const BundleIndices idx = SelectBundle(names, r.reference, r.views);
+  auto load = [&](int index, int slot) {
+    const std::string& name = names[index];
+    const ColmapImage* im = model.FindImage(name);
+    SKYSWEEP_REQUIRE(im != nullptr) << "image '" << name << "' is not in the sparse model";
+    BundleView v;
+    v.name = name;
+    v.camera = model.CameraOf(im->id);
+    (*images)[slot] = ReadFrameImage(r.images_dir, name, v.camera, r.sparse_dir);
+    v.image = (*images)[slot];
+    return v;
+  };
+  Bundle bundle;
+  bundle.reference = load(idx.reference, 0);
+  for (int v = 0; v < Bundle::kNumMatching; ++v) bundle.matching[v] = load(idx.matching[v], v + 1);
+  return bundle;
+}
+
+std::vector<Roi> LoadRois(const DepthRequest& r, const BundleView& reference) {
+  if (r.rois_path.empty()) return {};
+  const RoiList list = ReadRoiJson(r.rois_path);
+  const int w = reference.image.width(), h = reference.image.height();
+  SKYSWEEP_REQUIRE(list.width == 0 || (list.width == w && list.height == h))
+      << r.rois_path << ": boxes are for a " << list.width << "x" << list.height << " image but "
+      << reference.name << " is " << w << "x" << h;
+  return list.rois;
+}
+
+nlohmann::json RunJson(const DepthRequest& r, const DepthRunResult& out) {
+  nlohmann::json run;
+  run["command"] = "depth";
+  run["sparse"] = r.sparse_dir;
+  run["images"] = r.images_dir;
+  run["reference"] = out.reference;
+  for (const auto& m : out.views) run["views"].push_back(m);
+  run["rois"] = r.rois_path;
+  run["num_rois"] = out.num_rois;
+  run["roi_area_share"] = out.depth.roi_area_share;
+  run["depth_range_source"] = out.depth_range_source;
+  run["options"] = out.options;
+  run["simd"] = depth::ActiveSimdLevel();
+  run["threads"] = ResolveNumThreads(out.options.num_threads);
+  run["output_size"] = {out.depth.depth.width(), out.depth.depth.height()};
+  for (const auto& [stage, ms] : out.depth.timings.stages) run["timings_ms"][stage] = ms;
+  run["timings_ms"]["total"] = out.depth.timings.TotalMs();
+  run["valid_pixels"] = out.valid_pixels;
+  return run;
+}
+
+}  // namespace
+
+std::string DepthRequest::Validate() const {
+  if (sparse_dir.empty()) return "sparse_dir is required";
+  if (images_dir.empty()) return "images_dir is required";
+  if (reference.empty()) return "reference is required";
+  if (out_dir.empty()) return "out_dir is required";
+  if (!views.empty() && views.size() != 4) {
+    return "views must name 4 images (ref-2, ref-1, ref+1, ref+2), got " +
+           std::to_string(views.size());
+  }
+  if (min_depth != 0 || max_depth != 0) {
+    if (!(min_depth > 0 && max_depth > min_depth && std::isfinite(max_depth))) {
+      return "min_depth, max_depth must satisfy 0 < min_depth < max_depth (or both be 0)";
+    }
+  }
+  if (ply_stride < 1 || ply_stride > 64) {
+    return "ply_stride = " + std::to_string(ply_stride) + " must be in [1, 64]";
+  }
+  depth::DepthOptions d = depth;
+  d.min_depth = 1.0;  // set from the range above
+  d.max_depth = 2.0;
+  return d.Validate();
+}
+
+DepthRunResult RunDepth(const DepthRequest& r) {
+  const std::string error = r.Validate();
+  SKYSWEEP_REQUIRE(error.empty()) << error;
+
+  // ---- inputs.
+  const SparseModel model = ReadSparseModel(r.sparse_dir);
+  std::array<ImageU8, 5> images;
+  const Bundle bundle = LoadBundle(r, model, &images);
+  DepthRunResult out;
+  out.reference = bundle.reference.name;
+  for (int v = 0; v < Bundle::kNumMatching; ++v) out.views[v] = bundle.matching[v].name;
+  out.options = r.depth;
+  if (r.min_depth > 0) {
+    out.options.min_depth = r.min_depth;
+    out.options.max_depth = r.max_depth;
+    out.depth_range_source = "fixed";
+  } else {
+    const ColmapImage& ref = *model.FindImage(bundle.reference.name);
+    const depth::DepthRange range =
+        DepthRangeOfImage(model, r.sparse_dir, ref.id, ref.name, bundle.reference.camera);
+    out.options.min_depth = range.min_depth;
+    out.options.max_depth = range.max_depth;
+    out.depth_range_source = "sparse points (2-98 percentiles, 10% margin, " +
+                             std::to_string(model.PointsSeenBy(ref.id).size()) + " points)";
+  }
+  const std::vector<Roi> rois = LoadRois(r, bundle.reference);
+  out.num_rois = static_cast<int>(rois.size());
+
+  // ---- compute.
+  SKYSWEEP_LOG(kInfo) << "depth: " << out.reference << " (" << bundle.reference.image.width()
+                      << "x" << bundle.reference.image.height() << ", scale "
+                      << out.options.scale << ", " << out.options.TotalPlanes()
+                      << " planes, depth " << out.options.min_depth << " - "
+                      << out.options.max_depth << " m, " << rois.size() << " RoIs, "
+                      << depth::ActiveSimdLevel() << ")";
+  out.depth = depth::EstimateDepth(bundle, rois, out.options);
+  const depth::DepthResult& d = out.depth;
+  for (int y = 0; y < d.depth.height(); ++y)
+    for (int x = 0; x < d.depth.width(); ++x) out.valid_pixels += d.depth(x, y) > 0;
+  ImageF32 ply_depth;
+  Camera ply_cam;
+  if (r.ply_stride > 1) Subsample(d.depth, d.camera, r.ply_stride, &ply_depth, &ply_cam);
+  nlohmann::json run = RunJson(r, out);
+
+  // ---- outputs.
+  EnsureDirectory(r.out_dir);
+  const std::string dir = r.out_dir + "/";
+  WritePfm(dir + "depth.pfm", d.depth.view());
+  WriteColorizedDepth(dir + "depth.png", d.depth.view());
+  WritePfm(dir + "confidence.pfm", d.confidence.view());
+  out.ply_points = r.ply_stride > 1 ? WriteDepthPly(dir + "depth.ply", ply_depth.view(), ply_cam,
+                                                    bundle.reference.image.view())
+                                    : WriteDepthPly(dir + "depth.ply", d.depth.view(), d.camera,
+                                                    bundle.reference.image.view());
+  run["ply_points"] = out.ply_points;
+  WriteFileAtomically(dir + "run.json", [&](const std::string& temp) {
+    std::ofstream f(temp);
+    f << run.dump(2) << "\n";
+    SKYSWEEP_REQUIRE(f.good()) << "cannot write " << temp;
+  });
+  return out;
+}
+
+}  // namespace skysweep::pipeline

@@ -1,0 +1,30 @@
+#include "frame_input.h"
+
+#include <filesystem>
+
+#include "skysweep/core/error.h"
+#include "skysweep/io/image_io.h"
+
+namespace skysweep::pipeline {
+
+ImageU8 ReadFrameImage(const std::string& images_dir, const std::string& name,
+                       const Camera& camera, const std::string& sparse_dir) {
+  const std::string path = (std::filesystem::path(images_dir) / name).string();
+  ImageU8 image = ReadImageRgb(path);
+  SKYSWEEP_REQUIRE(image.width() == camera.width() && image.height() == camera.height())
+      << path << ": image is " << image.width() << "x" << image.height() << " but its camera in "
+      << sparse_dir << " is " << camera.width() << "x" << camera.height();
+  return image;
+}
+
+depth::DepthRange DepthRangeOfImage(const SparseModel& model, const std::string& sparse_dir,
+                                    int image_id, const std::string& image_name,
+                                    const Camera& camera) {
+  try {
+    return depth::DepthRangeFromPoints(camera, model.PointsSeenBy(image_id));
+  } catch (const InputError& e) {
+    SKYSWEEP_FAIL() << sparse_dir << ": image '" << image_name << "': " << e.what();
+  }
+}
+
+}  // namespace skysweep::pipeline
