@@ -15,6 +15,7 @@
 #include <sstream>
 
 #include "frame_feed.h"
+#include "frame_input.h"
 #include "roi_source.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/logging.h"
@@ -102,6 +103,18 @@ class Runner {
   bool Stopped() const { return stop_ != nullptr && stop_->load(); }
   Frame LoadFrame(int index, const std::string& name);
   void ProcessKeyFrame(const BundleIndices& indices, const std::deque<Frame>& window);
+  // The steps of ProcessKeyFrame; each fills its part of the key-frame summary `k`.
+  depth::DepthRange DepthRangeOf(const Frame& ref);
+  std::vector<Roi> FindRois(const Frame& ref, KeyFrameSummary* k);
+  depth::DepthEngine* Engine(const depth::DepthRange& range);
+  depth::DepthResult SelectiveDepth(const Bundle& bundle, const std::vector<Roi>& rois,
+                                    const depth::DepthRange& range, KeyFrameSummary* k);
+  depth::DepthResult CompareWithFull(const Bundle& bundle, const depth::DepthResult& selective,
+                                     const depth::DepthRange& range, KeyFrameSummary* k);
+  ReportFrame WriteKeyFrame(const Frame& ref, const std::vector<Roi>& rois,
+                            const depth::DepthResult& result, const depth::DepthResult& full,
+                            KeyFrameSummary* k) const;
+  std::vector<std::pair<std::string, std::string>> ReportFacts(const KeyFrameSummary& k) const;
   void WriteSummary() const;
   void WriteReport() const;
   json OptionsJson() const;
@@ -125,12 +138,7 @@ Frame Runner::LoadFrame(int index, const std::string& name) {
   f.name = name;
   f.image_id = img->id;
   f.camera = catalog_.model().CameraOf(img->id);
-  const std::string path = (fs::path(options_.images_dir) / name).string();
-  f.image = ReadImageRgb(path);
-  SKYSWEEP_REQUIRE(f.image.width() == f.camera.width() && f.image.height() == f.camera.height())
-      << path << ": image is " << f.image.width() << "x" << f.image.height()
-      << " but its camera in " << options_.sparse_dir << " is " << f.camera.width() << "x"
-      << f.camera.height();
+  f.image = ReadFrameImage(options_.images_dir, name, f.camera, options_.sparse_dir);
   return f;
 }
 
@@ -223,102 +231,124 @@ ImageU8 Downscaled(const ImageU8& image, int max_width) {
   return out;
 }
 
-void Runner::ProcessKeyFrame(const BundleIndices& indices, const std::deque<Frame>& window) {
-  auto frame_at = [&](int index) -> const Frame& {
-    for (const Frame& f : window) {
-      if (f.index == index) return f;
-    }
-    SKYSWEEP_CHECK(false) << "frame " << index << " not in the window";
-    return window.front();
+const Frame& FrameAt(const std::deque<Frame>& window, int index) {
+  for (const Frame& f : window) {
+    if (f.index == index) return f;
+  }
+  SKYSWEEP_CHECK(false) << "frame " << index << " not in the window";
+  return window.front();
+}
+
+// The key-frame's bundle; the views refer to the frames of the window.
+Bundle AssembleBundle(const BundleIndices& indices, const std::deque<Frame>& window) {
+  auto view_of = [&](int index) {
+    const Frame& f = FrameAt(window, index);
+    return BundleView{f.name, f.camera, f.image};
   };
-  const Frame& ref = frame_at(indices.reference);
-  KeyFrameSummary k;
-  k.name = ref.name;
-  k.index = ref.index;
-
   Bundle bundle;
-  bundle.reference = {ref.name, ref.camera, ref.image};
-  for (int i = 0; i < Bundle::kNumMatching; ++i) {
-    const Frame& m = frame_at(indices.matching[i]);
-    bundle.matching[i] = {m.name, m.camera, m.image};
-  }
+  bundle.reference = view_of(indices.reference);
+  for (int i = 0; i < Bundle::kNumMatching; ++i) bundle.matching[i] = view_of(indices.matching[i]);
+  return bundle;
+}
 
-  // Depth range: fixed, or from the sparse points this key-frame sees.
-  depth::DepthOptions dopts = options_.depth;
-  dopts.num_threads = options_.num_threads;
-  if (options_.min_depth > 0) {
-    dopts.min_depth = options_.min_depth;
-    dopts.max_depth = options_.max_depth;
-  } else {
-    const auto points = catalog_.model().PointsSeenBy(ref.image_id);
-    SKYSWEEP_REQUIRE(points.size() >= 8)
-        << options_.sparse_dir << ": image '" << ref.name << "' sees " << points.size()
-        << " sparse 3D points; at least 8 are needed to derive the depth range (or pass "
-           "--depth-range MIN,MAX)";
-    const depth::DepthRange range = depth::DepthRangeFromPoints(ref.camera, points);
-    dopts.min_depth = range.min_depth;
-    dopts.max_depth = range.max_depth;
+// Share of the pixels inside the RoIs (plane_index >= 0 in `selective`) whose plane index is
+// within one plane of the full-image result.
+double AgreementInRois(const depth::DepthResult& selective, const depth::DepthResult& full) {
+  long long in_roi = 0, agree = 0;
+  for (int y = 0; y < selective.plane_index.height(); ++y) {
+    for (int x = 0; x < selective.plane_index.width(); ++x) {
+      const float ps = selective.plane_index(x, y);
+      if (ps < 0) continue;
+      ++in_roi;
+      const float pf = full.plane_index(x, y);
+      if (pf >= 0 && std::abs(ps - pf) <= 1.0f) ++agree;
+    }
   }
-  k.min_depth = dopts.min_depth;
-  k.max_depth = dopts.max_depth;
+  return in_roi > 0 ? static_cast<double>(agree) / in_roi : 0;
+}
 
-  // Detection.
+// The result of a key-frame without RoIs: nothing to match, an empty depth map.
+depth::DepthResult EmptyDepth(const Camera& camera, double scale) {
+  depth::DepthResult result;
+  const Camera cam = camera.Scaled(scale);
+  result.camera = cam;
+  result.depth.Reset(cam.width(), cam.height());
+  result.confidence.Reset(cam.width(), cam.height());
+  result.plane_index.Reset(cam.width(), cam.height());
+  result.plane_index.Fill(-1.0f);
+  result.roi_area_share = 0;
+  return result;
+}
+
+depth::DepthRange Runner::DepthRangeOf(const Frame& ref) {
+  if (options_.min_depth > 0) return {options_.min_depth, options_.max_depth};
+  return DepthRangeOfImage(catalog_.model(), options_.sparse_dir, ref.image_id, ref.name,
+                           ref.camera);
+}
+
+std::vector<Roi> Runner::FindRois(const Frame& ref, KeyFrameSummary* k) {
   std::vector<Roi> rois;
   if (roi_source_) {
     Timer t;
     rois = roi_source_->Find(ref.name, ref.image.view());
-    k.timings.Add("detect", t.ElapsedMs());
+    k->timings.Add("detect", t.ElapsedMs());
   }
-  k.num_rois = static_cast<int>(rois.size());
+  k->num_rois = static_cast<int>(rois.size());
+  return rois;
+}
 
-  // Selective (or full) depth. No RoI -> nothing to match: an empty depth map. One engine serves
-  // the whole sequence (its buffers are sized once); only the depth range changes per key-frame.
+// One engine serves the whole sequence (its buffers are sized once); only the depth range
+// changes per key-frame.
+depth::DepthEngine* Runner::Engine(const depth::DepthRange& range) {
   if (!engine_) {
-    engine_ = depth::DepthEngine::Create(dopts);
+    depth::DepthOptions o = options_.depth;
+    o.num_threads = options_.num_threads;
+    o.min_depth = range.min_depth;
+    o.max_depth = range.max_depth;
+    engine_ = depth::DepthEngine::Create(o);
   } else {
-    engine_->SetDepthRange(dopts.min_depth, dopts.max_depth);
+    engine_->SetDepthRange(range.min_depth, range.max_depth);
   }
-  depth::DepthEngine* engine = engine_.get();
+  return engine_.get();
+}
+
+depth::DepthResult Runner::SelectiveDepth(const Bundle& bundle, const std::vector<Roi>& rois,
+                                          const depth::DepthRange& range, KeyFrameSummary* k) {
   depth::DepthResult result;
-  double selective_ms = 0;
+  double ms = 0;
   if (options_.full || !rois.empty()) {
     Timer t;
-    result = engine->Run(bundle, options_.full ? std::vector<Roi>{} : rois);
-    selective_ms = t.ElapsedMs();
-    for (const auto& [stage, ms] : result.timings.stages) k.timings.Add("depth." + stage, ms);
-    k.roi_area_share = result.roi_area_share;
-  } else {
-    const Camera cam = ref.camera.Scaled(dopts.scale);
-    result.camera = cam;
-    result.depth.Reset(cam.width(), cam.height());
-    result.confidence.Reset(cam.width(), cam.height());
-    result.plane_index.Reset(cam.width(), cam.height());
-    result.plane_index.Fill(-1.0f);
-    k.roi_area_share = 0;
-  }
-  k.timings.Add("depth", selective_ms);
-  k.latency_ms = k.timings.Get("detect") + selective_ms;
-
-  depth::DepthResult full;
-  if (options_.compare_full && !options_.full && !Stopped()) {
-    Timer t;
-    full = engine->Run(bundle, {});
-    k.full_depth_ms = t.ElapsedMs();
-    k.speedup = selective_ms > 0 ? k.full_depth_ms / selective_ms : 0;
-    long long in_roi = 0, agree = 0;
-    for (int y = 0; y < result.plane_index.height(); ++y) {
-      for (int x = 0; x < result.plane_index.width(); ++x) {
-        const float ps = result.plane_index(x, y);
-        if (ps < 0) continue;
-        ++in_roi;
-        const float pf = full.plane_index(x, y);
-        if (pf >= 0 && std::abs(ps - pf) <= 1.0f) ++agree;
-      }
+    result = Engine(range)->Run(bundle, options_.full ? std::vector<Roi>{} : rois);
+    ms = t.ElapsedMs();
+    for (const auto& [stage, stage_ms] : result.timings.stages) {
+      k->timings.Add("depth." + stage, stage_ms);
     }
-    k.agreement = in_roi > 0 ? static_cast<double>(agree) / in_roi : 0;
+  } else {
+    result = EmptyDepth(bundle.reference.camera, options_.depth.scale);
   }
+  k->roi_area_share = result.roi_area_share;
+  k->timings.Add("depth", ms);
+  k->latency_ms = k->timings.Get("detect") + ms;
+  return result;
+}
 
-  // Outputs: into a temporary folder, renamed when complete.
+depth::DepthResult Runner::CompareWithFull(const Bundle& bundle, const depth::DepthResult& selective,
+                                           const depth::DepthRange& range, KeyFrameSummary* k) {
+  depth::DepthResult full;
+  if (!options_.compare_full || options_.full || Stopped()) return full;
+  Timer t;
+  full = Engine(range)->Run(bundle, {});
+  k->full_depth_ms = t.ElapsedMs();
+  const double selective_ms = k->timings.Get("depth");
+  k->speedup = selective_ms > 0 ? k->full_depth_ms / selective_ms : 0;
+  k->agreement = AgreementInRois(selective, full);
+  return full;
+}
+
+ReportFrame Runner::WriteKeyFrame(const Frame& ref, const std::vector<Roi>& rois,
+                                  const depth::DepthResult& result, const depth::DepthResult& full,
+                                  KeyFrameSummary* k) const {
+  // Into a temporary folder, renamed when complete.
   Timer write_timer;
   const fs::path final_dir = fs::path(options_.out_dir) / FrameStem(ref.name);
   const fs::path tmp_dir = fs::path(options_.out_dir) / ("." + FrameStem(ref.name) + ".tmp-" +
@@ -326,6 +356,7 @@ void Runner::ProcessKeyFrame(const BundleIndices& indices, const std::deque<Fram
   std::error_code ec;
   fs::remove_all(tmp_dir, ec);
   EnsureDirectory(tmp_dir.string());
+  ReportFrame rf;
   try {
     RoiList list;
     list.image = ref.name;
@@ -339,8 +370,8 @@ void Runner::ProcessKeyFrame(const BundleIndices& indices, const std::deque<Fram
     WritePfm((tmp_dir / "confidence.pfm").string(), result.confidence.view());
     // One colour range for the selective and the full map so they can be compared.
     DepthColorRange range;
-    range.min_depth = dopts.min_depth;
-    range.max_depth = dopts.max_depth;
+    range.min_depth = k->min_depth;
+    range.max_depth = k->max_depth;
     const ImageU8 sel_color = ColorizeDepth(result.depth.view(), range);
     WriteImage((tmp_dir / "depth.png").string(), sel_color.view());
     WriteDepthPly((tmp_dir / "points.ply").string(), result.depth.view(), result.camera,
@@ -355,34 +386,56 @@ void Runner::ProcessKeyFrame(const BundleIndices& indices, const std::deque<Fram
     }
     fs::remove_all(final_dir, ec);
     fs::rename(tmp_dir, final_dir);
-    ReportFrame rf;
     rf.name = ref.name;
     rf.detections = Downscaled(overlay, 640);
     rf.full_depth = Downscaled(full_color, 640);
     if (!options_.full) rf.selective_depth = Downscaled(sel_color, 640);
-    k.timings.Add("write", write_timer.ElapsedMs());
-    rf.facts = {{"RoIs", std::to_string(k.num_rois)},
-                {"RoI area share", Fixed(100 * k.roi_area_share, 1) + " %"},
-                {"depth range", Fixed(k.min_depth, 2) + " - " + Fixed(k.max_depth, 2) + " m"},
-                {"detection", Fixed(k.timings.Get("detect"), 0) + " ms"},
-                {options_.full ? "full depth" : "selective depth", Fixed(selective_ms, 0) + " ms"}};
-    if (k.full_depth_ms > 0) {
-      rf.facts.push_back({"full depth", Fixed(k.full_depth_ms, 0) + " ms (speed-up " +
-                                            Fixed(k.speedup, 2) + "x)"});
-      rf.facts.push_back({"agreement in RoIs (within 1 plane)", Fixed(100 * k.agreement, 1) + " %"});
-    }
-    report_frames_.push_back(std::move(rf));
   } catch (...) {
     fs::remove_all(tmp_dir, ec);
     throw;
   }
+  k->timings.Add("write", write_timer.ElapsedMs());
+  return rf;
+}
+
+std::vector<std::pair<std::string, std::string>> Runner::ReportFacts(
+    const KeyFrameSummary& k) const {
+  std::vector<std::pair<std::string, std::string>> facts = {
+      {"RoIs", std::to_string(k.num_rois)},
+      {"RoI area share", Fixed(100 * k.roi_area_share, 1) + " %"},
+      {"depth range", Fixed(k.min_depth, 2) + " - " + Fixed(k.max_depth, 2) + " m"},
+      {"detection", Fixed(k.timings.Get("detect"), 0) + " ms"},
+      {options_.full ? "full depth" : "selective depth", Fixed(k.timings.Get("depth"), 0) + " ms"}};
+  if (k.full_depth_ms > 0) {
+    facts.push_back(
+        {"full depth", Fixed(k.full_depth_ms, 0) + " ms (speed-up " + Fixed(k.speedup, 2) + "x)"});
+    facts.push_back({"agreement in RoIs (within 1 plane)", Fixed(100 * k.agreement, 1) + " %"});
+  }
+  return facts;
+}
+
+// The paper's per-key-frame pipeline (Fig. 5): bundle, depth range, detection, selective depth,
+// (optionally) the full-image comparison, outputs.
+void Runner::ProcessKeyFrame(const BundleIndices& indices, const std::deque<Frame>& window) {
+  const Frame& ref = FrameAt(window, indices.reference);
+  KeyFrameSummary k;
+  k.name = ref.name;
+  k.index = ref.index;
+  const Bundle bundle = AssembleBundle(indices, window);
+  const depth::DepthRange range = DepthRangeOf(ref);
+  k.min_depth = range.min_depth;
+  k.max_depth = range.max_depth;
+  const std::vector<Roi> rois = FindRois(ref, &k);
+  const depth::DepthResult result = SelectiveDepth(bundle, rois, range, &k);
+  const depth::DepthResult full = CompareWithFull(bundle, result, range, &k);
+  ReportFrame rf = WriteKeyFrame(ref, rois, result, full, &k);
+  rf.facts = ReportFacts(k);
+  report_frames_.push_back(std::move(rf));
   summary_.key_frames.push_back(k);
   WriteSummary();
 }
 
 RunSummary Runner::Run() {
-  const std::string err = options_.Validate();
-  SKYSWEEP_REQUIRE(err.empty()) << err;
   if (!options_.full) {
     if (!options_.rois_dir.empty()) {
       roi_source_ = MakeFileRoiSource(options_.rois_dir, options_.score_threshold);
@@ -446,20 +499,20 @@ RunSummary Runner::Run() {
 }  // namespace
 
 std::string RunOptions::Validate() const {
-  if (sparse_dir.empty()) return "--sparse is required";
-  if (images_dir.empty()) return "--images is required";
-  if (out_dir.empty()) return "--out is required";
-  if (key_every < 1) return "--key-every must be >= 1";
-  if (!(score_threshold >= 0 && score_threshold < 1)) return "--score-threshold must be in [0, 1)";
-  if (!(detect_scale > 0 && detect_scale <= 8)) return "--detect-scale must be in (0, 8]";
+  if (sparse_dir.empty()) return "sparse_dir is required";
+  if (images_dir.empty()) return "images_dir is required";
+  if (out_dir.empty()) return "out_dir is required";
+  if (key_every < 1) return "key_every must be >= 1";
+  if (!(score_threshold >= 0 && score_threshold < 1)) return "score_threshold must be in [0, 1)";
+  if (!(detect_scale > 0 && detect_scale <= 8)) return "detect_scale must be in (0, 8]";
   if (min_depth != 0 || max_depth != 0) {
     if (!(min_depth > 0 && max_depth > min_depth && std::isfinite(max_depth))) {
-      return "--depth-range must be MIN,MAX with 0 < MIN < MAX";
+      return "min_depth, max_depth must satisfy 0 < min_depth < max_depth (or both be 0)";
     }
   }
-  if (full && compare_full) return "--full and --compare-full exclude each other";
+  if (full && compare_full) return "full and compare_full exclude each other";
   if (!(follow_idle_timeout_s > 0) || !(follow_poll_s > 0)) {
-    return "follow timeouts must be positive";
+    return "follow_idle_timeout_s and follow_poll_s must be positive";
   }
   depth::DepthOptions d = depth;
   d.min_depth = 1.0;  // checked per frame
@@ -468,6 +521,9 @@ std::string RunOptions::Validate() const {
 }
 
 RunSummary RunPipeline(const RunOptions& options, const std::atomic<bool>* stop) {
+  // Before any file is read (the Runner reads the sparse model).
+  const std::string error = options.Validate();
+  SKYSWEEP_REQUIRE(error.empty()) << error;
   Runner runner(options, stop);
   return runner.Run();
 }
@@ -488,14 +544,6 @@ std::string DefaultModelPath() {
     if (fs::is_regular_file(c, ec)) return fs::weakly_canonical(c, ec).string();
   }
   return "";
-}
-
-bool DetectorAvailable() {
-#ifdef SKYSWEEP_HAVE_TORCH
-  return true;
-#else
-  return false;
-#endif
 }
 
 }  // namespace skysweep::pipeline

@@ -191,7 +191,7 @@ TEST_F(PipelineTest, BadInputFailsWithoutHalfWrittenFrames) {
     RunPipeline(no_range);
     FAIL() << "no depth range accepted";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("--depth-range"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("min_depth and max_depth"), std::string::npos) << e.what();
   }
   RunOptions bad = Options("out_bad");
   bad.key_every = 0;

@@ -54,7 +54,7 @@ struct RunOptions {
   int num_threads = 0;        // 0 = all cores; used by depth and detection
   bool write_report = true;
 
-  std::string Validate() const;  // empty when valid
+  std::string Validate() const;  // empty when valid, else one line naming the field
 };
 
 struct KeyFrameSummary {
@@ -85,8 +85,5 @@ RunSummary RunPipeline(const RunOptions& options, const std::atomic<bool>* stop 
 // installed binary (../share/skysweep/models/building_resnet18.skym) or models/ of the source
 // tree. Empty when none exists.
 std::string DefaultModelPath();
-
-// Whether this build can run the detector (LibTorch compiled in).
-bool DetectorAvailable();
 
 }  // namespace skysweep::pipeline
