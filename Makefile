@@ -2,13 +2,14 @@
 #   make demo   install missing Debian packages, build, run the main job on the bundled default
 #   make test   install missing Debian packages, build, run the whole test suite (ctest)
 # Other targets: make build | make test-fast (unit label only) | make test-sanitize (ASan+UBSan
-# build of the unit tests, without LibTorch, in build-sanitize/) | make bench | make clean
+# build of the unit tests, without LibTorch, in build-sanitize/) | make bench | make clean |
+# make format / make format-check (clang-format-14, scripts/format.sh)
 BUILD_DIR ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 CTEST_FLAGS ?=
 
-.PHONY: all deps configure build test test-fast test-sanitize demo bench clean
+.PHONY: all deps configure build test test-fast test-sanitize demo bench clean format format-check
 
 all: build
 
@@ -42,6 +43,12 @@ demo: build
 
 bench: build
 	@bench/run_benchmarks.sh $(BUILD_DIR)
+
+format:
+	@scripts/format.sh
+
+format-check:
+	@scripts/format.sh --check
 
 clean:
 	rm -rf $(BUILD_DIR) $(BUILD_DIR).configure.log $(SANITIZE_DIR) $(SANITIZE_DIR).configure.log

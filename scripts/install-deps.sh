@@ -5,7 +5,7 @@
 set -euo pipefail
 
 packages=(
-  build-essential cmake pkg-config git
+  build-essential cmake pkg-config git clang-format-14
   libopencv-dev libopencv-contrib-dev
   libeigen3-dev
   libgtest-dev libgmock-dev libbenchmark-dev

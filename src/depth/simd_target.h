@@ -21,6 +21,8 @@
 
 #include <immintrin.h>  // intrinsics carry their own target attributes: usable inside the region
 
+// _Pragma takes one string literal, which clang-format would split:
+// clang-format off
 #if defined(__clang__)
 #define SKYSWEEP_TARGET_AVX2_BEGIN \
   _Pragma("clang attribute push(__attribute__((target(\"avx2,fma,popcnt\"))), apply_to = function)")
@@ -34,3 +36,4 @@
       _Pragma("GCC target(\"avx512f,avx512bw,avx512vl,avx512vpopcntdq,avx2,fma,popcnt\")")
 #define SKYSWEEP_TARGET_END _Pragma("GCC pop_options")
 #endif
+// clang-format on
