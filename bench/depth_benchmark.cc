@@ -16,10 +16,10 @@
 #include <string>
 #include <vector>
 
+#include "skysweep/io/opencv_image.h"
 #include "skysweep/core/parallel.h"
 #include "skysweep/depth/depth_engine.h"
 #include "skysweep/io/image_io.h"
-#include "skysweep/io/opencv_image.h"
 #include "skysweep/io/strecha.h"
 
 namespace {
@@ -50,7 +50,7 @@ double Median(std::vector<double> v) {
 }
 
 // A view centre-cropped to 16:9 and resized to 960x540, with its exact camera.
-BundleView LoadView(const SparseModel& model, const std::string& name) {
+BundleView LoadView(const SparseModel& model, const std::string& name, ImageU8* image) {
   const ColmapImage* im = model.FindImage(name);
   BundleView v;
   v.name = name;
@@ -60,7 +60,8 @@ BundleView LoadView(const SparseModel& model, const std::string& name) {
   const cv::Mat roi = AsMat(full.view())(cv::Rect(0, y0, full.width(), crop_h));
   cv::Mat small;
   cv::resize(roi, small, cv::Size(kWidth, kHeight), 0, 0, cv::INTER_AREA);
-  v.image = ImageFromMatU8(small);
+  *image = ImageFromMatU8(small);
+  v.image = image->view();
   const Camera cropped = Camera::FromIntrinsics(cam.fx(), cam.fy(), cam.cx(), cam.cy() - y0,
                                                 full.width(), crop_h, cam.R(), cam.C());
   v.camera = cropped.Resized(kWidth, kHeight);
@@ -73,9 +74,10 @@ const Bundle* GetBundle() {
     if (!std::filesystem::exists(kDir + "/images/0003.jpg")) return b;
     const SparseModel model = ImportStrecha(kDir);
     b = std::make_unique<Bundle>();
-    b->reference = LoadView(model, "0003.jpg");
+    static std::array<ImageU8, 5> images;  // the pixels of the bundle's views
+    b->reference = LoadView(model, "0003.jpg", &images[0]);
     const char* names[4] = {"0001.jpg", "0002.jpg", "0004.jpg", "0005.jpg"};
-    for (int v = 0; v < 4; ++v) b->matching[v] = LoadView(model, names[v]);
+    for (int v = 0; v < 4; ++v) b->matching[v] = LoadView(model, names[v], &images[v + 1]);
     return b;
   }();
   return bundle.get();
@@ -119,7 +121,8 @@ void BM_Depth(benchmark::State& state, const std::string& label, int num_boxes) 
   for (const auto& [name, v] : stages) state.counters[name + "_ms"] = Median(v);
   state.counters["total_ms"] = total;
   state.counters["roi_share"] = share;
-  state.counters["Mpx_planes_per_s"] = kWidth * kHeight * static_cast<double>(kPlanes) / total / 1e3;
+  state.counters["Mpx_planes_per_s"] =
+      kWidth * kHeight * static_cast<double>(kPlanes) / total / 1e3;
   state.counters["peak_rss_MB"] = PeakRssMb();
   GetResults().median_ms[label] = total;
   GetResults().median_ms[label + "_share"] = share;
@@ -132,8 +135,8 @@ void BM_StereoSgbm(benchmark::State& state, const std::string& label, int mode) 
     state.SkipWithError(("shared data " + kDir + " is absent").c_str());
     return;
   }
-  const cv::Mat left = AsMat(bundle->reference.image.view()).clone();
-  const cv::Mat right = AsMat(bundle->matching[2].image.view()).clone();
+  const cv::Mat left = AsMat(bundle->reference.image).clone();
+  const cv::Mat right = AsMat(bundle->matching[2].image).clone();
   const int block = mode == cv::StereoSGBM::MODE_HH ? 3 : 5, cn = 3;
   cv::Ptr<cv::StereoSGBM> sgbm = cv::StereoSGBM::create(
       0, kPlanes, block, 8 * cn * block * block, 32 * cn * block * block, -1, 0, 0, 0, 0, mode);
@@ -147,7 +150,8 @@ void BM_StereoSgbm(benchmark::State& state, const std::string& label, int mode) 
     benchmark::DoNotOptimize(disp.data);
   }
   state.counters["total_ms"] = Median(totals);
-  state.counters["Mpx_disp_per_s"] = kWidth * kHeight * static_cast<double>(kPlanes) / Median(totals) / 1e3;
+  state.counters["Mpx_disp_per_s"] =
+      kWidth * kHeight * static_cast<double>(kPlanes) / Median(totals) / 1e3;
   state.counters["peak_rss_MB"] = PeakRssMb();
   GetResults().median_ms[label] = Median(totals);
 }
@@ -157,29 +161,43 @@ void BM_StereoSgbm(benchmark::State& state, const std::string& label, int mode) 
 int main(int argc, char** argv) {
   // Ours first, so peak RSS after them is the engine's own (the peer allocates afterwards).
   benchmark::RegisterBenchmark("depth/full", BM_Depth, std::string("full"), 0)
-      ->Unit(benchmark::kMillisecond)->Iterations(5)->UseRealTime();
+      ->Unit(benchmark::kMillisecond)
+      ->Iterations(5)
+      ->UseRealTime();
   benchmark::RegisterBenchmark("depth/selective_25", BM_Depth, std::string("sel25"), 2)
-      ->Unit(benchmark::kMillisecond)->Iterations(5)->UseRealTime();
+      ->Unit(benchmark::kMillisecond)
+      ->Iterations(5)
+      ->UseRealTime();
   benchmark::RegisterBenchmark("depth/selective_50", BM_Depth, std::string("sel50"), 4)
-      ->Unit(benchmark::kMillisecond)->Iterations(5)->UseRealTime();
+      ->Unit(benchmark::kMillisecond)
+      ->Iterations(5)
+      ->UseRealTime();
   benchmark::RegisterBenchmark("peer/StereoSGBM_MODE_HH", BM_StereoSgbm, std::string("hh"),
                                static_cast<int>(cv::StereoSGBM::MODE_HH))
-      ->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
+      ->Unit(benchmark::kMillisecond)
+      ->Iterations(3)
+      ->UseRealTime();
   benchmark::RegisterBenchmark("peer/StereoSGBM_MODE_SGBM", BM_StereoSgbm, std::string("sgbm"),
                                static_cast<int>(cv::StereoSGBM::MODE_SGBM))
-      ->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
+      ->Unit(benchmark::kMillisecond)
+      ->Iterations(3)
+      ->UseRealTime();
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
 
   const auto& m = GetResults().median_ms;
-  auto get = [&](const std::string& k) { auto it = m.find(k); return it == m.end() ? 0.0 : it->second; };
+  auto get = [&](const std::string& k) {
+    auto it = m.find(k);
+    return it == m.end() ? 0.0 : it->second;
+  };
   const double full = get("full"), hh = get("hh"), sgbm = get("sgbm");
   std::printf("\nsummary (%dx%d, %d planes, 5 views, %d threads, simd %s; medians):\n", kWidth,
               kHeight, kPlanes, ResolveNumThreads(0), depth::ActiveSimdLevel());
   if (full > 0 && hh > 0) {
-    std::printf("  full           %8.1f ms   = %.3f x StereoSGBM MODE_HH (%.1f ms)  [target <= 0.5]\n",
-                full, full / hh, hh);
+    std::printf(
+        "  full           %8.1f ms   = %.3f x StereoSGBM MODE_HH (%.1f ms)  [target <= 0.5]\n",
+        full, full / hh, hh);
     std::printf("                              = %.3f x StereoSGBM MODE_SGBM (%.1f ms)\n",
                 full / sgbm, sgbm);
   }

@@ -21,12 +21,12 @@ namespace {
 
 void CheckView(const BundleView& v, const char* what) {
   SKYSWEEP_REQUIRE(!v.image.empty()) << "bundle " << what << " image '" << v.name << "' is empty";
-  SKYSWEEP_REQUIRE(v.image.channels() == 1 || v.image.channels() == 3 || v.image.channels() == 4)
-      << "bundle " << what << " image '" << v.name << "' has " << v.image.channels()
+  SKYSWEEP_REQUIRE(v.image.channels == 1 || v.image.channels == 3 || v.image.channels == 4)
+      << "bundle " << what << " image '" << v.name << "' has " << v.image.channels
       << " channels (expected 1 or 3)";
-  SKYSWEEP_REQUIRE(v.camera.width() == v.image.width() && v.camera.height() == v.image.height())
-      << "bundle " << what << " image '" << v.name << "' is " << v.image.width() << "x"
-      << v.image.height() << " but its camera is " << v.camera.width() << "x" << v.camera.height();
+  SKYSWEEP_REQUIRE(v.camera.width() == v.image.width && v.camera.height() == v.image.height)
+      << "bundle " << what << " image '" << v.name << "' is " << v.image.width << "x"
+      << v.image.height << " but its camera is " << v.camera.width() << "x" << v.camera.height();
 }
 
 int ScaledSize(int size, double scale) {
@@ -80,10 +80,10 @@ std::array<Camera, 5> DepthEngineImpl::Preprocess(const Bundle& bundle) {
   std::array<Camera, 5> cams;
   for (int v = 0; v < 5; ++v) {
     const BundleView& view = v == 0 ? bundle.reference : bundle.matching[v - 1];
-    const int w = ScaledSize(view.image.width(), options_.scale);
-    const int h = ScaledSize(view.image.height(), options_.scale);
+    const int w = ScaledSize(view.image.width, options_.scale);
+    const int h = ScaledSize(view.image.height, options_.scale);
     cams[v] = view.camera.Resized(w, h);
-    ToGrayResized(view.image.view(), w, h, &gray_[v]);
+    ToGrayResized(view.image, w, h, &gray_[v]);
   }
   return cams;
 }
@@ -165,7 +165,7 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
   // Inputs: five images with cameras of their size, boxes inside the reference image.
   CheckView(bundle.reference, "reference");
   for (const BundleView& m : bundle.matching) CheckView(m, "matching");
-  const int W = bundle.reference.image.width(), H = bundle.reference.image.height();
+  const int W = bundle.reference.image.width, H = bundle.reference.image.height;
   ValidateRois(rois, W, H, "rois");
 
   // 1. Gray images and cameras at processing scale.

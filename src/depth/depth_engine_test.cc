@@ -1,5 +1,7 @@
 // End-to-end tests of the depth engine on a rendered two-plane scene: accuracy against the exact
 // ground truth, SIMD == scalar engine, thread independence, selective vs full, options JSON.
+#include "skysweep/depth/depth_engine.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -9,7 +11,6 @@
 
 #include "depth/depth_test_scene.h"
 #include "skysweep/core/error.h"
-#include "skysweep/depth/depth_engine.h"
 
 namespace skysweep::depth {
 namespace {
@@ -56,17 +57,20 @@ class DepthEngineTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     spec_ = new SceneSpec();
-    bundle_ = new Bundle(RenderBundle(*spec_));
+    scene_ = new testing::OwnedBundle(RenderBundle(*spec_));
+    bundle_ = &scene_->bundle;
   }
   static void TearDownTestSuite() {
-    delete bundle_;
+    delete scene_;
     delete spec_;
   }
   static SceneSpec* spec_;
-  static Bundle* bundle_;
+  static testing::OwnedBundle* scene_;
+  static const Bundle* bundle_;
 };
 SceneSpec* DepthEngineTest::spec_ = nullptr;
-Bundle* DepthEngineTest::bundle_ = nullptr;
+testing::OwnedBundle* DepthEngineTest::scene_ = nullptr;
+const Bundle* DepthEngineTest::bundle_ = nullptr;
 
 TEST_F(DepthEngineTest, FullImageAccuracy) {
   const DepthOptions o = SceneOptions();
@@ -102,8 +106,7 @@ TEST_F(DepthEngineTest, WithoutRefinementOrMedianStillAccurate) {
   const ImageF32 gt = testing::GroundTruth(*spec_, r.camera);
   EXPECT_GT(ShareWithin(r.depth, gt, PlaneStep(o), 1.0, 10), 0.85);
   for (int y = 0; y < 120; ++y)
-    for (int x = 0; x < 160; ++x)
-      ASSERT_EQ(r.plane_index(x, y), std::floor(r.plane_index(x, y)));
+    for (int x = 0; x < 160; ++x) ASSERT_EQ(r.plane_index(x, y), std::floor(r.plane_index(x, y)));
 }
 
 TEST_F(DepthEngineTest, SimdEqualsScalarAndThreadIndependent) {
@@ -210,8 +213,8 @@ TEST(DepthRange, FromPointsPercentilesAndMargin) {
   const Camera cam = Camera::FromIntrinsics(100, 100, 50, 50, 100, 100);
   std::vector<Eigen::Vector3d> pts;
   for (int i = 0; i <= 100; ++i) pts.emplace_back(0.01 * (i % 7), 0.0, 10.0 + i * 0.1);
-  pts.emplace_back(0, 0, -5);     // behind
-  pts.emplace_back(100, 0, 10);   // outside the image
+  pts.emplace_back(0, 0, -5);    // behind
+  pts.emplace_back(100, 0, 10);  // outside the image
   const DepthRange r = DepthRangeFromPoints(cam, pts, 0.0, 100.0, 0.1);
   EXPECT_NEAR(r.min_depth, 9.0, 1e-9);
   EXPECT_NEAR(r.max_depth, 22.0, 1e-9);
@@ -243,12 +246,12 @@ TEST(DepthEngine, RejectsBadBundles) {
   SceneSpec s;
   s.width = 40;
   s.height = 30;
-  Bundle b = RenderBundle(s);
+  testing::OwnedBundle scene = RenderBundle(s);
+  Bundle b = scene.bundle;
   DepthOptions o = SceneOptions();
-  b.matching[2].image.Reset(0, 0);
+  b.matching[2].image = {};
   EXPECT_THROW(EstimateDepth(b, {}, o), InputError);
-  b = RenderBundle(s);
-  EXPECT_THROW(EstimateDepth(b, {Roi{10, 10, 50, 20}}, o), InputError);  // outside the image
+  EXPECT_THROW(EstimateDepth(scene.bundle, {Roi{10, 10, 50, 20}}, o), InputError);  // outside
 }
 
 }  // namespace

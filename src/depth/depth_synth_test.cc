@@ -15,11 +15,12 @@ namespace skysweep::depth {
 namespace {
 
 struct Flight {
+  std::vector<synth::RenderedFrame> frames;  // the pixels the bundle's views point into
   Bundle bundle;
-  ImageF32 gt;                 // ground truth at processing scale (0 = unusable pixel)
-  std::vector<Roi> rois;       // non-ignored building boxes of the reference, input pixels
+  ImageF32 gt;            // ground truth at processing scale (0 = unusable pixel)
+  std::vector<Roi> rois;  // non-ignored building boxes of the reference, input pixels
   std::vector<PixelRect> boxes_proc;
-  DepthOptions options;        // defaults + depth range from the ground truth
+  DepthOptions options;  // defaults + depth range from the ground truth
 };
 
 // Ground truth at scale 0.5: the 2x2 input block of each output pixel, kept when its four
@@ -28,7 +29,8 @@ ImageF32 HalfScaleGroundTruth(const ImageF32& d) {
   ImageF32 gt(d.width() / 2, d.height() / 2);
   for (int y = 0; y < gt.height(); ++y) {
     for (int x = 0; x < gt.width(); ++x) {
-      float v[4] = {d(2 * x, 2 * y), d(2 * x + 1, 2 * y), d(2 * x, 2 * y + 1), d(2 * x + 1, 2 * y + 1)};
+      float v[4] = {d(2 * x, 2 * y), d(2 * x + 1, 2 * y), d(2 * x, 2 * y + 1),
+                    d(2 * x + 1, 2 * y + 1)};
       const float lo = std::min(std::min(v[0], v[1]), std::min(v[2], v[3]));
       const float hi = std::max(std::max(v[0], v[1]), std::max(v[2], v[3]));
       gt(x, y) = (lo > 0 && hi <= lo * 1.005f) ? 0.25f * (v[0] + v[1] + v[2] + v[3]) : 0.0f;
@@ -44,12 +46,13 @@ const Flight& GetFlight() {
     o.frames = 5;
     o.width = 1280;
     o.height = 720;
-    const std::vector<synth::RenderedFrame> frames = synth::RenderFlight(o, 7);
+    fl->frames = synth::RenderFlight(o, 7);
+    const std::vector<synth::RenderedFrame>& frames = fl->frames;
     auto view = [](const synth::RenderedFrame& fr) {
       BundleView v;
       v.name = fr.name;
       v.camera = fr.camera;
-      v.image = fr.image;
+      v.image = fr.image.view();
       return v;
     };
     fl->bundle.reference = view(frames[2]);
@@ -59,14 +62,17 @@ const Flight& GetFlight() {
     const ImageF32& d = frames[2].depth;
     for (int y = 0; y < d.height(); y += 4)
       for (int x = 0; x < d.width(); x += 4)
-        if (d(x, y) > 0) points.push_back(frames[2].camera.BackProject(Vector2d(x + 0.5, y + 0.5), d(x, y)));
+        if (d(x, y) > 0)
+          points.push_back(frames[2].camera.BackProject(Vector2d(x + 0.5, y + 0.5), d(x, y)));
     const DepthRange range = DepthRangeFromPoints(frames[2].camera, points, 1.0, 99.0, 0.1);
     fl->options.min_depth = range.min_depth;
     fl->options.max_depth = range.max_depth;
     for (const synth::BuildingBox& b : frames[2].boxes) {
       if (b.ignore) continue;
-      fl->rois.push_back(Roi{double(b.x0), double(b.y0), double(b.x1), double(b.y1), 1.0f, "building"});
-      fl->boxes_proc.push_back(fl->rois.back().Scaled(0.5).CoveredPixels(fl->gt.width(), fl->gt.height()));
+      fl->rois.push_back(
+          Roi{double(b.x0), double(b.y0), double(b.x1), double(b.y1), 1.0f, "building"});
+      fl->boxes_proc.push_back(
+          fl->rois.back().Scaled(0.5).CoveredPixels(fl->gt.width(), fl->gt.height()));
     }
     return fl;
   }();
@@ -100,9 +106,10 @@ TEST(SynthFlight, BuildingPixelsWithinOnePlaneStep) {
       good += Within(r.depth(x, y), f.gt(x, y), Step(f.options));
     }
   const double share = double(good) / n;
-  std::printf("synth flight: %lld GT pixels in %zu building boxes, within one plane step: %.4f "
-              "(depth range %.1f - %.1f m, 128 planes)\n",
-              n, f.rois.size(), share, f.options.min_depth, f.options.max_depth);
+  std::printf(
+      "synth flight: %lld GT pixels in %zu building boxes, within one plane step: %.4f "
+      "(depth range %.1f - %.1f m, 128 planes)\n",
+      n, f.rois.size(), share, f.options.min_depth, f.options.max_depth);
   EXPECT_GT(share, 0.60);
 }
 
@@ -115,7 +122,9 @@ TEST(SynthFlight, LsdAdaptiveP2HelpsAtDiscontinuities) {
     for (int x = 0; x + 1 < w; ++x) {
       const float a = f.gt(x, y), b = f.gt(x + 1, y), c = f.gt(x, y + 1);
       if (a <= 0) continue;
-      if ((b > 0 && std::abs(a - b) > 0.03f * std::min(a, b)) || (c > 0 && std::abs(a - c) > 0.03f * std::min(a, c))) edge[y * w + x] = 1;
+      if ((b > 0 && std::abs(a - b) > 0.03f * std::min(a, b)) ||
+          (c > 0 && std::abs(a - c) > 0.03f * std::min(a, c)))
+        edge[y * w + x] = 1;
     }
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {
@@ -140,8 +149,10 @@ TEST(SynthFlight, LsdAdaptiveP2HelpsAtDiscontinuities) {
     return double(good) / n;
   };
   const double with_lsd = score(true), constant = score(false);
-  std::printf("synth flight: 3-px discontinuity band within one plane step: LSD-adaptive P2 %.4f, "
-              "constant P2 %.4f\n", with_lsd, constant);
+  std::printf(
+      "synth flight: 3-px discontinuity band within one plane step: LSD-adaptive P2 %.4f, "
+      "constant P2 %.4f\n",
+      with_lsd, constant);
   EXPECT_GT(with_lsd, constant);
 }
 
@@ -167,10 +178,10 @@ TEST(SynthFlight, SelectiveAgreesWithFull) {
       agree2 += sel.plane_index(x, y) >= 0 && d <= 2.0f;
     }
   const double share1 = double(agree1) / n, share2 = double(agree2) / n;
-  std::printf("synth flight: selective vs full on %lld RoI pixels: within one plane step %.4f, "
-              "within two %.4f (RoI share %.3f; time %.0f vs %.0f ms)\n",
-              n, share1, share2, sel.roi_area_share, sel.timings.TotalMs(),
-              full.timings.TotalMs());
+  std::printf(
+      "synth flight: selective vs full on %lld RoI pixels: within one plane step %.4f, "
+      "within two %.4f (RoI share %.3f; time %.0f vs %.0f ms)\n",
+      n, share1, share2, sel.roi_area_share, sel.timings.TotalMs(), full.timings.TotalMs());
   EXPECT_GE(share1, 0.95);
   EXPECT_GE(share2, 0.95);
 }

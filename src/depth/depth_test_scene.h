@@ -4,16 +4,18 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cmath>
-#include <string>
 #include <cstdint>
+#include <string>
 
 #include "skysweep/core/bundle.h"
 
 namespace skysweep::depth::testing {
 
 inline double Hash01(int i, int j) {
-  std::uint32_t h = static_cast<std::uint32_t>(i) * 73856093u ^ static_cast<std::uint32_t>(j) * 19349663u;
+  std::uint32_t h =
+      static_cast<std::uint32_t>(i) * 73856093u ^ static_cast<std::uint32_t>(j) * 19349663u;
   h ^= h >> 13;
   h *= 0x5bd1e995u;
   h ^= h >> 15;
@@ -42,7 +44,8 @@ struct SceneSpec {
   double sq_x0 = -1.2, sq_x1 = 1.0, sq_y0 = -0.9, sq_y1 = 0.7;  // square extent (world x, y)
 };
 
-// z-depth of the scene along the ray of continuous pixel (u, v) of a camera centred at (cx_w, 0, 0).
+// z-depth of the scene along the ray of continuous pixel (u, v) of a camera centred at (cx_w, 0,
+// 0).
 inline double SceneDepth(const SceneSpec& s, const Camera& cam, double u, double v, int* surface) {
   const Vector3d r = cam.BackProjectToCamera(Vector2d(u, v), 1.0);
   const double X = cam.C().x() + r.x() * s.z_front, Y = r.y() * s.z_front;
@@ -54,30 +57,44 @@ inline double SceneDepth(const SceneSpec& s, const Camera& cam, double u, double
   return s.z_back;
 }
 
-inline BundleView RenderView(const SceneSpec& s, double centre_x, const std::string& name) {
+// A bundle with the images its views point into. Movable (the pixel buffers move along), not
+// copyable.
+struct OwnedBundle {
+  OwnedBundle() = default;
+  OwnedBundle(OwnedBundle&&) = default;
+  OwnedBundle& operator=(OwnedBundle&&) = default;
+  OwnedBundle(const OwnedBundle&) = delete;
+  std::array<ImageU8, 5> images;  // reference, matching 0..3
+  Bundle bundle;
+};
+
+inline BundleView RenderView(const SceneSpec& s, double centre_x, const std::string& name,
+                             ImageU8* image) {
   BundleView view;
   view.name = name;
   view.camera = Camera::FromIntrinsics(s.f, s.f, s.width / 2.0, s.height / 2.0, s.width, s.height,
                                        Matrix3d::Identity(), Vector3d(centre_x, 0, 0));
-  view.image.Reset(s.width, s.height, 1);
+  image->Reset(s.width, s.height, 1);
   for (int y = 0; y < s.height; ++y) {
     for (int x = 0; x < s.width; ++x) {
       int surface = 0;
       const double z = SceneDepth(s, view.camera, x + 0.5, y + 0.5, &surface);
       const Vector3d X = view.camera.BackProject(Vector2d(x + 0.5, y + 0.5), z);
       const double t = Texture(X.x(), X.y(), surface);
-      view.image(x, y) = static_cast<std::uint8_t>(std::clamp(std::lround(t), 0L, 255L));
+      (*image)(x, y) = static_cast<std::uint8_t>(std::clamp(std::lround(t), 0L, 255L));
     }
   }
+  view.image = image->view();
   return view;
 }
 
-inline Bundle RenderBundle(const SceneSpec& s) {
-  Bundle b;
-  b.reference = RenderView(s, 0.0, "ref");
+inline OwnedBundle RenderBundle(const SceneSpec& s) {
+  OwnedBundle b;
+  b.bundle.reference = RenderView(s, 0.0, "ref", &b.images[0]);
   const double offsets[4] = {-2, -1, 1, 2};
   for (int v = 0; v < 4; ++v) {
-    b.matching[v] = RenderView(s, offsets[v] * s.baseline, "m" + std::to_string(v));
+    b.bundle.matching[v] =
+        RenderView(s, offsets[v] * s.baseline, "m" + std::to_string(v), &b.images[v + 1]);
   }
   return b;
 }

@@ -5,8 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <cstring>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -28,12 +28,13 @@ ImageU8 ToImage(const cv::Mat& bgr) {
   return img;
 }
 
-BundleView View(int col) {
+BundleView View(int col, ImageU8* image) {
   const cv::Mat bgr = cv::imread(kDir + "/scene1.row3.col" + std::to_string(col) + ".ppm");
   EXPECT_FALSE(bgr.empty());
   BundleView v;
   v.name = "col" + std::to_string(col);
-  v.image = ToImage(bgr);
+  *image = ToImage(bgr);
+  v.image = image->view();
   v.camera = Camera::FromIntrinsics(kF, kF, bgr.cols / 2.0, bgr.rows / 2.0, bgr.cols, bgr.rows,
                                     Matrix3d::Identity(), Vector3d((col - 3) * kB, 0, 0));
   return v;
@@ -66,9 +67,10 @@ TEST(Tsukuba, BetterThanStereoSgbmHhOnWidestPair) {
   }
   const cv::Mat gt = cv::imread(kDir + "/truedisp.row3.col3.pgm", cv::IMREAD_GRAYSCALE);
   ASSERT_FALSE(gt.empty());
+  std::array<ImageU8, 5> images;  // the pixels of the bundle's views
   Bundle b;
-  b.reference = View(3);
-  b.matching = {View(1), View(2), View(4), View(5)};
+  b.reference = View(3, &images[0]);
+  b.matching = {View(1, &images[1]), View(2, &images[2]), View(4, &images[3]), View(5, &images[4])};
 
   DepthOptions o;
   o.scale = 1.0;
@@ -88,9 +90,9 @@ TEST(Tsukuba, BetterThanStereoSgbmHhOnWidestPair) {
   const cv::Mat left = cv::imread(kDir + "/scene1.row3.col3.ppm");
   const cv::Mat right = cv::imread(kDir + "/scene1.row3.col5.ppm");
   const int block = 5, cn = 3;
-  cv::Ptr<cv::StereoSGBM> sgbm = cv::StereoSGBM::create(0, 32, block, 8 * cn * block * block,
-                                                        32 * cn * block * block, -1, 0, 0, 0, 0,
-                                                        cv::StereoSGBM::MODE_HH);
+  cv::Ptr<cv::StereoSGBM> sgbm =
+      cv::StereoSGBM::create(0, 32, block, 8 * cn * block * block, 32 * cn * block * block, -1, 0,
+                             0, 0, 0, cv::StereoSGBM::MODE_HH);
   cv::Mat disp16, peer;
   sgbm->compute(left, right, disp16);
   disp16.convertTo(peer, CV_32F, 1.0 / 16.0);
@@ -98,9 +100,10 @@ TEST(Tsukuba, BetterThanStereoSgbmHhOnWidestPair) {
   double cov_ours = 0, cov_peer = 0;
   const double bad_ours = BadRate(ours, gt, &cov_ours);
   const double bad_peer = BadRate(peer, gt, &cov_peer);
-  std::printf("tsukuba bad-pixel rate (>1 px of col3-col5 disparity, missing = bad): skysweep %.4f "
-              "(coverage %.3f), StereoSGBM MODE_HH %.4f (coverage %.3f)\n",
-              bad_ours, cov_ours, bad_peer, cov_peer);
+  std::printf(
+      "tsukuba bad-pixel rate (>1 px of col3-col5 disparity, missing = bad): skysweep %.4f "
+      "(coverage %.3f), StereoSGBM MODE_HH %.4f (coverage %.3f)\n",
+      bad_ours, cov_ours, bad_peer, cov_peer);
   EXPECT_LT(bad_ours, bad_peer);
   EXPECT_LT(bad_ours, 0.15);  // measured 0.123; a broken engine is far above this
 }

@@ -33,8 +33,7 @@ void Subsample(const ImageF32& depth, const Camera& cam, int stride, ImageF32* o
 }
 
 // The five images of the bundle with their cameras; `images` owns the pixels.
-Bundle LoadBundle(const DepthRequest& r, const SparseModel& model,
-                  std::array<ImageU8, 5>* images) {
+Bundle LoadBundle(const DepthRequest& r, const SparseModel& model, std::array<ImageU8, 5>* images) {
   const std::vector<std::string> names = model.ImageNamesInOrder();
   const BundleIndices idx = SelectBundle(names, r.reference, r.views);
   auto load = [&](int index, int slot) {
@@ -45,7 +44,7 @@ Bundle LoadBundle(const DepthRequest& r, const SparseModel& model,
     v.name = name;
     v.camera = model.CameraOf(im->id);
     (*images)[slot] = ReadFrameImage(r.images_dir, name, v.camera, r.sparse_dir);
-    v.image = (*images)[slot];
+    v.image = (*images)[slot].view();
     return v;
   };
   Bundle bundle;
@@ -57,7 +56,7 @@ Bundle LoadBundle(const DepthRequest& r, const SparseModel& model,
 std::vector<Roi> LoadRois(const DepthRequest& r, const BundleView& reference) {
   if (r.rois_path.empty()) return {};
   const RoiList list = ReadRoiJson(r.rois_path);
-  const int w = reference.image.width(), h = reference.image.height();
+  const int w = reference.image.width, h = reference.image.height;
   SKYSWEEP_REQUIRE(list.width == 0 || (list.width == w && list.height == h))
       << r.rois_path << ": boxes are for a " << list.width << "x" << list.height << " image but "
       << reference.name << " is " << w << "x" << h;
@@ -96,18 +95,11 @@ std::string DepthRequest::Validate() const {
     return "views must name 4 images (ref-2, ref-1, ref+1, ref+2), got " +
            std::to_string(views.size());
   }
-  if (min_depth != 0 || max_depth != 0) {
-    if (!(min_depth > 0 && max_depth > min_depth && std::isfinite(max_depth))) {
-      return "min_depth, max_depth must satisfy 0 < min_depth < max_depth (or both be 0)";
-    }
-  }
+  if (std::string e = ValidateFixedDepthRange(min_depth, max_depth); !e.empty()) return e;
   if (ply_stride < 1 || ply_stride > 64) {
     return "ply_stride = " + std::to_string(ply_stride) + " must be in [1, 64]";
   }
-  depth::DepthOptions d = depth;
-  d.min_depth = 1.0;  // set from the range above
-  d.max_depth = 2.0;
-  return d.Validate();
+  return ValidateDepthOptionsWithoutRange(depth);
 }
 
 DepthRunResult RunDepth(const DepthRequest& r) {
@@ -139,11 +131,10 @@ DepthRunResult RunDepth(const DepthRequest& r) {
   out.num_rois = static_cast<int>(rois.size());
 
   // ---- compute.
-  SKYSWEEP_LOG(kInfo) << "depth: " << out.reference << " (" << bundle.reference.image.width()
-                      << "x" << bundle.reference.image.height() << ", scale "
-                      << out.options.scale << ", " << out.options.TotalPlanes()
-                      << " planes, depth " << out.options.min_depth << " - "
-                      << out.options.max_depth << " m, " << rois.size() << " RoIs, "
+  SKYSWEEP_LOG(kInfo) << "depth: " << out.reference << " (" << bundle.reference.image.width << "x"
+                      << bundle.reference.image.height << ", scale " << out.options.scale << ", "
+                      << out.options.TotalPlanes() << " planes, depth " << out.options.min_depth
+                      << " - " << out.options.max_depth << " m, " << rois.size() << " RoIs, "
                       << depth::ActiveSimdLevel() << ")";
   out.depth = depth::EstimateDepth(bundle, rois, out.options);
   const depth::DepthResult& d = out.depth;
@@ -160,10 +151,10 @@ DepthRunResult RunDepth(const DepthRequest& r) {
   WritePfm(dir + "depth.pfm", d.depth.view());
   WriteColorizedDepth(dir + "depth.png", d.depth.view());
   WritePfm(dir + "confidence.pfm", d.confidence.view());
-  out.ply_points = r.ply_stride > 1 ? WriteDepthPly(dir + "depth.ply", ply_depth.view(), ply_cam,
-                                                    bundle.reference.image.view())
-                                    : WriteDepthPly(dir + "depth.ply", d.depth.view(), d.camera,
-                                                    bundle.reference.image.view());
+  out.ply_points =
+      r.ply_stride > 1
+          ? WriteDepthPly(dir + "depth.ply", ply_depth.view(), ply_cam, bundle.reference.image)
+          : WriteDepthPly(dir + "depth.ply", d.depth.view(), d.camera, bundle.reference.image);
   run["ply_points"] = out.ply_points;
   WriteFileAtomically(dir + "run.json", [&](const std::string& temp) {
     std::ofstream f(temp);

@@ -1,5 +1,6 @@
 #include "frame_input.h"
 
+#include <cmath>
 #include <filesystem>
 
 #include "skysweep/core/error.h"
@@ -7,14 +8,27 @@
 
 namespace skysweep::pipeline {
 
-ImageU8 ReadFrameImage(const std::string& images_dir, const std::string& name,
-                       const Camera& camera, const std::string& sparse_dir) {
+ImageU8 ReadFrameImage(const std::string& images_dir, const std::string& name, const Camera& camera,
+                       const std::string& sparse_dir) {
   const std::string path = (std::filesystem::path(images_dir) / name).string();
   ImageU8 image = ReadImageRgb(path);
   SKYSWEEP_REQUIRE(image.width() == camera.width() && image.height() == camera.height())
       << path << ": image is " << image.width() << "x" << image.height() << " but its camera in "
       << sparse_dir << " is " << camera.width() << "x" << camera.height();
   return image;
+}
+
+std::string ValidateFixedDepthRange(double min_depth, double max_depth) {
+  if (min_depth == 0 && max_depth == 0) return "";
+  if (min_depth > 0 && max_depth > min_depth && std::isfinite(max_depth)) return "";
+  return "min_depth, max_depth must satisfy 0 < min_depth < max_depth (or both be 0)";
+}
+
+std::string ValidateDepthOptionsWithoutRange(const depth::DepthOptions& options) {
+  depth::DepthOptions o = options;
+  o.min_depth = 1.0;  // any valid range: the jobs set it per image
+  o.max_depth = 2.0;
+  return o.Validate();
 }
 
 depth::DepthRange DepthRangeOfImage(const SparseModel& model, const std::string& sparse_dir,

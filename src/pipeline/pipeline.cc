@@ -131,8 +131,8 @@ class Runner {
 
 Frame Runner::LoadFrame(int index, const std::string& name) {
   const ColmapImage* img = catalog_.Find(name);
-  SKYSWEEP_REQUIRE(img != nullptr) << options_.sparse_dir << ": no camera for image '" << name
-                                   << "'";
+  SKYSWEEP_REQUIRE(img != nullptr)
+      << options_.sparse_dir << ": no camera for image '" << name << "'";
   Frame f;
   f.index = index;
   f.name = name;
@@ -197,13 +197,13 @@ void Runner::WriteReport() const {
   std::vector<std::pair<std::string, std::string>> totals = {
       {"sequence", options_.images_dir},
       {"frames seen", std::to_string(summary_.frames_seen)},
-      {"key-frames", std::to_string(summary_.key_frames.size()) +
-                         (summary_.interrupted ? " (interrupted)" : "")},
+      {"key-frames",
+       std::to_string(summary_.key_frames.size()) + (summary_.interrupted ? " (interrupted)" : "")},
       {"RoIs from", roi_source_ ? roi_source_->Describe() : "none (full image)"},
       {"mean latency per key-frame", Fixed(latency / n, 0) + " ms (detection + selective depth)"},
       {"mean RoI area share", Fixed(100 * share / n, 1) + " %"},
-      {"threads / SIMD", std::to_string(ResolveNumThreads(options_.num_threads)) + " / " +
-                             depth::ActiveSimdLevel()}};
+      {"threads / SIMD",
+       std::to_string(ResolveNumThreads(options_.num_threads)) + " / " + depth::ActiveSimdLevel()}};
   ReportOptions ro;
   ro.title = "skysweep run: " + fs::path(options_.images_dir).filename().string();
   const std::string html = RenderHtmlReport(report_frames_, totals, ro);
@@ -243,7 +243,7 @@ const Frame& FrameAt(const std::deque<Frame>& window, int index) {
 Bundle AssembleBundle(const BundleIndices& indices, const std::deque<Frame>& window) {
   auto view_of = [&](int index) {
     const Frame& f = FrameAt(window, index);
-    return BundleView{f.name, f.camera, f.image};
+    return BundleView{f.name, f.camera, f.image.view()};
   };
   Bundle bundle;
   bundle.reference = view_of(indices.reference);
@@ -332,7 +332,8 @@ depth::DepthResult Runner::SelectiveDepth(const Bundle& bundle, const std::vecto
   return result;
 }
 
-depth::DepthResult Runner::CompareWithFull(const Bundle& bundle, const depth::DepthResult& selective,
+depth::DepthResult Runner::CompareWithFull(const Bundle& bundle,
+                                           const depth::DepthResult& selective,
                                            const depth::DepthRange& range, KeyFrameSummary* k) {
   depth::DepthResult full;
   if (!options_.compare_full || options_.full || Stopped()) return full;
@@ -351,8 +352,8 @@ ReportFrame Runner::WriteKeyFrame(const Frame& ref, const std::vector<Roi>& rois
   // Into a temporary folder, renamed when complete.
   Timer write_timer;
   const fs::path final_dir = fs::path(options_.out_dir) / FrameStem(ref.name);
-  const fs::path tmp_dir = fs::path(options_.out_dir) / ("." + FrameStem(ref.name) + ".tmp-" +
-                                                         std::to_string(::getpid()));
+  const fs::path tmp_dir = fs::path(options_.out_dir) /
+                           ("." + FrameStem(ref.name) + ".tmp-" + std::to_string(::getpid()));
   std::error_code ec;
   fs::remove_all(tmp_dir, ec);
   EnsureDirectory(tmp_dir.string());
@@ -440,7 +441,8 @@ RunSummary Runner::Run() {
     if (!options_.rois_dir.empty()) {
       roi_source_ = MakeFileRoiSource(options_.rois_dir, options_.score_threshold);
     } else {
-      const std::string model = options_.model_path.empty() ? DefaultModelPath() : options_.model_path;
+      const std::string model =
+          options_.model_path.empty() ? DefaultModelPath() : options_.model_path;
       roi_source_ = MakeDetectorRoiSource(model, options_.score_threshold, options_.detect_scale,
                                           ResolveNumThreads(options_.num_threads));
     }
@@ -453,9 +455,8 @@ RunSummary Runner::Run() {
   switch (options_.follow) {
     case FollowMode::kOff: {
       const std::vector<std::string> names = catalog_.model().ImageNamesInOrder();
-      SKYSWEEP_REQUIRE(names.size() >= 5)
-          << options_.sparse_dir << ": " << names.size()
-          << " images; a five-image bundle needs at least 5";
+      SKYSWEEP_REQUIRE(names.size() >= 5) << options_.sparse_dir << ": " << names.size()
+                                          << " images; a five-image bundle needs at least 5";
       for (int k = 2; k + 2 < static_cast<int>(names.size()); ++k) {
         if (scheduler.IsKeyFrame(k)) ++expected_key_frames;
       }
@@ -480,9 +481,9 @@ RunSummary Runner::Run() {
     if (const auto bundle = scheduler.Push()) {
       ProcessKeyFrame(*bundle, window);
       const KeyFrameSummary& k = summary_.key_frames.back();
-      progress.Update(static_cast<long long>(summary_.key_frames.size()),
-                      k.name + ": " + Fixed(k.latency_ms, 0) + " ms, " + std::to_string(k.num_rois) +
-                          " RoIs");
+      progress.Update(
+          static_cast<long long>(summary_.key_frames.size()),
+          k.name + ": " + Fixed(k.latency_ms, 0) + " ms, " + std::to_string(k.num_rois) + " RoIs");
     }
     while (!window.empty() && window.front().index < scheduler.FirstNeededFrame()) {
       window.pop_front();
@@ -505,19 +506,12 @@ std::string RunOptions::Validate() const {
   if (key_every < 1) return "key_every must be >= 1";
   if (!(score_threshold >= 0 && score_threshold < 1)) return "score_threshold must be in [0, 1)";
   if (!(detect_scale > 0 && detect_scale <= 8)) return "detect_scale must be in (0, 8]";
-  if (min_depth != 0 || max_depth != 0) {
-    if (!(min_depth > 0 && max_depth > min_depth && std::isfinite(max_depth))) {
-      return "min_depth, max_depth must satisfy 0 < min_depth < max_depth (or both be 0)";
-    }
-  }
+  if (std::string e = ValidateFixedDepthRange(min_depth, max_depth); !e.empty()) return e;
   if (full && compare_full) return "full and compare_full exclude each other";
   if (!(follow_idle_timeout_s > 0) || !(follow_poll_s > 0)) {
     return "follow_idle_timeout_s and follow_poll_s must be positive";
   }
-  depth::DepthOptions d = depth;
-  d.min_depth = 1.0;  // checked per frame
-  d.max_depth = 2.0;
-  return d.Validate();
+  return ValidateDepthOptionsWithoutRange(depth);
 }
 
 RunSummary RunPipeline(const RunOptions& options, const std::atomic<bool>* stop) {

@@ -14,10 +14,13 @@
 
 namespace skysweep {
 
+// One view of a bundle. The image is a view: the caller owns the pixels and keeps them alive
+// while the bundle is used (the pipeline's frame window, a loader's buffers), so forming a bundle
+// copies no image.
 struct BundleView {
-  std::string name;  // image name (as in the sparse model)
-  Camera camera;     // camera of `image` at its stored size
-  ImageU8 image;     // RGB (3 channels) or gray (1 channel)
+  std::string name;                     // image name (as in the sparse model)
+  Camera camera;                        // camera of `image` at its stored size
+  ImageView<const std::uint8_t> image;  // RGB (3 channels) or gray (1 channel)
 };
 
 struct Bundle {
