@@ -24,12 +24,12 @@ namespace fs = std::filesystem;
 namespace {
 
 // COLMAP camera model ids and parameter counts (colmap/src/colmap/sensor/models.h).
-struct ModelInfo {
+struct CameraModelSpec {
   int id;
   const char* name;
   int num_params;
 };
-constexpr std::array<ModelInfo, 11> kModels = {{
+constexpr std::array<CameraModelSpec, 11> kModels = {{
     {0, "SIMPLE_PINHOLE", 3},
     {1, "PINHOLE", 4},
     {2, "SIMPLE_RADIAL", 4},
@@ -43,14 +43,14 @@ constexpr std::array<ModelInfo, 11> kModels = {{
     {10, "THIN_PRISM_FISHEYE", 12},
 }};
 
-const ModelInfo* FindModel(const std::string& name) {
-  for (const ModelInfo& m : kModels) {
+const CameraModelSpec* FindModel(const std::string& name) {
+  for (const CameraModelSpec& m : kModels) {
     if (name == m.name) return &m;
   }
   return nullptr;
 }
-const ModelInfo* FindModel(int id) {
-  for (const ModelInfo& m : kModels) {
+const CameraModelSpec* FindModel(int id) {
+  for (const CameraModelSpec& m : kModels) {
     if (id == m.id) return &m;
   }
   return nullptr;
@@ -58,7 +58,7 @@ const ModelInfo* FindModel(int id) {
 
 // Checks a camera read from `where` ("file:line" or "file: byte offset N").
 void ValidateCamera(const ColmapCamera& cam, const std::string& where) {
-  const ModelInfo* info = FindModel(cam.model);
+  const CameraModelSpec* info = FindModel(cam.model);
   SKYSWEEP_REQUIRE(info != nullptr) << where << ": unknown camera model '" << cam.model << "'";
   SKYSWEEP_REQUIRE(info->id <= 1)
       << where << ": camera " << cam.id << " uses distortion model " << cam.model
@@ -326,7 +326,7 @@ void ReadCamerasBinary(const std::string& path, SparseModel* model) {
         << where << ": camera_id " << id << " is out of range";
     cam.id = static_cast<int>(id);
     const int model_id = r.Read<std::int32_t>("model_id");
-    const ModelInfo* info = FindModel(model_id);
+    const CameraModelSpec* info = FindModel(model_id);
     SKYSWEEP_REQUIRE(info != nullptr) << where << ": unknown camera model id " << model_id;
     cam.model = info->name;
     const auto w = r.Read<std::uint64_t>("width");
@@ -688,7 +688,7 @@ void WriteSparseModelBinaryFiles(const SparseModel& model, const fs::path& d) {
   auto cameras = [&](std::ostream& out) {
     Put<std::uint64_t>(out, model.cameras.size());
     for (const auto& [id, c] : model.cameras) {
-      const ModelInfo* info = FindModel(c.model);
+      const CameraModelSpec* info = FindModel(c.model);
       SKYSWEEP_REQUIRE(info != nullptr) << "camera " << id << ": unknown model " << c.model;
       SKYSWEEP_REQUIRE(static_cast<int>(c.params.size()) == info->num_params)
           << "camera " << id << ": wrong parameter count for " << c.model;
