@@ -9,7 +9,7 @@ packages=(
   libopencv-dev libopencv-contrib-dev
   libeigen3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  libcli11-dev nlohmann-json3-dev libtbb-dev
+  libcli11-dev nlohmann-json3-dev libpugixml-dev libtbb-dev
   python3 python3-numpy
   python3-torch
 )

@@ -1,19 +1,17 @@
-// Detection data readers: COCO JSON, Pascal VOC XML (with a minimal XML element parser: elements,
-// text, comments, declarations; no DTDs/namespaces, enough for VOC), Cityscapes gtFine polygons
+// Detection data readers: COCO JSON, Pascal VOC XML (pugixml), Cityscapes gtFine polygons
 // -> building boxes (as Ruf et al. 2018 did), and box CSVs over image regions. See datasets.h.
 #include "skysweep/detect/datasets.h"
 
 #include <algorithm>
-#include <cctype>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
-#include <memory>
-#include <sstream>
-
 #include <nlohmann/json.hpp>
+#include <pugixml.hpp>
+#include <sstream>
 
 #include "skysweep/core/error.h"
 
@@ -51,109 +49,61 @@ void AddClipped(DetectionSample* s, Roi box, bool ignore) {
   s->ignore.push_back(ignore);
 }
 
-// ---- minimal XML --------------------------------------------------------------------------
-struct XmlNode {
-  std::string name, text;
-  std::vector<std::unique_ptr<XmlNode>> children;
-  const XmlNode* Child(const std::string& n) const {
-    for (const auto& c : children) if (c->name == n) return c.get();
-    return nullptr;
-  }
-  std::string ChildText(const std::string& n) const {
-    const XmlNode* c = Child(n);
-    return c ? c->text : std::string();
-  }
-};
+// Side length limit of annotated images (OpenCV's own decoder limit): sizes are checked before
+// anything is sized from them.
+constexpr long long kMaxImageSide = 1 << 20;
+// Ids and flags: integers exactly representable in double (JSON's number type).
+constexpr long long kMaxJsonId = 1LL << 53;
 
-class XmlParser {
- public:
-  XmlParser(const std::string& text, const std::string& source) : s_(text), source_(source) {}
-  std::unique_ptr<XmlNode> Parse() {
-    SkipMisc();
-    auto root = ParseElement();
-    return root;
+// A JSON number that must be an integer in [lo, hi]; integral floats (640.0) are accepted. The
+// range is checked in double before any conversion (casting an out-of-range double is undefined).
+long long JsonInteger(const nlohmann::json& v, const std::string& where, long long lo,
+                      long long hi) {
+  if (v.is_number_unsigned()) {
+    const auto u = v.get<std::uint64_t>();
+    SKYSWEEP_REQUIRE(u <= static_cast<std::uint64_t>(hi) && static_cast<long long>(u) >= lo)
+        << where << " " << u << " is outside " << lo << ".." << hi;
+    return static_cast<long long>(u);
   }
+  if (v.is_number_integer()) {
+    const auto n = v.get<long long>();
+    SKYSWEEP_REQUIRE(n >= lo && n <= hi) << where << " " << n << " is outside " << lo << ".." << hi;
+    return n;
+  }
+  SKYSWEEP_REQUIRE(v.is_number_float()) << where << " must be an integer, is " << v.type_name();
+  const double d = v.get<double>();
+  SKYSWEEP_REQUIRE(std::isfinite(d) && d == std::floor(d) && d >= static_cast<double>(lo) &&
+                   d <= static_cast<double>(hi))
+      << where << " " << d << " is not an integer in " << lo << ".." << hi;
+  return static_cast<long long>(d);
+}
 
- private:
-  [[noreturn]] void Fail(const std::string& what) const {
-    const int line = 1 + static_cast<int>(std::count(s_.begin(), s_.begin() + std::min(pos_, s_.size()), '\n'));
-    SKYSWEEP_FAIL() << source_ << ":" << line << ": XML: " << what;
-  }
-  bool StartsWith(const char* p) const { return s_.compare(pos_, std::strlen(p), p) == 0; }
-  void SkipSpace() { while (pos_ < s_.size() && std::isspace(static_cast<unsigned char>(s_[pos_]))) ++pos_; }
-  void SkipUntil(const char* end) {
-    const std::size_t e = s_.find(end, pos_);
-    if (e == std::string::npos) Fail(std::string("missing '") + end + "'");
-    pos_ = e + std::strlen(end);
-  }
-  void SkipMisc() {
-    for (;;) {
-      SkipSpace();
-      if (StartsWith("<?")) SkipUntil("?>");
-      else if (StartsWith("<!--")) SkipUntil("-->");
-      else if (StartsWith("<!")) SkipUntil(">");
-      else return;
-    }
-  }
-  static std::string Unescape(const std::string& t) {
-    std::string out;
-    for (std::size_t i = 0; i < t.size(); ++i) {
-      if (t[i] == '&') {
-        static const std::pair<const char*, char> kEnt[] = {{"&lt;", '<'}, {"&gt;", '>'}, {"&amp;", '&'}, {"&quot;", '"'}, {"&apos;", '\''}};
-        bool done = false;
-        for (const auto& [e, c] : kEnt) {
-          if (t.compare(i, std::strlen(e), e) == 0) { out += c; i += std::strlen(e) - 1; done = true; break; }
-        }
-        if (!done) out += '&';
-      } else {
-        out += t[i];
-      }
-    }
-    return out;
-  }
-  std::unique_ptr<XmlNode> ParseElement() {
-    if (pos_ >= s_.size() || s_[pos_] != '<') Fail("expected '<'");
-    ++pos_;
-    auto node = std::make_unique<XmlNode>();
-    while (pos_ < s_.size() && !std::isspace(static_cast<unsigned char>(s_[pos_])) && s_[pos_] != '>' && s_[pos_] != '/')
-      node->name += s_[pos_++];
-    if (node->name.empty()) Fail("empty element name");
-    // Attributes are skipped (VOC has none that matter); honour quoted '>'.
-    while (pos_ < s_.size() && s_[pos_] != '>') {
-      if (s_[pos_] == '"' || s_[pos_] == '\'') { const char q = s_[pos_++]; while (pos_ < s_.size() && s_[pos_] != q) ++pos_; }
-      if (s_[pos_] == '/' && pos_ + 1 < s_.size() && s_[pos_ + 1] == '>') { pos_ += 2; return node; }
-      ++pos_;
-    }
-    if (pos_ >= s_.size()) Fail("unterminated tag <" + node->name);
-    ++pos_;
-    std::string text;
-    for (;;) {
-      if (pos_ >= s_.size()) Fail("missing </" + node->name + ">");
-      if (StartsWith("<!--")) { SkipUntil("-->"); continue; }
-      if (StartsWith("<![CDATA[")) { pos_ += 9; const std::size_t e = s_.find("]]>", pos_); if (e == std::string::npos) Fail("unterminated CDATA"); text += s_.substr(pos_, e - pos_); pos_ = e + 3; continue; }
-      if (StartsWith("</")) {
-        pos_ += 2;
-        const std::size_t e = s_.find('>', pos_);
-        if (e == std::string::npos) Fail("unterminated closing tag");
-        std::string close = s_.substr(pos_, e - pos_);
-        while (!close.empty() && std::isspace(static_cast<unsigned char>(close.back()))) close.pop_back();
-        if (close != node->name) Fail("</" + close + "> closes <" + node->name + ">");
-        pos_ = e + 1;
-        break;
-      }
-      if (s_[pos_] == '<') { node->children.push_back(ParseElement()); continue; }
-      text += s_[pos_++];
-    }
-    const auto b = text.find_first_not_of(" \t\r\n");
-    const auto e = text.find_last_not_of(" \t\r\n");
-    node->text = b == std::string::npos ? "" : Unescape(text.substr(b, e - b + 1));
-    return node;
-  }
+double JsonNumber(const nlohmann::json& v, const std::string& where) {
+  SKYSWEEP_REQUIRE(v.is_number()) << where << " must be a number, is " << v.type_name();
+  return v.get<double>();
+}
 
-  const std::string& s_;
-  std::string source_;
-  std::size_t pos_ = 0;
-};
+// Optional integer field (default when absent).
+long long JsonIntegerOr(const nlohmann::json& obj, const char* key, long long fallback,
+                        const std::string& where) {
+  const auto it = obj.find(key);
+  if (it == obj.end()) return fallback;
+  return JsonInteger(*it, where + "." + key, -kMaxJsonId, kMaxJsonId);
+}
+
+int JsonImageSide(const nlohmann::json& v, const std::string& where) {
+  return static_cast<int>(JsonInteger(v, where, 1, kMaxImageSide));
+}
+
+// Runs a JSON reader; a type error that no explicit check caught still names the file.
+template <typename F>
+auto WithJsonErrors(const std::string& path, F&& read) {
+  try {
+    return read();
+  } catch (const nlohmann::json::exception& e) {
+    SKYSWEEP_FAIL() << path << ": unexpected JSON content (" << e.what() << ")";
+  }
+}
 
 double ParseNumber(const std::string& text, const std::string& where) {
   try {
@@ -165,85 +115,124 @@ double ParseNumber(const std::string& text, const std::string& where) {
   SKYSWEEP_FAIL() << where << ": expected a number, got '" << text << "'";
 }
 
+// An image side from text: an integer in 1..kMaxImageSide, checked before the cast.
+int ParseImageSide(const std::string& text, const std::string& where) {
+  const double v = ParseNumber(text, where);
+  SKYSWEEP_REQUIRE(v == std::floor(v) && v >= 1 && v <= static_cast<double>(kMaxImageSide))
+      << where << ": " << text << " is not an image size in 1.." << kMaxImageSide;
+  return static_cast<int>(v);
+}
+
 }  // namespace
 
 std::vector<DetectionSample> ReadCocoDataset(const std::string& json_path, const std::string& images_dir,
                                              const std::vector<std::string>& category_names) {
   const nlohmann::json j = ReadJson(json_path);
-  SKYSWEEP_REQUIRE(j.is_object() && j.contains("images") && j["images"].is_array())
-      << json_path << ": missing \"images\" array";
-  const std::string dir = images_dir.empty() ? fs::path(json_path).parent_path().string() : images_dir;
-  std::map<long long, std::string> categories;
-  if (j.contains("categories"))
-    for (const auto& c : j["categories"]) categories[c.value("id", 0LL)] = c.value("name", std::string());
-  std::vector<DetectionSample> samples;
-  std::map<long long, std::size_t> by_id;
-  for (std::size_t i = 0; i < j["images"].size(); ++i) {
-    const auto& im = j["images"][i];
-    SKYSWEEP_REQUIRE(im.contains("id") && im.contains("file_name") && im.contains("width") && im.contains("height"))
-        << json_path << ": images[" << i << "] needs id, file_name, width, height";
-    DetectionSample s;
-    s.image_path = (fs::path(dir) / im["file_name"].get<std::string>()).string();
-    s.width = im["width"].get<int>();
-    s.height = im["height"].get<int>();
-    SKYSWEEP_REQUIRE(s.width > 0 && s.height > 0) << json_path << ": images[" << i << "] has size " << s.width << "x" << s.height;
-    by_id[im["id"].get<long long>()] = samples.size();
-    samples.push_back(std::move(s));
-  }
-  if (j.contains("annotations")) {
-    const auto& anns = j["annotations"];
-    for (std::size_t i = 0; i < anns.size(); ++i) {
-      const auto& a = anns[i];
-      SKYSWEEP_REQUIRE(a.contains("image_id") && a.contains("bbox") && a["bbox"].is_array() && a["bbox"].size() == 4)
-          << json_path << ": annotations[" << i << "] needs image_id and bbox [x, y, w, h]";
-      const auto it = by_id.find(a["image_id"].get<long long>());
-      SKYSWEEP_REQUIRE(it != by_id.end()) << json_path << ": annotations[" << i << "].image_id "
-                                          << a["image_id"] << " is not in images";
-      if (!category_names.empty()) {
-        const auto c = categories.find(a.value("category_id", 0LL));
-        if (c == categories.end() || !Wanted(category_names, c->second)) continue;
+  return WithJsonErrors(json_path, [&] {
+    SKYSWEEP_REQUIRE(j.is_object() && j.contains("images") && j["images"].is_array())
+        << json_path << ": missing \"images\" array";
+    const std::string dir =
+        images_dir.empty() ? fs::path(json_path).parent_path().string() : images_dir;
+    std::map<long long, std::string> categories;
+    if (j.contains("categories")) {
+      SKYSWEEP_REQUIRE(j["categories"].is_array())
+          << json_path << ": \"categories\" must be an array";
+      for (std::size_t i = 0; i < j["categories"].size(); ++i) {
+        const auto& c = j["categories"][i];
+        const std::string where = json_path + ": categories[" + std::to_string(i) + "]";
+        SKYSWEEP_REQUIRE(c.is_object()) << where << " must be an object";
+        categories[JsonIntegerOr(c, "id", 0, where)] = c.value("name", std::string());
       }
-      const auto& b = a["bbox"];
-      Roi r;
-      r.x0 = b[0].get<double>();
-      r.y0 = b[1].get<double>();
-      r.x1 = r.x0 + b[2].get<double>();
-      r.y1 = r.y0 + b[3].get<double>();
-      SKYSWEEP_REQUIRE(r.IsFinite() && b[2].get<double>() >= 0 && b[3].get<double>() >= 0)
-          << json_path << ": annotations[" << i << "].bbox is invalid";
-      const bool ignore = a.value("iscrowd", 0) != 0 || a.value("ignore", 0) != 0;
-      AddClipped(&samples[it->second], r, ignore);
     }
-  }
-  return samples;
+    std::vector<DetectionSample> samples;
+    std::map<long long, std::size_t> by_id;
+    for (std::size_t i = 0; i < j["images"].size(); ++i) {
+      const auto& im = j["images"][i];
+      const std::string where = json_path + ": images[" + std::to_string(i) + "]";
+      SKYSWEEP_REQUIRE(im.is_object() && im.contains("id") && im.contains("file_name") &&
+                       im.contains("width") && im.contains("height"))
+          << where << " needs id, file_name, width, height";
+      SKYSWEEP_REQUIRE(im["file_name"].is_string()) << where << ".file_name must be a string";
+      DetectionSample s;
+      s.image_path = (fs::path(dir) / im["file_name"].get<std::string>()).string();
+      s.width = JsonImageSide(im["width"], where + ".width");
+      s.height = JsonImageSide(im["height"], where + ".height");
+      by_id[JsonInteger(im["id"], where + ".id", -kMaxJsonId, kMaxJsonId)] = samples.size();
+      samples.push_back(std::move(s));
+    }
+    if (j.contains("annotations")) {
+      const auto& anns = j["annotations"];
+      SKYSWEEP_REQUIRE(anns.is_array()) << json_path << ": \"annotations\" must be an array";
+      for (std::size_t i = 0; i < anns.size(); ++i) {
+        const auto& a = anns[i];
+        const std::string where = json_path + ": annotations[" + std::to_string(i) + "]";
+        SKYSWEEP_REQUIRE(a.is_object() && a.contains("image_id") && a.contains("bbox") &&
+                         a["bbox"].is_array() && a["bbox"].size() == 4)
+            << where << " needs image_id and bbox [x, y, w, h]";
+        const auto it =
+            by_id.find(JsonInteger(a["image_id"], where + ".image_id", -kMaxJsonId, kMaxJsonId));
+        SKYSWEEP_REQUIRE(it != by_id.end())
+            << where << ".image_id " << a["image_id"] << " is not in images";
+        if (!category_names.empty()) {
+          const auto c = categories.find(JsonIntegerOr(a, "category_id", 0, where));
+          if (c == categories.end() || !Wanted(category_names, c->second)) continue;
+        }
+        const auto& b = a["bbox"];
+        const std::string wb = where + ".bbox";
+        Roi r;
+        r.x0 = JsonNumber(b[0], wb + "[0]");
+        r.y0 = JsonNumber(b[1], wb + "[1]");
+        const double w = JsonNumber(b[2], wb + "[2]"), h = JsonNumber(b[3], wb + "[3]");
+        r.x1 = r.x0 + w;
+        r.y1 = r.y0 + h;
+        SKYSWEEP_REQUIRE(r.IsFinite() && w >= 0 && h >= 0) << wb << " is invalid";
+        const bool ignore =
+            JsonIntegerOr(a, "iscrowd", 0, where) != 0 || JsonIntegerOr(a, "ignore", 0, where) != 0;
+        AddClipped(&samples[it->second], r, ignore);
+      }
+    }
+    return samples;
+  });
 }
 
 DetectionSample ReadVocAnnotation(const std::string& xml_path, const std::string& images_dir,
                                   const std::vector<std::string>& class_names) {
   const std::string text = ReadText(xml_path);
-  XmlParser parser(text, xml_path);
-  const auto root = parser.Parse();
-  SKYSWEEP_REQUIRE(root->name == "annotation") << xml_path << ": root element is <" << root->name << ">, expected <annotation>";
+  // pugixml parses without recursion (any nesting depth) and skips comments, declarations and
+  // DOCTYPE; VOC needs elements and their text only.
+  pugi::xml_document doc;
+  const pugi::xml_parse_result parsed = doc.load_buffer(
+      text.data(), text.size(), pugi::parse_default | pugi::parse_trim_pcdata, pugi::encoding_utf8);
+  if (!parsed) {
+    const auto offset = static_cast<std::size_t>(std::max<std::ptrdiff_t>(parsed.offset, 0));
+    const auto line =
+        1 + std::count(text.begin(), text.begin() + std::min(offset, text.size()), '\n');
+    SKYSWEEP_FAIL() << xml_path << ":" << line << ": XML: " << parsed.description();
+  }
+  const pugi::xml_node root = doc.document_element();
+  SKYSWEEP_REQUIRE(std::strcmp(root.name(), "annotation") == 0)
+      << xml_path << ": root element is <" << root.name() << ">, expected <annotation>";
   DetectionSample s;
-  const std::string filename = root->ChildText("filename");
+  const std::string filename = root.child("filename").text().get();
   SKYSWEEP_REQUIRE(!filename.empty()) << xml_path << ": missing <filename>";
   s.image_path = (fs::path(images_dir) / filename).string();
-  const XmlNode* size = root->Child("size");
-  SKYSWEEP_REQUIRE(size != nullptr) << xml_path << ": missing <size>";
-  s.width = static_cast<int>(ParseNumber(size->ChildText("width"), xml_path + ": <size><width>"));
-  s.height = static_cast<int>(ParseNumber(size->ChildText("height"), xml_path + ": <size><height>"));
-  SKYSWEEP_REQUIRE(s.width > 0 && s.height > 0) << xml_path << ": <size> is " << s.width << "x" << s.height;
-  for (const auto& c : root->children) {
-    if (c->name != "object") continue;
-    if (!Wanted(class_names, c->ChildText("name"))) continue;
-    const XmlNode* bb = c->Child("bndbox");
-    SKYSWEEP_REQUIRE(bb != nullptr) << xml_path << ": <object> without <bndbox>";
+  const pugi::xml_node size = root.child("size");
+  SKYSWEEP_REQUIRE(size) << xml_path << ": missing <size>";
+  s.width = ParseImageSide(size.child("width").text().get(), xml_path + ": <size><width>");
+  s.height = ParseImageSide(size.child("height").text().get(), xml_path + ": <size><height>");
+  for (const pugi::xml_node c : root.children("object")) {
+    if (!Wanted(class_names, c.child("name").text().get())) continue;
+    const pugi::xml_node bb = c.child("bndbox");
+    SKYSWEEP_REQUIRE(bb) << xml_path << ": <object> without <bndbox>";
+    const auto coordinate = [&](const char* name) {
+      return ParseNumber(bb.child(name).text().get(), xml_path + ": <" + name + ">");
+    };
     Roi r;
-    r.x0 = ParseNumber(bb->ChildText("xmin"), xml_path + ": <xmin>") - 1.0;
-    r.y0 = ParseNumber(bb->ChildText("ymin"), xml_path + ": <ymin>") - 1.0;
-    r.x1 = ParseNumber(bb->ChildText("xmax"), xml_path + ": <xmax>");
-    r.y1 = ParseNumber(bb->ChildText("ymax"), xml_path + ": <ymax>");
-    const std::string difficult = c->ChildText("difficult");
+    r.x0 = coordinate("xmin") - 1.0;
+    r.y0 = coordinate("ymin") - 1.0;
+    r.x1 = coordinate("xmax");
+    r.y1 = coordinate("ymax");
+    const std::string difficult = c.child("difficult").text().get();
     AddClipped(&s, r, !difficult.empty() && difficult != "0");
   }
   return s;
@@ -264,35 +253,44 @@ std::vector<DetectionSample> ReadVocDataset(const std::string& annotations_dir, 
 DetectionSample ReadCityscapesPolygons(const std::string& json_path, const std::string& image_path,
                                        const std::vector<std::string>& labels) {
   const nlohmann::json j = ReadJson(json_path);
-  SKYSWEEP_REQUIRE(j.contains("imgWidth") && j.contains("imgHeight") && j.contains("objects"))
-      << json_path << ": needs imgWidth, imgHeight, objects";
-  DetectionSample s;
-  s.image_path = image_path;
-  s.width = j["imgWidth"].get<int>();
-  s.height = j["imgHeight"].get<int>();
-  for (std::size_t i = 0; i < j["objects"].size(); ++i) {
-    const auto& o = j["objects"][i];
-    std::string label = o.value("label", std::string());
-    bool group = false;
-    if (label.size() > 5 && label.compare(label.size() - 5, 5, "group") == 0) {
-      label.resize(label.size() - 5);
-      group = true;
+  return WithJsonErrors(json_path, [&] {
+    SKYSWEEP_REQUIRE(j.is_object() && j.contains("imgWidth") && j.contains("imgHeight") &&
+                     j.contains("objects"))
+        << json_path << ": needs imgWidth, imgHeight, objects";
+    SKYSWEEP_REQUIRE(j["objects"].is_array()) << json_path << ": \"objects\" must be an array";
+    DetectionSample s;
+    s.image_path = image_path;
+    s.width = JsonImageSide(j["imgWidth"], json_path + ": imgWidth");
+    s.height = JsonImageSide(j["imgHeight"], json_path + ": imgHeight");
+    for (std::size_t i = 0; i < j["objects"].size(); ++i) {
+      const auto& o = j["objects"][i];
+      const std::string where = json_path + ": objects[" + std::to_string(i) + "]";
+      SKYSWEEP_REQUIRE(o.is_object()) << where << " must be an object";
+      std::string label = o.value("label", std::string());
+      bool group = false;
+      if (label.size() > 5 && label.compare(label.size() - 5, 5, "group") == 0) {
+        label.resize(label.size() - 5);
+        group = true;
+      }
+      if (!Wanted(labels, label)) continue;
+      SKYSWEEP_REQUIRE(o.contains("polygon") && o["polygon"].is_array() && !o["polygon"].empty())
+          << where << " has no polygon";
+      Roi r{1e30, 1e30, -1e30, -1e30};
+      for (const auto& p : o["polygon"]) {
+        SKYSWEEP_REQUIRE(p.is_array() && p.size() == 2)
+            << where << ".polygon: a vertex is not [x, y]";
+        const double x = JsonNumber(p[0], where + ".polygon x"),
+                     y = JsonNumber(p[1], where + ".polygon y");
+        r.x0 = std::min(r.x0, x);
+        r.y0 = std::min(r.y0, y);
+        // Polygon vertices are pixel indices: the covered pixel extends to x + 1.
+        r.x1 = std::max(r.x1, x + 1);
+        r.y1 = std::max(r.y1, y + 1);
+      }
+      AddClipped(&s, r, group);
     }
-    if (!Wanted(labels, label)) continue;
-    SKYSWEEP_REQUIRE(o.contains("polygon") && o["polygon"].is_array() && !o["polygon"].empty())
-        << json_path << ": objects[" << i << "] has no polygon";
-    Roi r{1e30, 1e30, -1e30, -1e30};
-    for (const auto& p : o["polygon"]) {
-      const double x = p.at(0).get<double>(), y = p.at(1).get<double>();
-      r.x0 = std::min(r.x0, x);
-      r.y0 = std::min(r.y0, y);
-      // Polygon vertices are pixel indices: the covered pixel extends to x + 1.
-      r.x1 = std::max(r.x1, x + 1);
-      r.y1 = std::max(r.y1, y + 1);
-    }
-    AddClipped(&s, r, group);
-  }
-  return s;
+    return s;
+  });
 }
 
 std::vector<DetectionSample> ReadCityscapesDataset(const std::string& gtfine_dir, const std::string& images_dir,

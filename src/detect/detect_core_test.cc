@@ -1,10 +1,12 @@
 // Tests of the LibTorch-free detector parts: Soft-NMS, anchors / box coding, AP, data readers.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 
-#include <gtest/gtest.h>
-
+#include "io/io_test_util.h"
 #include "skysweep/core/error.h"
 #include "skysweep/detect/box_coding.h"
 #include "skysweep/detect/datasets.h"
@@ -15,6 +17,8 @@
 namespace skysweep::detect {
 namespace {
 namespace fs = std::filesystem;
+using ::skysweep::testing::InputErrorOf;
+using ::testing::HasSubstr;
 
 Roi R(double x0, double y0, double x1, double y1, float s = 1) { return Roi{x0, y0, x1, y1, s, "building"}; }
 
@@ -253,6 +257,77 @@ TEST_F(Fixture, VocReader) {
   EXPECT_TRUE(v[0].ignore[1]);
   EXPECT_DOUBLE_EQ(v[0].boxes[1].x0, 0);
   EXPECT_THROW(ReadVocAnnotation(Write("bad.xml", "<annotation><size></annotation>"), ""), InputError);
+}
+
+TEST_F(Fixture, VocHostileInputGivesOneLineErrors) {
+  // 100000 nested elements: the parser must not recurse into a stack overflow.
+  std::string deep = "<annotation>";
+  for (int i = 0; i < 100000; ++i) deep += "<a>";
+  for (int i = 0; i < 100000; ++i) deep += "</a>";
+  deep += "<filename>x.jpg</filename><size><width>4</width><height>4</height></size></annotation>";
+  EXPECT_EQ(ReadVocAnnotation(Write("deep.xml", deep), "").width, 4);
+  std::string open_only = "<annotation>";
+  for (int i = 0; i < 100000; ++i) open_only += "<a>";
+  EXPECT_THAT(InputErrorOf([&] { ReadVocAnnotation(Write("open.xml", open_only), ""); }),
+              ::testing::StartsWith(dir_.string() + "/open.xml:1: XML: "));
+  const auto voc = [&](const std::string& size) {
+    return Write("s.xml",
+                 "<annotation><filename>x.jpg</filename><size>" + size + "</size></annotation>");
+  };
+  EXPECT_THAT(
+      InputErrorOf([&] { ReadVocAnnotation(voc("<width>1e12</width><height>5</height>"), ""); }),
+      HasSubstr("s.xml: <size><width>: 1e12 is not an image size"));
+  EXPECT_THAT(
+      InputErrorOf([&] { ReadVocAnnotation(voc("<width>64.5</width><height>5</height>"), ""); }),
+      HasSubstr("<size><width>: 64.5 is not an image size"));
+  EXPECT_THAT(InputErrorOf([&] { ReadVocAnnotation(voc("<width>64</width>"), ""); }),
+              HasSubstr("<size><height>: expected a number, got ''"));
+  EXPECT_THAT(InputErrorOf([&] { ReadVocAnnotation(Write("r.xml", "<root/>"), ""); }),
+              HasSubstr("r.xml: root element is <root>"));
+}
+
+TEST_F(Fixture, CocoAndCityscapesRangeAndTypeErrorsNameTheFile) {
+  const auto coco = [&](const std::string& image, const std::string& ann = "") {
+    const std::string path =
+        Write("c.json", R"({"images": [)" + image + R"(], "annotations": [)" + ann + "]}");
+    return InputErrorOf([&] { ReadCocoDataset(path); });
+  };
+  const std::string ok_image = R"({"id": 1, "file_name": "a.png", "width": 64, "height": 48})";
+  EXPECT_THAT(coco(R"({"id": 1, "file_name": "a.png", "width": 1e12, "height": 48})"),
+              HasSubstr("c.json: images[0].width 1e+12 is not an integer in 1..1048576"));
+  EXPECT_THAT(coco(R"({"id": 1, "file_name": "a.png", "width": "640", "height": 48})"),
+              HasSubstr("c.json: images[0].width must be an integer, is string"));
+  EXPECT_THAT(coco(R"({"id": 1, "file_name": "a.png", "width": 64, "height": -3})"),
+              HasSubstr("c.json: images[0].height -3 is outside 1..1048576"));
+  EXPECT_THAT(coco(R"({"id": 1e300, "file_name": "a.png", "width": 64, "height": 48})"),
+              HasSubstr("c.json: images[0].id 1e+300 is not an integer"));
+  EXPECT_THAT(coco(ok_image, R"({"image_id": 1, "bbox": [0, 0, 4, 4], "iscrowd": 1e30})"),
+              HasSubstr("c.json: annotations[0].iscrowd 1e+30 is not an integer"));
+  EXPECT_THAT(coco(ok_image, R"({"image_id": 1, "bbox": [0, "0", 4, 4]})"),
+              HasSubstr("c.json: annotations[0].bbox[1] must be a number, is string"));
+  // A type error no explicit check covers still names the file.
+  EXPECT_THAT(coco(R"({"id": 1, "file_name": 7, "width": 64, "height": 48})"),
+              HasSubstr("c.json: images[0].file_name must be a string"));
+  const std::string cats =
+      Write("k.json", R"({"images": [], "categories": [{"id": 1, "name": 5}]})");
+  EXPECT_THAT(InputErrorOf([&] { ReadCocoDataset(cats); }),
+              HasSubstr("k.json: unexpected JSON content"));
+
+  const auto city = [&](const std::string& body) {
+    const std::string path = Write("p.json", body);
+    return InputErrorOf([&] { ReadCityscapesPolygons(path, "img.png"); });
+  };
+  EXPECT_THAT(city(R"({"imgWidth": 1e12, "imgHeight": 10, "objects": []})"),
+              HasSubstr("p.json: imgWidth 1e+12 is not an integer"));
+  EXPECT_THAT(city(R"({"imgWidth": 0, "imgHeight": 10, "objects": []})"),
+              HasSubstr("p.json: imgWidth 0 is outside"));
+  EXPECT_THAT(
+      city(
+          R"({"imgWidth": 10, "imgHeight": 10, "objects": [{"label": "building", "polygon": [[1, "2"]]}]})"),
+      HasSubstr("p.json: objects[0].polygon y must be a number"));
+  EXPECT_THAT(
+      city(R"({"imgWidth": 10, "imgHeight": 10, "objects": [{"label": 3, "polygon": [[1, 2]]}]})"),
+      HasSubstr("p.json: unexpected JSON content"));
 }
 
 TEST_F(Fixture, CityscapesReader) {
