@@ -31,12 +31,17 @@ Roi Roi::Scaled(double factor) const {
 }
 
 PixelRect Roi::CoveredPixels(int width, int height) const {
+  // empty() is true for NaN coordinates; clamping in double before the cast keeps every value
+  // (also +-inf and 1e300) inside int range.
   if (empty()) return {};
+  const auto to_pixel = [](double v, int limit) {
+    return static_cast<int>(std::clamp(v, 0.0, static_cast<double>(std::max(limit, 0))));
+  };
   PixelRect p;
-  p.x0 = std::clamp(static_cast<int>(std::floor(x0)), 0, width);
-  p.y0 = std::clamp(static_cast<int>(std::floor(y0)), 0, height);
-  p.x1 = std::clamp(static_cast<int>(std::ceil(x1)), 0, width);
-  p.y1 = std::clamp(static_cast<int>(std::ceil(y1)), 0, height);
+  p.x0 = to_pixel(std::floor(x0), width);
+  p.y0 = to_pixel(std::floor(y0), height);
+  p.x1 = to_pixel(std::ceil(x1), width);
+  p.y1 = to_pixel(std::ceil(y1), height);
   return p;
 }
 

@@ -1,8 +1,9 @@
 #include "skysweep/core/roi.h"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
 
 #include "skysweep/core/error.h"
 
@@ -38,6 +39,17 @@ TEST(RoiTest, ClipScaleCoveredPixels) {
   EXPECT_EQ(p, (PixelRect{2, 3, 8, 9}));
   EXPECT_EQ(p.area(), 6 * 6);
   EXPECT_TRUE(Box(200, 200, 300, 300).CoveredPixels(100, 100).empty());
+}
+
+TEST(RoiTest, CoveredPixelsOfHugeAndNonFiniteBoxes) {
+  // Coordinates far outside int range clamp to the image instead of overflowing the cast.
+  EXPECT_EQ(Box(-1e12, -1e300, 1e12, 1e300).CoveredPixels(640, 480), (PixelRect{0, 0, 640, 480}));
+  const double inf = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(Box(-inf, 5, inf, 7).CoveredPixels(640, 480), (PixelRect{0, 5, 640, 7}));
+  EXPECT_TRUE(Box(1e12, 0, 2e12, 10).CoveredPixels(640, 480).empty());
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_TRUE(Box(nan, 0, 10, 10).CoveredPixels(640, 480).empty());
+  EXPECT_TRUE(Box(0, 0, nan, 10).CoveredPixels(640, 480).empty());
 }
 
 TEST(RoiTest, IntersectionUnionIoU) {

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
@@ -81,7 +82,13 @@ RoiList RoiListFromJsonString(const std::string& text, const std::string& source
     roi.y0 = RequireNumber(r, "y0", where);
     roi.x1 = RequireNumber(r, "x1", where);
     roi.y1 = RequireNumber(r, "y1", where);
-    if (r.contains("score")) roi.score = static_cast<float>(RequireNumber(r, "score", where));
+    if (r.contains("score")) {
+      // Range-checked in double: a cast of a value beyond float range is undefined.
+      const double score = RequireNumber(r, "score", where);
+      SKYSWEEP_REQUIRE(std::isfinite(score) && std::abs(score) <= std::numeric_limits<float>::max())
+          << where << ".score " << score << " is not a finite float";
+      roi.score = static_cast<float>(score);
+    }
     if (r.contains("label")) {
       SKYSWEEP_REQUIRE(r["label"].is_string()) << where << ".label must be a string";
       roi.label = r["label"].get<std::string>();

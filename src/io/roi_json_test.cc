@@ -70,6 +70,13 @@ TEST(RoiJsonTest, Errors) {
   EXPECT_THAT(parse(R"({"width":-4,"height":8,"rois":[]})"), HasSubstr("positive integer"));
   EXPECT_THAT(parse(R"({"width":10,"height":8})"), HasSubstr("'rois'"));
   EXPECT_THAT(parse(R"([1,2])"), HasSubstr("JSON object"));
+  // A score beyond float range is rejected before the (otherwise undefined) float cast.
+  EXPECT_THAT(
+      parse(R"({"width":10,"height":8,"rois":[{"x0":1,"y0":2,"x1":3,"y1":4,"score":1e300}]})"),
+      HasSubstr("f.json: rois[0].score 1e+300 is not a finite float"));
+  EXPECT_THAT(
+      parse(R"({"width":10,"height":8,"rois":[{"x0":1,"y0":2,"x1":3,"y1":4,"score":-1e39}]})"),
+      HasSubstr("rois[0].score -1e+39 is not a finite float"));
   // Outside the image / empty.
   EXPECT_THAT(parse(R"({"width":10,"height":8,"rois":[{"x0":1,"y0":2,"x1":11,"y1":4}]})"),
               HasSubstr("outside the 10x8 image"));
