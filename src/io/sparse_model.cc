@@ -365,9 +365,18 @@ void ReadImagesBinary(const std::string& path, SparseModel* model) {
     const std::uint64_t np = r.ReadCount("number of points2D", 24);
     img.points2d.resize(np);
     for (std::uint64_t k = 0; k < np; ++k) {
+      const std::string where2 = r.Where();
       img.points2d[k].xy.x() = r.Read<double>("point2D x");
       img.points2d[k].xy.y() = r.Read<double>("point2D y");
+      SKYSWEEP_REQUIRE(img.points2d[k].xy.allFinite())
+          << where2 << ": image " << img.id << " point2D " << k << " is not finite";
       const auto p3 = r.Read<std::uint64_t>("point3D_id");
+      // COLMAP writes uint64 max (-1 as int64) for "no 3D point"; anything else above int64 max
+      // would turn into a negative id.
+      SKYSWEEP_REQUIRE(p3 == std::numeric_limits<std::uint64_t>::max() ||
+                       p3 <= static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max()))
+          << where2 << ": image " << img.id << " point2D " << k << " point3D_id " << p3
+          << " is out of range";
       img.points2d[k].point3d_id =
           p3 == std::numeric_limits<std::uint64_t>::max() ? -1 : static_cast<std::int64_t>(p3);
     }
@@ -391,11 +400,17 @@ void ReadPoints3DBinary(const std::string& path, SparseModel* model) {
     for (int k = 0; k < 3; ++k) pt.rgb[k] = r.Read<std::uint8_t>("rgb");
     pt.error = r.Read<double>("error");
     SKYSWEEP_REQUIRE(pt.xyz.allFinite()) << where << ": point " << pt.id << " is not finite";
+    SKYSWEEP_REQUIRE(std::isfinite(pt.error))
+        << where << ": point " << pt.id << " error is not finite";
     const std::uint64_t len = r.ReadCount("track length", 8);
     pt.track.reserve(len);
     for (std::uint64_t k = 0; k < len; ++k) {
       const auto image_id = r.Read<std::uint32_t>("track image_id");
       const auto idx = r.Read<std::uint32_t>("track point2D_idx");
+      constexpr auto kMaxId = static_cast<std::uint32_t>(std::numeric_limits<int>::max());
+      SKYSWEEP_REQUIRE(image_id <= kMaxId && idx <= kMaxId)
+          << where << ": point " << pt.id << " track element " << k << " (image_id " << image_id
+          << ", point2D_idx " << idx << ") is out of range";
       pt.track.emplace_back(static_cast<int>(image_id), static_cast<int>(idx));
     }
     SKYSWEEP_REQUIRE(model->points3d.emplace(pt.id, pt).second)

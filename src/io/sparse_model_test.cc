@@ -5,6 +5,7 @@
 
 #include <Eigen/Geometry>
 #include <filesystem>
+#include <limits>
 #include <random>
 
 #include "io_test_util.h"
@@ -303,6 +304,23 @@ TEST(SparseModelErrorTest, TruncatedOrCorruptBinary) {
   msg = InputErrorOf([&] { ReadSparseModel(tmp / "d"); });
   EXPECT_THAT(msg, HasSubstr("cameras.bin: byte offset 8"));
   EXPECT_THAT(msg, HasSubstr("SIMPLE_RADIAL"));
+}
+
+TEST(SparseModelErrorTest, BinaryNonFinitePoint2DAndOutOfRangeIds) {
+  TempDir tmp;
+  SparseModel m = MakeModel();
+  m.images[10].points2d[1].xy.y() = std::numeric_limits<double>::quiet_NaN();
+  WriteSparseModelBinary(m, tmp / "nan");
+  std::string msg = InputErrorOf([&] { ReadSparseModel(tmp / "nan"); });
+  EXPECT_THAT(msg, HasSubstr("images.bin: byte offset"));
+  EXPECT_THAT(msg, HasSubstr("point2D 1 is not finite"));
+  // A track image_id above INT_MAX (written as uint32) must not become a negative id.
+  m = MakeModel();
+  m.points3d[101].track[1].first = -5;
+  WriteSparseModelBinary(m, tmp / "track");
+  msg = InputErrorOf([&] { ReadSparseModel(tmp / "track"); });
+  EXPECT_THAT(msg, HasSubstr("points3D.bin: byte offset"));
+  EXPECT_THAT(msg, HasSubstr("track element 1 (image_id 4294967291"));
 }
 
 }  // namespace
