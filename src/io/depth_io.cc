@@ -38,6 +38,7 @@ std::uint32_t ByteSwap32(std::uint32_t v) {
 cv::Mat ReadUnchanged(const std::string& path) {
   std::error_code ec;
   SKYSWEEP_REQUIRE(fs::is_regular_file(path, ec)) << path << ": depth file not found";
+  ReadImageSize(path, nullptr, nullptr);  // format and declared size, before decoding
   cv::Mat mat;
   std::string cv_error;
   {

@@ -1,6 +1,8 @@
 // Image files <-> skysweep images (OpenCV imgcodecs; skysweep keeps R,G,B order, OpenCV B,G,R),
 // and atomic output (temporary name in the target folder, then rename). EXIF orientation is
-// ignored: cameras refer to the stored pixel grid (as COLMAP). PNG/JPEG sizes come from headers.
+// ignored: cameras refer to the stored pixel grid (as COLMAP). Sizes come from the headers of
+// PNG, JPEG, TIFF, PNM and BMP files and are checked against kMaxImagePixels before anything is
+// decoded; other formats are refused.
 #include "skysweep/io/image_io.h"
 
 #include <algorithm>
@@ -38,12 +40,46 @@ bool IsTruncatedJpeg(const std::string& path) {
   return bytes.find("\xFF\xD9") == std::string::npos;
 }
 
+bool ReadPngSize(const std::string& path, int* w, int* h);
+bool ReadJpegSize(const std::string& path, int* w, int* h);
+bool ReadTiffSize(const std::string& path, int* w, int* h);
+bool ReadPnmSize(const std::string& path, int* w, int* h);
+bool ReadBmpSize(const std::string& path, int* w, int* h);
+
+bool StartsWithBytes(const std::string& path, const char* magic, std::size_t n) {
+  std::ifstream in(path, std::ios::binary);
+  std::string b(n, '\0');
+  return static_cast<bool>(in.read(b.data(), static_cast<std::streamsize>(n))) &&
+         std::memcmp(b.data(), magic, n) == 0;
+}
+
+// The size the header declares, checked against kMaxImagePixels, before any decoder allocates
+// for it (a small hostile file can declare gigapixels). Only formats whose header is read here
+// are decoded at all: PNG, JPEG, TIFF, PNM (P1-P6) and BMP.
+void RequireDeclaredSizeWithinLimit(const std::string& path, int* width, int* height) {
+  int w = 0, h = 0;
+  const bool known = ReadPngSize(path, &w, &h) || ReadJpegSize(path, &w, &h) ||
+                     ReadTiffSize(path, &w, &h) || ReadPnmSize(path, &w, &h) ||
+                     ReadBmpSize(path, &w, &h);
+  if (!known) {
+    SKYSWEEP_REQUIRE(!StartsWithBytes(path, "\xFF\xD8", 2))
+        << path << ": cannot decode image (JPEG without a frame header before its scan data)";
+    SKYSWEEP_FAIL() << path << ": cannot decode image (not a PNG, JPEG, TIFF, PNM or BMP file)";
+  }
+  SKYSWEEP_REQUIRE(static_cast<long long>(w) * h <= kMaxImagePixels)
+      << path << ": image of " << w << "x" << h << " pixels exceeds the limit of "
+      << kMaxImagePixels << " pixels";
+  if (width != nullptr) *width = w;
+  if (height != nullptr) *height = h;
+}
+
 cv::Mat ReadMat(const std::string& path, int flags) {
   std::error_code ec;
   SKYSWEEP_REQUIRE(fs::is_regular_file(path, ec)) << path << ": image file not found";
   // Before decoding, so libjpeg never gets to print its "Premature end" warning.
   SKYSWEEP_REQUIRE(!IsTruncatedJpeg(path))
       << path << ": cannot decode image (truncated JPEG: no end-of-image marker)";
+  RequireDeclaredSizeWithinLimit(path, nullptr, nullptr);
   cv::Mat mat;
   std::string cv_error;
   {
@@ -127,6 +163,103 @@ bool ReadJpegSize(const std::string& path, int* w, int* h) {
   }
 }
 
+// Size from the first image file directory of a classic TIFF (tags ImageWidth 256 and
+// ImageLength 257); false when the file is not one or the tags are not found (callers decode).
+bool ReadTiffSize(const std::string& path, int* w, int* h) {
+  std::ifstream in(path, std::ios::binary);
+  unsigned char b[8];
+  if (!in.read(reinterpret_cast<char*>(b), 8)) return false;
+  const bool little = b[0] == 'I' && b[1] == 'I' && b[2] == 42 && b[3] == 0;
+  const bool big = b[0] == 'M' && b[1] == 'M' && b[2] == 0 && b[3] == 42;
+  if (!little && !big) return false;
+  const auto u16 = [&](const unsigned char* p) {
+    return little ? std::uint32_t(p[0]) | (std::uint32_t(p[1]) << 8)
+                  : (std::uint32_t(p[0]) << 8) | std::uint32_t(p[1]);
+  };
+  const auto u32 = [&](const unsigned char* p) {
+    return little ? u16(p) | (u16(p + 2) << 16) : (u16(p) << 16) | u16(p + 2);
+  };
+  in.seekg(u32(b + 4));
+  unsigned char count_bytes[2];
+  if (!in.read(reinterpret_cast<char*>(count_bytes), 2)) return false;
+  const std::uint32_t count = u16(count_bytes);
+  std::int64_t width = -1, height = -1;
+  for (std::uint32_t i = 0; i < count && (width < 0 || height < 0); ++i) {
+    unsigned char e[12];
+    if (!in.read(reinterpret_cast<char*>(e), 12)) return false;
+    const std::uint32_t tag = u16(e), type = u16(e + 2);
+    if (tag != 256 && tag != 257) continue;
+    // SHORT (3) values sit in the first two bytes of the value field, LONG (4) fill it.
+    const std::int64_t value = type == 3 ? u16(e + 8) : type == 4 ? u32(e + 8) : -1;
+    if (value < 0) return false;
+    (tag == 256 ? width : height) = value;
+  }
+  if (width < 0 || height < 0) return false;
+  SKYSWEEP_REQUIRE(width > 0 && height > 0 && width < (1 << 30) && height < (1 << 30))
+      << path << ": corrupt TIFF header (size " << width << "x" << height << ")";
+  *w = static_cast<int>(width);
+  *h = static_cast<int>(height);
+  return true;
+}
+
+// Size from a Netpbm header: "P1".."P6", then width and height as decimal numbers separated by
+// white space and '#' comments.
+bool ReadPnmSize(const std::string& path, int* w, int* h) {
+  std::ifstream in(path, std::ios::binary);
+  char magic[2];
+  if (!in.read(magic, 2) || magic[0] != 'P' || magic[1] < '1' || magic[1] > '6') return false;
+  long long v[2] = {0, 0};
+  for (long long& n : v) {
+    int c = in.get();
+    for (;;) {
+      if (c == '#') {
+        while (c != EOF && c != '\n') c = in.get();
+      } else if (c == ' ' || c == '\t' || c == '\r' || c == '\n') {
+        c = in.get();
+      } else {
+        break;
+      }
+    }
+    SKYSWEEP_REQUIRE(c >= '0' && c <= '9') << path << ": corrupt PNM header (size is not a number)";
+    for (; c >= '0' && c <= '9'; c = in.get()) {
+      n = n * 10 + (c - '0');
+      SKYSWEEP_REQUIRE(n < (1 << 30)) << path << ": corrupt PNM header (size too large)";
+    }
+  }
+  SKYSWEEP_REQUIRE(v[0] > 0 && v[1] > 0)
+      << path << ": corrupt PNM header (size " << v[0] << "x" << v[1] << ")";
+  *w = static_cast<int>(v[0]);
+  *h = static_cast<int>(v[1]);
+  return true;
+}
+
+// Size from a BMP info header (OS/2 core header: 16-bit sizes; else signed 32-bit, a negative
+// height meaning top-down rows).
+bool ReadBmpSize(const std::string& path, int* w, int* h) {
+  std::ifstream in(path, std::ios::binary);
+  unsigned char b[26];
+  if (!in.read(reinterpret_cast<char*>(b), 26) || b[0] != 'B' || b[1] != 'M') return false;
+  const auto le32 = [](const unsigned char* p) {
+    return std::uint32_t(p[0]) | (std::uint32_t(p[1]) << 8) | (std::uint32_t(p[2]) << 16) |
+           (std::uint32_t(p[3]) << 24);
+  };
+  const std::uint32_t header = le32(b + 14);
+  std::int64_t width = 0, height = 0;
+  if (header == 12) {
+    width = b[18] | (b[19] << 8);
+    height = b[20] | (b[21] << 8);
+  } else {
+    width = static_cast<std::int32_t>(le32(b + 18));
+    height = static_cast<std::int32_t>(le32(b + 22));
+    if (height < 0) height = -height;
+  }
+  SKYSWEEP_REQUIRE(width > 0 && height > 0 && width < (1 << 30) && height < (1 << 30))
+      << path << ": corrupt BMP header (size " << width << "x" << height << ")";
+  *w = static_cast<int>(width);
+  *h = static_cast<int>(height);
+  return true;
+}
+
 }  // namespace
 
 ImageU8 ReadImageRgb(const std::string& path) {
@@ -143,15 +276,7 @@ ImageU8 ReadImageGray(const std::string& path) {
 void ReadImageSize(const std::string& path, int* width, int* height) {
   std::error_code ec;
   SKYSWEEP_REQUIRE(fs::is_regular_file(path, ec)) << path << ": image file not found";
-  int w = 0, h = 0;
-  if (!ReadPngSize(path, &w, &h) && !ReadJpegSize(path, &w, &h)) {
-    // Other formats (or headers we do not parse): decode.
-    cv::Mat mat = ReadMat(path, cv::IMREAD_UNCHANGED);
-    w = mat.cols;
-    h = mat.rows;
-  }
-  if (width != nullptr) *width = w;
-  if (height != nullptr) *height = h;
+  RequireDeclaredSizeWithinLimit(path, width, height);
 }
 
 void WriteImage(const std::string& path, ImageView<const std::uint8_t> image) {

@@ -74,6 +74,57 @@ TEST(ImageIoTest, ReadImageSizeFromHeadersAndDecoder) {
   }
 }
 
+std::string BigEndian32(std::uint32_t v) {
+  return {static_cast<char>(v >> 24), static_cast<char>(v >> 16), static_cast<char>(v >> 8),
+          static_cast<char>(v)};
+}
+
+TEST(ImageIoTest, DeclaredSizeAboveThePixelLimitIsRefusedBeforeDecoding) {
+  TempDir tmp;
+  const auto expect_refused = [&](const std::string& path, const std::string& size) {
+    const std::string expected = path + ": image of " + size + " pixels exceeds the limit of " +
+                                 std::to_string(kMaxImagePixels) + " pixels";
+    EXPECT_EQ(InputErrorOf([&] { ReadImageRgb(path); }), expected);
+    EXPECT_EQ(InputErrorOf([&] { ReadImageGray(path); }), expected);
+    int w = 0, h = 0;
+    EXPECT_EQ(InputErrorOf([&] { ReadImageSize(path, &w, &h); }), expected);
+  };
+  // A small PNG whose IHDR declares 30000 x 30000 (the decoder would allocate 2.7 GB).
+  WriteImage(tmp / "small.png", Pattern(16, 16, 3));
+  std::string png = ReadWholeFile(tmp / "small.png");
+  png.replace(16, 8, BigEndian32(30000) + BigEndian32(30000));
+  WriteTextFile(tmp / "huge.png", png);
+  expect_refused(tmp / "huge.png", "30000x30000");
+  // A JPEG whose start-of-frame declares 65535 x 65535.
+  WriteImage(tmp / "small.jpg", Pattern(16, 16, 3));
+  std::string jpg = ReadWholeFile(tmp / "small.jpg");
+  const std::size_t sof = jpg.find("\xFF\xC0");
+  ASSERT_NE(sof, std::string::npos);
+  jpg.replace(sof + 5, 4, "\xFF\xFF\xFF\xFF");
+  WriteTextFile(tmp / "huge.jpg", jpg);
+  expect_refused(tmp / "huge.jpg", "65535x65535");
+  // A big-endian TIFF whose first directory declares 20000 x 20000 (LONG values).
+  const auto be16 = [](std::uint16_t v) {
+    return std::string{static_cast<char>(v >> 8), static_cast<char>(v)};
+  };
+  std::string tif = "MM" + be16(42) + BigEndian32(8) + be16(2);
+  for (const std::uint16_t tag : {256, 257})
+    tif += be16(tag) + be16(4) + BigEndian32(1) + BigEndian32(20000);
+  WriteTextFile(tmp / "huge.tif", tif + BigEndian32(0));
+  expect_refused(tmp / "huge.tif", "20000x20000");
+  // Netpbm and BMP headers (a BMP's negative height means top-down rows).
+  WriteTextFile(tmp / "huge.ppm", "P6\n# comment\n30000 30000\n255\n");
+  expect_refused(tmp / "huge.ppm", "30000x30000");
+  std::string bmp = "BM" + std::string(12, '\0') + std::string("\x28\0\0\0", 4) +
+                    std::string("\x30\x75\0\0", 4) + std::string("\xD0\x8A\xFF\xFF", 4);
+  WriteTextFile(tmp / "huge.bmp", bmp + std::string(32, '\0'));
+  expect_refused(tmp / "huge.bmp", "30000x30000");
+  // Formats whose header is not read are not decoded at all.
+  WriteTextFile(tmp / "x.webp", std::string("RIFF\x10\0\0\0WEBPVP8 ", 16) + std::string(16, '\0'));
+  EXPECT_EQ(InputErrorOf([&] { ReadImageRgb(tmp / "x.webp"); }),
+            tmp / "x.webp" + ": cannot decode image (not a PNG, JPEG, TIFF, PNM or BMP file)");
+}
+
 TEST(ImageIoTest, MissingAndCorruptFiles) {
   TempDir tmp;
   EXPECT_THAT(InputErrorOf([&] { ReadImageRgb(tmp / "none.png"); }),

@@ -9,11 +9,17 @@
 
 namespace skysweep {
 
-// Reads an 8-bit image as RGB (3 channels, R,G,B order) or gray. Throws InputError naming the
-// file when it is missing or cannot be decoded.
+// Largest image the readers accept (2^28 = 268 Mpixel, e.g. 16384 x 16384). Files are checked
+// by the size their header declares, before decoding allocates anything.
+constexpr long long kMaxImagePixels = 1LL << 28;
+
+// Reads an 8-bit PNG, JPEG, TIFF, PNM or BMP image as RGB (3 channels, R,G,B order) or gray.
+// Throws InputError naming the file when it is missing, of another format, larger than
+// kMaxImagePixels or cannot be decoded.
 ImageU8 ReadImageRgb(const std::string& path);
 ImageU8 ReadImageGray(const std::string& path);
-// Size of an image file without decoding all of it where possible.
+// The size an image file's header declares (nothing decoded; same formats and pixel limit).
+// Either pointer may be nullptr (then only the checks run).
 void ReadImageSize(const std::string& path, int* width, int* height);
 
 // Writes an 8-bit gray/RGB or 16-bit image (format from the extension: .png, .jpg, .tif, ...).
