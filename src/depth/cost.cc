@@ -1,6 +1,8 @@
 // Warp + cost + occlusion-aware subset aggregation: plane-induced homographies (Ruf et al. 2018,
 // Sec. 3.2), Hamming distance of Census descriptors, min of the left / right subset sums (Kang et
 // al. 2001). Nearest-neighbour sampling; an out-of-image sample costs a fixed 31 bits.
+#include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "depth/cost_kernel.h"
@@ -29,6 +31,10 @@ void CheckInput(const CostInput& in, const PixelRect& rect) {
     SKYSWEEP_CHECK(in.census[v].width == in.warps->width[v] &&
                    in.census[v].height == in.warps->height[v])
         << "census / warp size mismatch for view " << v;
+    // The SIMD kernels multiply row and stride as unsigned 32-bit values.
+    SKYSWEEP_CHECK(in.census[v].stride >= in.census[v].width &&
+                   in.census[v].stride <= std::numeric_limits<std::int32_t>::max())
+        << "census stride of view " << v << " out of range";
   }
 }
 

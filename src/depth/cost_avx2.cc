@@ -1,4 +1,5 @@
-// AVX2 warp + cost kernel: 8 planes of one pixel per iteration, 64-bit gathers, Hamming distance
+// AVX2 warp + cost kernel: 8 planes of one pixel per iteration, 64-bit gathers (64-bit indices),
+// Hamming distance
 // by the nibble-LUT popcount. Bit-identical to CostVolumeReference (same float operations).
 
 #include <vector>
@@ -48,14 +49,21 @@ inline __m128i ViewCost8(const CostInput& in, int v, int p, __m256 xc, const flo
   const __m256i vmask = _mm256_castps_si256(valid);
   const __m256i iu = _mm256_and_si256(_mm256_cvttps_epi32(u), vmask);
   const __m256i iv = _mm256_and_si256(_mm256_cvttps_epi32(vv), vmask);
-  const __m256i idx = _mm256_add_epi32(
-      _mm256_mullo_epi32(iv, _mm256_set1_epi32(static_cast<int>(in.census[v].stride))), iu);
+  // Element index iv * stride + iu in 64 bits, as the scalar path's ptrdiff_t: above 2^31
+  // descriptors an int32 index would wrap. iu, iv and the stride are non-negative int32, so the
+  // unsigned 32 x 32 -> 64 multiply is exact.
+  const __m256i stride64 = _mm256_set1_epi64x(static_cast<long long>(in.census[v].stride));
+  const auto index64 = [&](__m128i iu4, __m128i iv4) {
+    return _mm256_add_epi64(_mm256_mul_epu32(_mm256_cvtepu32_epi64(iv4), stride64),
+                            _mm256_cvtepu32_epi64(iu4));
+  };
+  const __m256i idx0 = index64(_mm256_castsi256_si128(iu), _mm256_castsi256_si128(iv));
+  const __m256i idx1 = index64(_mm256_extracti128_si256(iu, 1), _mm256_extracti128_si256(iv, 1));
   const long long* base = reinterpret_cast<const long long*>(in.census[v].data);
-  const __m128i idx0 = _mm256_castsi256_si128(idx), idx1 = _mm256_extracti128_si256(idx, 1);
   const __m256i m0 = _mm256_cvtepi32_epi64(_mm256_castsi256_si128(vmask));
   const __m256i m1 = _mm256_cvtepi32_epi64(_mm256_extracti128_si256(vmask, 1));
-  const __m256i g0 = _mm256_mask_i32gather_epi64(_mm256_setzero_si256(), base, idx0, m0, 8);
-  const __m256i g1 = _mm256_mask_i32gather_epi64(_mm256_setzero_si256(), base, idx1, m1, 8);
+  const __m256i g0 = _mm256_mask_i64gather_epi64(_mm256_setzero_si256(), base, idx0, m0, 8);
+  const __m256i g1 = _mm256_mask_i64gather_epi64(_mm256_setzero_si256(), base, idx1, m1, 8);
   const __m256i c0 = Popcount64(_mm256_xor_si256(g0, ref));
   const __m256i c1 = Popcount64(_mm256_xor_si256(g1, ref));
   const __m256i even = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);

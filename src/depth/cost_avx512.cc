@@ -1,6 +1,6 @@
 // AVX-512 (F, BW, VL, VPOPCNTDQ) warp + cost kernel: 16 planes of one pixel per iteration, the
-// matching descriptors fetched by 64-bit gathers, Hamming distance by vpopcntq. Bit-identical to
-// CostVolumeReference (same float operations in the same order, no FMA).
+// matching descriptors fetched by 64-bit gathers (64-bit indices), Hamming distance by vpopcntq.
+// Bit-identical to CostVolumeReference (same float operations in the same order, no FMA).
 // GCC 12 false positive inside avx512fintrin.h (_mm512_undefined_* in the gather / convert).
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 
@@ -19,7 +19,7 @@ namespace {
 // 16 view costs (bytes, kMissing where invalid) of planes [p, p + 16).
 struct ViewConst {
   __m512 width, height;
-  __m512i stride;
+  __m512i stride;  // 8 x int64
   const long long* base;
 };
 
@@ -43,13 +43,19 @@ inline __m128i ViewCost16(const CostInput& in, const ViewConst& vc, int v, int p
   valid &= _mm512_cmp_ps_mask(vv, vc.height, _CMP_LT_OQ);
   const __m512i iu = _mm512_maskz_cvttps_epi32(valid, u);
   const __m512i iv = _mm512_maskz_cvttps_epi32(valid, vv);
-  const __m512i idx = _mm512_add_epi32(_mm512_mullo_epi32(iv, vc.stride), iu);
+  // Element index iv * stride + iu in 64 bits, as the scalar path's ptrdiff_t: above 2^31
+  // descriptors an int32 index would wrap. iu, iv and the stride are non-negative int32, so the
+  // unsigned 32 x 32 -> 64 multiply is exact.
+  const auto index64 = [&](__m256i iu8, __m256i iv8) {
+    return _mm512_add_epi64(_mm512_mul_epu32(_mm512_cvtepu32_epi64(iv8), vc.stride),
+                            _mm512_cvtepu32_epi64(iu8));
+  };
+  const __m512i idx0 = index64(_mm512_castsi512_si256(iu), _mm512_castsi512_si256(iv));
+  const __m512i idx1 = index64(_mm512_extracti64x4_epi64(iu, 1), _mm512_extracti64x4_epi64(iv, 1));
   const long long* base = vc.base;
-  const __m512i g0 = _mm512_mask_i32gather_epi64(_mm512_setzero_si512(), valid & 0xFF,
-                                                 _mm512_castsi512_si256(idx), base, 8);
-  const __m512i g1 =
-      _mm512_mask_i32gather_epi64(_mm512_setzero_si512(), valid >> 8,
-                                  _mm512_extracti64x4_epi64(idx, 1), base, 8);
+  const __m512i g0 =
+      _mm512_mask_i64gather_epi64(_mm512_setzero_si512(), valid & 0xFF, idx0, base, 8);
+  const __m512i g1 = _mm512_mask_i64gather_epi64(_mm512_setzero_si512(), valid >> 8, idx1, base, 8);
   const __m512i c0 = _mm512_popcnt_epi64(_mm512_xor_si512(g0, ref));
   const __m512i c1 = _mm512_popcnt_epi64(_mm512_xor_si512(g1, ref));
   const __m128i b = _mm_unpacklo_epi64(_mm512_cvtepi64_epi8(c0), _mm512_cvtepi64_epi8(c1));
@@ -80,7 +86,7 @@ void CostRowsAvx512(const CostInput& in, const PixelRect& rect, int y0, int y1,
   for (int v = 0; v < 4; ++v) {
     vc[v].width = _mm512_set1_ps(static_cast<float>(in.warps->width[v]));
     vc[v].height = _mm512_set1_ps(static_cast<float>(in.warps->height[v]));
-    vc[v].stride = _mm512_set1_epi32(static_cast<int>(in.census[v].stride));
+    vc[v].stride = _mm512_set1_epi64(static_cast<long long>(in.census[v].stride));
     vc[v].base = reinterpret_cast<const long long*>(in.census[v].data);
   }
   for (int y = y0; y < y1; ++y) {

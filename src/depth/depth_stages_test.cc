@@ -1,10 +1,13 @@
 // Stage tests of the depth engine: hand examples for each stage and optimized == reference,
 // bit-exact on odd sizes with padded strides, independent of the thread count.
 #include <gtest/gtest.h>
+#include <sys/mman.h>
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <functional>
 #include <limits>
+#include <memory>
 #include <random>
 #include <vector>
 
@@ -181,6 +184,50 @@ TEST(Cost, OptimizedMatchesReferenceOddSizes) {
       CostRowsAvx512(f.in, rect, rect.y0, rect.y1, opt.data());
       ASSERT_EQ(opt, ref) << "avx512 planes " << planes;
     }
+  }
+}
+
+// Matching views whose descriptors span more than 2^31 elements (a 512 MiB row stride, 40 rows:
+// 20 GiB of address space reserved without backing; only the touched pages are allocated). The
+// SIMD gathers must index in 64 bits like the scalar reference.
+TEST(Cost, OptimizedMatchesReferenceAbove2To31CensusElements) {
+  constexpr int kW = 12, kH = 40;
+  constexpr std::ptrdiff_t kStride = std::ptrdiff_t{1} << 26;
+  const std::size_t bytes = static_cast<std::size_t>(kStride) * kH * sizeof(std::uint64_t);
+  void* mem = mmap(nullptr, bytes, PROT_READ | PROT_WRITE,
+                   MAP_PRIVATE | MAP_ANONYMOUS | MAP_NORESERVE, -1, 0);
+  if (mem == MAP_FAILED) GTEST_SKIP() << "cannot reserve " << bytes << " bytes of address space";
+  std::unique_ptr<void, std::function<void(void*)>> unmap(mem,
+                                                          [bytes](void* p) { munmap(p, bytes); });
+  ASSERT_GT(static_cast<std::ptrdiff_t>(kH - 1) * kStride, std::ptrdiff_t{1} << 31);
+  CostFixture f(kW, kH, 32, 77);
+  std::mt19937_64 rng(3);
+  ImageView<std::uint64_t> big(static_cast<std::uint64_t*>(mem), kW, kH, 1, kStride);
+  for (int y = 0; y < kH; ++y)
+    for (int x = 0; x < kW; ++x) big(x, y) = rng() & ((std::uint64_t{1} << 62) - 1);
+  for (int v = 0; v < 4; ++v) {
+    f.table.width[v] = kW;
+    f.table.height[v] = kH;
+    f.in.census[v] = big;
+  }
+  const PixelRect rect{0, 0, kW, kH};
+  const std::size_t n = static_cast<std::size_t>(rect.area()) * 32;
+  std::vector<std::uint8_t> ref(n), opt(n);
+  CostVolumeReference(f.in, rect, ref.data());
+  int far_rows = 0;  // pixels of rows whose descriptors lie beyond element 2^31
+  for (int y = 33; y < kH; ++y)
+    for (int x = 0; x < kW; ++x)
+      far_rows += ref[(static_cast<std::size_t>(y) * kW + x) * 32] < kOutsideCost;
+  EXPECT_GT(far_rows, 0);
+  if (SimdLevel() >= 1) {
+    std::fill(opt.begin(), opt.end(), 0xAB);
+    CostRowsAvx2(f.in, rect, rect.y0, rect.y1, opt.data());
+    EXPECT_EQ(opt, ref) << "avx2";
+  }
+  if (SimdLevel() >= 2) {
+    std::fill(opt.begin(), opt.end(), 0xAB);
+    CostRowsAvx512(f.in, rect, rect.y0, rect.y1, opt.data());
+    EXPECT_EQ(opt, ref) << "avx512";
   }
 }
 
