@@ -1,15 +1,19 @@
 // End-to-end tests of the depth engine on a rendered two-plane scene: accuracy against the exact
 // ground truth, SIMD == scalar engine, thread independence, selective vs full, options JSON.
+#include "skysweep/depth/depth_engine.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
 
 #include "depth/depth_test_scene.h"
+#include "depth/stages.h"
 #include "skysweep/core/error.h"
-#include "skysweep/depth/depth_engine.h"
 
 namespace skysweep::depth {
 namespace {
@@ -121,6 +125,33 @@ TEST_F(DepthEngineTest, SimdEqualsScalarAndThreadIndependent) {
   EXPECT_TRUE(SameImage(a.depth, c.depth));
   EXPECT_TRUE(SameImage(a.plane_index, c.plane_index));
   EXPECT_TRUE(SameImage(a.confidence, c.confidence));
+}
+
+// Determinism: depth, plane index and confidence are bit-identical for 1, 2 and 4 threads and
+// for every kernel set this CPU runs (scalar reference, AVX2, AVX-512), full and selective.
+TEST_F(DepthEngineTest, BitIdenticalForThreadCountsAndInstructionSets) {
+  const std::vector<Roi> rois = {Roi{100, 50, 250, 180}, Roi{200, 120, 300, 230}};
+  for (const bool selective : {false, true}) {
+    const std::vector<Roi> r = selective ? rois : std::vector<Roi>{};
+    DepthOptions o = SceneOptions();
+    o.use_simd = false;
+    o.num_threads = 1;
+    const DepthResult ref = EstimateDepth(*bundle_, r, o);
+    o.use_simd = true;
+    for (int level = 0; level <= SimdLevel(); ++level) {
+      const int previous = SetSimdLevelCap(level);
+      for (const int threads : {1, 2, 4}) {
+        o.num_threads = threads;
+        const DepthResult d = EstimateDepth(*bundle_, r, o);
+        const std::string what = "selective " + std::to_string(selective) + " simd level " +
+                                 std::to_string(level) + " threads " + std::to_string(threads);
+        EXPECT_TRUE(SameImage(ref.depth, d.depth)) << what;
+        EXPECT_TRUE(SameImage(ref.plane_index, d.plane_index)) << what;
+        EXPECT_TRUE(SameImage(ref.confidence, d.confidence)) << what;
+      }
+      SetSimdLevelCap(previous);
+    }
+  }
 }
 
 TEST_F(DepthEngineTest, SelectiveAgreesWithFullInsideRois) {

@@ -147,7 +147,11 @@ void Wta(const std::uint16_t* sum, int width, int height, int num_planes,
 void Median3x3Reference(ImageView<const float> in, ImageView<float> out);
 void Median3x3(ImageView<const float> in, ImageView<float> out, int num_threads);
 
-// Runtime dispatch: 2 = AVX-512 (F, BW, VPOPCNTDQ), 1 = AVX2 (+FMA, POPCNT), 0 = scalar.
+// Runtime dispatch: 2 = AVX-512 (F, BW, VPOPCNTDQ), 1 = AVX2 (+FMA, POPCNT), 0 = scalar; the
+// detected level capped by SetSimdLevelCap (initially by SKYSWEEP_SIMD=scalar|avx2|avx512).
 int SimdLevel();
+// Caps SimdLevel() at `level` (0..2) for the whole process; returns the previous cap. For tests
+// that compare the kernels of each instruction set on one machine.
+int SetSimdLevelCap(int level);
 
 }  // namespace skysweep::depth
