@@ -25,19 +25,21 @@ namespace skysweep {
 namespace fs = std::filesystem;
 namespace {
 
-// libjpeg decodes a truncated JPEG "successfully" (grey fill, a warning on stderr). A complete
-// one ends with the EOI marker FF D9, possibly followed by a little padding.
-bool IsTruncatedJpeg(const std::string& path) {
+// True when the file starts with `magic` but its last 4 KB lack `trailer`: a file cut short.
+// libjpeg decodes a truncated JPEG "successfully" (grey fill, a warning on stderr; a complete one
+// ends with the EOI marker FF D9, possibly followed by a little padding) and libpng prints "Read
+// Error" on stderr for a PNG without its IEND chunk; both are refused before decoding.
+bool LacksTrailer(const std::string& path, const std::string& magic, const std::string& trailer) {
   std::ifstream in(path, std::ios::binary);
-  unsigned char soi[2] = {0, 0};
-  if (!in.read(reinterpret_cast<char*>(soi), 2) || soi[0] != 0xFF || soi[1] != 0xD8) return false;
+  std::string head(magic.size(), '\0');
+  if (!in.read(head.data(), static_cast<std::streamsize>(head.size())) || head != magic) return false;
   in.seekg(0, std::ios::end);
   const std::streamoff size = in.tellg();
   const std::streamoff tail = std::min<std::streamoff>(size, 4096);
   std::string bytes(static_cast<std::size_t>(tail), '\0');
   in.seekg(size - tail);
   if (!in.read(bytes.data(), tail)) return false;
-  return bytes.find("\xFF\xD9") == std::string::npos;
+  return bytes.find(trailer) == std::string::npos;
 }
 
 bool ReadPngSize(const std::string& path, int* w, int* h);
@@ -76,9 +78,11 @@ void RequireDeclaredSizeWithinLimit(const std::string& path, int* width, int* he
 cv::Mat ReadMat(const std::string& path, int flags) {
   std::error_code ec;
   SKYSWEEP_REQUIRE(fs::is_regular_file(path, ec)) << path << ": image file not found";
-  // Before decoding, so libjpeg never gets to print its "Premature end" warning.
-  SKYSWEEP_REQUIRE(!IsTruncatedJpeg(path))
+  // Before decoding, so libjpeg / libpng never get to print their warnings.
+  SKYSWEEP_REQUIRE(!LacksTrailer(path, "\xFF\xD8", "\xFF\xD9"))
       << path << ": cannot decode image (truncated JPEG: no end-of-image marker)";
+  SKYSWEEP_REQUIRE(!LacksTrailer(path, "\x89PNG\r\n\x1A\n", "IEND"))
+      << path << ": cannot decode image (truncated PNG: no IEND chunk)";
   RequireDeclaredSizeWithinLimit(path, nullptr, nullptr);
   cv::Mat mat;
   std::string cv_error;

@@ -142,6 +142,12 @@ TEST(ImageIoTest, MissingAndCorruptFiles) {
   // Cut in the middle of the scan data: libjpeg would fill with grey; we refuse it.
   WriteTextFile(tmp / "half.jpg", bytes.substr(0, bytes.size() / 2));
   EXPECT_THAT(InputErrorOf([&] { ReadImageRgb(tmp / "half.jpg"); }), HasSubstr("truncated JPEG"));
+  // A PNG cut short (no IEND chunk) is refused before libpng prints "Read Error".
+  WriteImage(tmp / "full.png", Pattern(64, 64, 3));
+  const std::string png = ReadWholeFile(tmp / "full.png");
+  WriteTextFile(tmp / "half.png", png.substr(0, png.size() / 2));
+  EXPECT_EQ(InputErrorOf([&] { ReadImageRgb(tmp / "half.png"); }),
+            tmp / "half.png" + ": cannot decode image (truncated PNG: no IEND chunk)");
   // A truncated binary PPM makes OpenCV throw inside the decoder.
   WriteTextFile(tmp / "cut.ppm", "P6\n8 8\n255\nabc");
   EXPECT_THAT(InputErrorOf([&] { ReadImageRgb(tmp / "cut.ppm"); }), HasSubstr("cut.ppm: cannot decode"));

@@ -4,8 +4,10 @@
 #include <chrono>
 #include <filesystem>
 #include <map>
+#include <set>
 #include <thread>
 
+#include "skysweep/core/logging.h"
 #include "skysweep/core/timer.h"
 
 namespace skysweep::pipeline {
@@ -66,14 +68,19 @@ class DirectoryFeed final : public FrameFeed {
       for (fs::directory_iterator it(dir_, ec), end; !ec && it != end; it.increment(ec)) {
         if (!it->is_regular_file(ec) || !IsImageFile(it->path())) continue;
         const std::string name = it->path().filename().string();
-        if (!last_.empty() && name <= last_) continue;
-        now[name] = it->file_size(ec);
+        const std::uintmax_t size = it->file_size(ec);
+        if (!last_.empty() && name <= last_) {
+          ReportNotTaken(name, size);
+          continue;
+        }
+        now[name] = size;
       }
       if (!now.empty()) {
         const auto& [name, size] = *now.begin();
         const auto seen = sizes_.find(name);
         if (seen != sizes_.end() && seen->second == size && size > 0) {
           last_ = name;
+          taken_[name] = size;
           sizes_.clear();
           return name;
         }
@@ -85,10 +92,28 @@ class DirectoryFeed final : public FrameFeed {
   }
 
  private:
+  // A frame cannot go back in the sequence: files at or before the last emitted name are not
+  // taken. Each is reported once: rewritten after it was taken, or arrived after later frames.
+  void ReportNotTaken(const std::string& name, std::uintmax_t size) {
+    const auto taken = taken_.find(name);
+    if (taken != taken_.end() && taken->second == size) return;  // the frame already emitted
+    if (!reported_.insert(name).second) return;
+    const std::string path = (fs::path(dir_) / name).string();
+    if (taken != taken_.end()) {
+      SKYSWEEP_LOG(kWarning) << "skipping frame " << name << ": " << path
+                             << " was rewritten after it was taken; the new version is ignored";
+    } else {
+      SKYSWEEP_LOG(kWarning) << "skipping frame " << name << ": " << path
+                             << " arrived after later frames";
+    }
+  }
+
   std::string dir_;
   double poll_s_, idle_timeout_s_;
   std::string last_;
   std::map<std::string, std::uintmax_t> sizes_;  // sizes at the previous poll
+  std::map<std::string, std::uintmax_t> taken_;  // emitted names and their sizes then
+  std::set<std::string> reported_;               // names reported by ReportNotTaken
 };
 
 }  // namespace

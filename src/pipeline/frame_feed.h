@@ -23,7 +23,8 @@ std::unique_ptr<FrameFeed> MakeSequenceFeed(std::vector<std::string> names);
 std::unique_ptr<FrameFeed> MakeStreamFeed(std::istream& in);
 // New image files in `dir` (png, jpg, jpeg, tif, tiff, ppm), in name order, each emitted once
 // its size has stayed the same over two polls (so half-written files are not read). Files whose
-// names sort before the last emitted one are ignored. Ends after `idle_timeout_s` without news.
+// names sort before the last emitted one, or that are rewritten after they were emitted, are
+// ignored with one warning each. Ends after `idle_timeout_s` without news.
 std::unique_ptr<FrameFeed> MakeDirectoryFeed(std::string dir, double poll_s, double idle_timeout_s);
 
 }  // namespace skysweep::pipeline

@@ -2,10 +2,15 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <string>
 #include <thread>
+#include <vector>
+
+#include "skysweep/core/logging.h"
 
 namespace skysweep::pipeline {
 namespace {
@@ -48,6 +53,34 @@ TEST(FrameFeedTest, DirectoryEmitsNewFilesInOrderAndTimesOut) {
   late.join();
   touch("000000.png");  // sorts before the last emitted one: ignored
   EXPECT_FALSE(feed->Next(nullptr).has_value());  // idle timeout
+  fs::remove_all(dir);
+}
+
+TEST(FrameFeedTest, DirectoryReportsRewrittenAndLateFilesOnce) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("skysweep_feed_late_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  std::vector<std::string> warnings;
+  SetLogSink([&](LogLevel level, const std::string& line) {
+    if (level == LogLevel::kWarning) warnings.push_back(line);
+  });
+  std::ofstream(dir / "000001.png") << "data";
+  std::ofstream(dir / "000002.png") << "data";
+  auto feed = MakeDirectoryFeed(dir.string(), 0.01, 0.2);
+  EXPECT_EQ(feed->Next(nullptr), "000001.png");
+  EXPECT_EQ(feed->Next(nullptr), "000002.png");
+  EXPECT_TRUE(warnings.empty());
+  std::ofstream(dir / "000001.png", std::ios::trunc) << "rewritten";  // arrives a second time
+  std::ofstream(dir / "000000.png") << "late";
+  EXPECT_FALSE(feed->Next(nullptr).has_value());  // polls many times until the idle timeout
+  SetLogSink(nullptr);
+  std::sort(warnings.begin(), warnings.end());  // directory listing order is unspecified
+  ASSERT_EQ(warnings.size(), 2u);
+  EXPECT_NE(warnings[0].find("000000.png arrived after later frames"), std::string::npos)
+      << warnings[0];
+  EXPECT_NE(warnings[1].find("000001.png was rewritten after it was taken"), std::string::npos)
+      << warnings[1];
   fs::remove_all(dir);
 }
 

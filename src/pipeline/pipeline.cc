@@ -12,6 +12,8 @@
 #include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
+#include <set>
 #include <sstream>
 
 #include "frame_feed.h"
@@ -101,6 +103,8 @@ class Runner {
  private:
   bool Stopped() const { return stop_ != nullptr && stop_->load(); }
   Frame LoadFrame(int index, const std::string& name);
+  // Online mode: the frame, or nullopt after reporting why it is skipped.
+  std::optional<Frame> TryLoadFollowedFrame(int index, const std::string& name);
   void ProcessKeyFrame(const BundleIndices& indices, const std::deque<Frame>& window);
   void WriteSummary() const;
   void WriteReport() const;
@@ -112,6 +116,7 @@ class Runner {
   std::unique_ptr<RoiSource> roi_source_;
   std::unique_ptr<depth::DepthEngine> engine_;
   RunSummary summary_;
+  std::set<std::string> arrived_;  // online mode: names seen so far (used or skipped)
   std::vector<ReportFrame> report_frames_;
   Timer total_timer_;
 };
@@ -132,6 +137,22 @@ Frame Runner::LoadFrame(int index, const std::string& name) {
       << " but its camera in " << options_.sparse_dir << " is " << f.camera.width() << "x"
       << f.camera.height();
   return f;
+}
+
+std::optional<Frame> Runner::TryLoadFollowedFrame(int index, const std::string& name) {
+  std::string reason;
+  if (!arrived_.insert(name).second) {
+    reason = name + ": arrived again; the first arrival was already taken";
+  } else {
+    try {
+      return LoadFrame(index, name);
+    } catch (const InputError& e) {
+      reason = e.what();
+    }
+  }
+  SKYSWEEP_LOG(kWarning) << "skipping frame " << name << ": " << reason;
+  summary_.skipped_frames.push_back({name, reason});
+  return std::nullopt;
 }
 
 json Runner::OptionsJson() const {
@@ -160,8 +181,12 @@ void Runner::WriteSummary() const {
     share += k.roi_area_share;
   }
   const double n = std::max<std::size_t>(1, summary_.key_frames.size());
+  json skipped = json::array();
+  for (const auto& f : summary_.skipped_frames)
+    skipped.push_back({{"name", f.name}, {"reason", f.reason}});
   json j{{"options", OptionsJson()},
          {"frames_seen", summary_.frames_seen},
+         {"skipped_frames", skipped},
          {"key_frames", frames},
          {"interrupted", summary_.interrupted},
          {"totals",
@@ -423,7 +448,14 @@ RunSummary Runner::Run() {
   while (!Stopped()) {
     const std::optional<std::string> name = feed->Next(stop_);
     if (!name) break;
-    window.push_back(LoadFrame(summary_.frames_seen++, *name));
+    if (options_.follow == FollowMode::kOff) {
+      window.push_back(LoadFrame(summary_.frames_seen, *name));
+    } else if (auto frame = TryLoadFollowedFrame(summary_.frames_seen, *name)) {
+      window.push_back(std::move(*frame));
+    } else {
+      continue;
+    }
+    ++summary_.frames_seen;
     if (const auto bundle = scheduler.Push()) {
       ProcessKeyFrame(*bundle, window);
       const KeyFrameSummary& k = summary_.key_frames.back();

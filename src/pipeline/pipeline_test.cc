@@ -2,6 +2,7 @@
 // building boxes), full-image comparison, outputs, summary and report; plus failure behaviour.
 #include "skysweep/pipeline/pipeline.h"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -10,6 +11,9 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include "skysweep/core/error.h"
 #include "skysweep/io/depth_io.h"
@@ -196,6 +200,110 @@ TEST_F(PipelineTest, BadInputFailsWithoutHalfWrittenFrames) {
   RunOptions bad = Options("out_bad");
   bad.key_every = 0;
   EXPECT_THROW(RunPipeline(bad), InputError);
+}
+
+std::string FileBytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+// Runs with names from "standard input" (a string stream in place of std::cin).
+RunSummary RunWithStdin(const RunOptions& o, const std::vector<std::string>& names) {
+  std::stringstream in;
+  for (const auto& n : names) in << n << '\n';
+  std::streambuf* saved = std::cin.rdbuf(in.rdbuf());
+  try {
+    RunSummary s = RunPipeline(o);
+    std::cin.rdbuf(saved);
+    return s;
+  } catch (...) {
+    std::cin.rdbuf(saved);
+    throw;
+  }
+}
+
+// Online mode under faults: frames that arrive truncated, twice, deleted or as something that
+// is not an image are each reported once and skipped, the run goes on, and the key-frames of the
+// good frames are byte-identical to those of a clean run over the same frames.
+TEST_F(PipelineTest, FollowModeReportsAndSkipsFaultyFrames) {
+  synth::FlightOptions fo;
+  fo.frames = 9;
+  fo.width = 480;
+  fo.height = 270;
+  const auto frames = synth::RenderFlight(fo, 11);
+  synth::SceneInfo info;
+  info.mode = "flight";
+  info.seeds = {11};
+  const fs::path flight = root_ / "follow_flight";
+  synth::WriteSynthFolder(frames, info, flight.string());
+  std::vector<std::string> names;
+  for (const auto& f : frames) names.push_back(f.name);
+  const fs::path images = flight / "images";
+  const std::string png = FileBytes(images / names[2]);
+  std::ofstream(images / names[2], std::ios::binary | std::ios::trunc)
+      << png.substr(0, png.size() / 2);
+  std::ofstream(images / names[4], std::ios::trunc) << "not an image\n";
+  fs::remove(images / names[5]);
+
+  RunOptions o = Options("out_follow_clean");
+  o.sparse_dir = (flight / "sparse").string();
+  o.images_dir = images.string();
+  o.full = true;
+  o.rois_dir.clear();
+  o.write_report = false;
+  o.follow = FollowMode::kStdin;
+  const std::vector<std::string> good = {names[0], names[1], names[3],
+                                         names[6], names[7], names[8]};
+  const RunSummary clean = RunWithStdin(o, good);
+  ASSERT_EQ(clean.key_frames.size(), 2u);
+  EXPECT_TRUE(clean.skipped_frames.empty());
+
+  std::vector<std::string> faulty = names;
+  faulty.insert(faulty.begin() + 4, names[3]);  // 000003 arrives twice
+  o.out_dir = (root_ / "out_follow_stdin").string();
+  const RunSummary stdin_run = RunWithStdin(o, faulty);
+  o.follow = FollowMode::kDirectory;
+  o.follow_poll_s = 0.01;
+  o.follow_idle_timeout_s = 0.3;
+  o.out_dir = (root_ / "out_follow_dir").string();
+  const RunSummary dir_run = RunPipeline(o);
+
+  const auto reasons = [](const RunSummary& s) {
+    std::vector<std::string> r;
+    for (const auto& f : s.skipped_frames) r.push_back(f.name + " | " + f.reason);
+    return r;
+  };
+  using ::testing::AllOf;
+  using ::testing::ElementsAre;
+  using ::testing::HasSubstr;
+  using ::testing::StartsWith;
+  EXPECT_THAT(reasons(stdin_run),
+              ElementsAre(AllOf(StartsWith(names[2] + " | "), HasSubstr("truncated PNG")),
+                          AllOf(StartsWith(names[3] + " | "), HasSubstr("arrived again")),
+                          AllOf(StartsWith(names[4] + " | "), HasSubstr("cannot decode")),
+                          AllOf(StartsWith(names[5] + " | "), HasSubstr("image file not found"))));
+  EXPECT_THAT(
+      reasons(dir_run),
+      ElementsAre(AllOf(StartsWith(names[2] + " | "), HasSubstr((images / names[2]).string())),
+                  AllOf(StartsWith(names[4] + " | "), HasSubstr((images / names[4]).string()))));
+  for (const RunSummary* s : {&stdin_run, &dir_run}) {
+    EXPECT_EQ(s->frames_seen, 6);
+    ASSERT_EQ(s->key_frames.size(), clean.key_frames.size());
+    for (std::size_t k = 0; k < clean.key_frames.size(); ++k)
+      EXPECT_EQ(s->key_frames[k].name, clean.key_frames[k].name);
+  }
+  for (const auto& k : clean.key_frames) {
+    const std::string stem = fs::path(k.name).stem().string();
+    const std::string want = FileBytes(root_ / "out_follow_clean" / stem / "depth.pfm");
+    ASSERT_FALSE(want.empty());
+    EXPECT_EQ(FileBytes(root_ / "out_follow_stdin" / stem / "depth.pfm"), want) << stem;
+    EXPECT_EQ(FileBytes(root_ / "out_follow_dir" / stem / "depth.pfm"), want) << stem;
+  }
+  // The summary lists each skipped frame once.
+  const auto summary =
+      nlohmann::json::parse(FileBytes(root_ / "out_follow_stdin" / "summary.json"));
+  ASSERT_EQ(summary["skipped_frames"].size(), 4u);
+  EXPECT_EQ(summary["skipped_frames"][1]["name"], names[3]);
 }
 
 }  // namespace

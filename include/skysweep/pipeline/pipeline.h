@@ -70,9 +70,18 @@ struct KeyFrameSummary {
   double agreement = 0;           // share of RoI pixels where |plane_sel - plane_full| <= 1
 };
 
+// Online mode (follow != kOff): a frame that cannot be used (not decodable, truncated, deleted
+// before it was read, no camera in the model, or arriving a second time) is reported once (a
+// warning and an entry in summary.json) and skipped; the run goes on. A fixed sequence fails.
+struct SkippedFrame {
+  std::string name;
+  std::string reason;  // one line naming the file
+};
+
 struct RunSummary {
   std::vector<KeyFrameSummary> key_frames;
-  int frames_seen = 0;
+  int frames_seen = 0;                       // frames used (skipped ones not counted)
+  std::vector<SkippedFrame> skipped_frames;  // online mode only
   bool interrupted = false;
   double total_s = 0;
 };
