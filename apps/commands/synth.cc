@@ -51,6 +51,8 @@ void LoadOptions(const std::string& path, T* options) {
     *options = j.get<T>();
   } catch (const nlohmann::json::exception& e) {
     SKYSWEEP_FAIL() << path << ": invalid options JSON: " << e.what();
+  } catch (const InputError& e) {  // a value out of range
+    SKYSWEEP_FAIL() << path << ": invalid options JSON: " << e.what();
   }
 }
 

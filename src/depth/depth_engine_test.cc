@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -235,6 +236,28 @@ TEST(DepthOptions, ValidateAndJsonRoundTrip) {
   EXPECT_NE(bad.Validate().find("plane_sets[1].normal"), std::string::npos);
   EXPECT_THROW(DepthOptionsFromJsonString("{\"scael\": 0.5}"), InputError);
   EXPECT_THROW(DepthEngine::Create(bad), InputError);
+}
+
+std::string InputErrorMessage(const std::function<void()>& fn) {
+  try {
+    fn();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "no InputError";
+}
+
+TEST(DepthOptions, JsonIntegersAreRangeCheckedBeforeConversion) {
+  // A float that does not fit int was an undefined cast inside nlohmann's get<int>().
+  EXPECT_EQ(InputErrorMessage([] { DepthOptionsFromJsonString(R"({"num_threads": 1e300})"); }),
+            "depth option 'num_threads': 1e+300 is not an integer in -2147483648..2147483647");
+  EXPECT_EQ(InputErrorMessage([] { DepthOptionsFromJsonString(R"({"roi_margin": 2.5})"); }),
+            "depth option 'roi_margin': 2.5 is not an integer in -2147483648..2147483647");
+  EXPECT_EQ(InputErrorMessage([] {
+              DepthOptionsFromJsonString(R"({"plane_sets": [{"num_planes": 4294967296}]})");
+            }),
+            "plane set option 'num_planes': 4294967296 is above 2147483647");
+  EXPECT_EQ(DepthOptionsFromJsonString(R"({"roi_margin": 12.0})").roi_margin, 12);
 }
 
 TEST(DepthRange, FromPointsPercentilesAndMargin) {

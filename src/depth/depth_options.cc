@@ -6,9 +6,12 @@
 #include <set>
 #include <sstream>
 
+#include "core/json_checked.h"
 #include "skysweep/core/error.h"
 
 namespace skysweep::depth {
+
+using ::skysweep::internal::JsonGet;
 
 int DepthOptions::TotalPlanes() const {
   int n = 0;
@@ -70,9 +73,9 @@ void to_json(nlohmann::json& j, const PlaneSet& s) {
 void from_json(const nlohmann::json& j, PlaneSet& s) {
   for (const auto& [key, value] : j.items()) {
     if (key == "normal") {
-      s.normal = value.get<std::array<double, 3>>();
+      s.normal = JsonGet<std::array<double, 3>>(value, "plane set option '" + key + "'");
     } else if (key == "num_planes") {
-      s.num_planes = value.get<int>();
+      s.num_planes = JsonGet<int>(value, "plane set option '" + key + "'");
     } else {
       SKYSWEEP_FAIL() << "unknown plane set option '" << key << "'";
     }
@@ -101,6 +104,7 @@ void to_json(nlohmann::json& j, const DepthOptions& o) {
 void from_json(const nlohmann::json& j, DepthOptions& o) {
   SKYSWEEP_REQUIRE(j.is_object()) << "depth options must be a JSON object";
   for (const auto& [key, v] : j.items()) {
+    const std::string field = "depth option '" + key + "'";
     try {
       if (key == "scale") o.scale = v.get<double>();
       else if (key == "min_depth") o.min_depth = v.get<double>();
@@ -111,12 +115,12 @@ void from_json(const nlohmann::json& j, DepthOptions& o) {
       else if (key == "p2") o.p2 = v.get<double>();
       else if (key == "lsd_adaptive_p2") o.lsd_adaptive_p2 = v.get<bool>();
       else if (key == "lsd_min_length") o.lsd_min_length = v.get<double>();
-      else if (key == "lsd_line_width") o.lsd_line_width = v.get<int>();
-      else if (key == "roi_margin") o.roi_margin = v.get<int>();
+      else if (key == "lsd_line_width") o.lsd_line_width = JsonGet<int>(v, field);
+      else if (key == "roi_margin") o.roi_margin = JsonGet<int>(v, field);
       else if (key == "refine") o.refine = v.get<bool>();
       else if (key == "median") o.median = v.get<bool>();
       else if (key == "min_confidence") o.min_confidence = v.get<double>();
-      else if (key == "num_threads") o.num_threads = v.get<int>();
+      else if (key == "num_threads") o.num_threads = JsonGet<int>(v, field);
       else if (key == "use_simd") o.use_simd = v.get<bool>();
       else SKYSWEEP_FAIL() << "unknown depth option '" << key << "'";
     } catch (const nlohmann::json::exception& ex) {

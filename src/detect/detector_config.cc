@@ -1,12 +1,15 @@
 // DetectorConfig / DetectOptions: validation, JSON and enum names (LibTorch-free, see detector.h).
+#include <nlohmann/json.hpp>
 #include <sstream>
 
-#include <nlohmann/json.hpp>
-
+#include "core/json_checked.h"
 #include "skysweep/core/error.h"
 #include "skysweep/detect/detector.h"
 
 namespace skysweep::detect {
+
+using ::skysweep::internal::JsonGet;
+using ::skysweep::internal::JsonValue;
 
 std::string_view ToString(BackboneType type) { return type == BackboneType::kResNet18 ? "resnet18" : "vgg16"; }
 BackboneType BackboneTypeFromString(std::string_view name) {
@@ -86,33 +89,34 @@ DetectorConfig DetectorConfig::FromJson(const std::string& text, const std::stri
     for (auto it = j.begin(); it != j.end(); ++it) {
       const std::string& k = it.key();
       const auto& v = it.value();
+      const std::string field = source + ": " + k;
       if (k == "backbone") c.backbone = BackboneTypeFromString(v.get<std::string>());
       else if (k == "anchors") {
-        c.anchors.stride = v.value("stride", c.anchors.stride);
-        c.anchors.scales = v.value("scales", c.anchors.scales);
-        c.anchors.ratios = v.value("ratios", c.anchors.ratios);
+        c.anchors.stride = JsonValue(v, "anchors.stride", c.anchors.stride);
+        c.anchors.scales = JsonValue(v, "anchors.scales", c.anchors.scales);
+        c.anchors.ratios = JsonValue(v, "anchors.ratios", c.anchors.ratios);
       } else if (k == "roi_pool") c.roi_pool = RoiPoolTypeFromString(v.get<std::string>());
-      else if (k == "pool_size") c.pool_size = v.get<int>();
-      else if (k == "align_sampling") c.align_sampling = v.get<int>();
-      else if (k == "frozen_blocks") c.frozen_blocks = v.get<int>();
+      else if (k == "pool_size") c.pool_size = JsonGet<int>(v, field);
+      else if (k == "align_sampling") c.align_sampling = JsonGet<int>(v, field);
+      else if (k == "frozen_blocks") c.frozen_blocks = JsonGet<int>(v, field);
       else if (k == "freeze_batchnorm") c.freeze_batchnorm = v.get<bool>();
-      else if (k == "vgg_fc_dim") c.vgg_fc_dim = v.get<int>();
-      else if (k == "rpn_pre_nms_train") c.rpn_pre_nms_train = v.get<int>();
-      else if (k == "rpn_post_nms_train") c.rpn_post_nms_train = v.get<int>();
-      else if (k == "rpn_pre_nms_test") c.rpn_pre_nms_test = v.get<int>();
-      else if (k == "rpn_post_nms_test") c.rpn_post_nms_test = v.get<int>();
+      else if (k == "vgg_fc_dim") c.vgg_fc_dim = JsonGet<int>(v, field);
+      else if (k == "rpn_pre_nms_train") c.rpn_pre_nms_train = JsonGet<int>(v, field);
+      else if (k == "rpn_post_nms_train") c.rpn_post_nms_train = JsonGet<int>(v, field);
+      else if (k == "rpn_pre_nms_test") c.rpn_pre_nms_test = JsonGet<int>(v, field);
+      else if (k == "rpn_post_nms_test") c.rpn_post_nms_test = JsonGet<int>(v, field);
       else if (k == "rpn_nms_iou") c.rpn_nms_iou = v.get<double>();
       else if (k == "rpn_min_size") c.rpn_min_size = v.get<double>();
-      else if (k == "rpn_batch") c.rpn_batch = v.get<int>();
+      else if (k == "rpn_batch") c.rpn_batch = JsonGet<int>(v, field);
       else if (k == "rpn_positive_fraction") c.rpn_positive_fraction = v.get<double>();
       else if (k == "rpn_positive_iou") c.rpn_positive_iou = v.get<double>();
       else if (k == "rpn_negative_iou") c.rpn_negative_iou = v.get<double>();
-      else if (k == "roi_batch") c.roi_batch = v.get<int>();
+      else if (k == "roi_batch") c.roi_batch = JsonGet<int>(v, field);
       else if (k == "roi_positive_fraction") c.roi_positive_fraction = v.get<double>();
       else if (k == "roi_foreground_iou") c.roi_foreground_iou = v.get<double>();
-      else if (k == "box_weights") c.box_weights = v.get<std::array<float, 4>>();
-      else if (k == "mean") c.mean = v.get<std::array<float, 3>>();
-      else if (k == "std") c.std = v.get<std::array<float, 3>>();
+      else if (k == "box_weights") c.box_weights = JsonGet<std::array<float, 4>>(v, field);
+      else if (k == "mean") c.mean = JsonGet<std::array<float, 3>>(v, field);
+      else if (k == "std") c.std = JsonGet<std::array<float, 3>>(v, field);
       else SKYSWEEP_FAIL() << source << ": unknown detector config field '" << k << "'";
     }
   } catch (const nlohmann::json::exception& e) {

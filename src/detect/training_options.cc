@@ -1,12 +1,14 @@
 // TrainOptions / DatasetSpec: validation, JSON round trip, data set loading (LibTorch-free).
+#include <nlohmann/json.hpp>
 #include <sstream>
 
-#include <nlohmann/json.hpp>
-
+#include "core/json_checked.h"
 #include "skysweep/core/error.h"
 #include "skysweep/detect/training.h"
 
 namespace skysweep::detect {
+
+using ::skysweep::internal::JsonGet;
 
 std::string_view ToString(DatasetType type) {
   switch (type) {
@@ -88,6 +90,7 @@ DatasetSpec SpecFromJson(const nlohmann::json& j, const std::string& where) {
   for (auto it = j.begin(); it != j.end(); ++it) {
     const std::string& k = it.key();
     const auto& v = it.value();
+    const std::string field = where + ": " + k;
     if (k == "name") d.name = v.get<std::string>();
     else if (k == "type") d.type = DatasetTypeFromString(v.get<std::string>());
     else if (k == "annotations") d.annotations = v.get<std::string>();
@@ -96,15 +99,16 @@ DatasetSpec SpecFromJson(const nlohmann::json& j, const std::string& where) {
     else if (k == "regions") {
       for (const auto& r : v) {
         SKYSWEEP_REQUIRE(r.is_array() && r.size() == 4) << where << ": regions entries are [x0, y0, x1, y1]";
-        d.regions.push_back({r[0].get<int>(), r[1].get<int>(), r[2].get<int>(), r[3].get<int>()});
+        const auto c = JsonGet<std::array<int, 4>>(r, field);
+        d.regions.push_back({c[0], c[1], c[2], c[3]});
       }
     } else if (k == "min_area") d.min_area = v.get<double>();
-    else if (k == "scales") d.scales = v.get<std::vector<double>>();
+    else if (k == "scales") d.scales = JsonGet<std::vector<double>>(v, field);
     else if (k == "weight") d.weight = v.get<double>();
     else if (k == "tile") {
       SKYSWEEP_REQUIRE(v.is_array() && v.size() == 2) << where << ": tile is [width, height]";
-      d.tile_width = v[0].get<int>();
-      d.tile_height = v[1].get<int>();
+      d.tile_width = JsonGet<int>(v[0], field);
+      d.tile_height = JsonGet<int>(v[1], field);
     } else SKYSWEEP_FAIL() << where << ": unknown dataset field '" << k << "'";
   }
   return d;
@@ -196,6 +200,7 @@ TrainOptions TrainOptions::FromJson(const std::string& text, const std::string& 
     for (auto it = j.begin(); it != j.end(); ++it) {
       const std::string& k = it.key();
       const auto& v = it.value();
+      const std::string field = source + ": " + k;
       if (k == "model") o.model = DetectorConfig::FromJson(v.dump(), source + ":model");
       else if (k == "datasets") {
         for (std::size_t i = 0; i < v.size(); ++i)
@@ -204,23 +209,23 @@ TrainOptions TrainOptions::FromJson(const std::string& text, const std::string& 
       else if (k == "work_dir") o.work_dir = v.get<std::string>();
       else if (k == "pretrained") o.pretrained = v.get<std::string>();
       else if (k == "init_model") o.init_model = v.get<std::string>();
-      else if (k == "iterations") o.iterations = v.get<int>();
+      else if (k == "iterations") o.iterations = JsonGet<int>(v, field);
       else if (k == "base_lr") o.base_lr = v.get<double>();
       else if (k == "momentum") o.momentum = v.get<double>();
       else if (k == "weight_decay") o.weight_decay = v.get<double>();
-      else if (k == "warmup_iterations") o.warmup_iterations = v.get<int>();
+      else if (k == "warmup_iterations") o.warmup_iterations = JsonGet<int>(v, field);
       else if (k == "warmup_factor") o.warmup_factor = v.get<double>();
-      else if (k == "lr_steps") o.lr_steps = v.get<std::vector<int>>();
+      else if (k == "lr_steps") o.lr_steps = JsonGet<std::vector<int>>(v, field);
       else if (k == "lr_gamma") o.lr_gamma = v.get<double>();
       else if (k == "grad_clip") o.grad_clip = v.get<double>();
-      else if (k == "seed") o.seed = v.get<unsigned>();
+      else if (k == "seed") o.seed = JsonGet<unsigned>(v, field);
       else if (k == "flip") o.flip = v.get<bool>();
       else if (k == "rotate90") o.rotate90 = v.get<bool>();
-      else if (k == "max_side") o.max_side = v.get<int>();
-      else if (k == "checkpoint_every") o.checkpoint_every = v.get<int>();
+      else if (k == "max_side") o.max_side = JsonGet<int>(v, field);
+      else if (k == "checkpoint_every") o.checkpoint_every = JsonGet<int>(v, field);
       else if (k == "resume") o.resume = v.get<bool>();
-      else if (k == "num_threads") o.num_threads = v.get<int>();
-      else if (k == "log_every") o.log_every = v.get<int>();
+      else if (k == "num_threads") o.num_threads = JsonGet<int>(v, field);
+      else if (k == "log_every") o.log_every = JsonGet<int>(v, field);
       else if (k == "time_limit_s") o.time_limit_s = v.get<double>();
       else SKYSWEEP_FAIL() << source << ": unknown training field '" << k << "'";
     }

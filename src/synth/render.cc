@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "core/json_checked.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/parallel.h"
 #include "synth/materials.h"
@@ -18,6 +19,8 @@
 #include "synth/rasterizer.h"
 
 namespace skysweep::synth {
+
+using ::skysweep::internal::JsonValue;
 
 // ---------------------------------------------------------------------------------------------
 // Options
@@ -74,12 +77,12 @@ void to_json(nlohmann::json& j, const SensorOptions& o) {
 }
 void from_json(const nlohmann::json& j, SensorOptions& o) {
   SensorOptions d;
-  o.exposure = j.value("exposure", d.exposure);
-  o.white_balance_r = j.value("white_balance_r", d.white_balance_r);
-  o.white_balance_b = j.value("white_balance_b", d.white_balance_b);
-  o.noise_sigma = j.value("noise_sigma", d.noise_sigma);
-  o.blur_sigma_px = j.value("blur_sigma_px", d.blur_sigma_px);
-  o.noise_seed = j.value("noise_seed", d.noise_seed);
+  o.exposure = JsonValue(j, "exposure", d.exposure);
+  o.white_balance_r = JsonValue(j, "white_balance_r", d.white_balance_r);
+  o.white_balance_b = JsonValue(j, "white_balance_b", d.white_balance_b);
+  o.noise_sigma = JsonValue(j, "noise_sigma", d.noise_sigma);
+  o.blur_sigma_px = JsonValue(j, "blur_sigma_px", d.blur_sigma_px);
+  o.noise_seed = JsonValue(j, "noise_seed", d.noise_seed);
 }
 // num_threads is deliberately not serialised: outputs do not depend on it.
 void to_json(nlohmann::json& j, const RenderOptions& o) {
@@ -95,14 +98,14 @@ void to_json(nlohmann::json& j, const RenderOptions& o) {
 }
 void from_json(const nlohmann::json& j, RenderOptions& o) {
   RenderOptions d;
-  o.supersampling = j.value("supersampling", d.supersampling);
-  o.sun_azimuth_deg = j.value("sun_azimuth_deg", d.sun_azimuth_deg);
-  o.sun_elevation_deg = j.value("sun_elevation_deg", d.sun_elevation_deg);
-  o.sun_intensity = j.value("sun_intensity", d.sun_intensity);
-  o.sky_intensity = j.value("sky_intensity", d.sky_intensity);
-  o.shadows = j.value("shadows", d.shadows);
-  o.shadow_map_size = j.value("shadow_map_size", d.shadow_map_size);
-  o.near_m = j.value("near_m", d.near_m);
+  o.supersampling = JsonValue(j, "supersampling", d.supersampling);
+  o.sun_azimuth_deg = JsonValue(j, "sun_azimuth_deg", d.sun_azimuth_deg);
+  o.sun_elevation_deg = JsonValue(j, "sun_elevation_deg", d.sun_elevation_deg);
+  o.sun_intensity = JsonValue(j, "sun_intensity", d.sun_intensity);
+  o.sky_intensity = JsonValue(j, "sky_intensity", d.sky_intensity);
+  o.shadows = JsonValue(j, "shadows", d.shadows);
+  o.shadow_map_size = JsonValue(j, "shadow_map_size", d.shadow_map_size);
+  o.near_m = JsonValue(j, "near_m", d.near_m);
   if (j.contains("sensor")) o.sensor = j.at("sensor").get<SensorOptions>();
 }
 void to_json(nlohmann::json& j, const AnnotationRules& o) {
@@ -113,10 +116,10 @@ void to_json(nlohmann::json& j, const AnnotationRules& o) {
 }
 void from_json(const nlohmann::json& j, AnnotationRules& o) {
   AnnotationRules d;
-  o.min_visible_pixels = j.value("min_visible_pixels", d.min_visible_pixels);
-  o.min_box_side_px = j.value("min_box_side_px", d.min_box_side_px);
-  o.min_visible_fraction = j.value("min_visible_fraction", d.min_visible_fraction);
-  o.min_in_image_fraction = j.value("min_in_image_fraction", d.min_in_image_fraction);
+  o.min_visible_pixels = JsonValue(j, "min_visible_pixels", d.min_visible_pixels);
+  o.min_box_side_px = JsonValue(j, "min_box_side_px", d.min_box_side_px);
+  o.min_visible_fraction = JsonValue(j, "min_visible_fraction", d.min_visible_fraction);
+  o.min_in_image_fraction = JsonValue(j, "min_in_image_fraction", d.min_in_image_fraction);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -16,6 +16,7 @@
 #include <set>
 #include <sstream>
 
+#include "core/json_checked.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/logging.h"
 #include "skysweep/core/timer.h"
@@ -25,6 +26,8 @@
 #include "synth/random.h"
 
 namespace skysweep::synth {
+
+using ::skysweep::internal::JsonValue;
 
 namespace fs = std::filesystem;
 using internal::Rng;
@@ -149,18 +152,18 @@ void to_json(nlohmann::json& j, const FlightOptions& o) {
 }
 void from_json(const nlohmann::json& j, FlightOptions& o) {
   FlightOptions d;
-  o.frames = j.value("frames", d.frames);
-  o.width = j.value("width", d.width);
-  o.height = j.value("height", d.height);
-  o.hfov_deg = j.value("hfov_deg", d.hfov_deg);
-  o.altitude_m = j.value("altitude_m", d.altitude_m);
-  o.off_nadir_deg = j.value("off_nadir_deg", d.off_nadir_deg);
-  o.speed_m_per_frame = j.value("speed_m_per_frame", d.speed_m_per_frame);
-  o.heading_deg = j.value("heading_deg", d.heading_deg);
-  o.look_offset_deg = j.value("look_offset_deg", d.look_offset_deg);
-  o.orbit = j.value("orbit", d.orbit);
-  o.orbit_radius_m = j.value("orbit_radius_m", d.orbit_radius_m);
-  o.previews = j.value("previews", d.previews);
+  o.frames = JsonValue(j, "frames", d.frames);
+  o.width = JsonValue(j, "width", d.width);
+  o.height = JsonValue(j, "height", d.height);
+  o.hfov_deg = JsonValue(j, "hfov_deg", d.hfov_deg);
+  o.altitude_m = JsonValue(j, "altitude_m", d.altitude_m);
+  o.off_nadir_deg = JsonValue(j, "off_nadir_deg", d.off_nadir_deg);
+  o.speed_m_per_frame = JsonValue(j, "speed_m_per_frame", d.speed_m_per_frame);
+  o.heading_deg = JsonValue(j, "heading_deg", d.heading_deg);
+  o.look_offset_deg = JsonValue(j, "look_offset_deg", d.look_offset_deg);
+  o.orbit = JsonValue(j, "orbit", d.orbit);
+  o.orbit_radius_m = JsonValue(j, "orbit_radius_m", d.orbit_radius_m);
+  o.previews = JsonValue(j, "previews", d.previews);
   if (j.contains("town")) o.town = j.at("town").get<TownOptions>();
   if (j.contains("render")) o.render = j.at("render").get<RenderOptions>();
   if (j.contains("rules")) o.rules = j.at("rules").get<AnnotationRules>();
@@ -175,13 +178,13 @@ void to_json(nlohmann::json& j, const ViewsOptions& o) {
 }
 void from_json(const nlohmann::json& j, ViewsOptions& o) {
   ViewsOptions d;
-  o.scenes = j.value("scenes", d.scenes);
-  o.width = j.value("width", d.width);
-  o.height = j.value("height", d.height);
-  o.hfov_deg = j.value("hfov_deg", d.hfov_deg);
-  o.off_nadir_deg = j.value("off_nadir_deg", d.off_nadir_deg);
-  o.distance_m = j.value("distance_m", d.distance_m);
-  o.previews = j.value("previews", d.previews);
+  o.scenes = JsonValue(j, "scenes", d.scenes);
+  o.width = JsonValue(j, "width", d.width);
+  o.height = JsonValue(j, "height", d.height);
+  o.hfov_deg = JsonValue(j, "hfov_deg", d.hfov_deg);
+  o.off_nadir_deg = JsonValue(j, "off_nadir_deg", d.off_nadir_deg);
+  o.distance_m = JsonValue(j, "distance_m", d.distance_m);
+  o.previews = JsonValue(j, "previews", d.previews);
   if (j.contains("town")) o.town = j.at("town").get<TownOptions>();
   if (j.contains("render")) o.render = j.at("render").get<RenderOptions>();
   if (j.contains("rules")) o.rules = j.at("rules").get<AnnotationRules>();
@@ -206,19 +209,19 @@ void to_json(nlohmann::json& j, const DatasetOptions& o) {
 }
 void from_json(const nlohmann::json& j, DatasetOptions& o) {
   DatasetOptions d;
-  o.train = j.value("train", d.train);
-  o.val = j.value("val", d.val);
-  o.width = j.value("width", d.width);
-  o.height = j.value("height", d.height);
-  o.images_per_scene = j.value("images_per_scene", d.images_per_scene);
-  o.min_distance_m = j.value("min_distance_m", d.min_distance_m);
-  o.max_distance_m = j.value("max_distance_m", d.max_distance_m);
-  o.max_off_nadir_deg = j.value("max_off_nadir_deg", d.max_off_nadir_deg);
-  o.min_hfov_deg = j.value("min_hfov_deg", d.min_hfov_deg);
-  o.max_hfov_deg = j.value("max_hfov_deg", d.max_hfov_deg);
-  o.sensor_effects = j.value("sensor_effects", d.sensor_effects);
-  o.vary_sun = j.value("vary_sun", d.vary_sun);
-  o.previews = j.value("previews", d.previews);
+  o.train = JsonValue(j, "train", d.train);
+  o.val = JsonValue(j, "val", d.val);
+  o.width = JsonValue(j, "width", d.width);
+  o.height = JsonValue(j, "height", d.height);
+  o.images_per_scene = JsonValue(j, "images_per_scene", d.images_per_scene);
+  o.min_distance_m = JsonValue(j, "min_distance_m", d.min_distance_m);
+  o.max_distance_m = JsonValue(j, "max_distance_m", d.max_distance_m);
+  o.max_off_nadir_deg = JsonValue(j, "max_off_nadir_deg", d.max_off_nadir_deg);
+  o.min_hfov_deg = JsonValue(j, "min_hfov_deg", d.min_hfov_deg);
+  o.max_hfov_deg = JsonValue(j, "max_hfov_deg", d.max_hfov_deg);
+  o.sensor_effects = JsonValue(j, "sensor_effects", d.sensor_effects);
+  o.vary_sun = JsonValue(j, "vary_sun", d.vary_sun);
+  o.previews = JsonValue(j, "previews", d.previews);
   if (j.contains("town")) o.town = j.at("town").get<TownOptions>();
   if (j.contains("render")) o.render = j.at("render").get<RenderOptions>();
   if (j.contains("rules")) o.rules = j.at("rules").get<AnnotationRules>();

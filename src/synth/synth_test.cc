@@ -321,6 +321,18 @@ TEST(SynthOptions, ValidationNamesTheField) {
   f.town.density = 0.4;
   const FlightOptions g = nlohmann::json(f).get<FlightOptions>();
   EXPECT_EQ(nlohmann::json(g).dump(), nlohmann::json(f).dump());
+  // Integers are range-checked before conversion (a float beyond int range was undefined).
+  const auto error_of = [](const char* text) {
+    try {
+      (void)nlohmann::json::parse(text).get<FlightOptions>();
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no InputError");
+  };
+  EXPECT_EQ(error_of(R"({"frames": 1e300})"), "frames: 1e+300 is not an integer in -2147483648..2147483647");
+  EXPECT_EQ(error_of(R"({"town": {"max_storeys": -1e10}})"),
+            "max_storeys: -1e+10 is not an integer in -2147483648..2147483647");
 }
 
 TEST(SynthTown, VariedBuildingsAndContent) {

@@ -10,10 +10,13 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "core/json_checked.h"
 #include "skysweep/core/error.h"
 #include "synth/random.h"
 
 namespace skysweep::synth {
+
+using ::skysweep::internal::JsonValue;
 
 using internal::Rng;
 
@@ -44,13 +47,13 @@ void to_json(nlohmann::json& j, const TownOptions& o) {
 }
 void from_json(const nlohmann::json& j, TownOptions& o) {
   TownOptions d;
-  o.size_m = j.value("size_m", d.size_m);
-  o.density = j.value("density", d.density);
-  o.min_storeys = j.value("min_storeys", d.min_storeys);
-  o.max_storeys = j.value("max_storeys", d.max_storeys);
-  o.vegetation = j.value("vegetation", d.vegetation);
-  o.cars_per_100m = j.value("cars_per_100m", d.cars_per_100m);
-  o.ground_extent_m = j.value("ground_extent_m", d.ground_extent_m);
+  o.size_m = JsonValue(j, "size_m", d.size_m);
+  o.density = JsonValue(j, "density", d.density);
+  o.min_storeys = JsonValue(j, "min_storeys", d.min_storeys);
+  o.max_storeys = JsonValue(j, "max_storeys", d.max_storeys);
+  o.vegetation = JsonValue(j, "vegetation", d.vegetation);
+  o.cars_per_100m = JsonValue(j, "cars_per_100m", d.cars_per_100m);
+  o.ground_extent_m = JsonValue(j, "ground_extent_m", d.ground_extent_m);
 }
 
 const char* ToString(Material m) {
