@@ -32,7 +32,7 @@ nlohmann::json ReadJson(const std::string& path) {
   const std::string text = ReadText(path);
   try {
     return nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // parse_error, or out_of_range for 1e999
     SKYSWEEP_FAIL() << path << ": invalid JSON: " << e.what();
   }
 }

@@ -11,6 +11,7 @@
 #include "skysweep/detect/box_coding.h"
 #include "skysweep/detect/datasets.h"
 #include "skysweep/detect/detection_eval.h"
+#include "skysweep/detect/detector.h"
 #include "skysweep/detect/soft_nms.h"
 #include "skysweep/detect/training.h"
 
@@ -317,6 +318,10 @@ TEST_F(Fixture, CocoAndCityscapesRangeAndTypeErrorsNameTheFile) {
     const std::string path = Write("p.json", body);
     return InputErrorOf([&] { ReadCityscapesPolygons(path, "img.png"); });
   };
+  // Found by fuzz_cityscapes: a number beyond double range made nlohmann throw out_of_range,
+  // which escaped the parse_error handler.
+  EXPECT_THAT(city(R"({"imgHeight": 102e5555555555, "imgWidth": 10, "objects": []})"),
+              HasSubstr("p.json: invalid JSON: "));
   EXPECT_THAT(city(R"({"imgWidth": 1e12, "imgHeight": 10, "objects": []})"),
               HasSubstr("p.json: imgWidth 1e+12 is not an integer"));
   EXPECT_THAT(city(R"({"imgWidth": 0, "imgHeight": 10, "objects": []})"),
@@ -328,6 +333,17 @@ TEST_F(Fixture, CocoAndCityscapesRangeAndTypeErrorsNameTheFile) {
   EXPECT_THAT(
       city(R"({"imgWidth": 10, "imgHeight": 10, "objects": [{"label": 3, "polygon": [[1, 2]]}]})"),
       HasSubstr("p.json: unexpected JSON content"));
+}
+
+TEST(Options, JsonIntegersAndFloatsAreRangeCheckedBeforeConversion) {
+  EXPECT_EQ(InputErrorOf([] { DetectorConfig::FromJson(R"({"pool_size": 1e300})", "cfg.json"); }),
+            "cfg.json: pool_size: 1e+300 is not an integer in -2147483648..2147483647");
+  EXPECT_EQ(InputErrorOf([] { DetectorConfig::FromJson(R"({"box_weights": [1, 1, 1e300, 1]})", "cfg.json"); }),
+            "cfg.json: box_weights: 1e+300 is not a finite float");
+  EXPECT_EQ(InputErrorOf([] { TrainOptions::FromJson(R"({"seed": -3})", "t.json"); }),
+            "t.json: seed: -3 must not be negative");
+  EXPECT_EQ(InputErrorOf([] { DatasetSpecFromJson(R"({"tile": [1e20, 5]})", "d.json"); }),
+            "d.json: tile: 1e+20 is not an integer in -2147483648..2147483647");
 }
 
 TEST_F(Fixture, CityscapesReader) {

@@ -58,7 +58,7 @@ RoiList RoiListFromJsonString(const std::string& text, const std::string& source
   json j;
   try {
     j = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, or out_of_range for 1e999
     SKYSWEEP_FAIL() << source_name << ": invalid JSON (" << e.what() << ")";
   }
   SKYSWEEP_REQUIRE(j.is_object()) << source_name << ": expected a JSON object {\"image\", \"width\", "

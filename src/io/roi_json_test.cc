@@ -70,6 +70,9 @@ TEST(RoiJsonTest, Errors) {
   EXPECT_THAT(parse(R"({"width":-4,"height":8,"rois":[]})"), HasSubstr("positive integer"));
   EXPECT_THAT(parse(R"({"width":10,"height":8})"), HasSubstr("'rois'"));
   EXPECT_THAT(parse(R"([1,2])"), HasSubstr("JSON object"));
+  // A number beyond double range is nlohmann's out_of_range, not a parse_error: still one line.
+  EXPECT_THAT(parse(R"({"width":10,"height":8,"rois":[{"x0":1e999,"y0":2,"x1":3,"y1":4}]})"),
+              HasSubstr("f.json: invalid JSON ("));
   // A score beyond float range is rejected before the (otherwise undefined) float cast.
   EXPECT_THAT(
       parse(R"({"width":10,"height":8,"rois":[{"x0":1,"y0":2,"x1":3,"y1":4,"score":1e300}]})"),
