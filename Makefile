@@ -2,13 +2,15 @@
 #   make demo   install missing Debian packages, build, run the main job on the bundled default
 #   make test   install missing Debian packages, build, run the whole test suite (ctest)
 # Other targets: make build | make test-fast (unit label only) | make test-sanitize (ASan+UBSan
-# build of the unit tests, without LibTorch, in build-sanitize/) | make bench | make clean
+# build of the unit tests, without LibTorch, in build-sanitize/) | make test-tsan (ThreadSanitizer
+# build of the threaded tests and a short pipeline run, in build-tsan/) | make fuzz (libFuzzer
+# targets in build-fuzz/, each run FUZZ_SECONDS, default 60) | make bench | make clean
 BUILD_DIR ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 CTEST_FLAGS ?=
 
-.PHONY: all deps configure build test test-fast test-sanitize demo bench clean
+.PHONY: all deps configure build test test-fast test-sanitize test-tsan fuzz demo bench clean
 
 all: build
 
@@ -37,6 +39,20 @@ test-sanitize: deps
 	@cd $(SANITIZE_DIR) && ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 \
 	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest --output-on-failure -j $(JOBS) -L unit $(CTEST_FLAGS)
 
+TSAN_DIR ?= build-tsan
+test-tsan: deps
+	@scripts/test-tsan.sh $(TSAN_DIR) $(JOBS)
+
+FUZZ_DIR ?= build-fuzz
+FUZZ_SECONDS ?= 60
+fuzz: deps
+	@scripts/install-deps.sh --fuzz
+	@cmake -S . -B $(FUZZ_DIR) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++-14 \
+	  -DSKYSWEEP_WITH_TORCH=OFF -DSKYSWEEP_BUILD_TESTS=OFF -DSKYSWEEP_BUILD_BENCHMARKS=OFF \
+	  -DSKYSWEEP_BUILD_FUZZERS=ON > $(FUZZ_DIR).configure.log 2>&1 || { cat $(FUZZ_DIR).configure.log; exit 1; }
+	@cmake --build $(FUZZ_DIR) --target fuzzers -j $(JOBS)
+	@fuzz/run_fuzzers.sh $(FUZZ_DIR) $(FUZZ_SECONDS)
+
 demo: build
 	@scripts/demo.sh $(BUILD_DIR)
 
@@ -44,4 +60,5 @@ bench: build
 	@bench/run_benchmarks.sh $(BUILD_DIR)
 
 clean:
-	rm -rf $(BUILD_DIR) $(BUILD_DIR).configure.log $(SANITIZE_DIR) $(SANITIZE_DIR).configure.log
+	rm -rf $(BUILD_DIR) $(BUILD_DIR).configure.log $(SANITIZE_DIR) $(SANITIZE_DIR).configure.log \
+	  $(TSAN_DIR) $(TSAN_DIR).configure.log $(FUZZ_DIR) $(FUZZ_DIR).configure.log

@@ -20,9 +20,11 @@ set_target_properties(skysweep PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BIN
 install(TARGETS skysweep RUNTIME DESTINATION bin)
 
 # CLI tests run the built binary (error paths, --help).
-skysweep_add_test(cli_test SOURCES cli_test.cc DEPS skysweep::core)
-target_compile_definitions(cli_test PRIVATE SKYSWEEP_BINARY="$<TARGET_FILE:skysweep>")
-add_dependencies(cli_test skysweep)
+if(SKYSWEEP_BUILD_TESTS)
+  skysweep_add_test(cli_test SOURCES cli_test.cc DEPS skysweep::core)
+  target_compile_definitions(cli_test PRIVATE SKYSWEEP_BINARY="$<TARGET_FILE:skysweep>")
+  add_dependencies(cli_test skysweep)
+endif()
 
 # The shipped detector, found by `skysweep run` at ../share/skysweep/models next to the binary.
 install(FILES ${PROJECT_SOURCE_DIR}/models/building_resnet18.skym

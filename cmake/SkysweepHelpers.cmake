@@ -12,6 +12,15 @@ if(SKYSWEEP_SANITIZE)
   target_link_options(skysweep_compile_options INTERFACE -fsanitize=${SKYSWEEP_SANITIZE})
 endif()
 
+if(SKYSWEEP_BUILD_FUZZERS)
+  # Coverage instrumentation for libFuzzer in every skysweep object; the driver is linked only
+  # into the fuzz targets (fuzz/CMakeLists.txt).
+  target_compile_options(skysweep_compile_options INTERFACE
+    -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+    -fno-omit-frame-pointer -g)
+  target_link_options(skysweep_compile_options INTERFACE -fsanitize=address,undefined)
+endif()
+
 # skysweep_add_library(NAME SOURCES ... DEPS ...)
 #   Module library skysweep_<NAME>, public headers under include/skysweep/<NAME>/.
 function(skysweep_add_library name)

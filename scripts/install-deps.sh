@@ -2,6 +2,8 @@
 # Installs the Debian 12 packages skysweep needs. Idempotent: does nothing when all
 # are present and runs `apt-get update` only when something is missing.
 #   SKYSWEEP_WITH_TORCH=OFF scripts/install-deps.sh   skips LibTorch (detector off).
+#   scripts/install-deps.sh --fuzz                     only what `make fuzz` adds: clang 14 and its
+#                                                      runtimes (libFuzzer, ASan, UBSan).
 set -euo pipefail
 
 packages=(
@@ -13,7 +15,9 @@ packages=(
   python3 python3-numpy
   python3-torch
 )
-if [[ "${SKYSWEEP_WITH_TORCH:-ON}" != "OFF" ]]; then
+if [[ "${1:-}" == "--fuzz" ]]; then
+  packages=(clang-14 libclang-rt-14-dev)
+elif [[ "${SKYSWEEP_WITH_TORCH:-ON}" != "OFF" ]]; then
   # libopenblas0-openmp: without it LibTorch's fully connected layers run ~50x slower.
   packages+=(libtorch-dev libopenblas0-openmp)
 fi
