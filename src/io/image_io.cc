@@ -206,14 +206,14 @@ bool ReadTiffSize(const std::string& path, int* w, int* h) {
   return true;
 }
 
-// Size from a Netpbm header: "P1".."P6", then width and height as decimal numbers separated by
-// white space and '#' comments.
+// Size from a Netpbm header: "P1".."P6", then width, height (and maxval, except for bitmaps) as
+// decimal numbers separated by white space and '#' comments. The binary variants (P4-P6) must
+// hold the pixel bytes the header declares.
 bool ReadPnmSize(const std::string& path, int* w, int* h) {
   std::ifstream in(path, std::ios::binary);
   char magic[2];
   if (!in.read(magic, 2) || magic[0] != 'P' || magic[1] < '1' || magic[1] > '6') return false;
-  long long v[2] = {0, 0};
-  for (long long& n : v) {
+  const auto read_number = [&](const char* what) {
     int c = in.get();
     for (;;) {
       if (c == '#') {
@@ -224,16 +224,32 @@ bool ReadPnmSize(const std::string& path, int* w, int* h) {
         break;
       }
     }
-    SKYSWEEP_REQUIRE(c >= '0' && c <= '9') << path << ": corrupt PNM header (size is not a number)";
-    for (; c >= '0' && c <= '9'; c = in.get()) {
+    SKYSWEEP_REQUIRE(c >= '0' && c <= '9') << path << ": corrupt PNM header (" << what << " is not a number)";
+    long long n = 0;
+    for (; c >= '0' && c <= '9'; c = in.get()) {  // also consumes the one white space after it
       n = n * 10 + (c - '0');
-      SKYSWEEP_REQUIRE(n < (1 << 30)) << path << ": corrupt PNM header (size too large)";
+      SKYSWEEP_REQUIRE(n < (1 << 30)) << path << ": corrupt PNM header (" << what << " too large)";
     }
+    return n;
+  };
+  const long long width = read_number("width"), height = read_number("height");
+  SKYSWEEP_REQUIRE(width > 0 && height > 0)
+      << path << ": corrupt PNM header (size " << width << "x" << height << ")";
+  const char kind = magic[1];
+  const long long maxval = kind == '1' || kind == '4' ? 1 : read_number("maxval");
+  SKYSWEEP_REQUIRE(maxval >= 1 && maxval <= 65535) << path << ": corrupt PNM header (maxval " << maxval << ")";
+  if (kind >= '4') {
+    const long long bytes = kind == '4' ? (width + 7) / 8 * height
+                                        : width * height * (kind == '6' ? 3 : 1) * (maxval > 255 ? 2 : 1);
+    const std::streamoff data_start = in.tellg();
+    in.seekg(0, std::ios::end);
+    const std::streamoff have = in.tellg() - data_start;
+    SKYSWEEP_REQUIRE(data_start >= 0 && have >= bytes)
+        << path << ": truncated PNM: " << std::max<std::streamoff>(have, 0) << " of " << bytes
+        << " pixel bytes";
   }
-  SKYSWEEP_REQUIRE(v[0] > 0 && v[1] > 0)
-      << path << ": corrupt PNM header (size " << v[0] << "x" << v[1] << ")";
-  *w = static_cast<int>(v[0]);
-  *h = static_cast<int>(v[1]);
+  *w = static_cast<int>(width);
+  *h = static_cast<int>(height);
   return true;
 }
 

@@ -113,8 +113,12 @@ TEST(ImageIoTest, DeclaredSizeAboveThePixelLimitIsRefusedBeforeDecoding) {
   WriteTextFile(tmp / "huge.tif", tif + BigEndian32(0));
   expect_refused(tmp / "huge.tif", "20000x20000");
   // Netpbm and BMP headers (a BMP's negative height means top-down rows).
+  // A binary PNM must also hold the bytes it declares.
   WriteTextFile(tmp / "huge.ppm", "P6\n# comment\n30000 30000\n255\n");
-  expect_refused(tmp / "huge.ppm", "30000x30000");
+  EXPECT_EQ(InputErrorOf([&] { ReadImageRgb(tmp / "huge.ppm"); }),
+            tmp / "huge.ppm" + ": truncated PNM: 0 of 2700000000 pixel bytes");
+  WriteTextFile(tmp / "huge.pgm", "P2\n30000 30000\n255\n1 2 3\n");
+  expect_refused(tmp / "huge.pgm", "30000x30000");
   std::string bmp = "BM" + std::string(12, '\0') + std::string("\x28\0\0\0", 4) +
                     std::string("\x30\x75\0\0", 4) + std::string("\xD0\x8A\xFF\xFF", 4);
   WriteTextFile(tmp / "huge.bmp", bmp + std::string(32, '\0'));
@@ -148,9 +152,12 @@ TEST(ImageIoTest, MissingAndCorruptFiles) {
   WriteTextFile(tmp / "half.png", png.substr(0, png.size() / 2));
   EXPECT_EQ(InputErrorOf([&] { ReadImageRgb(tmp / "half.png"); }),
             tmp / "half.png" + ": cannot decode image (truncated PNG: no IEND chunk)");
-  // A truncated binary PPM makes OpenCV throw inside the decoder.
+  // A binary PPM shorter than its header declares is refused from the header (size too).
   WriteTextFile(tmp / "cut.ppm", "P6\n8 8\n255\nabc");
-  EXPECT_THAT(InputErrorOf([&] { ReadImageRgb(tmp / "cut.ppm"); }), HasSubstr("cut.ppm: cannot decode"));
+  EXPECT_EQ(InputErrorOf([&] { ReadImageRgb(tmp / "cut.ppm"); }),
+            tmp / "cut.ppm" + ": truncated PNM: 3 of 192 pixel bytes");
+  EXPECT_EQ(InputErrorOf([&] { ReadImageSize(tmp / "cut.ppm", &w, &h); }),
+            tmp / "cut.ppm" + ": truncated PNM: 3 of 192 pixel bytes");
 }
 
 TEST(ImageIoTest, WriteFileAtomicallyLeavesNothingOnFailure) {
