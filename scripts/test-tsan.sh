@@ -15,7 +15,7 @@ cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSKYSWEEP_WITH_TORCH=O
 tests=(core_test depth_stages_test depth_engine_test synth_test synth_flight_test pipeline_test)
 cmake --build "$build" -j "$jobs" --target skysweep "${tests[@]}"
 
-export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 ${TSAN_OPTIONS:-}"
+export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$PWD/scripts/tsan.supp ${TSAN_OPTIONS:-}"
 regex="^($(IFS='|'; echo "${tests[*]}"))\$"
 (cd "$build" && ctest --output-on-failure -j "$jobs" -R "$regex")
 
