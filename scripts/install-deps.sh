@@ -2,6 +2,8 @@
 # Installs the Debian 12 packages skysweep needs. Idempotent: does nothing when all
 # are present and runs `apt-get update` only when something is missing.
 #   SKYSWEEP_WITH_TORCH=OFF scripts/install-deps.sh   skips LibTorch (detector off).
+#   scripts/install-deps.sh --fuzz                     only what `make fuzz` adds: clang 14 and its
+#                                                      runtimes (libFuzzer, ASan, UBSan).
 set -euo pipefail
 
 packages=(
@@ -9,11 +11,13 @@ packages=(
   libopencv-dev libopencv-contrib-dev
   libeigen3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  libcli11-dev nlohmann-json3-dev libtbb-dev
+  libcli11-dev nlohmann-json3-dev libpugixml-dev libtbb-dev
   python3 python3-numpy
   python3-torch python3-torchvision
 )
-if [[ "${SKYSWEEP_WITH_TORCH:-ON}" != "OFF" ]]; then
+if [[ "${1:-}" == "--fuzz" ]]; then
+  packages=(clang-14 libclang-rt-14-dev)
+elif [[ "${SKYSWEEP_WITH_TORCH:-ON}" != "OFF" ]]; then
   # libopenblas0-openmp: without it LibTorch's fully connected layers run ~50x slower.
   packages+=(libtorch-dev libopenblas0-openmp)
 fi

@@ -7,9 +7,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
 
 #include "depth/depth_test_scene.h"
+#include "depth/stages.h"
 #include "skysweep/core/error.h"
 
 namespace skysweep::depth {
@@ -126,6 +130,33 @@ TEST_F(DepthEngineTest, SimdEqualsScalarAndThreadIndependent) {
   EXPECT_TRUE(SameImage(a.confidence, c.confidence));
 }
 
+// Determinism: depth, plane index and confidence are bit-identical for 1, 2 and 4 threads and
+// for every kernel set this CPU runs (scalar reference, AVX2, AVX-512), full and selective.
+TEST_F(DepthEngineTest, BitIdenticalForThreadCountsAndInstructionSets) {
+  const std::vector<Roi> rois = {Roi{100, 50, 250, 180}, Roi{200, 120, 300, 230}};
+  for (const bool selective : {false, true}) {
+    const std::vector<Roi> r = selective ? rois : std::vector<Roi>{};
+    DepthOptions o = SceneOptions();
+    o.use_simd = false;
+    o.num_threads = 1;
+    const DepthResult ref = EstimateDepth(*bundle_, r, o);
+    o.use_simd = true;
+    for (int level = 0; level <= SimdLevel(); ++level) {
+      const int previous = SetSimdLevelCap(level);
+      for (const int threads : {1, 2, 4}) {
+        o.num_threads = threads;
+        const DepthResult d = EstimateDepth(*bundle_, r, o);
+        const std::string what = "selective " + std::to_string(selective) + " simd level " +
+                                 std::to_string(level) + " threads " + std::to_string(threads);
+        EXPECT_TRUE(SameImage(ref.depth, d.depth)) << what;
+        EXPECT_TRUE(SameImage(ref.plane_index, d.plane_index)) << what;
+        EXPECT_TRUE(SameImage(ref.confidence, d.confidence)) << what;
+      }
+      SetSimdLevelCap(previous);
+    }
+  }
+}
+
 TEST_F(DepthEngineTest, SelectiveAgreesWithFullInsideRois) {
   const DepthOptions o = SceneOptions();
   const DepthResult full = EstimateDepth(*bundle_, {}, o);
@@ -207,6 +238,28 @@ TEST(DepthOptions, ValidateAndJsonRoundTrip) {
   EXPECT_NE(bad.Validate().find("plane_sets[1].normal"), std::string::npos);
   EXPECT_THROW(DepthOptionsFromJsonString("{\"scael\": 0.5}"), InputError);
   EXPECT_THROW(DepthEngine::Create(bad), InputError);
+}
+
+std::string InputErrorMessage(const std::function<void()>& fn) {
+  try {
+    fn();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "no InputError";
+}
+
+TEST(DepthOptions, JsonIntegersAreRangeCheckedBeforeConversion) {
+  // A float that does not fit int was an undefined cast inside nlohmann's get<int>().
+  EXPECT_EQ(InputErrorMessage([] { DepthOptionsFromJsonString(R"({"num_threads": 1e300})"); }),
+            "depth option 'num_threads': 1e+300 is not an integer in -2147483648..2147483647");
+  EXPECT_EQ(InputErrorMessage([] { DepthOptionsFromJsonString(R"({"roi_margin": 2.5})"); }),
+            "depth option 'roi_margin': 2.5 is not an integer in -2147483648..2147483647");
+  EXPECT_EQ(InputErrorMessage([] {
+              DepthOptionsFromJsonString(R"({"plane_sets": [{"num_planes": 4294967296}]})");
+            }),
+            "plane set option 'num_planes': 4294967296 is above 2147483647");
+  EXPECT_EQ(DepthOptionsFromJsonString(R"({"roi_margin": 12.0})").roi_margin, 12);
 }
 
 TEST(DepthRange, FromPointsPercentilesAndMargin) {
