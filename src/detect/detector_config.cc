@@ -112,9 +112,9 @@ DetectorConfig DetectorConfig::FromJson(const std::string& text, const std::stri
       const std::string field = source + ": " + k;
       if (k == "backbone") c.backbone = BackboneTypeFromString(v.get<std::string>());
       else if (k == "anchors") {
-        c.anchors.stride = JsonValue(v, "anchors.stride", c.anchors.stride);
-        c.anchors.scales = JsonValue(v, "anchors.scales", c.anchors.scales);
-        c.anchors.ratios = JsonValue(v, "anchors.ratios", c.anchors.ratios);
+        c.anchors.stride = JsonValue(v, "stride", c.anchors.stride);
+        c.anchors.scales = JsonValue(v, "scales", c.anchors.scales);
+        c.anchors.ratios = JsonValue(v, "ratios", c.anchors.ratios);
       } else if (k == "roi_pool") c.roi_pool = RoiPoolTypeFromString(v.get<std::string>());
       else if (k == "pool_size") c.pool_size = JsonGet<int>(v, field);
       else if (k == "align_sampling") c.align_sampling = JsonGet<int>(v, field);
