@@ -117,7 +117,7 @@ TEST(DetectOverfit, MobileNetFpnFromPretrainedBackboneReachesAp50) {
   o.model.roi_pool = RoiPoolType::kAlign;
   o.model.fpn_channels = 64;
   o.model.box_head_dim = 128;
-  o.model.frozen_blocks = 2;
+  o.model.frozen_blocks = 17;  // the shipped recipe: pyramid and heads on the frozen backbone
   o.model.mean = {0, 0, 0};
   o.model.std = {1, 1, 1};
   o.model.rpn_pre_nms_train = 1000;
@@ -126,7 +126,7 @@ TEST(DetectOverfit, MobileNetFpnFromPretrainedBackboneReachesAp50) {
   o.model.roi_batch = 16;
   o.pretrained = (dir / "backbone.pt").string();
   ImportTfjsBackbone(model_json, o.pretrained);
-  o.base_lr = 0.01;  // the folded, unnormalised backbone diverges at 0.02 with one image per step
+  o.base_lr = 0.01;
   o.iterations = 300;
   EXPECT_GT(TrainAndEvaluate(o, samples, dir), 0.9);
   fs::remove_all(dir);
