@@ -97,4 +97,17 @@ T JsonValue(const nlohmann::json& j, const char* key, const T& fallback) {
   return JsonGet<T>(*it, key);
 }
 
+// Throws InputError naming the first key of the object `j` that `known` lacks; `known` is the
+// to_json of a default-constructed options struct, so the writer and the reader cannot disagree
+// on the key set. A typo in an options file is an error, not a silently kept default.
+inline void RejectUnknownKeys(const nlohmann::json& j, const nlohmann::json& known,
+                              const char* what) {
+  if (!j.is_object()) return;  // the readers report the type error
+  for (const auto& item : j.items()) {
+    if (!known.contains(item.key())) {
+      SKYSWEEP_FAIL() << "unknown " << what << " '" << item.key() << "'";
+    }
+  }
+}
+
 }  // namespace skysweep::internal

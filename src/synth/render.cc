@@ -21,6 +21,7 @@
 namespace skysweep::synth {
 
 using ::skysweep::internal::JsonValue;
+using ::skysweep::internal::RejectUnknownKeys;
 
 // ---------------------------------------------------------------------------------------------
 // Options
@@ -77,6 +78,7 @@ void to_json(nlohmann::json& j, const SensorOptions& o) {
 }
 void from_json(const nlohmann::json& j, SensorOptions& o) {
   SensorOptions d;
+  RejectUnknownKeys(j, nlohmann::json(d), "sensor option");
   o.exposure = JsonValue(j, "exposure", d.exposure);
   o.white_balance_r = JsonValue(j, "white_balance_r", d.white_balance_r);
   o.white_balance_b = JsonValue(j, "white_balance_b", d.white_balance_b);
@@ -98,6 +100,7 @@ void to_json(nlohmann::json& j, const RenderOptions& o) {
 }
 void from_json(const nlohmann::json& j, RenderOptions& o) {
   RenderOptions d;
+  RejectUnknownKeys(j, nlohmann::json(d), "render option");
   o.supersampling = JsonValue(j, "supersampling", d.supersampling);
   o.sun_azimuth_deg = JsonValue(j, "sun_azimuth_deg", d.sun_azimuth_deg);
   o.sun_elevation_deg = JsonValue(j, "sun_elevation_deg", d.sun_elevation_deg);
@@ -116,6 +119,7 @@ void to_json(nlohmann::json& j, const AnnotationRules& o) {
 }
 void from_json(const nlohmann::json& j, AnnotationRules& o) {
   AnnotationRules d;
+  RejectUnknownKeys(j, nlohmann::json(d), "annotation rule");
   o.min_visible_pixels = JsonValue(j, "min_visible_pixels", d.min_visible_pixels);
   o.min_box_side_px = JsonValue(j, "min_box_side_px", d.min_box_side_px);
   o.min_visible_fraction = JsonValue(j, "min_visible_fraction", d.min_visible_fraction);

@@ -28,6 +28,7 @@
 namespace skysweep::synth {
 
 using ::skysweep::internal::JsonValue;
+using ::skysweep::internal::RejectUnknownKeys;
 
 namespace fs = std::filesystem;
 using internal::Rng;
@@ -152,6 +153,7 @@ void to_json(nlohmann::json& j, const FlightOptions& o) {
 }
 void from_json(const nlohmann::json& j, FlightOptions& o) {
   FlightOptions d;
+  RejectUnknownKeys(j, nlohmann::json(d), "flight option");
   o.frames = JsonValue(j, "frames", d.frames);
   o.width = JsonValue(j, "width", d.width);
   o.height = JsonValue(j, "height", d.height);
@@ -178,6 +180,7 @@ void to_json(nlohmann::json& j, const ViewsOptions& o) {
 }
 void from_json(const nlohmann::json& j, ViewsOptions& o) {
   ViewsOptions d;
+  RejectUnknownKeys(j, nlohmann::json(d), "views option");
   o.scenes = JsonValue(j, "scenes", d.scenes);
   o.width = JsonValue(j, "width", d.width);
   o.height = JsonValue(j, "height", d.height);
@@ -209,6 +212,7 @@ void to_json(nlohmann::json& j, const DatasetOptions& o) {
 }
 void from_json(const nlohmann::json& j, DatasetOptions& o) {
   DatasetOptions d;
+  RejectUnknownKeys(j, nlohmann::json(d), "dataset option");
   o.train = JsonValue(j, "train", d.train);
   o.val = JsonValue(j, "val", d.val);
   o.width = JsonValue(j, "width", d.width);

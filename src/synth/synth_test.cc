@@ -333,6 +333,11 @@ TEST(SynthOptions, ValidationNamesTheField) {
   EXPECT_EQ(error_of(R"({"frames": 1e300})"), "frames: 1e+300 is not an integer in -2147483648..2147483647");
   EXPECT_EQ(error_of(R"({"town": {"max_storeys": -1e10}})"),
             "max_storeys: -1e+10 is not an integer in -2147483648..2147483647");
+  // A misspelt key is an error at every level, not a silently kept default.
+  EXPECT_EQ(error_of(R"({"altitude": 50})"), "unknown flight option 'altitude'");
+  EXPECT_EQ(error_of(R"({"town": {"densty": 0.5}})"), "unknown town option 'densty'");
+  EXPECT_EQ(error_of(R"({"render": {"sensor": {"noise": 2}}})"), "unknown sensor option 'noise'");
+  EXPECT_EQ(error_of(R"({"rules": {"min_pixels": 2}})"), "unknown annotation rule 'min_pixels'");
 }
 
 TEST(SynthTown, VariedBuildingsAndContent) {

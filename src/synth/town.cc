@@ -17,6 +17,7 @@
 namespace skysweep::synth {
 
 using ::skysweep::internal::JsonValue;
+using ::skysweep::internal::RejectUnknownKeys;
 
 using internal::Rng;
 
@@ -47,6 +48,7 @@ void to_json(nlohmann::json& j, const TownOptions& o) {
 }
 void from_json(const nlohmann::json& j, TownOptions& o) {
   TownOptions d;
+  RejectUnknownKeys(j, nlohmann::json(d), "town option");
   o.size_m = JsonValue(j, "size_m", d.size_m);
   o.density = JsonValue(j, "density", d.density);
   o.min_storeys = JsonValue(j, "min_storeys", d.min_storeys);
