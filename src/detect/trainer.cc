@@ -180,6 +180,186 @@ double LearningRate(const TrainOptions& o, int it) {
   return lr;
 }
 
+// train_log.txt in the work folder (appended, flushed per line) and the console.
+class TrainLog {
+ public:
+  explicit TrainLog(const std::string& work_dir)
+      : file_((fs::path(work_dir) / "train_log.txt").string(), std::ios::app) {}
+  void operator()(const std::string& line) {
+    SKYSWEEP_LOG(kInfo) << line;
+    file_ << line << '\n';
+    file_.flush();
+  }
+
+ private:
+  std::ofstream file_;
+};
+
+// The samples of every data set of the config (each non-empty), in config order.
+std::vector<std::vector<DetectionSample>> LoadTrainingData(const TrainOptions& options, TrainLog& log) {
+  std::vector<std::vector<DetectionSample>> data;
+  for (const auto& spec : options.datasets) {
+    data.push_back(LoadDataset(spec));
+    SKYSWEEP_REQUIRE(!data.back().empty()) << "dataset '" << spec.name << "' (" << spec.annotations << ") is empty";
+    std::size_t nb = 0;
+    for (const auto& s : data.back()) nb += s.boxes.size();
+    log("dataset '" + spec.name + "': " + std::to_string(data.back().size()) + " images, " + std::to_string(nb) +
+        " boxes, weight " + std::to_string(spec.weight));
+  }
+  return data;
+}
+
+// options.pretrained into the backbone: a converted TF.js backbone file for MobileNetV3, a
+// torchvision checkpoint for the other backbones.
+void LoadPretrainedBackbone(FasterRcnn& net, const TrainOptions& options, TrainLog& log) {
+  if (net->mobilenet()) {
+    const int n = LoadBackboneFile(*net->mobilenet(), options.pretrained, options.model.hard_swish_scale);
+    log("pretrained backbone: " + std::to_string(n) + " tensors from " + options.pretrained);
+    return;
+  }
+  // Reuse the public loader on a Detector wrapping a net of the same config.
+  std::unique_ptr<Detector> tmp = Detector::Create(options.model, options.seed);
+  LoadTorchvisionCheckpoint(tmp.get(), options.pretrained);
+  torch::NoGradGuard ng;
+  auto src = tmp->impl()->net->named_parameters();
+  for (auto& p : net->named_parameters()) p.value().copy_(src[p.key()]);
+  auto srcb = tmp->impl()->net->named_buffers();
+  for (auto& b : net->named_buffers()) b.value().copy_(srcb[b.key()]);
+}
+
+// Data-dependent scales of the pyramid inputs (see FpnImpl): 1 / RMS of each backbone output over
+// the first images of every data set at their first scale, backbone in eval mode.
+void CalibratePyramidInputs(FasterRcnn& net, const std::vector<std::vector<DetectionSample>>& data,
+                            const TrainOptions& options, TrainLog& log) {
+  std::vector<std::vector<torch::Tensor>> outputs;
+  torch::NoGradGuard no_grad;
+  net->mobilenet()->eval();
+  for (std::size_t d = 0; d < data.size(); ++d) {
+    for (std::size_t i = 0; i < std::min<std::size_t>(4, data[d].size()); ++i) {
+      const DetectionSample& s = data[d][i];
+      std::mt19937 crop_rng(static_cast<unsigned>(i));
+      const Example ex = MakeExample(s, ReadImageRgb(s.image_path), options.datasets[d].scales[0], options.max_side,
+                                     options.max_side, false, 0, TrainOptions(), &crop_rng);
+      outputs.push_back(net->mobilenet()->forward(ImageToTensor(ex.image.view(), options.model)));
+    }
+  }
+  net->fpn()->SetInputScales(outputs);
+  std::ostringstream os;
+  os << "pyramid input scales (1 / RMS of the backbone outputs):";
+  for (int64_t l = 0; l < net->fpn()->input_scale.size(0); ++l) os << " " << net->fpn()->input_scale[l].item<double>();
+  log(os.str());
+}
+
+// Every weight from options.init_model (same backbone; each tensor's shape checked).
+void InitialiseFromModel(FasterRcnn& net, const TrainOptions& options, TrainLog& log) {
+  torch::serialize::InputArchive archive;
+  OpenModelArchive(options.init_model, &archive);
+  const DetectorConfig init = ReadConfigFromArchive(archive, options.init_model);
+  SKYSWEEP_REQUIRE(init.backbone == options.model.backbone)
+      << options.init_model << ": init_model has backbone " << ToString(init.backbone) << ", the config trains "
+      << ToString(options.model.backbone);
+  LoadNetWeights(*net, archive, options.init_model);
+  log("initialised weights from " + options.init_model);
+}
+
+// checkpoint.pt: config, weights, optimizer state, iteration and sampling RNG, written atomically.
+void SaveCheckpoint(const std::string& path, const FasterRcnn& net, const TrainOptions& options,
+                    torch::optim::SGD& sgd, int iteration, const std::mt19937& rng) {
+  torch::serialize::OutputArchive archive;
+  archive.write("config_json", c10::IValue(options.model.ToJson()));
+  for (const auto& p : net->named_parameters()) archive.write("p." + p.key(), p.value().detach());
+  for (const auto& b : net->named_buffers()) archive.write("b." + b.key(), b.value().detach());
+  torch::serialize::OutputArchive opt;
+  sgd.save(opt);
+  archive.write("optimizer", opt);
+  archive.write("iteration", c10::IValue(static_cast<int64_t>(iteration)));
+  std::ostringstream rs;
+  rs << rng;
+  archive.write("rng", c10::IValue(rs.str()));
+  WriteFileAtomically(path, [&](const std::string& temp) { archive.save_to(temp); });
+}
+
+// Restores what SaveCheckpoint wrote; returns the iteration to continue from.
+int RestoreCheckpoint(const std::string& path, FasterRcnn& net, torch::optim::SGD& sgd, std::mt19937* rng) {
+  torch::serialize::InputArchive archive;
+  OpenModelArchive(path, &archive);  // one-line error for a truncated / foreign file
+  LoadNetWeights(*net, archive, path);
+  torch::serialize::InputArchive opt;
+  SKYSWEEP_REQUIRE(archive.try_read("optimizer", opt)) << path << ": no optimizer state";
+  sgd.load(opt);
+  c10::IValue it_value, rng_value;
+  SKYSWEEP_REQUIRE(archive.try_read("iteration", it_value) && archive.try_read("rng", rng_value))
+      << path << ": no iteration / rng state";
+  std::istringstream rs(rng_value.toStringRef());
+  rs >> *rng;
+  return static_cast<int>(it_value.toInt());
+}
+
+// One training step's input: an augmented example as a tensor with its boxes and ignore flags.
+struct TrainingInput {
+  torch::Tensor image;
+  torch::Tensor boxes;   // [n, 4] x0, y0, x1, y1
+  torch::Tensor ignore;  // [n] bool
+};
+
+// Draws a data set (by weight), an image, a scale, flip and rotation, and cuts the example.
+TrainingInput SampleTrainingInput(const std::vector<std::vector<DetectionSample>>& data,
+                                  std::discrete_distribution<int>& pick_set, ImageCache& cache,
+                                  const TrainOptions& options, std::mt19937* rng) {
+  const int d = pick_set(*rng);
+  const DatasetSpec& spec = options.datasets[d];
+  const DetectionSample& s = data[d][std::uniform_int_distribution<std::size_t>(0, data[d].size() - 1)(*rng)];
+  const double scale = spec.scales[std::uniform_int_distribution<std::size_t>(0, spec.scales.size() - 1)(*rng)];
+  const bool flip = options.flip && std::uniform_int_distribution<int>(0, 1)(*rng) == 1;
+  const int rot = options.rotate90 ? std::uniform_int_distribution<int>(0, 3)(*rng) : 0;
+  const int tw = spec.tile_width > 0 ? spec.tile_width : options.max_side;
+  const int th = spec.tile_height > 0 ? spec.tile_height : options.max_side;
+  const Example ex = MakeExample(s, cache.Get(s.image_path), scale, tw, th, flip, rot, options, rng);
+  TrainingInput in;
+  in.image = ImageToTensor(ex.image.view(), options.model);
+  in.boxes = torch::zeros({static_cast<int64_t>(ex.boxes.size()), 4});
+  in.ignore = torch::zeros({static_cast<int64_t>(ex.boxes.size())}, torch::kBool);
+  for (std::size_t k = 0; k < ex.boxes.size(); ++k) {
+    const Roi& b = ex.boxes[k];
+    in.boxes[k] = torch::tensor(
+        {static_cast<float>(b.x0), static_cast<float>(b.y0), static_cast<float>(b.x1), static_cast<float>(b.y1)});
+    in.ignore[k] = static_cast<bool>(ex.ignore[k]);
+  }
+  return in;
+}
+
+// Mean losses over the iterations since the last log line, and the speed over that window.
+class LossWindow {
+ public:
+  void Add(const DetectionLosses& losses, const torch::Tensor& total) {
+    sum_[0] += total.item<double>();
+    sum_[1] += losses.rpn_cls.item<double>();
+    sum_[2] += losses.rpn_box.item<double>();
+    sum_[3] += losses.head_cls.item<double>();
+    sum_[4] += losses.head_box.item<double>();
+    ++n_;
+  }
+  double MeanTotal() const { return sum_[0] / n_; }
+  // "it 100/4300  loss ... (rpn_cls ... )  lr ...  2.10 it/s  ETA 34m00s"; restarts the window.
+  std::string LineAndRestart(int done, int iterations, double lr) {
+    const double ips = n_ / std::max(1e-9, timer_.ElapsedSeconds());
+    std::ostringstream os;
+    os << std::fixed << std::setprecision(4) << "it " << done << "/" << iterations << "  loss " << sum_[0] / n_
+       << " (rpn_cls " << sum_[1] / n_ << " rpn_box " << sum_[2] / n_ << " cls " << sum_[3] / n_ << " box "
+       << sum_[4] / n_ << ")  lr " << std::setprecision(5) << lr << std::setprecision(2) << "  " << ips
+       << " it/s  ETA " << FormatDuration((iterations - done) / std::max(1e-9, ips));
+    for (double& v : sum_) v = 0;
+    n_ = 0;
+    timer_.Restart();
+    return os.str();
+  }
+
+ private:
+  double sum_[5] = {0, 0, 0, 0, 0};
+  int n_ = 0;
+  Timer timer_;
+};
+
 }  // namespace
 
 TrainResult RunTrain(const TrainOptions& options) {
@@ -190,145 +370,49 @@ TrainResult RunTrain(const TrainOptions& options) {
       options.work_dir.empty() ? fs::absolute(options.output_model).parent_path().string() : options.work_dir;
   EnsureDirectory(work_dir);
   const std::string checkpoint = (fs::path(work_dir) / "checkpoint.pt").string();
-  std::ofstream log_file((fs::path(work_dir) / "train_log.txt").string(), std::ios::app);
-  auto log = [&](const std::string& line) {
-    SKYSWEEP_LOG(kInfo) << line;
-    log_file << line << '\n';
-    log_file.flush();
-  };
+  TrainLog log(work_dir);
+  const std::vector<std::vector<DetectionSample>> data = LoadTrainingData(options, log);
 
-  // Data.
-  std::vector<std::vector<DetectionSample>> data;
-  std::vector<double> weights;
-  for (const auto& spec : options.datasets) {
-    data.push_back(LoadDataset(spec));
-    SKYSWEEP_REQUIRE(!data.back().empty()) << "dataset '" << spec.name << "' (" << spec.annotations << ") is empty";
-    std::size_t nb = 0;
-    for (const auto& s : data.back()) nb += s.boxes.size();
-    weights.push_back(spec.weight);
-    log("dataset '" + spec.name + "': " + std::to_string(data.back().size()) + " images, " + std::to_string(nb) +
-        " boxes, weight " + std::to_string(spec.weight));
-  }
-
+  // Network: random init (seeded), then the pretrained backbone, the pyramid calibration and an
+  // initial model, each unless a checkpoint is resumed (it holds all of them).
   torch::manual_seed(options.seed);
   FasterRcnn net(options.model);
-  if (!options.pretrained.empty() && net->mobilenet()) {
-    const int n = LoadBackboneFile(*net->mobilenet(), options.pretrained, options.model.hard_swish_scale);
-    log("pretrained backbone: " + std::to_string(n) + " tensors from " + options.pretrained);
-  } else if (!options.pretrained.empty()) {
-    // Reuse the public loader on a Detector wrapping this net.
-    std::unique_ptr<Detector> tmp = Detector::Create(options.model, options.seed);
-    LoadTorchvisionCheckpoint(tmp.get(), options.pretrained);
-    torch::NoGradGuard ng;
-    auto src = tmp->impl()->net->named_parameters();
-    for (auto& p : net->named_parameters()) p.value().copy_(src[p.key()]);
-    auto srcb = tmp->impl()->net->named_buffers();
-    for (auto& b : net->named_buffers()) b.value().copy_(srcb[b.key()]);
-  }
+  if (!options.pretrained.empty()) LoadPretrainedBackbone(net, options, log);
   const bool resuming = options.resume && fs::exists(checkpoint);
   if (!options.pretrained.empty() && net->mobilenet() && !resuming && options.init_model.empty()) {
-    // Data-dependent scales of the pyramid inputs (see FpnImpl): RMS over the first images of
-    // every data set at their first scale, backbone in eval mode.
-    std::vector<std::vector<torch::Tensor>> outputs;
-    torch::NoGradGuard no_grad;
-    net->mobilenet()->eval();
-    for (std::size_t d = 0; d < data.size(); ++d) {
-      for (std::size_t i = 0; i < std::min<std::size_t>(4, data[d].size()); ++i) {
-        const DetectionSample& s = data[d][i];
-        std::mt19937 crop_rng(static_cast<unsigned>(i));
-        const Example ex = MakeExample(s, ReadImageRgb(s.image_path), options.datasets[d].scales[0],
-                                       options.max_side, options.max_side, false, 0, TrainOptions(), &crop_rng);
-        outputs.push_back(net->mobilenet()->forward(ImageToTensor(ex.image.view(), options.model)));
-      }
-    }
-    net->fpn()->SetInputScales(outputs);
-    std::ostringstream os;
-    os << "pyramid input scales (1 / RMS of the backbone outputs):";
-    for (int64_t l = 0; l < net->fpn()->input_scale.size(0); ++l) os << " " << net->fpn()->input_scale[l].item<double>();
-    log(os.str());
+    CalibratePyramidInputs(net, data, options, log);
   }
-  if (!options.init_model.empty() && !resuming) {
-    torch::serialize::InputArchive archive;
-    OpenModelArchive(options.init_model, &archive);
-    const DetectorConfig init = ReadConfigFromArchive(archive, options.init_model);
-    SKYSWEEP_REQUIRE(init.backbone == options.model.backbone)
-        << options.init_model << ": init_model has backbone " << ToString(init.backbone) << ", the config trains "
-        << ToString(options.model.backbone);
-    LoadNetWeights(*net, archive, options.init_model);  // checks every tensor's shape
-    log("initialised weights from " + options.init_model);
-  }
+  if (!options.init_model.empty() && !resuming) InitialiseFromModel(net, options, log);
   torch::optim::SGD sgd(net->TrainableParameters(), torch::optim::SGDOptions(options.base_lr)
                                                         .momentum(options.momentum)
                                                         .weight_decay(options.weight_decay));
   std::mt19937 rng(options.seed);
-  int start_it = 0;
+  int it = 0;
   if (resuming) {
-    torch::serialize::InputArchive archive;
-    OpenModelArchive(checkpoint, &archive);  // one-line error for a truncated / foreign file
-    LoadNetWeights(*net, archive, checkpoint);
-    torch::serialize::InputArchive opt;
-    SKYSWEEP_REQUIRE(archive.try_read("optimizer", opt)) << checkpoint << ": no optimizer state";
-    sgd.load(opt);
-    c10::IValue it_value, rng_value;
-    SKYSWEEP_REQUIRE(archive.try_read("iteration", it_value) && archive.try_read("rng", rng_value))
-        << checkpoint << ": no iteration / rng state";
-    start_it = static_cast<int>(it_value.toInt());
-    std::istringstream rs(rng_value.toStringRef());
-    rs >> rng;
-    log("resumed from " + checkpoint + " at iteration " + std::to_string(start_it));
+    it = RestoreCheckpoint(checkpoint, net, sgd, &rng);
+    log("resumed from " + checkpoint + " at iteration " + std::to_string(it));
   }
-  auto save_checkpoint = [&](int it) {
-    torch::serialize::OutputArchive archive;
-    archive.write("config_json", c10::IValue(options.model.ToJson()));
-    for (const auto& p : net->named_parameters()) archive.write("p." + p.key(), p.value().detach());
-    for (const auto& b : net->named_buffers()) archive.write("b." + b.key(), b.value().detach());
-    torch::serialize::OutputArchive opt;
-    sgd.save(opt);
-    archive.write("optimizer", opt);
-    archive.write("iteration", c10::IValue(static_cast<int64_t>(it)));
-    std::ostringstream rs;
-    rs << rng;
-    archive.write("rng", c10::IValue(rs.str()));
-    WriteFileAtomically(checkpoint, [&](const std::string& temp) { archive.save_to(temp); });
-  };
 
   log("training " + std::string(ToString(options.model.backbone)) + " for " + std::to_string(options.iterations) +
       " iterations on " + std::to_string(options.num_threads) + " thread(s), seed " + std::to_string(options.seed));
   net->SetTraining(true);
   ImageCache cache;
+  std::vector<double> weights;
+  for (const auto& spec : options.datasets) weights.push_back(spec.weight);
   std::discrete_distribution<int> pick_set(weights.begin(), weights.end());
-  Timer total, window;
-  double sum[5] = {0, 0, 0, 0, 0};
-  int window_n = 0;
+  Timer total;
+  LossWindow window;
   TrainResult result;
-  int it = start_it;
   for (; it < options.iterations; ++it) {
     if (options.time_limit_s > 0 && total.ElapsedSeconds() > options.time_limit_s) {
       result.stopped_by_time_limit = true;
       log("time limit reached at iteration " + std::to_string(it));
       break;
     }
-    const int d = pick_set(rng);
-    const DatasetSpec& spec = options.datasets[d];
-    const DetectionSample& s = data[d][std::uniform_int_distribution<std::size_t>(0, data[d].size() - 1)(rng)];
-    const double scale = spec.scales[std::uniform_int_distribution<std::size_t>(0, spec.scales.size() - 1)(rng)];
-    const bool flip = options.flip && std::uniform_int_distribution<int>(0, 1)(rng) == 1;
-    const int rot = options.rotate90 ? std::uniform_int_distribution<int>(0, 3)(rng) : 0;
-    const int tw = spec.tile_width > 0 ? spec.tile_width : options.max_side;
-    const int th = spec.tile_height > 0 ? spec.tile_height : options.max_side;
-    const Example ex = MakeExample(s, cache.Get(s.image_path), scale, tw, th, flip, rot, options, &rng);
-    const torch::Tensor x = ImageToTensor(ex.image.view(), options.model);
-    torch::Tensor gt = torch::zeros({static_cast<int64_t>(ex.boxes.size()), 4});
-    torch::Tensor ign = torch::zeros({static_cast<int64_t>(ex.boxes.size())}, torch::kBool);
-    for (std::size_t k = 0; k < ex.boxes.size(); ++k) {
-      const Roi& b = ex.boxes[k];
-      gt[k] = torch::tensor({static_cast<float>(b.x0), static_cast<float>(b.y0), static_cast<float>(b.x1),
-                             static_cast<float>(b.y1)});
-      ign[k] = static_cast<bool>(ex.ignore[k]);
-    }
+    const TrainingInput in = SampleTrainingInput(data, pick_set, cache, options, &rng);
     const double lr = LearningRate(options, it);
     for (auto& group : sgd.param_groups()) static_cast<torch::optim::SGDOptions&>(group.options()).lr(lr);
-    const DetectionLosses losses = net->ForwardTrain(x, gt, ign, &rng);
+    const DetectionLosses losses = net->ForwardTrain(in.image, in.boxes, in.ignore, &rng);
     const torch::Tensor loss = losses.Total();
     SKYSWEEP_REQUIRE(std::isfinite(loss.item<double>()))
         << "training diverged at iteration " << it << " (loss " << loss.item<double>() << "); lower base_lr";
@@ -336,31 +420,16 @@ TrainResult RunTrain(const TrainOptions& options) {
     loss.backward();
     if (options.grad_clip > 0) torch::nn::utils::clip_grad_norm_(net->TrainableParameters(), options.grad_clip);
     sgd.step();
-    sum[0] += loss.item<double>();
-    sum[1] += losses.rpn_cls.item<double>();
-    sum[2] += losses.rpn_box.item<double>();
-    sum[3] += losses.head_cls.item<double>();
-    sum[4] += losses.head_box.item<double>();
-    ++window_n;
+    window.Add(losses, loss);
     if ((it + 1) % options.log_every == 0 || it + 1 == options.iterations) {
-      const double ips = window_n / std::max(1e-9, window.ElapsedSeconds());
-      std::ostringstream os;
-      os << std::fixed << std::setprecision(4) << "it " << it + 1 << "/" << options.iterations << "  loss "
-         << sum[0] / window_n << " (rpn_cls " << sum[1] / window_n << " rpn_box " << sum[2] / window_n << " cls "
-         << sum[3] / window_n << " box " << sum[4] / window_n << ")  lr " << std::setprecision(5) << lr
-         << std::setprecision(2) << "  " << ips << " it/s  ETA "
-         << FormatDuration((options.iterations - it - 1) / std::max(1e-9, ips));
-      log(os.str());
-      result.mean_loss_last = sum[0] / window_n;
-      for (double& v : sum) v = 0;
-      window_n = 0;
-      window.Restart();
+      result.mean_loss_last = window.MeanTotal();
+      log(window.LineAndRestart(it + 1, options.iterations, lr));
     }
-    if ((it + 1) % options.checkpoint_every == 0) save_checkpoint(it + 1);
+    if ((it + 1) % options.checkpoint_every == 0) SaveCheckpoint(checkpoint, net, options, sgd, it + 1, rng);
   }
   result.iterations_done = it;
   result.seconds = total.ElapsedSeconds();
-  save_checkpoint(it);
+  SaveCheckpoint(checkpoint, net, options, sgd, it, rng);
   net->eval();
   SaveNet(*net, options.model, options.output_model, true);
   log("saved " + options.output_model + " after " + std::to_string(it) + " iterations, " +
