@@ -372,5 +372,36 @@ TEST_F(TempDir, MobileNetModelRoundTripUsesItsInputSize) {
   }
 }
 
+// Determinism: the same model, image and thread count give the same boxes, bit for bit, from one
+// detector called twice and from a second detector loaded from the same file.
+TEST_F(TempDir, DetectionsAreIdenticalForTheSameThreadCount) {
+  const std::string path = (dir_ / "m.skym").string();
+  Detector::Create(MobileNetTestConfig(), 11)->Save(path, /*float16=*/false);
+  const auto a = Detector::Load(path);
+  const auto b = Detector::Load(path);
+  ImageU8 image(320, 240, 3);
+  for (int y = 0; y < 240; ++y)
+    for (int x = 0; x < 320; ++x)
+      for (int c = 0; c < 3; ++c) image(x, y, c) = static_cast<std::uint8_t>((x * (3 + c) ^ y * 5) & 255);
+  const auto same = [](const std::vector<Roi>& p, const std::vector<Roi>& q) {
+    if (p.size() != q.size()) return false;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      if (p[i].x0 != q[i].x0 || p[i].y0 != q[i].y0 || p[i].x1 != q[i].x1 || p[i].y1 != q[i].y1 ||
+          p[i].score != q[i].score)
+        return false;
+    }
+    return true;
+  };
+  for (int threads : {1, 2}) {
+    DetectOptions o;
+    o.score_threshold = 0.0f;
+    o.num_threads = threads;
+    const auto first = a->Detect(image.view(), o);
+    ASSERT_FALSE(first.empty());
+    EXPECT_TRUE(same(first, a->Detect(image.view(), o))) << threads << " thread(s), same detector";
+    EXPECT_TRUE(same(first, b->Detect(image.view(), o))) << threads << " thread(s), second detector";
+  }
+}
+
 }  // namespace
 }  // namespace skysweep::detect
