@@ -21,6 +21,7 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(GNUInstallDirs)
 if(SKYSWEEP_BUILD_FUZZERS)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
     message(FATAL_ERROR "SKYSWEEP_BUILD_FUZZERS needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++-14")
@@ -72,4 +73,26 @@ if(SKYSWEEP_BUILD_BENCHMARKS)
 endif()
 if(SKYSWEEP_BUILD_FUZZERS)
   add_subdirectory(fuzz)
+endif()
+
+# ---------------------------------------------------------------------------
+# Installation: the `skysweep` program, the module libraries with their public headers, the
+# shipped detector, and a CMake package (find_package(skysweep) -> skysweep::core, ::io, ::depth,
+# ::synth, ::detect_core, ::pipeline, and ::detect when built with LibTorch).
+include(CMakePackageConfigHelpers)
+install(DIRECTORY include/skysweep DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+set(SKYSWEEP_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/skysweep)
+install(EXPORT skysweepTargets NAMESPACE skysweep:: DESTINATION ${SKYSWEEP_CMAKE_DIR})
+configure_package_config_file(cmake/skysweepConfig.cmake.in
+  ${PROJECT_BINARY_DIR}/skysweepConfig.cmake INSTALL_DESTINATION ${SKYSWEEP_CMAKE_DIR})
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/skysweepConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/skysweepConfig.cmake ${PROJECT_BINARY_DIR}/skysweepConfigVersion.cmake
+  DESTINATION ${SKYSWEEP_CMAKE_DIR})
+if(SKYSWEEP_BUILD_TESTS)
+  # Installs into the build tree, builds examples/consumer against the installed package, runs it.
+  add_test(NAME install_consumer_test
+    COMMAND ${PROJECT_SOURCE_DIR}/scripts/test-install.sh ${PROJECT_BINARY_DIR}
+            ${PROJECT_BINARY_DIR}/install-test)
+  set_tests_properties(install_consumer_test PROPERTIES LABELS install TIMEOUT 900)
 endif()

@@ -16,7 +16,7 @@
 #include <string>
 #include <vector>
 
-#include "skysweep/io/opencv_image.h"
+#include "io/opencv_image.h"
 #include "skysweep/core/parallel.h"
 #include "skysweep/depth/depth_engine.h"
 #include "skysweep/io/image_io.h"

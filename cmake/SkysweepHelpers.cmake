@@ -23,14 +23,23 @@ endif()
 
 # skysweep_add_library(NAME SOURCES ... DEPS ...)
 #   Module library skysweep_<NAME>, public headers under include/skysweep/<NAME>/.
+#   Installed and exported as skysweep::<NAME> (cmake --install; find_package(skysweep)). Only
+#   include/ is part of the interface; src/ (private headers) is visible to the module itself and
+#   to the in-tree tests and benchmarks.
 function(skysweep_add_library name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
   add_library(skysweep_${name} ${ARG_SOURCES})
   add_library(skysweep::${name} ALIAS skysweep_${name})
-  target_include_directories(skysweep_${name} PUBLIC
-    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
-    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)
-  target_link_libraries(skysweep_${name} PUBLIC ${ARG_DEPS} PRIVATE skysweep_compile_options ${ARG_PRIVATE_DEPS})
+  set_target_properties(skysweep_${name} PROPERTIES EXPORT_NAME ${name})
+  target_include_directories(skysweep_${name}
+    PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+    PRIVATE ${PROJECT_SOURCE_DIR}/src)
+  target_link_libraries(skysweep_${name} PUBLIC ${ARG_DEPS}
+    PRIVATE $<BUILD_INTERFACE:skysweep_compile_options> ${ARG_PRIVATE_DEPS})
+  install(TARGETS skysweep_${name} EXPORT skysweepTargets
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endfunction()
 
 # skysweep_add_test(NAME SOURCES ... DEPS ... LABELS unit|data|slow|gpu [TIMEOUT s])
@@ -40,6 +49,7 @@ function(skysweep_add_test name)
   endif()
   cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/src)
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} skysweep_compile_options GTest::gtest GTest::gtest_main GTest::gmock)
   target_compile_definitions(${name} PRIVATE
     SKYSWEEP_SHARED_DATA_DIR="${SKYSWEEP_SHARED_DATA_DIR}"
@@ -67,6 +77,7 @@ function(skysweep_add_benchmark name)
   endif()
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/src)
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} skysweep_compile_options benchmark::benchmark)
   target_compile_definitions(${name} PRIVATE SKYSWEEP_SHARED_DATA_DIR="${SKYSWEEP_SHARED_DATA_DIR}")
 endfunction()

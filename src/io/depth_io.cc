@@ -14,7 +14,7 @@
 
 #include "skysweep/core/error.h"
 #include "skysweep/io/image_io.h"
-#include "skysweep/io/opencv_image.h"
+#include "io/opencv_image.h"
 #include "opencv_quiet.h"
 
 namespace skysweep {

@@ -18,7 +18,7 @@
 #include <system_error>
 
 #include "skysweep/core/error.h"
-#include "skysweep/io/opencv_image.h"
+#include "io/opencv_image.h"
 #include "opencv_quiet.h"
 
 namespace skysweep {

@@ -7,7 +7,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "io_test_util.h"
-#include "skysweep/io/opencv_image.h"
+#include "io/opencv_image.h"
 
 namespace skysweep {
 namespace {

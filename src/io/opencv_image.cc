@@ -1,5 +1,5 @@
 // Zero-copy cv::Mat headers over skysweep image views, and deep copies back.
-#include "skysweep/io/opencv_image.h"
+#include "io/opencv_image.h"
 
 #include "skysweep/core/error.h"
 

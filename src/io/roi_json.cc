@@ -14,7 +14,7 @@
 
 #include "skysweep/core/error.h"
 #include "skysweep/io/image_io.h"
-#include "skysweep/io/opencv_image.h"
+#include "io/opencv_image.h"
 
 namespace skysweep {
 namespace fs = std::filesystem;

@@ -7,7 +7,7 @@ target_compile_definitions(skysweep_pipeline PRIVATE
   SKYSWEEP_SOURCE_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 if(SKYSWEEP_WITH_TORCH)
   target_link_libraries(skysweep_pipeline PRIVATE skysweep::detect)
-  target_compile_definitions(skysweep_pipeline PRIVATE SKYSWEEP_HAVE_TORCH=1)
+  target_compile_definitions(skysweep_pipeline PRIVATE SKYSWEEP_WITH_TORCH=1)
 endif()
 
 skysweep_add_test(pipeline_test

@@ -5,7 +5,7 @@
 #include <sstream>
 
 #include "skysweep/core/error.h"
-#include "skysweep/io/opencv_image.h"
+#include "io/opencv_image.h"
 
 namespace skysweep {
 namespace {

@@ -3,13 +3,13 @@
 #include "roi_source.h"
 #include "skysweep/core/error.h"
 
-#ifdef SKYSWEEP_HAVE_TORCH
+#ifdef SKYSWEEP_WITH_TORCH
 #include "skysweep/detect/detector.h"
 #endif
 
 namespace skysweep::pipeline {
 
-#ifdef SKYSWEEP_HAVE_TORCH
+#ifdef SKYSWEEP_WITH_TORCH
 namespace {
 class DetectorRoiSource final : public RoiSource {
  public:
