@@ -55,11 +55,30 @@ int RunRunCommand(int argc, char** argv) {
   AddDepthFlags(app, &o.depth, &o.num_threads, &depth_flags);
   bool no_report = false;
   app.add_flag("--no-report", no_report, "do not write report.html");
+  std::string outputs = o.outputs.ToString();
+  app.add_option("--outputs", outputs,
+                 "files per key-frame besides rois.json: comma-separated depth (depth.pfm), "
+                 "confidence, ply (points.ply), png (colourised depth), overlay (detections.png), "
+                 "or all")
+      ->capture_default_str();
+  app.add_option("--decode-ahead", o.decode_ahead_frames,
+                 "frames decoded ahead on a background thread (fixed sequences; 0 = none)")
+      ->capture_default_str();
+  bool serial_writes = false;
+  app.add_flag("--serial-writes", serial_writes,
+               "write each key-frame's outputs before computing the next (default: in the "
+               "background; the files are the same)");
   if (const int code = ParseCommandLine(app, argc, argv, "run"); code >= 0) return code;
   if (follow == "dir") o.follow = pipeline::FollowMode::kDirectory;
   if (follow == "stdin") o.follow = pipeline::FollowMode::kStdin;
   depth_flags.Apply(&o.depth, &o.min_depth, &o.max_depth);
   o.write_report = !no_report;
+  o.background_writes = !serial_writes;
+  if (const std::string e = pipeline::KeyFrameOutputs::FromString(outputs, &o.outputs);
+      !e.empty()) {
+    std::cerr << "skysweep run: error: --" << e << "\n";
+    return 2;
+  }
 
   g_stop = false;
   std::signal(SIGINT, OnInterrupt);
@@ -73,7 +92,8 @@ int RunRunCommand(int argc, char** argv) {
                                {"detect_scale", "--detect-scale"},
                                {"compare_full", "--compare-full"},
                                {"full and", "--full and"},
-                               {"follow_idle_timeout_s", "--idle-timeout"}});
+                               {"follow_idle_timeout_s", "--idle-timeout"},
+                               {"decode_ahead_frames", "--decode-ahead"}});
   const pipeline::RunSummary s =
       WithFlagNames(fields, [&] { return pipeline::RunPipeline(o, &g_stop); });
   std::signal(SIGINT, SIG_DFL);

@@ -92,6 +92,12 @@ int RunSynthCommand(int argc, char** argv) {
       ->capture_default_str();
   f->add_flag("--orbit", flight.orbit, "orbit the building nearest the town centre instead of a strip");
   f->add_option("--orbit-radius", flight.orbit_radius_m, "orbit: horizontal radius, metres")->capture_default_str();
+  std::string flight_format = "png";
+  f->add_option("--format", flight_format, "frame files: png (lossless) or jpg (as camera footage)")
+      ->check(CLI::IsMember({"png", "jpg"}))
+      ->capture_default_str();
+  f->add_option("--jpeg-quality", flight.format.jpeg_quality, "--format jpg: quality [1, 100]")
+      ->capture_default_str();
   AddTown(f, &flight.town);
   AddRender(f, &flight.render, &no_shadows);
 
@@ -126,6 +132,7 @@ int RunSynthCommand(int argc, char** argv) {
     views.render.num_threads = threads;
     RunSynthViews(views, seed, out_dir);
   } else if (f->parsed()) {
+    flight.format.jpeg = flight_format == "jpg";
     if (!options_file.empty()) LoadOptions(options_file, &flight);
     flight.render.shadows = flight.render.shadows && !no_shadows;
     flight.render.num_threads = threads;

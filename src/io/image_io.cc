@@ -12,14 +12,15 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
 #include <system_error>
+#include <vector>
 
+#include "opencv_quiet.h"
 #include "skysweep/core/error.h"
 #include "skysweep/io/opencv_image.h"
-#include "opencv_quiet.h"
 
 namespace skysweep {
 namespace fs = std::filesystem;
@@ -100,11 +101,11 @@ cv::Mat ReadMat(const std::string& path, int flags) {
   return mat;
 }
 
-void WriteMat(const std::string& path, const cv::Mat& mat) {
+void WriteMat(const std::string& path, const cv::Mat& mat, const std::vector<int>& params = {}) {
   WriteFileAtomically(path, [&](const std::string& temp) {
     bool ok = false;
     try {
-      ok = cv::imwrite(temp, mat);
+      ok = cv::imwrite(temp, mat, params);
     } catch (const cv::Exception& e) {
       SKYSWEEP_FAIL() << path << ": cannot write image (" << e.err << ")";
     }
@@ -289,6 +290,43 @@ ImageU8 ReadImageRgb(const std::string& path) {
   return ImageFromMatU8(rgb);
 }
 
+int JpegReductionFor(int stored_width, int stored_height, int width, int height) {
+  for (const int r : {8, 4, 2}) {
+    if (stored_width % r == 0 && stored_height % r == 0 && stored_width / r >= width &&
+        stored_height / r >= height) {
+      return r;
+    }
+  }
+  return 1;
+}
+
+ImageU8 ReadImageRgbResized(const std::string& path, int width, int height) {
+  int stored_w = 0, stored_h = 0;
+  ReadImageSize(path, &stored_w, &stored_h);
+  SKYSWEEP_REQUIRE(width > 0 && height > 0 && width <= stored_w && height <= stored_h)
+      << path << ": cannot read the " << stored_w << "x" << stored_h << " image at " << width << "x"
+      << height << " (only reductions are supported)";
+  const bool jpeg = StartsWithBytes(path, "\xFF\xD8", 2);
+  const int r = jpeg ? JpegReductionFor(stored_w, stored_h, width, height) : 1;
+  int flags = cv::IMREAD_COLOR;
+  if (r == 2) flags = cv::IMREAD_REDUCED_COLOR_2;
+  if (r == 4) flags = cv::IMREAD_REDUCED_COLOR_4;
+  if (r == 8) flags = cv::IMREAD_REDUCED_COLOR_8;
+  const cv::Mat decoded = ReadMat(path, flags | cv::IMREAD_IGNORE_ORIENTATION);
+  SKYSWEEP_REQUIRE(decoded.cols == stored_w / r && decoded.rows == stored_h / r)
+      << path << ": decoder returned " << decoded.cols << "x" << decoded.rows << " instead of "
+      << stored_w / r << "x" << stored_h / r;
+  cv::Mat resized;
+  if (decoded.cols == width && decoded.rows == height) {
+    resized = decoded;
+  } else {
+    cv::resize(decoded, resized, cv::Size(width, height), 0, 0, cv::INTER_AREA);
+  }
+  cv::Mat rgb;
+  cv::cvtColor(resized, rgb, cv::COLOR_BGR2RGB);
+  return ImageFromMatU8(rgb);
+}
+
 ImageU8 ReadImageGray(const std::string& path) {
   return ImageFromMatU8(ReadMat(path, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION));
 }
@@ -299,7 +337,12 @@ void ReadImageSize(const std::string& path, int* width, int* height) {
   RequireDeclaredSizeWithinLimit(path, width, height);
 }
 
-void WriteImage(const std::string& path, ImageView<const std::uint8_t> image) {
+void WriteImage(const std::string& path, ImageView<const std::uint8_t> image,
+                const ImageWriteOptions& options) {
+  SKYSWEEP_CHECK(options.png_compression >= 0 && options.png_compression <= 9)
+      << "png_compression " << options.png_compression;
+  SKYSWEEP_CHECK(options.jpeg_quality >= 1 && options.jpeg_quality <= 100)
+      << "jpeg_quality " << options.jpeg_quality;
   SKYSWEEP_REQUIRE(!image.empty()) << path << ": refusing to write an empty image";
   SKYSWEEP_REQUIRE(image.channels == 1 || image.channels == 3 || image.channels == 4)
       << path << ": cannot write an image with " << image.channels << " channels";
@@ -312,7 +355,9 @@ void WriteImage(const std::string& path, ImageView<const std::uint8_t> image) {
   } else {
     out = mat;
   }
-  WriteMat(path, out);
+  WriteMat(path, out,
+           {cv::IMWRITE_PNG_COMPRESSION, options.png_compression, cv::IMWRITE_JPEG_QUALITY,
+            options.jpeg_quality});
 }
 
 void WriteImage16(const std::string& path, ImageView<const std::uint16_t> image) {

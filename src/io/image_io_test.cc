@@ -3,8 +3,12 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
+#include <iostream>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "io_test_util.h"
 #include "skysweep/io/opencv_image.h"
@@ -46,6 +50,106 @@ TEST(ImageIoTest, RgbRoundTripKeepsChannelOrder) {
   const cv::Mat bgr = cv::imread(tmp / "a.png", cv::IMREAD_COLOR);
   EXPECT_EQ(bgr.at<cv::Vec3b>(4, 5)[2], img(5, 4, 0));
   EXPECT_EQ(bgr.at<cv::Vec3b>(4, 5)[0], img(5, 4, 2));
+}
+
+// Each output pixel of a reduced read is the mean of its block of stored pixels: pixel (i, j) at
+// half size covers stored pixels {2i, 2i+1} x {2j, 2j+1} (core/camera.h), exactly for lossless
+// files (the four values of each block sum to a multiple of 4).
+TEST(ImageIoTest, ResizedReadIsTheExactAreaMean) {
+  TempDir tmp;
+  ImageU8 img(38, 26, 3);
+  for (int y = 0; y < img.height(); ++y)
+    for (int x = 0; x < img.width(); ++x)
+      for (int c = 0; c < 3; ++c)
+        img(x, y, c) = static_cast<std::uint8_t>(((x / 2) * 9 + (y / 2) * 17 + c * 40) % 200 +
+                                                 ((x % 2) * 2 + (y % 2)) * 12);
+  WriteImage(tmp / "blocks.png", img);
+  const ImageU8 half = ReadImageRgbResized(tmp / "blocks.png", 19, 13);
+  ASSERT_EQ(half.width(), 19);
+  ASSERT_EQ(half.height(), 13);
+  for (int y = 0; y < 13; ++y)
+    for (int x = 0; x < 19; ++x)
+      for (int c = 0; c < 3; ++c) {
+        const int sum = img(2 * x, 2 * y, c) + img(2 * x + 1, 2 * y, c) + img(2 * x, 2 * y + 1, c) +
+                        img(2 * x + 1, 2 * y + 1, c);
+        ASSERT_EQ(sum % 4, 0);
+        ASSERT_EQ(half(x, y, c), sum / 4) << x << "," << y << "," << c;
+      }
+  EXPECT_THAT(InputErrorOf([&] { ReadImageRgbResized(tmp / "blocks.png", 39, 13); }),
+              HasSubstr("only reductions"));
+}
+
+TEST(ImageIoTest, JpegReductionNeedsADivisibleSizeAndEnoughPixels) {
+  EXPECT_EQ(JpegReductionFor(4000, 3000, 1000, 750), 4);
+  EXPECT_EQ(JpegReductionFor(4000, 3000, 500, 375), 8);
+  EXPECT_EQ(JpegReductionFor(4000, 3000, 1200, 900), 2);  // then area 2000x1500 -> 1200x900
+  EXPECT_EQ(JpegReductionFor(4000, 3000, 2001, 1500), 1);
+  EXPECT_EQ(JpegReductionFor(4002, 3000, 1000, 750), 2);  // 4002 is not divisible by 4
+  EXPECT_EQ(JpegReductionFor(3072, 2048, 768, 512), 4);
+}
+
+// libjpeg's DCT scaling keeps the pixel grid: with 8x8 blocks of constant grey (a JPEG stores
+// them exactly, up to rounding), pixel (i, j) of the 1/8 decode is the value of block (i, j), not
+// of a neighbour half a pixel away.
+TEST(ImageIoTest, JpegReducedDecodeKeepsThePixelGrid) {
+  TempDir tmp;
+  ImageU8 img(128, 96, 3);
+  auto block_value = [](int bx, int by) { return (bx * 37 + by * 71) % 200 + 20; };
+  for (int y = 0; y < 96; ++y)
+    for (int x = 0; x < 128; ++x)
+      for (int c = 0; c < 3; ++c)
+        img(x, y, c) = static_cast<std::uint8_t>(block_value(x / 8, y / 8));
+  ImageWriteOptions quality;
+  quality.jpeg_quality = 100;
+  WriteImage(tmp / "blocks.jpg", img, quality);
+  ASSERT_EQ(JpegReductionFor(128, 96, 16, 12), 8);
+  const ImageU8 eighth = ReadImageRgbResized(tmp / "blocks.jpg", 16, 12);
+  for (int by = 0; by < 12; ++by)
+    for (int bx = 0; bx < 16; ++bx)
+      for (int c = 0; c < 3; ++c)
+        ASSERT_NEAR(eighth(bx, by, c), block_value(bx, by), 1) << bx << "," << by << "," << c;
+}
+
+// A photo-like JPEG (smooth shading, edges, texture) read at 1/4 (DCT 1/4) and at 0.3 (DCT 1/2,
+// then area) against the full decode followed by the area resize: the DCT low-pass differs from
+// the box mean only in rounding and in the high frequencies the box filter lets through.
+TEST(ImageIoTest, JpegReducedDecodeMatchesFullDecodeAndAreaResize) {
+  TempDir tmp;
+  ImageU8 img(640, 480, 3);
+  std::uint32_t state = 12345;
+  for (int y = 0; y < 480; ++y)
+    for (int x = 0; x < 640; ++x) {
+      state = state * 1664525u + 1013904223u;
+      const double shade = 110 + 60 * std::sin(x * 0.021) * std::cos(y * 0.017);
+      const double edge = ((x / 53 + y / 41) % 2) * 40;
+      const double texture = static_cast<double>(state >> 28) - 8;
+      for (int c = 0; c < 3; ++c)
+        img(x, y, c) =
+            static_cast<std::uint8_t>(std::clamp(shade + edge + texture + c * 15, 0.0, 255.0));
+    }
+  WriteImage(tmp / "photo.jpg", img);
+  const ImageU8 full = ReadImageRgb(tmp / "photo.jpg");
+  for (const auto [w, h] : {std::pair{160, 120}, std::pair{192, 144}}) {
+    cv::Mat reference;
+    cv::resize(AsMat(full.view()), reference, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+    const ImageU8 reduced = ReadImageRgbResized(tmp / "photo.jpg", w, h);
+    ASSERT_EQ(reduced.width(), w);
+    ASSERT_EQ(reduced.height(), h);
+    double sum = 0;
+    int worst = 0;
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x)
+        for (int c = 0; c < 3; ++c) {
+          const int d = std::abs(reduced(x, y, c) - reference.at<cv::Vec3b>(y, x)[c]);
+          sum += d;
+          worst = std::max(worst, d);
+        }
+    const double mean = sum / (3.0 * w * h);
+    std::cout << w << "x" << h << ": mean |reduced - full+area| " << mean << ", max " << worst
+              << "\n";
+    EXPECT_LE(mean, 1.0) << w << "x" << h;
+    EXPECT_LE(worst, 24) << w << "x" << h;
+  }
 }
 
 TEST(ImageIoTest, GrayAnd16BitRoundTrip) {

@@ -1,5 +1,6 @@
 #include "frame_input.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
@@ -16,6 +17,34 @@ ImageU8 ReadFrameImage(const std::string& images_dir, const std::string& name, c
       << path << ": image is " << image.width() << "x" << image.height() << " but its camera in "
       << sparse_dir << " is " << camera.width() << "x" << camera.height();
   return image;
+}
+
+int DepthScaledSize(int size, double scale) {
+  return std::max(1, static_cast<int>(std::lround(size * scale)));
+}
+
+ScaledFrameImage ReadFrameImageForScale(const std::string& images_dir, const std::string& name,
+                                        const Camera& camera, const std::string& sparse_dir,
+                                        double scale) {
+  if (!ReadsFramesReduced(scale)) {
+    ScaledFrameImage f;
+    f.image = ReadFrameImage(images_dir, name, camera, sparse_dir);
+    f.camera = camera;
+    f.stored_width = camera.width();
+    f.stored_height = camera.height();
+    return f;
+  }
+  const std::string path = (std::filesystem::path(images_dir) / name).string();
+  ScaledFrameImage f;
+  ReadImageSize(path, &f.stored_width, &f.stored_height);
+  SKYSWEEP_REQUIRE(f.stored_width == camera.width() && f.stored_height == camera.height())
+      << path << ": image is " << f.stored_width << "x" << f.stored_height << " but its camera in "
+      << sparse_dir << " is " << camera.width() << "x" << camera.height();
+  const int w = DepthScaledSize(f.stored_width, scale);
+  const int h = DepthScaledSize(f.stored_height, scale);
+  f.image = ReadImageRgbResized(path, w, h);
+  f.camera = camera.Resized(w, h);
+  return f;
 }
 
 std::string ValidateFixedDepthRange(double min_depth, double max_depth) {

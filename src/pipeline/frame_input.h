@@ -17,6 +17,25 @@ namespace skysweep::pipeline {
 ImageU8 ReadFrameImage(const std::string& images_dir, const std::string& name, const Camera& camera,
                        const std::string& sparse_dir);
 
+// A frame as the depth engine works on it.
+struct ScaledFrameImage {
+  ImageU8 image;                            // RGB at `camera`'s size
+  Camera camera;                            // the stored camera Resized() to the image
+  int stored_width = 0, stored_height = 0;  // size of the file (and of its camera in the model)
+};
+
+// The size the depth engine gives an image of `size` pixels at `scale` (rounded to nearest, >= 1).
+int DepthScaledSize(int size, double scale);
+
+// The frame images_dir/name read at DepthScaledSize(stored size, scale) when scale <= 1/2 (a JPEG
+// decoded at that size, ReadImageRgbResized), else at its stored size; the camera follows the
+// image. The stored size must equal the camera's (same errors as ReadFrameImage).
+ScaledFrameImage ReadFrameImageForScale(const std::string& images_dir, const std::string& name,
+                                        const Camera& camera, const std::string& sparse_dir,
+                                        double scale);
+// True when ReadFrameImageForScale reads frames below their stored size at this depth scale.
+inline bool ReadsFramesReduced(double scale) { return scale <= 0.5; }
+
 // Validation shared by the jobs' options: a fixed depth range (both 0 = derived per image), and
 // the depth-engine options apart from their range (which the jobs set per image). Empty when
 // valid, else one line naming the field.

@@ -1,21 +1,27 @@
 // End-to-end selective depth for image sequences (Ruf et al. 2018, Sec. 3 and Fig. 5): key-frame
 // scheduling, detection, selective plane-sweep depth, outputs and report. Frames are held in a
-// window of at most five (the bundle being completed), so memory does not grow with the sequence.
+// window of at most five (the bundle being completed), so memory does not grow with the sequence;
+// a fixed sequence also decodes up to decode_ahead_frames frames ahead on a background thread,
+// and finished key-frames are written on another while the next one computes.
 #include "skysweep/pipeline/pipeline.h"
 
 #include <unistd.h>
 
+#include <array>
 #include <cmath>
 #include <deque>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <mutex>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
 #include <optional>
 #include <set>
 #include <sstream>
 
+#include "background.h"
 #include "frame_feed.h"
 #include "frame_input.h"
 #include "roi_source.h"
@@ -26,6 +32,7 @@
 #include "skysweep/depth/depth_engine.h"
 #include "skysweep/io/depth_io.h"
 #include "skysweep/io/image_io.h"
+#include "skysweep/io/opencv_image.h"
 #include "skysweep/io/point_cloud.h"
 #include "skysweep/io/roi_json.h"
 #include "skysweep/io/sparse_model.h"
@@ -38,13 +45,26 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
+// A frame of the window: the image at the depth resolution when frames are read reduced
+// (ReadFrameImageForScale), with the camera of that size.
 struct Frame {
   int index = 0;
   std::string name;
   int image_id = 0;
   Camera camera;
   ImageU8 image;
+  int stored_width = 0, stored_height = 0;  // the file's size: RoI files and rois.json use it
 };
+
+// A computed key-frame on its way to the disk.
+struct KeyFrameJob {
+  Frame reference;
+  std::vector<Roi> rois;  // stored-frame pixels
+  depth::DepthResult result, full;
+  KeyFrameSummary summary;
+};
+
+constexpr int kThumbnailWidth = 320;  // px, the width the report shows the pictures at
 
 std::string FrameStem(const std::string& name) { return fs::path(name).stem().string(); }
 
@@ -75,29 +95,85 @@ json KeyFrameToJson(const KeyFrameSummary& k) {
               {"agreement_within_one_plane", k.agreement}};
 }
 
+// The depth colour map (io ColorizeDepth) sampled at n depths from near to far.
+std::vector<std::array<std::uint8_t, 3>> DepthColorRamp(int n) {
+  ImageF32 ramp(n, 1);
+  for (int i = 0; i < n; ++i) ramp(i, 0) = 1.0f + static_cast<float>(i) / (n - 1);
+  DepthColorRange range;
+  range.min_depth = 1.0;
+  range.max_depth = 2.0;
+  const ImageU8 colors = ColorizeDepth(ramp.view(), range);
+  std::vector<std::array<std::uint8_t, 3>> out(n);
+  for (int i = 0; i < n; ++i) out[i] = {colors(i, 0, 0), colors(i, 0, 1), colors(i, 0, 2)};
+  return out;
+}
+
+// A JPEG of `image` kThumbnailWidth px wide (area resize) for the report.
+void WriteThumbnail(const std::string& path, const ImageU8& image) {
+  const int w = std::min(kThumbnailWidth, image.width());
+  const int h =
+      std::max(1, static_cast<int>(std::lround(image.height() * double(w) / image.width())));
+  cv::Mat small;
+  cv::resize(AsMat(image.view()), small, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+  ImageWriteOptions jpeg;
+  jpeg.jpeg_quality = 85;
+  WriteImage(path, ImageFromMatU8(small).view(), jpeg);
+}
+
+// The stages of a key-frame in the order they run, for the report's chart.
+std::vector<std::pair<std::string, double>> ChartStages(const KeyFrameSummary& k) {
+  std::vector<std::pair<std::string, double>> stages;
+  for (const auto& [name, ms] : k.timings.stages) {
+    if (name != "depth") stages.push_back({name, ms});
+  }
+  if (k.full_depth_ms > 0) stages.push_back({"full depth (comparison)", k.full_depth_ms});
+  return stages;
+}
+
 // Loads the sparse model and finds frames' cameras; re-reads the model when an unknown frame
-// arrives (online mode: the model grows with the sequence).
+// arrives (online mode: the model grows with the sequence). Thread-safe (the decode-ahead
+// thread looks cameras up while the main thread reads depth ranges).
 class CameraCatalog {
  public:
-  explicit CameraCatalog(std::string dir) : dir_(std::move(dir)) { Reload(); }
-  void Reload() { model_ = ReadSparseModel(dir_); }
-  const SparseModel& model() const { return model_; }
-  // nullptr when the model has no such image (after one reload).
-  const ColmapImage* Find(const std::string& name) {
-    if (const ColmapImage* img = model_.FindImage(name)) return img;
-    Reload();
-    return model_.FindImage(name);
+  struct Entry {
+    int image_id = 0;
+    Camera camera;
+  };
+  explicit CameraCatalog(std::string dir) : dir_(std::move(dir)) { model_ = ReadSparseModel(dir_); }
+  std::vector<std::string> ImageNamesInOrder() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return model_.ImageNamesInOrder();
+  }
+  // nullopt when the model has no such image (after one reload).
+  std::optional<Entry> Find(const std::string& name) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const ColmapImage* img = model_.FindImage(name);
+    if (img == nullptr) {
+      model_ = ReadSparseModel(dir_);
+      img = model_.FindImage(name);
+    }
+    if (img == nullptr) return std::nullopt;
+    return Entry{img->id, model_.CameraOf(img->id)};
+  }
+  depth::DepthRange DepthRangeOf(int image_id, const std::string& name,
+                                 const Camera& camera) const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return DepthRangeOfImage(model_, dir_, image_id, name, camera);
   }
 
  private:
   std::string dir_;
+  mutable std::mutex mutex_;
   SparseModel model_;
 };
 
 class Runner {
  public:
   Runner(const RunOptions& options, const std::atomic<bool>* stop)
-      : options_(options), stop_(stop), catalog_(options.sparse_dir) {}
+      : options_(options),
+        stop_(stop),
+        catalog_(options.sparse_dir),
+        engine_scale_(ReadsFramesReduced(options.depth.scale) ? 1.0 : options.depth.scale) {}
 
   RunSummary Run();
 
@@ -106,20 +182,26 @@ class Runner {
   Frame LoadFrame(int index, const std::string& name);
   // Online mode: the frame, or nullopt after reporting why it is skipped.
   std::optional<Frame> TryLoadFollowedFrame(int index, const std::string& name);
+  // The next frame of the sequence (decoded ahead or now), nullopt at the end or when stopped.
+  std::optional<Frame> NextFrame(FrameFeed* feed);
+  void StartBackgroundThreads(const std::vector<std::string>& names);
   void ProcessKeyFrame(const BundleIndices& indices, const std::deque<Frame>& window);
+  // Writes the key-frame's files, then records it in the summary (on the writer thread when
+  // background_writes).
+  void FinishKeyFrame(KeyFrameJob& job);
   // The steps of ProcessKeyFrame; each fills its part of the key-frame summary `k`.
   depth::DepthRange DepthRangeOf(const Frame& ref);
   std::vector<Roi> FindRois(const Frame& ref, KeyFrameSummary* k);
   depth::DepthEngine* Engine(const depth::DepthRange& range);
-  depth::DepthResult SelectiveDepth(const Bundle& bundle, const std::vector<Roi>& rois,
-                                    const depth::DepthRange& range, KeyFrameSummary* k);
+  // rois: stored-frame pixels (mapped to the frame's image here).
+  depth::DepthResult SelectiveDepth(const Frame& ref, const Bundle& bundle,
+                                    const std::vector<Roi>& rois, const depth::DepthRange& range,
+                                    KeyFrameSummary* k);
   depth::DepthResult CompareWithFull(const Bundle& bundle, const depth::DepthResult& selective,
                                      const depth::DepthRange& range, KeyFrameSummary* k);
-  ReportFrame WriteKeyFrame(const Frame& ref, const std::vector<Roi>& rois,
-                            const depth::DepthResult& result, const depth::DepthResult& full,
-                            KeyFrameSummary* k) const;
+  ReportFrame WriteKeyFrame(const KeyFrameJob& job, KeyFrameSummary* k) const;
   std::vector<std::pair<std::string, std::string>> ReportFacts(const KeyFrameSummary& k) const;
-  void WriteSummary() const;
+  void WriteSummary() const;  // with summary_mutex_ held
   void WriteReport() const;
   json OptionsJson() const;
 
@@ -128,22 +210,33 @@ class Runner {
   CameraCatalog catalog_;
   std::unique_ptr<RoiSource> roi_source_;
   std::unique_ptr<depth::DepthEngine> engine_;
+  // Depth scale the engine applies: 1 when the frames are read at the depth resolution.
+  const double engine_scale_;
+  mutable std::mutex summary_mutex_;  // guards summary_ and report_frames_
   RunSummary summary_;
   std::set<std::string> arrived_;  // online mode: names seen so far (used or skipped)
   std::vector<ReportFrame> report_frames_;
+  std::unique_ptr<ProgressBar> progress_;
+  std::unique_ptr<BackgroundProducer<Frame>> decode_ahead_;
+  std::unique_ptr<BackgroundConsumer<KeyFrameJob>> writer_;
+  double read_ms_ = 0;  // time the main thread spent getting frames since the last key-frame
   Timer total_timer_;
 };
 
 Frame Runner::LoadFrame(int index, const std::string& name) {
-  const ColmapImage* img = catalog_.Find(name);
-  SKYSWEEP_REQUIRE(img != nullptr)
+  const std::optional<CameraCatalog::Entry> entry = catalog_.Find(name);
+  SKYSWEEP_REQUIRE(entry.has_value())
       << options_.sparse_dir << ": no camera for image '" << name << "'";
+  ScaledFrameImage image = ReadFrameImageForScale(options_.images_dir, name, entry->camera,
+                                                  options_.sparse_dir, options_.depth.scale);
   Frame f;
   f.index = index;
   f.name = name;
-  f.image_id = img->id;
-  f.camera = catalog_.model().CameraOf(img->id);
-  f.image = ReadFrameImage(options_.images_dir, name, f.camera, options_.sparse_dir);
+  f.image_id = entry->image_id;
+  f.camera = image.camera;
+  f.image = std::move(image.image);
+  f.stored_width = image.stored_width;
+  f.stored_height = image.stored_height;
   return f;
 }
 
@@ -159,6 +252,7 @@ std::optional<Frame> Runner::TryLoadFollowedFrame(int index, const std::string& 
     }
   }
   SKYSWEEP_LOG(kWarning) << "skipping frame " << name << ": " << reason;
+  std::lock_guard<std::mutex> lock(summary_mutex_);
   summary_.skipped_frames.push_back({name, reason});
   return std::nullopt;
 }
@@ -175,6 +269,9 @@ json Runner::OptionsJson() const {
               {"compare_full", options_.compare_full},
               {"fixed_depth_range", {options_.min_depth, options_.max_depth}},
               {"num_threads", ResolveNumThreads(options_.num_threads)},
+              {"outputs", options_.outputs.ToString()},
+              {"decode_ahead_frames", options_.decode_ahead_frames},
+              {"background_writes", options_.background_writes},
               {"simd", depth::ActiveSimdLevel()},
               {"depth", depth_opts}};
 }
@@ -231,6 +328,8 @@ void Runner::WriteReport() const {
        std::to_string(ResolveNumThreads(options_.num_threads)) + " / " + depth::ActiveSimdLevel()}};
   ReportOptions ro;
   ro.title = "skysweep run: " + fs::path(options_.images_dir).filename().string();
+  ro.thumbnail_width = kThumbnailWidth;
+  ro.depth_colors = DepthColorRamp(32);
   const std::string html = RenderHtmlReport(report_frames_, totals, ro);
   const std::string path = (fs::path(options_.out_dir) / "report.html").string();
   WriteFileAtomically(path, [&](const std::string& tmp) {
@@ -238,22 +337,6 @@ void Runner::WriteReport() const {
     out << html;
     SKYSWEEP_REQUIRE(out.good()) << "cannot write " << path;
   });
-}
-
-ImageU8 Downscaled(const ImageU8& image, int max_width) {
-  if (image.empty() || image.width() <= max_width) return image;
-  // Nearest-neighbour decimation is enough for a preview; the report re-encodes it.
-  const double f = static_cast<double>(max_width) / image.width();
-  const int w = max_width, h = std::max(1, static_cast<int>(std::lround(image.height() * f)));
-  ImageU8 out(w, h, image.channels());
-  for (int y = 0; y < h; ++y) {
-    const int sy = std::min(image.height() - 1, static_cast<int>((y + 0.5) / f));
-    for (int x = 0; x < w; ++x) {
-      const int sx = std::min(image.width() - 1, static_cast<int>((x + 0.5) / f));
-      for (int c = 0; c < image.channels(); ++c) out(x, y, c) = image(sx, sy, c);
-    }
-  }
-  return out;
 }
 
 const Frame& FrameAt(const std::deque<Frame>& window, int index) {
@@ -307,15 +390,14 @@ depth::DepthResult EmptyDepth(const Camera& camera, double scale) {
 
 depth::DepthRange Runner::DepthRangeOf(const Frame& ref) {
   if (options_.min_depth > 0) return {options_.min_depth, options_.max_depth};
-  return DepthRangeOfImage(catalog_.model(), options_.sparse_dir, ref.image_id, ref.name,
-                           ref.camera);
+  return catalog_.DepthRangeOf(ref.image_id, ref.name, ref.camera);
 }
 
 std::vector<Roi> Runner::FindRois(const Frame& ref, KeyFrameSummary* k) {
   std::vector<Roi> rois;
   if (roi_source_) {
     Timer t;
-    rois = roi_source_->Find(ref.name, ref.image.view());
+    rois = roi_source_->Find(ref.name, ref.image.view(), ref.stored_width, ref.stored_height);
     k->timings.Add("detect", t.ElapsedMs());
   }
   k->num_rois = static_cast<int>(rois.size());
@@ -327,6 +409,7 @@ std::vector<Roi> Runner::FindRois(const Frame& ref, KeyFrameSummary* k) {
 depth::DepthEngine* Runner::Engine(const depth::DepthRange& range) {
   if (!engine_) {
     depth::DepthOptions o = options_.depth;
+    o.scale = engine_scale_;
     o.num_threads = options_.num_threads;
     o.min_depth = range.min_depth;
     o.max_depth = range.max_depth;
@@ -337,19 +420,25 @@ depth::DepthEngine* Runner::Engine(const depth::DepthRange& range) {
   return engine_.get();
 }
 
-depth::DepthResult Runner::SelectiveDepth(const Bundle& bundle, const std::vector<Roi>& rois,
+depth::DepthResult Runner::SelectiveDepth(const Frame& ref, const Bundle& bundle,
+                                          const std::vector<Roi>& rois,
                                           const depth::DepthRange& range, KeyFrameSummary* k) {
   depth::DepthResult result;
   double ms = 0;
   if (options_.full || !rois.empty()) {
+    std::vector<Roi> image_rois;
+    for (const Roi& r : options_.full ? std::vector<Roi>{} : rois) {
+      image_rois.push_back(RoiResized(r, ref.stored_width, ref.stored_height, ref.image.width(),
+                                      ref.image.height()));
+    }
     Timer t;
-    result = Engine(range)->Run(bundle, options_.full ? std::vector<Roi>{} : rois);
+    result = Engine(range)->Run(bundle, image_rois);
     ms = t.ElapsedMs();
     for (const auto& [stage, stage_ms] : result.timings.stages) {
       k->timings.Add("depth." + stage, stage_ms);
     }
   } else {
-    result = EmptyDepth(bundle.reference.camera, options_.depth.scale);
+    result = EmptyDepth(bundle.reference.camera, engine_scale_);
   }
   k->roi_area_share = result.roi_area_share;
   k->timings.Add("depth", ms);
@@ -371,51 +460,78 @@ depth::DepthResult Runner::CompareWithFull(const Bundle& bundle,
   return full;
 }
 
-ReportFrame Runner::WriteKeyFrame(const Frame& ref, const std::vector<Roi>& rois,
-                                  const depth::DepthResult& result, const depth::DepthResult& full,
-                                  KeyFrameSummary* k) const {
+ReportFrame Runner::WriteKeyFrame(const KeyFrameJob& job, KeyFrameSummary* k) const {
   // Into a temporary folder, renamed when complete.
   Timer write_timer;
-  const fs::path final_dir = fs::path(options_.out_dir) / FrameStem(ref.name);
-  const fs::path tmp_dir = fs::path(options_.out_dir) /
-                           ("." + FrameStem(ref.name) + ".tmp-" + std::to_string(::getpid()));
+  const Frame& ref = job.reference;
+  const KeyFrameOutputs& want = options_.outputs;
+  const std::string stem = FrameStem(ref.name);
+  const fs::path final_dir = fs::path(options_.out_dir) / stem;
+  const fs::path tmp_dir =
+      fs::path(options_.out_dir) / ("." + stem + ".tmp-" + std::to_string(::getpid()));
   std::error_code ec;
   fs::remove_all(tmp_dir, ec);
   EnsureDirectory(tmp_dir.string());
   ReportFrame rf;
+  rf.name = ref.name;
+  rf.min_depth = k->min_depth;
+  rf.max_depth = k->max_depth;
+  // A picture: its file when chosen, its thumbnail for the report; paths relative to out_dir.
+  auto picture = [&](const char* file, const char* thumb, bool write_full, const ImageU8& image) {
+    ReportImage ri;
+    if (write_full) {
+      WriteImage((tmp_dir / file).string(), image.view());
+      ri.full_size = stem + "/" + file;
+    }
+    if (options_.write_report) {
+      WriteThumbnail((tmp_dir / thumb).string(), image);
+      ri.thumbnail = stem + "/" + thumb;
+    }
+    return ri;
+  };
   try {
     RoiList list;
     list.image = ref.name;
-    list.width = ref.image.width();
-    list.height = ref.image.height();
-    list.rois = rois;
+    list.width = ref.stored_width;
+    list.height = ref.stored_height;
+    list.rois = job.rois;
     WriteRoiJson((tmp_dir / "rois.json").string(), list);
-    const ImageU8 overlay = DrawRoiOverlay(ref.image.view(), rois);
-    WriteImage((tmp_dir / "detections.png").string(), overlay.view());
-    WritePfm((tmp_dir / "depth.pfm").string(), result.depth.view());
-    WritePfm((tmp_dir / "confidence.pfm").string(), result.confidence.view());
+    std::vector<Roi> image_rois;
+    for (const Roi& r : job.rois) {
+      image_rois.push_back(RoiResized(r, ref.stored_width, ref.stored_height, ref.image.width(),
+                                      ref.image.height()));
+    }
+    if (want.overlay || options_.write_report) {
+      const ImageU8 overlay = DrawRoiOverlay(ref.image.view(), image_rois);
+      rf.detections = picture("detections.png", "thumb_detections.jpg", want.overlay, overlay);
+    }
+    if (want.depth) WritePfm((tmp_dir / "depth.pfm").string(), job.result.depth.view());
+    if (want.confidence) {
+      WritePfm((tmp_dir / "confidence.pfm").string(), job.result.confidence.view());
+    }
     // One colour range for the selective and the full map so they can be compared.
     DepthColorRange range;
     range.min_depth = k->min_depth;
     range.max_depth = k->max_depth;
-    const ImageU8 sel_color = ColorizeDepth(result.depth.view(), range);
-    WriteImage((tmp_dir / "depth.png").string(), sel_color.view());
-    WriteDepthPly((tmp_dir / "points.ply").string(), result.depth.view(), result.camera,
-                  ref.image.view());
-    ImageU8 full_color;
-    if (!full.depth.empty()) {
-      WritePfm((tmp_dir / "depth_full.pfm").string(), full.depth.view());
-      full_color = ColorizeDepth(full.depth.view(), range);
-      WriteImage((tmp_dir / "depth_full.png").string(), full_color.view());
-    } else if (options_.full) {
-      full_color = sel_color;
+    ImageU8 sel_color;
+    if (want.png || options_.write_report) {
+      sel_color = ColorizeDepth(job.result.depth.view(), range);
+      const ReportImage ri = picture("depth.png", "thumb_depth.jpg", want.png, sel_color);
+      (options_.full ? rf.full_depth : rf.selective_depth) = ri;
+    }
+    if (want.ply) {
+      WriteDepthPly((tmp_dir / "points.ply").string(), job.result.depth.view(), job.result.camera,
+                    ref.image.view());
+    }
+    if (!job.full.depth.empty()) {
+      if (want.depth) WritePfm((tmp_dir / "depth_full.pfm").string(), job.full.depth.view());
+      if (want.png || options_.write_report) {
+        const ImageU8 full_color = ColorizeDepth(job.full.depth.view(), range);
+        rf.full_depth = picture("depth_full.png", "thumb_depth_full.jpg", want.png, full_color);
+      }
     }
     fs::remove_all(final_dir, ec);
     fs::rename(tmp_dir, final_dir);
-    rf.name = ref.name;
-    rf.detections = Downscaled(overlay, 640);
-    rf.full_depth = Downscaled(full_color, 640);
-    if (!options_.full) rf.selective_depth = Downscaled(sel_color, 640);
   } catch (...) {
     fs::remove_all(tmp_dir, ec);
     throw;
@@ -441,24 +557,81 @@ std::vector<std::pair<std::string, std::string>> Runner::ReportFacts(
 }
 
 // The paper's per-key-frame pipeline (Fig. 5): bundle, depth range, detection, selective depth,
-// (optionally) the full-image comparison, outputs.
+// (optionally) the full-image comparison; then the outputs (in turn or on the writer thread).
 void Runner::ProcessKeyFrame(const BundleIndices& indices, const std::deque<Frame>& window) {
   const Frame& ref = FrameAt(window, indices.reference);
-  KeyFrameSummary k;
+  KeyFrameJob job;
+  KeyFrameSummary& k = job.summary;
   k.name = ref.name;
   k.index = ref.index;
+  k.timings.Add("read", read_ms_);
+  read_ms_ = 0;
   const Bundle bundle = AssembleBundle(indices, window);
   const depth::DepthRange range = DepthRangeOf(ref);
   k.min_depth = range.min_depth;
   k.max_depth = range.max_depth;
-  const std::vector<Roi> rois = FindRois(ref, &k);
-  const depth::DepthResult result = SelectiveDepth(bundle, rois, range, &k);
-  const depth::DepthResult full = CompareWithFull(bundle, result, range, &k);
-  ReportFrame rf = WriteKeyFrame(ref, rois, result, full, &k);
+  job.rois = FindRois(ref, &k);
+  job.result = SelectiveDepth(ref, bundle, job.rois, range, &k);
+  job.full = CompareWithFull(bundle, job.result, range, &k);
+  job.reference = ref;
+  if (writer_) {
+    writer_->Submit(std::move(job));
+  } else {
+    FinishKeyFrame(job);
+  }
+}
+
+void Runner::FinishKeyFrame(KeyFrameJob& job) {
+  KeyFrameSummary& k = job.summary;
+  ReportFrame rf = WriteKeyFrame(job, &k);
   rf.facts = ReportFacts(k);
+  rf.stage_ms = ChartStages(k);
+  std::lock_guard<std::mutex> lock(summary_mutex_);
   report_frames_.push_back(std::move(rf));
   summary_.key_frames.push_back(k);
   WriteSummary();
+  progress_->Update(
+      static_cast<long long>(summary_.key_frames.size()),
+      k.name + ": " + Fixed(k.latency_ms, 0) + " ms, " + std::to_string(k.num_rois) + " RoIs");
+}
+
+std::optional<Frame> Runner::NextFrame(FrameFeed* feed) {
+  Timer t;
+  std::optional<Frame> frame;
+  const int index = summary_.frames_seen;  // only this thread changes it
+  if (decode_ahead_) {
+    frame = decode_ahead_->Next();
+  } else {
+    while (!Stopped()) {
+      const std::optional<std::string> name = feed->Next(stop_);
+      if (!name) break;
+      if (options_.follow == FollowMode::kOff) {
+        frame = LoadFrame(index, *name);
+      } else {
+        frame = TryLoadFollowedFrame(index, *name);
+      }
+      if (frame) break;
+    }
+  }
+  read_ms_ += t.ElapsedMs();
+  return frame;
+}
+
+// The decode-ahead of a fixed sequence and the writer thread, as the options ask.
+void Runner::StartBackgroundThreads(const std::vector<std::string>& names) {
+  if (options_.follow == FollowMode::kOff && options_.decode_ahead_frames > 0) {
+    auto next = std::make_shared<std::size_t>(0);
+    decode_ahead_ = std::make_unique<BackgroundProducer<Frame>>(
+        options_.decode_ahead_frames, [this, names, next]() -> std::optional<Frame> {
+          if (*next >= names.size() || Stopped()) return std::nullopt;
+          const std::size_t i = (*next)++;
+          return LoadFrame(static_cast<int>(i), names[i]);
+        });
+  }
+  if (options_.background_writes) {
+    writer_ = std::make_unique<BackgroundConsumer<KeyFrameJob>>(
+        1, [this](KeyFrameJob& job) { FinishKeyFrame(job); });
+  }
 }
 
 RunSummary Runner::Run() {
@@ -468,18 +641,23 @@ RunSummary Runner::Run() {
     } else {
       const std::string model =
           options_.model_path.empty() ? DefaultModelPath() : options_.model_path;
-      roi_source_ = MakeDetectorRoiSource(model, options_.score_threshold, options_.detect_scale,
+      // The detector's scale is relative to the image it is given (the reduced frame).
+      const double detect_scale = ReadsFramesReduced(options_.depth.scale)
+                                      ? options_.detect_scale / options_.depth.scale
+                                      : options_.detect_scale;
+      roi_source_ = MakeDetectorRoiSource(model, options_.score_threshold, detect_scale,
                                           ResolveNumThreads(options_.num_threads));
     }
   }
   EnsureDirectory(options_.out_dir);
 
   std::unique_ptr<FrameFeed> feed;
+  std::vector<std::string> names;
   long long expected_key_frames = 0;
   KeyFrameScheduler scheduler(options_.key_every);
   switch (options_.follow) {
     case FollowMode::kOff: {
-      const std::vector<std::string> names = catalog_.model().ImageNamesInOrder();
+      names = catalog_.ImageNamesInOrder();
       SKYSWEEP_REQUIRE(names.size() >= 5) << options_.sparse_dir << ": " << names.size()
                                           << " images; a five-image bundle needs at least 5";
       for (int k = 2; k + 2 < static_cast<int>(names.size()); ++k) {
@@ -497,32 +675,27 @@ RunSummary Runner::Run() {
       break;
   }
 
-  ProgressBar progress("key-frames", expected_key_frames);
+  progress_ = std::make_unique<ProgressBar>("key-frames", expected_key_frames);
+  StartBackgroundThreads(names);
   std::deque<Frame> window;
   while (!Stopped()) {
-    const std::optional<std::string> name = feed->Next(stop_);
-    if (!name) break;
-    if (options_.follow == FollowMode::kOff) {
-      window.push_back(LoadFrame(summary_.frames_seen, *name));
-    } else if (auto frame = TryLoadFollowedFrame(summary_.frames_seen, *name)) {
-      window.push_back(std::move(*frame));
-    } else {
-      continue;
+    std::optional<Frame> frame = NextFrame(feed.get());
+    if (!frame) break;
+    window.push_back(std::move(*frame));
+    {
+      std::lock_guard<std::mutex> lock(summary_mutex_);
+      ++summary_.frames_seen;
     }
-    ++summary_.frames_seen;
-    if (const auto bundle = scheduler.Push()) {
-      ProcessKeyFrame(*bundle, window);
-      const KeyFrameSummary& k = summary_.key_frames.back();
-      progress.Update(
-          static_cast<long long>(summary_.key_frames.size()),
-          k.name + ": " + Fixed(k.latency_ms, 0) + " ms, " + std::to_string(k.num_rois) + " RoIs");
-    }
+    if (const auto bundle = scheduler.Push()) ProcessKeyFrame(*bundle, window);
     while (!window.empty() && window.front().index < scheduler.FirstNeededFrame()) {
       window.pop_front();
     }
   }
+  decode_ahead_.reset();
+  if (writer_) writer_->Finish();  // every computed key-frame is written, also after a stop
+  std::lock_guard<std::mutex> lock(summary_mutex_);
   summary_.interrupted = Stopped();
-  progress.Finish(summary_.interrupted ? "interrupted" : "");
+  progress_->Finish(summary_.interrupted ? "interrupted" : "");
   summary_.total_s = total_timer_.ElapsedSeconds();
   WriteSummary();
   WriteReport();
@@ -530,6 +703,47 @@ RunSummary Runner::Run() {
 }
 
 }  // namespace
+
+std::string KeyFrameOutputs::ToString() const {
+  std::string list;
+  for (const auto& [name, on] :
+       {std::pair{"depth", depth}, std::pair{"confidence", confidence}, std::pair{"ply", ply},
+        std::pair{"png", png}, std::pair{"overlay", overlay}}) {
+    if (on) list += (list.empty() ? "" : ",") + std::string(name);
+  }
+  return list;
+}
+
+std::string KeyFrameOutputs::FromString(const std::string& list, KeyFrameOutputs* outputs) {
+  KeyFrameOutputs o;
+  o.depth = o.confidence = o.ply = o.png = o.overlay = false;
+  std::stringstream in(list);
+  std::string name;
+  int count = 0;
+  while (std::getline(in, name, ',')) {
+    if (name == "all") {
+      o = KeyFrameOutputs{};
+    } else if (name == "depth") {
+      o.depth = true;
+    } else if (name == "confidence") {
+      o.confidence = true;
+    } else if (name == "ply") {
+      o.ply = true;
+    } else if (name == "png") {
+      o.png = true;
+    } else if (name == "overlay") {
+      o.overlay = true;
+    } else {
+      return "outputs: unknown output '" + name +
+             "' (expected a comma-separated list of depth, confidence, ply, png, overlay, all)";
+    }
+    ++count;
+  }
+  if (count == 0)
+    return "outputs: the list is empty (rois.json is always written; name at least one)";
+  *outputs = o;
+  return "";
+}
 
 std::string RunOptions::Validate() const {
   if (sparse_dir.empty()) return "sparse_dir is required";
@@ -540,6 +754,9 @@ std::string RunOptions::Validate() const {
   if (!(detect_scale >= 0 && detect_scale <= 8)) return "detect_scale must be in [0, 8] (0 = the model's input size)";
   if (std::string e = ValidateFixedDepthRange(min_depth, max_depth); !e.empty()) return e;
   if (full && compare_full) return "full and compare_full exclude each other";
+  if (decode_ahead_frames < 0 || decode_ahead_frames > 8) {
+    return "decode_ahead_frames must be in [0, 8]";
+  }
   if (!(follow_idle_timeout_s > 0) || !(follow_poll_s > 0)) {
     return "follow_idle_timeout_s and follow_poll_s must be positive";
   }

@@ -10,7 +10,9 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -129,6 +131,71 @@ TEST_F(PipelineTest, SelectiveRunWritesEveryKeyFrameAndAgreesWithFull) {
   const auto j = nlohmann::json::parse(in);
   EXPECT_EQ(j["key_frames"].size(), 2u);
   EXPECT_TRUE(j["key_frames"][0]["timings_ms"].contains("depth.sgm"));
+}
+
+std::map<std::string, std::string> KeyFrameFiles(const fs::path& out) {
+  std::map<std::string, std::string> files;
+  for (const auto& entry : fs::recursive_directory_iterator(out)) {
+    if (!entry.is_regular_file() || entry.path().parent_path() == out) continue;  // summary, report
+    std::ifstream in(entry.path(), std::ios::binary);
+    std::ostringstream bytes;
+    bytes << in.rdbuf();
+    files[fs::relative(entry.path(), out).string()] = bytes.str();
+  }
+  return files;
+}
+
+// Decoding ahead and writing in the background change when work happens, never what is written.
+// At depth scale 1/2 the frames are read at the depth resolution (the reduced-read path).
+TEST_F(PipelineTest, BackgroundDecodeAndWritesAreByteIdenticalToTheSerialPath) {
+  RunOptions serial = Options("out_serial");
+  serial.depth.scale = 0.5;
+  serial.compare_full = true;
+  serial.decode_ahead_frames = 0;
+  serial.background_writes = false;
+  RunOptions overlapped = serial;
+  overlapped.out_dir = (root_ / "out_overlapped").string();
+  overlapped.decode_ahead_frames = 3;
+  overlapped.background_writes = true;
+  const RunSummary a = RunPipeline(serial);
+  const RunSummary b = RunPipeline(overlapped);
+  ASSERT_EQ(a.key_frames.size(), 2u);
+  ASSERT_EQ(b.key_frames.size(), 2u);
+  const auto files_a = KeyFrameFiles(root_ / "out_serial");
+  const auto files_b = KeyFrameFiles(root_ / "out_overlapped");
+  EXPECT_EQ(files_a.size(), 2u * 11);  // 7 outputs, 3 thumbnails and rois.json per key-frame
+  ASSERT_EQ(files_a.size(), files_b.size());
+  for (const auto& [name, bytes] : files_a) {
+    ASSERT_TRUE(files_b.count(name)) << name;
+    EXPECT_TRUE(files_b.at(name) == bytes) << name << " differs";
+  }
+  // Depth at half the stored size; RoIs stay in stored-frame pixels.
+  const fs::path dir = root_ / "out_overlapped" / fs::path(b.key_frames[0].name).stem();
+  const ImageF32 depth = ReadPfm((dir / "depth.pfm").string());
+  EXPECT_EQ(depth.width(), 240);
+  EXPECT_EQ(depth.height(), 135);
+  EXPECT_EQ(ReadRoiJson((dir / "rois.json").string()).width, 480);
+  for (const auto& k : b.key_frames) EXPECT_GE(k.agreement, 0.95) << k.name;
+}
+
+TEST_F(PipelineTest, OutputsChooseTheFilesPerKeyFrame) {
+  KeyFrameOutputs outputs;
+  EXPECT_EQ(outputs.ToString(), "depth,confidence,ply,png,overlay");
+  EXPECT_EQ(KeyFrameOutputs::FromString("ply,depth", &outputs), "");
+  EXPECT_EQ(outputs.ToString(), "depth,ply");
+  EXPECT_THAT(KeyFrameOutputs::FromString("depth,pngs", &outputs), ::testing::HasSubstr("'pngs'"));
+  EXPECT_THAT(KeyFrameOutputs::FromString("", &outputs), ::testing::HasSubstr("empty"));
+  EXPECT_EQ(outputs.ToString(), "depth,ply");  // unchanged by the failed parses
+  RunOptions o = Options("out_some");
+  o.outputs = outputs;
+  o.write_report = false;
+  const RunSummary s = RunPipeline(o);
+  ASSERT_EQ(s.key_frames.size(), 2u);
+  std::set<std::string> names;
+  for (const auto& entry : fs::directory_iterator(root_ / "out_some" / "000002")) {
+    names.insert(entry.path().filename().string());
+  }
+  EXPECT_EQ(names, (std::set<std::string>{"depth.pfm", "points.ply", "rois.json"}));
 }
 
 TEST_F(PipelineTest, DepthRangeFromSparsePoints) {

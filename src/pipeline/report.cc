@@ -1,5 +1,6 @@
 #include "skysweep/pipeline/report.h"
 
+#include <algorithm>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
@@ -25,15 +26,115 @@ std::string HtmlEscape(const std::string& s) {
   return out;
 }
 
-void ImageCell(std::ostringstream& html, const std::string& caption, const ImageU8& image,
-               int max_width) {
-  html << "<td><div class=cap>" << HtmlEscape(caption) << "</div>";
-  if (image.empty()) {
+std::string Fixed(double v, int digits) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(digits);
+  s << v;
+  return s.str();
+}
+
+void FactsTable(std::ostringstream& html,
+                const std::vector<std::pair<std::string, std::string>>& facts) {
+  html << "<table class=facts>";
+  for (const auto& [k, v] : facts) {
+    html << "<tr><td>" << HtmlEscape(k) << "</td><td>" << HtmlEscape(v) << "</td></tr>";
+  }
+  html << "</table>\n";
+}
+
+void Picture(std::ostringstream& html, const std::string& caption, const ReportImage& image,
+             int width) {
+  html << "<figure style=\"width:" << width << "px\"><figcaption>" << HtmlEscape(caption)
+       << "</figcaption>";
+  if (image.thumbnail.empty()) {
     html << "<div class=none>not computed</div>";
   } else {
-    html << "<img src=\"" << PngDataUri(image.view(), max_width) << "\">";
+    const std::string img = "<img loading=lazy src=\"" + HtmlEscape(image.thumbnail) + "\">";
+    if (image.full_size.empty()) {
+      html << img;
+    } else {
+      html << "<a href=\"" << HtmlEscape(image.full_size) << "\">" << img << "</a>";
+    }
   }
-  html << "</td>";
+  html << "</figure>";
+}
+
+std::string CssRgb(const std::array<std::uint8_t, 3>& c) {
+  return "rgb(" + std::to_string(c[0]) + "," + std::to_string(c[1]) + "," + std::to_string(c[2]) +
+         ")";
+}
+
+// A horizontal bar of the depth colour map with the depths (metres) at its ends and quarters.
+void DepthColorBar(std::ostringstream& html, const std::vector<std::array<std::uint8_t, 3>>& colors,
+                   double min_depth, double max_depth, int width) {
+  if (colors.size() < 2 || !(max_depth > min_depth)) return;
+  html << "<div class=cbar style=\"width:" << width << "px\"><div class=ramp style=\"background:"
+       << "linear-gradient(to right";
+  for (std::size_t i = 0; i < colors.size(); ++i) {
+    html << "," << CssRgb(colors[i]) << " " << Fixed(100.0 * i / (colors.size() - 1), 1) << "%";
+  }
+  html << ")\"></div><div class=ticks>";
+  for (int q = 0; q <= 4; ++q) {
+    const double d = min_depth + (max_depth - min_depth) * q / 4;
+    html << "<span>" << Fixed(d, d < 10 ? 2 : 1) << (q == 4 ? " m" : "") << "</span>";
+  }
+  html << "</div><div class=cap>depth (near = red, far = blue, black = none)</div></div>";
+}
+
+// Stable colours for the stages of the chart.
+const char* StageColor(std::size_t i) {
+  static constexpr const char* kColors[] = {"#4e79a7", "#f28e2b", "#e15759", "#76b7b2", "#59a14f",
+                                            "#edc948", "#b07aa1", "#ff9da7", "#9c755f", "#bab0ac"};
+  return kColors[i % (sizeof(kColors) / sizeof(kColors[0]))];
+}
+
+// Stacked horizontal bars, one per key-frame: the time of each stage (ms), with a legend.
+void StageChart(std::ostringstream& html, const std::vector<ReportFrame>& frames) {
+  std::vector<std::string> stages;
+  double longest = 0;
+  for (const ReportFrame& f : frames) {
+    double total = 0;
+    for (const auto& [stage, ms] : f.stage_ms) {
+      if (std::find(stages.begin(), stages.end(), stage) == stages.end()) stages.push_back(stage);
+      total += ms;
+    }
+    longest = std::max(longest, total);
+  }
+  if (stages.empty() || !(longest > 0)) return;
+  constexpr int kLabel = 150, kBars = 1000, kRow = 16, kAxis = 24;
+  const int height = kAxis + kRow * static_cast<int>(frames.size()) + 4;
+  html << "<h2>Time per key-frame</h2>\n<div class=legend>";
+  for (std::size_t i = 0; i < stages.size(); ++i) {
+    html << "<span><i style=\"background:" << StageColor(i) << "\"></i>" << HtmlEscape(stages[i])
+         << "</span>";
+  }
+  html << "</div>\n<svg class=chart viewBox=\"0 0 " << kLabel + kBars + 60 << " " << height
+       << "\" preserveAspectRatio=\"xMinYMin meet\" role=img>";
+  const double px_per_ms = kBars / longest;
+  for (int t = 0; t <= 4; ++t) {
+    const double x = kLabel + kBars * t / 4.0;
+    html << "<line x1=\"" << Fixed(x, 1) << "\" y1=\"" << kAxis - 4 << "\" x2=\"" << Fixed(x, 1)
+         << "\" y2=\"" << height << "\" stroke=\"#ccc\"/><text x=\"" << Fixed(x, 1)
+         << "\" y=\"14\" font-size=\"12\" text-anchor=\"middle\">" << Fixed(longest * t / 4, 0)
+         << (t == 4 ? " ms" : "") << "</text>";
+  }
+  for (std::size_t r = 0; r < frames.size(); ++r) {
+    const int y = kAxis + kRow * static_cast<int>(r);
+    html << "<text x=\"" << kLabel - 6 << "\" y=\"" << y + 12
+         << "\" font-size=\"12\" text-anchor=\"end\">" << HtmlEscape(frames[r].name) << "</text>";
+    double x = kLabel;
+    for (const auto& [stage, ms] : frames[r].stage_ms) {
+      const std::size_t i = std::find(stages.begin(), stages.end(), stage) - stages.begin();
+      const double w = ms * px_per_ms;
+      html << "<rect x=\"" << Fixed(x, 2) << "\" y=\"" << y + 2 << "\" width=\"" << Fixed(w, 2)
+           << "\" height=\"" << kRow - 4 << "\" fill=\"" << StageColor(i) << "\"><title>"
+           << HtmlEscape(frames[r].name + " " + stage + ": " + Fixed(ms, 1) + " ms")
+           << "</title></rect>";
+      x += w;
+    }
+  }
+  html << "</svg>\n";
 }
 
 }  // namespace
@@ -88,32 +189,39 @@ std::string PngDataUri(ImageView<const std::uint8_t> image, int max_width) {
 std::string RenderHtmlReport(const std::vector<ReportFrame>& frames,
                              const std::vector<std::pair<std::string, std::string>>& totals,
                              const ReportOptions& options) {
+  const int w = options.thumbnail_width;
   std::ostringstream html;
-  html << "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>" << HtmlEscape(options.title)
-       << "</title>\n<style>body{font-family:sans-serif;margin:1em;background:#fafafa}"
-          "table{border-collapse:collapse}td{vertical-align:top;padding:4px}"
-          "img{max-width:"
-       << options.max_image_width
-       << "px;display:block}.cap{font-size:90%;color:#333}.none{color:#999;padding:2em}"
-          ".facts td{padding:1px 8px;font-size:90%}h2{margin-top:1.2em}</style></head><body>\n";
+  html << "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\">"
+          "<meta name=viewport content=\"width=device-width\"><title>"
+       << HtmlEscape(options.title)
+       << "</title>\n<style>"
+          "body{font-family:sans-serif;margin:1em auto;max-width:1240px;padding:0 8px;"
+          "background:#fafafa;color:#222}"
+          "h1{font-size:150%;overflow-wrap:anywhere}h2{font-size:115%;margin:1.2em 0 .4em}"
+          ".facts{border-collapse:collapse}.facts td{padding:1px 8px;font-size:90%;"
+          "vertical-align:top;overflow-wrap:anywhere}"
+          ".row{display:flex;flex-wrap:wrap;gap:8px;align-items:flex-start}"
+          "figure{margin:0}figcaption,.cap{font-size:85%;color:#444}"
+          "img{display:block;width:100%;height:auto;background:#ddd}"
+          ".none{color:#999;padding:2em 0}"
+          ".cbar{margin-top:4px}.ramp{height:12px}"
+          ".ticks{display:flex;justify-content:space-between;font-size:80%}"
+          ".legend span{margin-right:12px;font-size:85%;white-space:nowrap}"
+          ".legend i{display:inline-block;width:10px;height:10px;margin-right:4px}"
+          ".chart{width:100%;height:auto;display:block}"
+          "</style></head><body>\n";
   html << "<h1>" << HtmlEscape(options.title) << "</h1>\n";
-  html << "<table class=facts>";
-  for (const auto& [k, v] : totals) {
-    html << "<tr><td>" << HtmlEscape(k) << "</td><td>" << HtmlEscape(v) << "</td></tr>";
-  }
-  html << "</table>\n";
-  html << "<p>Depth colours: red = near, blue = far, black = no depth (outside the RoIs or invalid)."
-          "</p>\n";
+  FactsTable(html, totals);
+  StageChart(html, frames);
   for (const ReportFrame& f : frames) {
-    html << "<h2>" << HtmlEscape(f.name) << "</h2>\n<table><tr>";
-    ImageCell(html, "reference + detections", f.detections, options.max_image_width);
-    ImageCell(html, "full-image depth", f.full_depth, options.max_image_width);
-    ImageCell(html, "selective depth (RoIs only)", f.selective_depth, options.max_image_width);
-    html << "</tr></table>\n<table class=facts>";
-    for (const auto& [k, v] : f.facts) {
-      html << "<tr><td>" << HtmlEscape(k) << "</td><td>" << HtmlEscape(v) << "</td></tr>";
-    }
-    html << "</table>\n";
+    html << "<h2>" << HtmlEscape(f.name) << "</h2>\n<div class=row>";
+    Picture(html, "reference + detections", f.detections, w);
+    Picture(html, "full-image depth", f.full_depth, w);
+    Picture(html, "selective depth (RoIs only)", f.selective_depth, w);
+    html << "<div>";
+    FactsTable(html, f.facts);
+    DepthColorBar(html, options.depth_colors, f.min_depth, f.max_depth, w);
+    html << "</div></div>\n";
   }
   html << "</body></html>\n";
   return html.str();

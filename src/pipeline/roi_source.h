@@ -13,10 +13,26 @@ namespace skysweep::pipeline {
 class RoiSource {
  public:
   virtual ~RoiSource() = default;
-  // Boxes in the image's pixel coordinates, highest score first.
-  virtual std::vector<Roi> Find(const std::string& image_name, ImageView<const std::uint8_t> image) = 0;
+  // Boxes in the pixel coordinates of the stored frame (frame_width x frame_height), highest
+  // score first. `image` is the frame, possibly read below its stored size.
+  virtual std::vector<Roi> Find(const std::string& image_name, ImageView<const std::uint8_t> image,
+                                int frame_width, int frame_height) = 0;
   virtual std::string Describe() const = 0;
 };
+
+// `roi` (in the pixels of an image of from_width x from_height) in the pixels of the same image
+// at to_width x to_height (pixel edges map to pixel edges, core/camera.h).
+inline Roi RoiResized(const Roi& roi, int from_width, int from_height, int to_width,
+                      int to_height) {
+  const double sx = static_cast<double>(to_width) / from_width;
+  const double sy = static_cast<double>(to_height) / from_height;
+  Roi r = roi;
+  r.x0 *= sx;
+  r.x1 *= sx;
+  r.y0 *= sy;
+  r.y1 *= sy;
+  return r.Clipped(to_width, to_height);
+}
 
 // The detector (InputError when the build has no LibTorch or the model cannot be loaded).
 std::unique_ptr<RoiSource> MakeDetectorRoiSource(const std::string& model_path,

@@ -21,8 +21,12 @@ class DetectorRoiSource final : public RoiSource {
     const std::string err = options_.Validate();
     SKYSWEEP_REQUIRE(err.empty()) << err;
   }
-  std::vector<Roi> Find(const std::string&, ImageView<const std::uint8_t> image) override {
-    return detector_->Detect(image, options_);
+  std::vector<Roi> Find(const std::string&, ImageView<const std::uint8_t> image, int frame_width,
+                        int frame_height) override {
+    std::vector<Roi> rois = detector_->Detect(image, options_);
+    if (image.width == frame_width && image.height == frame_height) return rois;
+    for (Roi& r : rois) r = RoiResized(r, image.width, image.height, frame_width, frame_height);
+    return rois;
   }
   std::string Describe() const override { return "detector " + path_; }
 

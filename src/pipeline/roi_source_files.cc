@@ -10,13 +10,14 @@ namespace {
 class FileRoiSource final : public RoiSource {
  public:
   FileRoiSource(std::string dir, float threshold) : dir_(std::move(dir)), threshold_(threshold) {}
-  std::vector<Roi> Find(const std::string& image_name, ImageView<const std::uint8_t> image) override {
+  std::vector<Roi> Find(const std::string& image_name, ImageView<const std::uint8_t>,
+                        int frame_width, int frame_height) override {
     const std::string path =
         (std::filesystem::path(dir_) / std::filesystem::path(image_name).stem()).string() + ".json";
     const RoiList list = ReadRoiJson(path);
-    SKYSWEEP_REQUIRE(list.width == image.width && list.height == image.height)
+    SKYSWEEP_REQUIRE(list.width == frame_width && list.height == frame_height)
         << path << ": RoIs are for a " << list.width << "x" << list.height << " image, but "
-        << image_name << " is " << image.width << "x" << image.height;
+        << image_name << " is " << frame_width << "x" << frame_height;
     std::vector<Roi> rois;
     for (const Roi& r : list.rois) {
       if (r.score >= threshold_) rois.push_back(r);

@@ -93,6 +93,13 @@ Camera LookAtCamera(int width, int height, double hfov_deg, const Vector3d& targ
 // ---------------------------------------------------------------------------------------------
 // Options
 
+std::string FrameFileFormat::Validate() const {
+  if (jpeg_quality < 1 || jpeg_quality > 100) {
+    return "format.jpeg_quality must be in [1, 100], got " + std::to_string(jpeg_quality);
+  }
+  return "";
+}
+
 std::string FlightOptions::Validate() const {
   std::ostringstream e;
   if (frames < 1 || frames > 100000) e << "frames must be in [1, 100000], got " << frames;
@@ -103,8 +110,8 @@ std::string FlightOptions::Validate() const {
   else if (!(orbit_radius_m > 0 && orbit_radius_m < 5000)) e << "orbit_radius_m must be in (0, 5000), got " << orbit_radius_m;
   else if (!std::isfinite(heading_deg) || !std::isfinite(look_offset_deg)) e << "heading_deg / look_offset_deg must be finite";
   if (!e.str().empty()) return e.str();
-  return FirstError({SizeError("flight", width, height), FovError(hfov_deg), town.Validate(),
-                     render.Validate(), rules.Validate()});
+  return FirstError({SizeError("flight", width, height), FovError(hfov_deg), format.Validate(),
+                     town.Validate(), render.Validate(), rules.Validate()});
 }
 
 std::string ViewsOptions::Validate() const {
@@ -146,6 +153,7 @@ void to_json(nlohmann::json& j, const FlightOptions& o) {
                      {"orbit", o.orbit},
                      {"orbit_radius_m", o.orbit_radius_m},
                      {"previews", o.previews},
+                     {"format", {{"jpeg", o.format.jpeg}, {"jpeg_quality", o.format.jpeg_quality}}},
                      {"town", o.town},
                      {"render", o.render},
                      {"rules", o.rules}};
@@ -164,6 +172,10 @@ void from_json(const nlohmann::json& j, FlightOptions& o) {
   o.orbit = JsonValue(j, "orbit", d.orbit);
   o.orbit_radius_m = JsonValue(j, "orbit_radius_m", d.orbit_radius_m);
   o.previews = JsonValue(j, "previews", d.previews);
+  if (j.contains("format")) {
+    o.format.jpeg = JsonValue(j.at("format"), "jpeg", d.format.jpeg);
+    o.format.jpeg_quality = JsonValue(j.at("format"), "jpeg_quality", d.format.jpeg_quality);
+  }
   if (j.contains("town")) o.town = j.at("town").get<TownOptions>();
   if (j.contains("render")) o.render = j.at("render").get<RenderOptions>();
   if (j.contains("rules")) o.rules = j.at("rules").get<AnnotationRules>();
@@ -306,6 +318,7 @@ struct SynthFolderWriter::State {
   std::string out_dir, tmp_dir;
   bool finished = false;
   bool previews = false;
+  FrameFileFormat format;
   std::vector<Camera> cameras;
   std::vector<std::vector<BuildingBox>> boxes;
   std::vector<std::pair<int, int>> sizes;
@@ -317,6 +330,15 @@ struct SynthFolderWriter::State {
 
 namespace {
 constexpr int kPointStep = 24;   // grid step (px) of the sampled sparse points
+// At most this many sampled points per frame (as SfM gives a few thousand per image at any
+// resolution): larger frames use a coarser grid, so a 12 MP model stays tens of MB.
+constexpr long long kMaxPointsPerFrame = 5000;
+
+// The grid step of the sampled sparse points of a width x height frame.
+int PointStep(int width, int height) {
+  const double per_point = static_cast<double>(width) * height / kMaxPointsPerFrame;
+  return std::max(kPointStep, static_cast<int>(std::ceil(std::sqrt(per_point))));
+}
 constexpr int kCoarseStep = 4;   // subsampling of the visibility depth maps
 constexpr double kVisibleRelTol = 0.01;  // |z - z_gt| <= 1 % of z: the point is visible
 constexpr int kTrackFrames = 10;         // frames searched on either side for observations
@@ -350,9 +372,11 @@ void AddTrack(const Eigen::Vector3d& X, std::int64_t id, int first, int last,
 }
 }  // namespace
 
-SynthFolderWriter::SynthFolderWriter(const std::string& out_dir, bool previews)
+SynthFolderWriter::SynthFolderWriter(const std::string& out_dir, bool previews,
+                                     FrameFileFormat format)
     : state_(std::make_unique<State>()) {
   state_->previews = previews;
+  state_->format = format;
   SKYSWEEP_REQUIRE(!out_dir.empty()) << "--out must name a folder";
   fs::path out = fs::path(out_dir).lexically_normal();
   if (out.filename().empty()) out = out.parent_path();
@@ -377,7 +401,9 @@ void SynthFolderWriter::Add(const RenderedFrame& frame) {
   SKYSWEEP_CHECK(!state_->finished) << "Add() after Finish()";
   const std::string name = FrameName(num_frames());
   const std::string& t = state_->tmp_dir;
-  WriteImage(t + "/images/" + name + ".png", frame.image);
+  ImageWriteOptions image_options;
+  image_options.jpeg_quality = state_->format.jpeg_quality;
+  WriteImage(t + "/images/" + name + state_->format.Extension(), frame.image, image_options);
   WritePfm(t + "/depth/" + name + ".pfm", frame.depth);
   WriteImage16(t + "/masks/" + name + ".png", frame.instance_mask);
   if (state_->previews) {
@@ -388,8 +414,9 @@ void SynthFolderWriter::Add(const RenderedFrame& frame) {
   state_->boxes.push_back(frame.boxes);
   state_->sizes.emplace_back(frame.image.width(), frame.image.height());
   std::vector<Eigen::Vector3d> points;
-  for (int y = kPointStep / 2; y < frame.depth.height(); y += kPointStep) {
-    for (int x = kPointStep / 2; x < frame.depth.width(); x += kPointStep) {
+  const int step = PointStep(frame.depth.width(), frame.depth.height());
+  for (int y = step / 2; y < frame.depth.height(); y += step) {
+    for (int x = step / 2; x < frame.depth.width(); x += step) {
       const float z = frame.depth(x, y);
       if (z > 0) points.push_back(frame.camera.BackProject(Vector2d(x + 0.5, y + 0.5), z));
     }
@@ -406,7 +433,8 @@ void SynthFolderWriter::Finish(const SceneInfo& info) {
   SKYSWEEP_CHECK(!state_->finished) << "Finish() twice";
   State& s = *state_;
   SparseModel model;
-  for (int k = 0; k < num_frames(); ++k) model.AddImage(FrameName(k) + ".png", s.cameras[k]);
+  for (int k = 0; k < num_frames(); ++k)
+    model.AddImage(FrameName(k) + s.format.Extension(), s.cameras[k]);
   // Sparse points with tracks, as structure from motion would give them (the depth range of
   // `skysweep run` / `depth` comes from them). Tracks stay within the frame's own scene.
   std::int64_t next_id = 1;
@@ -433,7 +461,7 @@ void SynthFolderWriter::Finish(const SceneInfo& info) {
   for (int k = 0; k < num_frames(); ++k) {
     const int image_id = k + 1;
     images.push_back({{"id", image_id},
-                      {"file_name", FrameName(k) + ".png"},
+                      {"file_name", FrameName(k) + s.format.Extension()},
                       {"width", s.sizes[k].first},
                       {"height", s.sizes[k].second}});
     for (const BuildingBox& b : s.boxes[k]) {
@@ -531,7 +559,7 @@ void RunSynthFlight(const FlightOptions& options, std::uint64_t seed, const std:
   const Town town = GenerateTown(options.town, seed);
   const std::vector<Camera> cams = FlightCameras(town, options);
   const auto renderer = Renderer::Create(town, options.render);
-  SynthFolderWriter writer(out_dir, options.previews);
+  SynthFolderWriter writer(out_dir, options.previews, options.format);
   for (std::size_t k = 0; k < cams.size(); ++k) {
     writer.Add(renderer->Render(cams[k], options.rules));
     SKYSWEEP_LOG(kInfo) << "synth flight: frame " << k + 1 << "/" << cams.size();

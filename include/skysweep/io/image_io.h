@@ -22,8 +22,29 @@ ImageU8 ReadImageGray(const std::string& path);
 // Either pointer may be nullptr (then only the checks run).
 void ReadImageSize(const std::string& path, int* width, int* height);
 
+// The RGB image of `path` resized to width x height (at most the stored size) by pixel-area
+// averaging, so that pixel (i, j) of the result covers the stored pixels [i sx, (i + 1) sx) x
+// [j sy, (j + 1) sy) with sx = stored width / width (the convention of core/camera.h: the
+// camera of the result is the stored camera's Resized(width, height)). A JPEG whose stored size
+// is divisible by 2, 4 or 8 and at least that many times the target is decoded at that reduction
+// by libjpeg's DCT scaling (each output pixel the low-pass of its r x r block, aligned with the
+// same pixel grid) and only the rest is done by the area resize: 12 MP frames decode several
+// times faster and never exist at full size. Same errors as ReadImageRgb.
+ImageU8 ReadImageRgbResized(const std::string& path, int width, int height);
+// The DCT reduction (1, 2, 4 or 8) ReadImageRgbResized uses for a stored_width x stored_height
+// JPEG read at width x height.
+int JpegReductionFor(int stored_width, int stored_height, int width, int height);
+
+// Encoder settings of WriteImage. PNG is lossless at every level; a lower level is faster and
+// larger (zlib level 1 = fastest, 9 = smallest).
+struct ImageWriteOptions {
+  int png_compression = 1;  // zlib level, [0, 9]
+  int jpeg_quality = 95;    // [1, 100]
+};
+
 // Writes an 8-bit gray/RGB or 16-bit image (format from the extension: .png, .jpg, .tif, ...).
-void WriteImage(const std::string& path, ImageView<const std::uint8_t> image);
+void WriteImage(const std::string& path, ImageView<const std::uint8_t> image,
+                const ImageWriteOptions& options = {});
 void WriteImage16(const std::string& path, ImageView<const std::uint16_t> image);
 
 // Atomic output: `write` gets a temporary path in the same folder (same extension); on success

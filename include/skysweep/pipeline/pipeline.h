@@ -3,13 +3,22 @@
 // and write per-key-frame results, a JSON summary and a self-contained HTML report.
 //
 // Output folder:
-//   OUT/<key-frame name without extension>/  rois.json, detections.png (overlay), depth.pfm,
-//       depth.png (red near -> blue far), confidence.pfm, points.ply (RoI points with colour),
-//       and with --compare-full: depth_full.pfm, depth_full.png
+//   OUT/<key-frame name without extension>/  rois.json (boxes in stored-frame pixels), and as
+//       chosen by RunOptions::outputs: detections.png (overlay), depth.pfm, depth.png (red near
+//       -> blue far), confidence.pfm, points.ply (binary, RoI points with colour), and with
+//       compare_full: depth_full.pfm, depth_full.png; with the report: thumb_*.jpg thumbnails
 //   OUT/summary.json   options, per-key-frame stage timings, RoI area share, totals (rewritten
 //                      after every key-frame, so an interrupted run leaves a consistent summary)
-//   OUT/report.html    images embedded (written at the end, also after Ctrl-C)
+//   OUT/report.html    thumbnails linking to the key-frame files, a per-stage time chart
+//                      (written at the end, also after Ctrl-C)
 // Every file is written atomically; each key-frame folder appears complete or not at all.
+// Images, depth maps and overlays are at the depth resolution when depth.scale <= 1/2 (frames are
+// then decoded at that size, JPEGs by DCT scaling), else at the stored size.
+//
+// Threads: with decode_ahead_frames > 0 a fixed sequence's next frames are decoded on a
+// background thread, and with background_writes the previous key-frame's outputs are written on
+// another, while the current key-frame computes. The outputs are byte-identical to the serial
+// path (decode_ahead_frames = 0, background_writes = false).
 #pragma once
 
 #include <atomic>
@@ -25,6 +34,20 @@ enum class FollowMode {
   kOff,        // the whole sequence of the sparse model (name order), then stop
   kDirectory,  // watch the images folder for new frames (re-reading the sparse model as needed)
   kStdin,      // read image names, one per line, from standard input until EOF
+};
+
+// What is written per key-frame besides rois.json (always written).
+struct KeyFrameOutputs {
+  bool depth = true;       // depth.pfm (and depth_full.pfm)
+  bool confidence = true;  // confidence.pfm
+  bool ply = true;         // points.ply
+  bool png = true;         // depth.png (and depth_full.png), colourised
+  bool overlay = true;     // detections.png
+
+  // Comma-separated names of the chosen outputs, e.g. "depth,confidence,ply,png,overlay".
+  std::string ToString() const;
+  // Parses such a list (at least one name; "all" = everything); empty when valid, else one line.
+  static std::string FromString(const std::string& list, KeyFrameOutputs* outputs);
 };
 
 struct RunOptions {
@@ -54,6 +77,14 @@ struct RunOptions {
   depth::DepthOptions depth;  // scale, planes, penalties, ...; min/max depth are set per frame
   int num_threads = 0;        // 0 = all cores; used by depth and detection
   bool write_report = true;
+  KeyFrameOutputs outputs;  // files written per key-frame
+  // Fixed sequence (follow = kOff): frames decoded ahead on a background thread while a
+  // key-frame computes, [0, 8]; 0 = each frame is decoded when the window needs it. Online
+  // modes always decode a frame when it arrives (at most five frames held).
+  int decode_ahead_frames = 2;
+  // Write each key-frame's outputs on a background thread while the next one computes (at most
+  // one finished key-frame waits to be written); false = write before going on.
+  bool background_writes = true;
 
   std::string Validate() const;  // empty when valid, else one line naming the field
 };

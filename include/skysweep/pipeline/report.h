@@ -1,8 +1,13 @@
-// Self-contained HTML run report (images embedded as base64 PNG), one row per key-frame:
-// reference with detections | full-image depth (if computed) | selective depth, like Figure 5 of
-// Ruf et al. (2018), followed by the run's figures.
+// HTML run report (report.html in the output folder), one section per key-frame: thumbnails of
+// the reference with detections | full-image depth (if computed) | selective depth, like Figure 5
+// of Ruf et al. (2018), each linking to its full-size file in the key-frame folder, a depth colour
+// bar in metres and the key-frame's figures; above them the run's figures and a chart of the
+// per-stage time of every key-frame (inline SVG). The page itself holds no image data, so it
+// stays small at hundreds of key-frames, and its layout fits a 1280 px wide window.
 #pragma once
 
+#include <array>
+#include <cstdint>
 #include <string>
 #include <utility>
 #include <vector>
@@ -11,17 +16,27 @@
 
 namespace skysweep {
 
+// One picture of a key-frame: paths relative to the report's folder; empty = not written.
+struct ReportImage {
+  std::string thumbnail;  // small JPEG shown in the page
+  std::string full_size;  // the file the thumbnail links to (may be empty: no link)
+};
+
 struct ReportFrame {
   std::string name;
-  ImageU8 detections;       // RGB reference with boxes drawn
-  ImageU8 full_depth;       // RGB colourised full-image depth; empty when not computed
-  ImageU8 selective_depth;  // RGB colourised selective depth
-  std::vector<std::pair<std::string, std::string>> facts;  // label -> value, shown under the row
+  ReportImage detections;               // reference with boxes drawn
+  ReportImage full_depth;               // colourised full-image depth; empty when not computed
+  ReportImage selective_depth;          // colourised selective depth
+  double min_depth = 0, max_depth = 0;  // metres: the colour range of both depth pictures
+  std::vector<std::pair<std::string, double>> stage_ms;    // stage -> ms, drawn in the chart
+  std::vector<std::pair<std::string, std::string>> facts;  // label -> value, shown beside it
 };
 
 struct ReportOptions {
   std::string title = "skysweep run";
-  int max_image_width = 640;  // images are downscaled (area) to at most this width in the report
+  int thumbnail_width = 320;  // px the thumbnails are shown at (three fit 1280 px side by side)
+  // The depth colour map sampled from near (first) to far (last), RGB; empty = no colour bar.
+  std::vector<std::array<std::uint8_t, 3>> depth_colors;
 };
 
 // Renders the report as one HTML string.

@@ -3,11 +3,12 @@
 // 1920x1080; deviates in using procedural towns instead of GoogleEarth meshes.
 //
 // Output folder of every mode (written to DIR.tmp-XXXX next to DIR, renamed to DIR at the end):
-//   images/NNNNNN.png     RGB, 8 bit
+//   images/NNNNNN.png     RGB, 8 bit (NNNNNN.jpg with FrameFileFormat::jpeg, as camera footage)
 //   sparse/               COLMAP text model (cameras.txt: one PINHOLE per image, images.txt,
 //                         points3D.txt with ground-truth surface points sampled every 24 px
-//                         of each frame, tracked into the frames of the same scene where they
-//                         are visible - like SfM points); image names "NNNNNN.png"
+//                         of each frame (coarser above 2.9 MP: at most 5000), tracked into the
+//                         frames of the same scene where they are visible - like SfM points); image
+//                         names "NNNNNN.png"
 //   depth/NNNNNN.pfm      ground-truth z-depth, float32, metres, 0 = nothing hit
 //   masks/NNNNNN.png      16-bit building instance ids, 0 = no building
 //   annotations.json      COCO detection format, category 1 "building" (file_name relative to
@@ -45,6 +46,15 @@ Camera MakeCamera(int width, int height, double hfov_deg, const Vector3d& centre
 Camera LookAtCamera(int width, int height, double hfov_deg, const Vector3d& target,
                     double distance_m, double off_nadir_deg, double azimuth_deg);
 
+// How the frames (images/) are stored. Depth, masks and boxes stay exact either way.
+struct FrameFileFormat {
+  bool jpeg = false;      // false: lossless PNG; true: baseline JPEG (4:2:0), names NNNNNN.jpg
+  int jpeg_quality = 95;  // JPEG quality, [1, 100]
+
+  std::string Extension() const { return jpeg ? ".jpg" : ".png"; }
+  std::string Validate() const;
+};
+
 struct FlightOptions {
   int frames = 7;                 // number of images, [1, 100000]
   int width = 640, height = 360;  // image size, pixels, [16, 8192]
@@ -63,6 +73,7 @@ struct FlightOptions {
   bool orbit = false;
   double orbit_radius_m = 60.0;   // orbit: horizontal distance from the building, > 0
   bool previews = false;          // also write previews/ (colourised depth, boxes overlay)
+  FrameFileFormat format;         // PNG (default) or JPEG frames
   TownOptions town;
   RenderOptions render;
   AnnotationRules rules;
@@ -122,7 +133,8 @@ class SynthFolderWriter {
  public:
   // previews: also write previews/NNNNNN_depth.png (colourised, red = near) and
   // previews/NNNNNN_boxes.png (BoxOverlay) - for looking at, not part of the ground truth.
-  explicit SynthFolderWriter(const std::string& out_dir, bool previews = false);
+  explicit SynthFolderWriter(const std::string& out_dir, bool previews = false,
+                             FrameFileFormat format = {});
   ~SynthFolderWriter();
   SynthFolderWriter(const SynthFolderWriter&) = delete;
   SynthFolderWriter& operator=(const SynthFolderWriter&) = delete;
