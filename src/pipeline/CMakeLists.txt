@@ -13,3 +13,9 @@ endif()
 skysweep_add_test(pipeline_test
   SOURCES key_frames_test.cc frame_feed_test.cc report_test.cc pipeline_test.cc
   DEPS skysweep::pipeline skysweep::io skysweep::synth nlohmann_json::nlohmann_json)
+
+# Opens the run report in headless Chromium (skips without it).
+skysweep_add_test(report_browser_test
+  SOURCES report_browser_test.cc
+  DEPS skysweep::pipeline skysweep::io skysweep::synth
+  LABELS slow)
