@@ -6,6 +6,9 @@
 #include "skysweep/pipeline/pipeline.h"
 
 #include <unistd.h>
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
 
 #include <array>
 #include <cmath>
@@ -130,41 +133,72 @@ std::vector<std::pair<std::string, double>> ChartStages(const KeyFrameSummary& k
   return stages;
 }
 
-// Loads the sparse model and finds frames' cameras; re-reads the model when an unknown frame
-// arrives (online mode: the model grows with the sequence). Thread-safe (the decode-ahead
-// thread looks cameras up while the main thread reads depth ranges).
+// The cameras and depth ranges of the sparse model's images. The model itself is not kept (at
+// camera resolution its 2D observations alone are hundreds of MB): each image keeps its camera
+// and the depth range of the points it sees (or why there is none). Re-reads the model when an
+// unknown frame arrives (online mode: the model grows with the sequence). Thread-safe (the
+// decode-ahead thread looks cameras up while the main thread reads depth ranges).
 class CameraCatalog {
  public:
   struct Entry {
     int image_id = 0;
     Camera camera;
+    std::optional<depth::DepthRange> depth_range;  // from the points the image sees
+    std::string depth_range_error;                 // why there is none
   };
-  explicit CameraCatalog(std::string dir) : dir_(std::move(dir)) { model_ = ReadSparseModel(dir_); }
+  explicit CameraCatalog(std::string dir) : dir_(std::move(dir)) { Load(); }
   std::vector<std::string> ImageNamesInOrder() const {
     std::lock_guard<std::mutex> lock(mutex_);
-    return model_.ImageNamesInOrder();
+    return names_in_order_;
   }
   // nullopt when the model has no such image (after one reload).
   std::optional<Entry> Find(const std::string& name) {
     std::lock_guard<std::mutex> lock(mutex_);
-    const ColmapImage* img = model_.FindImage(name);
-    if (img == nullptr) {
-      model_ = ReadSparseModel(dir_);
-      img = model_.FindImage(name);
+    auto it = entries_.find(name);
+    if (it == entries_.end()) {
+      Load();
+      it = entries_.find(name);
     }
-    if (img == nullptr) return std::nullopt;
-    return Entry{img->id, model_.CameraOf(img->id)};
+    if (it == entries_.end()) return std::nullopt;
+    return it->second;
   }
-  depth::DepthRange DepthRangeOf(int image_id, const std::string& name,
-                                 const Camera& camera) const {
+  // Throws InputError naming the model and the image when the image sees too few points.
+  depth::DepthRange DepthRangeOf(const std::string& name) const {
     std::lock_guard<std::mutex> lock(mutex_);
-    return DepthRangeOfImage(model_, dir_, image_id, name, camera);
+    const Entry& e = entries_.at(name);
+    SKYSWEEP_REQUIRE(e.depth_range.has_value()) << e.depth_range_error;
+    return *e.depth_range;
   }
 
  private:
+  void Load() {
+    ExtractEntries(ReadSparseModel(dir_));
+#ifdef __GLIBC__
+    // The model's many small blocks are free now; hand them back to the system before the depth
+    // engine allocates its volumes (glibc keeps freed heap memory resident otherwise).
+    ::malloc_trim(0);
+#endif
+  }
+  void ExtractEntries(const SparseModel& model) {
+    names_in_order_ = model.ImageNamesInOrder();
+    entries_.clear();
+    for (const auto& [id, image] : model.images) {
+      Entry e;
+      e.image_id = id;
+      e.camera = model.CameraOf(id);
+      try {
+        e.depth_range = DepthRangeOfImage(model, dir_, id, image.name, e.camera);
+      } catch (const InputError& error) {
+        e.depth_range_error = error.what();
+      }
+      entries_.emplace(image.name, std::move(e));
+    }
+  }
+
   std::string dir_;
   mutable std::mutex mutex_;
-  SparseModel model_;
+  std::vector<std::string> names_in_order_;
+  std::map<std::string, Entry> entries_;
 };
 
 class Runner {
@@ -390,7 +424,7 @@ depth::DepthResult EmptyDepth(const Camera& camera, double scale) {
 
 depth::DepthRange Runner::DepthRangeOf(const Frame& ref) {
   if (options_.min_depth > 0) return {options_.min_depth, options_.max_depth};
-  return catalog_.DepthRangeOf(ref.image_id, ref.name, ref.camera);
+  return catalog_.DepthRangeOf(ref.name);
 }
 
 std::vector<Roi> Runner::FindRois(const Frame& ref, KeyFrameSummary* k) {
@@ -709,7 +743,9 @@ std::string KeyFrameOutputs::ToString() const {
   for (const auto& [name, on] :
        {std::pair{"depth", depth}, std::pair{"confidence", confidence}, std::pair{"ply", ply},
         std::pair{"png", png}, std::pair{"overlay", overlay}}) {
-    if (on) list += (list.empty() ? "" : ",") + std::string(name);
+    if (!on) continue;
+    if (!list.empty()) list += ',';
+    list += name;
   }
   return list;
 }
