@@ -7,6 +7,8 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -15,6 +17,7 @@
 #include <set>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "skysweep/core/error.h"
@@ -176,6 +179,37 @@ TEST_F(PipelineTest, BackgroundDecodeAndWritesAreByteIdenticalToTheSerialPath) {
   EXPECT_EQ(depth.height(), 135);
   EXPECT_EQ(ReadRoiJson((dir / "rois.json").string()).width, 480);
   for (const auto& k : b.key_frames) EXPECT_GE(k.agreement, 0.95) << k.name;
+}
+
+// A stop while key-frames are computed and written in the background: every key-frame that
+// summary.json lists is complete on disk, and no temporary folder is left.
+TEST_F(PipelineTest, StopDuringARunLeavesEveryListedKeyFrameComplete) {
+  RunOptions o = Options("out_stop_mid");
+  std::atomic<bool> stop{false};
+  std::thread stopper([&] {
+    const fs::path summary = root_ / "out_stop_mid" / "summary.json";
+    for (int i = 0; i < 2000 && !fs::exists(summary); ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    stop = true;
+  });
+  const RunSummary s = RunPipeline(o, &stop);
+  stopper.join();
+  std::ifstream in(root_ / "out_stop_mid" / "summary.json");
+  const auto j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["key_frames"].size(), s.key_frames.size());
+  for (const auto& k : j["key_frames"]) {
+    const fs::path dir = root_ / "out_stop_mid" / fs::path(k["name"].get<std::string>()).stem();
+    for (const char* f : {"rois.json", "detections.png", "depth.pfm", "depth.png", "confidence.pfm",
+                          "points.ply", "thumb_depth.jpg"}) {
+      EXPECT_TRUE(fs::is_regular_file(dir / f)) << dir / f;
+    }
+  }
+  for (const auto& entry : fs::directory_iterator(root_ / "out_stop_mid")) {
+    EXPECT_EQ(entry.path().filename().string().rfind(".", 0), std::string::npos)
+        << "left over: " << entry.path();
+  }
+  EXPECT_TRUE(fs::is_regular_file(root_ / "out_stop_mid" / "report.html"));
 }
 
 TEST_F(PipelineTest, OutputsChooseTheFilesPerKeyFrame) {

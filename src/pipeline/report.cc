@@ -213,11 +213,19 @@ std::string RenderHtmlReport(const std::vector<ReportFrame>& frames,
   html << "<h1>" << HtmlEscape(options.title) << "</h1>\n";
   FactsTable(html, totals);
   StageChart(html, frames);
+  // A column that no key-frame has (full depth without the comparison, selective depth of a
+  // full-image run) is left out rather than shown as "not computed" everywhere.
+  const auto any = [&](ReportImage ReportFrame::*image) {
+    return std::any_of(frames.begin(), frames.end(),
+                       [&](const ReportFrame& f) { return !(f.*image).thumbnail.empty(); });
+  };
+  const bool show_full = any(&ReportFrame::full_depth);
+  const bool show_selective = any(&ReportFrame::selective_depth);
   for (const ReportFrame& f : frames) {
     html << "<h2>" << HtmlEscape(f.name) << "</h2>\n<div class=row>";
     Picture(html, "reference + detections", f.detections, w);
-    Picture(html, "full-image depth", f.full_depth, w);
-    Picture(html, "selective depth (RoIs only)", f.selective_depth, w);
+    if (show_full) Picture(html, "full-image depth", f.full_depth, w);
+    if (show_selective) Picture(html, "selective depth (RoIs only)", f.selective_depth, w);
     html << "<div>";
     FactsTable(html, f.facts);
     DepthColorBar(html, options.depth_colors, f.min_depth, f.max_depth, w);

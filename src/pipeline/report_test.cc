@@ -32,7 +32,11 @@ TEST(ReportTest, LinksThumbnailsAndEscapesText) {
   EXPECT_NE(html.find("<img loading=lazy src=\"000002/thumb_depth.jpg\"></figure>"),
             std::string::npos);
   EXPECT_NE(html.find("000002.png &lt;ref&gt;"), std::string::npos);
-  EXPECT_NE(html.find("not computed"), std::string::npos);  // no full depth given
+  EXPECT_EQ(html.find("full-image depth"), std::string::npos);  // no key-frame has one
+  ReportFrame other = f;
+  other.full_depth = {"000003/thumb_depth_full.jpg", "000003/depth_full.png"};
+  const std::string two = RenderHtmlReport({f, other}, {}, o);
+  EXPECT_NE(two.find("not computed"), std::string::npos);  // the first has no full depth
   EXPECT_EQ(html.find("<ref>"), std::string::npos);
   // Colour bar in metres: the ends and quarters of the key-frame's range.
   EXPECT_NE(html.find("rgb(255,0,0) 0.0%,rgb(0,0,255) 100.0%"), std::string::npos);
