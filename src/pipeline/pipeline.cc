@@ -204,10 +204,7 @@ class CameraCatalog {
 class Runner {
  public:
   Runner(const RunOptions& options, const std::atomic<bool>* stop)
-      : options_(options),
-        stop_(stop),
-        catalog_(options.sparse_dir),
-        engine_scale_(ReadsFramesReduced(options.depth.scale) ? 1.0 : options.depth.scale) {}
+      : options_(options), stop_(stop), catalog_(options.sparse_dir) {}
 
   RunSummary Run();
 
@@ -219,6 +216,9 @@ class Runner {
   // The next frame of the sequence (decoded ahead or now), nullopt at the end or when stopped.
   std::optional<Frame> NextFrame(FrameFeed* feed);
   void StartBackgroundThreads(const std::vector<std::string>& names);
+  // Whether frames can be read at the depth resolution: depth.scale <= 1/2 and the RoI source
+  // (the detector) needs no more pixels than that (judged on the model's first image).
+  bool ReadsReducedFrames();
   void ProcessKeyFrame(const BundleIndices& indices, const std::deque<Frame>& window);
   // Writes the key-frame's files, then records it in the summary (on the writer thread when
   // background_writes).
@@ -244,8 +244,9 @@ class Runner {
   CameraCatalog catalog_;
   std::unique_ptr<RoiSource> roi_source_;
   std::unique_ptr<depth::DepthEngine> engine_;
-  // Depth scale the engine applies: 1 when the frames are read at the depth resolution.
-  const double engine_scale_;
+  // Frames are read at the depth resolution (ReadsReducedFrames); the engine then applies scale 1.
+  bool read_reduced_ = false;
+  double engine_scale_ = 1.0;
   mutable std::mutex summary_mutex_;  // guards summary_ and report_frames_
   RunSummary summary_;
   std::set<std::string> arrived_;  // online mode: names seen so far (used or skipped)
@@ -261,8 +262,9 @@ Frame Runner::LoadFrame(int index, const std::string& name) {
   const std::optional<CameraCatalog::Entry> entry = catalog_.Find(name);
   SKYSWEEP_REQUIRE(entry.has_value())
       << options_.sparse_dir << ": no camera for image '" << name << "'";
-  ScaledFrameImage image = ReadFrameImageForScale(options_.images_dir, name, entry->camera,
-                                                  options_.sparse_dir, options_.depth.scale);
+  ScaledFrameImage image =
+      ReadFrameImageForScale(options_.images_dir, name, entry->camera, options_.sparse_dir,
+                             read_reduced_ ? options_.depth.scale : 1.0);
   Frame f;
   f.index = index;
   f.name = name;
@@ -668,6 +670,17 @@ void Runner::StartBackgroundThreads(const std::vector<std::string>& names) {
   }
 }
 
+bool Runner::ReadsReducedFrames() {
+  if (!ReadsFramesReduced(options_.depth.scale)) return false;
+  if (!roi_source_) return true;
+  const std::vector<std::string> names = catalog_.ImageNamesInOrder();
+  if (names.empty()) return roi_source_->NeededLongSide(0, 0) == 0;
+  const Camera camera = catalog_.Find(names.front())->camera;
+  const int reduced = std::max(DepthScaledSize(camera.width(), options_.depth.scale),
+                               DepthScaledSize(camera.height(), options_.depth.scale));
+  return reduced >= roi_source_->NeededLongSide(camera.width(), camera.height());
+}
+
 RunSummary Runner::Run() {
   if (!options_.full) {
     if (!options_.rois_dir.empty()) {
@@ -675,14 +688,12 @@ RunSummary Runner::Run() {
     } else {
       const std::string model =
           options_.model_path.empty() ? DefaultModelPath() : options_.model_path;
-      // The detector's scale is relative to the image it is given (the reduced frame).
-      const double detect_scale = ReadsFramesReduced(options_.depth.scale)
-                                      ? options_.detect_scale / options_.depth.scale
-                                      : options_.detect_scale;
-      roi_source_ = MakeDetectorRoiSource(model, options_.score_threshold, detect_scale,
+      roi_source_ = MakeDetectorRoiSource(model, options_.score_threshold, options_.detect_scale,
                                           ResolveNumThreads(options_.num_threads));
     }
   }
+  read_reduced_ = ReadsReducedFrames();
+  engine_scale_ = read_reduced_ ? 1.0 : options_.depth.scale;
   EnsureDirectory(options_.out_dir);
 
   std::unique_ptr<FrameFeed> feed;

@@ -18,6 +18,13 @@ class RoiSource {
   virtual std::vector<Roi> Find(const std::string& image_name, ImageView<const std::uint8_t> image,
                                 int frame_width, int frame_height) = 0;
   virtual std::string Describe() const = 0;
+  // The long side (px) the source needs a stored_width x stored_height frame at to find its boxes
+  // as well as at the stored size; 0 = any size (the boxes do not come from the pixels).
+  virtual int NeededLongSide(int stored_width, int stored_height) const {
+    (void)stored_width;
+    (void)stored_height;
+    return 0;
+  }
 };
 
 // `roi` (in the pixels of an image of from_width x from_height) in the pixels of the same image

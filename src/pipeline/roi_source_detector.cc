@@ -1,5 +1,8 @@
 // The detector as a RoI source. Compiled in both builds; without LibTorch it explains why it
 // cannot run instead of silently falling back.
+#include <algorithm>
+#include <cmath>
+
 #include "roi_source.h"
 #include "skysweep/core/error.h"
 
@@ -23,12 +26,25 @@ class DetectorRoiSource final : public RoiSource {
   }
   std::vector<Roi> Find(const std::string&, ImageView<const std::uint8_t> image, int frame_width,
                         int frame_height) override {
-    std::vector<Roi> rois = detector_->Detect(image, options_);
-    if (image.width == frame_width && image.height == frame_height) return rois;
+    if (image.width == frame_width && image.height == frame_height) {
+      return detector_->Detect(image, options_);
+    }
+    // The scale is relative to the stored frame; `image` is the frame reduced.
+    detect::DetectOptions o = options_;
+    if (o.scale > 0) o.scale *= static_cast<double>(frame_width) / image.width;
+    std::vector<Roi> rois = detector_->Detect(image, o);
     for (Roi& r : rois) r = RoiResized(r, image.width, image.height, frame_width, frame_height);
     return rois;
   }
   std::string Describe() const override { return "detector " + path_; }
+  int NeededLongSide(int stored_width, int stored_height) const override {
+    const int long_side = std::max(stored_width, stored_height);
+    if (options_.scale > 0) {
+      return std::min(long_side, static_cast<int>(std::ceil(options_.scale * long_side)));
+    }
+    const int input = detector_->config().input_long_side;
+    return input > 0 ? std::min(input, long_side) : long_side;
+  }
 
  private:
   std::string path_;
