@@ -85,7 +85,8 @@ void DepthColorBar(std::ostringstream& html, const std::vector<std::array<std::u
 // Stable colours for the stages of the chart.
 const char* StageColor(std::size_t i) {
   static constexpr const char* kColors[] = {"#4e79a7", "#f28e2b", "#e15759", "#76b7b2", "#59a14f",
-                                            "#edc948", "#b07aa1", "#ff9da7", "#9c755f", "#bab0ac"};
+                                            "#edc948", "#b07aa1", "#ff9da7", "#9c755f", "#bab0ac",
+                                            "#2f4b7c", "#86bcb6", "#d37295", "#8cd17d"};
   return kColors[i % (sizeof(kColors) / sizeof(kColors[0]))];
 }
 

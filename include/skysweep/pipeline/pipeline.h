@@ -1,6 +1,6 @@
 // The end-to-end job (`skysweep run`): for each key-frame of a sequence that has two frames on
 // either side, detect buildings, estimate depth selectively inside the boxes (Ruf et al. 2018),
-// and write per-key-frame results, a JSON summary and a self-contained HTML report.
+// and write per-key-frame results, a JSON summary and an HTML report.
 //
 // Output folder:
 //   OUT/<key-frame name without extension>/  rois.json (boxes in stored-frame pixels), and as
@@ -95,7 +95,9 @@ struct KeyFrameSummary {
   int num_rois = 0;
   double roi_area_share = 0;      // share of the image's pixels inside >= 1 box
   double min_depth = 0, max_depth = 0;
-  StageTimings timings;           // detect, depth stages (prefixed "depth."), write; ms
+  // read (main thread: decoding, or waiting for the decode-ahead, since the previous key-frame),
+  // detect, depth stages (prefixed "depth."), depth (their sum), write; ms
+  StageTimings timings;
   double latency_ms = 0;          // detection + selective depth (what a key-frame costs online)
   double full_depth_ms = 0;       // --compare-full: full-image depth time
   double speedup = 0;             // full_depth_ms / selective depth time
