@@ -148,7 +148,7 @@ TEST(ImageIoTest, JpegReducedDecodeMatchesFullDecodeAndAreaResize) {
     std::cout << w << "x" << h << ": mean |reduced - full+area| " << mean << ", max " << worst
               << "\n";
     EXPECT_LE(mean, 1.0) << w << "x" << h;
-    EXPECT_LE(worst, 24) << w << "x" << h;
+    EXPECT_LE(worst, 12) << w << "x" << h;
   }
 }
 
