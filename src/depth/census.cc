@@ -11,14 +11,29 @@
 namespace skysweep::depth {
 
 void CensusRowsAvx2(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out, int y0,
-                    int y1);
+                    int y1, int x0, int x1);
 
-void CensusReference(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out) {
+namespace {
+void CheckCensusArgs(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out,
+                     const PixelRect& rect) {
   SKYSWEEP_CHECK(gray.channels == 1 && out.width == gray.width && out.height == gray.height)
       << "census sizes";
+  SKYSWEEP_CHECK(rect.x0 >= 0 && rect.y0 >= 0 && rect.x1 <= gray.width &&
+                 rect.y1 <= gray.height)
+      << "census rect outside the image";
+}
+}  // namespace
+
+void CensusReference(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out) {
+  CensusReference(gray, out, PixelRect{0, 0, gray.width, gray.height});
+}
+
+void CensusReference(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out,
+                     const PixelRect& rect) {
+  CheckCensusArgs(gray, out, rect);
   const int w = gray.width, h = gray.height;
-  for (int y = 0; y < h; ++y) {
-    for (int x = 0; x < w; ++x) {
+  for (int y = rect.y0; y < rect.y1; ++y) {
+    for (int x = rect.x0; x < rect.x1; ++x) {
       const std::uint8_t c = gray(x, y);
       std::uint64_t bits = 0;
       for (int dy = -kCensusHeight / 2; dy <= kCensusHeight / 2; ++dy) {
@@ -35,14 +50,19 @@ void CensusReference(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t
 }
 
 void Census(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out, int num_threads) {
-  SKYSWEEP_CHECK(gray.channels == 1 && out.width == gray.width && out.height == gray.height)
-      << "census sizes";
+  Census(gray, out, PixelRect{0, 0, gray.width, gray.height}, num_threads);
+}
+
+void Census(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out,
+            const PixelRect& rect, int num_threads) {
+  CheckCensusArgs(gray, out, rect);
+  if (rect.empty()) return;
   const bool avx2 = SimdLevel() >= 1;
-  ParallelFor(0, gray.height, 16, num_threads, [&](int y0, int y1) {
+  ParallelFor(rect.y0, rect.y1, 16, num_threads, [&](int y0, int y1) {
     if (avx2) {
-      CensusRowsAvx2(gray, out, y0, y1);
+      CensusRowsAvx2(gray, out, y0, y1, rect.x0, rect.x1);
     } else {
-      internal::CensusRows(gray, out, y0, y1);
+      internal::CensusRows(gray, out, y0, y1, rect.x0, rect.x1);
     }
   });
 }

@@ -11,11 +11,13 @@
 
 namespace skysweep::depth::internal {
 
-static inline void CensusRows(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out, int y0,
-                       int y1) {
+// Columns [x0, x1) of rows [y0, y1); neighbours outside the image are clamped into it, so a
+// sub-rectangle gets exactly the descriptors of the whole-image transform.
+static inline void CensusRows(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out,
+                              int y0, int y1, int x0, int x1) {
   constexpr int kRx = kCensusWidth / 2, kRy = kCensusHeight / 2;
-  const int w = gray.width, h = gray.height;
-  // Extended rows: ext[r][i] = row(clamp(y + r - kRy))[clamp(i - kRx)], i in [0, w + 2 kRx).
+  const int w = x1 - x0, h = gray.height, last = gray.width - 1;
+  // Extended rows: ext[r][i] = row(clamp(y + r - kRy))[clamp(x0 + i - kRx)], i in [0, w + 2 kRx).
   // Small fixed buffer per call (rows are short); allocated once per chunk, not per pixel.
   std::uint8_t* ext_mem = new std::uint8_t[kCensusHeight * (w + 2 * kRx)];
   std::uint8_t* ext[kCensusHeight];
@@ -25,13 +27,13 @@ static inline void CensusRows(ImageView<const std::uint8_t> gray, ImageView<std:
       int yy = y + r - kRy;
       yy = yy < 0 ? 0 : (yy > h - 1 ? h - 1 : yy);
       const std::uint8_t* src = gray.Row(yy);
-      for (int i = 0; i < kRx; ++i) {
-        ext[r][i] = src[0];
-        ext[r][w + kRx + i] = src[w - 1];
+      for (int i = 0; i < w + 2 * kRx; ++i) {
+        int xx = x0 + i - kRx;
+        xx = xx < 0 ? 0 : (xx > last ? last : xx);
+        ext[r][i] = src[xx];
       }
-      for (int i = 0; i < w; ++i) ext[r][kRx + i] = src[i];
     }
-    std::uint64_t* dst = out.Row(y);
+    std::uint64_t* dst = out.Row(y) + x0;
     const std::uint8_t* centre = ext[kRy] + kRx;
     for (int x = 0; x < w; ++x) dst[x] = 0;
     for (int r = 0; r < kCensusHeight; ++r) {

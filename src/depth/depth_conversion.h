@@ -8,6 +8,7 @@
 
 #include "skysweep/core/camera.h"
 #include "skysweep/core/image.h"
+#include "skysweep/core/roi.h"
 #include "skysweep/depth/depth_engine.h"
 
 namespace skysweep::depth {
@@ -21,5 +22,13 @@ namespace skysweep::depth {
 long long PlaneIndexToDepth(const Camera& reference, const std::vector<SweepPlane>& planes,
                             double min_confidence, ImageView<const float> plane_index,
                             ImageView<float> confidence, ImageView<float> depth);
+
+// The same conversion for the rect-sized maps of one SGM domain (pixel (x, y) of the maps is
+// pixel (rect.x0 + x, rect.y0 + y) of `reference`), with that domain's own planes; every pixel is
+// covered (confidence >= 0).
+void DomainPlaneIndexToDepth(const Camera& reference, const std::vector<SweepPlane>& planes,
+                             double min_confidence, const PixelRect& rect,
+                             ImageView<const float> plane_index,
+                             ImageView<const float> confidence, ImageView<float> depth);
 
 }  // namespace skysweep::depth

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include "depth/depth_conversion.h"
 #include "depth/domains.h"
@@ -33,8 +34,70 @@ int ScaledSize(int size, double scale) {
   return std::max(1, static_cast<int>(std::lround(size * scale)));
 }
 
+// The sweep of one SGM domain: its depth range, planes and homographies.
+struct DomainSweep {
+  DepthRange range;
+  bool own_range = false;
+  std::vector<SweepPlane> planes;
+  std::vector<std::uint8_t> refinable;
+  WarpTable warps;
+};
+
+void CheckRoiRanges(const std::vector<DepthRange>& ranges, std::size_t num_rois) {
+  if (ranges.empty()) return;
+  SKYSWEEP_REQUIRE(ranges.size() == num_rois)
+      << "roi_ranges has " << ranges.size() << " ranges for " << num_rois << " RoIs";
+  for (std::size_t i = 0; i < ranges.size(); ++i) {
+    const DepthRange& r = ranges[i];
+    if (r.empty() && r.max_depth == 0) continue;
+    SKYSWEEP_REQUIRE(r.min_depth > 0 && r.max_depth > r.min_depth && std::isfinite(r.max_depth))
+        << "roi_ranges[" << i << "] = [" << r.min_depth << ", " << r.max_depth
+        << "] must satisfy 0 < min_depth < max_depth (finite), or be [0, 0] for the image range";
+  }
+}
+
+// The range a domain sweeps: the union of its RoIs' own ranges, widened to the image range when
+// one of them has none; the image range without per-RoI ranges.
+DepthRange DomainRange(const SgmDomain& domain, const std::vector<DepthRange>& roi_ranges,
+                       const DepthRange& image, bool* own_range) {
+  *own_range = false;
+  if (roi_ranges.empty()) return image;
+  DepthRange u;
+  bool any_image = false;
+  for (const int i : domain.rois) {
+    const DepthRange& r = i >= 0 ? roi_ranges[i] : image;
+    if (i < 0 || r.empty()) {
+      any_image = true;
+      continue;
+    }
+    u.min_depth = u.empty() ? r.min_depth : std::min(u.min_depth, r.min_depth);
+    u.max_depth = std::max(u.max_depth, r.max_depth);
+  }
+  if (u.empty()) return image;
+  *own_range = true;
+  if (any_image) {
+    u.min_depth = std::min(u.min_depth, image.min_depth);
+    u.max_depth = std::max(u.max_depth, image.max_depth);
+  }
+  return u;
+}
+
+RoiSweep DescribeSweep(const DomainSweep& sweep, int domain, const DepthOptions& o) {
+  RoiSweep s;
+  s.domain = domain;
+  s.range = sweep.range;
+  s.own_range = sweep.own_range;
+  s.num_planes = static_cast<int>(sweep.planes.size());
+  const int n0 = o.plane_sets.front().num_planes;
+  s.inverse_depth_step = (1.0 / s.range.min_depth - 1.0 / s.range.max_depth) / (n0 - 1);
+  s.depth_step_near = 1.0 / (1.0 / s.range.min_depth - s.inverse_depth_step) - s.range.min_depth;
+  s.depth_step_far = s.range.max_depth - 1.0 / (1.0 / s.range.max_depth + s.inverse_depth_step);
+  return s;
+}
+
 class DepthEngineImpl final : public DepthEngine {
  public:
+  using DepthEngine::Run;
   explicit DepthEngineImpl(const DepthOptions& options) : options_(options) {}
   const DepthOptions& options() const override { return options_; }
   void SetDepthRange(double min_depth, double max_depth) override {
@@ -45,7 +108,8 @@ class DepthEngineImpl final : public DepthEngine {
     SKYSWEEP_REQUIRE(error.empty()) << "depth options: " << error;
     options_ = o;
   }
-  DepthResult Run(const Bundle& bundle, const std::vector<Roi>& rois) override;
+  DepthResult Run(const Bundle& bundle, const std::vector<Roi>& rois,
+                  const std::vector<DepthRange>& roi_ranges) override;
   std::size_t ScratchBytes() const override {
     std::size_t b = cost_.size() + 2 * sum_.size() + 2 * sgm_.buffer.size() + 2 * sgm_.sum_b.size();
     for (const auto& m : line_masks_) b += m.capacity();
@@ -57,23 +121,29 @@ class DepthEngineImpl final : public DepthEngine {
  private:
   // Gray images at processing scale into gray_; returns their cameras (0 = reference).
   std::array<Camera, 5> Preprocess(const Bundle& bundle);
-  // Census of the five images and the LSD masks of the domains, as independent tasks (LSD is
-  // single-threaded; running it beside the Census keeps all cores busy).
-  void CensusAndLineMasks(const std::vector<SgmDomain>& domains);
+  // Depth range, planes and homographies of each domain into sweeps_.
+  void PlanSweeps(const std::array<Camera, 5>& cams, const std::vector<SgmDomain>& domains,
+                  const std::vector<DepthRange>& roi_ranges);
+  // Per image, the rects whose Census the domains' sweeps read: the domain rects in the
+  // reference, their sample footprints (SampleFootprint) in the matching views.
+  std::array<std::vector<PixelRect>, 5> CensusFootprints(const std::vector<SgmDomain>& domains);
+  // Census of the five images over their footprints and the LSD masks of the domains, as
+  // independent tasks (LSD is single-threaded; running it beside the Census keeps all cores busy).
+  void CensusAndLineMasks(const std::vector<SgmDomain>& domains,
+                          const std::array<std::vector<PixelRect>, 5>& footprints);
   // Cost volume, SGM and WTA of one domain into dom_index_ / dom_conf_ (timings: cost, sgm, wta).
-  void MatchDomain(const SgmDomain& domain, int index, int num_planes,
-                   const std::vector<std::uint8_t>& refinable, StageTimings* timings);
+  void MatchDomain(const SgmDomain& domain, int index, StageTimings* timings);
 
   DepthOptions options_;
   std::array<ImageU8, 5> gray_;    // 0 = reference, 1..4 = matching 0..3
-  std::array<ImageU8, 5> smooth_;  // pre-filtered gray images
-  std::array<Image<std::uint64_t>, 5> census_;
-  WarpTable warps_;
+  std::array<ImageU8, 5> smooth_;  // pre-filtered gray images (valid inside the footprints)
+  std::array<Image<std::uint64_t>, 5> census_;  // valid inside the footprints
+  std::vector<DomainSweep> sweeps_;              // per domain
   ScratchArray<std::uint8_t> cost_;
   ScratchArray<std::uint16_t> sum_;
   SgmScratch sgm_;
   std::vector<std::vector<std::uint8_t>> line_masks_;  // per domain
-  ImageF32 dom_index_, dom_conf_, pre_median_;
+  ImageF32 dom_index_, dom_conf_, dom_depth_, pre_median_;
 };
 
 std::array<Camera, 5> DepthEngineImpl::Preprocess(const Bundle& bundle) {
@@ -88,7 +158,38 @@ std::array<Camera, 5> DepthEngineImpl::Preprocess(const Bundle& bundle) {
   return cams;
 }
 
-void DepthEngineImpl::CensusAndLineMasks(const std::vector<SgmDomain>& domains) {
+void DepthEngineImpl::PlanSweeps(const std::array<Camera, 5>& cams,
+                                 const std::vector<SgmDomain>& domains,
+                                 const std::vector<DepthRange>& roi_ranges) {
+  const DepthOptions& o = options_;
+  const DepthRange image{o.min_depth, o.max_depth};
+  const std::vector<DepthRange> none;
+  const std::vector<DepthRange>& ranges = o.per_roi_planes ? roi_ranges : none;
+  sweeps_.resize(domains.size());
+  for (std::size_t i = 0; i < domains.size(); ++i) {
+    DomainSweep& s = sweeps_[i];
+    s.range = DomainRange(domains[i], ranges, image, &s.own_range);
+    s.planes = MakeSweepPlanes(o, s.range);
+    s.refinable = RefinablePlanes(s.planes);
+    BuildWarpTable(cams[0], {cams[1], cams[2], cams[3], cams[4]}, s.planes, &s.warps);
+  }
+}
+
+std::array<std::vector<PixelRect>, 5> DepthEngineImpl::CensusFootprints(
+    const std::vector<SgmDomain>& domains) {
+  std::array<std::vector<PixelRect>, 5> rects;
+  for (std::size_t i = 0; i < domains.size(); ++i) {
+    rects[0].push_back(domains[i].rect);
+    for (int v = 0; v < 4; ++v) {
+      rects[v + 1].push_back(SampleFootprint(sweeps_[i].warps, v, domains[i].rect));
+    }
+  }
+  for (auto& r : rects) MergeOverlappingRects(&r);
+  return rects;
+}
+
+void DepthEngineImpl::CensusAndLineMasks(const std::vector<SgmDomain>& domains,
+                                         const std::array<std::vector<PixelRect>, 5>& footprints) {
   const DepthOptions& o = options_;
   line_masks_.resize(domains.size());
   // Tasks [0, num_lsd): LSD of each domain (the longest, scheduled first), then the 5 Census.
@@ -99,7 +200,8 @@ void DepthEngineImpl::CensusAndLineMasks(const std::vector<SgmDomain>& domains) 
                &line_masks_[t]);
     } else {
       const int i = t - num_lsd;
-      CensusOfGray(gray_[i], o.census_prefilter_sigma, o.use_simd, &smooth_[i], &census_[i]);
+      CensusOfGrayInRects(gray_[i], o.census_prefilter_sigma, o.use_simd, footprints[i],
+                          &smooth_[i], &census_[i]);
     }
   };
   const int threads = o.use_simd ? ResolveNumThreads(o.num_threads) : 1;
@@ -108,14 +210,13 @@ void DepthEngineImpl::CensusAndLineMasks(const std::vector<SgmDomain>& domains) 
   });
 }
 
-void DepthEngineImpl::MatchDomain(const SgmDomain& domain, int index, int num_planes,
-                                  const std::vector<std::uint8_t>& refinable,
-                                  StageTimings* timings) {
+void DepthEngineImpl::MatchDomain(const SgmDomain& domain, int index, StageTimings* timings) {
   const DepthOptions& o = options_;
+  const DomainSweep& sweep = sweeps_[index];
   const bool simd = o.use_simd;
   const int threads = ResolveNumThreads(o.num_threads);
   const PixelRect& rect = domain.rect;
-  const int dw = rect.width(), dh = rect.height(), D = num_planes;
+  const int dw = rect.width(), dh = rect.height(), D = static_cast<int>(sweep.planes.size());
   const std::size_t volume = static_cast<std::size_t>(dw) * dh * D;
   std::uint8_t* cost = cost_.Get(volume);
   std::uint16_t* sum = sum_.Get(volume);
@@ -124,7 +225,7 @@ void DepthEngineImpl::MatchDomain(const SgmDomain& domain, int index, int num_pl
   CostInput in;
   in.ref_census = census_[0].view();
   for (int v = 0; v < 4; ++v) in.census[v] = census_[v + 1].view();
-  in.warps = &warps_;
+  in.warps = &sweep.warps;
   if (simd) {
     CostVolume(in, rect, cost, threads);
   } else {
@@ -148,16 +249,36 @@ void DepthEngineImpl::MatchDomain(const SgmDomain& domain, int index, int num_pl
   if (dom_index_.width() != dw || dom_index_.height() != dh) {
     dom_index_.Reset(dw, dh);
     dom_conf_.Reset(dw, dh);
+    dom_depth_.Reset(dw, dh);
   }
+  const std::uint8_t* refinable = sweep.refinable.data();
   if (simd) {
-    Wta(sum, dw, dh, D, refinable.data(), o.refine, dom_index_.view(), dom_conf_.view(), threads);
+    Wta(sum, dw, dh, D, refinable, o.refine, dom_index_.view(), dom_conf_.view(), threads);
   } else {
-    WtaReference(sum, dw, dh, D, refinable.data(), o.refine, dom_index_.view(), dom_conf_.view());
+    WtaReference(sum, dw, dh, D, refinable, o.refine, dom_index_.view(), dom_conf_.view());
   }
   timings->Add("wta", timer.ElapsedMs());
 }
 
-DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& rois) {
+// Pixels no domain reached (confidence -1) become confidence 0, depth 0; returns the number of
+// covered pixels.
+long long FinishFusion(ImageView<float> confidence) {
+  long long covered = 0;
+  for (int y = 0; y < confidence.height; ++y) {
+    for (int x = 0; x < confidence.width; ++x) {
+      float& c = confidence(x, y);
+      if (c < 0.0f) {
+        c = 0.0f;
+      } else {
+        ++covered;
+      }
+    }
+  }
+  return covered;
+}
+
+DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& rois,
+                                 const std::vector<DepthRange>& roi_ranges) {
   const DepthOptions& o = options_;
   DepthResult result;
   Timer timer;
@@ -167,6 +288,7 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
   for (const BundleView& m : bundle.matching) CheckView(m, "matching");
   const int W = bundle.reference.image.width, H = bundle.reference.image.height;
   ValidateRois(rois, W, H, "rois");
+  CheckRoiRanges(roi_ranges, rois.size());
 
   // 1. Gray images and cameras at processing scale.
   const std::array<Camera, 5> cams = Preprocess(bundle);
@@ -175,43 +297,45 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
   result.camera = ref_cam;
   result.timings.Add("preprocess", timer.ElapsedMs());
 
-  // 2. SGM domains: the full image, or the RoI boxes grown by roi_margin and merged.
+  // 2. SGM domains (the full image, or the RoI boxes grown by roi_margin and merged) and the
+  //    sweep of each: depth range, planes and homographies into the matching views.
   const std::vector<SgmDomain> domains = PlanDomains(rois, W, H, w, h, o.roi_margin);
+  PlanSweeps(cams, domains, roi_ranges);
+  if (!rois.empty()) {
+    result.roi_sweeps.assign(rois.size(), RoiSweep{});
+    for (std::size_t i = 0; i < domains.size(); ++i)
+      for (const int r : domains[i].rois)
+        result.roi_sweeps[r] = DescribeSweep(sweeps_[i], static_cast<int>(i), o);
+  }
 
-  // 3. Census of the five images and the LSD line masks of the domains.
+  // 3. Census of the five images over the footprints of the sweeps, LSD masks of the domains.
   timer.Restart();
-  CensusAndLineMasks(domains);
+  CensusAndLineMasks(domains, CensusFootprints(domains));
   result.timings.Add("census_lsd", timer.ElapsedMs());
 
-  // 4. Sweep planes and their homographies into the matching views.
-  const std::vector<SweepPlane> planes = MakeSweepPlanes(ref_cam, o);
-  const int D = static_cast<int>(planes.size());
-  BuildWarpTable(ref_cam, {cams[1], cams[2], cams[3], cams[4]}, planes, &warps_);
-  const std::vector<std::uint8_t> refinable = RefinablePlanes(planes);
-
-  // 5. Per domain: matching cost, SGM, WTA; fused into the output maps.
+  // 4. Per domain: matching cost, SGM, WTA, ray-plane depth with the domain's planes; fused
+  //    into the output maps.
   result.plane_index.Reset(w, h);
   result.plane_index.Fill(-1.0f);
   result.confidence.Reset(w, h);
-  result.confidence.Fill(-1.0f);  // -1 = no domain yet (set to 0 by the depth conversion)
+  result.confidence.Fill(-1.0f);  // -1 = no domain yet
+  if (pre_median_.width() != w || pre_median_.height() != h) pre_median_.Reset(w, h);
+  pre_median_.Fill(0.0f);
+  const DepthMaps out{result.plane_index.view(), result.confidence.view(), pre_median_.view()};
   for (std::size_t i = 0; i < domains.size(); ++i) {
-    MatchDomain(domains[i], static_cast<int>(i), D, refinable, &result.timings);
+    MatchDomain(domains[i], static_cast<int>(i), &result.timings);
     timer.Restart();
-    FuseDomain(domains[i], dom_index_.view(), dom_conf_.view(), result.plane_index.view(),
-               result.confidence.view());
+    DomainPlaneIndexToDepth(ref_cam, sweeps_[i].planes, o.min_confidence, domains[i].rect,
+                            dom_index_.view(), dom_conf_.view(), dom_depth_.view());
+    result.timings.Add("depth", timer.ElapsedMs());
+    timer.Restart();
+    FuseDomain(domains[i], {dom_index_.view(), dom_conf_.view(), dom_depth_.view()}, out);
     result.timings.Add("wta", timer.ElapsedMs());  // the fusion counts as part of WTA
   }
-
-  // 6. Depth by ray-plane intersection.
-  timer.Restart();
-  if (pre_median_.width() != w || pre_median_.height() != h) pre_median_.Reset(w, h);
-  const long long covered =
-      PlaneIndexToDepth(ref_cam, planes, o.min_confidence, result.plane_index.view(),
-                        result.confidence.view(), pre_median_.view());
+  const long long covered = FinishFusion(result.confidence.view());
   result.roi_area_share = static_cast<double>(covered) / (static_cast<double>(w) * h);
-  result.timings.Add("depth", timer.ElapsedMs());
 
-  // 7. 3x3 median.
+  // 5. 3x3 median.
   timer.Restart();
   result.depth.Reset(w, h);
   if (!o.median) {
@@ -229,14 +353,18 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
 
 std::vector<SweepPlane> MakeSweepPlanes(const Camera& reference, const DepthOptions& options) {
   (void)reference;  // the principal ray is (0, 0, 1) in the reference frame for any K
+  return MakeSweepPlanes(options, DepthRange{options.min_depth, options.max_depth});
+}
+
+std::vector<SweepPlane> MakeSweepPlanes(const DepthOptions& options, const DepthRange& range) {
   std::vector<SweepPlane> planes;
   for (std::size_t s = 0; s < options.plane_sets.size(); ++s) {
     const PlaneSet& set = options.plane_sets[s];
     Eigen::Vector3d n(set.normal[0], set.normal[1], set.normal[2]);
     n.normalize();
     // d(z) = -z n^T (0, 0, 1): the plane through the principal-ray point at depth z.
-    const double inv_near = 1.0 / (-options.min_depth * n.z());
-    const double inv_far = 1.0 / (-options.max_depth * n.z());
+    const double inv_near = 1.0 / (-range.min_depth * n.z());
+    const double inv_far = 1.0 / (-range.max_depth * n.z());
     const int N = set.num_planes;
     for (int i = 0; i < N; ++i) {
       const double t = N > 1 ? static_cast<double>(i) / (N - 1) : 0.0;
@@ -247,26 +375,38 @@ std::vector<SweepPlane> MakeSweepPlanes(const Camera& reference, const DepthOpti
   return planes;
 }
 
-DepthRange DepthRangeFromPoints(const Camera& camera, const std::vector<Eigen::Vector3d>& points,
-                                double low_percentile, double high_percentile, double margin) {
+namespace {
+
+void CheckRangeParameters(double low_percentile, double high_percentile, double margin) {
   SKYSWEEP_REQUIRE(low_percentile >= 0 && high_percentile <= 100 &&
                    low_percentile < high_percentile)
       << "depth range percentiles [" << low_percentile << ", " << high_percentile
       << "] must satisfy 0 <= low < high <= 100";
   SKYSWEEP_REQUIRE(margin >= 0 && margin < 1)
       << "depth range margin " << margin << " must be in [0, 1)";
+}
+
+// z-depths (camera frame) of the points in front of `camera` that project into `box` (pixels).
+std::vector<double> DepthsInBox(const Camera& camera, const std::vector<Eigen::Vector3d>& points,
+                                const Roi& box) {
   std::vector<double> z;
   for (const Eigen::Vector3d& X : points) {
     const Eigen::Vector3d xc = camera.WorldToCamera(X);
     if (!(xc.z() > 0) || !xc.allFinite()) continue;
     const auto px = camera.Project(X);
     if (!px || !camera.InImage(*px)) continue;
+    if (!((*px).x() >= box.x0 && (*px).x() < box.x1 && (*px).y() >= box.y0 &&
+          (*px).y() < box.y1)) {
+      continue;
+    }
     z.push_back(xc.z());
   }
-  SKYSWEEP_REQUIRE(z.size() >= 8)
-      << "only " << z.size() << " of " << points.size()
-      << " sparse points lie in front of the camera and inside its image (need >= 8 to derive a "
-         "depth range; set min_depth and max_depth)";
+  return z;
+}
+
+// [low, high] percentiles of `z` (>= 1 value) widened by the relative margin.
+DepthRange PercentileRange(std::vector<double> z, double low_percentile, double high_percentile,
+                           double margin) {
   std::sort(z.begin(), z.end());
   auto pct = [&](double p) {
     const double pos = p / 100.0 * (z.size() - 1);
@@ -281,6 +421,36 @@ DepthRange DepthRangeFromPoints(const Camera& camera, const std::vector<Eigen::V
   return r;
 }
 
+}  // namespace
+
+DepthRange DepthRangeFromPoints(const Camera& camera, const std::vector<Eigen::Vector3d>& points,
+                                double low_percentile, double high_percentile, double margin) {
+  CheckRangeParameters(low_percentile, high_percentile, margin);
+  const Roi whole{0, 0, static_cast<double>(camera.width()), static_cast<double>(camera.height())};
+  std::vector<double> z = DepthsInBox(camera, points, whole);
+  SKYSWEEP_REQUIRE(z.size() >= 8)
+      << "only " << z.size() << " of " << points.size()
+      << " sparse points lie in front of the camera and inside its image (need >= 8 to derive a "
+         "depth range; set min_depth and max_depth)";
+  return PercentileRange(std::move(z), low_percentile, high_percentile, margin);
+}
+
+std::vector<DepthRange> RoiDepthRangesFromPoints(const Camera& camera, const std::vector<Roi>& rois,
+                                                 const std::vector<Eigen::Vector3d>& points,
+                                                 int min_points, double low_percentile,
+                                                 double high_percentile, double margin) {
+  CheckRangeParameters(low_percentile, high_percentile, margin);
+  SKYSWEEP_REQUIRE(min_points >= 8) << "min_points = " << min_points << " must be >= 8";
+  std::vector<DepthRange> ranges;
+  for (const Roi& box : rois) {
+    std::vector<double> z = DepthsInBox(camera, points, box);
+    ranges.push_back(static_cast<int>(z.size()) >= min_points
+                         ? PercentileRange(std::move(z), low_percentile, high_percentile, margin)
+                         : DepthRange{});
+  }
+  return ranges;
+}
+
 std::unique_ptr<DepthEngine> DepthEngine::Create(const DepthOptions& options) {
   const std::string error = options.Validate();
   SKYSWEEP_REQUIRE(error.empty()) << "depth options: " << error;
@@ -288,8 +458,8 @@ std::unique_ptr<DepthEngine> DepthEngine::Create(const DepthOptions& options) {
 }
 
 DepthResult EstimateDepth(const Bundle& bundle, const std::vector<Roi>& rois,
-                          const DepthOptions& options) {
-  return DepthEngine::Create(options)->Run(bundle, rois);
+                          const DepthOptions& options, const std::vector<DepthRange>& roi_ranges) {
+  return DepthEngine::Create(options)->Run(bundle, rois, roi_ranges);
 }
 
 const char* ActiveSimdLevel() {

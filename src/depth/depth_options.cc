@@ -94,6 +94,7 @@ void to_json(nlohmann::json& j, const DepthOptions& o) {
                      {"lsd_min_length", o.lsd_min_length},
                      {"lsd_line_width", o.lsd_line_width},
                      {"roi_margin", o.roi_margin},
+                     {"per_roi_planes", o.per_roi_planes},
                      {"refine", o.refine},
                      {"median", o.median},
                      {"min_confidence", o.min_confidence},
@@ -117,6 +118,7 @@ void from_json(const nlohmann::json& j, DepthOptions& o) {
       else if (key == "lsd_min_length") o.lsd_min_length = v.get<double>();
       else if (key == "lsd_line_width") o.lsd_line_width = JsonGet<int>(v, field);
       else if (key == "roi_margin") o.roi_margin = JsonGet<int>(v, field);
+      else if (key == "per_roi_planes") o.per_roi_planes = v.get<bool>();
       else if (key == "refine") o.refine = v.get<bool>();
       else if (key == "median") o.median = v.get<bool>();
       else if (key == "min_confidence") o.min_confidence = v.get<double>();

@@ -20,13 +20,13 @@ std::vector<SgmDomain> PlanDomains(const std::vector<Roi>& rois, int input_width
   std::vector<SgmDomain> domains;
   if (rois.empty()) {
     const PixelRect full{0, 0, width, height};
-    domains.push_back(SgmDomain{full, {full}});
+    domains.push_back(SgmDomain{full, {full}, {-1}});
     return domains;
   }
   const double sx = static_cast<double>(width) / input_width;
   const double sy = static_cast<double>(height) / input_height;
-  for (const Roi& r : rois) {
-    Roi s = r;
+  for (std::size_t i = 0; i < rois.size(); ++i) {
+    Roi s = rois[i];
     s.x0 *= sx;
     s.x1 *= sx;
     s.y0 *= sy;
@@ -35,7 +35,7 @@ std::vector<SgmDomain> PlanDomains(const std::vector<Roi>& rois, int input_width
     if (box.empty()) continue;
     const PixelRect rect{std::max(0, box.x0 - margin), std::max(0, box.y0 - margin),
                          std::min(width, box.x1 + margin), std::min(height, box.y1 + margin)};
-    domains.push_back(SgmDomain{rect, {box}});
+    domains.push_back(SgmDomain{rect, {box}, {static_cast<int>(i)}});
   }
   MergeOverlappingDomains(&domains);
   return domains;
@@ -58,6 +58,8 @@ void MergeOverlappingDomains(std::vector<SgmDomain>* domains) {
         into.rect = bound;
         const std::vector<PixelRect>& from = (*domains)[j].boxes;
         into.boxes.insert(into.boxes.end(), from.begin(), from.end());
+        const std::vector<int>& from_rois = (*domains)[j].rois;
+        into.rois.insert(into.rois.end(), from_rois.begin(), from_rois.end());
         domains->erase(domains->begin() + j);
         merged = true;
       }
@@ -65,18 +67,28 @@ void MergeOverlappingDomains(std::vector<SgmDomain>* domains) {
   }
 }
 
-void FuseDomain(const SgmDomain& domain, ImageView<const float> domain_index,
-                ImageView<const float> domain_confidence, ImageView<float> plane_index,
-                ImageView<float> confidence) {
+void MergeOverlappingRects(std::vector<PixelRect>* rects) {
+  std::vector<SgmDomain> domains;
+  for (const PixelRect& r : *rects) {
+    if (!r.empty()) domains.push_back(SgmDomain{r, {}, {}});
+  }
+  MergeOverlappingDomains(&domains);
+  rects->clear();
+  for (const SgmDomain& d : domains) rects->push_back(d.rect);
+}
+
+void FuseDomain(const SgmDomain& domain, const DepthMaps& domain_maps, const DepthMaps& out) {
   const PixelRect& rect = domain.rect;
   for (const PixelRect& box : domain.boxes) {
     for (int y = box.y0; y < box.y1; ++y) {
       for (int x = box.x0; x < box.x1; ++x) {
-        float& fc = confidence(x, y);
-        const float c = domain_confidence(x - rect.x0, y - rect.y0);
+        const int dx = x - rect.x0, dy = y - rect.y0;
+        float& fc = out.confidence(x, y);
+        const float c = domain_maps.confidence(dx, dy);
         if (c > fc) {
           fc = c;
-          plane_index(x, y) = domain_index(x - rect.x0, y - rect.y0);
+          out.plane_index(x, y) = domain_maps.plane_index(dx, dy);
+          out.depth(x, y) = domain_maps.depth(dx, dy);
         }
       }
     }

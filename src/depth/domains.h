@@ -22,6 +22,7 @@ constexpr double kDomainMergeSlack = 1.3;
 struct SgmDomain {
   PixelRect rect;                // where cost, SGM and WTA run
   std::vector<PixelRect> boxes;  // the pixels this domain writes (inside rect)
+  std::vector<int> rois;         // index into the input RoIs of each box (-1: the full image)
 };
 
 // The domains of `rois` (input-image pixels of an input_width x input_height image) at the
@@ -36,12 +37,22 @@ std::vector<SgmDomain> PlanDomains(const std::vector<Roi>& rois, int input_width
 // the boxes of i then j, domain j is removed; until no pair qualifies.
 void MergeOverlappingDomains(std::vector<SgmDomain>* domains);
 
+// The same merge rule for plain rectangles (the Census footprints of the domains in one view):
+// overlapping rects are replaced by their bounding rect while it is <= kDomainMergeSlack x their
+// union, so little is computed twice and little outside the footprints.
+void MergeOverlappingRects(std::vector<PixelRect>* rects);
+
+// Per-pixel maps of one domain (rect-sized) or of the whole output (full size).
+struct DepthMaps {
+  ImageView<float> plane_index;
+  ImageView<float> confidence;
+  ImageView<float> depth;
+};
+
 // Writes the winners of one domain into the output maps: for each pixel of the domain's boxes,
-// where the domain's confidence is higher than `confidence` holds (-1 = no domain yet), sets
-// confidence and plane_index. Ties keep the earlier domain. domain_index / domain_confidence are
-// rect.width() x rect.height(), the outputs full size.
-void FuseDomain(const SgmDomain& domain, ImageView<const float> domain_index,
-                ImageView<const float> domain_confidence, ImageView<float> plane_index,
-                ImageView<float> confidence);
+// where the domain's confidence is higher than `out.confidence` holds (-1 = no domain yet), sets
+// confidence, plane_index and depth. Ties keep the earlier domain. `domain` maps are
+// rect.width() x rect.height(), `out` full size.
+void FuseDomain(const SgmDomain& domain, const DepthMaps& domain_maps, const DepthMaps& out);
 
 }  // namespace skysweep::depth

@@ -1,6 +1,7 @@
 // Gray conversion, resizing and Census of the sweep's images (preprocess.h).
 #include "depth/preprocess.h"
 
+#include <algorithm>
 #include <opencv2/imgproc.hpp>
 
 #include "depth/stages.h"
@@ -15,6 +16,29 @@ cv::Mat MatHeader(ImageView<const std::uint8_t> v) {
 
 void EnsureSize(int width, int height, ImageU8* image) {
   if (image->width() != width || image->height() != height) image->Reset(width, height);
+}
+
+// Rect grown by (gx, gy) and clipped to a w x h image.
+cv::Rect Grown(const PixelRect& r, int gx, int gy, int w, int h) {
+  const int x0 = std::max(0, r.x0 - gx), y0 = std::max(0, r.y0 - gy);
+  return cv::Rect(x0, y0, std::min(w, r.x1 + gx) - x0, std::min(h, r.y1 + gy) - y0);
+}
+
+// The Gaussian blur of `gray` (replicated border) over the Census window area of `r`, written into
+// `smoothed`. The blur runs on an isolated copy grown by the kernel radius, so every written pixel
+// sees the same neighbours as in the whole-image blur (at the image border the copy's replicated
+// border is the image's).
+void BlurAround(const ImageU8& gray, double sigma, const PixelRect& r, ImageU8* smoothed) {
+  const int w = gray.width(), h = gray.height();
+  const int radius = (cvRound(sigma * 6 + 1) | 1) / 2 + 1;  // OpenCV's 8-bit kernel size
+  const cv::Rect inner = Grown(r, kCensusWidth / 2, kCensusHeight / 2, w, h);
+  const cv::Rect outer = Grown(r, kCensusWidth / 2 + radius, kCensusHeight / 2 + radius, w, h);
+  const cv::Mat src = MatHeader(gray.view())(outer).clone();
+  cv::Mat blurred;
+  cv::GaussianBlur(src, blurred, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
+  const cv::Rect in_outer(inner.x - outer.x, inner.y - outer.y, inner.width, inner.height);
+  cv::Mat dst = MatHeader(smoothed->view())(inner);
+  blurred(in_outer).copyTo(dst);
 }
 
 }  // namespace
@@ -42,21 +66,28 @@ void ToGrayResized(ImageView<const std::uint8_t> image, int width, int height, I
 
 void CensusOfGray(const ImageU8& gray, double prefilter_sigma, bool simd, ImageU8* smoothed,
                   Image<std::uint64_t>* census) {
+  CensusOfGrayInRects(gray, prefilter_sigma, simd, {PixelRect{0, 0, gray.width(), gray.height()}},
+                      smoothed, census);
+}
+
+void CensusOfGrayInRects(const ImageU8& gray, double prefilter_sigma, bool simd,
+                         const std::vector<PixelRect>& rects, ImageU8* smoothed,
+                         Image<std::uint64_t>* census) {
+  const int w = gray.width(), h = gray.height();
   const ImageU8* src = &gray;
   if (prefilter_sigma > 0) {
-    EnsureSize(gray.width(), gray.height(), smoothed);
-    cv::Mat out = MatHeader(smoothed->view());
-    cv::GaussianBlur(MatHeader(gray.view()), out, cv::Size(0, 0), prefilter_sigma, prefilter_sigma,
-                     cv::BORDER_REPLICATE);
+    EnsureSize(w, h, smoothed);
     src = smoothed;
   }
-  if (census->width() != gray.width() || census->height() != gray.height()) {
-    census->Reset(gray.width(), gray.height());
-  }
-  if (simd) {
-    Census(src->view(), census->view(), 1);
-  } else {
-    CensusReference(src->view(), census->view());
+  if (census->width() != w || census->height() != h) census->Reset(w, h);
+  for (const PixelRect& r : rects) {
+    if (r.empty()) continue;
+    if (prefilter_sigma > 0) BlurAround(gray, prefilter_sigma, r, smoothed);
+    if (simd) {
+      Census(src->view(), census->view(), r, 1);
+    } else {
+      CensusReference(src->view(), census->view(), r);
+    }
   }
 }
 

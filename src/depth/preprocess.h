@@ -4,8 +4,10 @@
 #pragma once
 
 #include <cstdint>
+#include <vector>
 
 #include "skysweep/core/image.h"
+#include "skysweep/core/roi.h"
 
 namespace skysweep::depth {
 
@@ -19,5 +21,13 @@ void ToGrayResized(ImageView<const std::uint8_t> image, int width, int height, I
 // selects the optimized kernel (bit-identical to the reference).
 void CensusOfGray(const ImageU8& gray, double prefilter_sigma, bool simd, ImageU8* smoothed,
                   Image<std::uint64_t>* census);
+
+// The same descriptors, computed only inside `rects` (the footprint the cost stage samples);
+// elsewhere `census` (and `smoothed`) keep whatever they held. The pre-filter runs on each rect
+// grown by the Census window, reading the image around it, so every descriptor inside a rect
+// equals the whole-image one bit for bit. Rects may overlap (computed twice, same values).
+void CensusOfGrayInRects(const ImageU8& gray, double prefilter_sigma, bool simd,
+                         const std::vector<PixelRect>& rects, ImageU8* smoothed,
+                         Image<std::uint64_t>* census);
 
 }  // namespace skysweep::depth

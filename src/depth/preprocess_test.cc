@@ -73,5 +73,28 @@ TEST(Preprocess, CensusWithoutPrefilterIsTheCensusOfTheGrayImage) {
   EXPECT_GT(differ_from_unfiltered, 0);
 }
 
+// Footprint Census: inside each rect the descriptors equal the whole-image ones bit for bit,
+// with and without the pre-filter, for rects at the border, inside and overlapping.
+TEST(Preprocess, CensusInRectsEqualsTheWholeImageCensusInsideThem) {
+  ImageU8 g(61, 37);
+  for (int y = 0; y < 37; ++y)
+    for (int x = 0; x < 61; ++x)
+      g(x, y) = static_cast<std::uint8_t>((x * 37 + y * y * 11 + x * y * 3) % 251);
+  const std::vector<PixelRect> rects = {{0, 0, 9, 5}, {20, 10, 41, 23}, {35, 20, 61, 37},
+                                        {50, 0, 61, 2}};
+  for (const double sigma : {0.0, 0.8, 1.7}) {
+    for (const bool simd : {false, true}) {
+      Image<std::uint64_t> whole, part;
+      ImageU8 s1, s2;
+      CensusOfGray(g, sigma, simd, &s1, &whole);
+      CensusOfGrayInRects(g, sigma, simd, rects, &s2, &part);
+      for (const PixelRect& r : rects)
+        for (int y = r.y0; y < r.y1; ++y)
+          for (int x = r.x0; x < r.x1; ++x)
+            ASSERT_EQ(part(x, y), whole(x, y)) << sigma << " " << simd << " " << x << " " << y;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace skysweep::depth

@@ -33,6 +33,12 @@ constexpr int kCensusHeight = 7;
 constexpr int kCensusBits = kCensusWidth * kCensusHeight - 1;  // 62
 void CensusReference(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out);
 void Census(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out, int num_threads);
+// The descriptors of the pixels of `rect` only (the same values as the whole-image transform
+// there); the rest of `out` is left untouched.
+void CensusReference(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out,
+                     const PixelRect& rect);
+void Census(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out,
+            const PixelRect& rect, int num_threads);
 
 // ---- Warp + cost + subset aggregation --------------------------------------------------------
 // Per matching view v (0..3 = ref-2, ref-1, ref+1, ref+2) and plane p the homography H (row major,

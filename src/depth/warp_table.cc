@@ -2,6 +2,8 @@
 #include "depth/warp_table.h"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 
 namespace skysweep::depth {
 
@@ -20,6 +22,37 @@ void BuildWarpTable(const Camera& ref, const std::array<Camera, 4>& views,
       for (int k = 0; k < 9; ++k) table->h[v][k][p] = static_cast<float>(H(k / 3, k % 3));
     }
   }
+}
+
+PixelRect SampleFootprint(const WarpTable& table, int view, const PixelRect& rect) {
+  const int w = table.width[view], h = table.height[view];
+  const PixelRect whole{0, 0, w, h};
+  if (rect.empty()) return {};
+  const auto& H = table.h[view];
+  const double xs[2] = {rect.x0 + 0.5, rect.x1 - 0.5}, ys[2] = {rect.y0 + 0.5, rect.y1 - 0.5};
+  double u0 = std::numeric_limits<double>::infinity(), v0 = u0, u1 = -u0, v1 = -u0;
+  for (int p = 0; p < table.num_planes; ++p) {
+    for (const double y : ys) {
+      for (const double x : xs) {
+        const double nw = H[6][p] * x + H[7][p] * y + H[8][p];
+        if (!(nw > 1e-9)) return whole;
+        const double u = (H[0][p] * x + H[1][p] * y + H[2][p]) / nw;
+        const double v = (H[3][p] * x + H[4][p] * y + H[5][p]) / nw;
+        u0 = std::min(u0, u);
+        u1 = std::max(u1, u);
+        v0 = std::min(v0, v);
+        v1 = std::max(v1, v);
+      }
+    }
+  }
+  // Samples take pixel (int(u), int(v)); one pixel of slack on each side for float rounding.
+  const auto clampd = [](double a, int hi) {
+    return static_cast<int>(std::clamp(a, 0.0, static_cast<double>(hi)));
+  };
+  PixelRect r{clampd(std::floor(u0) - 1, w), clampd(std::floor(v0) - 1, h),
+              clampd(std::floor(u1) + 2, w), clampd(std::floor(v1) + 2, h)};
+  if (r.empty()) return {};
+  return r;
 }
 
 std::vector<std::uint8_t> RefinablePlanes(const std::vector<SweepPlane>& planes) {

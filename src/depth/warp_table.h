@@ -20,6 +20,14 @@ namespace skysweep::depth {
 void BuildWarpTable(const Camera& ref, const std::array<Camera, 4>& views,
                     const std::vector<SweepPlane>& planes, WarpTable* table);
 
+// The pixels of matching view `view` whose Census the cost stage can read for the reference
+// pixels of `rect` over all planes of `table`: each plane maps the rect (w' > 0 at its corners,
+// hence everywhere in it) to a convex quadrilateral, so the bounding box of the four corner pixel
+// centres mapped by every plane, grown by one pixel for the float arithmetic of the kernels and
+// clipped to the view, holds every valid sample. The whole view when a corner maps behind the
+// view's camera (w' <= 0) for some plane; empty when no sample can fall into the view.
+PixelRect SampleFootprint(const WarpTable& table, int view, const PixelRect& rect);
+
 // refinable[d] != 0 when plane d and its two neighbours in the cost volume belong to the same
 // plane set, so a parabola through their costs is meaningful (WTA sub-plane refinement).
 std::vector<std::uint8_t> RefinablePlanes(const std::vector<SweepPlane>& planes);

@@ -42,6 +42,50 @@ TEST(WarpTable, EntriesArePlaneInducedHomographiesPaddedWithTheLastPlane) {
   EXPECT_EQ(t.h[3][8].size(), 16u);
 }
 
+// Every sample the cost kernels can take for a pixel of the rect, over all planes, lies in the
+// footprint (checked densely with the kernels' float arithmetic, stages.h).
+TEST(WarpTable, SampleFootprintHoldsEverySampleOfTheRect) {
+  const Camera ref = Camera::FromIntrinsics(200, 200, 80, 60, 160, 120);
+  std::array<Camera, 4> views;
+  for (int v = 0; v < 4; ++v) {
+    const Matrix3d R = Eigen::AngleAxisd(0.03 * (v - 1.5), Vector3d::UnitY()).toRotationMatrix();
+    views[v] = Camera::FromIntrinsics(200, 200, 80, 60, 160, 120, R, Vector3d(2 * (v - 1.5), 0.3, 0));
+  }
+  DepthOptions o;
+  o.min_depth = 10;
+  o.max_depth = 100;
+  o.plane_sets = {PlaneSet{{0, 0, -1}, 24}, PlaneSet{{0, 0.4, -1}, 8}};
+  WarpTable t;
+  BuildWarpTable(ref, views, MakeSweepPlanes(ref, o), &t);
+  const PixelRect rect{50, 30, 90, 70};
+  for (int v = 0; v < 4; ++v) {
+    const PixelRect f = SampleFootprint(t, v, rect);
+    ASSERT_FALSE(f.empty());
+    EXPECT_LT(f.area(), PixelRect({0, 0, 160, 120}).area()) << v;  // not the whole view
+    int samples = 0;
+    for (int p = 0; p < t.num_planes; ++p) {
+      for (int y = rect.y0; y < rect.y1; ++y) {
+        const float yc = static_cast<float>(y) + 0.5f;
+        for (int x = rect.x0; x < rect.x1; ++x) {
+          const float xc = static_cast<float>(x) + 0.5f;
+          const auto& h = t.h[v];
+          const float nu = h[0][p] * xc + (h[1][p] * yc + h[2][p]);
+          const float nv = h[3][p] * xc + (h[4][p] * yc + h[5][p]);
+          const float nw = h[6][p] * xc + (h[7][p] * yc + h[8][p]);
+          const float r = 1.0f / nw, u = nu * r, vv = nv * r;
+          if (!(nw > 0) || !(u >= 0) || !(u < 160) || !(vv >= 0) || !(vv < 120)) continue;
+          const int iu = static_cast<int>(u), iv = static_cast<int>(vv);
+          ++samples;
+          ASSERT_TRUE(iu >= f.x0 && iu < f.x1 && iv >= f.y0 && iv < f.y1) << v << " " << p;
+        }
+      }
+    }
+    EXPECT_GT(samples, 0);
+  }
+  // A rect whose samples all leave the view has an empty footprint.
+  EXPECT_TRUE(SampleFootprint(t, 0, PixelRect{0, 0, 0, 0}).empty());
+}
+
 TEST(WarpTable, RefinablePlanesHaveBothNeighboursInTheirSet) {
   std::vector<SweepPlane> planes(7);
   for (int d = 0; d < 7; ++d) planes[d].set = d < 4 ? 0 : 1;

@@ -63,6 +63,13 @@ struct DepthOptions {
   // 1.3x the area they cover (depth_engine.cc). [0, 256]; 0 = the box alone is the domain (the
   // paper's scheme). 16 px: selective agrees with full on >= 95 % of RoI pixels (synth test).
   int roi_margin = 16;
+  // Per-RoI plane sweeps: each SGM domain sweeps the depth range of its own RoIs (given to
+  // DepthEngine::Run, e.g. from the sparse points inside each box: RoiDepthRangesFromPoints) with
+  // the plane sets above and its own homographies, so with the same plane count a small building
+  // gets a much finer depth step. Domains of merged RoIs take the union of their ranges; a RoI
+  // without a range of its own uses min_depth..max_depth. Only matters when RoIs and their ranges
+  // are given. Off = every domain sweeps min_depth..max_depth (the paper's single plane set).
+  bool per_roi_planes = true;
   // Sub-plane refinement by a parabola through the aggregated costs of the winner and its two
   // neighbours in index space (inverse distance is interpolated). Off = the paper's WTA.
   bool refine = true;
