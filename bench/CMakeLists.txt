@@ -2,3 +2,7 @@
 skysweep_add_benchmark(depth_benchmark
   SOURCES depth_benchmark.cc
   DEPS skysweep::depth skysweep::io opencv_calib3d opencv_imgproc)
+# Accuracy against ground truth with the peer in the same run (eval/depth_accuracy.cc).
+skysweep_add_benchmark(depth_accuracy_eval
+  SOURCES ${PROJECT_SOURCE_DIR}/eval/depth_accuracy.cc
+  DEPS skysweep::depth skysweep::synth opencv_calib3d opencv_imgcodecs opencv_imgproc)

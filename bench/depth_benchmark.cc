@@ -8,6 +8,7 @@
 #include <sys/resource.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -83,13 +84,30 @@ const Bundle* GetBundle() {
   return bundle.get();
 }
 
-// Building-like boxes of 240x270 px (12.5% each): 2 for ~25%, 4 for ~50%.
+// Building-like boxes of 240x270 px (12.5% each): 2 for ~25%, 4 for ~50%; one 216x240 box for
+// 10%. num_boxes 0 = the full image, -1 = the 10% box.
 std::vector<Roi> Boxes(int n) {
+  if (n < 0) return {Roi{60, 40, 276, 280, 1, "building"}};
   const Roi all[4] = {{60, 40, 300, 310, 1, "building"},
                       {620, 200, 860, 470, 1, "building"},
                       {330, 250, 570, 520, 1, "building"},
                       {700, 0, 940, 270, 1, "building"}};
   return std::vector<Roi>(all, all + n);
+}
+
+// Share of the box pixels whose selective plane index is within one plane of the full run's.
+double AgreementWithFull(const depth::DepthResult& sel, const depth::DepthResult& full,
+                         const std::vector<Roi>& rois) {
+  long long n = 0, agree = 0;
+  for (const Roi& r : rois) {
+    const PixelRect p = r.CoveredPixels(kWidth, kHeight);
+    for (int y = p.y0; y < p.y1; ++y)
+      for (int x = p.x0; x < p.x1; ++x) {
+        ++n;
+        agree += std::abs(sel.plane_index(x, y) - full.plane_index(x, y)) <= 1.0f;
+      }
+  }
+  return n ? static_cast<double>(agree) / n : 0.0;
 }
 
 void BM_Depth(benchmark::State& state, const std::string& label, int num_boxes) {
@@ -126,6 +144,11 @@ void BM_Depth(benchmark::State& state, const std::string& label, int num_boxes) 
   state.counters["peak_rss_MB"] = PeakRssMb();
   GetResults().median_ms[label] = total;
   GetResults().median_ms[label + "_share"] = share;
+  if (!rois.empty()) {
+    const depth::DepthResult sel = engine->Run(*bundle, rois);
+    const depth::DepthResult full = engine->Run(*bundle, {});
+    GetResults().median_ms[label + "_agree"] = AgreementWithFull(sel, full, rois);
+  }
   GetResults().rss_mb[label] = PeakRssMb();
 }
 
@@ -161,6 +184,10 @@ void BM_StereoSgbm(benchmark::State& state, const std::string& label, int mode) 
 int main(int argc, char** argv) {
   // Ours first, so peak RSS after them is the engine's own (the peer allocates afterwards).
   benchmark::RegisterBenchmark("depth/full", BM_Depth, std::string("full"), 0)
+      ->Unit(benchmark::kMillisecond)
+      ->Iterations(5)
+      ->UseRealTime();
+  benchmark::RegisterBenchmark("depth/selective_10", BM_Depth, std::string("sel10"), -1)
       ->Unit(benchmark::kMillisecond)
       ->Iterations(5)
       ->UseRealTime();
@@ -201,11 +228,13 @@ int main(int argc, char** argv) {
     std::printf("                              = %.3f x StereoSGBM MODE_SGBM (%.1f ms)\n",
                 full / sgbm, sgbm);
   }
-  for (const char* s : {"sel25", "sel50"}) {
+  for (const char* s : {"sel10", "sel25", "sel50"}) {
     const double t = get(s), share = get(std::string(s) + "_share");
     if (t > 0 && full > 0) {
-      std::printf("  selective %.0f%%  %8.1f ms   = %.3f x full  [target <= share + 0.1 = %.3f]\n",
-                  100 * share, t, t / full, share + 0.1);
+      std::printf(
+          "  selective %.0f%%  %8.1f ms   = %.3f x full  [target <= share + 0.05 = %.3f]  "
+          "plane within 1 of full on %.3f of the box pixels [target >= 0.95]\n",
+          100 * share, t, t / full, share + 0.05, get(std::string(s) + "_agree"));
     }
   }
   const auto& rss = GetResults().rss_mb;

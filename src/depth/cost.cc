@@ -61,7 +61,9 @@ void CostVolume(const CostInput& in, const PixelRect& rect, std::uint8_t* cost, 
   CheckInput(in, rect);
   const int level = SimdLevel();
   ParallelFor(rect.y0, rect.y1, 4, num_threads, [&](int y0, int y1) {
-    if (level >= 2) {
+    if (in.bilinear) {
+      CostRowsScalar(in, rect, y0, y1, cost);
+    } else if (level >= 2) {
       CostRowsAvx512(in, rect, y0, y1, cost);
     } else if (level >= 1) {
       CostRowsAvx2(in, rect, y0, y1, cost);

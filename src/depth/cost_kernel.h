@@ -26,6 +26,26 @@ static inline void CostRowConstants(const WarpTable& t, int y, int stride, float
   }
 }
 
+// Bilinear interpolation of the Hamming costs of the four pixels around (u, v) (pixel centres at
+// i + 0.5, indices clamped into the image), rounded to an integer (stages.h).
+static inline std::uint8_t BilinearCost(ImageView<const std::uint64_t> census, int width,
+                                        int height, float u, float v, std::uint64_t ref) {
+  const float ub = u - 0.5f, vb = v - 0.5f;  // >= -0.5
+  const int x0 = static_cast<int>(ub + 1.0f) - 1, y0 = static_cast<int>(vb + 1.0f) - 1;
+  const float fx = ub - static_cast<float>(x0), fy = vb - static_cast<float>(y0);
+  const int xa = x0 < 0 ? 0 : x0, ya = y0 < 0 ? 0 : y0;
+  const int xb = x0 + 1 > width - 1 ? width - 1 : x0 + 1;
+  const int yb = y0 + 1 > height - 1 ? height - 1 : y0 + 1;
+  const int c00 = __builtin_popcountll(ref ^ census(xa, ya));
+  const int c10 = __builtin_popcountll(ref ^ census(xb, ya));
+  const int c01 = __builtin_popcountll(ref ^ census(xa, yb));
+  const int c11 = __builtin_popcountll(ref ^ census(xb, yb));
+  const float top = static_cast<float>(c00) + fx * static_cast<float>(c10 - c00);
+  const float bottom = static_cast<float>(c01) + fx * static_cast<float>(c11 - c01);
+  const float c = top + fy * (bottom - top);
+  return static_cast<std::uint8_t>(static_cast<int>(c + 0.5f));
+}
+
 // Hamming cost of one view (0..62) or kMissing.
 static inline std::uint8_t ViewCost(const CostInput& in, int v, int p, float xc, float ru,
                                     float rv, float rw, std::uint64_t ref) {
@@ -40,8 +60,11 @@ static inline std::uint8_t ViewCost(const CostInput& in, int v, int p, float xc,
       !(vv >= 0.0f) || !(vv < static_cast<float>(in.warps->height[v]))) {
     return kMissing;
   }
-  const int iu = static_cast<int>(u), iv = static_cast<int>(vv);
-  return static_cast<std::uint8_t>(__builtin_popcountll(ref ^ in.census[v](iu, iv)));
+  if (!in.bilinear) {
+    const int iu = static_cast<int>(u), iv = static_cast<int>(vv);
+    return static_cast<std::uint8_t>(__builtin_popcountll(ref ^ in.census[v](iu, iv)));
+  }
+  return BilinearCost(in.census[v], in.warps->width[v], in.warps->height[v], u, vv, ref);
 }
 
 static inline std::uint8_t SubsetCost(std::uint8_t a, std::uint8_t b) {

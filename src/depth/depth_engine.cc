@@ -226,6 +226,7 @@ void DepthEngineImpl::MatchDomain(const SgmDomain& domain, int index, StageTimin
   in.ref_census = census_[0].view();
   for (int v = 0; v < 4; ++v) in.census[v] = census_[v + 1].view();
   in.warps = &sweep.warps;
+  in.bilinear = o.bilinear_sampling;
   if (simd) {
     CostVolume(in, rect, cost, threads);
   } else {

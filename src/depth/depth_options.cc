@@ -8,6 +8,7 @@
 
 #include "core/json_checked.h"
 #include "skysweep/core/error.h"
+#include "skysweep/depth/depth_engine.h"
 
 namespace skysweep::depth {
 
@@ -95,6 +96,7 @@ void to_json(nlohmann::json& j, const DepthOptions& o) {
                      {"lsd_line_width", o.lsd_line_width},
                      {"roi_margin", o.roi_margin},
                      {"per_roi_planes", o.per_roi_planes},
+                     {"bilinear_sampling", o.bilinear_sampling},
                      {"refine", o.refine},
                      {"median", o.median},
                      {"min_confidence", o.min_confidence},
@@ -119,6 +121,7 @@ void from_json(const nlohmann::json& j, DepthOptions& o) {
       else if (key == "lsd_line_width") o.lsd_line_width = JsonGet<int>(v, field);
       else if (key == "roi_margin") o.roi_margin = JsonGet<int>(v, field);
       else if (key == "per_roi_planes") o.per_roi_planes = v.get<bool>();
+      else if (key == "bilinear_sampling") o.bilinear_sampling = v.get<bool>();
       else if (key == "refine") o.refine = v.get<bool>();
       else if (key == "median") o.median = v.get<bool>();
       else if (key == "min_confidence") o.min_confidence = v.get<double>();
@@ -129,6 +132,16 @@ void from_json(const nlohmann::json& j, DepthOptions& o) {
       SKYSWEEP_FAIL() << "depth option '" << key << "': " << ex.what();
     }
   }
+}
+
+void to_json(nlohmann::json& j, const RoiSweep& s) {
+  j = nlohmann::json{{"domain", s.domain},
+                     {"range", {s.range.min_depth, s.range.max_depth}},
+                     {"own_range", s.own_range},
+                     {"num_planes", s.num_planes},
+                     {"inverse_depth_step", s.inverse_depth_step},
+                     {"depth_step_near", s.depth_step_near},
+                     {"depth_step_far", s.depth_step_far}};
 }
 
 std::string ToJsonString(const DepthOptions& o) { return nlohmann::json(o).dump(2); }

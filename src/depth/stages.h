@@ -66,10 +66,16 @@ struct WarpTable {
   std::array<int, 4> width{}, height{};
 };
 
+// Bilinear sampling (CostInput::bilinear): instead of the containing pixel's descriptor, the view
+// cost is the bilinear interpolation of the Hamming costs of the four pixels around the sample:
+// ub = u - 0.5f, vb = v - 0.5f, x0 = int(ub + 1.0f) - 1 (floor), fx = ub - float(x0) (same for
+// y), indices clamped to the image, top = c00 + fx * (c10 - c00), bottom = c01 + fx * (c11 - c01),
+// c = top + fy * (bottom - top) in float (ints converted), cost = int(c + 0.5f). Validity as above.
 struct CostInput {
   ImageView<const std::uint64_t> ref_census;
   std::array<ImageView<const std::uint64_t>, 4> census;  // matching views, same order as WarpTable
   const WarpTable* warps = nullptr;
+  bool bilinear = false;  // bilinear sampling of the view costs (above); false = nearest
 };
 
 // Fills cost[(y - rect.y0) * rect.width() * P + (x - rect.x0) * P + p] for the pixels of `rect`

@@ -73,6 +73,7 @@ nlohmann::json RunJson(const DepthRequest& r, const DepthRunResult& out) {
   run["rois"] = r.rois_path;
   run["num_rois"] = out.num_rois;
   run["roi_area_share"] = out.depth.roi_area_share;
+  run["roi_sweeps"] = out.depth.roi_sweeps;
   run["depth_range_source"] = out.depth_range_source;
   run["options"] = out.options;
   run["simd"] = depth::ActiveSimdLevel();
@@ -136,7 +137,13 @@ DepthRunResult RunDepth(const DepthRequest& r) {
                       << out.options.TotalPlanes() << " planes, depth " << out.options.min_depth
                       << " - " << out.options.max_depth << " m, " << rois.size() << " RoIs, "
                       << depth::ActiveSimdLevel() << ")";
-  out.depth = depth::EstimateDepth(bundle, rois, out.options);
+  const ColmapImage& ref_image = *model.FindImage(bundle.reference.name);
+  const std::vector<depth::DepthRange> roi_ranges =
+      out.options.per_roi_planes && !rois.empty()
+          ? depth::RoiDepthRangesFromPoints(bundle.reference.camera, rois,
+                                            model.PointsSeenBy(ref_image.id))
+          : std::vector<depth::DepthRange>{};
+  out.depth = depth::EstimateDepth(bundle, rois, out.options, roi_ranges);
   const depth::DepthResult& d = out.depth;
   for (int y = 0; y < d.depth.height(); ++y)
     for (int x = 0; x < d.depth.width(); ++x) out.valid_pixels += d.depth(x, y) > 0;

@@ -72,7 +72,8 @@ json KeyFrameToJson(const KeyFrameSummary& k) {
               {"latency_ms", k.latency_ms},
               {"full_depth_ms", k.full_depth_ms},
               {"selective_speedup", k.speedup},
-              {"agreement_within_one_plane", k.agreement}};
+              {"agreement_within_one_plane", k.agreement},
+              {"roi_sweeps", k.roi_sweeps}};
 }
 
 // Loads the sparse model and finds frames' cameras; re-reads the model when an unknown frame
@@ -109,6 +110,8 @@ class Runner {
   void ProcessKeyFrame(const BundleIndices& indices, const std::deque<Frame>& window);
   // The steps of ProcessKeyFrame; each fills its part of the key-frame summary `k`.
   depth::DepthRange DepthRangeOf(const Frame& ref);
+  std::vector<depth::DepthRange> RoiRangesOf(const Camera& camera,
+                                             const std::vector<Roi>& rois) const;
   std::vector<Roi> FindRois(const Frame& ref, KeyFrameSummary* k);
   depth::DepthEngine* Engine(const depth::DepthRange& range);
   depth::DepthResult SelectiveDepth(const Bundle& bundle, const std::vector<Roi>& rois,
@@ -128,6 +131,7 @@ class Runner {
   CameraCatalog catalog_;
   std::unique_ptr<RoiSource> roi_source_;
   std::unique_ptr<depth::DepthEngine> engine_;
+  int current_image_id_ = 0;  // model id of the key-frame being processed
   RunSummary summary_;
   std::set<std::string> arrived_;  // online mode: names seen so far (used or skipped)
   std::vector<ReportFrame> report_frames_;
@@ -276,17 +280,18 @@ Bundle AssembleBundle(const BundleIndices& indices, const std::deque<Frame>& win
   return bundle;
 }
 
-// Share of the pixels inside the RoIs (plane_index >= 0 in `selective`) whose plane index is
-// within one plane of the full-image result.
-double AgreementInRois(const depth::DepthResult& selective, const depth::DepthResult& full) {
+// Share of the pixels inside the RoIs (plane_index >= 0 in `selective`) whose depth is within one
+// plane step of the full-image sweep (`inverse_step`, 1/m) of the full-image depth. Depths, not
+// plane indices, are compared: with per-RoI plane sweeps each RoI has its own planes.
+double AgreementInRois(const depth::DepthResult& selective, const depth::DepthResult& full,
+                       double inverse_step) {
   long long in_roi = 0, agree = 0;
   for (int y = 0; y < selective.plane_index.height(); ++y) {
     for (int x = 0; x < selective.plane_index.width(); ++x) {
-      const float ps = selective.plane_index(x, y);
-      if (ps < 0) continue;
+      if (selective.plane_index(x, y) < 0) continue;
       ++in_roi;
-      const float pf = full.plane_index(x, y);
-      if (pf >= 0 && std::abs(ps - pf) <= 1.0f) ++agree;
+      const float zs = selective.depth(x, y), zf = full.depth(x, y);
+      if (zs > 0 && zf > 0 && std::abs(1.0 / zs - 1.0 / zf) <= inverse_step) ++agree;
     }
   }
   return in_roi > 0 ? static_cast<double>(agree) / in_roi : 0;
@@ -303,6 +308,15 @@ depth::DepthResult EmptyDepth(const Camera& camera, double scale) {
   result.plane_index.Fill(-1.0f);
   result.roi_area_share = 0;
   return result;
+}
+
+// Per-RoI depth ranges from the sparse points the reference sees (per_roi_planes); none when the
+// option is off.
+std::vector<depth::DepthRange> Runner::RoiRangesOf(const Camera& camera,
+                                                   const std::vector<Roi>& rois) const {
+  if (!options_.depth.per_roi_planes || rois.empty()) return {};
+  return depth::RoiDepthRangesFromPoints(camera, rois,
+                                         catalog_.model().PointsSeenBy(current_image_id_));
 }
 
 depth::DepthRange Runner::DepthRangeOf(const Frame& ref) {
@@ -343,7 +357,12 @@ depth::DepthResult Runner::SelectiveDepth(const Bundle& bundle, const std::vecto
   double ms = 0;
   if (options_.full || !rois.empty()) {
     Timer t;
-    result = Engine(range)->Run(bundle, options_.full ? std::vector<Roi>{} : rois);
+    if (options_.full) {
+      result = Engine(range)->Run(bundle, {});
+    } else {
+      result = Engine(range)->Run(bundle, rois, RoiRangesOf(bundle.reference.camera, rois));
+      k->roi_sweeps = result.roi_sweeps;
+    }
     ms = t.ElapsedMs();
     for (const auto& [stage, stage_ms] : result.timings.stages) {
       k->timings.Add("depth." + stage, stage_ms);
@@ -367,7 +386,9 @@ depth::DepthResult Runner::CompareWithFull(const Bundle& bundle,
   k->full_depth_ms = t.ElapsedMs();
   const double selective_ms = k->timings.Get("depth");
   k->speedup = selective_ms > 0 ? k->full_depth_ms / selective_ms : 0;
-  k->agreement = AgreementInRois(selective, full);
+  const int planes = options_.depth.plane_sets.front().num_planes;
+  k->agreement = AgreementInRois(selective, full,
+                                 (1.0 / range.min_depth - 1.0 / range.max_depth) / (planes - 1));
   return full;
 }
 
@@ -448,6 +469,7 @@ void Runner::ProcessKeyFrame(const BundleIndices& indices, const std::deque<Fram
   k.name = ref.name;
   k.index = ref.index;
   const Bundle bundle = AssembleBundle(indices, window);
+  current_image_id_ = ref.image_id;
   const depth::DepthRange range = DepthRangeOf(ref);
   k.min_depth = range.min_depth;
   k.max_depth = range.max_depth;

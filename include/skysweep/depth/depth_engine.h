@@ -47,6 +47,10 @@ struct RoiSweep {
   double depth_step_far = 0;
 };
 
+// {"domain", "range": [min, max], "own_range", "num_planes", "inverse_depth_step",
+// "depth_step_near", "depth_step_far"}.
+void to_json(nlohmann::json& j, const RoiSweep& s);
+
 struct DepthResult {
   ImageF32 depth;        // z-depth in metres, 0 = invalid (outside RoIs, low confidence, miss)
   ImageF32 confidence;   // (S2 - S1) / S2 in [0, 1]: S1 best aggregated cost, S2 best cost at

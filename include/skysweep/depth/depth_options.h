@@ -70,6 +70,12 @@ struct DepthOptions {
   // without a range of its own uses min_depth..max_depth. Only matters when RoIs and their ranges
   // are given. Off = every domain sweeps min_depth..max_depth (the paper's single plane set).
   bool per_roi_planes = true;
+  // Sampling of the matching images through the homographies: false = nearest neighbour (the
+  // descriptor of the pixel containing the mapped point, the paper's scheme); true = the bilinear
+  // interpolation of the Hamming costs of the four pixels around it (stages.h), so the cost
+  // varies smoothly with sub-pixel shifts and planes finer than a pixel step can be told apart
+  // (about 4x the cost stage's work).
+  bool bilinear_sampling = false;
   // Sub-plane refinement by a parabola through the aggregated costs of the winner and its two
   // neighbours in index space (inverse distance is interpolated). Off = the paper's WTA.
   bool refine = true;

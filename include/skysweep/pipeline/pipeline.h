@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "skysweep/core/timer.h"
+#include "skysweep/depth/depth_engine.h"
 #include "skysweep/depth/depth_options.h"
 
 namespace skysweep::pipeline {
@@ -68,7 +69,9 @@ struct KeyFrameSummary {
   double latency_ms = 0;          // detection + selective depth (what a key-frame costs online)
   double full_depth_ms = 0;       // --compare-full: full-image depth time
   double speedup = 0;             // full_depth_ms / selective depth time
-  double agreement = 0;           // share of RoI pixels where |plane_sel - plane_full| <= 1
+  double agreement = 0;           // share of RoI pixels whose selective depth is within one
+                                  // plane step (of the full sweep, in inverse depth) of the full
+  std::vector<depth::RoiSweep> roi_sweeps;  // per RoI: depth range, planes, step (depth_engine.h)
 };
 
 // Online mode (follow != kOff): a frame that cannot be used (not decodable, truncated, deleted

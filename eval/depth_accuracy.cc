@@ -1,0 +1,248 @@
+// Depth accuracy against ground truth, with the peer in the same run (figures of docs/depth.md):
+//  * Tsukuba 5 views (../shared/data/tsukuba-5view, ref col3, 128 planes, scale 1): bad-0.5 and
+//    bad-1 in pixels of the widest pair's (col3-col5) disparity, 10-px border and unknown GT
+//    excluded, missing = bad; OpenCV StereoSGBM MODE_HH on col3-col5 (32 disparities, block 5)
+//    on the same pixels; and bad-1 of the most confident 50 % of our pixels.
+//  * Synthetic flight (skysweep::synth, 960x540, seed 7, frames 0..4, ref 2, scale 1, 128 planes,
+//    ground-truth building boxes as RoIs): building pixels (instance mask eroded 2 px) within
+//    0.5 % / 1 % relative depth error, missing = bad; depth ranges from "sparse points" (ground
+//    truth surface points every 24 px, as the synthetic COLMAP model has), per-RoI plane sweeps
+//    off and on; and within-1 % of the most confident 50 % of building pixels.
+// Usage: depth_accuracy_eval   (prints one line per figure)
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <string>
+#include <vector>
+
+#include "skysweep/depth/depth_engine.h"
+#include "skysweep/synth/synth.h"
+
+namespace {
+
+using namespace skysweep;
+
+// ---- Tsukuba ----------------------------------------------------------------------------------
+const std::string kTsukuba = std::string(SKYSWEEP_SHARED_DATA_DIR) + "/tsukuba-5view";
+constexpr double kF = 400.0, kB = 1.0;  // arbitrary focal length and grid step (z = f b / delta)
+
+BundleView TsukubaView(int col, ImageU8* image) {
+  const cv::Mat bgr = cv::imread(kTsukuba + "/scene1.row3.col" + std::to_string(col) + ".ppm");
+  cv::Mat rgb;
+  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+  *image = ImageU8(rgb.cols, rgb.rows, 3);
+  for (int y = 0; y < rgb.rows; ++y) std::memcpy(image->Row(y), rgb.ptr(y), rgb.cols * 3);
+  BundleView v;
+  v.name = "col" + std::to_string(col);
+  v.image = image->view();
+  v.camera = Camera::FromIntrinsics(kF, kF, bgr.cols / 2.0, bgr.rows / 2.0, bgr.cols, bgr.rows,
+                                    Matrix3d::Identity(), Vector3d((col - 3) * kB, 0, 0));
+  return v;
+}
+
+struct BadRates {
+  double bad05 = 0, bad1 = 0, bad1_confident_half = -1;
+};
+
+// Bad rates of a widest-pair disparity map (<= 0 = missing) against GT (2 * gray / 16); with a
+// confidence map also bad-1 of the most confident half of the evaluated pixels.
+BadRates TsukubaBad(const cv::Mat& disp2, const cv::Mat& gt, const ImageF32* confidence) {
+  long long total = 0, b05 = 0, b1 = 0;
+  std::vector<std::pair<float, bool>> ranked;  // (confidence, bad-1)
+  for (int y = 10; y < gt.rows - 10; ++y) {
+    for (int x = 10; x < gt.cols - 10; ++x) {
+      const int g = gt.at<std::uint8_t>(y, x);
+      if (g == 0) continue;
+      ++total;
+      const float d = disp2.at<float>(y, x);
+      const double e = d > 0 ? std::abs(d - 2.0 * g / 16.0) : 1e9;
+      b05 += e > 0.5;
+      b1 += e > 1.0;
+      if (confidence) ranked.emplace_back(d > 0 ? (*confidence)(x, y) : -1.0f, e > 1.0);
+    }
+  }
+  BadRates r;
+  r.bad05 = static_cast<double>(b05) / total;
+  r.bad1 = static_cast<double>(b1) / total;
+  if (confidence) {
+    std::stable_sort(ranked.begin(), ranked.end(),
+                     [](const auto& a, const auto& b) { return a.first > b.first; });
+    const std::size_t half = ranked.size() / 2;
+    long long bad = 0;
+    for (std::size_t i = 0; i < half; ++i) bad += ranked[i].second;
+    r.bad1_confident_half = static_cast<double>(bad) / half;
+  }
+  return r;
+}
+
+void EvalTsukuba(bool bilinear) {
+  if (!std::filesystem::exists(kTsukuba + "/truedisp.row3.col3.pgm")) {
+    std::printf("tsukuba: shared data %s is absent, skipped\n", kTsukuba.c_str());
+    return;
+  }
+  const cv::Mat gt = cv::imread(kTsukuba + "/truedisp.row3.col3.pgm", cv::IMREAD_GRAYSCALE);
+  std::array<ImageU8, 5> images;
+  Bundle b;
+  b.reference = TsukubaView(3, &images[0]);
+  b.matching = {TsukubaView(1, &images[1]), TsukubaView(2, &images[2]),
+                TsukubaView(4, &images[3]), TsukubaView(5, &images[4])};
+  depth::DepthOptions o;  // as depth_tsukuba_test
+  o.scale = 1.0;
+  o.min_depth = kF * kB / 17.0;
+  o.max_depth = kF * kB / 1.0;
+  o.plane_sets = {depth::PlaneSet{{0, 0, -1}, 128}};
+  o.bilinear_sampling = bilinear;
+  const depth::DepthResult r = depth::EstimateDepth(b, {}, o);
+  cv::Mat ours(gt.rows, gt.cols, CV_32F);
+  for (int y = 0; y < gt.rows; ++y)
+    for (int x = 0; x < gt.cols; ++x) {
+      const float z = r.depth(x, y);
+      ours.at<float>(y, x) = z > 0 ? static_cast<float>(2.0 * kF * kB / z) : 0.0f;
+    }
+  const cv::Mat left = cv::imread(kTsukuba + "/scene1.row3.col3.ppm");
+  const cv::Mat right = cv::imread(kTsukuba + "/scene1.row3.col5.ppm");
+  const int block = 5, cn = 3;
+  cv::Ptr<cv::StereoSGBM> sgbm =
+      cv::StereoSGBM::create(0, 32, block, 8 * cn * block * block, 32 * cn * block * block, -1, 0,
+                             0, 0, 0, cv::StereoSGBM::MODE_HH);
+  cv::Mat disp16, peer;
+  sgbm->compute(left, right, disp16);
+  disp16.convertTo(peer, CV_32F, 1.0 / 16.0);
+  const BadRates a = TsukubaBad(ours, gt, &r.confidence);
+  const BadRates p = TsukubaBad(peer, gt, nullptr);
+  std::printf("tsukuba (col3-col5 disparity px, missing = bad), bilinear_sampling %s:\n",
+              bilinear ? "on" : "off");
+  std::printf("  bad-0.5  skysweep %.4f  StereoSGBM MODE_HH %.4f  ratio %.2f  [target < 1]\n",
+              a.bad05, p.bad05, a.bad05 / p.bad05);
+  std::printf("  bad-1    skysweep %.4f  StereoSGBM MODE_HH %.4f  ratio %.2f  [target <= 0.75]\n",
+              a.bad1, p.bad1, a.bad1 / p.bad1);
+  std::printf("  bad-1 of the most confident 50 %% of skysweep's pixels: %.4f (all: %.4f)\n",
+              a.bad1_confident_half, a.bad1);
+}
+
+// ---- Synthetic flight -------------------------------------------------------------------------
+struct Flight {
+  std::vector<synth::RenderedFrame> frames;
+  Bundle bundle;
+  std::vector<Roi> rois;
+  std::vector<Eigen::Vector3d> points;  // "sparse points" of the reference
+  ImageU8 building;                     // 1 = building pixel of a box, eroded 2 px
+};
+
+Flight MakeFlight() {
+  Flight f;
+  synth::FlightOptions o;
+  o.frames = 5;
+  o.width = 960;
+  o.height = 540;
+  f.frames = synth::RenderFlight(o, 7);
+  auto view = [](const synth::RenderedFrame& fr) {
+    BundleView v;
+    v.name = fr.name;
+    v.camera = fr.camera;
+    v.image = fr.image.view();
+    return v;
+  };
+  const synth::RenderedFrame& ref = f.frames[2];
+  f.bundle.reference = view(ref);
+  f.bundle.matching = {view(f.frames[0]), view(f.frames[1]), view(f.frames[3]),
+                       view(f.frames[4])};
+  for (int y = 12; y < ref.depth.height(); y += 24)
+    for (int x = 12; x < ref.depth.width(); x += 24)
+      if (ref.depth(x, y) > 0)
+        f.points.push_back(ref.camera.BackProject(Vector2d(x + 0.5, y + 0.5), ref.depth(x, y)));
+  std::vector<int> ids;
+  for (const synth::BuildingBox& b : ref.boxes) {
+    if (b.ignore) continue;
+    f.rois.push_back(Roi{double(b.x0), double(b.y0), double(b.x1), double(b.y1), 1, "building"});
+    ids.push_back(b.instance);
+  }
+  const int w = ref.depth.width(), h = ref.depth.height();
+  f.building = ImageU8(w, h);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const int id = ref.instance_mask(x, y);
+      bool keep = id != 0 && std::find(ids.begin(), ids.end(), id) != ids.end() &&
+                  ref.depth(x, y) > 0;
+      for (int dy = -2; dy <= 2 && keep; ++dy)
+        for (int dx = -2; dx <= 2 && keep; ++dx) {
+          const int xx = x + dx, yy = y + dy;
+          keep = xx >= 0 && yy >= 0 && xx < w && yy < h && ref.instance_mask(xx, yy) == id;
+        }
+      f.building(x, y) = keep;
+    }
+  }
+  return f;
+}
+
+void EvalFlightRun(const Flight& f, bool per_roi, bool bilinear) {
+  const synth::RenderedFrame& ref = f.frames[2];
+  depth::DepthOptions o;
+  o.scale = 1.0;
+  const depth::DepthRange range = depth::DepthRangeFromPoints(ref.camera, f.points);
+  o.min_depth = range.min_depth;
+  o.max_depth = range.max_depth;
+  o.per_roi_planes = per_roi;
+  o.bilinear_sampling = bilinear;
+  const std::vector<depth::DepthRange> roi_ranges =
+      depth::RoiDepthRangesFromPoints(ref.camera, f.rois, f.points);
+  const depth::DepthResult r = depth::EstimateDepth(f.bundle, f.rois, o, roi_ranges);
+  long long n = 0, w05 = 0, w1 = 0;
+  std::vector<std::pair<float, bool>> ranked;
+  std::vector<double> rel;
+  for (int y = 0; y < ref.depth.height(); ++y) {
+    for (int x = 0; x < ref.depth.width(); ++x) {
+      if (!f.building(x, y)) continue;
+      ++n;
+      const double g = ref.depth(x, y), z = r.depth(x, y);
+      const double e = z > 0 ? std::abs(z - g) / g : 1e9;
+      w05 += e <= 0.005;
+      w1 += e <= 0.01;
+      rel.push_back(e);
+      ranked.emplace_back(z > 0 ? r.confidence(x, y) : -1.0f, e <= 0.01);
+    }
+  }
+  std::nth_element(rel.begin(), rel.begin() + rel.size() / 2, rel.end());
+  std::stable_sort(ranked.begin(), ranked.end(),
+                   [](const auto& a, const auto& b) { return a.first > b.first; });
+  long long good_half = 0;
+  for (std::size_t i = 0; i < ranked.size() / 2; ++i) good_half += ranked[i].second;
+  int own = 0;
+  double mean_step = 0;
+  for (const depth::RoiSweep& s : r.roi_sweeps) {
+    own += s.own_range;
+    mean_step += s.inverse_depth_step / r.roi_sweeps.size();
+  }
+  std::printf(
+      "  per_roi_planes %-3s bilinear %-3s  within 0.5 %% %.3f [target >= 0.85]  within 1 %% %.3f [target >= "
+      "0.95]  median rel. error %.4f  (%lld building px, %d/%zu RoIs with their own range, mean "
+      "inverse-depth step %.3g 1/m; image step %.3g)\n",
+      per_roi ? "on" : "off", bilinear ? "on" : "off", double(w05) / n, double(w1) / n, rel[rel.size() / 2], n, own,
+      r.roi_sweeps.size(), mean_step, (1 / o.min_depth - 1 / o.max_depth) / 127);
+  std::printf("                      within 1 %% of the most confident 50 %% of building px: %.3f\n",
+              double(good_half) / (ranked.size() / 2));
+}
+
+void EvalFlight() {
+  const Flight f = MakeFlight();
+  std::printf("synthetic flight 960x540 seed 7, ref frame 2, GT boxes (%zu), scale 1, 128 planes:\n",
+              f.rois.size());
+  for (const bool bilinear : {false, true}) {
+    EvalFlightRun(f, false, bilinear);
+    EvalFlightRun(f, true, bilinear);
+  }
+}
+
+}  // namespace
+
+int main() {
+  EvalTsukuba(false);
+  EvalTsukuba(true);
+  EvalFlight();
+  return 0;
+}
