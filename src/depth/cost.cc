@@ -35,6 +35,11 @@ void CheckInput(const CostInput& in, const PixelRect& rect) {
     SKYSWEEP_CHECK(in.census[v].stride >= in.census[v].width &&
                    in.census[v].stride <= std::numeric_limits<std::int32_t>::max())
         << "census stride of view " << v << " out of range";
+    // The bilinear SIMD kernel indexes descriptors with int32.
+    SKYSWEEP_CHECK(!in.bilinear || static_cast<long long>(in.census[v].stride) *
+                                           in.census[v].height <=
+                                       std::numeric_limits<std::int32_t>::max())
+        << "census of view " << v << " too large for bilinear sampling";
   }
 }
 
@@ -57,13 +62,12 @@ void CostVolumeReference(const CostInput& in, const PixelRect& rect, std::uint8_
   CostRowsScalar(in, rect, rect.y0, rect.y1, cost);
 }
 
+// Bilinear sampling runs the AVX2 kernel on AVX-512 CPUs too.
 void CostVolume(const CostInput& in, const PixelRect& rect, std::uint8_t* cost, int num_threads) {
   CheckInput(in, rect);
   const int level = SimdLevel();
   ParallelFor(rect.y0, rect.y1, 4, num_threads, [&](int y0, int y1) {
-    if (in.bilinear) {
-      CostRowsScalar(in, rect, y0, y1, cost);
-    } else if (level >= 2) {
+    if (level >= 2 && !in.bilinear) {
       CostRowsAvx512(in, rect, y0, y1, cost);
     } else if (level >= 1) {
       CostRowsAvx2(in, rect, y0, y1, cost);

@@ -78,6 +78,76 @@ inline __m128i ViewCost8(const CostInput& in, int v, int p, __m256 xc, const flo
   return _mm_or_si128(b, inv8);
 }
 
+// Popcount of (census[idx] ^ ref) for the 8 int32 element indices `idx` (all valid), as int32.
+inline __m256i GatherCost8(const long long* base, __m256i idx, __m256i ref) {
+  const __m256i i0 = _mm256_cvtepi32_epi64(_mm256_castsi256_si128(idx));
+  const __m256i i1 = _mm256_cvtepi32_epi64(_mm256_extracti128_si256(idx, 1));
+  const __m256i g0 = _mm256_i64gather_epi64(base, i0, 8);
+  const __m256i g1 = _mm256_i64gather_epi64(base, i1, 8);
+  const __m256i c0 = Popcount64(_mm256_xor_si256(g0, ref));  // counts in the low 32 bits
+  const __m256i c1 = Popcount64(_mm256_xor_si256(g1, ref));
+  const __m256i even = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);
+  return _mm256_permute2x128_si256(_mm256_permutevar8x32_epi32(c0, even),
+                                   _mm256_permutevar8x32_epi32(c1, even), 0x20);
+}
+
+// Bilinear sampling (stages.h): 8 view costs in the low 8 bytes (kMissing where invalid).
+inline __m128i ViewCost8Bilinear(const CostInput& in, int v, int p, __m256 xc, const float* rc,
+                                 int stride, __m256i ref) {
+  const auto& h = in.warps->h[v];
+  const __m256 nu = _mm256_add_ps(_mm256_mul_ps(_mm256_loadu_ps(h[0].data() + p), xc),
+                                  _mm256_loadu_ps(rc + (v * 3 + 0) * stride + p));
+  const __m256 nv = _mm256_add_ps(_mm256_mul_ps(_mm256_loadu_ps(h[3].data() + p), xc),
+                                  _mm256_loadu_ps(rc + (v * 3 + 1) * stride + p));
+  const __m256 nw = _mm256_add_ps(_mm256_mul_ps(_mm256_loadu_ps(h[6].data() + p), xc),
+                                  _mm256_loadu_ps(rc + (v * 3 + 2) * stride + p));
+  const __m256 inv = _mm256_div_ps(_mm256_set1_ps(1.0f), nw);
+  const __m256 u = _mm256_mul_ps(nu, inv);
+  const __m256 vv = _mm256_mul_ps(nv, inv);
+  const __m256 zero = _mm256_setzero_ps();
+  const int w = in.warps->width[v], hgt = in.warps->height[v];
+  __m256 valid = _mm256_cmp_ps(nw, zero, _CMP_GT_OQ);
+  valid = _mm256_and_ps(valid, _mm256_cmp_ps(u, zero, _CMP_GE_OQ));
+  valid = _mm256_and_ps(valid, _mm256_cmp_ps(vv, zero, _CMP_GE_OQ));
+  valid = _mm256_and_ps(valid,
+                        _mm256_cmp_ps(u, _mm256_set1_ps(static_cast<float>(w)), _CMP_LT_OQ));
+  valid = _mm256_and_ps(valid,
+                        _mm256_cmp_ps(vv, _mm256_set1_ps(static_cast<float>(hgt)), _CMP_LT_OQ));
+  const __m256i vmask = _mm256_castps_si256(valid);
+  // Invalid lanes sample pixel (0, 0) (their result is replaced by kMissing).
+  const __m256 half = _mm256_set1_ps(0.5f), one = _mm256_set1_ps(1.0f);
+  const __m256 ub = _mm256_and_ps(_mm256_sub_ps(u, half), valid);
+  const __m256 vb = _mm256_and_ps(_mm256_sub_ps(vv, half), valid);
+  const __m256i ione = _mm256_set1_epi32(1);
+  const __m256i x0 = _mm256_sub_epi32(_mm256_cvttps_epi32(_mm256_add_ps(ub, one)), ione);
+  const __m256i y0 = _mm256_sub_epi32(_mm256_cvttps_epi32(_mm256_add_ps(vb, one)), ione);
+  const __m256 fx = _mm256_sub_ps(ub, _mm256_cvtepi32_ps(x0));
+  const __m256 fy = _mm256_sub_ps(vb, _mm256_cvtepi32_ps(y0));
+  const __m256i izero = _mm256_setzero_si256();
+  const __m256i xa = _mm256_max_epi32(x0, izero), ya = _mm256_max_epi32(y0, izero);
+  const __m256i xb = _mm256_min_epi32(_mm256_add_epi32(x0, ione), _mm256_set1_epi32(w - 1));
+  const __m256i yb = _mm256_min_epi32(_mm256_add_epi32(y0, ione), _mm256_set1_epi32(hgt - 1));
+  // int32 element indices: the engine's images are far below 2^31 descriptors (CheckInput).
+  const __m256i st = _mm256_set1_epi32(static_cast<int>(in.census[v].stride));
+  const __m256i ra = _mm256_mullo_epi32(ya, st), rb = _mm256_mullo_epi32(yb, st);
+  const long long* base = reinterpret_cast<const long long*>(in.census[v].data);
+  const __m256 c00 = _mm256_cvtepi32_ps(GatherCost8(base, _mm256_add_epi32(ra, xa), ref));
+  const __m256 c10 = _mm256_cvtepi32_ps(GatherCost8(base, _mm256_add_epi32(ra, xb), ref));
+  const __m256 c01 = _mm256_cvtepi32_ps(GatherCost8(base, _mm256_add_epi32(rb, xa), ref));
+  const __m256 c11 = _mm256_cvtepi32_ps(GatherCost8(base, _mm256_add_epi32(rb, xb), ref));
+  const __m256 top = _mm256_add_ps(c00, _mm256_mul_ps(fx, _mm256_sub_ps(c10, c00)));
+  const __m256 bottom = _mm256_add_ps(c01, _mm256_mul_ps(fx, _mm256_sub_ps(c11, c01)));
+  const __m256 c = _mm256_add_ps(top, _mm256_mul_ps(fy, _mm256_sub_ps(bottom, top)));
+  const __m256i ci = _mm256_cvttps_epi32(_mm256_add_ps(c, half));
+  const __m128i w16 = _mm_packus_epi32(_mm256_castsi256_si128(ci), _mm256_extracti128_si256(ci, 1));
+  const __m128i b = _mm_packus_epi16(w16, w16);
+  const __m128i inv32 = _mm_xor_si128(
+      _mm_packs_epi32(_mm256_castsi256_si128(vmask), _mm256_extracti128_si256(vmask, 1)),
+      _mm_set1_epi32(-1));
+  const __m128i inv8 = _mm_packs_epi16(inv32, inv32);
+  return _mm_or_si128(b, inv8);
+}
+
 inline __m128i Subset16(__m128i a, __m128i b) {
   const __m128i m = _mm_set1_epi8(static_cast<char>(kMissing));
   const __m128i ma = _mm_cmpeq_epi8(a, m), mb = _mm_cmpeq_epi8(b, m);
@@ -106,10 +176,11 @@ void CostRowsAvx2(const CostInput& in, const PixelRect& rect, int y0, int y1, st
       const __m256i ref = _mm256_set1_epi64x(static_cast<long long>(ref_row[x]));
       std::uint8_t* out = row + (x - rect.x0) * P;
       for (int p = 0; p < P8; p += 8) {
-        const __m128i c0 = ViewCost8(in, 0, p, xc, rc.data(), stride, ref);
-        const __m128i c1 = ViewCost8(in, 1, p, xc, rc.data(), stride, ref);
-        const __m128i c2 = ViewCost8(in, 2, p, xc, rc.data(), stride, ref);
-        const __m128i c3 = ViewCost8(in, 3, p, xc, rc.data(), stride, ref);
+        const auto view_cost = in.bilinear ? ViewCost8Bilinear : ViewCost8;
+        const __m128i c0 = view_cost(in, 0, p, xc, rc.data(), stride, ref);
+        const __m128i c1 = view_cost(in, 1, p, xc, rc.data(), stride, ref);
+        const __m128i c2 = view_cost(in, 2, p, xc, rc.data(), stride, ref);
+        const __m128i c3 = view_cost(in, 3, p, xc, rc.data(), stride, ref);
         __m128i c = _mm_min_epu8(Subset16(c1, c0), Subset16(c2, c3));
         c = _mm_blendv_epi8(c, outside, _mm_cmpeq_epi8(c, m));
         _mm_storel_epi64(reinterpret_cast<__m128i*>(out + p), c);

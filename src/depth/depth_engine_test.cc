@@ -199,6 +199,133 @@ TEST_F(DepthEngineTest, SelectiveAgreesWithFullInsideRois) {
   EXPECT_LT(bare_engine->ScratchBytes(), 0.4 * full_engine->ScratchBytes());
 }
 
+TEST_F(DepthEngineTest, BilinearSamplingSimdEqualsScalarAndIsAccurate) {
+  DepthOptions o = SceneOptions();
+  o.bilinear_sampling = true;
+  const DepthResult simd = EstimateDepth(*bundle_, {}, o);
+  o.num_threads = 1;
+  const DepthResult one_thread = EstimateDepth(*bundle_, {}, o);
+  o.use_simd = false;
+  const DepthResult scalar = EstimateDepth(*bundle_, {}, o);
+  EXPECT_TRUE(SameImage(simd.depth, scalar.depth));
+  EXPECT_TRUE(SameImage(simd.confidence, scalar.confidence));
+  EXPECT_TRUE(SameImage(simd.depth, one_thread.depth));
+  const ImageF32 gt = testing::GroundTruth(*spec_, simd.camera);
+  const double within1 = ShareWithin(simd.depth, gt, PlaneStep(o), 1.0, 10);
+  std::printf("scene: bilinear sampling, share within 1 plane step = %.4f\n", within1);
+  EXPECT_GT(within1, 0.90);
+  // A selective run with bilinear sampling reads only its Census footprints: same as full inside.
+  const Roi box{150, 90, 210, 150};
+  o.use_simd = true;
+  const DepthResult sel = EstimateDepth(*bundle_, {box}, o);
+  long long agree = 0;
+  for (int y = 45; y < 75; ++y)
+    for (int x = 75; x < 105; ++x) agree += std::abs(sel.plane_index(x, y) - simd.plane_index(x, y)) <= 1;
+  EXPECT_GE(agree, 0.95 * 30 * 30);
+}
+
+// Median of |1 / est - 1 / gt| inside `rect` (pixels with a depth).
+double MedianInverseError(const ImageF32& est, const ImageF32& gt, const PixelRect& rect) {
+  std::vector<double> e;
+  for (int y = rect.y0; y < rect.y1; ++y)
+    for (int x = rect.x0; x < rect.x1; ++x)
+      if (est(x, y) > 0) e.push_back(std::abs(1.0 / est(x, y) - 1.0 / gt(x, y)));
+  if (e.empty()) return 1e9;
+  std::nth_element(e.begin(), e.begin() + e.size() / 2, e.end());
+  return e[e.size() / 2];
+}
+
+TEST_F(DepthEngineTest, PerRoiPlanesSweepTheRoiRangeWithAFinerStep) {
+  // 16 planes: over the image's 6 - 14 m one step is more than half a pixel of disparity, over
+  // the RoI's own range a fraction of it.
+  DepthOptions o = SceneOptions();
+  o.plane_sets[0].num_planes = 16;
+  // A box on the front square only (input pixels 320x240; the square is at z = 8 m): its own
+  // range 7.5 - 8.5 m instead of the image's 6 - 14 m.
+  const Roi box{150, 90, 210, 150};
+  const PixelRect rect{75, 45, 105, 75};  // the box at processing scale
+  const std::vector<DepthRange> ranges = {{7.5, 8.5}};
+  const DepthResult image_range = EstimateDepth(*bundle_, {box}, o);
+  const DepthResult own = EstimateDepth(*bundle_, {box}, o, ranges);
+  ASSERT_EQ(own.roi_sweeps.size(), 1u);
+  const RoiSweep& s = own.roi_sweeps[0];
+  EXPECT_EQ(s.domain, 0);
+  EXPECT_TRUE(s.own_range);
+  EXPECT_EQ(s.range.min_depth, 7.5);
+  EXPECT_EQ(s.range.max_depth, 8.5);
+  EXPECT_EQ(s.num_planes, 16);
+  EXPECT_NEAR(s.inverse_depth_step, (1 / 7.5 - 1 / 8.5) / 15, 1e-15);
+  EXPECT_LT(s.depth_step_near, s.depth_step_far);
+  EXPECT_FALSE(image_range.roi_sweeps[0].own_range);
+  EXPECT_NEAR(image_range.roi_sweeps[0].inverse_depth_step, PlaneStep(o), 1e-15);
+  // Every depth of the RoI lies in its own range.
+  const ImageF32 gt = testing::GroundTruth(*spec_, own.camera);
+  for (int y = rect.y0; y < rect.y1; ++y)
+    for (int x = rect.x0; x < rect.x1; ++x)
+      if (own.depth(x, y) > 0) ASSERT_TRUE(own.depth(x, y) >= 7.5f && own.depth(x, y) <= 8.5f);
+  const double e_image = MedianInverseError(image_range.depth, gt, rect);
+  const double e_own = MedianInverseError(own.depth, gt, rect);
+  // With bilinear sampling the finer planes pay off.
+  o.bilinear_sampling = true;
+  const DepthResult own_bilinear = EstimateDepth(*bundle_, {box}, o, ranges);
+  const double e_own_bilinear = MedianInverseError(own_bilinear.depth, gt, rect);
+  std::printf(
+      "scene: median inverse-depth error in the RoI: image range %.3g, own range %.3g, own range "
+      "+ bilinear %.3g\n",
+      e_image, e_own, e_own_bilinear);
+  // Nearest-neighbour sampling limits the accuracy to about 0.1-0.2 px of disparity here (the
+  // refined image sweep is already far below its step), so finer planes alone are not more
+  // accurate on this scene; they must stay within half an image step.
+  EXPECT_LT(e_own, 0.5 * PlaneStep(o));
+  EXPECT_LT(e_own_bilinear, 0.25 * e_image);  // measured 0.03x
+  o.bilinear_sampling = false;
+  // Off: the ranges are ignored, bit for bit.
+  DepthOptions off = o;
+  off.per_roi_planes = false;
+  const DepthResult ignored = EstimateDepth(*bundle_, {box}, off, ranges);
+  EXPECT_TRUE(SameImage(ignored.depth, image_range.depth));
+  // An empty range stands for the image range.
+  const DepthResult fallback = EstimateDepth(*bundle_, {box}, o, {DepthRange{}});
+  EXPECT_TRUE(SameImage(fallback.depth, image_range.depth));
+  // Wrong count or invalid ranges are input errors.
+  EXPECT_THROW(EstimateDepth(*bundle_, {box}, o, {ranges[0], ranges[0]}), InputError);
+  EXPECT_THROW(EstimateDepth(*bundle_, {box}, o, {DepthRange{9, 8}}), InputError);
+}
+
+TEST_F(DepthEngineTest, MergedRoisSweepTheUnionOfTheirRanges) {
+  const DepthOptions o = SceneOptions();
+  // Two overlapping boxes merge into one domain; one has no range: the union with the image's.
+  const Roi a{100, 50, 250, 180}, b{200, 120, 300, 230};
+  const DepthResult both = EstimateDepth(*bundle_, {a, b}, o, {{7.0, 9.0}, {8.0, 11.0}});
+  ASSERT_EQ(both.roi_sweeps.size(), 2u);
+  EXPECT_EQ(both.roi_sweeps[0].domain, both.roi_sweeps[1].domain);
+  EXPECT_EQ(both.roi_sweeps[0].range.min_depth, 7.0);
+  EXPECT_EQ(both.roi_sweeps[0].range.max_depth, 11.0);
+  const DepthResult one = EstimateDepth(*bundle_, {a, b}, o, {{7.0, 9.0}, {}});
+  EXPECT_EQ(one.roi_sweeps[1].range.min_depth, 6.0);
+  EXPECT_EQ(one.roi_sweeps[1].range.max_depth, 14.0);
+}
+
+TEST(DepthRange, PerRoiRangesFromThePointsInsideEachBox) {
+  const Camera cam = Camera::FromIntrinsics(100, 100, 50, 50, 100, 100);
+  std::vector<Eigen::Vector3d> points;
+  // 20 points at z = 10 in the left half, 20 at z = 20 in the right half, 3 at z = 40 at the top.
+  for (int i = 0; i < 20; ++i) {
+    points.emplace_back((-40.0 + i) / 100 * 10, 0.0, 10.0);  // u = 10..29
+    points.emplace_back((10.0 + i) / 100 * 20, 0.0, 20.0);   // u = 60..79
+  }
+  for (int i = 0; i < 3; ++i) points.emplace_back(0.0, -0.45 * 40, 40.0);  // v = 5
+  const std::vector<Roi> rois = {{0, 20, 50, 80}, {50, 20, 100, 80}, {0, 0, 100, 10}};
+  const std::vector<DepthRange> r = RoiDepthRangesFromPoints(cam, rois, points, 16, 0, 100, 0.1);
+  ASSERT_EQ(r.size(), 3u);
+  EXPECT_NEAR(r[0].min_depth, 9.0, 1e-9);
+  EXPECT_NEAR(r[0].max_depth, 11.0, 1e-9);
+  EXPECT_NEAR(r[1].min_depth, 18.0, 1e-9);
+  EXPECT_NEAR(r[1].max_depth, 22.0, 1e-9);
+  EXPECT_TRUE(r[2].empty());  // 3 points < 16: the image range
+  EXPECT_THROW(RoiDepthRangesFromPoints(cam, rois, points, 4), InputError);
+}
+
 TEST_F(DepthEngineTest, SetDepthRangeMatchesAFreshEngine) {
   DepthOptions o = SceneOptions();
   auto engine = DepthEngine::Create(o);

@@ -187,6 +187,64 @@ TEST(Cost, OptimizedMatchesReferenceOddSizes) {
   }
 }
 
+TEST(Cost, BilinearOptimizedMatchesReferenceOddSizes) {
+  for (int planes : {37, 32, 5}) {
+    CostFixture f(29, 17, planes, 5 + planes);
+    f.in.bilinear = true;
+    const PixelRect rect{3, 2, 26, 15};
+    const std::size_t n = static_cast<std::size_t>(rect.area()) * planes;
+    std::vector<std::uint8_t> ref(n), opt(n), nearest(n);
+    CostVolumeReference(f.in, rect, ref.data());
+    f.in.bilinear = false;
+    CostVolumeReference(f.in, rect, nearest.data());
+    f.in.bilinear = true;
+    EXPECT_NE(ref, nearest);
+    for (auto c : ref) ASSERT_LE(c, 124);
+    for (int threads : {1, 2, 3}) {
+      std::fill(opt.begin(), opt.end(), 0xAB);
+      CostVolume(f.in, rect, opt.data(), threads);
+      ASSERT_EQ(opt, ref) << "planes " << planes << " threads " << threads;
+    }
+    if (SimdLevel() >= 1) {
+      std::fill(opt.begin(), opt.end(), 0xAB);
+      CostRowsAvx2(f.in, rect, rect.y0, rect.y1, opt.data());
+      ASSERT_EQ(opt, ref) << "avx2 planes " << planes;
+    }
+  }
+}
+
+TEST(Cost, BilinearHandExample) {
+  // A 2x1 view whose descriptors differ from the reference in 0 and 10 bits; the identity
+  // homography shifted by dx maps reference pixel 0 (centre 0.5) to u = 0.5 + dx.
+  std::array<Image<std::uint64_t>, 5> c;
+  c[0].Reset(1, 1);
+  c[0](0, 0) = 0;
+  for (int v = 1; v < 5; ++v) {
+    c[v].Reset(2, 1);
+    c[v](0, 0) = 0;
+    c[v](1, 0) = 0x3FF;
+  }
+  WarpTable t;
+  t.num_planes = 3;
+  const float dx[3] = {0.0f, 0.5f, 1.25f};
+  for (int v = 0; v < 4; ++v) {
+    t.width[v] = 2;
+    t.height[v] = 1;
+    for (int k = 0; k < 9; ++k) t.h[v][k].assign(16, (k == 0 || k == 4 || k == 8) ? 1.0f : 0.0f);
+    for (int p = 0; p < 3; ++p) t.h[v][2][p] = dx[p];
+  }
+  CostInput in;
+  in.ref_census = c[0].view();
+  for (int v = 0; v < 4; ++v) in.census[v] = c[v + 1].view();
+  in.warps = &t;
+  in.bilinear = true;
+  std::uint8_t out[3];
+  CostVolumeReference(in, PixelRect{0, 0, 1, 1}, out);
+  EXPECT_EQ(out[0], 0);   // on pixel 0's centre
+  EXPECT_EQ(out[1], 10);  // halfway: 2 views x 5 bits
+  EXPECT_EQ(out[2], 20);  // beyond the last centre: clamped to pixel 1, 2 x 10
+}
+
 // Matching views whose descriptors span more than 2^31 elements (a 512 MiB row stride, 40 rows:
 // 20 GiB of address space reserved without backing; only the touched pages are allocated). The
 // SIMD gathers must index in 64 bits like the scalar reference.
