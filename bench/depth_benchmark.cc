@@ -110,7 +110,8 @@ double AgreementWithFull(const depth::DepthResult& sel, const depth::DepthResult
   return n ? static_cast<double>(agree) / n : 0.0;
 }
 
-void BM_Depth(benchmark::State& state, const std::string& label, int num_boxes) {
+void BM_Depth(benchmark::State& state, const std::string& label, int num_boxes,
+              int upsampling = 1) {
   const Bundle* bundle = GetBundle();
   if (bundle == nullptr) {
     state.SkipWithError(("shared data " + kDir + " is absent").c_str());
@@ -121,6 +122,7 @@ void BM_Depth(benchmark::State& state, const std::string& label, int num_boxes) 
   o.min_depth = 2.5;
   o.max_depth = 25.0;
   o.plane_sets = {depth::PlaneSet{{0, 0, -1}, kPlanes}};
+  o.matching_upsampling = upsampling;
   auto engine = depth::DepthEngine::Create(o);
   const std::vector<Roi> rois = Boxes(num_boxes);
   engine->Run(*bundle, rois);  // warm-up: sizes the scratch buffers once
@@ -183,19 +185,23 @@ void BM_StereoSgbm(benchmark::State& state, const std::string& label, int mode) 
 
 int main(int argc, char** argv) {
   // Ours first, so peak RSS after them is the engine's own (the peer allocates afterwards).
-  benchmark::RegisterBenchmark("depth/full", BM_Depth, std::string("full"), 0)
+  benchmark::RegisterBenchmark("depth/full", BM_Depth, std::string("full"), 0, 1)
       ->Unit(benchmark::kMillisecond)
       ->Iterations(5)
       ->UseRealTime();
-  benchmark::RegisterBenchmark("depth/selective_10", BM_Depth, std::string("sel10"), -1)
+  benchmark::RegisterBenchmark("depth/full_upsampled2x", BM_Depth, std::string("full_up2"), 0, 2)
       ->Unit(benchmark::kMillisecond)
       ->Iterations(5)
       ->UseRealTime();
-  benchmark::RegisterBenchmark("depth/selective_25", BM_Depth, std::string("sel25"), 2)
+  benchmark::RegisterBenchmark("depth/selective_10", BM_Depth, std::string("sel10"), -1, 1)
       ->Unit(benchmark::kMillisecond)
       ->Iterations(5)
       ->UseRealTime();
-  benchmark::RegisterBenchmark("depth/selective_50", BM_Depth, std::string("sel50"), 4)
+  benchmark::RegisterBenchmark("depth/selective_25", BM_Depth, std::string("sel25"), 2, 1)
+      ->Unit(benchmark::kMillisecond)
+      ->Iterations(5)
+      ->UseRealTime();
+  benchmark::RegisterBenchmark("depth/selective_50", BM_Depth, std::string("sel50"), 4, 1)
       ->Unit(benchmark::kMillisecond)
       ->Iterations(5)
       ->UseRealTime();
@@ -227,6 +233,10 @@ int main(int argc, char** argv) {
         full, full / hh, hh);
     std::printf("                              = %.3f x StereoSGBM MODE_SGBM (%.1f ms)\n",
                 full / sgbm, sgbm);
+  }
+  if (get("full_up2") > 0 && full > 0) {
+    std::printf("  full, matching_upsampling 2: %8.1f ms = %.3f x full\n", get("full_up2"),
+                get("full_up2") / full);
   }
   for (const char* s : {"sel10", "sel25", "sel50"}) {
     const double t = get(s), share = get(std::string(s) + "_share");

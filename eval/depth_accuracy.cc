@@ -27,6 +27,15 @@ namespace {
 
 using namespace skysweep;
 
+// Sampling of the matching images (depth_options.h): nearest, bilinear costs, 2x upsampling.
+struct Sampling {
+  const char* name;
+  bool bilinear;
+  int upsampling;
+};
+constexpr Sampling kSamplings[] = {{"nearest", false, 1}, {"bilinear", true, 1},
+                                   {"upsampled2x", false, 2}};
+
 // ---- Tsukuba ----------------------------------------------------------------------------------
 const std::string kTsukuba = std::string(SKYSWEEP_SHARED_DATA_DIR) + "/tsukuba-5view";
 constexpr double kF = 400.0, kB = 1.0;  // arbitrary focal length and grid step (z = f b / delta)
@@ -80,7 +89,7 @@ BadRates TsukubaBad(const cv::Mat& disp2, const cv::Mat& gt, const ImageF32* con
   return r;
 }
 
-void EvalTsukuba(bool bilinear) {
+void EvalTsukuba(const Sampling& sampling) {
   if (!std::filesystem::exists(kTsukuba + "/truedisp.row3.col3.pgm")) {
     std::printf("tsukuba: shared data %s is absent, skipped\n", kTsukuba.c_str());
     return;
@@ -96,7 +105,8 @@ void EvalTsukuba(bool bilinear) {
   o.min_depth = kF * kB / 17.0;
   o.max_depth = kF * kB / 1.0;
   o.plane_sets = {depth::PlaneSet{{0, 0, -1}, 128}};
-  o.bilinear_sampling = bilinear;
+  o.bilinear_sampling = sampling.bilinear;
+  o.matching_upsampling = sampling.upsampling;
   const depth::DepthResult r = depth::EstimateDepth(b, {}, o);
   cv::Mat ours(gt.rows, gt.cols, CV_32F);
   for (int y = 0; y < gt.rows; ++y)
@@ -115,8 +125,7 @@ void EvalTsukuba(bool bilinear) {
   disp16.convertTo(peer, CV_32F, 1.0 / 16.0);
   const BadRates a = TsukubaBad(ours, gt, &r.confidence);
   const BadRates p = TsukubaBad(peer, gt, nullptr);
-  std::printf("tsukuba (col3-col5 disparity px, missing = bad), bilinear_sampling %s:\n",
-              bilinear ? "on" : "off");
+  std::printf("tsukuba (col3-col5 disparity px, missing = bad), sampling %s:\n", sampling.name);
   std::printf("  bad-0.5  skysweep %.4f  StereoSGBM MODE_HH %.4f  ratio %.2f  [target < 1]\n",
               a.bad05, p.bad05, a.bad05 / p.bad05);
   std::printf("  bad-1    skysweep %.4f  StereoSGBM MODE_HH %.4f  ratio %.2f  [target <= 0.75]\n",
@@ -180,7 +189,7 @@ Flight MakeFlight() {
   return f;
 }
 
-void EvalFlightRun(const Flight& f, bool per_roi, bool bilinear) {
+void EvalFlightRun(const Flight& f, bool per_roi, const Sampling& sampling) {
   const synth::RenderedFrame& ref = f.frames[2];
   depth::DepthOptions o;
   o.scale = 1.0;
@@ -188,7 +197,8 @@ void EvalFlightRun(const Flight& f, bool per_roi, bool bilinear) {
   o.min_depth = range.min_depth;
   o.max_depth = range.max_depth;
   o.per_roi_planes = per_roi;
-  o.bilinear_sampling = bilinear;
+  o.bilinear_sampling = sampling.bilinear;
+  o.matching_upsampling = sampling.upsampling;
   const std::vector<depth::DepthRange> roi_ranges =
       depth::RoiDepthRangesFromPoints(ref.camera, f.rois, f.points);
   const depth::DepthResult r = depth::EstimateDepth(f.bundle, f.rois, o, roi_ranges);
@@ -219,10 +229,10 @@ void EvalFlightRun(const Flight& f, bool per_roi, bool bilinear) {
     mean_step += s.inverse_depth_step / r.roi_sweeps.size();
   }
   std::printf(
-      "  per_roi_planes %-3s bilinear %-3s  within 0.5 %% %.3f [target >= 0.85]  within 1 %% %.3f [target >= "
+      "  per_roi_planes %-3s sampling %-11s  within 0.5 %% %.3f [target >= 0.85]  within 1 %% %.3f [target >= "
       "0.95]  median rel. error %.4f  (%lld building px, %d/%zu RoIs with their own range, mean "
       "inverse-depth step %.3g 1/m; image step %.3g)\n",
-      per_roi ? "on" : "off", bilinear ? "on" : "off", double(w05) / n, double(w1) / n, rel[rel.size() / 2], n, own,
+      per_roi ? "on" : "off", sampling.name, double(w05) / n, double(w1) / n, rel[rel.size() / 2], n, own,
       r.roi_sweeps.size(), mean_step, (1 / o.min_depth - 1 / o.max_depth) / 127);
   std::printf("                      within 1 %% of the most confident 50 %% of building px: %.3f\n",
               double(good_half) / (ranked.size() / 2));
@@ -232,17 +242,16 @@ void EvalFlight() {
   const Flight f = MakeFlight();
   std::printf("synthetic flight 960x540 seed 7, ref frame 2, GT boxes (%zu), scale 1, 128 planes:\n",
               f.rois.size());
-  for (const bool bilinear : {false, true}) {
-    EvalFlightRun(f, false, bilinear);
-    EvalFlightRun(f, true, bilinear);
+  for (const Sampling& sampling : kSamplings) {
+    EvalFlightRun(f, false, sampling);
+    EvalFlightRun(f, true, sampling);
   }
 }
 
 }  // namespace
 
 int main() {
-  EvalTsukuba(false);
-  EvalTsukuba(true);
+  for (const Sampling& sampling : kSamplings) EvalTsukuba(sampling);
   EvalFlight();
   return 0;
 }

@@ -11,7 +11,7 @@
 namespace skysweep::depth {
 
 void CensusRowsAvx2(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out, int y0,
-                    int y1, int x0, int x1);
+                    int y1, int x0, int x1, int dilation);
 
 namespace {
 void CheckCensusArgs(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out,
@@ -25,12 +25,13 @@ void CheckCensusArgs(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t
 }  // namespace
 
 void CensusReference(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out) {
-  CensusReference(gray, out, PixelRect{0, 0, gray.width, gray.height});
+  CensusReference(gray, out, PixelRect{0, 0, gray.width, gray.height}, 1);
 }
 
 void CensusReference(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out,
-                     const PixelRect& rect) {
+                     const PixelRect& rect, int dilation) {
   CheckCensusArgs(gray, out, rect);
+  SKYSWEEP_CHECK(dilation == 1 || dilation == 2) << "census dilation " << dilation;
   const int w = gray.width, h = gray.height;
   for (int y = rect.y0; y < rect.y1; ++y) {
     for (int x = rect.x0; x < rect.x1; ++x) {
@@ -39,8 +40,8 @@ void CensusReference(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t
       for (int dy = -kCensusHeight / 2; dy <= kCensusHeight / 2; ++dy) {
         for (int dx = -kCensusWidth / 2; dx <= kCensusWidth / 2; ++dx) {
           if (dx == 0 && dy == 0) continue;
-          const int xx = std::clamp(x + dx, 0, w - 1);
-          const int yy = std::clamp(y + dy, 0, h - 1);
+          const int xx = std::clamp(x + dx * dilation, 0, w - 1);
+          const int yy = std::clamp(y + dy * dilation, 0, h - 1);
           bits = (bits << 1) | (gray(xx, yy) < c ? 1u : 0u);
         }
       }
@@ -50,19 +51,20 @@ void CensusReference(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t
 }
 
 void Census(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out, int num_threads) {
-  Census(gray, out, PixelRect{0, 0, gray.width, gray.height}, num_threads);
+  Census(gray, out, PixelRect{0, 0, gray.width, gray.height}, num_threads, 1);
 }
 
 void Census(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out,
-            const PixelRect& rect, int num_threads) {
+            const PixelRect& rect, int num_threads, int dilation) {
   CheckCensusArgs(gray, out, rect);
+  SKYSWEEP_CHECK(dilation == 1 || dilation == 2) << "census dilation " << dilation;
   if (rect.empty()) return;
   const bool avx2 = SimdLevel() >= 1;
   ParallelFor(rect.y0, rect.y1, 16, num_threads, [&](int y0, int y1) {
     if (avx2) {
-      CensusRowsAvx2(gray, out, y0, y1, rect.x0, rect.x1);
+      CensusRowsAvx2(gray, out, y0, y1, rect.x0, rect.x1, dilation);
     } else {
-      internal::CensusRows(gray, out, y0, y1, rect.x0, rect.x1);
+      internal::CensusRows(gray, out, y0, y1, rect.x0, rect.x1, dilation);
     }
   });
 }

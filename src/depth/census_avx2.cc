@@ -9,8 +9,8 @@ SKYSWEEP_TARGET_AVX2_BEGIN
 namespace skysweep::depth {
 
 void CensusRowsAvx2(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out, int y0,
-                    int y1, int x0, int x1) {
-  internal::CensusRows(gray, out, y0, y1, x0, x1);
+                    int y1, int x0, int x1, int dilation) {
+  internal::CensusRows(gray, out, y0, y1, x0, x1, dilation);
 }
 
 }  // namespace skysweep::depth

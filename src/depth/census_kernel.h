@@ -13,33 +13,35 @@ namespace skysweep::depth::internal {
 
 // Columns [x0, x1) of rows [y0, y1); neighbours outside the image are clamped into it, so a
 // sub-rectangle gets exactly the descriptors of the whole-image transform.
+// `dilation` (1 or 2) spaces the window's offsets (dx * dilation, dy * dilation).
 static inline void CensusRows(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out,
-                              int y0, int y1, int x0, int x1) {
-  constexpr int kRx = kCensusWidth / 2, kRy = kCensusHeight / 2;
+                              int y0, int y1, int x0, int x1, int dilation) {
+  constexpr int kRy = kCensusHeight / 2;
+  const int rx = kCensusWidth / 2 * dilation;  // half-width of the window in pixels
   const int w = x1 - x0, h = gray.height, last = gray.width - 1;
-  // Extended rows: ext[r][i] = row(clamp(y + r - kRy))[clamp(x0 + i - kRx)], i in [0, w + 2 kRx).
-  // Small fixed buffer per call (rows are short); allocated once per chunk, not per pixel.
-  std::uint8_t* ext_mem = new std::uint8_t[kCensusHeight * (w + 2 * kRx)];
+  // Extended rows: ext[r][i] = row(clamp(y + (r - kRy) * dilation))[clamp(x0 + i - rx)],
+  // i in [0, w + 2 rx). Small buffer per call (rows are short); once per chunk, not per pixel.
+  std::uint8_t* ext_mem = new std::uint8_t[kCensusHeight * (w + 2 * rx)];
   std::uint8_t* ext[kCensusHeight];
-  for (int r = 0; r < kCensusHeight; ++r) ext[r] = ext_mem + r * (w + 2 * kRx);
+  for (int r = 0; r < kCensusHeight; ++r) ext[r] = ext_mem + r * (w + 2 * rx);
   for (int y = y0; y < y1; ++y) {
     for (int r = 0; r < kCensusHeight; ++r) {
-      int yy = y + r - kRy;
+      int yy = y + (r - kRy) * dilation;
       yy = yy < 0 ? 0 : (yy > h - 1 ? h - 1 : yy);
       const std::uint8_t* src = gray.Row(yy);
-      for (int i = 0; i < w + 2 * kRx; ++i) {
-        int xx = x0 + i - kRx;
+      for (int i = 0; i < w + 2 * rx; ++i) {
+        int xx = x0 + i - rx;
         xx = xx < 0 ? 0 : (xx > last ? last : xx);
         ext[r][i] = src[xx];
       }
     }
     std::uint64_t* dst = out.Row(y) + x0;
-    const std::uint8_t* centre = ext[kRy] + kRx;
+    const std::uint8_t* centre = ext[kRy] + rx;
     for (int x = 0; x < w; ++x) dst[x] = 0;
     for (int r = 0; r < kCensusHeight; ++r) {
       for (int dx = 0; dx < kCensusWidth; ++dx) {
-        if (r == kRy && dx == kRx) continue;
-        const std::uint8_t* nb = ext[r] + dx;
+        if (r == kRy && dx == kCensusWidth / 2) continue;
+        const std::uint8_t* nb = ext[r] + dx * dilation;
         for (int x = 0; x < w; ++x) {
           dst[x] = (dst[x] << 1) | static_cast<std::uint64_t>(nb[x] < centre[x]);
         }

@@ -137,6 +137,7 @@ class DepthEngineImpl final : public DepthEngine {
   DepthOptions options_;
   std::array<ImageU8, 5> gray_;    // 0 = reference, 1..4 = matching 0..3
   std::array<ImageU8, 5> smooth_;  // pre-filtered gray images (valid inside the footprints)
+  std::array<ImageU8, 5> upsampled_;  // matching_upsampling 2: the upsampled matching images
   std::array<Image<std::uint64_t>, 5> census_;  // valid inside the footprints
   std::vector<DomainSweep> sweeps_;              // per domain
   ScratchArray<std::uint8_t> cost_;
@@ -171,7 +172,14 @@ void DepthEngineImpl::PlanSweeps(const std::array<Camera, 5>& cams,
     s.range = DomainRange(domains[i], ranges, image, &s.own_range);
     s.planes = MakeSweepPlanes(o, s.range);
     s.refinable = RefinablePlanes(s.planes);
-    BuildWarpTable(cams[0], {cams[1], cams[2], cams[3], cams[4]}, s.planes, &s.warps);
+    // With matching_upsampling the homographies map into the upsampled matching images.
+    std::array<Camera, 4> views;
+    for (int v = 0; v < 4; ++v) {
+      const int f = o.matching_upsampling;
+      views[v] = f == 1 ? cams[v + 1] : cams[v + 1].Resized(f * cams[v + 1].width(),
+                                                             f * cams[v + 1].height());
+    }
+    BuildWarpTable(cams[0], views, s.planes, &s.warps);
   }
 }
 
@@ -200,8 +208,13 @@ void DepthEngineImpl::CensusAndLineMasks(const std::vector<SgmDomain>& domains,
                &line_masks_[t]);
     } else {
       const int i = t - num_lsd;
-      CensusOfGrayInRects(gray_[i], o.census_prefilter_sigma, o.use_simd, footprints[i],
-                          &smooth_[i], &census_[i]);
+      if (i > 0 && o.matching_upsampling == 2) {
+        UpsampledCensusInRects(gray_[i], o.census_prefilter_sigma, o.use_simd, footprints[i],
+                               &smooth_[i], &upsampled_[i], &census_[i]);
+      } else {
+        CensusOfGrayInRects(gray_[i], o.census_prefilter_sigma, o.use_simd, footprints[i],
+                            &smooth_[i], &census_[i]);
+      }
     }
   };
   const int threads = o.use_simd ? ResolveNumThreads(o.num_threads) : 1;

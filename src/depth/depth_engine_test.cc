@@ -326,6 +326,37 @@ TEST(DepthRange, PerRoiRangesFromThePointsInsideEachBox) {
   EXPECT_THROW(RoiDepthRangesFromPoints(cam, rois, points, 4), InputError);
 }
 
+TEST_F(DepthEngineTest, UpsampledMatchingSimdEqualsScalarAndStaysAccurate) {
+  DepthOptions o = SceneOptions();
+  const DepthResult nearest = EstimateDepth(*bundle_, {}, o);
+  o.matching_upsampling = 2;
+  const DepthResult simd = EstimateDepth(*bundle_, {}, o);
+  o.use_simd = false;
+  const DepthResult scalar = EstimateDepth(*bundle_, {}, o);
+  EXPECT_TRUE(SameImage(simd.depth, scalar.depth));
+  EXPECT_TRUE(SameImage(simd.confidence, scalar.confidence));
+  const ImageF32 gt = testing::GroundTruth(*spec_, simd.camera);
+  const PixelRect inner{10, 10, 150, 110};
+  const double e_nearest = MedianInverseError(nearest.depth, gt, inner);
+  const double e_up = MedianInverseError(simd.depth, gt, inner);
+  std::printf("scene: median inverse-depth error, nearest %.3g, 2x upsampled matching %.3g\n",
+              e_nearest, e_up);
+  // On this rendered scene 2x upsampling is less accurate than nearest sampling (a far bias of
+  // about 0.1 px of disparity; on the synthetic flight and Tsukuba it is more accurate, see
+  // docs/depth.md); it must stay well within one plane step.
+  EXPECT_LT(e_up, 0.5 * PlaneStep(o));
+  EXPECT_GT(ShareWithin(simd.depth, gt, PlaneStep(o), 1.0, 10), 0.90);
+  // Selective with its Census footprints in the upsampled views: same as full inside the box.
+  o.use_simd = true;
+  const Roi box{150, 90, 210, 150};
+  const DepthResult sel = EstimateDepth(*bundle_, {box}, o);
+  long long agree = 0;
+  for (int y = 45; y < 75; ++y)
+    for (int x = 75; x < 105; ++x)
+      agree += std::abs(sel.plane_index(x, y) - simd.plane_index(x, y)) <= 1;
+  EXPECT_GE(agree, 0.95 * 30 * 30);
+}
+
 TEST_F(DepthEngineTest, SetDepthRangeMatchesAFreshEngine) {
   DepthOptions o = SceneOptions();
   auto engine = DepthEngine::Create(o);

@@ -43,6 +43,8 @@ std::string DepthOptions::Validate() const {
     e << "min_confidence = " << min_confidence << " must be in [0, 1]";
   } else if (roi_margin < 0 || roi_margin > 256) {
     e << "roi_margin = " << roi_margin << " must be in [0, 256]";
+  } else if (matching_upsampling != 1 && matching_upsampling != 2) {
+    e << "matching_upsampling = " << matching_upsampling << " must be 1 or 2";
   } else if (num_threads < 0 || num_threads > 256) {
     e << "num_threads = " << num_threads << " must be in [0, 256]";
   } else {
@@ -97,6 +99,7 @@ void to_json(nlohmann::json& j, const DepthOptions& o) {
                      {"roi_margin", o.roi_margin},
                      {"per_roi_planes", o.per_roi_planes},
                      {"bilinear_sampling", o.bilinear_sampling},
+                     {"matching_upsampling", o.matching_upsampling},
                      {"refine", o.refine},
                      {"median", o.median},
                      {"min_confidence", o.min_confidence},
@@ -122,6 +125,7 @@ void from_json(const nlohmann::json& j, DepthOptions& o) {
       else if (key == "roi_margin") o.roi_margin = JsonGet<int>(v, field);
       else if (key == "per_roi_planes") o.per_roi_planes = v.get<bool>();
       else if (key == "bilinear_sampling") o.bilinear_sampling = v.get<bool>();
+      else if (key == "matching_upsampling") o.matching_upsampling = JsonGet<int>(v, field);
       else if (key == "refine") o.refine = v.get<bool>();
       else if (key == "median") o.median = v.get<bool>();
       else if (key == "min_confidence") o.min_confidence = v.get<double>();

@@ -66,6 +66,32 @@ TEST(Census, OptimizedMatchesReferenceOddSizesPaddedStrides) {
   }
 }
 
+// Rect-limited and 2x-dilated Census: optimized == reference; dilation 2 compares the pixels two
+// apart (checked against a direct evaluation of one descriptor).
+TEST(Census, DilatedAndRectLimitedMatchReference) {
+  const int w = 41, h = 27;
+  const ImageU8 img = RandomGray(w, h, w + 5, 99, 6);
+  const PixelRect rect{3, 1, 38, 26};
+  for (const int dilation : {1, 2}) {
+    Image<std::uint64_t> ref(w, h, 1, w + 3), opt(w, h, 1, w + 7);
+    ref.Fill(7);
+    opt.Fill(7);
+    CensusReference(img.view(), ref.view(), rect, dilation);
+    for (int threads : {1, 2}) {
+      Census(img.view(), opt.view(), rect, threads, dilation);
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) ASSERT_EQ(opt(x, y), ref(x, y)) << x << "," << y;
+    }
+    EXPECT_EQ(ref(0, 0), 7u);  // outside the rect: untouched
+    std::uint64_t bits = 0;
+    const int x = 20, y = 13;
+    for (int dy = -3; dy <= 3; ++dy)
+      for (int dx = -4; dx <= 4; ++dx)
+        if (dx || dy) bits = (bits << 1) | (img(x + dx * dilation, y + dy * dilation) < img(x, y));
+    EXPECT_EQ(ref(x, y), bits) << dilation;
+  }
+}
+
 TEST(Warp, HomographyMatchesCameraProjection) {
   const Matrix3d R = Eigen::AngleAxisd(0.1, Vector3d(0.2, 1, 0.1).normalized()).toRotationMatrix();
   const Camera ref = Camera::FromIntrinsics(300, 310, 160, 120, 320, 240);

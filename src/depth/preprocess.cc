@@ -91,4 +91,28 @@ void CensusOfGrayInRects(const ImageU8& gray, double prefilter_sigma, bool simd,
   }
 }
 
+void UpsampledCensusInRects(const ImageU8& gray, double prefilter_sigma, bool simd,
+                            const std::vector<PixelRect>& rects, ImageU8* smoothed,
+                            ImageU8* upsampled, Image<std::uint64_t>* census) {
+  const int w = gray.width(), h = gray.height();
+  const ImageU8* src = &gray;
+  if (prefilter_sigma > 0) {
+    EnsureSize(w, h, smoothed);
+    BlurAround(gray, prefilter_sigma, PixelRect{0, 0, w, h}, smoothed);
+    src = smoothed;
+  }
+  EnsureSize(2 * w, 2 * h, upsampled);
+  cv::Mat up = MatHeader(upsampled->view());
+  cv::resize(MatHeader(src->view()), up, cv::Size(2 * w, 2 * h), 0, 0, cv::INTER_LINEAR);
+  if (census->width() != 2 * w || census->height() != 2 * h) census->Reset(2 * w, 2 * h);
+  for (const PixelRect& r : rects) {
+    if (r.empty()) continue;
+    if (simd) {
+      Census(upsampled->view(), census->view(), r, 1, 2);
+    } else {
+      CensusReference(upsampled->view(), census->view(), r, 2);
+    }
+  }
+}
+
 }  // namespace skysweep::depth

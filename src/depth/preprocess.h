@@ -30,4 +30,12 @@ void CensusOfGrayInRects(const ImageU8& gray, double prefilter_sigma, bool simd,
                          const std::vector<PixelRect>& rects, ImageU8* smoothed,
                          Image<std::uint64_t>* census);
 
+// Census for 2x sub-pixel matching: `gray` pre-filtered as above (whole image), upsampled 2x by
+// bilinear interpolation (pixel centres kept, as Camera::Resized) into `upsampled`, then the
+// Census with the window dilated 2x (the same 9x7 source pixels) inside `rects` (pixels of the
+// upsampled image).
+void UpsampledCensusInRects(const ImageU8& gray, double prefilter_sigma, bool simd,
+                            const std::vector<PixelRect>& rects, ImageU8* smoothed,
+                            ImageU8* upsampled, Image<std::uint64_t>* census);
+
 }  // namespace skysweep::depth

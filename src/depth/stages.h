@@ -34,11 +34,12 @@ constexpr int kCensusBits = kCensusWidth * kCensusHeight - 1;  // 62
 void CensusReference(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out);
 void Census(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out, int num_threads);
 // The descriptors of the pixels of `rect` only (the same values as the whole-image transform
-// there); the rest of `out` is left untouched.
+// there); the rest of `out` is left untouched. `dilation` 2: the window's offsets are doubled
+// (dx * 2, dy * 2), for images upsampled 2x, so the window covers the same 9x7 source pixels.
 void CensusReference(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out,
-                     const PixelRect& rect);
+                     const PixelRect& rect, int dilation = 1);
 void Census(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out,
-            const PixelRect& rect, int num_threads);
+            const PixelRect& rect, int num_threads, int dilation = 1);
 
 // ---- Warp + cost + subset aggregation --------------------------------------------------------
 // Per matching view v (0..3 = ref-2, ref-1, ref+1, ref+2) and plane p the homography H (row major,

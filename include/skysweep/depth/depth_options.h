@@ -76,6 +76,11 @@ struct DepthOptions {
   // varies smoothly with sub-pixel shifts and planes finer than a pixel step can be told apart
   // (about 4x the cost stage's work).
   bool bilinear_sampling = false;
+  // Sub-pixel matching: the matching images are upsampled by this factor (bilinear, 1 or 2)
+  // before their Census, whose window is dilated by the same factor (the same 9x7 pixels), and the
+  // homographies map into the upsampled grid, so samples snap to 1 / factor pixel instead of one
+  // pixel. 2 costs 4x the matching images' Census work and memory; the cost stage is unchanged.
+  int matching_upsampling = 1;
   // Sub-plane refinement by a parabola through the aggregated costs of the winner and its two
   // neighbours in index space (inverse distance is interpolated). Off = the paper's WTA.
   bool refine = true;
