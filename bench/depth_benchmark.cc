@@ -17,10 +17,10 @@
 #include <string>
 #include <vector>
 
-#include "skysweep/io/opencv_image.h"
 #include "skysweep/core/parallel.h"
 #include "skysweep/depth/depth_engine.h"
 #include "skysweep/io/image_io.h"
+#include "skysweep/io/opencv_image.h"
 #include "skysweep/io/strecha.h"
 
 namespace {

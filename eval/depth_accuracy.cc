@@ -33,8 +33,8 @@ struct Sampling {
   bool bilinear;
   int upsampling;
 };
-constexpr Sampling kSamplings[] = {{"nearest", false, 1}, {"bilinear", true, 1},
-                                   {"upsampled2x", false, 2}};
+constexpr Sampling kSamplings[] = {
+    {"nearest", false, 1}, {"bilinear", true, 1}, {"upsampled2x", false, 2}};
 
 // ---- Tsukuba ----------------------------------------------------------------------------------
 const std::string kTsukuba = std::string(SKYSWEEP_SHARED_DATA_DIR) + "/tsukuba-5view";
@@ -98,8 +98,8 @@ void EvalTsukuba(const Sampling& sampling) {
   std::array<ImageU8, 5> images;
   Bundle b;
   b.reference = TsukubaView(3, &images[0]);
-  b.matching = {TsukubaView(1, &images[1]), TsukubaView(2, &images[2]),
-                TsukubaView(4, &images[3]), TsukubaView(5, &images[4])};
+  b.matching = {TsukubaView(1, &images[1]), TsukubaView(2, &images[2]), TsukubaView(4, &images[3]),
+                TsukubaView(5, &images[4])};
   depth::DepthOptions o;  // as depth_tsukuba_test
   o.scale = 1.0;
   o.min_depth = kF * kB / 17.0;
@@ -159,8 +159,7 @@ Flight MakeFlight() {
   };
   const synth::RenderedFrame& ref = f.frames[2];
   f.bundle.reference = view(ref);
-  f.bundle.matching = {view(f.frames[0]), view(f.frames[1]), view(f.frames[3]),
-                       view(f.frames[4])};
+  f.bundle.matching = {view(f.frames[0]), view(f.frames[1]), view(f.frames[3]), view(f.frames[4])};
   for (int y = 12; y < ref.depth.height(); y += 24)
     for (int x = 12; x < ref.depth.width(); x += 24)
       if (ref.depth(x, y) > 0)
@@ -176,8 +175,8 @@ Flight MakeFlight() {
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
       const int id = ref.instance_mask(x, y);
-      bool keep = id != 0 && std::find(ids.begin(), ids.end(), id) != ids.end() &&
-                  ref.depth(x, y) > 0;
+      bool keep =
+          id != 0 && std::find(ids.begin(), ids.end(), id) != ids.end() && ref.depth(x, y) > 0;
       for (int dy = -2; dy <= 2 && keep; ++dy)
         for (int dx = -2; dx <= 2 && keep; ++dx) {
           const int xx = x + dx, yy = y + dy;
@@ -229,19 +228,22 @@ void EvalFlightRun(const Flight& f, bool per_roi, const Sampling& sampling) {
     mean_step += s.inverse_depth_step / r.roi_sweeps.size();
   }
   std::printf(
-      "  per_roi_planes %-3s sampling %-11s  within 0.5 %% %.3f [target >= 0.85]  within 1 %% %.3f [target >= "
+      "  per_roi_planes %-3s sampling %-11s  within 0.5 %% %.3f [target >= 0.85]  within 1 %% %.3f "
+      "[target >= "
       "0.95]  median rel. error %.4f  (%lld building px, %d/%zu RoIs with their own range, mean "
       "inverse-depth step %.3g 1/m; image step %.3g)\n",
-      per_roi ? "on" : "off", sampling.name, double(w05) / n, double(w1) / n, rel[rel.size() / 2], n, own,
-      r.roi_sweeps.size(), mean_step, (1 / o.min_depth - 1 / o.max_depth) / 127);
-  std::printf("                      within 1 %% of the most confident 50 %% of building px: %.3f\n",
-              double(good_half) / (ranked.size() / 2));
+      per_roi ? "on" : "off", sampling.name, double(w05) / n, double(w1) / n, rel[rel.size() / 2],
+      n, own, r.roi_sweeps.size(), mean_step, (1 / o.min_depth - 1 / o.max_depth) / 127);
+  std::printf(
+      "                      within 1 %% of the most confident 50 %% of building px: %.3f\n",
+      double(good_half) / (ranked.size() / 2));
 }
 
 void EvalFlight() {
   const Flight f = MakeFlight();
-  std::printf("synthetic flight 960x540 seed 7, ref frame 2, GT boxes (%zu), scale 1, 128 planes:\n",
-              f.rois.size());
+  std::printf(
+      "synthetic flight 960x540 seed 7, ref frame 2, GT boxes (%zu), scale 1, 128 planes:\n",
+      f.rois.size());
   for (const Sampling& sampling : kSamplings) {
     EvalFlightRun(f, false, sampling);
     EvalFlightRun(f, true, sampling);

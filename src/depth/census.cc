@@ -18,8 +18,7 @@ void CheckCensusArgs(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t
                      const PixelRect& rect) {
   SKYSWEEP_CHECK(gray.channels == 1 && out.width == gray.width && out.height == gray.height)
       << "census sizes";
-  SKYSWEEP_CHECK(rect.x0 >= 0 && rect.y0 >= 0 && rect.x1 <= gray.width &&
-                 rect.y1 <= gray.height)
+  SKYSWEEP_CHECK(rect.x0 >= 0 && rect.y0 >= 0 && rect.x1 <= gray.width && rect.y1 <= gray.height)
       << "census rect outside the image";
 }
 }  // namespace
@@ -54,8 +53,8 @@ void Census(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out, in
   Census(gray, out, PixelRect{0, 0, gray.width, gray.height}, num_threads, 1);
 }
 
-void Census(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out,
-            const PixelRect& rect, int num_threads, int dilation) {
+void Census(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out, const PixelRect& rect,
+            int num_threads, int dilation) {
   CheckCensusArgs(gray, out, rect);
   SKYSWEEP_CHECK(dilation == 1 || dilation == 2) << "census dilation " << dilation;
   if (rect.empty()) return;

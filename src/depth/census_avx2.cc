@@ -1,7 +1,7 @@
 // The Census row kernel compiled for AVX2 (see census_kernel.h); selected at run time.
 
-#include "depth/stages.h"
 #include "depth/simd_target.h"
+#include "depth/stages.h"
 // Everything below is compiled for AVX2 only (simd_target.h); the headers above stay baseline.
 SKYSWEEP_TARGET_AVX2_BEGIN
 #include "depth/census_kernel.h"

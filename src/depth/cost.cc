@@ -13,8 +13,7 @@
 namespace skysweep::depth {
 
 void CostRowsAvx2(const CostInput& in, const PixelRect& rect, int y0, int y1, std::uint8_t* cost);
-void CostRowsAvx512(const CostInput& in, const PixelRect& rect, int y0, int y1,
-                    std::uint8_t* cost);
+void CostRowsAvx512(const CostInput& in, const PixelRect& rect, int y0, int y1, std::uint8_t* cost);
 
 namespace {
 int PaddedPlanes(const WarpTable& t) { return static_cast<int>(t.h[0][0].size()); }
@@ -36,9 +35,9 @@ void CheckInput(const CostInput& in, const PixelRect& rect) {
                    in.census[v].stride <= std::numeric_limits<std::int32_t>::max())
         << "census stride of view " << v << " out of range";
     // The bilinear SIMD kernel indexes descriptors with int32.
-    SKYSWEEP_CHECK(!in.bilinear || static_cast<long long>(in.census[v].stride) *
-                                           in.census[v].height <=
-                                       std::numeric_limits<std::int32_t>::max())
+    SKYSWEEP_CHECK(!in.bilinear ||
+                   static_cast<long long>(in.census[v].stride) * in.census[v].height <=
+                       std::numeric_limits<std::int32_t>::max())
         << "census of view " << v << " too large for bilinear sampling";
   }
 }

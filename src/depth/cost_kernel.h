@@ -47,8 +47,8 @@ static inline std::uint8_t BilinearCost(ImageView<const std::uint64_t> census, i
 }
 
 // Hamming cost of one view (0..62) or kMissing.
-static inline std::uint8_t ViewCost(const CostInput& in, int v, int p, float xc, float ru,
-                                    float rv, float rw, std::uint64_t ref) {
+static inline std::uint8_t ViewCost(const CostInput& in, int v, int p, float xc, float ru, float rv,
+                                    float rw, std::uint64_t ref) {
   const auto& h = in.warps->h[v];
   const float a = h[0][p] * xc;
   const float b = h[3][p] * xc;

@@ -35,8 +35,8 @@ std::vector<double> InverseDistances(const std::vector<SweepPlane>& planes) {
 
 void DomainPlaneIndexToDepth(const Camera& reference, const std::vector<SweepPlane>& planes,
                              double min_confidence, const PixelRect& rect,
-                             ImageView<const float> plane_index,
-                             ImageView<const float> confidence, ImageView<float> depth) {
+                             ImageView<const float> plane_index, ImageView<const float> confidence,
+                             ImageView<float> depth) {
   SKYSWEEP_CHECK(plane_index.width == rect.width() && plane_index.height == rect.height() &&
                  confidence.width == rect.width() && confidence.height == rect.height() &&
                  depth.width == rect.width() && depth.height == rect.height() && !planes.empty())

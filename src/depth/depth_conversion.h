@@ -28,7 +28,7 @@ long long PlaneIndexToDepth(const Camera& reference, const std::vector<SweepPlan
 // covered (confidence >= 0).
 void DomainPlaneIndexToDepth(const Camera& reference, const std::vector<SweepPlane>& planes,
                              double min_confidence, const PixelRect& rect,
-                             ImageView<const float> plane_index,
-                             ImageView<const float> confidence, ImageView<float> depth);
+                             ImageView<const float> plane_index, ImageView<const float> confidence,
+                             ImageView<float> depth);
 
 }  // namespace skysweep::depth

@@ -135,11 +135,11 @@ class DepthEngineImpl final : public DepthEngine {
   void MatchDomain(const SgmDomain& domain, int index, StageTimings* timings);
 
   DepthOptions options_;
-  std::array<ImageU8, 5> gray_;    // 0 = reference, 1..4 = matching 0..3
-  std::array<ImageU8, 5> smooth_;  // pre-filtered gray images (valid inside the footprints)
+  std::array<ImageU8, 5> gray_;       // 0 = reference, 1..4 = matching 0..3
+  std::array<ImageU8, 5> smooth_;     // pre-filtered gray images (valid inside the footprints)
   std::array<ImageU8, 5> upsampled_;  // matching_upsampling 2: the upsampled matching images
   std::array<Image<std::uint64_t>, 5> census_;  // valid inside the footprints
-  std::vector<DomainSweep> sweeps_;              // per domain
+  std::vector<DomainSweep> sweeps_;             // per domain
   ScratchArray<std::uint8_t> cost_;
   ScratchArray<std::uint16_t> sum_;
   SgmScratch sgm_;
@@ -176,8 +176,8 @@ void DepthEngineImpl::PlanSweeps(const std::array<Camera, 5>& cams,
     std::array<Camera, 4> views;
     for (int v = 0; v < 4; ++v) {
       const int f = o.matching_upsampling;
-      views[v] = f == 1 ? cams[v + 1] : cams[v + 1].Resized(f * cams[v + 1].width(),
-                                                             f * cams[v + 1].height());
+      views[v] = f == 1 ? cams[v + 1]
+                        : cams[v + 1].Resized(f * cams[v + 1].width(), f * cams[v + 1].height());
     }
     BuildWarpTable(cams[0], views, s.planes, &s.warps);
   }
@@ -409,8 +409,7 @@ std::vector<double> DepthsInBox(const Camera& camera, const std::vector<Eigen::V
     if (!(xc.z() > 0) || !xc.allFinite()) continue;
     const auto px = camera.Project(X);
     if (!px || !camera.InImage(*px)) continue;
-    if (!((*px).x() >= box.x0 && (*px).x() < box.x1 && (*px).y() >= box.y0 &&
-          (*px).y() < box.y1)) {
+    if (!((*px).x() >= box.x0 && (*px).x() < box.x1 && (*px).y() >= box.y0 && (*px).y() < box.y1)) {
       continue;
     }
     z.push_back(xc.z());

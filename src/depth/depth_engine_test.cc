@@ -220,7 +220,8 @@ TEST_F(DepthEngineTest, BilinearSamplingSimdEqualsScalarAndIsAccurate) {
   const DepthResult sel = EstimateDepth(*bundle_, {box}, o);
   long long agree = 0;
   for (int y = 45; y < 75; ++y)
-    for (int x = 75; x < 105; ++x) agree += std::abs(sel.plane_index(x, y) - simd.plane_index(x, y)) <= 1;
+    for (int x = 75; x < 105; ++x)
+      agree += std::abs(sel.plane_index(x, y) - simd.plane_index(x, y)) <= 1;
   EXPECT_GE(agree, 0.95 * 30 * 30);
 }
 
@@ -260,9 +261,12 @@ TEST_F(DepthEngineTest, PerRoiPlanesSweepTheRoiRangeWithAFinerStep) {
   EXPECT_NEAR(image_range.roi_sweeps[0].inverse_depth_step, PlaneStep(o), 1e-15);
   // Every depth of the RoI lies in its own range.
   const ImageF32 gt = testing::GroundTruth(*spec_, own.camera);
-  for (int y = rect.y0; y < rect.y1; ++y)
-    for (int x = rect.x0; x < rect.x1; ++x)
-      if (own.depth(x, y) > 0) ASSERT_TRUE(own.depth(x, y) >= 7.5f && own.depth(x, y) <= 8.5f);
+  for (int y = rect.y0; y < rect.y1; ++y) {
+    for (int x = rect.x0; x < rect.x1; ++x) {
+      const float z = own.depth(x, y);
+      ASSERT_TRUE(z == 0.0f || (z >= 7.5f && z <= 8.5f)) << x << " " << y;
+    }
+  }
   const double e_image = MedianInverseError(image_range.depth, gt, rect);
   const double e_own = MedianInverseError(own.depth, gt, rect);
   // With bilinear sampling the finer planes pay off.

@@ -17,8 +17,7 @@
 namespace skysweep::depth {
 
 void CostRowsAvx2(const CostInput& in, const PixelRect& rect, int y0, int y1, std::uint8_t* cost);
-void CostRowsAvx512(const CostInput& in, const PixelRect& rect, int y0, int y1,
-                    std::uint8_t* cost);
+void CostRowsAvx512(const CostInput& in, const PixelRect& rect, int y0, int y1, std::uint8_t* cost);
 
 namespace {
 
@@ -27,7 +26,8 @@ ImageU8 RandomGray(int w, int h, int stride, std::uint32_t seed, int levels = 25
   std::mt19937 rng(seed);
   std::uniform_int_distribution<int> dist(0, levels - 1);
   for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) img(x, y) = static_cast<std::uint8_t>(dist(rng) * (255 / std::max(1, levels - 1)));
+    for (int x = 0; x < w; ++x)
+      img(x, y) = static_cast<std::uint8_t>(dist(rng) * (255 / std::max(1, levels - 1)));
   return img;
 }
 
@@ -95,7 +95,8 @@ TEST(Census, DilatedAndRectLimitedMatchReference) {
 TEST(Warp, HomographyMatchesCameraProjection) {
   const Matrix3d R = Eigen::AngleAxisd(0.1, Vector3d(0.2, 1, 0.1).normalized()).toRotationMatrix();
   const Camera ref = Camera::FromIntrinsics(300, 310, 160, 120, 320, 240);
-  const Camera other = Camera::FromIntrinsics(290, 295, 150, 118, 300, 236, R, Vector3d(1.5, 0.2, -0.3));
+  const Camera other =
+      Camera::FromIntrinsics(290, 295, 150, 118, 300, 236, R, Vector3d(1.5, 0.2, -0.3));
   const Vector3d n = Vector3d(0.1, -0.2, -1).normalized();
   const double d = 12.0;
   const Matrix3d H = PlaneInducedHomography(ref, other, n, d);
@@ -124,7 +125,8 @@ struct CostFixture {
     for (int i = 0; i < 5; ++i) {
       census[i].Reset(sizes[i][0], sizes[i][1], 1, sizes[i][0] + 3);
       for (int y = 0; y < sizes[i][1]; ++y)
-        for (int x = 0; x < sizes[i][0]; ++x) census[i](x, y) = rng() & ((std::uint64_t{1} << 62) - 1);
+        for (int x = 0; x < sizes[i][0]; ++x)
+          census[i](x, y) = rng() & ((std::uint64_t{1} << 62) - 1);
     }
     table.num_planes = planes;
     const int padded = (planes + 15) / 16 * 16;
@@ -135,8 +137,9 @@ struct CostFixture {
       for (int k = 0; k < 9; ++k) table.h[v][k].resize(padded);
       for (int p = 0; p < padded; ++p) {
         const float shift = (v < 2 ? -1.0f : 1.0f) * (v == 0 || v == 3 ? 2.0f : 1.0f) * 0.4f * p;
-        const float hm[9] = {1 + jitter(rng), jitter(rng), shift, jitter(rng), 1 + jitter(rng),
-                             0.3f * jitter(rng) * p, 1e-4f * jitter(rng), 1e-4f * jitter(rng), 1};
+        const float hm[9] = {1 + jitter(rng),     jitter(rng),         shift,
+                             jitter(rng),         1 + jitter(rng),     0.3f * jitter(rng) * p,
+                             1e-4f * jitter(rng), 1e-4f * jitter(rng), 1};
         for (int k = 0; k < 9; ++k) table.h[v][k][p] = hm[k];
       }
     }
@@ -151,10 +154,10 @@ TEST(Cost, HandExampleSubsetRules) {
   std::array<Image<std::uint64_t>, 5> c;
   for (auto& im : c) im.Reset(1, 1);
   c[0](0, 0) = 0;
-  c[1](0, 0) = 0b111;     // ref-2: 3
-  c[2](0, 0) = 0b1;       // ref-1: 1
-  c[3](0, 0) = 0b11111;   // ref+1: 5
-  c[4](0, 0) = 0b1111111; // ref+2: 7
+  c[1](0, 0) = 0b111;      // ref-2: 3
+  c[2](0, 0) = 0b1;        // ref-1: 1
+  c[3](0, 0) = 0b11111;    // ref+1: 5
+  c[4](0, 0) = 0b1111111;  // ref+2: 7
   WarpTable t;
   t.num_planes = 2;
   for (int v = 0; v < 4; ++v) {
@@ -169,7 +172,7 @@ TEST(Cost, HandExampleSubsetRules) {
   in.warps = &t;
   std::uint8_t out[2];
   CostVolumeReference(in, PixelRect{0, 0, 1, 1}, out);
-  EXPECT_EQ(out[0], 4);      // min(1 + 3, 5 + 7)
+  EXPECT_EQ(out[0], 4);   // min(1 + 3, 5 + 7)
   EXPECT_EQ(out[1], 12);  // left subset has only ref-2: 3 + 31 = 34 > right 5 + 7 = 12
   // Plane 1 also maps ref+2 outside: right = 5 + 31 = 36 > left 34.
   t.h[3][2][1] = 9.0f;
@@ -412,7 +415,8 @@ TEST(Sgm, OptimizedMatchesReferenceAndThreadCount) {
 TEST(Wta, ParabolaRefinementAndConfidence) {
   const int D = 16;
   std::vector<std::uint16_t> s(D);
-  for (int d = 0; d < D; ++d) s[d] = static_cast<std::uint16_t>(std::lround(40.0 * (d - 6.3) * (d - 6.3)) + 100);
+  for (int d = 0; d < D; ++d)
+    s[d] = static_cast<std::uint16_t>(std::lround(40.0 * (d - 6.3) * (d - 6.3)) + 100);
   std::vector<std::uint8_t> refinable(D, 1);
   refinable[0] = refinable[D - 1] = 0;
   ImageF32 idx(1, 1), conf(1, 1);

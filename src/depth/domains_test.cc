@@ -16,7 +16,8 @@ TEST(Domains, NoRoisIsTheFullImage) {
 
 TEST(Domains, BoxesScaledGrownAndClipped) {
   // Input 200x100, processing 100x50: boxes halve; the margin is in processing pixels.
-  const std::vector<Roi> rois = {Roi{20, 10, 60, 30}, Roi{180, 80, 200, 100}, Roi{150, 20, 150, 40}};
+  const std::vector<Roi> rois = {Roi{20, 10, 60, 30}, Roi{180, 80, 200, 100},
+                                 Roi{150, 20, 150, 40}};
   const std::vector<SgmDomain> d = PlanDomains(rois, 200, 100, 100, 50, 4);
   ASSERT_EQ(d.size(), 2u);  // the third box has no width
   EXPECT_EQ(d[0].boxes[0], (PixelRect{10, 5, 30, 15}));

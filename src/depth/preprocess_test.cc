@@ -80,8 +80,8 @@ TEST(Preprocess, CensusInRectsEqualsTheWholeImageCensusInsideThem) {
   for (int y = 0; y < 37; ++y)
     for (int x = 0; x < 61; ++x)
       g(x, y) = static_cast<std::uint8_t>((x * 37 + y * y * 11 + x * y * 3) % 251);
-  const std::vector<PixelRect> rects = {{0, 0, 9, 5}, {20, 10, 41, 23}, {35, 20, 61, 37},
-                                        {50, 0, 61, 2}};
+  const std::vector<PixelRect> rects = {
+      {0, 0, 9, 5}, {20, 10, 41, 23}, {35, 20, 61, 37}, {50, 0, 61, 2}};
   for (const double sigma : {0.0, 0.8, 1.7}) {
     for (const bool simd : {false, true}) {
       Image<std::uint64_t> whole, part;

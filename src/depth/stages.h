@@ -9,9 +9,9 @@
 //  * SGM sums: uint16 [row][col][plane], packed, sum over 8 paths of the path costs L_r.
 #pragma once
 
-#include <array>
 #include <sys/mman.h>
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
@@ -38,15 +38,16 @@ void Census(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out, in
 // (dx * 2, dy * 2), for images upsampled 2x, so the window covers the same 9x7 source pixels.
 void CensusReference(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out,
                      const PixelRect& rect, int dilation = 1);
-void Census(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out,
-            const PixelRect& rect, int num_threads, int dilation = 1);
+void Census(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out, const PixelRect& rect,
+            int num_threads, int dilation = 1);
 
 // ---- Warp + cost + subset aggregation --------------------------------------------------------
 // Per matching view v (0..3 = ref-2, ref-1, ref+1, ref+2) and plane p the homography H (row major,
 // float) maps the reference pixel centre (x + 0.5, y + 0.5, 1) to homogeneous matching-image
 // coordinates (u', v', w'). With r = 1 / w' (float), the sample is valid when w' > 0 and
-// 0 <= u = u' * r < width_v, 0 <= v = v' * r < height_v; it then takes the descriptor of pixel (int(u), int(v)) (nearest
-// neighbour, the pixel containing the point). Arithmetic (identical in every kernel, no FMA):
+// 0 <= u = u' * r < width_v, 0 <= v = v' * r < height_v; it then takes the descriptor of pixel
+// (int(u), int(v)) (nearest neighbour, the pixel containing the point). Arithmetic (identical in
+// every kernel, no FMA):
 //   xc = float(x) + 0.5f; u' = h0 * xc + ru; v' = h3 * xc + rv; w' = h6 * xc + rw,
 //   with row constants ru = h1 * yc + h2, rv = h4 * yc + h5, rw = h7 * yc + h8 (yc = y + 0.5f).
 // Per view cost c_v = popcount(census_ref ^ census_v) (0..62), or "missing".

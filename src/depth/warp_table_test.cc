@@ -49,7 +49,8 @@ TEST(WarpTable, SampleFootprintHoldsEverySampleOfTheRect) {
   std::array<Camera, 4> views;
   for (int v = 0; v < 4; ++v) {
     const Matrix3d R = Eigen::AngleAxisd(0.03 * (v - 1.5), Vector3d::UnitY()).toRotationMatrix();
-    views[v] = Camera::FromIntrinsics(200, 200, 80, 60, 160, 120, R, Vector3d(2 * (v - 1.5), 0.3, 0));
+    views[v] =
+        Camera::FromIntrinsics(200, 200, 80, 60, 160, 120, R, Vector3d(2 * (v - 1.5), 0.3, 0));
   }
   DepthOptions o;
   o.min_depth = 10;

@@ -9,9 +9,9 @@
 // Coordinates: RoIs are given in the bundle's INPUT reference-image pixels (roi.h); every output
 // is at PROCESSING scale (options.scale), with DepthResult::camera the matching camera.
 // Selective mode: each RoI box (scaled, CoveredPixels, grown by roi_margin) is its own SGM domain;
-// overlapping domains are merged into their bounding box when it adds little area. Overlapping boxes:
-// each pixel takes the result of the box with the higher confidence there (ties: earlier box).
-// Outside every box: depth 0, confidence 0, plane_index -1.
+// overlapping domains are merged into their bounding box when it adds little area. Overlapping
+// boxes: each pixel takes the result of the box with the higher confidence there (ties: earlier
+// box). Outside every box: depth 0, confidence 0, plane_index -1.
 #pragma once
 
 #include <Eigen/Core>
@@ -35,10 +35,10 @@ struct DepthRange {
 
 // The sweep one RoI was matched with (DepthResult::roi_sweeps, one per input RoI, in order).
 struct RoiSweep {
-  int domain = -1;          // SGM domain of the RoI (merged RoIs share one); -1: covers no pixel
-  DepthRange range;         // depth range of the domain's planes (metres, principal ray)
-  bool own_range = false;   // the range comes from RoI ranges (else the image range)
-  int num_planes = 0;       // planes of the domain's sweep (all plane sets)
+  int domain = -1;         // SGM domain of the RoI (merged RoIs share one); -1: covers no pixel
+  DepthRange range;        // depth range of the domain's planes (metres, principal ray)
+  bool own_range = false;  // the range comes from RoI ranges (else the image range)
+  int num_planes = 0;      // planes of the domain's sweep (all plane sets)
   // Inverse-depth step of plane set 0 along the principal ray, 1/m:
   // (1 / min_depth - 1 / max_depth) / (planes of set 0 - 1); and the depth step it makes at
   // min_depth and at max_depth (metres).
@@ -59,8 +59,8 @@ struct DepthResult {
                          // sweep (see roi_sweeps), -1 outside RoIs
   StageTimings timings;  // preprocess, census_lsd (Census of the 5 images and LSD of the
                          // domains run as concurrent tasks), cost, sgm, wta, depth, median (ms)
-  double roi_area_share = 1.0;  // pixels inside >= 1 box / all pixels (1 for the full image)
-  Camera camera;                // reference camera at processing scale (matches depth's size)
+  double roi_area_share = 1.0;       // pixels inside >= 1 box / all pixels (1 for the full image)
+  Camera camera;                     // reference camera at processing scale (matches depth's size)
   std::vector<RoiSweep> roi_sweeps;  // one per input RoI (empty for the full image)
 };
 
