@@ -29,7 +29,8 @@ inline int ParseCommandLine(CLI::App& app, int argc, char** argv, const char* co
 }
 
 // The depth-engine flags shared by `depth` and `run`: --scale, --planes, --depth-range, --p1,
-// --p2, --no-lsd, --no-refine, --threads. Bind them with AddDepthFlags, then Apply() after
+// --p2, --no-lsd, --no-refine, --no-per-roi-planes, --matching-upsampling, --bilinear-sampling,
+// --threads. Bind them with AddDepthFlags, then Apply() after
 // parsing. The depth range and thread count go to the caller's own fields (the commands keep them
 // outside DepthOptions).
 struct DepthFlags {
@@ -37,6 +38,7 @@ struct DepthFlags {
   std::vector<double> depth_range;  // MIN, MAX; empty = from the sparse points
   bool no_lsd = false;
   bool no_refine = false;
+  bool no_per_roi_planes = false;
 
   // Sets the fronto-parallel plane set, LSD and refinement of `options`, and min / max depth
   // when --depth-range was given.
@@ -44,6 +46,7 @@ struct DepthFlags {
     options->plane_sets = {depth::PlaneSet{{0, 0, -1}, planes}};
     options->lsd_adaptive_p2 = !no_lsd;
     options->refine = !no_refine;
+    options->per_roi_planes = !no_per_roi_planes;
     if (!depth_range.empty()) {
       *min_depth = depth_range[0];
       *max_depth = depth_range[1];
@@ -68,6 +71,15 @@ inline void AddDepthFlags(CLI::App& app, depth::DepthOptions* options, int* num_
       ->capture_default_str();
   app.add_flag("--no-lsd", flags->no_lsd, "constant P2 (no LSD-adaptive P2)");
   app.add_flag("--no-refine", flags->no_refine, "no sub-plane refinement (the paper's WTA)");
+  app.add_flag("--no-per-roi-planes", flags->no_per_roi_planes,
+               "every RoI sweeps the image's depth range (default: each RoI its own, from the "
+               "sparse points inside its box)");
+  app.add_option("--matching-upsampling", options->matching_upsampling,
+                 "1 or 2: upsample the matching images 2x before their Census (half-pixel "
+                 "sampling, more accurate depth, ~1.6x time)")
+      ->capture_default_str();
+  app.add_flag("--bilinear-sampling", options->bilinear_sampling,
+               "interpolate the view costs bilinearly between pixels");
   app.add_option("--threads", *num_threads, "worker threads (0 = all cores)")
       ->capture_default_str();
 }
@@ -107,6 +119,7 @@ inline const FieldFlags& DepthFieldFlags() {
       {"total number of planes", "--planes"},
       {"plane_sets[0].num_planes = ", "--planes "},
       {"num_threads = ", "--threads "},
+      {"matching_upsampling = ", "--matching-upsampling "},
   };
   return kFields;
 }

@@ -129,6 +129,12 @@ TEST_F(PipelineTest, SelectiveRunWritesEveryKeyFrameAndAgreesWithFull) {
   const auto j = nlohmann::json::parse(in);
   EXPECT_EQ(j["key_frames"].size(), 2u);
   EXPECT_TRUE(j["key_frames"][0]["timings_ms"].contains("depth.sgm"));
+  // Per-RoI sweeps: one entry per RoI with its range, planes and step.
+  const auto& sweeps = j["key_frames"][0]["roi_sweeps"];
+  ASSERT_EQ(static_cast<int>(sweeps.size()), s.key_frames[0].num_rois);
+  EXPECT_EQ(sweeps[0]["num_planes"], 48);
+  EXPECT_GT(sweeps[0]["inverse_depth_step"].get<double>(), 0.0);
+  EXPECT_GT(sweeps[0]["range"][1].get<double>(), sweeps[0]["range"][0].get<double>());
 }
 
 TEST_F(PipelineTest, DepthRangeFromSparsePoints) {
