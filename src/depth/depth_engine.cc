@@ -115,6 +115,8 @@ class DepthEngineImpl final : public DepthEngine {
     for (const auto& m : line_masks_) b += m.capacity();
     for (const auto& c : census_) b += 8 * c.stride() * c.height();
     for (const auto& g : gray_) b += g.stride() * g.height();
+    for (const auto& g : smooth_) b += g.stride() * g.height();
+    for (const auto& g : upsampled_) b += g.stride() * g.height();
     return b;
   }
 
