@@ -189,10 +189,6 @@ int main(int argc, char** argv) {
       ->Unit(benchmark::kMillisecond)
       ->Iterations(5)
       ->UseRealTime();
-  benchmark::RegisterBenchmark("depth/full_upsampled2x", BM_Depth, std::string("full_up2"), 0, 2)
-      ->Unit(benchmark::kMillisecond)
-      ->Iterations(5)
-      ->UseRealTime();
   benchmark::RegisterBenchmark("depth/selective_10", BM_Depth, std::string("sel10"), -1, 1)
       ->Unit(benchmark::kMillisecond)
       ->Iterations(5)
@@ -202,6 +198,11 @@ int main(int argc, char** argv) {
       ->Iterations(5)
       ->UseRealTime();
   benchmark::RegisterBenchmark("depth/selective_50", BM_Depth, std::string("sel50"), 4, 1)
+      ->Unit(benchmark::kMillisecond)
+      ->Iterations(5)
+      ->UseRealTime();
+  // After the RSS-measured runs: its 4x matching Census is larger.
+  benchmark::RegisterBenchmark("depth/full_upsampled2x", BM_Depth, std::string("full_up2"), 0, 2)
       ->Unit(benchmark::kMillisecond)
       ->Iterations(5)
       ->UseRealTime();
