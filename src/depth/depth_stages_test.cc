@@ -17,8 +17,7 @@
 namespace skysweep::depth {
 
 void CostRowsAvx2(const CostInput& in, const PixelRect& rect, int y0, int y1, std::uint8_t* cost);
-void CostRowsAvx512(const CostInput& in, const PixelRect& rect, int y0, int y1,
-                    std::uint8_t* cost);
+void CostRowsAvx512(const CostInput& in, const PixelRect& rect, int y0, int y1, std::uint8_t* cost);
 
 namespace {
 
@@ -27,7 +26,8 @@ ImageU8 RandomGray(int w, int h, int stride, std::uint32_t seed, int levels = 25
   std::mt19937 rng(seed);
   std::uniform_int_distribution<int> dist(0, levels - 1);
   for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) img(x, y) = static_cast<std::uint8_t>(dist(rng) * (255 / std::max(1, levels - 1)));
+    for (int x = 0; x < w; ++x)
+      img(x, y) = static_cast<std::uint8_t>(dist(rng) * (255 / std::max(1, levels - 1)));
   return img;
 }
 
@@ -66,10 +66,37 @@ TEST(Census, OptimizedMatchesReferenceOddSizesPaddedStrides) {
   }
 }
 
+// Rect-limited and 2x-dilated Census: optimized == reference; dilation 2 compares the pixels two
+// apart (checked against a direct evaluation of one descriptor).
+TEST(Census, DilatedAndRectLimitedMatchReference) {
+  const int w = 41, h = 27;
+  const ImageU8 img = RandomGray(w, h, w + 5, 99, 6);
+  const PixelRect rect{3, 1, 38, 26};
+  for (const int dilation : {1, 2}) {
+    Image<std::uint64_t> ref(w, h, 1, w + 3), opt(w, h, 1, w + 7);
+    ref.Fill(7);
+    opt.Fill(7);
+    CensusReference(img.view(), ref.view(), rect, dilation);
+    for (int threads : {1, 2}) {
+      Census(img.view(), opt.view(), rect, threads, dilation);
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) ASSERT_EQ(opt(x, y), ref(x, y)) << x << "," << y;
+    }
+    EXPECT_EQ(ref(0, 0), 7u);  // outside the rect: untouched
+    std::uint64_t bits = 0;
+    const int x = 20, y = 13;
+    for (int dy = -3; dy <= 3; ++dy)
+      for (int dx = -4; dx <= 4; ++dx)
+        if (dx || dy) bits = (bits << 1) | (img(x + dx * dilation, y + dy * dilation) < img(x, y));
+    EXPECT_EQ(ref(x, y), bits) << dilation;
+  }
+}
+
 TEST(Warp, HomographyMatchesCameraProjection) {
   const Matrix3d R = Eigen::AngleAxisd(0.1, Vector3d(0.2, 1, 0.1).normalized()).toRotationMatrix();
   const Camera ref = Camera::FromIntrinsics(300, 310, 160, 120, 320, 240);
-  const Camera other = Camera::FromIntrinsics(290, 295, 150, 118, 300, 236, R, Vector3d(1.5, 0.2, -0.3));
+  const Camera other =
+      Camera::FromIntrinsics(290, 295, 150, 118, 300, 236, R, Vector3d(1.5, 0.2, -0.3));
   const Vector3d n = Vector3d(0.1, -0.2, -1).normalized();
   const double d = 12.0;
   const Matrix3d H = PlaneInducedHomography(ref, other, n, d);
@@ -98,7 +125,8 @@ struct CostFixture {
     for (int i = 0; i < 5; ++i) {
       census[i].Reset(sizes[i][0], sizes[i][1], 1, sizes[i][0] + 3);
       for (int y = 0; y < sizes[i][1]; ++y)
-        for (int x = 0; x < sizes[i][0]; ++x) census[i](x, y) = rng() & ((std::uint64_t{1} << 62) - 1);
+        for (int x = 0; x < sizes[i][0]; ++x)
+          census[i](x, y) = rng() & ((std::uint64_t{1} << 62) - 1);
     }
     table.num_planes = planes;
     const int padded = (planes + 15) / 16 * 16;
@@ -109,8 +137,9 @@ struct CostFixture {
       for (int k = 0; k < 9; ++k) table.h[v][k].resize(padded);
       for (int p = 0; p < padded; ++p) {
         const float shift = (v < 2 ? -1.0f : 1.0f) * (v == 0 || v == 3 ? 2.0f : 1.0f) * 0.4f * p;
-        const float hm[9] = {1 + jitter(rng), jitter(rng), shift, jitter(rng), 1 + jitter(rng),
-                             0.3f * jitter(rng) * p, 1e-4f * jitter(rng), 1e-4f * jitter(rng), 1};
+        const float hm[9] = {1 + jitter(rng),     jitter(rng),         shift,
+                             jitter(rng),         1 + jitter(rng),     0.3f * jitter(rng) * p,
+                             1e-4f * jitter(rng), 1e-4f * jitter(rng), 1};
         for (int k = 0; k < 9; ++k) table.h[v][k][p] = hm[k];
       }
     }
@@ -125,10 +154,10 @@ TEST(Cost, HandExampleSubsetRules) {
   std::array<Image<std::uint64_t>, 5> c;
   for (auto& im : c) im.Reset(1, 1);
   c[0](0, 0) = 0;
-  c[1](0, 0) = 0b111;     // ref-2: 3
-  c[2](0, 0) = 0b1;       // ref-1: 1
-  c[3](0, 0) = 0b11111;   // ref+1: 5
-  c[4](0, 0) = 0b1111111; // ref+2: 7
+  c[1](0, 0) = 0b111;      // ref-2: 3
+  c[2](0, 0) = 0b1;        // ref-1: 1
+  c[3](0, 0) = 0b11111;    // ref+1: 5
+  c[4](0, 0) = 0b1111111;  // ref+2: 7
   WarpTable t;
   t.num_planes = 2;
   for (int v = 0; v < 4; ++v) {
@@ -143,7 +172,7 @@ TEST(Cost, HandExampleSubsetRules) {
   in.warps = &t;
   std::uint8_t out[2];
   CostVolumeReference(in, PixelRect{0, 0, 1, 1}, out);
-  EXPECT_EQ(out[0], 4);      // min(1 + 3, 5 + 7)
+  EXPECT_EQ(out[0], 4);   // min(1 + 3, 5 + 7)
   EXPECT_EQ(out[1], 12);  // left subset has only ref-2: 3 + 31 = 34 > right 5 + 7 = 12
   // Plane 1 also maps ref+2 outside: right = 5 + 31 = 36 > left 34.
   t.h[3][2][1] = 9.0f;
@@ -185,6 +214,64 @@ TEST(Cost, OptimizedMatchesReferenceOddSizes) {
       ASSERT_EQ(opt, ref) << "avx512 planes " << planes;
     }
   }
+}
+
+TEST(Cost, BilinearOptimizedMatchesReferenceOddSizes) {
+  for (int planes : {37, 32, 5}) {
+    CostFixture f(29, 17, planes, 5 + planes);
+    f.in.bilinear = true;
+    const PixelRect rect{3, 2, 26, 15};
+    const std::size_t n = static_cast<std::size_t>(rect.area()) * planes;
+    std::vector<std::uint8_t> ref(n), opt(n), nearest(n);
+    CostVolumeReference(f.in, rect, ref.data());
+    f.in.bilinear = false;
+    CostVolumeReference(f.in, rect, nearest.data());
+    f.in.bilinear = true;
+    EXPECT_NE(ref, nearest);
+    for (auto c : ref) ASSERT_LE(c, 124);
+    for (int threads : {1, 2, 3}) {
+      std::fill(opt.begin(), opt.end(), 0xAB);
+      CostVolume(f.in, rect, opt.data(), threads);
+      ASSERT_EQ(opt, ref) << "planes " << planes << " threads " << threads;
+    }
+    if (SimdLevel() >= 1) {
+      std::fill(opt.begin(), opt.end(), 0xAB);
+      CostRowsAvx2(f.in, rect, rect.y0, rect.y1, opt.data());
+      ASSERT_EQ(opt, ref) << "avx2 planes " << planes;
+    }
+  }
+}
+
+TEST(Cost, BilinearHandExample) {
+  // A 2x1 view whose descriptors differ from the reference in 0 and 10 bits; the identity
+  // homography shifted by dx maps reference pixel 0 (centre 0.5) to u = 0.5 + dx.
+  std::array<Image<std::uint64_t>, 5> c;
+  c[0].Reset(1, 1);
+  c[0](0, 0) = 0;
+  for (int v = 1; v < 5; ++v) {
+    c[v].Reset(2, 1);
+    c[v](0, 0) = 0;
+    c[v](1, 0) = 0x3FF;
+  }
+  WarpTable t;
+  t.num_planes = 3;
+  const float dx[3] = {0.0f, 0.5f, 1.25f};
+  for (int v = 0; v < 4; ++v) {
+    t.width[v] = 2;
+    t.height[v] = 1;
+    for (int k = 0; k < 9; ++k) t.h[v][k].assign(16, (k == 0 || k == 4 || k == 8) ? 1.0f : 0.0f);
+    for (int p = 0; p < 3; ++p) t.h[v][2][p] = dx[p];
+  }
+  CostInput in;
+  in.ref_census = c[0].view();
+  for (int v = 0; v < 4; ++v) in.census[v] = c[v + 1].view();
+  in.warps = &t;
+  in.bilinear = true;
+  std::uint8_t out[3];
+  CostVolumeReference(in, PixelRect{0, 0, 1, 1}, out);
+  EXPECT_EQ(out[0], 0);   // on pixel 0's centre
+  EXPECT_EQ(out[1], 10);  // halfway: 2 views x 5 bits
+  EXPECT_EQ(out[2], 20);  // beyond the last centre: clamped to pixel 1, 2 x 10
 }
 
 // Matching views whose descriptors span more than 2^31 elements (a 512 MiB row stride, 40 rows:
@@ -328,7 +415,8 @@ TEST(Sgm, OptimizedMatchesReferenceAndThreadCount) {
 TEST(Wta, ParabolaRefinementAndConfidence) {
   const int D = 16;
   std::vector<std::uint16_t> s(D);
-  for (int d = 0; d < D; ++d) s[d] = static_cast<std::uint16_t>(std::lround(40.0 * (d - 6.3) * (d - 6.3)) + 100);
+  for (int d = 0; d < D; ++d)
+    s[d] = static_cast<std::uint16_t>(std::lround(40.0 * (d - 6.3) * (d - 6.3)) + 100);
   std::vector<std::uint8_t> refinable(D, 1);
   refinable[0] = refinable[D - 1] = 0;
   ImageF32 idx(1, 1), conf(1, 1);

@@ -9,9 +9,9 @@
 //  * SGM sums: uint16 [row][col][plane], packed, sum over 8 paths of the path costs L_r.
 #pragma once
 
-#include <array>
 #include <sys/mman.h>
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
@@ -33,13 +33,21 @@ constexpr int kCensusHeight = 7;
 constexpr int kCensusBits = kCensusWidth * kCensusHeight - 1;  // 62
 void CensusReference(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out);
 void Census(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out, int num_threads);
+// The descriptors of the pixels of `rect` only (the same values as the whole-image transform
+// there); the rest of `out` is left untouched. `dilation` 2: the window's offsets are doubled
+// (dx * 2, dy * 2), for images upsampled 2x, so the window covers the same 9x7 source pixels.
+void CensusReference(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out,
+                     const PixelRect& rect, int dilation = 1);
+void Census(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out, const PixelRect& rect,
+            int num_threads, int dilation = 1);
 
 // ---- Warp + cost + subset aggregation --------------------------------------------------------
 // Per matching view v (0..3 = ref-2, ref-1, ref+1, ref+2) and plane p the homography H (row major,
 // float) maps the reference pixel centre (x + 0.5, y + 0.5, 1) to homogeneous matching-image
 // coordinates (u', v', w'). With r = 1 / w' (float), the sample is valid when w' > 0 and
-// 0 <= u = u' * r < width_v, 0 <= v = v' * r < height_v; it then takes the descriptor of pixel (int(u), int(v)) (nearest
-// neighbour, the pixel containing the point). Arithmetic (identical in every kernel, no FMA):
+// 0 <= u = u' * r < width_v, 0 <= v = v' * r < height_v; it then takes the descriptor of pixel
+// (int(u), int(v)) (nearest neighbour, the pixel containing the point). Arithmetic (identical in
+// every kernel, no FMA):
 //   xc = float(x) + 0.5f; u' = h0 * xc + ru; v' = h3 * xc + rv; w' = h6 * xc + rw,
 //   with row constants ru = h1 * yc + h2, rv = h4 * yc + h5, rw = h7 * yc + h8 (yc = y + 0.5f).
 // Per view cost c_v = popcount(census_ref ^ census_v) (0..62), or "missing".
@@ -60,10 +68,16 @@ struct WarpTable {
   std::array<int, 4> width{}, height{};
 };
 
+// Bilinear sampling (CostInput::bilinear): instead of the containing pixel's descriptor, the view
+// cost is the bilinear interpolation of the Hamming costs of the four pixels around the sample:
+// ub = u - 0.5f, vb = v - 0.5f, x0 = int(ub + 1.0f) - 1 (floor), fx = ub - float(x0) (same for
+// y), indices clamped to the image, top = c00 + fx * (c10 - c00), bottom = c01 + fx * (c11 - c01),
+// c = top + fy * (bottom - top) in float (ints converted), cost = int(c + 0.5f). Validity as above.
 struct CostInput {
   ImageView<const std::uint64_t> ref_census;
   std::array<ImageView<const std::uint64_t>, 4> census;  // matching views, same order as WarpTable
   const WarpTable* warps = nullptr;
+  bool bilinear = false;  // bilinear sampling of the view costs (above); false = nearest
 };
 
 // Fills cost[(y - rect.y0) * rect.width() * P + (x - rect.x0) * P + p] for the pixels of `rect`

@@ -95,7 +95,8 @@ json KeyFrameToJson(const KeyFrameSummary& k) {
               {"latency_ms", k.latency_ms},
               {"full_depth_ms", k.full_depth_ms},
               {"selective_speedup", k.speedup},
-              {"agreement_within_one_plane", k.agreement}};
+              {"agreement_within_one_plane", k.agreement},
+              {"roi_sweeps", k.roi_sweeps}};
 }
 
 // The depth colour map (io ColorizeDepth) sampled at n depths from near to far.
@@ -145,6 +146,7 @@ class CameraCatalog {
     Camera camera;
     std::optional<depth::DepthRange> depth_range;  // from the points the image sees
     std::string depth_range_error;                 // why there is none
+    std::vector<Eigen::Vector3d> points;           // the points it sees (per-RoI depth ranges)
   };
   explicit CameraCatalog(std::string dir) : dir_(std::move(dir)) { Load(); }
   std::vector<std::string> ImageNamesInOrder() const {
@@ -169,6 +171,13 @@ class CameraCatalog {
     SKYSWEEP_REQUIRE(e.depth_range.has_value()) << e.depth_range_error;
     return *e.depth_range;
   }
+  // Per-RoI depth ranges (depth::RoiDepthRangesFromPoints) from the points the image sees;
+  // `camera` and `rois` in the same pixels.
+  std::vector<depth::DepthRange> RoiRangesOf(const std::string& name, const Camera& camera,
+                                             const std::vector<Roi>& rois) const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return depth::RoiDepthRangesFromPoints(camera, rois, entries_.at(name).points);
+  }
 
  private:
   void Load() {
@@ -186,6 +195,7 @@ class CameraCatalog {
       Entry e;
       e.image_id = id;
       e.camera = model.CameraOf(id);
+      e.points = model.PointsSeenBy(id);
       try {
         e.depth_range = DepthRangeOfImage(model, dir_, id, image.name, e.camera);
       } catch (const InputError& error) {
@@ -225,6 +235,8 @@ class Runner {
   void FinishKeyFrame(KeyFrameJob& job);
   // The steps of ProcessKeyFrame; each fills its part of the key-frame summary `k`.
   depth::DepthRange DepthRangeOf(const Frame& ref);
+  std::vector<depth::DepthRange> RoiRangesOf(const Frame& ref, const Camera& camera,
+                                             const std::vector<Roi>& rois) const;
   std::vector<Roi> FindRois(const Frame& ref, KeyFrameSummary* k);
   depth::DepthEngine* Engine(const depth::DepthRange& range);
   // rois: stored-frame pixels (mapped to the frame's image here).
@@ -395,17 +407,18 @@ Bundle AssembleBundle(const BundleIndices& indices, const std::deque<Frame>& win
   return bundle;
 }
 
-// Share of the pixels inside the RoIs (plane_index >= 0 in `selective`) whose plane index is
-// within one plane of the full-image result.
-double AgreementInRois(const depth::DepthResult& selective, const depth::DepthResult& full) {
+// Share of the pixels inside the RoIs (plane_index >= 0 in `selective`) whose depth is within one
+// plane step of the full-image sweep (`inverse_step`, 1/m) of the full-image depth. Depths, not
+// plane indices, are compared: with per-RoI plane sweeps each RoI has its own planes.
+double AgreementInRois(const depth::DepthResult& selective, const depth::DepthResult& full,
+                       double inverse_step) {
   long long in_roi = 0, agree = 0;
   for (int y = 0; y < selective.plane_index.height(); ++y) {
     for (int x = 0; x < selective.plane_index.width(); ++x) {
-      const float ps = selective.plane_index(x, y);
-      if (ps < 0) continue;
+      if (selective.plane_index(x, y) < 0) continue;
       ++in_roi;
-      const float pf = full.plane_index(x, y);
-      if (pf >= 0 && std::abs(ps - pf) <= 1.0f) ++agree;
+      const float zs = selective.depth(x, y), zf = full.depth(x, y);
+      if (zs > 0 && zf > 0 && std::abs(1.0 / zs - 1.0 / zf) <= inverse_step) ++agree;
     }
   }
   return in_roi > 0 ? static_cast<double>(agree) / in_roi : 0;
@@ -422,6 +435,14 @@ depth::DepthResult EmptyDepth(const Camera& camera, double scale) {
   result.plane_index.Fill(-1.0f);
   result.roi_area_share = 0;
   return result;
+}
+
+// Per-RoI depth ranges from the sparse points the reference sees (per_roi_planes); none when the
+// option is off. `camera` and `rois` in the pixels of the frame's image.
+std::vector<depth::DepthRange> Runner::RoiRangesOf(const Frame& ref, const Camera& camera,
+                                                   const std::vector<Roi>& rois) const {
+  if (!options_.depth.per_roi_planes || rois.empty()) return {};
+  return catalog_.RoiRangesOf(ref.name, camera, rois);
 }
 
 depth::DepthRange Runner::DepthRangeOf(const Frame& ref) {
@@ -468,7 +489,13 @@ depth::DepthResult Runner::SelectiveDepth(const Frame& ref, const Bundle& bundle
                                       ref.image.height()));
     }
     Timer t;
-    result = Engine(range)->Run(bundle, image_rois);
+    if (options_.full) {
+      result = Engine(range)->Run(bundle, {});
+    } else {
+      result = Engine(range)->Run(bundle, image_rois,
+                                  RoiRangesOf(ref, bundle.reference.camera, image_rois));
+      k->roi_sweeps = result.roi_sweeps;
+    }
     ms = t.ElapsedMs();
     for (const auto& [stage, stage_ms] : result.timings.stages) {
       k->timings.Add("depth." + stage, stage_ms);
@@ -492,7 +519,9 @@ depth::DepthResult Runner::CompareWithFull(const Bundle& bundle,
   k->full_depth_ms = t.ElapsedMs();
   const double selective_ms = k->timings.Get("depth");
   k->speedup = selective_ms > 0 ? k->full_depth_ms / selective_ms : 0;
-  k->agreement = AgreementInRois(selective, full);
+  const int planes = options_.depth.plane_sets.front().num_planes;
+  k->agreement = AgreementInRois(selective, full,
+                                 (1.0 / range.min_depth - 1.0 / range.max_depth) / (planes - 1));
   return full;
 }
 

@@ -10,10 +10,9 @@
 #pragma once
 
 #include <array>
+#include <nlohmann/json_fwd.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json_fwd.hpp>
 
 namespace skysweep::depth {
 
@@ -63,6 +62,24 @@ struct DepthOptions {
   // 1.3x the area they cover (depth_engine.cc). [0, 256]; 0 = the box alone is the domain (the
   // paper's scheme). 16 px: selective agrees with full on >= 95 % of RoI pixels (synth test).
   int roi_margin = 16;
+  // Per-RoI plane sweeps: each SGM domain sweeps the depth range of its own RoIs (given to
+  // DepthEngine::Run, e.g. from the sparse points inside each box: RoiDepthRangesFromPoints) with
+  // the plane sets above and its own homographies, so with the same plane count a small building
+  // gets a much finer depth step. Domains of merged RoIs take the union of their ranges; a RoI
+  // without a range of its own uses min_depth..max_depth. Only matters when RoIs and their ranges
+  // are given. Off = every domain sweeps min_depth..max_depth (the paper's single plane set).
+  bool per_roi_planes = true;
+  // Sampling of the matching images through the homographies: false = nearest neighbour (the
+  // descriptor of the pixel containing the mapped point, the paper's scheme); true = the bilinear
+  // interpolation of the Hamming costs of the four pixels around it (stages.h), so the cost
+  // varies smoothly with sub-pixel shifts and planes finer than a pixel step can be told apart
+  // (about 4x the cost stage's work).
+  bool bilinear_sampling = false;
+  // Sub-pixel matching: the matching images are upsampled by this factor (bilinear, 1 or 2)
+  // before their Census, whose window is dilated by the same factor (the same 9x7 pixels), and the
+  // homographies map into the upsampled grid, so samples snap to 1 / factor pixel instead of one
+  // pixel. 2 costs 4x the matching images' Census work and memory; the cost stage is unchanged.
+  int matching_upsampling = 1;
   // Sub-plane refinement by a parabola through the aggregated costs of the winner and its two
   // neighbours in index space (inverse distance is interpolated). Off = the paper's WTA.
   bool refine = true;
