@@ -1,5 +1,5 @@
 skysweep_add_library(pipeline
-  SOURCES depth_job.cc frame_feed.cc frame_input.cc key_frames.cc pipeline.cc report.cc
+  SOURCES depth_job.cc frame_feed.cc frame_input.cc key_frame_job.cc key_frames.cc pipeline.cc report.cc
           roi_source_detector.cc roi_source_files.cc
   DEPS skysweep::core skysweep::io skysweep::depth
   PRIVATE_DEPS nlohmann_json::nlohmann_json ${OpenCV_LIBS})

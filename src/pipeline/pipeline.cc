@@ -18,6 +18,7 @@
 
 #include "frame_feed.h"
 #include "frame_input.h"
+#include "key_frame_runner.h"
 #include "roi_source.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/logging.h"
@@ -101,6 +102,12 @@ class Runner {
 
   RunSummary Run();
 
+  // Key-frame jobs (key_frame_job.h): one key-frame per call, the run files written on request.
+  void PrepareJob(std::shared_ptr<RoiSource> roi_source);
+  std::vector<std::string> SequenceNames() const { return catalog_.model().ImageNamesInOrder(); }
+  KeyFrameSummary RunKeyFrame(int reference_index);
+  void WriteRunFiles(const std::vector<KeyFrameSummary>& key_frames, double total_s);
+
  private:
   bool Stopped() const { return stop_ != nullptr && stop_->load(); }
   Frame LoadFrame(int index, const std::string& name);
@@ -122,16 +129,19 @@ class Runner {
   void WriteSummary() const;
   void WriteReport() const;
   json OptionsJson() const;
+  void CreateRoiSource();
 
   const RunOptions& options_;
   const std::atomic<bool>* stop_;
   CameraCatalog catalog_;
-  std::unique_ptr<RoiSource> roi_source_;
+  std::shared_ptr<RoiSource> roi_source_;
   std::unique_ptr<depth::DepthEngine> engine_;
   RunSummary summary_;
   std::set<std::string> arrived_;  // online mode: names seen so far (used or skipped)
   std::vector<ReportFrame> report_frames_;
   Timer total_timer_;
+  bool job_mode_ = false;  // PrepareJob: no summary per key-frame, wall time given by the caller
+  double job_total_s_ = 0;
 };
 
 Frame Runner::LoadFrame(int index, const std::string& name) {
@@ -199,7 +209,7 @@ void Runner::WriteSummary() const {
          {"interrupted", summary_.interrupted},
          {"totals",
           {{"key_frames", summary_.key_frames.size()},
-           {"wall_s", total_timer_.ElapsedSeconds()},
+           {"wall_s", job_mode_ ? job_total_s_ : total_timer_.ElapsedSeconds()},
            {"mean_latency_ms", latency / n},
            {"mean_full_depth_ms", full / n},
            {"mean_roi_area_share", share / n}}}};
@@ -458,10 +468,10 @@ void Runner::ProcessKeyFrame(const BundleIndices& indices, const std::deque<Fram
   rf.facts = ReportFacts(k);
   report_frames_.push_back(std::move(rf));
   summary_.key_frames.push_back(k);
-  WriteSummary();
+  if (!job_mode_) WriteSummary();
 }
 
-RunSummary Runner::Run() {
+void Runner::CreateRoiSource() {
   if (!options_.full) {
     if (!options_.rois_dir.empty()) {
       roi_source_ = MakeFileRoiSource(options_.rois_dir, options_.score_threshold);
@@ -472,6 +482,69 @@ RunSummary Runner::Run() {
                                           ResolveNumThreads(options_.num_threads));
     }
   }
+}
+
+void Runner::PrepareJob(std::shared_ptr<RoiSource> roi_source) {
+  job_mode_ = true;
+  if (options_.full) return;
+  if (roi_source) {
+    roi_source_ = std::move(roi_source);
+  } else {
+    CreateRoiSource();
+  }
+}
+
+KeyFrameSummary Runner::RunKeyFrame(int reference_index) {
+  const std::vector<std::string> names = SequenceNames();
+  const BundleIndices indices = SelectBundle(static_cast<int>(names.size()), reference_index);
+  std::deque<Frame> window;  // in sequence order, as RunPipeline's window
+  for (int i = indices.matching[0]; i <= indices.matching[3]; ++i) {
+    window.push_back(LoadFrame(i, names[i]));
+  }
+  EnsureDirectory(options_.out_dir);
+  ProcessKeyFrame(indices, window);
+  KeyFrameSummary k = std::move(summary_.key_frames.back());
+  summary_.key_frames.clear();
+  report_frames_.clear();
+  return k;
+}
+
+// The report rows come back from the key-frame folders: the PNGs are lossless, so the
+// downscaled images equal those RunPipeline keeps in memory.
+void Runner::WriteRunFiles(const std::vector<KeyFrameSummary>& key_frames, double total_s) {
+  summary_ = RunSummary{};
+  summary_.key_frames = key_frames;
+  summary_.frames_seen = static_cast<int>(SequenceNames().size());
+  summary_.total_s = total_s;
+  job_total_s_ = total_s;
+  report_frames_.clear();
+  if (options_.write_report) {
+    for (const KeyFrameSummary& k : key_frames) {
+      const fs::path dir = fs::path(options_.out_dir) / FrameStem(k.name);
+      std::error_code ec;
+      auto read_png = [&](const char* file) {
+        const fs::path path = dir / file;
+        return fs::is_regular_file(path, ec) ? Downscaled(ReadImageRgb(path.string()), 640)
+                                             : ImageU8();
+      };
+      SKYSWEEP_REQUIRE(fs::is_directory(dir, ec))
+          << dir.string() << ": key-frame folder missing (run the key-frame first)";
+      ReportFrame rf;
+      rf.name = k.name;
+      rf.detections = read_png("detections.png");
+      rf.full_depth = read_png(options_.full ? "depth.png" : "depth_full.png");
+      if (!options_.full) rf.selective_depth = read_png("depth.png");
+      rf.facts = ReportFacts(k);
+      report_frames_.push_back(std::move(rf));
+    }
+  }
+  EnsureDirectory(options_.out_dir);
+  WriteSummary();
+  WriteReport();
+}
+
+RunSummary Runner::Run() {
+  CreateRoiSource();
   EnsureDirectory(options_.out_dir);
 
   std::unique_ptr<FrameFeed> feed;
@@ -552,6 +625,38 @@ RunSummary RunPipeline(const RunOptions& options, const std::atomic<bool>* stop)
   SKYSWEEP_REQUIRE(error.empty()) << error;
   Runner runner(options, stop);
   return runner.Run();
+}
+
+namespace {
+
+class JobRunner final : public KeyFrameRunner {
+ public:
+  JobRunner(const RunOptions& options, std::shared_ptr<RoiSource> roi_source)
+      : options_(options), runner_(options_, nullptr) {
+    runner_.PrepareJob(std::move(roi_source));
+  }
+  std::vector<std::string> SequenceNames() const override { return runner_.SequenceNames(); }
+  KeyFrameSummary RunKeyFrame(int reference_index) override {
+    return runner_.RunKeyFrame(reference_index);
+  }
+  void WriteRunFiles(const std::vector<KeyFrameSummary>& key_frames, double total_s) override {
+    runner_.WriteRunFiles(key_frames, total_s);
+  }
+
+ private:
+  RunOptions options_;  // the Runner keeps a reference
+  Runner runner_;
+};
+
+}  // namespace
+
+std::unique_ptr<KeyFrameRunner> MakeKeyFrameRunner(const RunOptions& options,
+                                                   std::shared_ptr<RoiSource> roi_source) {
+  const std::string error = options.Validate();
+  SKYSWEEP_REQUIRE(error.empty()) << error;
+  SKYSWEEP_REQUIRE(options.follow == FollowMode::kOff)
+      << "key-frame jobs need a fixed sequence (follow off)";
+  return std::make_unique<JobRunner>(options, std::move(roi_source));
 }
 
 std::string DefaultModelPath() {

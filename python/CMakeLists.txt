@@ -1,0 +1,54 @@
+# The `skysweep` Python package: the pybind11 extension skysweep._skysweep plus pure-Python
+# modules, assembled in ${PROJECT_BINARY_DIR}/python/skysweep (use PYTHONPATH=build/python) and
+# installed into the interpreter's site directory by `cmake --install`.
+
+set(SKYSWEEP_PYTHON_DIR "${PROJECT_BINARY_DIR}/python")
+set(SKYSWEEP_PYTHON_PACKAGE_DIR "${SKYSWEEP_PYTHON_DIR}/skysweep")
+
+pybind11_add_module(skysweep_python MODULE src/module.cc)
+target_link_libraries(skysweep_python PRIVATE skysweep::core skysweep::io skysweep::depth
+  skysweep::synth skysweep::pipeline nlohmann_json::nlohmann_json skysweep_compile_options)
+target_compile_definitions(skysweep_python PRIVATE SKYSWEEP_VERSION="${PROJECT_VERSION}")
+if(SKYSWEEP_WITH_TORCH)
+  target_link_libraries(skysweep_python PRIVATE skysweep::detect)
+  target_compile_definitions(skysweep_python PRIVATE SKYSWEEP_HAVE_TORCH=1)
+endif()
+set_target_properties(skysweep_python PROPERTIES
+  OUTPUT_NAME _skysweep
+  LIBRARY_OUTPUT_DIRECTORY "${SKYSWEEP_PYTHON_PACKAGE_DIR}")
+
+# Pure-Python sources, copied next to the extension (re-copied when they change).
+set(SKYSWEEP_PYTHON_SOURCES
+  skysweep/__init__.py
+  skysweep/distributed/__init__.py
+  skysweep/distributed/__main__.py
+  skysweep/distributed/progress.py)
+foreach(f IN LISTS SKYSWEEP_PYTHON_SOURCES)
+  configure_file(${f} "${SKYSWEEP_PYTHON_DIR}/${f}" COPYONLY)
+endforeach()
+
+# Site directory of the interpreter under CMAKE_INSTALL_PREFIX (Debian: .../dist-packages).
+if(NOT SKYSWEEP_PYTHON_INSTALL_DIR)
+  execute_process(
+    COMMAND ${Python3_EXECUTABLE} -c
+      "import sys, sysconfig; s = 'posix_local' if 'posix_local' in sysconfig.get_scheme_names() and sys.prefix == '/usr' and '${CMAKE_INSTALL_PREFIX}' == '/usr/local' else 'posix_prefix'; print(sysconfig.get_path('platlib', s, vars={'base': '${CMAKE_INSTALL_PREFIX}', 'platbase': '${CMAKE_INSTALL_PREFIX}'}))"
+    OUTPUT_VARIABLE SKYSWEEP_PYTHON_INSTALL_DIR OUTPUT_STRIP_TRAILING_WHITESPACE)
+endif()
+install(TARGETS skysweep_python LIBRARY DESTINATION "${SKYSWEEP_PYTHON_INSTALL_DIR}/skysweep")
+install(DIRECTORY "${SKYSWEEP_PYTHON_PACKAGE_DIR}/" DESTINATION "${SKYSWEEP_PYTHON_INSTALL_DIR}/skysweep"
+  FILES_MATCHING PATTERN "*.py" PATTERN "__pycache__" EXCLUDE)
+
+# pytest suites (test_api: the bindings; test_distributed: the Dask runner on a LocalCluster).
+if(SKYSWEEP_BUILD_TESTS)
+  foreach(suite api distributed)
+    add_test(NAME python_${suite}_test
+      COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider
+              ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_${suite}.py)
+    set_tests_properties(python_${suite}_test PROPERTIES
+      ENVIRONMENT "PYTHONPATH=${SKYSWEEP_PYTHON_DIR};SKYSWEEP_BINARY=$<TARGET_FILE:skysweep>;SKYSWEEP_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
+      WORKING_DIRECTORY ${PROJECT_BINARY_DIR}
+      TIMEOUT 900)
+  endforeach()
+  set_tests_properties(python_api_test PROPERTIES LABELS unit)
+  set_tests_properties(python_distributed_test PROPERTIES LABELS slow)
+endif()

@@ -1,0 +1,136 @@
+"""skysweep.distributed on a LocalCluster of two worker processes over two small flights:
+byte-identical to `skysweep run`, a worker dying mid-task loses nothing, a re-run does nothing."""
+
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+distributed = pytest.importorskip("distributed")
+
+import skysweep  # noqa: E402
+from skysweep.distributed import STATE_DIR, find_flights, run_flights  # noqa: E402
+from conftest import skysweep_run, synth_flight  # noqa: E402
+
+FLIGHTS = ("north", "south")
+KEY_FRAMES = ("000002", "000003", "000004")
+
+
+@pytest.fixture(scope="module")
+def flights(tmp_path_factory):
+    root = tmp_path_factory.mktemp("flights")
+    for seed, name in enumerate(FLIGHTS, start=11):
+        synth_flight(root / name, seed)
+    return root
+
+
+@pytest.fixture(scope="module")
+def reference(flights, tmp_path_factory):
+    ref = tmp_path_factory.mktemp("reference")
+    for name in FLIGHTS:
+        skysweep_run(flights / name, ref / name, "--full")
+    return ref
+
+
+@pytest.fixture(scope="module")
+def fault_marker(tmp_path_factory):
+    # Armed before the workers start (they inherit the environment); claimed by one attempt.
+    path = tmp_path_factory.mktemp("fault") / "crash-once"
+    os.environ["SKYSWEEP_DISTRIBUTED_FAULT"] = str(path)
+    yield path
+    os.environ.pop("SKYSWEEP_DISTRIBUTED_FAULT", None)
+
+
+@pytest.fixture(scope="module")
+def client(fault_marker):
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                       dashboard_address=None)
+    c = distributed.Client(cluster)
+    yield c
+    c.close()
+    cluster.close()
+
+
+def report_images(path):
+    return re.findall(r"data:image/png;base64,[A-Za-z0-9+/=]+", path.read_text())
+
+
+def assert_same_as_reference(out, reference):
+    for name in FLIGHTS:
+        ref_entries = sorted(os.listdir(reference / name))
+        assert sorted(os.listdir(out / name)) == ref_entries  # no temporary folders left
+        for k in KEY_FRAMES:
+            files = sorted(os.listdir(reference / name / k))
+            assert sorted(os.listdir(out / name / k)) == files
+            for f in files:
+                assert (out / name / k / f).read_bytes() == (reference / name / k / f).read_bytes(), \
+                    f"{name}/{k}/{f} differs"
+        got = json.loads((out / name / "summary.json").read_text())
+        want = json.loads((reference / name / "summary.json").read_text())
+        assert [k["name"] for k in got["key_frames"]] == [k["name"] for k in want["key_frames"]]
+        for g, w in zip(got["key_frames"], want["key_frames"]):
+            assert g["depth_range"] == w["depth_range"] and g["num_rois"] == w["num_rois"]
+            assert g["roi_area_share"] == w["roi_area_share"]
+        assert got["frames_seen"] == want["frames_seen"] == 7
+        assert report_images(out / name / "report.html") == report_images(
+            reference / name / "report.html")
+
+
+def test_find_flights(flights, tmp_path):
+    assert [n for n, _ in find_flights([flights])] == list(FLIGHTS)
+    assert [n for n, _ in find_flights([flights / "south"])] == ["south"]
+    with pytest.raises(ValueError, match="two flights named"):
+        find_flights([flights, flights / "north"])
+    with pytest.raises(ValueError, match="neither a flight"):
+        find_flights([tmp_path])
+    with pytest.raises(FileNotFoundError):
+        find_flights([tmp_path / "missing"])
+
+
+def test_identical_to_skysweep_run_despite_a_dying_worker(client, flights, reference, tmp_path,
+                                                          fault_marker):
+    fault_marker.write_text("0")  # the claiming attempt exits at once, inside the task
+    out = tmp_path / "out"
+    r = run_flights([flights], out, client=client, full=True, progress=False)
+    claimed = [p for p in os.listdir(fault_marker.parent) if p.startswith("crash-once.claimed")]
+    assert len(claimed) == 1 and not fault_marker.exists()  # one attempt died
+    assert r.key_frames_total == r.key_frames_run == 6 and r.key_frames_skipped == 0
+    assert r.retried == -1 or r.retried >= 1  # tasks rescheduled off the dead worker
+    assert_same_as_reference(out, reference)
+
+    # A second run does nothing: no task, no file rewritten.
+    stamps = {p: os.stat(p).st_mtime_ns for p in out.rglob("*")}
+    r2 = run_flights([flights], out, client=client, full=True, progress=False)
+    assert r2.key_frames_run == 0 and r2.key_frames_skipped == 6
+    assert {p: os.stat(p).st_mtime_ns for p in out.rglob("*")} == stamps
+
+    # A key-frame whose record is missing (its worker died after writing) is redone, and the
+    # stale temporary folder of a dead attempt is removed; the result is the same bytes.
+    os.remove(out / STATE_DIR / "south" / "000003.json")
+    (out / "south" / "000003" / "depth.pfm").write_bytes(b"half-written")
+    (out / "south" / ".000004.tmp-99999").mkdir()
+    r3 = run_flights([flights], out, client=client, full=True, progress=False)
+    assert r3.key_frames_run == 1
+    assert_same_as_reference(out, reference)
+
+
+def test_cli_local_cluster(flights, reference, tmp_path):
+    env = dict(os.environ)
+    env.pop("SKYSWEEP_DISTRIBUTED_FAULT", None)
+    out = tmp_path / "cli"
+    p = subprocess.run([sys.executable, "-m", "skysweep.distributed", "--local", "2",
+                        str(flights / "north"), str(flights / "south"), "--out", str(out),
+                        "--full"], env=env, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    assert "6 key-frames (6 run, 0 already done)" in p.stdout
+    assert "key-frames" in p.stderr  # the progress bar
+    assert_same_as_reference(out, reference)
+    bad = subprocess.run([sys.executable, "-m", "skysweep.distributed", "--local", "1",
+                          str(tmp_path / "none"), "--out", str(out)], env=env,
+                         capture_output=True, text=True, timeout=600)
+    assert bad.returncode == 1 and "no such flight folder" in bad.stderr
+    shutil.rmtree(out)
