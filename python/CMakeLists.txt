@@ -27,11 +27,12 @@ foreach(f IN LISTS SKYSWEEP_PYTHON_SOURCES)
   configure_file(${f} "${SKYSWEEP_PYTHON_DIR}/${f}" COPYONLY)
 endforeach()
 
-# Site directory of the interpreter under CMAKE_INSTALL_PREFIX (Debian: .../dist-packages).
+# Site directory of the interpreter, relative to CMAKE_INSTALL_PREFIX: Debian's interpreters read
+# PREFIX/lib/python3.X/dist-packages (e.g. /usr/local/...), others PREFIX/lib/python3.X/site-packages.
 if(NOT SKYSWEEP_PYTHON_INSTALL_DIR)
   execute_process(
     COMMAND ${Python3_EXECUTABLE} -c
-      "import sys, sysconfig; s = 'posix_local' if 'posix_local' in sysconfig.get_scheme_names() and sys.prefix == '/usr' and '${CMAKE_INSTALL_PREFIX}' == '/usr/local' else 'posix_prefix'; print(sysconfig.get_path('platlib', s, vars={'base': '${CMAKE_INSTALL_PREFIX}', 'platbase': '${CMAKE_INSTALL_PREFIX}'}))"
+      "import sys, sysconfig; d = 'dist-packages' if 'dist-packages' in sysconfig.get_path('platlib') else 'site-packages'; print(f'lib/python{sys.version_info[0]}.{sys.version_info[1]}/{d}')"
     OUTPUT_VARIABLE SKYSWEEP_PYTHON_INSTALL_DIR OUTPUT_STRIP_TRAILING_WHITESPACE)
 endif()
 install(TARGETS skysweep_python LIBRARY DESTINATION "${SKYSWEEP_PYTHON_INSTALL_DIR}/skysweep")

@@ -84,6 +84,8 @@ class RunReport:
     compute_s: float  # sum over the tasks run of the time inside the library
     task_s: float  # sum over the tasks run of the worker-side task time
     retried: int  # tasks rescheduled because their worker died (-1: unknown)
+    plan_s: float = 0.0  # planning (reading the flights' models, checking what is done)
+    finish_s: float = 0.0  # after the last key-frame: the flights' summary.json / report.html
 
     @property
     def key_frames_per_s(self):
@@ -327,6 +329,7 @@ def run_flights(
 
     t_start = time.perf_counter()
     plans = plan_flights(flights, out_dir, rois_subdir=rois_subdir, depth_json=depth_json, **options)
+    plan_s = time.perf_counter() - t_start
     total = sum(len(f.key_frames) for f in plans)
     skipped = sum(len(f.done) for f in plans)
 
@@ -343,7 +346,9 @@ def run_flights(
             )
             client = Client(own_cluster)
     try:
-        return _run(client, plans, depth_json, options, total, skipped, t_start, progress)
+        report = _run(client, plans, depth_json, options, total, skipped, t_start, progress)
+        report.plan_s = plan_s
+        return report
     finally:
         if own_cluster is not None:
             client.close()
@@ -389,6 +394,7 @@ def _run(client, plans, depth_json, options, total, skipped, t_start, progress):
     compute_s = task_s = 0.0
     done = skipped
     failures = []
+    t_last = time.perf_counter()
     for fut in as_completed(list(futures)):
         f, k = futures[fut]
         try:
@@ -405,6 +411,7 @@ def _run(client, plans, depth_json, options, total, skipped, t_start, progress):
         done += 1
         bar.update(done, f"{f.name}/{k.out_subdir}")
         maybe_finish(by_name[f.name])
+        t_last = time.perf_counter()
     for fut, f, marker in finish:
         fut.result()
         _write_atomically(marker, json.dumps([k.name for k in f.key_frames]))
@@ -415,15 +422,17 @@ def _run(client, plans, depth_json, options, total, skipped, t_start, progress):
             + "; ".join(failures[:5])
         )
     retried = _count_retries(client, futures)
+    end = time.perf_counter()
     return RunReport(
         flights=[f.name for f in plans],
         key_frames_total=total,
         key_frames_run=len(futures),
         key_frames_skipped=skipped,
-        wall_s=time.perf_counter() - t_start,
+        wall_s=end - t_start,
         compute_s=compute_s,
         task_s=task_s,
         retried=retried,
+        finish_s=end - t_last,
     )
 
 

@@ -1,0 +1,100 @@
+#!/usr/bin/env python3
+"""Scale-out benchmark of skysweep.distributed on one machine: the same batch of synthetic flights
+on a LocalCluster of 1 worker x 1 thread and of 2 workers x 1 thread (one library thread per
+task in both), key-frames per second of each and their ratio, and the per-task overhead
+(scheduling + serialisation + the Python wrapper) of the 1-worker run, where tasks run one after
+the other: (wall - planning - finishing - sum of library compute) / tasks.
+
+    PYTHONPATH=build/python python3 bench/distributed_bench.py [--flights 4 --frames 9]
+
+Clusters are started before the clock starts; each configuration writes a fresh output folder.
+"""
+
+import argparse
+import os
+import shutil
+import statistics
+import tempfile
+import time
+
+import distributed
+
+import skysweep
+from skysweep.distributed import run_flights
+
+
+def make_flights(root, n, frames, width, height):
+    for i in range(n):
+        d = os.path.join(root, f"flight{i:02d}")
+        if not os.path.isdir(d):
+            skysweep.synth.write_flight(d, seed=100 + i, frames=frames, width=width, height=height)
+    return root
+
+
+def run_config(flights, out, workers, options, repeats):
+    cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                       dashboard_address=None)
+    client = distributed.Client(cluster)
+    try:
+        client.run(lambda: __import__("skysweep"))  # import the module on every worker first
+        reports = []
+        for r in range(repeats):
+            shutil.rmtree(out, ignore_errors=True)
+            reports.append(run_flights([flights], out, client=client, progress=False,
+                                       num_threads=1, **options))
+        return reports
+    finally:
+        client.close()
+        cluster.close()
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--flights", type=int, default=4)
+    p.add_argument("--frames", type=int, default=9, help="frames per flight (frames - 4 key-frames)")
+    p.add_argument("--width", type=int, default=640)
+    p.add_argument("--height", type=int, default=360)
+    p.add_argument("--repeats", type=int, default=2, help="runs per configuration (median)")
+    p.add_argument("--detector", action="store_true",
+                   help="detect buildings with the shipped model (LibTorch build) instead of "
+                   "full-image depth")
+    p.add_argument("--workdir", default=os.path.join(tempfile.gettempdir(), "skysweep-bench"))
+    a = p.parse_args()
+
+    flights = make_flights(os.path.join(a.workdir, "flights"), a.flights, a.frames, a.width,
+                           a.height)
+    options = {} if a.detector else {"full": True}
+    if a.detector and not skysweep.HAVE_TORCH:
+        raise SystemExit("--detector needs a skysweep built with LibTorch")
+    n_kf = a.flights * (a.frames - 4)
+    print(f"{a.flights} flights x {a.frames - 4} key-frames ({a.width}x{a.height}, "
+          f"{'detector + selective' if a.detector else 'full-image'} depth), "
+          f"{os.cpu_count()} cores, SIMD {skysweep.simd_level()}, load average "
+          f"{os.getloadavg()[0]:.1f} at the start")
+    results = {}
+    for workers in (1, 2):
+        reps = run_config(flights, os.path.join(a.workdir, f"out-{workers}"), workers, options,
+                          a.repeats)
+        rate = statistics.median(r.key_frames_per_s for r in reps)
+        results[workers] = (rate, reps)
+        best = max(reps, key=lambda r: r.key_frames_per_s)
+        print(f"  {workers} worker(s) x 1 thread: {rate:.3f} key-frames/s "
+              f"(wall {', '.join(f'{r.wall_s:.1f}' for r in reps)} s for {n_kf} key-frames)")
+    ratio = results[2][0] / results[1][0]
+    print(f"  ratio 2 workers / 1 worker: {ratio:.2f}x")
+    # 1 worker, tasks one after the other: what the wall time holds beyond the tasks themselves
+    # is scheduling + serialisation (+ the driver's bookkeeping); the tasks' own Python part
+    # (the per-process job cache, reading a flight's model once per worker) is shown apart.
+    best = min(results[1][1], key=lambda r: r.wall_s)
+    n = best.key_frames_run
+    sched = (best.wall_s - best.plan_s - best.finish_s - best.task_s) / n
+    setup = (best.task_s - best.compute_s) / n
+    compute = best.compute_s / n
+    print(f"  per task (1 worker): compute {1e3 * compute:.0f} ms; scheduling + serialisation "
+          f"{1e3 * sched:.1f} ms = {100 * sched / compute:.1f} % of compute; job set-up in the task "
+          f"{1e3 * setup:.1f} ms = {100 * setup / compute:.1f} %")
+    print(f"load average {os.getloadavg()[0]:.1f} at the end (other processes share the cores)")
+
+
+if __name__ == "__main__":
+    main()
