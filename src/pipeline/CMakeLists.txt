@@ -11,5 +11,5 @@ if(SKYSWEEP_WITH_TORCH)
 endif()
 
 skysweep_add_test(pipeline_test
-  SOURCES key_frames_test.cc frame_feed_test.cc report_test.cc pipeline_test.cc
+  SOURCES key_frames_test.cc frame_feed_test.cc report_test.cc pipeline_test.cc key_frame_job_test.cc
   DEPS skysweep::pipeline skysweep::io skysweep::synth nlohmann_json::nlohmann_json)
