@@ -26,6 +26,7 @@ Shared storage: the workers read the flights and write OUT at the same paths as 
 import json
 import os
 import shutil
+import sys
 import threading
 import time
 from dataclasses import dataclass, field
@@ -234,9 +235,12 @@ def run_key_frame(options, depth_json, index, threads_by_worker=None):
     }
 
 
-def finish_flight(options, depth_json, summaries, total_s):
+def finish_flight(options, depth_json, summaries, total_s, threads_by_worker=None):
     """Dask task: summary.json and report.html of a flight whose key-frames are done; removes
-    temporary folders left by attempts that died."""
+    temporary folders left by attempts that died. Uses the key-frame tasks' job (and detector)
+    of this process when there is one."""
+    if threads_by_worker is not None and "num_threads" not in options:
+        options = dict(options, num_threads=_threads_here(threads_by_worker))
     out_dir = options["out_dir"]
     for entry in os.listdir(out_dir):
         if entry.startswith(".") and ".tmp-" in entry:
@@ -302,6 +306,7 @@ def run_flights(
     rois_subdir="",
     depth=None,
     progress=True,
+    dashboard_address=":8787",
     **options,
 ):
     """Processes every key-frame of `flights` (flight folders or folders of them) into
@@ -314,7 +319,7 @@ def run_flights(
     <flight>/<rois_subdir>/ instead of the detector. depth: DepthOptions or a dict of its fields.
     Returns a RunReport.
     """
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import Client, LocalCluster
 
     if depth is not None and not isinstance(depth, skysweep.DepthOptions):
         depth = skysweep.DepthOptions(**depth)
@@ -333,25 +338,28 @@ def run_flights(
     total = sum(len(f.key_frames) for f in plans)
     skipped = sum(len(f.done) for f in plans)
 
-    own_cluster = None
+    own_cluster = own_client = None
     if client is None:
         if scheduler:
-            client = Client(scheduler)
+            client = own_client = Client(scheduler)
         else:
             own_cluster = LocalCluster(
                 n_workers=int(local or 1),
                 threads_per_worker=threads_per_worker,
                 processes=True,
-                dashboard_address=None,
+                dashboard_address=dashboard_address,
             )
-            client = Client(own_cluster)
+            client = own_client = Client(own_cluster)
+        if progress and client.dashboard_link:
+            print(f"Dask dashboard: {client.dashboard_link}", file=sys.stderr)
     try:
         report = _run(client, plans, depth_json, options, total, skipped, t_start, progress)
         report.plan_s = plan_s
         return report
     finally:
+        if own_client is not None:
+            own_client.close()
         if own_cluster is not None:
-            client.close()
             own_cluster.close()
 
 
@@ -386,7 +394,8 @@ def _run(client, plans, depth_json, options, total, skipped, t_start, progress):
         summaries = [f.done[k.out_subdir]["summary"] for k in f.key_frames]
         total_s = time.perf_counter() - t_start
         opts = _options_dict(f, options, None)
-        fut = client.submit(finish_flight, opts, depth_json, summaries, total_s, pure=False)
+        fut = client.submit(finish_flight, opts, depth_json, summaries, total_s, threads,
+                            pure=False)
         finish.append((fut, f, marker))
 
     for f in plans:
