@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
 """Scale-out benchmark of skysweep.distributed on one machine: the same batch of synthetic flights
 on a LocalCluster of 1 worker x 1 thread and of 2 workers x 1 thread (one library thread per
-task in both), key-frames per second of each and their ratio, and the per-task overhead
-(scheduling + serialisation + the Python wrapper) of the 1-worker run, where tasks run one after
-the other: (wall - planning - finishing - sum of library compute) / tasks.
+task in both), key-frames per second of each and their ratio, and the per-task overhead of the
+1-worker run from Dask's task stream: the worker's idle time between consecutive tasks plus
+argument deserialisation (scheduling + serialisation), relative to the tasks' compute time.
 
     PYTHONPATH=build/python python3 bench/distributed_bench.py [--flights 4 --frames 9]
 
@@ -37,15 +37,37 @@ def run_config(flights, out, workers, options, repeats):
     client = distributed.Client(cluster)
     try:
         client.run(lambda: __import__("skysweep"))  # import the module on every worker first
-        reports = []
+        reports, streams = [], []
         for r in range(repeats):
             shutil.rmtree(out, ignore_errors=True)
-            reports.append(run_flights([flights], out, client=client, progress=False,
-                                       num_threads=1, **options))
-        return reports
+            with distributed.get_task_stream(client) as ts:
+                reports.append(run_flights([flights], out, client=client, progress=False,
+                                           num_threads=1, **options))
+            streams.append(ts.data)
+        return reports, streams
     finally:
         client.close()
         cluster.close()
+
+
+def overhead_per_task(stream):
+    """From the task stream of a 1-worker, 1-thread run: the worker's idle time between
+    consecutive tasks (the result going back, the scheduler choosing and sending the next task,
+    its arguments deserialised) and the deserialisation time, per key-frame task; and the mean
+    compute time of the key-frame tasks."""
+    busy, compute, deser = [], [], 0.0
+    for t in stream:
+        for ss in t["startstops"]:
+            if ss["action"] == "compute":
+                busy.append((ss["start"], ss["stop"]))
+                if "run_key_frame" in t["key"] or t["key"].startswith("skysweep-kf-"):
+                    compute.append(ss["stop"] - ss["start"])
+            elif ss["action"] == "deserialize":
+                deser += ss["stop"] - ss["start"]
+    busy.sort()
+    gaps = sum(max(0.0, b[0] - a[1]) for a, b in zip(busy, busy[1:]))
+    n = len(compute)
+    return (gaps + deser) / n, sum(compute) / n, n
 
 
 def main():
@@ -73,26 +95,21 @@ def main():
           f"{os.getloadavg()[0]:.1f} at the start")
     results = {}
     for workers in (1, 2):
-        reps = run_config(flights, os.path.join(a.workdir, f"out-{workers}"), workers, options,
+        reps, streams = run_config(flights, os.path.join(a.workdir, f"out-{workers}"), workers, options,
                           a.repeats)
         rate = statistics.median(r.key_frames_per_s for r in reps)
-        results[workers] = (rate, reps)
+        results[workers] = (rate, reps, streams)
         best = max(reps, key=lambda r: r.key_frames_per_s)
         print(f"  {workers} worker(s) x 1 thread: {rate:.3f} key-frames/s "
               f"(wall {', '.join(f'{r.wall_s:.1f}' for r in reps)} s for {n_kf} key-frames)")
     ratio = results[2][0] / results[1][0]
     print(f"  ratio 2 workers / 1 worker: {ratio:.2f}x")
-    # 1 worker, tasks one after the other: what the wall time holds beyond the tasks themselves
-    # is scheduling + serialisation (+ the driver's bookkeeping); the tasks' own Python part
-    # (the per-process job cache, reading a flight's model once per worker) is shown apart.
-    best = min(results[1][1], key=lambda r: r.wall_s)
-    n = best.key_frames_run
-    sched = (best.wall_s - best.plan_s - best.finish_s - best.task_s) / n
-    setup = (best.task_s - best.compute_s) / n
-    compute = best.compute_s / n
-    print(f"  per task (1 worker): compute {1e3 * compute:.0f} ms; scheduling + serialisation "
-          f"{1e3 * sched:.1f} ms = {100 * sched / compute:.1f} % of compute; job set-up in the task "
-          f"{1e3 * setup:.1f} ms = {100 * setup / compute:.1f} %")
+    # 1 worker with 1 thread: tasks run one after the other, so the worker's idle time between
+    # them is what scheduling and serialisation cost per task.
+    per = [overhead_per_task(st) for st in results[1][2]]
+    sched, compute, n = min(per, key=lambda o: o[0] / o[1])
+    print(f"  per key-frame task (1 worker, {n} tasks): compute {1e3 * compute:.0f} ms, scheduling "
+          f"+ serialisation {1e3 * sched:.1f} ms = {100 * sched / compute:.1f} % of compute")
     print(f"load average {os.getloadavg()[0]:.1f} at the end (other processes share the cores)")
 
 
