@@ -272,27 +272,31 @@ def test_key_frame_job(flight, tmp_path):
 
 
 @pytest.mark.skipif(not skysweep.HAVE_TORCH, reason="built without LibTorch")
-def test_detector_matches_pipeline(flight, tmp_path):
+def test_detector_matches_pipeline(tmp_path):
     model = skysweep.default_model_path()
     if not model:
         pytest.skip("no shipped detector model")
+    opts = dict(frames=5, width=640, height=360, render={"shadows": False, "supersampling": 1})
+    skysweep.synth.write_flight(str(tmp_path / "flight"), seed=4, **opts)
+    image = skysweep.synth.render_flight(seed=4, **opts)[2]["image"]  # = images/000002.png
     det = skysweep.Detector(model, score_threshold=0.5, num_threads=2)
-    img = skysweep.synth.render_flight(seed=5, frames=7, width=W, height=H,
-                                       render={"shadows": False, "supersampling": 1})[2]["image"]
-    boxes = det.detect(img)
+    boxes = det.detect(image)
+    assert boxes, "no building found in a synthetic town frame"
     for b in boxes:
-        assert len(b) == 5 and 0 <= b[0] < b[2] <= W and 0 <= b[1] < b[3] <= H and b[4] >= 0.5
+        assert len(b) == 5 and 0 <= b[0] < b[2] <= 640 and 0 <= b[1] < b[3] <= 360 and b[4] >= 0.5
     assert [b[4] for b in boxes] == sorted((b[4] for b in boxes), reverse=True)
-    skysweep.run_sequence(flight / "sparse", flight / "images", tmp_path, model_path=model,
-                          num_threads=2)
-    rois = json.loads((tmp_path / "000002" / "rois.json").read_text())
-    ref = [(r["x0"], r["y0"], r["x1"], r["y1"]) for r in rois["rois"]] if isinstance(rois, dict) \
-        else []
-    assert len(ref) == len(boxes)
-    for (x0, y0, x1, y1), b in zip(ref, boxes):
-        assert np.allclose([x0, y0, x1, y1], b[:4], atol=1e-3)
-    with pytest.raises(OSError):
+    assert det.config["backbone"]
+    # The pipeline's boxes for the same frame (same model, threshold, scale and threads).
+    skysweep.run_sequence(tmp_path / "flight" / "sparse", tmp_path / "flight" / "images",
+                          tmp_path / "run", model_path=model, num_threads=2)
+    rois = json.loads((tmp_path / "run" / "000002" / "rois.json").read_text())["rois"]
+    assert len(rois) == len(boxes)
+    for r, b in zip(rois, boxes):
+        assert np.allclose([r["x0"], r["y0"], r["x1"], r["y1"], r["score"]], b, atol=1e-3)
+    with pytest.raises(OSError, match="no such"):
         skysweep.Detector(str(tmp_path / "missing.skym"))
+    with pytest.raises(ValueError, match="uint8"):
+        det.detect(image.astype(np.float32))
 
 
 @pytest.mark.skipif(skysweep.HAVE_TORCH, reason="built with LibTorch")
