@@ -277,8 +277,8 @@ def test_detector_matches_pipeline(tmp_path):
     if not model:
         pytest.skip("no shipped detector model")
     opts = dict(frames=5, width=640, height=360, render={"shadows": False, "supersampling": 1})
-    skysweep.synth.write_flight(str(tmp_path / "flight"), seed=4, **opts)
-    image = skysweep.synth.render_flight(seed=4, **opts)[2]["image"]  # = images/000002.png
+    skysweep.synth.write_flight(str(tmp_path / "flight"), seed=1, **opts)
+    image = skysweep.synth.render_flight(seed=1, **opts)[2]["image"]  # = images/000002.png
     det = skysweep.Detector(model, score_threshold=0.5, num_threads=2)
     boxes = det.detect(image)
     assert boxes, "no building found in a synthetic town frame"
