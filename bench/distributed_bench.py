@@ -101,9 +101,18 @@ def main():
         results[workers] = (rate, reps, streams)
         best = max(reps, key=lambda r: r.key_frames_per_s)
         print(f"  {workers} worker(s) x 1 thread: {rate:.3f} key-frames/s "
-              f"(wall {', '.join(f'{r.wall_s:.1f}' for r in reps)} s for {n_kf} key-frames)")
+              f"(wall {', '.join(f'{r.wall_s:.1f}' for r in reps)} s for {n_kf} key-frames; "
+              f"planning {best.plan_s:.2f} s, after the last key-frame {best.finish_s:.2f} s)")
+        # With one library thread per task, CPU time / wall time inside the library is the share
+        # of a core each task got: below 1 when other processes compete for the cores.
+        share = statistics.median(r.cpu_s / r.compute_s for r in reps)
+        print(f"    per task: {1e3 * best.compute_s / n_kf:.0f} ms in the library, of which "
+              f"{100 * share:.0f} % on a core")
     ratio = results[2][0] / results[1][0]
     print(f"  ratio 2 workers / 1 worker: {ratio:.2f}x")
+    share = {w: statistics.median(r.cpu_s / r.compute_s for r in results[w][1]) for w in (1, 2)}
+    print(f"  the same ratio at equal core shares (x {share[2]:.2f} / {share[1]:.2f} core per "
+          f"task): {ratio * share[1] / share[2]:.2f}x")
     # 1 worker with 1 thread: tasks run one after the other, so the worker's idle time between
     # them is what scheduling and serialisation cost per task.
     per = [overhead_per_task(st) for st in results[1][2]]

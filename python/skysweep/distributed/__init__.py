@@ -83,6 +83,7 @@ class RunReport:
     key_frames_skipped: int
     wall_s: float
     compute_s: float  # sum over the tasks run of the time inside the library
+    cpu_s: float  # sum of the CPU time of the tasks' threads inside the library
     task_s: float  # sum over the tasks run of the worker-side task time
     retried: int  # tasks rescheduled because their worker died (-1: unknown)
     plan_s: float = 0.0  # planning (reading the flights' models, checking what is done)
@@ -224,12 +225,13 @@ def run_key_frame(options, depth_json, index, threads_by_worker=None):
         options = dict(options, num_threads=_threads_here(threads_by_worker))
     job = _job(options, depth_json)
     _maybe_fault()
-    t1 = time.perf_counter()
+    t1, c1 = time.perf_counter(), time.thread_time()
     summary = job.run(index)
-    t2 = time.perf_counter()
+    t2, c2 = time.perf_counter(), time.thread_time()
     return {
         "summary": summary,
         "compute_s": t2 - t1,
+        "cpu_s": c2 - c1,  # this thread's CPU time (all of it with num_threads = 1)
         "task_s": t2 - t0,
         "pid": os.getpid(),
     }
@@ -400,7 +402,7 @@ def _run(client, plans, depth_json, options, total, skipped, t_start, progress):
 
     for f in plans:
         maybe_finish(f)
-    compute_s = task_s = 0.0
+    compute_s = task_s = cpu_s = 0.0
     done = skipped
     failures = []
     t_last = time.perf_counter()
@@ -416,6 +418,7 @@ def _run(client, plans, depth_json, options, total, skipped, t_start, progress):
         _write_atomically(_record_path(out_root, f.name, k.out_subdir), json.dumps(rec))
         f.done[k.out_subdir] = rec
         compute_s += rec["compute_s"]
+        cpu_s += rec["cpu_s"]
         task_s += rec["task_s"]
         done += 1
         bar.update(done, f"{f.name}/{k.out_subdir}")
@@ -439,6 +442,7 @@ def _run(client, plans, depth_json, options, total, skipped, t_start, progress):
         key_frames_skipped=skipped,
         wall_s=end - t_start,
         compute_s=compute_s,
+        cpu_s=cpu_s,
         task_s=task_s,
         retried=retried,
         finish_s=end - t_last,
