@@ -15,7 +15,6 @@ import os
 import shutil
 import statistics
 import tempfile
-import time
 
 import distributed
 

@@ -43,6 +43,13 @@ from ._skysweep import __version__  # noqa: F401
 
 _sys.modules[__name__ + ".synth"] = synth
 
+__all__ = [
+    "HAVE_TORCH", "Camera", "ColmapCamera", "ColmapImage", "DepthEngine", "DepthOptions",
+    "DepthResult", "Detector", "KeyFrameJob", "PlaneSet", "RunOptions", "SparseModel",
+    "default_model_path", "depth_range_from_points", "get_num_threads", "make_run_options",
+    "read_model", "run_sequence", "set_log_level", "set_num_threads", "simd_level", "synth",
+]
+
 if HAVE_TORCH:
     from ._skysweep import Detector  # noqa: F401
 else:

@@ -12,7 +12,6 @@ import pytest
 
 distributed = pytest.importorskip("distributed")
 
-import skysweep  # noqa: E402
 from skysweep.distributed import STATE_DIR, find_flights, run_flights  # noqa: E402
 from conftest import skysweep_run, synth_flight  # noqa: E402
 
