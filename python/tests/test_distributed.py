@@ -12,6 +12,7 @@ import pytest
 
 distributed = pytest.importorskip("distributed")
 
+import skysweep  # noqa: E402
 from skysweep.distributed import STATE_DIR, find_flights, run_flights  # noqa: E402
 from conftest import skysweep_run, synth_flight  # noqa: E402
 
@@ -133,3 +134,22 @@ def test_cli_local_cluster(flights, reference, tmp_path):
                          capture_output=True, text=True, timeout=600)
     assert bad.returncode == 1 and "no such flight folder" in bad.stderr
     shutil.rmtree(out)
+
+
+@pytest.mark.skipif(not skysweep.HAVE_TORCH, reason="built without LibTorch")
+def test_detector_key_frames_identical(client, tmp_path):
+    model = skysweep.default_model_path()
+    if not model:
+        pytest.skip("no shipped detector model")
+    flight = tmp_path / "flights" / "town"
+    skysweep.synth.write_flight(str(flight), seed=1, frames=5, width=640, height=360,
+                                render={"shadows": False, "supersampling": 1})
+    skysweep_run(flight, tmp_path / "ref", "--threads", "1", "--model", model)
+    r = run_flights([flight], tmp_path / "out", client=client, progress=False, num_threads=1,
+                    model_path=model)
+    assert r.key_frames_run == 1
+    rois = json.loads((tmp_path / "ref" / "000002" / "rois.json").read_text())["rois"]
+    assert rois  # the detector found buildings: the selective path ran
+    for f in os.listdir(tmp_path / "ref" / "000002"):
+        assert (tmp_path / "out" / "town" / "000002" / f).read_bytes() == \
+            (tmp_path / "ref" / "000002" / f).read_bytes(), f
