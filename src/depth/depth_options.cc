@@ -148,6 +148,17 @@ void to_json(nlohmann::json& j, const RoiSweep& s) {
                      {"depth_step_far", s.depth_step_far}};
 }
 
+void from_json(const nlohmann::json& j, RoiSweep& s) {
+  s.domain = j.at("domain").get<int>();
+  s.range.min_depth = j.at("range").at(0).get<double>();
+  s.range.max_depth = j.at("range").at(1).get<double>();
+  s.own_range = j.at("own_range").get<bool>();
+  s.num_planes = j.at("num_planes").get<int>();
+  s.inverse_depth_step = j.at("inverse_depth_step").get<double>();
+  s.depth_step_near = j.at("depth_step_near").get<double>();
+  s.depth_step_far = j.at("depth_step_far").get<double>();
+}
+
 std::string ToJsonString(const DepthOptions& o) { return nlohmann::json(o).dump(2); }
 
 DepthOptions DepthOptionsFromJsonString(const std::string& text) {

@@ -1,5 +1,5 @@
 skysweep_add_library(pipeline
-  SOURCES depth_job.cc frame_feed.cc frame_input.cc key_frames.cc pipeline.cc report.cc
+  SOURCES depth_job.cc frame_feed.cc frame_input.cc key_frame_job.cc key_frames.cc pipeline.cc report.cc
           roi_source_detector.cc roi_source_files.cc
   DEPS skysweep::core skysweep::io skysweep::depth
   PRIVATE_DEPS nlohmann_json::nlohmann_json ${OpenCV_LIBS})
@@ -11,7 +11,7 @@ if(SKYSWEEP_WITH_TORCH)
 endif()
 
 skysweep_add_test(pipeline_test
-  SOURCES key_frames_test.cc frame_feed_test.cc report_test.cc pipeline_test.cc
+  SOURCES key_frames_test.cc frame_feed_test.cc report_test.cc pipeline_test.cc key_frame_job_test.cc
   DEPS skysweep::pipeline skysweep::io skysweep::synth nlohmann_json::nlohmann_json)
 
 # Opens the run report in headless Chromium (skips without it).

@@ -27,6 +27,7 @@
 #include "background.h"
 #include "frame_feed.h"
 #include "frame_input.h"
+#include "key_frame_runner.h"
 #include "roi_source.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/logging.h"
@@ -60,7 +61,7 @@ struct Frame {
 };
 
 // A computed key-frame on its way to the disk.
-struct KeyFrameJob {
+struct ComputedKeyFrame {
   Frame reference;
   std::vector<Roi> rois;  // stored-frame pixels
   depth::DepthResult result, full;
@@ -217,8 +218,16 @@ class Runner {
       : options_(options), stop_(stop), catalog_(options.sparse_dir) {}
 
   RunSummary Run();
+  // Key-frame jobs (key_frame_job.h): one key-frame per call, the run files written on request.
+  void PrepareJob(std::shared_ptr<RoiSource> roi_source);
+  std::vector<std::string> SequenceNames() const { return catalog_.ImageNamesInOrder(); }
+  KeyFrameSummary RunKeyFrame(int reference_index);
+  void WriteRunFiles(const std::vector<KeyFrameSummary>& key_frames, double total_s);
 
  private:
+  void CreateRoiSource();
+  // How frames are read (ReadsReducedFrames) and the engine's scale; after the RoI source exists.
+  void ChooseFrameResolution();
   bool Stopped() const { return stop_ != nullptr && stop_->load(); }
   Frame LoadFrame(int index, const std::string& name);
   // Online mode: the frame, or nullopt after reporting why it is skipped.
@@ -232,7 +241,7 @@ class Runner {
   void ProcessKeyFrame(const BundleIndices& indices, const std::deque<Frame>& window);
   // Writes the key-frame's files, then records it in the summary (on the writer thread when
   // background_writes).
-  void FinishKeyFrame(KeyFrameJob& job);
+  void FinishKeyFrame(ComputedKeyFrame& job);
   // The steps of ProcessKeyFrame; each fills its part of the key-frame summary `k`.
   depth::DepthRange DepthRangeOf(const Frame& ref);
   std::vector<depth::DepthRange> RoiRangesOf(const Frame& ref, const Camera& camera,
@@ -245,7 +254,9 @@ class Runner {
                                     KeyFrameSummary* k);
   depth::DepthResult CompareWithFull(const Bundle& bundle, const depth::DepthResult& selective,
                                      const depth::DepthRange& range, KeyFrameSummary* k);
-  ReportFrame WriteKeyFrame(const KeyFrameJob& job, KeyFrameSummary* k) const;
+  ReportFrame WriteKeyFrame(const ComputedKeyFrame& job, KeyFrameSummary* k) const;
+  // The report row of a written key-frame, from the files in its folder (key-frame jobs).
+  ReportFrame ReportFrameFromFolder(const KeyFrameSummary& k) const;
   std::vector<std::pair<std::string, std::string>> ReportFacts(const KeyFrameSummary& k) const;
   void WriteSummary() const;  // with summary_mutex_ held
   void WriteReport() const;
@@ -254,8 +265,10 @@ class Runner {
   const RunOptions& options_;
   const std::atomic<bool>* stop_;
   CameraCatalog catalog_;
-  std::unique_ptr<RoiSource> roi_source_;
+  std::shared_ptr<RoiSource> roi_source_;
   std::unique_ptr<depth::DepthEngine> engine_;
+  bool job_mode_ = false;  // PrepareJob: no summary per key-frame, wall time given by the caller
+  double job_total_s_ = 0;
   // Frames are read at the depth resolution (ReadsReducedFrames); the engine then applies scale 1.
   bool read_reduced_ = false;
   double engine_scale_ = 1.0;
@@ -265,7 +278,7 @@ class Runner {
   std::vector<ReportFrame> report_frames_;
   std::unique_ptr<ProgressBar> progress_;
   std::unique_ptr<BackgroundProducer<Frame>> decode_ahead_;
-  std::unique_ptr<BackgroundConsumer<KeyFrameJob>> writer_;
+  std::unique_ptr<BackgroundConsumer<ComputedKeyFrame>> writer_;
   double read_ms_ = 0;  // time the main thread spent getting frames since the last key-frame
   Timer total_timer_;
 };
@@ -344,7 +357,7 @@ void Runner::WriteSummary() const {
          {"interrupted", summary_.interrupted},
          {"totals",
           {{"key_frames", summary_.key_frames.size()},
-           {"wall_s", total_timer_.ElapsedSeconds()},
+           {"wall_s", job_mode_ ? job_total_s_ : total_timer_.ElapsedSeconds()},
            {"mean_latency_ms", latency / n},
            {"mean_full_depth_ms", full / n},
            {"mean_roi_area_share", share / n}}}};
@@ -525,7 +538,7 @@ depth::DepthResult Runner::CompareWithFull(const Bundle& bundle,
   return full;
 }
 
-ReportFrame Runner::WriteKeyFrame(const KeyFrameJob& job, KeyFrameSummary* k) const {
+ReportFrame Runner::WriteKeyFrame(const ComputedKeyFrame& job, KeyFrameSummary* k) const {
   // Into a temporary folder, renamed when complete.
   Timer write_timer;
   const Frame& ref = job.reference;
@@ -625,7 +638,7 @@ std::vector<std::pair<std::string, std::string>> Runner::ReportFacts(
 // (optionally) the full-image comparison; then the outputs (in turn or on the writer thread).
 void Runner::ProcessKeyFrame(const BundleIndices& indices, const std::deque<Frame>& window) {
   const Frame& ref = FrameAt(window, indices.reference);
-  KeyFrameJob job;
+  ComputedKeyFrame job;
   KeyFrameSummary& k = job.summary;
   k.name = ref.name;
   k.index = ref.index;
@@ -646,7 +659,7 @@ void Runner::ProcessKeyFrame(const BundleIndices& indices, const std::deque<Fram
   }
 }
 
-void Runner::FinishKeyFrame(KeyFrameJob& job) {
+void Runner::FinishKeyFrame(ComputedKeyFrame& job) {
   KeyFrameSummary& k = job.summary;
   ReportFrame rf = WriteKeyFrame(job, &k);
   rf.facts = ReportFacts(k);
@@ -654,6 +667,7 @@ void Runner::FinishKeyFrame(KeyFrameJob& job) {
   std::lock_guard<std::mutex> lock(summary_mutex_);
   report_frames_.push_back(std::move(rf));
   summary_.key_frames.push_back(k);
+  if (job_mode_) return;
   WriteSummary();
   progress_->Update(
       static_cast<long long>(summary_.key_frames.size()),
@@ -694,8 +708,8 @@ void Runner::StartBackgroundThreads(const std::vector<std::string>& names) {
         });
   }
   if (options_.background_writes) {
-    writer_ = std::make_unique<BackgroundConsumer<KeyFrameJob>>(
-        1, [this](KeyFrameJob& job) { FinishKeyFrame(job); });
+    writer_ = std::make_unique<BackgroundConsumer<ComputedKeyFrame>>(
+        1, [this](ComputedKeyFrame& job) { FinishKeyFrame(job); });
   }
 }
 
@@ -710,19 +724,99 @@ bool Runner::ReadsReducedFrames() {
   return reduced >= roi_source_->NeededLongSide(camera.width(), camera.height());
 }
 
-RunSummary Runner::Run() {
-  if (!options_.full) {
-    if (!options_.rois_dir.empty()) {
-      roi_source_ = MakeFileRoiSource(options_.rois_dir, options_.score_threshold);
-    } else {
-      const std::string model =
-          options_.model_path.empty() ? DefaultModelPath() : options_.model_path;
-      roi_source_ = MakeDetectorRoiSource(model, options_.score_threshold, options_.detect_scale,
-                                          ResolveNumThreads(options_.num_threads));
-    }
+void Runner::CreateRoiSource() {
+  if (options_.full) return;
+  if (!options_.rois_dir.empty()) {
+    roi_source_ = MakeFileRoiSource(options_.rois_dir, options_.score_threshold);
+  } else {
+    const std::string model =
+        options_.model_path.empty() ? DefaultModelPath() : options_.model_path;
+    roi_source_ = MakeDetectorRoiSource(model, options_.score_threshold, options_.detect_scale,
+                                        ResolveNumThreads(options_.num_threads));
   }
+}
+
+void Runner::ChooseFrameResolution() {
   read_reduced_ = ReadsReducedFrames();
   engine_scale_ = read_reduced_ ? 1.0 : options_.depth.scale;
+}
+
+void Runner::PrepareJob(std::shared_ptr<RoiSource> roi_source) {
+  job_mode_ = true;
+  if (!options_.full) {
+    if (roi_source) {
+      roi_source_ = std::move(roi_source);
+    } else {
+      CreateRoiSource();
+    }
+  }
+  ChooseFrameResolution();
+}
+
+// RunPipeline's steps for one key-frame: the five frames read as its window holds them, the
+// outputs written in turn (no writer thread), nothing kept afterwards.
+KeyFrameSummary Runner::RunKeyFrame(int reference_index) {
+  const std::vector<std::string> names = SequenceNames();
+  const BundleIndices indices = SelectBundle(static_cast<int>(names.size()), reference_index);
+  std::deque<Frame> window;  // in sequence order, as RunPipeline's window
+  for (int i = indices.matching[0]; i <= indices.matching[3]; ++i) {
+    window.push_back(LoadFrame(i, names[i]));
+  }
+  EnsureDirectory(options_.out_dir);
+  ProcessKeyFrame(indices, window);
+  std::lock_guard<std::mutex> lock(summary_mutex_);
+  KeyFrameSummary k = std::move(summary_.key_frames.back());
+  summary_.key_frames.clear();
+  report_frames_.clear();
+  return k;
+}
+
+ReportFrame Runner::ReportFrameFromFolder(const KeyFrameSummary& k) const {
+  const std::string stem = FrameStem(k.name);
+  const fs::path dir = fs::path(options_.out_dir) / stem;
+  std::error_code ec;
+  SKYSWEEP_REQUIRE(fs::is_directory(dir, ec))
+      << dir.string() << ": key-frame folder missing (run the key-frame first)";
+  // As WriteKeyFrame records them: a path for each file that was written.
+  auto picture = [&](const char* file, const char* thumb) {
+    ReportImage ri;
+    if (fs::is_regular_file(dir / file, ec)) ri.full_size = stem + "/" + file;
+    if (options_.write_report && fs::is_regular_file(dir / thumb, ec)) {
+      ri.thumbnail = stem + "/" + thumb;
+    }
+    return ri;
+  };
+  ReportFrame rf;
+  rf.name = k.name;
+  rf.min_depth = k.min_depth;
+  rf.max_depth = k.max_depth;
+  rf.detections = picture("detections.png", "thumb_detections.jpg");
+  (options_.full ? rf.full_depth : rf.selective_depth) = picture("depth.png", "thumb_depth.jpg");
+  if (!options_.full) rf.full_depth = picture("depth_full.png", "thumb_depth_full.jpg");
+  rf.facts = ReportFacts(k);
+  rf.stage_ms = ChartStages(k);
+  return rf;
+}
+
+void Runner::WriteRunFiles(const std::vector<KeyFrameSummary>& key_frames, double total_s) {
+  std::lock_guard<std::mutex> lock(summary_mutex_);
+  summary_ = RunSummary{};
+  summary_.key_frames = key_frames;
+  summary_.frames_seen = static_cast<int>(SequenceNames().size());
+  summary_.total_s = total_s;
+  job_total_s_ = total_s;
+  report_frames_.clear();
+  if (options_.write_report) {
+    for (const KeyFrameSummary& k : key_frames) report_frames_.push_back(ReportFrameFromFolder(k));
+  }
+  EnsureDirectory(options_.out_dir);
+  WriteSummary();
+  WriteReport();
+}
+
+RunSummary Runner::Run() {
+  CreateRoiSource();
+  ChooseFrameResolution();
   EnsureDirectory(options_.out_dir);
 
   std::unique_ptr<FrameFeed> feed;
@@ -777,6 +871,38 @@ RunSummary Runner::Run() {
 }
 
 }  // namespace
+
+namespace {
+
+class JobRunner final : public KeyFrameRunner {
+ public:
+  JobRunner(const RunOptions& options, std::shared_ptr<RoiSource> roi_source)
+      : options_(options), runner_(options_, nullptr) {
+    runner_.PrepareJob(std::move(roi_source));
+  }
+  std::vector<std::string> SequenceNames() const override { return runner_.SequenceNames(); }
+  KeyFrameSummary RunKeyFrame(int reference_index) override {
+    return runner_.RunKeyFrame(reference_index);
+  }
+  void WriteRunFiles(const std::vector<KeyFrameSummary>& key_frames, double total_s) override {
+    runner_.WriteRunFiles(key_frames, total_s);
+  }
+
+ private:
+  RunOptions options_;  // the Runner keeps a reference
+  Runner runner_;
+};
+
+}  // namespace
+
+std::unique_ptr<KeyFrameRunner> MakeKeyFrameRunner(const RunOptions& options,
+                                                   std::shared_ptr<RoiSource> roi_source) {
+  const std::string error = options.Validate();
+  SKYSWEEP_REQUIRE(error.empty()) << error;
+  SKYSWEEP_REQUIRE(options.follow == FollowMode::kOff)
+      << "key-frame jobs need a fixed sequence (follow off)";
+  return std::make_unique<JobRunner>(options, std::move(roi_source));
+}
 
 std::string KeyFrameOutputs::ToString() const {
   std::string list;

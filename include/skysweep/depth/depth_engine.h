@@ -50,6 +50,7 @@ struct RoiSweep {
 // {"domain", "range": [min, max], "own_range", "num_planes", "inverse_depth_step",
 // "depth_step_near", "depth_step_far"}.
 void to_json(nlohmann::json& j, const RoiSweep& s);
+void from_json(const nlohmann::json& j, RoiSweep& s);
 
 struct DepthResult {
   ImageF32 depth;        // z-depth in metres, 0 = invalid (outside RoIs, low confidence, miss)
