@@ -182,7 +182,7 @@ class PyDepthEngine {
       : engine_(depth::DepthEngine::Create(options)) {}
 
   PyDepthResult Run(const py::sequence& images, const py::sequence& cameras,
-                    const py::object& rois_obj) {
+                    const py::object& rois_obj, const py::object& ranges_obj) {
     if (py::len(images) != 5 || py::len(cameras) != 5) {
       throw py::value_error(
           "run: expected five images and five cameras (ref-2, ref-1, ref, ref+1, ref+2)");
@@ -200,11 +200,22 @@ class PyDepthEngine {
       }
     }
     const std::vector<Roi> rois = RoisFromPython(rois_obj);
+    std::vector<depth::DepthRange> ranges;
+    if (!ranges_obj.is_none()) {
+      for (const py::handle item : py::cast<py::sequence>(ranges_obj)) {
+        const auto pair = py::cast<std::pair<double, double>>(item);
+        ranges.push_back({pair.first, pair.second});
+      }
+      if (ranges.size() != rois.size()) {
+        throw py::value_error("run: roi_ranges has " + std::to_string(ranges.size()) +
+                              " entries for " + std::to_string(rois.size()) + " rois");
+      }
+    }
     depth::DepthResult result;
     {
       py::gil_scoped_release release;
       std::lock_guard<std::mutex> lock(mutex_);
-      result = engine_->Run(bundle, rois);
+      result = engine_->Run(bundle, rois, ranges);
     }
     PyDepthResult out;
     out.depth = ToNumpy(std::move(result.depth));
@@ -281,6 +292,13 @@ py::dict RunSummaryToDict(const pipeline::RunSummary& s) {
   d["interrupted"] = s.interrupted;
   d["total_s"] = s.total_s;
   return d;
+}
+
+pipeline::KeyFrameOutputs OutputsFromString(const std::string& list) {
+  pipeline::KeyFrameOutputs outputs;
+  const std::string error = pipeline::KeyFrameOutputs::FromString(list, &outputs);
+  if (!error.empty()) throw py::value_error("outputs: " + error);
+  return outputs;
 }
 
 void CheckRunOptions(const pipeline::RunOptions& o) {
@@ -603,6 +621,12 @@ list to change it.)doc");
       .def_readwrite("num_threads", &depth::DepthOptions::num_threads,
                      "0 = default (set_num_threads), [0, 256]")
       .def_readwrite("use_simd", &depth::DepthOptions::use_simd, "AVX2 / AVX-512 kernels")
+      .def_readwrite("per_roi_planes", &depth::DepthOptions::per_roi_planes,
+                     "each RoI domain sweeps its own depth range (given as roi_ranges)")
+      .def_readwrite("bilinear_sampling", &depth::DepthOptions::bilinear_sampling,
+                     "bilinear interpolation of the matching costs between pixels")
+      .def_readwrite("matching_upsampling", &depth::DepthOptions::matching_upsampling,
+                     "1 or 2: matching images upsampled before Census (half-pixel samples)")
       .def("total_planes", &depth::DepthOptions::TotalPlanes)
       .def("validate", &depth::DepthOptions::Validate,
            "Empty string when valid, else one line naming the field and its range.")
@@ -645,7 +669,9 @@ cameras: five Camera. rois: boxes in reference-image pixels; None = the full ima
       .def(py::init<const depth::DepthOptions&>(), py::arg("options"),
            "ValueError with options.validate()'s message when the options are invalid.")
       .def("run", &PyDepthEngine::Run, py::arg("images"), py::arg("cameras"),
-           py::arg("rois") = py::none(), "Returns a DepthResult (the GIL is released meanwhile).")
+           py::arg("rois") = py::none(), py::arg("roi_ranges") = py::none(),
+           "Returns a DepthResult (the GIL is released meanwhile). roi_ranges: one (min_depth, "
+           "max_depth) per RoI for per_roi_planes, (0, 0) = the engine's range.")
       .def("set_depth_range", &PyDepthEngine::SetDepthRange, py::arg("min_depth"),
            py::arg("max_depth"))
       .def_property_readonly("options", &PyDepthEngine::options)
@@ -791,6 +817,12 @@ per key-frame). follow: 'off', 'dir' or 'stdin'.)doc")
       .def_readwrite("depth", &RunOptions::depth)
       .def_readwrite("num_threads", &RunOptions::num_threads)
       .def_readwrite("write_report", &RunOptions::write_report)
+      .def_property(
+          "outputs", [](const RunOptions& o) { return o.outputs.ToString(); },
+          [](RunOptions& o, const std::string& list) { o.outputs = OutputsFromString(list); },
+          "files per key-frame: comma-separated depth, confidence, ply, png, overlay or all")
+      .def_readwrite("decode_ahead_frames", &RunOptions::decode_ahead_frames)
+      .def_readwrite("background_writes", &RunOptions::background_writes)
       .def("validate", &RunOptions::Validate)
       .def(py::pickle(
           [](const RunOptions& o) {
@@ -798,7 +830,9 @@ per key-frame). follow: 'off', 'dir' or 'stdin'.)doc")
                                   o.key_every, o.score_threshold, o.detect_scale, o.full,
                                   o.compare_full, FollowToString(o.follow), o.follow_idle_timeout_s,
                                   o.follow_poll_s, o.min_depth, o.max_depth,
-                                  depth::ToJsonString(o.depth), o.num_threads, o.write_report);
+                                  depth::ToJsonString(o.depth), o.num_threads, o.write_report,
+                                  o.outputs.ToString(), o.decode_ahead_frames,
+                                  o.background_writes);
           },
           [](const py::tuple& t) {
             RunOptions o;
@@ -820,6 +854,9 @@ per key-frame). follow: 'off', 'dir' or 'stdin'.)doc")
             o.depth = depth::DepthOptionsFromJsonString(t[15].cast<std::string>());
             o.num_threads = t[16].cast<int>();
             o.write_report = t[17].cast<bool>();
+            o.outputs = OutputsFromString(t[18].cast<std::string>());
+            o.decode_ahead_frames = t[19].cast<int>();
+            o.background_writes = t[20].cast<bool>();
             return o;
           }));
 
