@@ -67,16 +67,19 @@ void WritePpm(const fs::path& p, int w, int h) {
 
 std::string CameraText(double cx, int w = 32, int h = 24) {
   std::ostringstream s;
-  s << "30 0 16\n0 31 12\n0 0 1\n0 0 0\n1 0 0\n0 0 1\n0 -1 0\n" << cx << " -10 1\n" << w << " " << h << "\n";
+  s << "30 0 16\n0 31 12\n0 0 1\n0 0 0\n1 0 0\n0 0 1\n0 -1 0\n"
+    << cx << " -10 1\n"
+    << w << " " << h << "\n";
   return s.str();
 }
 
 Result RunSkysweep(const std::string& args) {
   static int counter = 0;
-  const fs::path base = fs::temp_directory_path() /
-                        ("skysweep_cli_run_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
-  const std::string cmd = std::string("'") + SKYSWEEP_BINARY + "' " + args + " > '" + base.string() +
-                          ".out' 2> '" + base.string() + ".err'";
+  const fs::path base =
+      fs::temp_directory_path() /
+      ("skysweep_cli_run_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
+  const std::string cmd = std::string("'") + SKYSWEEP_BINARY + "' " + args + " > '" +
+                          base.string() + ".out' 2> '" + base.string() + ".err'";
   const int status = std::system(cmd.c_str());
   Result r;
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -123,13 +126,15 @@ TEST(CliTest, EverySubcommandHasHelp) {
 TEST(CliTest, ImportThenInfo) {
   TempDir tmp;
   MakeDataSet(tmp);
-  const Result imp = RunSkysweep("import strecha '" + tmp / "ds" + "' --out '" + tmp / "out/sparse" + "'");
+  const Result imp =
+      RunSkysweep("import strecha '" + tmp / "ds" + "' --out '" + tmp / "out/sparse" + "'");
   ASSERT_EQ(imp.code, 0) << imp.err;
   EXPECT_THAT(imp.out, HasSubstr("imported 5 images"));
   EXPECT_TRUE(fs::is_regular_file(tmp.path() / "out/sparse/cameras.txt"));
   EXPECT_TRUE(fs::is_regular_file(tmp.path() / "out/sparse/images.txt"));
   EXPECT_TRUE(fs::is_regular_file(tmp.path() / "out/sparse/points3D.txt"));
-  const Result info = RunSkysweep("info --sparse '" + tmp / "out/sparse" + "' --images '" + tmp / "ds/images" + "'");
+  const Result info = RunSkysweep("info --sparse '" + tmp / "out/sparse" + "' --images '" +
+                                  tmp / "ds/images" + "'");
   ASSERT_EQ(info.code, 0) << info.err;
   EXPECT_THAT(info.out, HasSubstr("images: 5"));
   EXPECT_THAT(info.out, HasSubstr("0000.ppm"));
@@ -141,10 +146,12 @@ TEST(CliTest, ImportThenInfo) {
 TEST(CliTest, InfoReportsInconsistenciesAndStrictFails) {
   TempDir tmp;
   MakeDataSet(tmp);
-  ASSERT_EQ(RunSkysweep("import strecha '" + tmp / "ds" + "' --out '" + tmp / "sparse" + "'").code, 0);
+  ASSERT_EQ(RunSkysweep("import strecha '" + tmp / "ds" + "' --out '" + tmp / "sparse" + "'").code,
+            0);
   fs::remove(tmp.path() / "ds/images/0002.ppm");
   WritePpm(tmp.path() / "ds/images/0003.ppm", 16, 12);
-  const std::string args = "info --sparse '" + tmp / "sparse" + "' --images '" + tmp / "ds/images" + "'";
+  const std::string args =
+      "info --sparse '" + tmp / "sparse" + "' --images '" + tmp / "ds/images" + "'";
   const Result warn = RunSkysweep(args);
   EXPECT_EQ(warn.code, 0);
   EXPECT_THAT(warn.out, HasSubstr("inconsistencies: 2"));
@@ -189,7 +196,8 @@ TEST(CliTest, FailedImportLeavesNoOutput) {
   MakeDataSet(tmp);
   // Corrupt the last camera file: everything before it was valid.
   WriteFile(tmp.path() / "ds/gt_dense_cameras/0004.ppm.camera", "30 0 16\n0 31 12\ngarbage\n");
-  const Result r = RunSkysweep("import strecha '" + tmp / "ds" + "' --out '" + tmp / "out/sparse" + "'");
+  const Result r =
+      RunSkysweep("import strecha '" + tmp / "ds" + "' --out '" + tmp / "out/sparse" + "'");
   EXPECT_EQ(r.code, 1);
   EXPECT_EQ(r.ErrLines(), 1) << r.err;
   EXPECT_THAT(r.err, HasSubstr("0004.ppm.camera"));
@@ -197,19 +205,22 @@ TEST(CliTest, FailedImportLeavesNoOutput) {
   // Nothing half-made next to it either.
   std::error_code ec;
   int leftovers = 0;
-  for (auto it = fs::directory_iterator(tmp.path() / "out", ec); !ec && it != fs::directory_iterator(); ++it) {
+  for (auto it = fs::directory_iterator(tmp.path() / "out", ec);
+       !ec && it != fs::directory_iterator(); ++it) {
     ++leftovers;
   }
   EXPECT_EQ(leftovers, 0);
   // An existing (empty) output folder stays empty.
   fs::create_directories(tmp.path() / "existing");
-  const Result r2 = RunSkysweep("import strecha '" + tmp / "ds" + "' --out '" + tmp / "existing" + "'");
+  const Result r2 =
+      RunSkysweep("import strecha '" + tmp / "ds" + "' --out '" + tmp / "existing" + "'");
   EXPECT_EQ(r2.code, 1);
   EXPECT_TRUE(fs::is_empty(tmp.path() / "existing"));
   // Corrupt image instead of camera.
   MakeDataSet(tmp);
   WriteFile(tmp.path() / "ds/images/0001.ppm", "P6\n32 24\n255\nshort");
-  const Result r3 = RunSkysweep("import strecha '" + tmp / "ds" + "' --out '" + tmp / "out/sparse" + "'");
+  const Result r3 =
+      RunSkysweep("import strecha '" + tmp / "ds" + "' --out '" + tmp / "out/sparse" + "'");
   EXPECT_EQ(r3.code, 1);
   EXPECT_EQ(r3.ErrLines(), 1) << r3.err;
   EXPECT_THAT(r3.err, HasSubstr("0001.ppm"));
@@ -221,20 +232,24 @@ TEST(CliTest, PlotPrWritesOnePngOrNothing) {
   WriteFile(tmp.path() / "a.csv", "recall,precision,score\n0.1,1,0.9\n0.5,0.8,0.5\n");
   WriteFile(tmp.path() / "b.csv", "recall,precision,score\n0.2,0.5,0.9\n0.4,0.4,0.5\n");
   WriteFile(tmp.path() / "bad.csv", "recall,precision,score\n0.1,1,0.9\n0.5,seven,0.5\n");
-  const Result ok = RunSkysweep("plot-pr --curve 'A=" + tmp / "a.csv" + "' --curve 'B=" + tmp / "b.csv" + "' --out '" +
-                                tmp / "pr.png" + "'");
+  const Result ok =
+      RunSkysweep("plot-pr --curve 'A=" + tmp / "a.csv" + "' --curve 'B=" + tmp / "b.csv" +
+                  "' --out '" + tmp / "pr.png" + "'");
   EXPECT_EQ(ok.code, 0) << ok.err;
   EXPECT_GT(fs::file_size(tmp.path() / "pr.png"), 1000u);
-  const Result bad = RunSkysweep("plot-pr --curve 'A=" + tmp / "a.csv" + "' --curve 'B=" + tmp / "bad.csv" +
-                                 "' --out '" + tmp / "bad.png" + "'");
+  const Result bad =
+      RunSkysweep("plot-pr --curve 'A=" + tmp / "a.csv" + "' --curve 'B=" + tmp / "bad.csv" +
+                  "' --out '" + tmp / "bad.png" + "'");
   EXPECT_EQ(bad.code, 1);
   EXPECT_EQ(bad.ErrLines(), 1) << bad.err;
   EXPECT_THAT(bad.err, HasSubstr("bad.csv:3"));
   EXPECT_FALSE(fs::exists(tmp.path() / "bad.png"));
-  const Result missing = RunSkysweep("plot-pr --curve 'A=" + tmp / "none.csv" + "' --out '" + tmp / "m.png" + "'");
+  const Result missing =
+      RunSkysweep("plot-pr --curve 'A=" + tmp / "none.csv" + "' --out '" + tmp / "m.png" + "'");
   EXPECT_EQ(missing.code, 1);
   EXPECT_THAT(missing.err, HasSubstr("none.csv: cannot open"));
-  const Result form = RunSkysweep("plot-pr --curve '" + tmp / "a.csv" + "' --out '" + tmp / "f.png" + "'");
+  const Result form =
+      RunSkysweep("plot-pr --curve '" + tmp / "a.csv" + "' --out '" + tmp / "f.png" + "'");
   EXPECT_EQ(form.code, 1);
   EXPECT_THAT(form.err, HasSubstr("LABEL=path"));
 }

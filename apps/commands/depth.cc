@@ -34,8 +34,7 @@ int RunDepthCommand(int argc, char** argv) {
 
   FieldFlags fields = DepthFieldFlags();
   fields.insert(fields.end(), {{"ply_stride = ", "--ply-stride "}, {"views must", "--views must"}});
-  const pipeline::DepthRunResult out =
-      WithFlagNames(fields, [&] { return pipeline::RunDepth(r); });
+  const pipeline::DepthRunResult out = WithFlagNames(fields, [&] { return pipeline::RunDepth(r); });
 
   const depth::DepthResult& d = out.depth;
   std::cout << "depth of " << out.reference << ": " << d.depth.width() << "x" << d.depth.height()

@@ -21,18 +21,22 @@ int RunDetectCommand(int argc, char** argv) {
   double scale = 0.0, nt = 0.3;
   float threshold = 0.5f;
   int threads = 2, proposals = 0;
-  CLI::App app("Detect buildings in one image with a trained Faster R-CNN model.", "skysweep detect");
+  CLI::App app("Detect buildings in one image with a trained Faster R-CNN model.",
+               "skysweep detect");
   app.add_option("--model", model, "model file (models/*.skym)")->required();
   app.add_option("--image", image_path, "input image")->required();
   app.add_option("--out", out, "output RoI JSON")->required();
   app.add_option("--overlay", overlay, "also write the image with the boxes drawn");
-  app.add_option("--scale", scale, "resize factor before the network (boxes mapped back); 0 = the model's input size");
+  app.add_option(
+      "--scale", scale,
+      "resize factor before the network (boxes mapped back); 0 = the model's input size");
   app.add_option("--score-threshold", threshold, "minimum score after Soft-NMS");
   app.add_option("--tile", tile, "tile size WxH (after scaling), e.g. 960x540");
   app.add_option("--nms", nms, "linear | gaussian | hard");
   app.add_option("--nms-iou", nt, "Nt of linear / hard NMS");
   app.add_option("--threads", threads, "LibTorch threads");
-  app.add_option("--proposals", proposals, "RPN proposals per image scored by the head (0 = model default)");
+  app.add_option("--proposals", proposals,
+                 "RPN proposals per image scored by the head (0 = model default)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -47,7 +51,8 @@ int RunDetectCommand(int argc, char** argv) {
   options.nms.method = detect::NmsMethodFromString(nms);
   options.nms.iou_threshold = nt;
   if (!tile.empty()) {
-    SKYSWEEP_REQUIRE(std::sscanf(tile.c_str(), "%dx%d", &options.tile_width, &options.tile_height) == 2)
+    SKYSWEEP_REQUIRE(
+        std::sscanf(tile.c_str(), "%dx%d", &options.tile_width, &options.tile_height) == 2)
         << "--tile: expected WxH, got '" << tile << "'";
   }
   const std::string error = options.Validate();
@@ -67,7 +72,8 @@ int RunDetectCommand(int argc, char** argv) {
   std::cout << list.rois.size() << " buildings -> " << out << '\n';
   return 0;
 #else
-  SKYSWEEP_FAIL() << "skysweep was built without LibTorch (SKYSWEEP_WITH_TORCH=OFF): detect is unavailable";
+  SKYSWEEP_FAIL()
+      << "skysweep was built without LibTorch (SKYSWEEP_WITH_TORCH=OFF): detect is unavailable";
 #endif
 }
 

@@ -1,5 +1,5 @@
-// `skysweep eval-detect --model M (--coco ANN.json [--images DIR] | --dataset spec.json) --out DIR`:
-// AP50 (VOC all-point), COCO AP@[.5:.95], PR curve (pr_curve.png / .csv), metrics.json.
+// `skysweep eval-detect --model M (--coco ANN.json [--images DIR] | --dataset spec.json) --out
+// DIR`: AP50 (VOC all-point), COCO AP@[.5:.95], PR curve (pr_curve.png / .csv), metrics.json.
 #include <CLI/CLI.hpp>
 #include <fstream>
 #include <iostream>
@@ -22,12 +22,14 @@ int RunEvalDetectCommand(int argc, char** argv) {
   app.add_option("--model", model, "model file")->required();
   app.add_option("--coco", coco, "COCO annotation JSON");
   app.add_option("--images", images, "image folder of the COCO file (default: its folder)");
-  app.add_option("--dataset", dataset, "data set JSON object (type coco|voc|cityscapes|box_csv, see docs/detector.md)");
+  app.add_option("--dataset", dataset,
+                 "data set JSON object (type coco|voc|cityscapes|box_csv, see docs/detector.md)");
   app.add_option("--out", out, "output folder")->required();
   app.add_option("--scale", scale, "resize factor before the network");
   app.add_option("--score-threshold", threshold, "lowest score kept (low = full PR curve)");
   app.add_option("--nms", nms, "linear | gaussian | hard");
-  app.add_option("--proposals", proposals, "RPN proposals scored per image (0 = the model's rpn_post_nms_test)")
+  app.add_option("--proposals", proposals,
+                 "RPN proposals scored per image (0 = the model's rpn_post_nms_test)")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--threads", threads, "LibTorch threads");
   app.add_option("--title", title, "plot title");
@@ -57,11 +59,12 @@ int RunEvalDetectCommand(int argc, char** argv) {
     options.samples = detect::LoadDataset(detect::DatasetSpecFromJson(ss.str(), dataset));
   }
   const detect::DetectionEvalResult r = detect::RunEvalDetect(options);
-  std::cout << "AP50 " << r.ap50 << "  COCO AP " << r.coco_ap << "  (" << r.num_ground_truth << " boxes, "
-            << options.samples.size() << " images) -> " << out << "/metrics.json\n";
+  std::cout << "AP50 " << r.ap50 << "  COCO AP " << r.coco_ap << "  (" << r.num_ground_truth
+            << " boxes, " << options.samples.size() << " images) -> " << out << "/metrics.json\n";
   return 0;
 #else
-  SKYSWEEP_FAIL() << "skysweep was built without LibTorch (SKYSWEEP_WITH_TORCH=OFF): eval-detect is unavailable";
+  SKYSWEEP_FAIL() << "skysweep was built without LibTorch (SKYSWEEP_WITH_TORCH=OFF): eval-detect "
+                     "is unavailable";
 #endif
 }
 

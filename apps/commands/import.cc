@@ -30,12 +30,13 @@ struct ImportOptions {
 int ImportTfjsBackboneCommand(const ImportOptions& options) {
 #ifdef SKYSWEEP_WITH_TORCH
   const int tensors = skysweep::detect::ImportTfjsBackbone(options.model_json, options.out_file);
-  std::cout << "wrote " << options.out_file << " (MobileNetV3-Large x0.75, " << tensors << " tensors) from "
-            << options.model_json << "\n";
+  std::cout << "wrote " << options.out_file << " (MobileNetV3-Large x0.75, " << tensors
+            << " tensors) from " << options.model_json << "\n";
   return 0;
 #else
-  SKYSWEEP_FAIL() << "skysweep was built without LibTorch (SKYSWEEP_WITH_TORCH=OFF): import tfjs-backbone is "
-                     "unavailable";
+  SKYSWEEP_FAIL()
+      << "skysweep was built without LibTorch (SKYSWEEP_WITH_TORCH=OFF): import tfjs-backbone is "
+         "unavailable";
 #endif
 }
 
@@ -51,9 +52,13 @@ int RunImportCommand(int argc, char** argv) {
   strecha->add_option("--out", options.out_dir, "output folder for the COLMAP text model")
       ->required();
   CLI::App* tfjs = app.add_subcommand(
-      "tfjs-backbone", "MobileNetV3 backbone of a TF.js graph model (model.json + shards) as a backbone file");
-  tfjs->add_option("MODEL_JSON", options.model_json, "TF.js model.json (scripts/fetch-pretrained.sh)")->required();
-  tfjs->add_option("--out", options.out_file, "backbone file to write (e.g. backbone.pt)")->required();
+      "tfjs-backbone",
+      "MobileNetV3 backbone of a TF.js graph model (model.json + shards) as a backbone file");
+  tfjs->add_option("MODEL_JSON", options.model_json,
+                   "TF.js model.json (scripts/fetch-pretrained.sh)")
+      ->required();
+  tfjs->add_option("--out", options.out_file, "backbone file to write (e.g. backbone.pt)")
+      ->required();
   if (const int code = ParseCommandLine(app, argc, argv, "import"); code >= 0) return code;
   if (tfjs->parsed()) return ImportTfjsBackboneCommand(options);
 

@@ -18,7 +18,8 @@ int RunPlotPrCommand(int argc, char** argv) {
   std::vector<std::string> curves;
   std::string out, title = "precision-recall at IoU 0.5";
   int width = 640, height = 480;
-  CLI::App app("Plot several precision-recall curves (eval-detect's pr_curve.csv) in one PNG.", "skysweep plot-pr");
+  CLI::App app("Plot several precision-recall curves (eval-detect's pr_curve.csv) in one PNG.",
+               "skysweep plot-pr");
   app.add_option("--curve", curves, "LABEL=path/to/pr_curve.csv (repeat, at most 8)")->required();
   app.add_option("--out", out, "output PNG")->required();
   app.add_option("--title", title, "plot title");

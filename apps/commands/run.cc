@@ -39,7 +39,9 @@ int RunRunCommand(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--score-threshold", o.score_threshold, "minimum detection score")
       ->capture_default_str();
-  app.add_option("--detect-scale", o.detect_scale, "detector input scale; 0 = the model's input size")->capture_default_str();
+  app.add_option("--detect-scale", o.detect_scale,
+                 "detector input scale; 0 = the model's input size")
+      ->capture_default_str();
   app.add_flag("--full", o.full, "depth for the whole image, no detection");
   app.add_flag("--compare-full", o.compare_full,
                "also compute full-image depth: speed-up and agreement inside the RoIs");

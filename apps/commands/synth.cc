@@ -1,6 +1,8 @@
 // `skysweep synth views|flight|dataset`: synthetic oblique aerial data with exact ground truth
 // (images, COLMAP model, z-depth PFM, 16-bit instance masks, COCO boxes, scene.json).
 // Parses arguments into the synth options structs and calls RunSynthViews/Flight/Dataset.
+#include "skysweep/synth/synth.h"
+
 #include <CLI/CLI.hpp>
 #include <fstream>
 #include <iostream>
@@ -11,7 +13,6 @@
 #include "commands/commands.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/parallel.h"
-#include "skysweep/synth/synth.h"
 
 namespace skysweep::apps {
 namespace {
@@ -19,23 +20,34 @@ namespace {
 using namespace skysweep::synth;
 
 void AddTown(CLI::App* c, TownOptions* t) {
-  c->add_option("--town-size", t->size_m, "side of the built-up square, metres [100, 3000]")->capture_default_str();
-  c->add_option("--density", t->density, "share of blocks with buildings [0, 1]")->capture_default_str();
-  c->add_option("--min-storeys", t->min_storeys, "apartment blocks: fewest storeys [1, 20]")->capture_default_str();
-  c->add_option("--max-storeys", t->max_storeys, "apartment blocks: most storeys [1, 20]")->capture_default_str();
-  c->add_option("--vegetation", t->vegetation, "share of trees and hedges [0, 1]")->capture_default_str();
-  c->add_option("--cars", t->cars_per_100m, "cars per 100 m of road [0, 40]")->capture_default_str();
+  c->add_option("--town-size", t->size_m, "side of the built-up square, metres [100, 3000]")
+      ->capture_default_str();
+  c->add_option("--density", t->density, "share of blocks with buildings [0, 1]")
+      ->capture_default_str();
+  c->add_option("--min-storeys", t->min_storeys, "apartment blocks: fewest storeys [1, 20]")
+      ->capture_default_str();
+  c->add_option("--max-storeys", t->max_storeys, "apartment blocks: most storeys [1, 20]")
+      ->capture_default_str();
+  c->add_option("--vegetation", t->vegetation, "share of trees and hedges [0, 1]")
+      ->capture_default_str();
+  c->add_option("--cars", t->cars_per_100m, "cars per 100 m of road [0, 40]")
+      ->capture_default_str();
 }
 
 void AddRender(CLI::App* c, RenderOptions* r, bool* no_shadows) {
-  c->add_option("--supersampling", r->supersampling, "samples per pixel and axis [1, 4]")->capture_default_str();
-  c->add_option("--sun-azimuth", r->sun_azimuth_deg, "degrees clockwise from north [0, 360)")->capture_default_str();
+  c->add_option("--supersampling", r->supersampling, "samples per pixel and axis [1, 4]")
+      ->capture_default_str();
+  c->add_option("--sun-azimuth", r->sun_azimuth_deg, "degrees clockwise from north [0, 360)")
+      ->capture_default_str();
   c->add_option("--sun-elevation", r->sun_elevation_deg, "degrees [5, 90]")->capture_default_str();
   c->add_flag("--no-shadows", *no_shadows, "disable cast shadows");
   c->add_option("--exposure", r->sensor.exposure, "sensor gain (0, 8]")->capture_default_str();
-  c->add_option("--noise", r->sensor.noise_sigma, "sensor noise sigma, grey levels [0, 50]")->capture_default_str();
-  c->add_option("--blur", r->sensor.blur_sigma_px, "optical blur sigma, pixels [0, 10]")->capture_default_str();
-  c->add_option("--threads", r->num_threads, "worker threads (0 = all cores); outputs do not depend on it")
+  c->add_option("--noise", r->sensor.noise_sigma, "sensor noise sigma, grey levels [0, 50]")
+      ->capture_default_str();
+  c->add_option("--blur", r->sensor.blur_sigma_px, "optical blur sigma, pixels [0, 10]")
+      ->capture_default_str();
+  c->add_option("--threads", r->num_threads,
+                "worker threads (0 = all cores); outputs do not depend on it")
       ->capture_default_str();
 }
 
@@ -59,39 +71,54 @@ void LoadOptions(const std::string& path, T* options) {
 }  // namespace
 
 int RunSynthCommand(int argc, char** argv) {
-  CLI::App app("Synthetic oblique aerial scenes with exact ground truth (depth, masks, COCO boxes).",
-               "skysweep synth");
+  CLI::App app(
+      "Synthetic oblique aerial scenes with exact ground truth (depth, masks, COCO boxes).",
+      "skysweep synth");
   app.require_subcommand(1);
   std::uint64_t seed = 1;
   std::string out_dir, options_file;
   bool no_shadows = false;
 
   ViewsOptions views;
-  CLI::App* v = app.add_subcommand("views", "the paper's protocol: off-nadir {0,30,60} deg x distance {100..300} m per scene");
-  v->add_option("--scenes", views.scenes, "number of towns (seeds SEED, SEED+1, ...)")->capture_default_str();
+  CLI::App* v = app.add_subcommand(
+      "views", "the paper's protocol: off-nadir {0,30,60} deg x distance {100..300} m per scene");
+  v->add_option("--scenes", views.scenes, "number of towns (seeds SEED, SEED+1, ...)")
+      ->capture_default_str();
   v->add_option("--width", views.width, "image width, pixels")->capture_default_str();
   v->add_option("--height", views.height, "image height, pixels")->capture_default_str();
-  v->add_option("--hfov", views.hfov_deg, "horizontal field of view, degrees")->capture_default_str();
-  v->add_option("--off-nadir", views.off_nadir_deg, "off-nadir angles, degrees")->capture_default_str();
-  v->add_option("--distances", views.distance_m, "viewing distances, metres")->capture_default_str();
+  v->add_option("--hfov", views.hfov_deg, "horizontal field of view, degrees")
+      ->capture_default_str();
+  v->add_option("--off-nadir", views.off_nadir_deg, "off-nadir angles, degrees")
+      ->capture_default_str();
+  v->add_option("--distances", views.distance_m, "viewing distances, metres")
+      ->capture_default_str();
   AddTown(v, &views.town);
   AddRender(v, &views.render, &no_shadows);
 
   FlightOptions flight;
-  CLI::App* f = app.add_subcommand("flight", "a continuous flight (oblique strip or low orbit) for five-image bundles");
+  CLI::App* f = app.add_subcommand(
+      "flight", "a continuous flight (oblique strip or low orbit) for five-image bundles");
   f->add_option("--frames", flight.frames, "number of images")->capture_default_str();
   f->add_option("--width", flight.width, "image width, pixels")->capture_default_str();
   f->add_option("--height", flight.height, "image height, pixels")->capture_default_str();
-  f->add_option("--hfov", flight.hfov_deg, "horizontal field of view, degrees")->capture_default_str();
-  f->add_option("--altitude", flight.altitude_m, "camera height above ground, metres")->capture_default_str();
-  f->add_option("--off-nadir", flight.off_nadir_deg, "tilt from straight down, degrees (strip)")->capture_default_str();
-  f->add_option("--speed", flight.speed_m_per_frame, "baseline between consecutive frames, metres")->capture_default_str();
-  f->add_option("--heading", flight.heading_deg, "flight direction (strip) / start angle (orbit), degrees")
+  f->add_option("--hfov", flight.hfov_deg, "horizontal field of view, degrees")
       ->capture_default_str();
-  f->add_option("--look-offset", flight.look_offset_deg, "strip: view azimuth relative to the heading, degrees")
+  f->add_option("--altitude", flight.altitude_m, "camera height above ground, metres")
       ->capture_default_str();
-  f->add_flag("--orbit", flight.orbit, "orbit the building nearest the town centre instead of a strip");
-  f->add_option("--orbit-radius", flight.orbit_radius_m, "orbit: horizontal radius, metres")->capture_default_str();
+  f->add_option("--off-nadir", flight.off_nadir_deg, "tilt from straight down, degrees (strip)")
+      ->capture_default_str();
+  f->add_option("--speed", flight.speed_m_per_frame, "baseline between consecutive frames, metres")
+      ->capture_default_str();
+  f->add_option("--heading", flight.heading_deg,
+                "flight direction (strip) / start angle (orbit), degrees")
+      ->capture_default_str();
+  f->add_option("--look-offset", flight.look_offset_deg,
+                "strip: view azimuth relative to the heading, degrees")
+      ->capture_default_str();
+  f->add_flag("--orbit", flight.orbit,
+              "orbit the building nearest the town centre instead of a strip");
+  f->add_option("--orbit-radius", flight.orbit_radius_m, "orbit: horizontal radius, metres")
+      ->capture_default_str();
   std::string flight_format = "png";
   f->add_option("--format", flight_format, "frame files: png (lossless) or jpg (as camera footage)")
       ->check(CLI::IsMember({"png", "jpg"}))
@@ -102,29 +129,37 @@ int RunSynthCommand(int argc, char** argv) {
   AddRender(f, &flight.render, &no_shadows);
 
   DatasetOptions dataset;
-  CLI::App* d = app.add_subcommand("dataset", "detector training data: DIR/train and DIR/val with disjoint scene seeds");
+  CLI::App* d = app.add_subcommand(
+      "dataset", "detector training data: DIR/train and DIR/val with disjoint scene seeds");
   d->add_option("--train", dataset.train, "training images")->capture_default_str();
   d->add_option("--val", dataset.val, "validation images")->capture_default_str();
   d->add_option("--width", dataset.width, "image width, pixels")->capture_default_str();
   d->add_option("--height", dataset.height, "image height, pixels")->capture_default_str();
-  d->add_option("--images-per-scene", dataset.images_per_scene, "images per town")->capture_default_str();
+  d->add_option("--images-per-scene", dataset.images_per_scene, "images per town")
+      ->capture_default_str();
   d->add_option("--min-distance", dataset.min_distance_m, "metres")->capture_default_str();
   d->add_option("--max-distance", dataset.max_distance_m, "metres")->capture_default_str();
   d->add_option("--max-off-nadir", dataset.max_off_nadir_deg, "degrees")->capture_default_str();
   AddTown(d, &dataset.town);
   AddRender(d, &dataset.render, &no_shadows);
 
-  v->add_flag("--previews", views.previews, "also write previews/ (colourised depth, boxes overlay)");
-  f->add_flag("--previews", flight.previews, "also write previews/ (colourised depth, boxes overlay)");
-  d->add_flag("--previews", dataset.previews, "also write previews/ (colourised depth, boxes overlay)");
+  v->add_flag("--previews", views.previews,
+              "also write previews/ (colourised depth, boxes overlay)");
+  f->add_flag("--previews", flight.previews,
+              "also write previews/ (colourised depth, boxes overlay)");
+  d->add_flag("--previews", dataset.previews,
+              "also write previews/ (colourised depth, boxes overlay)");
   for (CLI::App* c : {v, f, d}) {
-    c->add_option("--seed", seed, "scene seed (same seed + options -> identical files)")->capture_default_str();
+    c->add_option("--seed", seed, "scene seed (same seed + options -> identical files)")
+        ->capture_default_str();
     c->add_option("--out", out_dir, "output folder (written atomically)")->required();
     c->add_option("--options", options_file,
-                  "JSON options (or a scene.json) to repeat a run: its values replace the flags (give --seed too)");
+                  "JSON options (or a scene.json) to repeat a run: its values replace the flags "
+                  "(give --seed too)");
   }
   if (const int code = ParseCommandLine(app, argc, argv, "synth"); code >= 0) return code;
-  const int threads = views.render.num_threads + flight.render.num_threads + dataset.render.num_threads;
+  const int threads =
+      views.render.num_threads + flight.render.num_threads + dataset.render.num_threads;
 
   if (v->parsed()) {
     if (!options_file.empty()) LoadOptions(options_file, &views);

@@ -19,15 +19,19 @@ int RunTrainCommand(int argc, char** argv) {
   int threads = 0, iterations = 0;
   double time_limit = -1;
   std::string init_model;
-  CLI::App app("Train the Faster R-CNN building detector from a JSON config (data sets, schedule, model).",
-               "skysweep train");
-  app.add_option("--config", config_path, "training config JSON (see docs/detector.md)")->required();
+  CLI::App app(
+      "Train the Faster R-CNN building detector from a JSON config (data sets, schedule, model).",
+      "skysweep train");
+  app.add_option("--config", config_path, "training config JSON (see docs/detector.md)")
+      ->required();
   app.add_flag("--resume", resume, "continue from <work_dir>/checkpoint.pt when present");
   app.add_option("--threads", threads, "override num_threads (LibTorch intra-op threads)");
   app.add_option("--iterations", iterations, "override the total iteration count");
-  app.add_option("--init-model", init_model,
-                 "start from this model's weights (.skym or checkpoint.pt), fresh schedule: fine-tuning");
-  app.add_option("--time-limit", time_limit, "override time_limit_s (stop and save after this many seconds)");
+  app.add_option(
+      "--init-model", init_model,
+      "start from this model's weights (.skym or checkpoint.pt), fresh schedule: fine-tuning");
+  app.add_option("--time-limit", time_limit,
+                 "override time_limit_s (stop and save after this many seconds)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -50,10 +54,12 @@ int RunTrainCommand(int argc, char** argv) {
   }
   const detect::TrainResult r = detect::RunTrain(options);
   std::cout << "trained " << r.iterations_done << " iterations in " << r.seconds << " s"
-            << (r.stopped_by_time_limit ? " (time limit)" : "") << "; model: " << options.output_model << '\n';
+            << (r.stopped_by_time_limit ? " (time limit)" : "")
+            << "; model: " << options.output_model << '\n';
   return 0;
 #else
-  SKYSWEEP_FAIL() << "skysweep was built without LibTorch (SKYSWEEP_WITH_TORCH=OFF): train is unavailable";
+  SKYSWEEP_FAIL()
+      << "skysweep was built without LibTorch (SKYSWEEP_WITH_TORCH=OFF): train is unavailable";
 #endif
 }
 

@@ -831,8 +831,7 @@ per key-frame). follow: 'off', 'dir' or 'stdin'.)doc")
                                   o.compare_full, FollowToString(o.follow), o.follow_idle_timeout_s,
                                   o.follow_poll_s, o.min_depth, o.max_depth,
                                   depth::ToJsonString(o.depth), o.num_threads, o.write_report,
-                                  o.outputs.ToString(), o.decode_ahead_frames,
-                                  o.background_writes);
+                                  o.outputs.ToString(), o.decode_ahead_frames, o.background_writes);
           },
           [](const py::tuple& t) {
             RunOptions o;

@@ -99,7 +99,8 @@ def test_depth_options_fields_json_validate():
     j = json.loads(o.to_json())
     fields = ["scale", "min_depth", "max_depth", "plane_sets", "census_prefilter_sigma", "p1",
               "p2", "lsd_adaptive_p2", "lsd_min_length", "lsd_line_width", "roi_margin",
-              "refine", "median", "min_confidence", "num_threads", "use_simd"]
+              "refine", "median", "min_confidence", "num_threads", "use_simd", "per_roi_planes",
+                  "bilinear_sampling", "matching_upsampling"]
     assert set(j) == set(fields)
     for f in fields:
         assert hasattr(o, f)

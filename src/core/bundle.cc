@@ -11,8 +11,8 @@ BundleIndices SelectBundle(int sequence_size, int reference) {
   SKYSWEEP_REQUIRE(reference >= 0 && reference < sequence_size)
       << "reference index " << reference << " outside the sequence of " << sequence_size;
   SKYSWEEP_REQUIRE(reference >= 2 && reference + 2 < sequence_size)
-      << "reference frame " << reference << " needs two frames before and two after it (sequence has "
-      << sequence_size << " frames)";
+      << "reference frame " << reference
+      << " needs two frames before and two after it (sequence has " << sequence_size << " frames)";
   BundleIndices b;
   b.reference = reference;
   b.matching = {reference - 2, reference - 1, reference + 1, reference + 2};

@@ -22,11 +22,10 @@ Camera::Camera(const Matrix3d& K, const Matrix3d& R, const Vector3d& C, int widt
   SKYSWEEP_REQUIRE(AllFinite(C)) << "camera centre C has non-finite entries";
   SKYSWEEP_REQUIRE(width > 0 && height > 0)
       << "camera image size " << width << "x" << height << " is not positive";
-  SKYSWEEP_REQUIRE(K(0, 0) > 0 && K(1, 1) > 0)
-      << "camera K is singular or mirrored: fx=" << K(0, 0) << " fy=" << K(1, 1)
-      << " (expected > 0)";
-  SKYSWEEP_REQUIRE(std::abs(K(0, 1)) < 1e-9) << "camera K has skew " << K(0, 1)
-                                             << " (only zero skew is supported)";
+  SKYSWEEP_REQUIRE(K(0, 0) > 0 && K(1, 1) > 0) << "camera K is singular or mirrored: fx=" << K(0, 0)
+                                               << " fy=" << K(1, 1) << " (expected > 0)";
+  SKYSWEEP_REQUIRE(std::abs(K(0, 1)) < 1e-9)
+      << "camera K has skew " << K(0, 1) << " (only zero skew is supported)";
   SKYSWEEP_REQUIRE(std::abs(K(1, 0)) < 1e-9 && std::abs(K(2, 0)) < 1e-9 &&
                    std::abs(K(2, 1)) < 1e-9 && std::abs(K(2, 2) - 1.0) < 1e-9)
       << "camera K is not upper triangular with K(2,2) = 1";
@@ -75,8 +74,8 @@ Vector3d Camera::RayDirection(const Vector2d& pixel) const {
 }
 
 Camera Camera::Scaled(double factor) const {
-  SKYSWEEP_REQUIRE(factor > 0 && std::isfinite(factor)) << "scale factor " << factor
-                                                        << " must be positive";
+  SKYSWEEP_REQUIRE(factor > 0 && std::isfinite(factor))
+      << "scale factor " << factor << " must be positive";
   const int w = std::max(1, static_cast<int>(std::lround(width_ * factor)));
   const int h = std::max(1, static_cast<int>(std::lround(height_ * factor)));
   return Resized(w, h);

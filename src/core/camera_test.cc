@@ -1,9 +1,9 @@
 #include "skysweep/core/camera.h"
 
+#include <gtest/gtest.h>
+
 #include <Eigen/Geometry>
 #include <cmath>
-
-#include <gtest/gtest.h>
 
 #include "skysweep/core/error.h"
 
@@ -70,8 +70,8 @@ TEST(CameraTest, PointBehindCameraDoesNotProject) {
 }
 
 // Pixel-centre convention: pixel (i, j) covers [i, i+1) x [j, j+1). Halving an image by 2x2 area
-// averaging maps the centre of the 2x2 block {2i, 2i+1} (continuous 2i + 1) to the centre of pixel i
-// (continuous i + 0.5): exactly x' = x / 2, so K scales by the factor without offset terms.
+// averaging maps the centre of the 2x2 block {2i, 2i+1} (continuous 2i + 1) to the centre of pixel
+// i (continuous i + 0.5): exactly x' = x / 2, so K scales by the factor without offset terms.
 TEST(CameraTest, RescaleKeepsPixelCentres) {
   const Camera cam = ObliqueCamera(Vector3d(3, 1, 40));
   const Camera half = cam.Scaled(0.5);

@@ -15,21 +15,27 @@ LogSink g_sink;
 
 std::string_view ToString(LogLevel level) {
   switch (level) {
-    case LogLevel::kDebug: return "debug";
-    case LogLevel::kInfo: return "info";
-    case LogLevel::kWarning: return "warning";
-    case LogLevel::kError: return "error";
-    case LogLevel::kOff: return "off";
+    case LogLevel::kDebug:
+      return "debug";
+    case LogLevel::kInfo:
+      return "info";
+    case LogLevel::kWarning:
+      return "warning";
+    case LogLevel::kError:
+      return "error";
+    case LogLevel::kOff:
+      return "off";
   }
   return "unknown";
 }
 
 LogLevel LogLevelFromString(std::string_view name) {
-  for (LogLevel l : {LogLevel::kDebug, LogLevel::kInfo, LogLevel::kWarning, LogLevel::kError,
-                     LogLevel::kOff}) {
+  for (LogLevel l :
+       {LogLevel::kDebug, LogLevel::kInfo, LogLevel::kWarning, LogLevel::kError, LogLevel::kOff}) {
     if (ToString(l) == name) return l;
   }
-  SKYSWEEP_FAIL() << "unknown log level '" << name << "' (expected debug, info, warning, error or off)";
+  SKYSWEEP_FAIL() << "unknown log level '" << name
+                  << "' (expected debug, info, warning, error or off)";
 }
 
 void SetLogLevel(LogLevel level) { g_level.store(level); }

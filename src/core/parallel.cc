@@ -31,7 +31,8 @@ void ParallelFor(int begin, int end, int grain, int num_threads,
   const int num_chunks = (end - begin + grain - 1) / grain;
   const int threads = std::min(ResolveNumThreads(num_threads), num_chunks);
   if (threads <= 1) {
-    for (int c = 0; c < num_chunks; ++c) fn(begin + c * grain, std::min(end, begin + (c + 1) * grain));
+    for (int c = 0; c < num_chunks; ++c)
+      fn(begin + c * grain, std::min(end, begin + (c + 1) * grain));
     return;
   }
   std::atomic<int> next{0};

@@ -1,11 +1,11 @@
 #include "skysweep/core/parallel.h"
 
+#include <gtest/gtest.h>
+
 #include <atomic>
 #include <numeric>
 #include <stdexcept>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 namespace skysweep {
 namespace {

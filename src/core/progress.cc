@@ -38,7 +38,8 @@ void ProgressBar::Update(long long done, const std::string& status) {
   if (total_ > 0 && done > 0) eta = FormatDuration(elapsed / done * (total_ - done));
   if (terminal_) {
     constexpr int kWidth = 30;
-    const int filled = total_ > 0 ? static_cast<int>(kWidth * std::min(1.0, double(done) / total_)) : 0;
+    const int filled =
+        total_ > 0 ? static_cast<int>(kWidth * std::min(1.0, double(done) / total_)) : 0;
     std::string bar(filled, '=');
     if (filled < kWidth) bar += '>';
     bar.resize(kWidth, ' ');
@@ -52,9 +53,8 @@ void ProgressBar::Update(long long done, const std::string& status) {
     if (elapsed - last_line_s_ < 2.0 && done < total_ && status.empty()) return;
     last_line_s_ = elapsed;
     SKYSWEEP_LOG(kInfo) << "progress: " << done << (total_ > 0 ? "/" + std::to_string(total_) : "")
-                        << " " << what_ << ", elapsed "
-                        << FormatDuration(elapsed) << ", ETA " << eta
-                        << (status.empty() ? "" : ", ") << status;
+                        << " " << what_ << ", elapsed " << FormatDuration(elapsed) << ", ETA "
+                        << eta << (status.empty() ? "" : ", ") << status;
   }
 }
 

@@ -77,7 +77,8 @@ void ValidateRois(const std::vector<Roi>& rois, int width, int height, const std
   constexpr double kTol = 1e-3;
   for (std::size_t i = 0; i < rois.size(); ++i) {
     const Roi& r = rois[i];
-    SKYSWEEP_REQUIRE(r.IsFinite()) << what << ": roi " << i << " has non-finite coordinates or score";
+    SKYSWEEP_REQUIRE(r.IsFinite())
+        << what << ": roi " << i << " has non-finite coordinates or score";
     SKYSWEEP_REQUIRE(!r.empty()) << what << ": roi " << i << " is empty (x0=" << r.x0
                                  << " y0=" << r.y0 << " x1=" << r.x1 << " y1=" << r.y1 << ")";
     SKYSWEEP_REQUIRE(r.x0 >= -kTol && r.y0 >= -kTol && r.x1 <= width + kTol &&

@@ -4,8 +4,8 @@
 
 #include <vector>
 
-#include "depth/stages.h"
 #include "depth/simd_target.h"
+#include "depth/stages.h"
 
 // Everything below is compiled for AVX2 only (simd_target.h); the headers above stay baseline.
 SKYSWEEP_TARGET_AVX2_BEGIN
@@ -109,10 +109,9 @@ inline __m128i ViewCost8Bilinear(const CostInput& in, int v, int p, __m256 xc, c
   __m256 valid = _mm256_cmp_ps(nw, zero, _CMP_GT_OQ);
   valid = _mm256_and_ps(valid, _mm256_cmp_ps(u, zero, _CMP_GE_OQ));
   valid = _mm256_and_ps(valid, _mm256_cmp_ps(vv, zero, _CMP_GE_OQ));
-  valid = _mm256_and_ps(valid,
-                        _mm256_cmp_ps(u, _mm256_set1_ps(static_cast<float>(w)), _CMP_LT_OQ));
-  valid = _mm256_and_ps(valid,
-                        _mm256_cmp_ps(vv, _mm256_set1_ps(static_cast<float>(hgt)), _CMP_LT_OQ));
+  valid = _mm256_and_ps(valid, _mm256_cmp_ps(u, _mm256_set1_ps(static_cast<float>(w)), _CMP_LT_OQ));
+  valid =
+      _mm256_and_ps(valid, _mm256_cmp_ps(vv, _mm256_set1_ps(static_cast<float>(hgt)), _CMP_LT_OQ));
   const __m256i vmask = _mm256_castps_si256(valid);
   // Invalid lanes sample pixel (0, 0) (their result is replaced by kMissing).
   const __m256 half = _mm256_set1_ps(0.5f), one = _mm256_set1_ps(1.0f);

@@ -6,8 +6,8 @@
 
 #include <vector>
 
-#include "depth/stages.h"
 #include "depth/simd_target.h"
+#include "depth/stages.h"
 
 // Everything below is compiled for AVX-512 only (simd_target.h); the headers above stay baseline.
 SKYSWEEP_TARGET_AVX512_BEGIN

@@ -57,7 +57,8 @@ std::string DepthOptions::Validate() const {
         break;
       }
       if (!(norm > 1e-9) || !(s.normal[2] / norm < -0.05)) {
-        e << "plane_sets[" << i << "].normal must be non-zero with n_z / |n| < -0.05 (facing the "
+        e << "plane_sets[" << i
+          << "].normal must be non-zero with n_z / |n| < -0.05 (facing the "
              "camera)";
         break;
       }
@@ -112,26 +113,46 @@ void from_json(const nlohmann::json& j, DepthOptions& o) {
   for (const auto& [key, v] : j.items()) {
     const std::string field = "depth option '" + key + "'";
     try {
-      if (key == "scale") o.scale = v.get<double>();
-      else if (key == "min_depth") o.min_depth = v.get<double>();
-      else if (key == "max_depth") o.max_depth = v.get<double>();
-      else if (key == "plane_sets") o.plane_sets = v.get<std::vector<PlaneSet>>();
-      else if (key == "census_prefilter_sigma") o.census_prefilter_sigma = v.get<double>();
-      else if (key == "p1") o.p1 = v.get<double>();
-      else if (key == "p2") o.p2 = v.get<double>();
-      else if (key == "lsd_adaptive_p2") o.lsd_adaptive_p2 = v.get<bool>();
-      else if (key == "lsd_min_length") o.lsd_min_length = v.get<double>();
-      else if (key == "lsd_line_width") o.lsd_line_width = JsonGet<int>(v, field);
-      else if (key == "roi_margin") o.roi_margin = JsonGet<int>(v, field);
-      else if (key == "per_roi_planes") o.per_roi_planes = v.get<bool>();
-      else if (key == "bilinear_sampling") o.bilinear_sampling = v.get<bool>();
-      else if (key == "matching_upsampling") o.matching_upsampling = JsonGet<int>(v, field);
-      else if (key == "refine") o.refine = v.get<bool>();
-      else if (key == "median") o.median = v.get<bool>();
-      else if (key == "min_confidence") o.min_confidence = v.get<double>();
-      else if (key == "num_threads") o.num_threads = JsonGet<int>(v, field);
-      else if (key == "use_simd") o.use_simd = v.get<bool>();
-      else SKYSWEEP_FAIL() << "unknown depth option '" << key << "'";
+      if (key == "scale")
+        o.scale = v.get<double>();
+      else if (key == "min_depth")
+        o.min_depth = v.get<double>();
+      else if (key == "max_depth")
+        o.max_depth = v.get<double>();
+      else if (key == "plane_sets")
+        o.plane_sets = v.get<std::vector<PlaneSet>>();
+      else if (key == "census_prefilter_sigma")
+        o.census_prefilter_sigma = v.get<double>();
+      else if (key == "p1")
+        o.p1 = v.get<double>();
+      else if (key == "p2")
+        o.p2 = v.get<double>();
+      else if (key == "lsd_adaptive_p2")
+        o.lsd_adaptive_p2 = v.get<bool>();
+      else if (key == "lsd_min_length")
+        o.lsd_min_length = v.get<double>();
+      else if (key == "lsd_line_width")
+        o.lsd_line_width = JsonGet<int>(v, field);
+      else if (key == "roi_margin")
+        o.roi_margin = JsonGet<int>(v, field);
+      else if (key == "per_roi_planes")
+        o.per_roi_planes = v.get<bool>();
+      else if (key == "bilinear_sampling")
+        o.bilinear_sampling = v.get<bool>();
+      else if (key == "matching_upsampling")
+        o.matching_upsampling = JsonGet<int>(v, field);
+      else if (key == "refine")
+        o.refine = v.get<bool>();
+      else if (key == "median")
+        o.median = v.get<bool>();
+      else if (key == "min_confidence")
+        o.min_confidence = v.get<double>();
+      else if (key == "num_threads")
+        o.num_threads = JsonGet<int>(v, field);
+      else if (key == "use_simd")
+        o.use_simd = v.get<bool>();
+      else
+        SKYSWEEP_FAIL() << "unknown depth option '" << key << "'";
     } catch (const nlohmann::json::exception& ex) {
       SKYSWEEP_FAIL() << "depth option '" << key << "': " << ex.what();
     }

@@ -70,20 +70,24 @@ void BM_Cost(benchmark::State& s) {
   for (auto _ : s) CostVolume(D().in, PixelRect{0, 0, kW, kH}, D().cost.data(), s.range(0));
 }
 void BM_SgmReference(benchmark::State& s) {
-  for (auto _ : s) SgmReference(D().cost.data(), kW, kH, kP, D().mask.data(), SgmParams{}, D().sum.data());
+  for (auto _ : s)
+    SgmReference(D().cost.data(), kW, kH, kP, D().mask.data(), SgmParams{}, D().sum.data());
 }
 void BM_Sgm(benchmark::State& s) {
   SgmScratch scratch;
   for (auto _ : s)
-    Sgm(D().cost.data(), kW, kH, kP, D().mask.data(), SgmParams{}, D().sum.data(), &scratch, s.range(0));
+    Sgm(D().cost.data(), kW, kH, kP, D().mask.data(), SgmParams{}, D().sum.data(), &scratch,
+        s.range(0));
 }
 void BM_WtaReference(benchmark::State& s) {
   for (auto _ : s)
-    WtaReference(D().sum.data(), kW, kH, kP, D().refinable.data(), true, D().index.view(), D().conf.view());
+    WtaReference(D().sum.data(), kW, kH, kP, D().refinable.data(), true, D().index.view(),
+                 D().conf.view());
 }
 void BM_Wta(benchmark::State& s) {
   for (auto _ : s)
-    Wta(D().sum.data(), kW, kH, kP, D().refinable.data(), true, D().index.view(), D().conf.view(), s.range(0));
+    Wta(D().sum.data(), kW, kH, kP, D().refinable.data(), true, D().index.view(), D().conf.view(),
+        s.range(0));
 }
 void BM_MedianReference(benchmark::State& s) {
   for (auto _ : s) Median3x3Reference(D().depth.view(), D().out.view());

@@ -2,8 +2,8 @@
 // network (Paeth / Devillard opt_med9) on 8 pixels at once; other pixels take the scalar path.
 // Selection is exact, so the result equals Median3x3Reference bit for bit.
 
-#include "depth/stages.h"
 #include "depth/simd_target.h"
+#include "depth/stages.h"
 
 // Everything below is compiled for AVX2 only (simd_target.h); the headers above stay baseline.
 SKYSWEEP_TARGET_AVX2_BEGIN
@@ -37,9 +37,10 @@ void MedianRowsAvx2(ImageView<const float> in, ImageView<float> out, int y0, int
     MedianRowsScalar(in, out, y, y + 1, 0, 1);
     int x = 1;
     for (; x + 8 <= w - 1; x += 8) {
-      __m256 p[9] = {_mm256_loadu_ps(r0 + x - 1), _mm256_loadu_ps(r0 + x), _mm256_loadu_ps(r0 + x + 1),
-                     _mm256_loadu_ps(r1 + x - 1), _mm256_loadu_ps(r1 + x), _mm256_loadu_ps(r1 + x + 1),
-                     _mm256_loadu_ps(r2 + x - 1), _mm256_loadu_ps(r2 + x), _mm256_loadu_ps(r2 + x + 1)};
+      __m256 p[9] = {
+          _mm256_loadu_ps(r0 + x - 1), _mm256_loadu_ps(r0 + x), _mm256_loadu_ps(r0 + x + 1),
+          _mm256_loadu_ps(r1 + x - 1), _mm256_loadu_ps(r1 + x), _mm256_loadu_ps(r1 + x + 1),
+          _mm256_loadu_ps(r2 + x - 1), _mm256_loadu_ps(r2 + x), _mm256_loadu_ps(r2 + x + 1)};
       __m256 valid = _mm256_and_ps(_mm256_cmp_ps(p[0], zero, _CMP_GT_OQ),
                                    _mm256_cmp_ps(p[0], inf, _CMP_LT_OQ));
       for (int k = 1; k < 9; ++k) {
@@ -50,12 +51,24 @@ void MedianRowsAvx2(ImageView<const float> in, ImageView<float> out, int y0, int
         MedianRowsScalar(in, out, y, y + 1, x, x + 8);
         continue;
       }
-      Sort2(p[1], p[2]); Sort2(p[4], p[5]); Sort2(p[7], p[8]);
-      Sort2(p[0], p[1]); Sort2(p[3], p[4]); Sort2(p[6], p[7]);
-      Sort2(p[1], p[2]); Sort2(p[4], p[5]); Sort2(p[7], p[8]);
-      Sort2(p[0], p[3]); Sort2(p[5], p[8]); Sort2(p[4], p[7]);
-      Sort2(p[3], p[6]); Sort2(p[1], p[4]); Sort2(p[2], p[5]);
-      Sort2(p[4], p[7]); Sort2(p[4], p[2]); Sort2(p[6], p[4]);
+      Sort2(p[1], p[2]);
+      Sort2(p[4], p[5]);
+      Sort2(p[7], p[8]);
+      Sort2(p[0], p[1]);
+      Sort2(p[3], p[4]);
+      Sort2(p[6], p[7]);
+      Sort2(p[1], p[2]);
+      Sort2(p[4], p[5]);
+      Sort2(p[7], p[8]);
+      Sort2(p[0], p[3]);
+      Sort2(p[5], p[8]);
+      Sort2(p[4], p[7]);
+      Sort2(p[3], p[6]);
+      Sort2(p[1], p[4]);
+      Sort2(p[2], p[5]);
+      Sort2(p[4], p[7]);
+      Sort2(p[4], p[2]);
+      Sort2(p[6], p[4]);
       Sort2(p[4], p[2]);
       _mm256_storeu_ps(o + x, p[4]);
     }

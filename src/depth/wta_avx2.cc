@@ -3,8 +3,8 @@
 
 #include <cstdint>
 
-#include "depth/stages.h"
 #include "depth/simd_target.h"
+#include "depth/stages.h"
 
 // Everything below is compiled for AVX2 only (simd_target.h); the headers above stay baseline.
 SKYSWEEP_TARGET_AVX2_BEGIN
@@ -34,8 +34,8 @@ void WtaRowsAvx2(const std::uint16_t* sum, int width, int num_planes, const std:
       const __m256i s1v = _mm256_set1_epi16(static_cast<short>(s1));
       int first = 0;
       for (int k = 0; k < D; k += 16) {
-        const __m256i eq = _mm256_cmpeq_epi16(
-            _mm256_loadu_si256(reinterpret_cast<const __m256i*>(s + k)), s1v);
+        const __m256i eq =
+            _mm256_cmpeq_epi16(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(s + k)), s1v);
         const unsigned mask = static_cast<unsigned>(_mm256_movemask_epi8(eq));
         if (mask != 0) {
           first = k + __builtin_ctz(mask) / 2;

@@ -15,8 +15,16 @@ std::string AnchorOptions::Validate() const {
   if (stride <= 0) os << "anchors.stride must be > 0; ";
   if (scales.empty()) os << "anchors.scales must not be empty; ";
   if (ratios.empty()) os << "anchors.ratios must not be empty; ";
-  for (float s : scales) if (!(s > 0)) { os << "anchors.scales must be > 0; "; break; }
-  for (float r : ratios) if (!(r > 0)) { os << "anchors.ratios must be > 0; "; break; }
+  for (float s : scales)
+    if (!(s > 0)) {
+      os << "anchors.scales must be > 0; ";
+      break;
+    }
+  for (float r : ratios)
+    if (!(r > 0)) {
+      os << "anchors.ratios must be > 0; ";
+      break;
+    }
   return os.str();
 }
 

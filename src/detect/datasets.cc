@@ -125,7 +125,8 @@ int ParseImageSide(const std::string& text, const std::string& where) {
 
 }  // namespace
 
-std::vector<DetectionSample> ReadCocoDataset(const std::string& json_path, const std::string& images_dir,
+std::vector<DetectionSample> ReadCocoDataset(const std::string& json_path,
+                                             const std::string& images_dir,
                                              const std::vector<std::string>& category_names) {
   const nlohmann::json j = ReadJson(json_path);
   return WithJsonErrors(json_path, [&] {
@@ -238,7 +239,8 @@ DetectionSample ReadVocAnnotation(const std::string& xml_path, const std::string
   return s;
 }
 
-std::vector<DetectionSample> ReadVocDataset(const std::string& annotations_dir, const std::string& images_dir,
+std::vector<DetectionSample> ReadVocDataset(const std::string& annotations_dir,
+                                            const std::string& images_dir,
                                             const std::vector<std::string>& class_names) {
   SKYSWEEP_REQUIRE(fs::is_directory(annotations_dir)) << annotations_dir << ": not a directory";
   std::vector<std::string> files;
@@ -293,26 +295,33 @@ DetectionSample ReadCityscapesPolygons(const std::string& json_path, const std::
   });
 }
 
-std::vector<DetectionSample> ReadCityscapesDataset(const std::string& gtfine_dir, const std::string& images_dir,
+std::vector<DetectionSample> ReadCityscapesDataset(const std::string& gtfine_dir,
+                                                   const std::string& images_dir,
                                                    const std::vector<std::string>& labels) {
   SKYSWEEP_REQUIRE(fs::is_directory(gtfine_dir)) << gtfine_dir << ": not a directory";
   const std::string kSuffix = "_gtFine_polygons.json";
   std::vector<std::pair<std::string, std::string>> files;  // json, image
   for (const auto& e : fs::recursive_directory_iterator(gtfine_dir)) {
     const std::string name = e.path().filename().string();
-    if (name.size() <= kSuffix.size() || name.compare(name.size() - kSuffix.size(), kSuffix.size(), kSuffix) != 0) continue;
+    if (name.size() <= kSuffix.size() ||
+        name.compare(name.size() - kSuffix.size(), kSuffix.size(), kSuffix) != 0)
+      continue;
     const std::string stem = name.substr(0, name.size() - kSuffix.size());
     const std::string city = e.path().parent_path().filename().string();
-    files.emplace_back(e.path().string(), (fs::path(images_dir) / city / (stem + "_leftImg8bit.png")).string());
+    files.emplace_back(e.path().string(),
+                       (fs::path(images_dir) / city / (stem + "_leftImg8bit.png")).string());
   }
   std::sort(files.begin(), files.end());
   std::vector<DetectionSample> out;
-  for (const auto& [json, image] : files) out.push_back(ReadCityscapesPolygons(json, image, labels));
+  for (const auto& [json, image] : files)
+    out.push_back(ReadCityscapesPolygons(json, image, labels));
   return out;
 }
 
-std::vector<DetectionSample> ReadBoxCsvRegions(const std::string& csv_path, const std::string& image_path,
-                                               const std::vector<PixelRect>& regions, double min_area) {
+std::vector<DetectionSample> ReadBoxCsvRegions(const std::string& csv_path,
+                                               const std::string& image_path,
+                                               const std::vector<PixelRect>& regions,
+                                               double min_area) {
   std::ifstream in(csv_path);
   SKYSWEEP_REQUIRE(in.good()) << csv_path << ": cannot open";
   std::string line;
@@ -332,7 +341,8 @@ std::vector<DetectionSample> ReadBoxCsvRegions(const std::string& csv_path, cons
     const auto it = std::find(header.begin(), header.end(), n);
     return it == header.end() ? -1 : static_cast<int>(it - header.begin());
   };
-  const int cx0 = col("xmin"), cy0 = col("ymin"), cx1 = col("xmax"), cy1 = col("ymax"), carea = col("area_px");
+  const int cx0 = col("xmin"), cy0 = col("ymin"), cx1 = col("xmax"), cy1 = col("ymax"),
+            carea = col("area_px");
   SKYSWEEP_REQUIRE(cx0 >= 0 && cy0 >= 0 && cx1 >= 0 && cy1 >= 0)
       << csv_path << ":1: header needs xmin,ymin,xmax,ymax columns";
   std::vector<DetectionSample> out;
@@ -353,7 +363,8 @@ std::vector<DetectionSample> ReadBoxCsvRegions(const std::string& csv_path, cons
     const std::string where = csv_path + ":" + std::to_string(line_no);
     SKYSWEEP_REQUIRE(static_cast<int>(f.size()) > std::max({cx0, cy0, cx1, cy1, carea}))
         << where << ": too few fields";
-    Roi b{ParseNumber(f[cx0], where), ParseNumber(f[cy0], where), ParseNumber(f[cx1], where), ParseNumber(f[cy1], where)};
+    Roi b{ParseNumber(f[cx0], where), ParseNumber(f[cy0], where), ParseNumber(f[cx1], where),
+          ParseNumber(f[cy1], where)};
     if (carea >= 0 && ParseNumber(f[carea], where) < min_area) continue;
     const double cx = 0.5 * (b.x0 + b.x1), cy = 0.5 * (b.y0 + b.y1);
     for (std::size_t k = 0; k < regions.size(); ++k) {
@@ -379,14 +390,19 @@ std::string SamplesToCocoJson(const std::vector<DetectionSample>& samples) {
   int ann_id = 1;
   for (std::size_t i = 0; i < samples.size(); ++i) {
     const auto& s = samples[i];
-    j["images"].push_back({{"id", i + 1}, {"file_name", fs::path(s.image_path).filename().string()},
-                           {"width", s.width}, {"height", s.height}});
+    j["images"].push_back({{"id", i + 1},
+                           {"file_name", fs::path(s.image_path).filename().string()},
+                           {"width", s.width},
+                           {"height", s.height}});
     for (std::size_t k = 0; k < s.boxes.size(); ++k) {
       const Roi& b = s.boxes[k];
       const bool ign = k < s.ignore.size() && s.ignore[k];
-      j["annotations"].push_back({{"id", ann_id++}, {"image_id", i + 1}, {"category_id", 1},
+      j["annotations"].push_back({{"id", ann_id++},
+                                  {"image_id", i + 1},
+                                  {"category_id", 1},
                                   {"bbox", {b.x0, b.y0, b.width(), b.height()}},
-                                  {"area", b.area()}, {"iscrowd", ign ? 1 : 0}});
+                                  {"area", b.area()},
+                                  {"iscrowd", ign ? 1 : 0}});
     }
   }
   return j.dump(1) + "\n";

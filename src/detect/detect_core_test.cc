@@ -21,11 +21,14 @@ namespace fs = std::filesystem;
 using ::skysweep::testing::InputErrorOf;
 using ::testing::HasSubstr;
 
-Roi R(double x0, double y0, double x1, double y1, float s = 1) { return Roi{x0, y0, x1, y1, s, "building"}; }
+Roi R(double x0, double y0, double x1, double y1, float s = 1) {
+  return Roi{x0, y0, x1, y1, s, "building"};
+}
 
 // Three boxes: B (0.8) overlaps A (0.9) with IoU 50/150 = 1/3 >= 0.3; C is disjoint.
 TEST(SoftNms, LinearHandComputed) {
-  std::vector<Roi> boxes = {R(0, 0, 10, 10, 0.9f), R(5, 0, 15, 10, 0.8f), R(100, 100, 110, 110, 0.7f)};
+  std::vector<Roi> boxes = {R(0, 0, 10, 10, 0.9f), R(5, 0, 15, 10, 0.8f),
+                            R(100, 100, 110, 110, 0.7f)};
   const auto out = SoftNms(boxes, SoftNmsOptions{});
   ASSERT_EQ(out.size(), 3u);
   EXPECT_FLOAT_EQ(out[0].score, 0.9f);
@@ -110,11 +113,13 @@ TEST(Eval, AllPointApHandComputed) {
   gt[0].boxes = {R(0, 0, 10, 10), R(20, 20, 30, 30)};
   gt[1].boxes = {R(0, 0, 10, 10)};
   std::vector<std::vector<Roi>> det(2);
-  det[0] = {R(0, 0, 10, 10, 0.9f), R(50, 50, 60, 60, 0.8f), R(0, 0, 10, 11, 0.6f), R(20, 20, 30, 31, 0.5f)};
+  det[0] = {R(0, 0, 10, 10, 0.9f), R(50, 50, 60, 60, 0.8f), R(0, 0, 10, 11, 0.6f),
+            R(20, 20, 30, 31, 0.5f)};
   det[1] = {R(1, 0, 10, 10, 0.7f)};
   PrecisionRecall pr;
   const double ap = AveragePrecision(gt, det, 0.5, true, &pr);
-  // Order: 0.9 TP (1/3, 1), 0.8 FP (1/3, 1/2), 0.7 TP (2/3, 2/3), 0.6 FP dup (2/3, 1/2), 0.5 TP (1, 3/5)
+  // Order: 0.9 TP (1/3, 1), 0.8 FP (1/3, 1/2), 0.7 TP (2/3, 2/3), 0.6 FP dup (2/3, 1/2), 0.5 TP (1,
+  // 3/5)
   ASSERT_EQ(pr.recall.size(), 5u);
   EXPECT_NEAR(pr.precision[4], 0.6, 1e-12);
   // Monotone precision: r<=1/3: 1; r<=2/3: 2/3; r<=1: 3/5
@@ -152,8 +157,9 @@ TEST(Eval, PrCurveCsvRoundTripAndErrors) {
     EXPECT_NEAR(back.score[i], pr.score[i], 1e-6);
   }
   EXPECT_NEAR(AllPointAp(back.recall, back.precision), AllPointAp(pr.recall, pr.precision), 1e-6);
-  EXPECT_THROW(PrCurveFromCsv("a,b\n", "t"), InputError);                                  // header
-  EXPECT_THROW(PrCurveFromCsv("recall,precision,score\n0.5;1;0.9\n", "t"), InputError);  // separator
+  EXPECT_THROW(PrCurveFromCsv("a,b\n", "t"), InputError);  // header
+  EXPECT_THROW(PrCurveFromCsv("recall,precision,score\n0.5;1;0.9\n", "t"),
+               InputError);  // separator
   EXPECT_THROW(PrCurveFromCsv("recall,precision,score\n0.5,1.5,0.9\n", "t"), InputError);  // range
   EXPECT_THROW(PrCurveFromCsv("recall,precision,score\n0.5,nan,0.9\n", "t"), InputError);  // finite
   EXPECT_THROW(PrCurveFromCsv("recall,precision,score\n0.5,1,0.9\n0.25,1,0.8\n", "t"), InputError);
@@ -179,7 +185,8 @@ TEST(Eval, PrCurvesPlotDrawsEachCurveInItsColour) {
   ASSERT_EQ(plot.width(), 640);
   // Curve pixels at recall 0.25: red near precision 0.95, blue near 0.3 (the axes of pr_plot.cc).
   auto near_colour = [&](double recall, double precision, int r, int g, int b) {
-    const int x = 60 + static_cast<int>(recall * 560 + 0.5), y = 40 + static_cast<int>((1 - precision) * 390 + 0.5);
+    const int x = 60 + static_cast<int>(recall * 560 + 0.5),
+              y = 40 + static_cast<int>((1 - precision) * 390 + 0.5);
     for (int dy = -2; dy <= 2; ++dy)
       if (std::abs(plot(x, y + dy, 0) - r) < 40 && std::abs(plot(x, y + dy, 1) - g) < 40 &&
           std::abs(plot(x, y + dy, 2) - b) < 40)
@@ -257,7 +264,8 @@ TEST_F(Fixture, VocReader) {
   EXPECT_DOUBLE_EQ(v[0].boxes[0].x1, 195);
   EXPECT_TRUE(v[0].ignore[1]);
   EXPECT_DOUBLE_EQ(v[0].boxes[1].x0, 0);
-  EXPECT_THROW(ReadVocAnnotation(Write("bad.xml", "<annotation><size></annotation>"), ""), InputError);
+  EXPECT_THROW(ReadVocAnnotation(Write("bad.xml", "<annotation><size></annotation>"), ""),
+               InputError);
 }
 
 TEST_F(Fixture, VocHostileInputGivesOneLineErrors) {
@@ -338,7 +346,9 @@ TEST_F(Fixture, CocoAndCityscapesRangeAndTypeErrorsNameTheFile) {
 TEST(Options, JsonIntegersAndFloatsAreRangeCheckedBeforeConversion) {
   EXPECT_EQ(InputErrorOf([] { DetectorConfig::FromJson(R"({"pool_size": 1e300})", "cfg.json"); }),
             "cfg.json: pool_size: 1e+300 is not an integer in -2147483648..2147483647");
-  EXPECT_EQ(InputErrorOf([] { DetectorConfig::FromJson(R"({"box_weights": [1, 1, 1e300, 1]})", "cfg.json"); }),
+  EXPECT_EQ(InputErrorOf([] {
+              DetectorConfig::FromJson(R"({"box_weights": [1, 1, 1e300, 1]})", "cfg.json");
+            }),
             "cfg.json: box_weights: 1e+300 is not a finite float");
   EXPECT_EQ(InputErrorOf([] { TrainOptions::FromJson(R"({"seed": -3})", "t.json"); }),
             "t.json: seed: -3 must not be negative");
@@ -368,9 +378,10 @@ TEST_F(Fixture, BoxCsvRegions) {
                                 "component_id,xmin,ymin,xmax,ymax,area_px,touches_border\n"
                                 "1,0,0,90,60,2751,1\n"
                                 "2,284,0,297,5,37,1\n"
-                                "3,480,10,560,40,2000,0\n"   // centre x 520 -> right region, clipped
+                                "3,480,10,560,40,2000,0\n"  // centre x 520 -> right region, clipped
                                 "4,600,600,700,700,5000,0\n");
-  const std::vector<PixelRect> regions = {{0, 0, 500, 500}, {500, 0, 1000, 500}, {500, 500, 1000, 1000}};
+  const std::vector<PixelRect> regions = {
+      {0, 0, 500, 500}, {500, 0, 1000, 500}, {500, 500, 1000, 1000}};
   const auto s = ReadBoxCsvRegions(csv, "img.tif", regions, 50);
   ASSERT_EQ(s.size(), 3u);
   ASSERT_EQ(s[0].boxes.size(), 1u);  // tiny fragment dropped

@@ -2,12 +2,12 @@
 // ResNet-18 detector from scratch, and the MobileNetV3-FPN detector from the pretrained backbone,
 // through RunTrain and evaluate through RunEvalDetect on the same images; a working detector
 // reaches AP50 > 0.9 (a broken loss, sampler, pyramid or decoder does not).
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "skysweep/detect/training.h"
 #include "skysweep/io/image_io.h"
@@ -39,14 +39,16 @@ std::vector<DetectionSample> MakeOverfitData(const fs::path& dir) {
     std::shuffle(cells.begin(), cells.end(), rng);
     for (int k = 0; k < 3; ++k) {
       const int cx = (cells[k] % 2) * 80, cy = (cells[k] / 2) * 80;
-      const int w = std::uniform_int_distribution<int>(32, 64)(rng), h = std::uniform_int_distribution<int>(32, 64)(rng);
+      const int w = std::uniform_int_distribution<int>(32, 64)(rng),
+                h = std::uniform_int_distribution<int>(32, 64)(rng);
       const int x0 = cx + std::uniform_int_distribution<int>(4, 76 - w)(rng);
       const int y0 = cy + std::uniform_int_distribution<int>(4, 76 - h)(rng);
       const int shade = std::uniform_int_distribution<int>(170, 240)(rng);
       for (int y = y0; y < y0 + h; ++y)
         for (int x = x0; x < x0 + w; ++x) {
           const bool edge = x < x0 + 3 || y < y0 + 3 || x >= x0 + w - 3 || y >= y0 + h - 3;
-          for (int c = 0; c < 3; ++c) im(x, y, c) = static_cast<std::uint8_t>(edge ? 30 : shade - 25 * c);
+          for (int c = 0; c < 3; ++c)
+            im(x, y, c) = static_cast<std::uint8_t>(edge ? 30 : shade - 25 * c);
         }
       s.boxes.push_back(Roi{double(x0), double(y0), double(x0 + w), double(y0 + h)});
       s.ignore.push_back(false);
@@ -59,7 +61,8 @@ std::vector<DetectionSample> MakeOverfitData(const fs::path& dir) {
 }
 
 // Trains `o` (datasets and schedule filled in here) on the images and returns AP50 on them.
-double TrainAndEvaluate(TrainOptions o, const std::vector<DetectionSample>& samples, const fs::path& dir) {
+double TrainAndEvaluate(TrainOptions o, const std::vector<DetectionSample>& samples,
+                        const fs::path& dir) {
   DatasetSpec d;
   d.name = "overfit";
   d.annotations = (dir / "ann.json").string();
@@ -84,7 +87,8 @@ double TrainAndEvaluate(TrainOptions o, const std::vector<DetectionSample>& samp
 }
 
 fs::path TestDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("skysweep_detect_overfit_" + name + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("skysweep_detect_overfit_" + name + std::to_string(::getpid()));
   fs::create_directories(dir);
   return dir;
 }
@@ -106,8 +110,10 @@ TEST(DetectOverfit, HandfulOfSyntheticImagesReachesAp50) {
 }
 
 TEST(DetectOverfit, MobileNetFpnFromPretrainedBackboneReachesAp50) {
-  const std::string model_json = SKYSWEEP_SOURCE_DIR "/.cache/pretrained/mobilenetv3_centernet/model.json";
-  if (!fs::exists(model_json)) GTEST_SKIP() << model_json << " absent (scripts/fetch-pretrained.sh fetches it)";
+  const std::string model_json =
+      SKYSWEEP_SOURCE_DIR "/.cache/pretrained/mobilenetv3_centernet/model.json";
+  if (!fs::exists(model_json))
+    GTEST_SKIP() << model_json << " absent (scripts/fetch-pretrained.sh fetches it)";
   const fs::path dir = TestDir("mobilenet");
   const std::vector<DetectionSample> samples = MakeOverfitData(dir);
   TrainOptions o;

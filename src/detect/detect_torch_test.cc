@@ -1,11 +1,11 @@
 // Tests of the LibTorch detector: RoI pooling against a direct computation, tensor box coding
 // against the reference, model-file round trip, torchvision checkpoint import.
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-
-#include <gtest/gtest.h>
-#include <torch/torch.h>
 
 #include "detector_impl.h"
 #include "faster_rcnn.h"
@@ -21,8 +21,8 @@ namespace {
 namespace fs = std::filesystem;
 
 torch::Tensor TestBoxes() {
-  return torch::tensor({0.f, 0.f, 160.f, 160.f, 17.f, 33.f, 95.f, 70.f, 100.f, 5.f, 108.f, 12.f, 3.f, 40.f, 250.f, 155.f,
-                        150.f, 150.f, 400.f, 400.f})
+  return torch::tensor({0.f,   0.f,  160.f, 160.f, 17.f,  33.f,  95.f,  70.f,  100.f, 5.f,
+                        108.f, 12.f, 3.f,   40.f,  250.f, 155.f, 150.f, 150.f, 400.f, 400.f})
       .view({5, 4});
 }
 
@@ -35,7 +35,9 @@ TEST(RoiOps, MaxPoolMatchesDirectComputation) {
   ASSERT_EQ(fast.sizes(), (std::vector<int64_t>{5, 5, 7, 7}));
   EXPECT_TRUE(torch::equal(fast, ref));
   // Hand check: box 0 covers cells [0, 10) x [0, 10); bin (0, 0) spans [0, 2) x [0, 2).
-  const float m = f.index({0, 2, torch::indexing::Slice(0, 2), torch::indexing::Slice(0, 2)}).max().item<float>();
+  const float m = f.index({0, 2, torch::indexing::Slice(0, 2), torch::indexing::Slice(0, 2)})
+                      .max()
+                      .item<float>();
   EXPECT_FLOAT_EQ(fast[0][2][0][0].item<float>(), m);
   // Gradient flows to the arg-max cell only.
   torch::Tensor g = f.clone().requires_grad_(true);
@@ -50,7 +52,8 @@ TEST(RoiOps, AlignOfLinearFieldIsExact) {
   torch::Tensor f = torch::empty({1, 1, h, w});
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) f[0][0][y][x] = (x + 0.5f) + 2 * (y + 0.5f);
-  const torch::Tensor b = torch::tensor({32.f, 48.f, 96.f, 144.f}).view({1, 4});  // cells [2, 6) x [3, 9)
+  const torch::Tensor b =
+      torch::tensor({32.f, 48.f, 96.f, 144.f}).view({1, 4});  // cells [2, 6) x [3, 9)
   const torch::Tensor out = RoiAlign(f, b, 16, 4, 2);
   for (int py = 0; py < 4; ++py)
     for (int px = 0; px < 4; ++px) {
@@ -61,21 +64,24 @@ TEST(RoiOps, AlignOfLinearFieldIsExact) {
 
 TEST(BoxTensors, MatchReference) {
   const std::vector<Box> anchors = GenerateAnchors(AnchorOptions{}, 3, 2);
-  const torch::Tensor a = torch::from_blob(const_cast<Box*>(anchors.data()), {30, 4}, torch::kFloat).clone();
+  const torch::Tensor a =
+      torch::from_blob(const_cast<Box*>(anchors.data()), {30, 4}, torch::kFloat).clone();
   torch::manual_seed(1);
   const torch::Tensor d = torch::randn({30, 4}) * 0.5;
   const std::array<float, 4> wt = {10, 10, 5, 5};
   const torch::Tensor dec = DecodeBoxes(d, a, wt);
   const torch::Tensor enc = EncodeBoxes(dec, a, wt);
   for (int i = 0; i < 30; ++i) {
-    const Delta di = {d[i][0].item<float>(), d[i][1].item<float>(), d[i][2].item<float>(), d[i][3].item<float>()};
+    const Delta di = {d[i][0].item<float>(), d[i][1].item<float>(), d[i][2].item<float>(),
+                      d[i][3].item<float>()};
     const Box r = DecodeBox(di, anchors[i], wt);
     for (int k = 0; k < 4; ++k) {
       EXPECT_NEAR(dec[i][k].item<float>(), r[k], 1e-3);
       EXPECT_NEAR(enc[i][k].item<float>(), di[k], 1e-4);
     }
   }
-  const torch::Tensor iou = BoxIouMatrix(a.index({torch::indexing::Slice(0, 3)}), a.index({torch::indexing::Slice(0, 2)}));
+  const torch::Tensor iou = BoxIouMatrix(a.index({torch::indexing::Slice(0, 3)}),
+                                         a.index({torch::indexing::Slice(0, 2)}));
   EXPECT_NEAR(iou[1][1].item<float>(), 1.0f, 1e-6);
   EXPECT_NEAR(iou[0][1].item<float>(), BoxIoU(anchors[0], anchors[1]), 1e-6);
 }
@@ -99,7 +105,8 @@ TEST_F(TempDir, ModelFileRoundTripAndDetect) {
   auto back = Detector::Load(path);
   EXPECT_EQ(back->config().ToJson(), c.ToJson());
   auto p0 = det->impl()->net->named_parameters();
-  for (const auto& p : back->impl()->net->named_parameters()) ASSERT_TRUE(torch::equal(p.value(), p0[p.key()])) << p.key();
+  for (const auto& p : back->impl()->net->named_parameters())
+    ASSERT_TRUE(torch::equal(p.value(), p0[p.key()])) << p.key();
   // float16 storage: values within half precision.
   det->Save(path, true);
   back = Detector::Load(path);
@@ -137,7 +144,8 @@ TEST(DetectorConfig, JsonRoundTripAndValidation) {
 }
 
 TEST_F(TempDir, TorchvisionCheckpointLandsInTheRightLayers) {
-  if (std::system("/usr/bin/python3 -c 'import torch' > /dev/null 2>&1") != 0) GTEST_SKIP() << "python3-torch absent";
+  if (std::system("/usr/bin/python3 -c 'import torch' > /dev/null 2>&1") != 0)
+    GTEST_SKIP() << "python3-torch absent";
   const std::string ckpt = (dir_ / "resnet18-test.pth").string();
   const std::string script = (dir_ / "make.py").string();
   std::ofstream(script) << "import torch\n"
@@ -148,7 +156,8 @@ TEST_F(TempDir, TorchvisionCheckpointLandsInTheRightLayers) {
                            "sd['layer2.0.downsample.1.weight'] = torch.full((128,), 3.0)\n"
                            "sd['layer4.0.conv1.weight'] = torch.full((512, 256, 3, 3), 0.125)\n"
                            "sd['fc.weight'] = torch.zeros(1000, 512)\n"
-                           "torch.save(sd, '" << ckpt << "')\n";
+                           "torch.save(sd, '"
+                        << ckpt << "')\n";
   ASSERT_EQ(std::system(("/usr/bin/python3 " + script).c_str()), 0);
   auto det = Detector::Create(DetectorConfig{}, 1);
   EXPECT_EQ(LoadTorchvisionCheckpoint(det.get(), ckpt), 5);
@@ -173,7 +182,8 @@ TEST_F(TempDir, TorchvisionCheckpointLandsInTheRightLayers) {
                            "sd['features.0.weight'] = torch.full((64, 3, 3, 3), 0.75)\n"
                            "sd['features.28.bias'] = torch.arange(512, dtype=torch.float32)\n"
                            "sd['classifier.0.weight'] = torch.zeros(4096, 25088)\n"
-                           "torch.save(sd, '" << vckpt << "')\n";
+                           "torch.save(sd, '"
+                        << vckpt << "')\n";
   ASSERT_EQ(std::system(("/usr/bin/python3 " + script).c_str()), 0);
   EXPECT_EQ(LoadTorchvisionCheckpoint(vgg.get(), vckpt), 2);
   auto vp = vgg->impl()->net->named_parameters();
@@ -201,7 +211,8 @@ TEST_F(TempDir, TrainingStartsFromInitModel) {
   ImageU8 im(64, 64, 3);
   for (int y = 0; y < 64; ++y)
     for (int x = 0; x < 64; ++x)
-      for (int ch = 0; ch < 3; ++ch) im(x, y, ch) = static_cast<std::uint8_t>((x > 16 && x < 48 && y > 20) ? 200 : 60);
+      for (int ch = 0; ch < 3; ++ch)
+        im(x, y, ch) = static_cast<std::uint8_t>((x > 16 && x < 48 && y > 20) ? 200 : 60);
   DetectionSample s;
   s.image_path = (dir_ / "img.png").string();
   s.width = s.height = 64;
@@ -231,7 +242,8 @@ TEST_F(TempDir, TrainingStartsFromInitModel) {
   auto initial = Detector::Load(init)->impl()->net->named_parameters();
   auto trained = Detector::Load(o.output_model)->impl()->net->named_parameters();
   auto seeded = Detector::Create(c, 1)->impl()->net->named_parameters();
-  for (const char* name : {"backbone.conv1.weight", "backbone.layer3.1.conv2.weight", "roi_head.layer4.0.conv1.weight"}) {
+  for (const char* name : {"backbone.conv1.weight", "backbone.layer3.1.conv2.weight",
+                           "roi_head.layer4.0.conv1.weight"}) {
     // float16 storage of the output: equal to the initial weights within its rounding.
     EXPECT_TRUE(torch::allclose(trained[name], initial[name], 1e-3, 1e-4)) << name;
     EXPECT_FALSE(torch::allclose(seeded[name], initial[name], 1e-3, 1e-4)) << name;
@@ -290,7 +302,8 @@ TEST(MobileNetV3, TensorflowSamePaddingIsAsymmetric) {
 
 TEST(MobileNetV3, FoldedConvReparametrisationKeepsTheFunction) {
   FoldedConv conv(4, 6, 3, 2, 1);
-  const torch::Tensor w = torch::randn({6, 4, 3, 3}) * torch::linspace(0.01, 50, 6).view({6, 1, 1, 1});
+  const torch::Tensor w =
+      torch::randn({6, 4, 3, 3}) * torch::linspace(0.01, 50, 6).view({6, 1, 1, 1});
   const torch::Tensor b = torch::randn({6});
   conv->SetFolded(w, b);
   EXPECT_TRUE(torch::allclose(conv->EffectiveWeight(), w, 1e-5, 1e-6));
@@ -325,8 +338,9 @@ TEST(MobileNetV3, EachRoiIsPooledFromTheLevelOfItsSize) {
   torch::NoGradGuard no_grad;
   const FeatureMaps f = net->Features(torch::rand({1, 3, 512, 512}));
   // sqrt(area) 40 -> P3 (stride 8), 150 -> P4, 300 -> P5.
-  const torch::Tensor rois = torch::tensor({10.f, 10.f, 50.f, 50.f, 100.f, 100.f, 250.f, 250.f, 0.f, 0.f, 300.f, 300.f})
-                                 .view({3, 4});
+  const torch::Tensor rois =
+      torch::tensor({10.f, 10.f, 50.f, 50.f, 100.f, 100.f, 250.f, 250.f, 0.f, 0.f, 300.f, 300.f})
+          .view({3, 4});
   const torch::Tensor pooled = net->Pool(f, rois);
   ASSERT_EQ(pooled.size(0), 3);
   for (int i = 0; i < 3; ++i) {
@@ -382,7 +396,8 @@ TEST_F(TempDir, DetectionsAreIdenticalForTheSameThreadCount) {
   ImageU8 image(320, 240, 3);
   for (int y = 0; y < 240; ++y)
     for (int x = 0; x < 320; ++x)
-      for (int c = 0; c < 3; ++c) image(x, y, c) = static_cast<std::uint8_t>((x * (3 + c) ^ y * 5) & 255);
+      for (int c = 0; c < 3; ++c)
+        image(x, y, c) = static_cast<std::uint8_t>((x * (3 + c) ^ y * 5) & 255);
   const auto same = [](const std::vector<Roi>& p, const std::vector<Roi>& q) {
     if (p.size() != q.size()) return false;
     for (std::size_t i = 0; i < p.size(); ++i) {
@@ -399,7 +414,8 @@ TEST_F(TempDir, DetectionsAreIdenticalForTheSameThreadCount) {
     const auto first = a->Detect(image.view(), o);
     ASSERT_FALSE(first.empty());
     EXPECT_TRUE(same(first, a->Detect(image.view(), o))) << threads << " thread(s), same detector";
-    EXPECT_TRUE(same(first, b->Detect(image.view(), o))) << threads << " thread(s), second detector";
+    EXPECT_TRUE(same(first, b->Detect(image.view(), o)))
+        << threads << " thread(s), second detector";
   }
 }
 

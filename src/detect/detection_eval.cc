@@ -7,10 +7,9 @@
 #include <algorithm>
 #include <cmath>
 #include <iomanip>
+#include <nlohmann/json.hpp>
 #include <numeric>
 #include <sstream>
-
-#include <nlohmann/json.hpp>
 
 #include "skysweep/core/error.h"
 
@@ -22,7 +21,8 @@ double AllPointAp(const std::vector<double>& recall, const std::vector<double>& 
   mpre.insert(mpre.end(), precision.begin(), precision.end());
   mrec.push_back(1.0);
   mpre.push_back(0.0);
-  for (int i = static_cast<int>(mpre.size()) - 2; i >= 0; --i) mpre[i] = std::max(mpre[i], mpre[i + 1]);
+  for (int i = static_cast<int>(mpre.size()) - 2; i >= 0; --i)
+    mpre[i] = std::max(mpre[i], mpre[i + 1]);
   double ap = 0;
   for (std::size_t i = 1; i < mrec.size(); ++i) ap += (mrec[i] - mrec[i - 1]) * mpre[i];
   return ap;
@@ -46,8 +46,13 @@ double AveragePrecision(const std::vector<GroundTruthImage>& gt,
                         const std::vector<std::vector<Roi>>& dets, double iou_threshold,
                         bool all_point, PrecisionRecall* pr) {
   SKYSWEEP_REQUIRE(gt.size() == dets.size())
-      << "evaluation: " << gt.size() << " ground-truth images but " << dets.size() << " detection lists";
-  struct Det { float score; int image; int index; };
+      << "evaluation: " << gt.size() << " ground-truth images but " << dets.size()
+      << " detection lists";
+  struct Det {
+    float score;
+    int image;
+    int index;
+  };
   std::vector<Det> all;
   int num_gt = 0;
   for (std::size_t i = 0; i < gt.size(); ++i) {
@@ -57,7 +62,8 @@ double AveragePrecision(const std::vector<GroundTruthImage>& gt,
     for (std::size_t k = 0; k < dets[i].size(); ++k)
       all.push_back({dets[i][k].score, static_cast<int>(i), static_cast<int>(k)});
   }
-  std::stable_sort(all.begin(), all.end(), [](const Det& a, const Det& b) { return a.score > b.score; });
+  std::stable_sort(all.begin(), all.end(),
+                   [](const Det& a, const Det& b) { return a.score > b.score; });
   std::vector<std::vector<char>> used(gt.size());
   for (std::size_t i = 0; i < gt.size(); ++i) used[i].assign(gt[i].boxes.size(), 0);
   std::vector<double> recall, precision;
@@ -151,8 +157,8 @@ PrecisionRecall PrCurveFromCsv(const std::string& text, const std::string& sourc
     ls >> recall >> c1 >> precision >> c2 >> score;
     SKYSWEEP_REQUIRE(ls && c1 == ',' && c2 == ',' && (ls >> std::ws).eof())
         << source << ":" << row << ": expected \"recall,precision,score\", got \"" << line << "\"";
-    SKYSWEEP_REQUIRE(std::isfinite(recall) && std::isfinite(precision) && std::isfinite(score) && recall >= 0 &&
-                     recall <= 1 && precision >= 0 && precision <= 1)
+    SKYSWEEP_REQUIRE(std::isfinite(recall) && std::isfinite(precision) && std::isfinite(score) &&
+                     recall >= 0 && recall <= 1 && precision >= 0 && precision <= 1)
         << source << ":" << row << ": recall and precision must be finite and in [0, 1]";
     SKYSWEEP_REQUIRE(pr.recall.empty() || recall >= pr.recall.back())
         << source << ":" << row << ": recall decreases (rows must be in descending score order)";

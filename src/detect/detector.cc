@@ -3,15 +3,15 @@
 // Model file = one torch::serialize archive: every parameter and buffer by name + "config_json".
 #include "skysweep/detect/detector.h"
 
+#include <torch/torch.h>
+
 #include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <iterator>
-#include <sstream>
-
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
-#include <torch/torch.h>
+#include <sstream>
 
 #include "detector_impl.h"
 #include "faster_rcnn.h"
@@ -35,7 +35,8 @@ std::unique_ptr<Detector> Detector::Create(const DetectorConfig& config, unsigne
 
 Detector::Impl::Impl(const DetectorConfig& c) : config(c), net(FasterRcnn(c)) {}
 
-void SaveNet(FasterRcnnImpl& net, const DetectorConfig& config, const std::string& path, bool float16) {
+void SaveNet(FasterRcnnImpl& net, const DetectorConfig& config, const std::string& path,
+             bool float16) {
   torch::serialize::OutputArchive archive;
   archive.write("config_json", c10::IValue(config.ToJson()));
   archive.write("skysweep_model_version", c10::IValue(static_cast<int64_t>(1)));
@@ -51,25 +52,29 @@ void SaveNet(FasterRcnnImpl& net, const DetectorConfig& config, const std::strin
   WriteFileAtomically(path, [&](const std::string& temp) { archive.save_to(temp); });
 }
 
-void LoadNetWeights(FasterRcnnImpl& net, torch::serialize::InputArchive& archive, const std::string& path) {
+void LoadNetWeights(FasterRcnnImpl& net, torch::serialize::InputArchive& archive,
+                    const std::string& path) {
   torch::NoGradGuard no_grad;
   for (auto& p : net.named_parameters()) {
     torch::Tensor t;
     SKYSWEEP_REQUIRE(archive.try_read("p." + p.key(), t)) << path << ": missing tensor " << p.key();
-    SKYSWEEP_REQUIRE(t.sizes() == p.value().sizes()) << path << ": tensor " << p.key() << " has shape " << t.sizes()
-                                                     << ", expected " << p.value().sizes();
+    SKYSWEEP_REQUIRE(t.sizes() == p.value().sizes())
+        << path << ": tensor " << p.key() << " has shape " << t.sizes() << ", expected "
+        << p.value().sizes();
     p.value().copy_(t.to(torch::kFloat));
   }
   for (auto& b : net.named_buffers()) {
     torch::Tensor t;
     SKYSWEEP_REQUIRE(archive.try_read("b." + b.key(), t)) << path << ": missing buffer " << b.key();
-    SKYSWEEP_REQUIRE(t.sizes() == b.value().sizes()) << path << ": buffer " << b.key() << " has shape " << t.sizes()
-                                                     << ", expected " << b.value().sizes();
+    SKYSWEEP_REQUIRE(t.sizes() == b.value().sizes())
+        << path << ": buffer " << b.key() << " has shape " << t.sizes() << ", expected "
+        << b.value().sizes();
     b.value().copy_(t.to(b.value().scalar_type()));
   }
 }
 
-DetectorConfig ReadConfigFromArchive(torch::serialize::InputArchive& archive, const std::string& path) {
+DetectorConfig ReadConfigFromArchive(torch::serialize::InputArchive& archive,
+                                     const std::string& path) {
   c10::IValue config_json;
   SKYSWEEP_REQUIRE(archive.try_read("config_json", config_json) && config_json.isString())
       << path << ": not a skysweep detector model (no config_json)";
@@ -82,7 +87,8 @@ void OpenModelArchive(const std::string& path, torch::serialize::InputArchive* a
   try {
     archive->load_from(path);
   } catch (const c10::Error& e) {
-    SKYSWEEP_FAIL() << path << ": not a LibTorch archive (" << std::string(e.what_without_backtrace()).substr(0, 200) << ")";
+    SKYSWEEP_FAIL() << path << ": not a LibTorch archive ("
+                    << std::string(e.what_without_backtrace()).substr(0, 200) << ")";
   }
 }
 
@@ -96,7 +102,9 @@ std::unique_ptr<Detector> Detector::Load(const std::string& path) {
   return std::unique_ptr<Detector>(new Detector(std::move(impl)));
 }
 
-void Detector::Save(const std::string& path, bool float16) const { SaveNet(*impl_->net, impl_->config, path, float16); }
+void Detector::Save(const std::string& path, bool float16) const {
+  SaveNet(*impl_->net, impl_->config, path, float16);
+}
 
 double Detector::InputScale(int width, int height, const DetectOptions& options) const {
   if (options.scale > 0) return options.scale;
@@ -113,7 +121,8 @@ ImageU8 Resize(ImageView<const std::uint8_t> image, double scale, int* out_w, in
   *out_h = h;
   ImageU8 out(w, h, image.channels);
   const int type = image.channels == 3 ? CV_8UC3 : CV_8UC1;
-  const cv::Mat src(image.height, image.width, type, const_cast<std::uint8_t*>(image.data), image.stride);
+  const cv::Mat src(image.height, image.width, type, const_cast<std::uint8_t*>(image.data),
+                    image.stride);
   cv::Mat dst(h, w, type, out.data(), out.stride());
   cv::resize(src, dst, dst.size(), 0, 0, scale < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
   return out;
@@ -124,7 +133,10 @@ std::vector<int> TileStarts(int size, int tile, int overlap) {
   std::vector<int> s;
   const int step = tile - overlap;
   for (int x = 0;; x += step) {
-    if (x + tile >= size) { s.push_back(size - tile); break; }
+    if (x + tile >= size) {
+      s.push_back(size - tile);
+      break;
+    }
     s.push_back(x);
   }
   return s;
@@ -138,11 +150,13 @@ std::vector<Roi> Detector::Impl::DetectRaw(ImageView<const std::uint8_t> image, 
   std::vector<Roi> out(boxes.size(0));
   const auto b = boxes.accessor<float, 2>();
   const auto s = scores.accessor<float, 1>();
-  for (int64_t i = 0; i < boxes.size(0); ++i) out[i] = Roi{b[i][0], b[i][1], b[i][2], b[i][3], s[i], "building"};
+  for (int64_t i = 0; i < boxes.size(0); ++i)
+    out[i] = Roi{b[i][0], b[i][1], b[i][2], b[i][3], s[i], "building"};
   return out;
 }
 
-std::vector<Roi> Detector::Detect(ImageView<const std::uint8_t> image, const DetectOptions& options) const {
+std::vector<Roi> Detector::Detect(ImageView<const std::uint8_t> image,
+                                  const DetectOptions& options) const {
   const std::string error = options.Validate();
   SKYSWEEP_REQUIRE(error.empty()) << "detect options: " << error;
   SKYSWEEP_REQUIRE(!image.empty()) << "detect: empty image";
@@ -165,10 +179,14 @@ std::vector<Roi> Detector::Detect(ImageView<const std::uint8_t> image, const Det
     const int tw = std::min(options.tile_width, w), th = std::min(options.tile_height, h);
     for (int y0 : TileStarts(h, th, options.tile_overlap)) {
       for (int x0 : TileStarts(w, tw, options.tile_overlap)) {
-        const ImageView<const std::uint8_t> tile(view.Row(y0) + static_cast<std::ptrdiff_t>(x0) * view.channels, tw, th,
-                                                 view.channels, view.stride);
+        const ImageView<const std::uint8_t> tile(
+            view.Row(y0) + static_cast<std::ptrdiff_t>(x0) * view.channels, tw, th, view.channels,
+            view.stride);
         for (Roi r : impl_->DetectRaw(tile, kMinRaw, options.max_proposals)) {
-          r.x0 += x0; r.x1 += x0; r.y0 += y0; r.y1 += y0;
+          r.x0 += x0;
+          r.x1 += x0;
+          r.y0 += y0;
+          r.y1 += y0;
           raw.push_back(r);
         }
       }
@@ -177,7 +195,7 @@ std::vector<Roi> Detector::Detect(ImageView<const std::uint8_t> image, const Det
   SoftNmsOptions nms = options.nms;
   nms.score_threshold = std::max<double>(nms.score_threshold, options.score_threshold);
   nms.max_detections = nms.max_detections > 0 ? std::min(nms.max_detections, options.max_detections)
-                                               : options.max_detections;
+                                              : options.max_detections;
   std::vector<Roi> kept = SoftNms(raw, nms);
   std::vector<Roi> out;
   for (const Roi& r : kept) {
@@ -192,7 +210,8 @@ int LoadTorchvisionCheckpoint(Detector* detector, const std::string& path) {
   SKYSWEEP_CHECK(detector != nullptr);
   std::ifstream in(path, std::ios::binary);
   SKYSWEEP_REQUIRE(in.good()) << path << ": cannot open checkpoint";
-  const std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::vector<char> bytes((std::istreambuf_iterator<char>(in)),
+                                std::istreambuf_iterator<char>());
   c10::IValue value;
   try {
     value = torch::pickle_load(bytes);
@@ -203,7 +222,8 @@ int LoadTorchvisionCheckpoint(Detector* detector, const std::string& path) {
   SKYSWEEP_REQUIRE(value.isGenericDict()) << path << ": expected a state_dict (dict of tensors)";
   std::map<std::string, torch::Tensor> dict;
   for (const auto& item : value.toGenericDict()) {
-    if (item.key().isString() && item.value().isTensor()) dict[item.key().toStringRef()] = item.value().toTensor();
+    if (item.key().isString() && item.value().isTensor())
+      dict[item.key().toStringRef()] = item.value().toTensor();
   }
   FasterRcnnImpl& net = *detector->impl()->net;
   torch::NoGradGuard no_grad;
@@ -217,8 +237,8 @@ int LoadTorchvisionCheckpoint(Detector* detector, const std::string& path) {
     const auto it = dict.find(name.substr(dot + 1));
     if (it == dict.end()) return;
     if (it->second.sizes() != dst.sizes()) {
-      SKYSWEEP_LOG(kWarning) << path << ": " << it->first << " has shape " << it->second.sizes() << ", model needs "
-                             << dst.sizes() << "; skipped";
+      SKYSWEEP_LOG(kWarning) << path << ": " << it->first << " has shape " << it->second.sizes()
+                             << ", model needs " << dst.sizes() << "; skipped";
       return;
     }
     dst.copy_(it->second.to(dst.scalar_type()));
@@ -226,9 +246,10 @@ int LoadTorchvisionCheckpoint(Detector* detector, const std::string& path) {
   };
   for (auto& p : net.named_parameters()) copy(p.key(), p.value());
   for (auto& b : net.named_buffers()) copy(b.key(), b.value());
-  SKYSWEEP_REQUIRE(copied > 0) << path << ": no tensor matches the " << ToString(detector->config().backbone)
-                               << " backbone (is it a torchvision " << ToString(detector->config().backbone)
-                               << " checkpoint?)";
+  SKYSWEEP_REQUIRE(copied > 0) << path << ": no tensor matches the "
+                               << ToString(detector->config().backbone)
+                               << " backbone (is it a torchvision "
+                               << ToString(detector->config().backbone) << " checkpoint?)";
   SKYSWEEP_LOG(kInfo) << path << ": copied " << copied << " tensors into the backbone";
   return copied;
 }

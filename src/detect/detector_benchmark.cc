@@ -6,14 +6,12 @@
 // max_proposals. bench/detector_vs_torchvision.py runs torchvision's peer in the same run.
 //   build/src/detect/detector_benchmark [--benchmark_filter=MobileNet]
 #include <benchmark/benchmark.h>
+#include <torch/torch.h>
 
 #include <cmath>
 #include <cstdlib>
-#include <random>
-
 #include <opencv2/imgproc.hpp>
-
-#include <torch/torch.h>
+#include <random>
 
 #include "detector_impl.h"
 #include "faster_rcnn.h"
@@ -28,7 +26,8 @@ ImageU8 TestImage() {
   std::mt19937 rng(1);
   for (int y = 0; y < 540; ++y)
     for (int x = 0; x < 960; ++x)
-      for (int c = 0; c < 3; ++c) im(x, y, c) = static_cast<std::uint8_t>(((x / 40 + y / 30) % 3) * 60 + rng() % 40);
+      for (int c = 0; c < 3; ++c)
+        im(x, y, c) = static_cast<std::uint8_t>(((x / 40 + y / 30) % 3) * 60 + rng() % 40);
   return im;
 }
 
@@ -55,7 +54,8 @@ DetectorConfig MobileNetConfig() {
 }
 
 void BM_Detect(benchmark::State& state, BackboneType backbone, int proposals, double scale = 1.0) {
-  DetectorConfig c = backbone == BackboneType::kMobileNetV3Large075 ? MobileNetConfig() : DetectorConfig();
+  DetectorConfig c =
+      backbone == BackboneType::kMobileNetV3Large075 ? MobileNetConfig() : DetectorConfig();
   c.backbone = backbone;
   const char* model = std::getenv("SKYSWEEP_DETECT_MODEL");
   std::unique_ptr<Detector> d;
@@ -78,7 +78,8 @@ void BM_MobileNetStages(benchmark::State& state) {
   const char* model = std::getenv("SKYSWEEP_DETECT_MODEL");
   std::unique_ptr<Detector> d;
   if (model != nullptr && *model != '\0') d = Detector::Load(model);
-  if (!d || d->config().backbone != BackboneType::kMobileNetV3Large075) d = Detector::Create(MobileNetConfig(), 1);
+  if (!d || d->config().backbone != BackboneType::kMobileNetV3Large075)
+    d = Detector::Create(MobileNetConfig(), 1);
   at::set_num_threads(2);
   FasterRcnnImpl& net = *d->impl()->net;
   net.eval();
@@ -130,18 +131,31 @@ void BM_Ratio(benchmark::State& state) {
 }
 
 // scale 0 = the model's input size (long side 768), 1 = the frame as it is.
-BENCHMARK_CAPTURE(BM_Detect, mobilenet_v3_fpn_960x540_model_size_300, BackboneType::kMobileNetV3Large075, 300, 0.0)
-    ->Unit(benchmark::kMillisecond)->Iterations(5);
-BENCHMARK_CAPTURE(BM_Detect, mobilenet_v3_fpn_960x540_model_size_1000, BackboneType::kMobileNetV3Large075, 1000, 0.0)
-    ->Unit(benchmark::kMillisecond)->Iterations(5);
-BENCHMARK_CAPTURE(BM_Detect, mobilenet_v3_fpn_960x540_full_size_300, BackboneType::kMobileNetV3Large075, 300, 1.0)
-    ->Unit(benchmark::kMillisecond)->Iterations(5);
-BENCHMARK_CAPTURE(BM_Detect, mobilenet_v3_fpn_960x540_full_size_1000, BackboneType::kMobileNetV3Large075, 1000, 1.0)
-    ->Unit(benchmark::kMillisecond)->Iterations(5);
-BENCHMARK_CAPTURE(BM_Detect, resnet18_960x540, BackboneType::kResNet18, 0)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK_CAPTURE(BM_Detect, mobilenet_v3_fpn_960x540_model_size_300,
+                  BackboneType::kMobileNetV3Large075, 300, 0.0)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(5);
+BENCHMARK_CAPTURE(BM_Detect, mobilenet_v3_fpn_960x540_model_size_1000,
+                  BackboneType::kMobileNetV3Large075, 1000, 0.0)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(5);
+BENCHMARK_CAPTURE(BM_Detect, mobilenet_v3_fpn_960x540_full_size_300,
+                  BackboneType::kMobileNetV3Large075, 300, 1.0)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(5);
+BENCHMARK_CAPTURE(BM_Detect, mobilenet_v3_fpn_960x540_full_size_1000,
+                  BackboneType::kMobileNetV3Large075, 1000, 1.0)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(5);
+BENCHMARK_CAPTURE(BM_Detect, resnet18_960x540, BackboneType::kResNet18, 0)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(3);
 BENCHMARK_CAPTURE(BM_Detect, resnet18_960x540_30proposals, BackboneType::kResNet18, 30)
-    ->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK_CAPTURE(BM_Detect, vgg16_960x540, BackboneType::kVgg16, 0)->Unit(benchmark::kMillisecond)->Iterations(2);
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(3);
+BENCHMARK_CAPTURE(BM_Detect, vgg16_960x540, BackboneType::kVgg16, 0)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(2);
 BENCHMARK(BM_Ratio)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 }  // namespace

@@ -13,9 +13,12 @@ using ::skysweep::internal::JsonValue;
 
 std::string_view ToString(BackboneType type) {
   switch (type) {
-    case BackboneType::kResNet18: return "resnet18";
-    case BackboneType::kVgg16: return "vgg16";
-    case BackboneType::kMobileNetV3Large075: return "mobilenet_v3_large_075";
+    case BackboneType::kResNet18:
+      return "resnet18";
+    case BackboneType::kVgg16:
+      return "vgg16";
+    case BackboneType::kMobileNetV3Large075:
+      return "mobilenet_v3_large_075";
   }
   return "?";
 }
@@ -23,7 +26,8 @@ BackboneType BackboneTypeFromString(std::string_view name) {
   if (name == "resnet18") return BackboneType::kResNet18;
   if (name == "vgg16") return BackboneType::kVgg16;
   if (name == "mobilenet_v3_large_075") return BackboneType::kMobileNetV3Large075;
-  SKYSWEEP_FAIL() << "unknown backbone '" << name << "' (expected resnet18, vgg16 or mobilenet_v3_large_075)";
+  SKYSWEEP_FAIL() << "unknown backbone '" << name
+                  << "' (expected resnet18, vgg16 or mobilenet_v3_large_075)";
 }
 std::string_view ToString(RoiPoolType type) { return type == RoiPoolType::kMax ? "max" : "align"; }
 RoiPoolType RoiPoolTypeFromString(std::string_view name) {
@@ -37,36 +41,54 @@ std::string DetectorConfig::Validate() const {
   os << anchors.Validate();
   const bool pyramid = backbone == BackboneType::kMobileNetV3Large075;
   if (!pyramid && anchors.stride != 16) os << "anchors.stride must be 16 for resnet18 and vgg16; ";
-  if (pyramid && anchors.stride != 8) os << "anchors.stride must be 8 (the finest pyramid level) for " << ToString(backbone) << "; ";
-  if (pyramid && roi_pool != RoiPoolType::kAlign) os << "roi_pool must be align for " << ToString(backbone) << "; ";
+  if (pyramid && anchors.stride != 8)
+    os << "anchors.stride must be 8 (the finest pyramid level) for " << ToString(backbone) << "; ";
+  if (pyramid && roi_pool != RoiPoolType::kAlign)
+    os << "roi_pool must be align for " << ToString(backbone) << "; ";
   if (pool_size < 2 || pool_size > 32) os << "pool_size must be in [2, 32]; ";
   if (align_sampling < 1 || align_sampling > 4) os << "align_sampling must be in [1, 4]; ";
   const int max_frozen = pyramid ? 17 : 4;
-  if (frozen_blocks < 0 || frozen_blocks > max_frozen) os << "frozen_blocks must be in [0, " << max_frozen << "]; ";
+  if (frozen_blocks < 0 || frozen_blocks > max_frozen)
+    os << "frozen_blocks must be in [0, " << max_frozen << "]; ";
   if (vgg_fc_dim < 64 || vgg_fc_dim > 4096) os << "vgg_fc_dim must be in [64, 4096]; ";
   if (fpn_channels < 16 || fpn_channels > 512) os << "fpn_channels must be in [16, 512]; ";
   if (box_head_dim < 64 || box_head_dim > 4096) os << "box_head_dim must be in [64, 4096]; ";
   if (!(hard_swish_scale > 0 && hard_swish_scale < 1)) os << "hard_swish_scale must be in (0, 1); ";
   if (input_long_side < 0 || input_long_side > 8192) os << "input_long_side must be in [0, 8192]; ";
-  if (rpn_pre_nms_train < 1 || rpn_post_nms_train < 1 || rpn_pre_nms_test < 1 || rpn_post_nms_test < 1)
+  if (rpn_pre_nms_train < 1 || rpn_post_nms_train < 1 || rpn_pre_nms_test < 1 ||
+      rpn_post_nms_test < 1)
     os << "rpn proposal counts must be >= 1; ";
   if (!(rpn_nms_iou > 0 && rpn_nms_iou <= 1)) os << "rpn_nms_iou must be in (0, 1]; ";
   if (!(rpn_min_size >= 0)) os << "rpn_min_size must be >= 0; ";
   if (rpn_batch < 2 || roi_batch < 2) os << "rpn_batch and roi_batch must be >= 2; ";
-  if (!(rpn_positive_fraction > 0 && rpn_positive_fraction <= 1)) os << "rpn_positive_fraction must be in (0, 1]; ";
-  if (!(roi_positive_fraction > 0 && roi_positive_fraction <= 1)) os << "roi_positive_fraction must be in (0, 1]; ";
-  if (!(rpn_negative_iou <= rpn_positive_iou)) os << "rpn_negative_iou must be <= rpn_positive_iou; ";
-  if (!(roi_foreground_iou > 0 && roi_foreground_iou < 1)) os << "roi_foreground_iou must be in (0, 1); ";
-  for (float w : box_weights) if (!(w > 0)) { os << "box_weights must be > 0; "; break; }
-  for (float s : std) if (!(s > 0)) { os << "std must be > 0; "; break; }
-  if (backbone == BackboneType::kVgg16 && pool_size != 7) os << "vgg16 needs pool_size 7 (fc6 input 512x7x7); ";
+  if (!(rpn_positive_fraction > 0 && rpn_positive_fraction <= 1))
+    os << "rpn_positive_fraction must be in (0, 1]; ";
+  if (!(roi_positive_fraction > 0 && roi_positive_fraction <= 1))
+    os << "roi_positive_fraction must be in (0, 1]; ";
+  if (!(rpn_negative_iou <= rpn_positive_iou))
+    os << "rpn_negative_iou must be <= rpn_positive_iou; ";
+  if (!(roi_foreground_iou > 0 && roi_foreground_iou < 1))
+    os << "roi_foreground_iou must be in (0, 1); ";
+  for (float w : box_weights)
+    if (!(w > 0)) {
+      os << "box_weights must be > 0; ";
+      break;
+    }
+  for (float s : std)
+    if (!(s > 0)) {
+      os << "std must be > 0; ";
+      break;
+    }
+  if (backbone == BackboneType::kVgg16 && pool_size != 7)
+    os << "vgg16 needs pool_size 7 (fc6 input 512x7x7); ";
   return os.str();
 }
 
 std::string DetectorConfig::ToJson() const {
   nlohmann::json j;
   j["backbone"] = std::string(ToString(backbone));
-  j["anchors"] = {{"stride", anchors.stride}, {"scales", anchors.scales}, {"ratios", anchors.ratios}};
+  j["anchors"] = {
+      {"stride", anchors.stride}, {"scales", anchors.scales}, {"ratios", anchors.ratios}};
   j["roi_pool"] = std::string(ToString(roi_pool));
   j["pool_size"] = pool_size;
   j["align_sampling"] = align_sampling;
@@ -110,38 +132,66 @@ DetectorConfig DetectorConfig::FromJson(const std::string& text, const std::stri
       const std::string& k = it.key();
       const auto& v = it.value();
       const std::string field = source + ": " + k;
-      if (k == "backbone") c.backbone = BackboneTypeFromString(v.get<std::string>());
+      if (k == "backbone")
+        c.backbone = BackboneTypeFromString(v.get<std::string>());
       else if (k == "anchors") {
         c.anchors.stride = JsonValue(v, "stride", c.anchors.stride);
         c.anchors.scales = JsonValue(v, "scales", c.anchors.scales);
         c.anchors.ratios = JsonValue(v, "ratios", c.anchors.ratios);
-      } else if (k == "roi_pool") c.roi_pool = RoiPoolTypeFromString(v.get<std::string>());
-      else if (k == "pool_size") c.pool_size = JsonGet<int>(v, field);
-      else if (k == "align_sampling") c.align_sampling = JsonGet<int>(v, field);
-      else if (k == "frozen_blocks") c.frozen_blocks = JsonGet<int>(v, field);
-      else if (k == "freeze_batchnorm") c.freeze_batchnorm = v.get<bool>();
-      else if (k == "vgg_fc_dim") c.vgg_fc_dim = JsonGet<int>(v, field);
-      else if (k == "fpn_channels") c.fpn_channels = JsonGet<int>(v, field);
-      else if (k == "box_head_dim") c.box_head_dim = JsonGet<int>(v, field);
-      else if (k == "hard_swish_scale") c.hard_swish_scale = JsonGet<float>(v, field);
-      else if (k == "input_long_side") c.input_long_side = JsonGet<int>(v, field);
-      else if (k == "rpn_pre_nms_train") c.rpn_pre_nms_train = JsonGet<int>(v, field);
-      else if (k == "rpn_post_nms_train") c.rpn_post_nms_train = JsonGet<int>(v, field);
-      else if (k == "rpn_pre_nms_test") c.rpn_pre_nms_test = JsonGet<int>(v, field);
-      else if (k == "rpn_post_nms_test") c.rpn_post_nms_test = JsonGet<int>(v, field);
-      else if (k == "rpn_nms_iou") c.rpn_nms_iou = v.get<double>();
-      else if (k == "rpn_min_size") c.rpn_min_size = v.get<double>();
-      else if (k == "rpn_batch") c.rpn_batch = JsonGet<int>(v, field);
-      else if (k == "rpn_positive_fraction") c.rpn_positive_fraction = v.get<double>();
-      else if (k == "rpn_positive_iou") c.rpn_positive_iou = v.get<double>();
-      else if (k == "rpn_negative_iou") c.rpn_negative_iou = v.get<double>();
-      else if (k == "roi_batch") c.roi_batch = JsonGet<int>(v, field);
-      else if (k == "roi_positive_fraction") c.roi_positive_fraction = v.get<double>();
-      else if (k == "roi_foreground_iou") c.roi_foreground_iou = v.get<double>();
-      else if (k == "box_weights") c.box_weights = JsonGet<std::array<float, 4>>(v, field);
-      else if (k == "mean") c.mean = JsonGet<std::array<float, 3>>(v, field);
-      else if (k == "std") c.std = JsonGet<std::array<float, 3>>(v, field);
-      else SKYSWEEP_FAIL() << source << ": unknown detector config field '" << k << "'";
+      } else if (k == "roi_pool")
+        c.roi_pool = RoiPoolTypeFromString(v.get<std::string>());
+      else if (k == "pool_size")
+        c.pool_size = JsonGet<int>(v, field);
+      else if (k == "align_sampling")
+        c.align_sampling = JsonGet<int>(v, field);
+      else if (k == "frozen_blocks")
+        c.frozen_blocks = JsonGet<int>(v, field);
+      else if (k == "freeze_batchnorm")
+        c.freeze_batchnorm = v.get<bool>();
+      else if (k == "vgg_fc_dim")
+        c.vgg_fc_dim = JsonGet<int>(v, field);
+      else if (k == "fpn_channels")
+        c.fpn_channels = JsonGet<int>(v, field);
+      else if (k == "box_head_dim")
+        c.box_head_dim = JsonGet<int>(v, field);
+      else if (k == "hard_swish_scale")
+        c.hard_swish_scale = JsonGet<float>(v, field);
+      else if (k == "input_long_side")
+        c.input_long_side = JsonGet<int>(v, field);
+      else if (k == "rpn_pre_nms_train")
+        c.rpn_pre_nms_train = JsonGet<int>(v, field);
+      else if (k == "rpn_post_nms_train")
+        c.rpn_post_nms_train = JsonGet<int>(v, field);
+      else if (k == "rpn_pre_nms_test")
+        c.rpn_pre_nms_test = JsonGet<int>(v, field);
+      else if (k == "rpn_post_nms_test")
+        c.rpn_post_nms_test = JsonGet<int>(v, field);
+      else if (k == "rpn_nms_iou")
+        c.rpn_nms_iou = v.get<double>();
+      else if (k == "rpn_min_size")
+        c.rpn_min_size = v.get<double>();
+      else if (k == "rpn_batch")
+        c.rpn_batch = JsonGet<int>(v, field);
+      else if (k == "rpn_positive_fraction")
+        c.rpn_positive_fraction = v.get<double>();
+      else if (k == "rpn_positive_iou")
+        c.rpn_positive_iou = v.get<double>();
+      else if (k == "rpn_negative_iou")
+        c.rpn_negative_iou = v.get<double>();
+      else if (k == "roi_batch")
+        c.roi_batch = JsonGet<int>(v, field);
+      else if (k == "roi_positive_fraction")
+        c.roi_positive_fraction = v.get<double>();
+      else if (k == "roi_foreground_iou")
+        c.roi_foreground_iou = v.get<double>();
+      else if (k == "box_weights")
+        c.box_weights = JsonGet<std::array<float, 4>>(v, field);
+      else if (k == "mean")
+        c.mean = JsonGet<std::array<float, 3>>(v, field);
+      else if (k == "std")
+        c.std = JsonGet<std::array<float, 3>>(v, field);
+      else
+        SKYSWEEP_FAIL() << source << ": unknown detector config field '" << k << "'";
     }
   } catch (const nlohmann::json::exception& e) {
     SKYSWEEP_FAIL() << source << ": bad detector config value: " << e.what();
@@ -157,7 +207,8 @@ std::string DetectOptions::Validate() const {
   if (!(score_threshold >= 0 && score_threshold < 1)) os << "score_threshold must be in [0, 1); ";
   if (tile_width < 0 || tile_height < 0 || (tile_width > 0) != (tile_height > 0))
     os << "tile must be WxH with both > 0 (or none); ";
-  if (tile_width > 0 && (tile_width < 64 || tile_height < 64)) os << "tiles must be at least 64x64; ";
+  if (tile_width > 0 && (tile_width < 64 || tile_height < 64))
+    os << "tiles must be at least 64x64; ";
   if (tile_overlap < 0 || (tile_width > 0 && tile_overlap * 2 >= std::min(tile_width, tile_height)))
     os << "tile_overlap must be >= 0 and < half the tile side; ";
   if (max_detections < 1) os << "max_detections must be >= 1; ";

@@ -1,10 +1,10 @@
 // Detector::Impl and model-file helpers shared by detector.cc and trainer.cc (private; LibTorch).
 #pragma once
 
+#include <torch/torch.h>
+
 #include <string>
 #include <vector>
-
-#include <torch/torch.h>
 
 #include "faster_rcnn.h"
 #include "skysweep/detect/detector.h"
@@ -14,7 +14,8 @@ namespace skysweep::detect {
 struct Detector::Impl {
   explicit Impl(const DetectorConfig& config);
   // Candidates before NMS with score >= min_score, in `image` pixels.
-  std::vector<Roi> DetectRaw(ImageView<const std::uint8_t> image, float min_score, int max_proposals = 0) const;
+  std::vector<Roi> DetectRaw(ImageView<const std::uint8_t> image, float min_score,
+                             int max_proposals = 0) const;
 
   DetectorConfig config;
   mutable FasterRcnn net;
@@ -22,8 +23,11 @@ struct Detector::Impl {
 
 // Opens a model file or training checkpoint; one-line error when missing or not an archive.
 void OpenModelArchive(const std::string& path, torch::serialize::InputArchive* archive);
-void SaveNet(FasterRcnnImpl& net, const DetectorConfig& config, const std::string& path, bool float16);
-void LoadNetWeights(FasterRcnnImpl& net, torch::serialize::InputArchive& archive, const std::string& path);
-DetectorConfig ReadConfigFromArchive(torch::serialize::InputArchive& archive, const std::string& path);
+void SaveNet(FasterRcnnImpl& net, const DetectorConfig& config, const std::string& path,
+             bool float16);
+void LoadNetWeights(FasterRcnnImpl& net, torch::serialize::InputArchive& archive,
+                    const std::string& path);
+DetectorConfig ReadConfigFromArchive(torch::serialize::InputArchive& archive,
+                                     const std::string& path);
 
 }  // namespace skysweep::detect

@@ -2,7 +2,6 @@
 // COCO AP@[.5:.95] (detection_eval.h), the PR curve as CSV and PNG, and metrics.json.
 #include <filesystem>
 #include <fstream>
-
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -29,13 +28,15 @@ DetectionEvalResult RunEvalDetect(const EvalDetectOptions& options) {
     ImageU8 full = ReadImageRgb(s.image_path);
     ImageView<const std::uint8_t> view = full.view();
     if (!s.crop.empty()) {
-      SKYSWEEP_REQUIRE(s.crop.x1 <= full.width() && s.crop.y1 <= full.height()) << s.image_path << ": region outside the image";
-      view = ImageView<const std::uint8_t>(full.Row(s.crop.y0) + static_cast<std::ptrdiff_t>(s.crop.x0) * full.channels(),
-                                           s.crop.width(), s.crop.height(), full.channels(), full.stride());
+      SKYSWEEP_REQUIRE(s.crop.x1 <= full.width() && s.crop.y1 <= full.height())
+          << s.image_path << ": region outside the image";
+      view = ImageView<const std::uint8_t>(
+          full.Row(s.crop.y0) + static_cast<std::ptrdiff_t>(s.crop.x0) * full.channels(),
+          s.crop.width(), s.crop.height(), full.channels(), full.stride());
     }
     SKYSWEEP_REQUIRE(view.width == s.width && view.height == s.height)
-        << s.image_path << ": image is " << view.width << "x" << view.height << ", annotations say " << s.width << "x"
-        << s.height;
+        << s.image_path << ": image is " << view.width << "x" << view.height << ", annotations say "
+        << s.width << "x" << s.height;
     dets.push_back(detector->Detect(view, options.detect));
     gt.push_back({s.boxes, s.ignore});
     RoiList list;
@@ -69,9 +70,9 @@ DetectionEvalResult RunEvalDetect(const EvalDetectOptions& options) {
   write_text(out / "detections.json", all.dump(1) + "\n");
   const ImageU8 plot = DrawPrCurve(result.pr50, options.title, result.ap50);
   WriteImage((out / "pr_curve.png").string(), plot.view());
-  SKYSWEEP_LOG(kInfo) << "AP50 " << result.ap50 << "  COCO AP " << result.coco_ap << "  (" << result.num_ground_truth
-                      << " boxes, " << options.samples.size() << " images, " << seconds / options.samples.size()
-                      << " s/image)";
+  SKYSWEEP_LOG(kInfo) << "AP50 " << result.ap50 << "  COCO AP " << result.coco_ap << "  ("
+                      << result.num_ground_truth << " boxes, " << options.samples.size()
+                      << " images, " << seconds / options.samples.size() << " s/image)";
   return result;
 }
 

@@ -17,18 +17,24 @@ namespace nn = torch::nn;
 using torch::indexing::Slice;
 
 // ---- box tensors ------------------------------------------------------------------------------
-torch::Tensor EncodeBoxes(const torch::Tensor& boxes, const torch::Tensor& anchors, const std::array<float, 4>& wt) {
-  const auto aw = anchors.select(1, 2) - anchors.select(1, 0), ah = anchors.select(1, 3) - anchors.select(1, 1);
+torch::Tensor EncodeBoxes(const torch::Tensor& boxes, const torch::Tensor& anchors,
+                          const std::array<float, 4>& wt) {
+  const auto aw = anchors.select(1, 2) - anchors.select(1, 0),
+             ah = anchors.select(1, 3) - anchors.select(1, 1);
   const auto acx = anchors.select(1, 0) + 0.5 * aw, acy = anchors.select(1, 1) + 0.5 * ah;
-  const auto bw = boxes.select(1, 2) - boxes.select(1, 0), bh = boxes.select(1, 3) - boxes.select(1, 1);
+  const auto bw = boxes.select(1, 2) - boxes.select(1, 0),
+             bh = boxes.select(1, 3) - boxes.select(1, 1);
   const auto bcx = boxes.select(1, 0) + 0.5 * bw, bcy = boxes.select(1, 1) + 0.5 * bh;
-  return torch::stack({wt[0] * (bcx - acx) / aw, wt[1] * (bcy - acy) / ah, wt[2] * torch::log(bw / aw),
-                       wt[3] * torch::log(bh / ah)}, 1);
+  return torch::stack({wt[0] * (bcx - acx) / aw, wt[1] * (bcy - acy) / ah,
+                       wt[2] * torch::log(bw / aw), wt[3] * torch::log(bh / ah)},
+                      1);
 }
 
-torch::Tensor DecodeBoxes(const torch::Tensor& d, const torch::Tensor& anchors, const std::array<float, 4>& wt) {
+torch::Tensor DecodeBoxes(const torch::Tensor& d, const torch::Tensor& anchors,
+                          const std::array<float, 4>& wt) {
   static const double kClamp = std::log(1000.0 / 16.0);
-  const auto aw = anchors.select(1, 2) - anchors.select(1, 0), ah = anchors.select(1, 3) - anchors.select(1, 1);
+  const auto aw = anchors.select(1, 2) - anchors.select(1, 0),
+             ah = anchors.select(1, 3) - anchors.select(1, 1);
   const auto acx = anchors.select(1, 0) + 0.5 * aw, acy = anchors.select(1, 1) + 0.5 * ah;
   const auto cx = acx + d.select(1, 0) / wt[0] * aw, cy = acy + d.select(1, 1) / wt[1] * ah;
   const auto w = aw * torch::exp((d.select(1, 2) / wt[2]).clamp_max(kClamp));
@@ -38,10 +44,14 @@ torch::Tensor DecodeBoxes(const torch::Tensor& d, const torch::Tensor& anchors, 
 
 torch::Tensor BoxIouMatrix(const torch::Tensor& a, const torch::Tensor& b) {
   if (a.size(0) == 0 || b.size(0) == 0) return torch::zeros({a.size(0), b.size(0)}, a.options());
-  const auto area_a = (a.select(1, 2) - a.select(1, 0)).clamp_min(0) * (a.select(1, 3) - a.select(1, 1)).clamp_min(0);
-  const auto area_b = (b.select(1, 2) - b.select(1, 0)).clamp_min(0) * (b.select(1, 3) - b.select(1, 1)).clamp_min(0);
-  const auto lt = torch::max(a.index({Slice(), torch::indexing::None, Slice(0, 2)}), b.index({torch::indexing::None, Slice(), Slice(0, 2)}));
-  const auto rb = torch::min(a.index({Slice(), torch::indexing::None, Slice(2, 4)}), b.index({torch::indexing::None, Slice(), Slice(2, 4)}));
+  const auto area_a = (a.select(1, 2) - a.select(1, 0)).clamp_min(0) *
+                      (a.select(1, 3) - a.select(1, 1)).clamp_min(0);
+  const auto area_b = (b.select(1, 2) - b.select(1, 0)).clamp_min(0) *
+                      (b.select(1, 3) - b.select(1, 1)).clamp_min(0);
+  const auto lt = torch::max(a.index({Slice(), torch::indexing::None, Slice(0, 2)}),
+                             b.index({torch::indexing::None, Slice(), Slice(0, 2)}));
+  const auto rb = torch::min(a.index({Slice(), torch::indexing::None, Slice(2, 4)}),
+                             b.index({torch::indexing::None, Slice(), Slice(2, 4)}));
   const auto wh = (rb - lt).clamp_min(0);
   const auto inter = wh.select(2, 0) * wh.select(2, 1);
   return inter / (area_a.unsqueeze(1) + area_b.unsqueeze(0) - inter).clamp_min(1e-9);
@@ -49,8 +59,8 @@ torch::Tensor BoxIouMatrix(const torch::Tensor& a, const torch::Tensor& b) {
 
 torch::Tensor ImageToTensor(ImageView<const std::uint8_t> image, const DetectorConfig& config) {
   SKYSWEEP_REQUIRE(!image.empty() && (image.channels == 3 || image.channels == 1))
-      << "detector input must be a non-empty RGB or gray image (got " << image.width << "x" << image.height << "x"
-      << image.channels << ")";
+      << "detector input must be a non-empty RGB or gray image (got " << image.width << "x"
+      << image.height << "x" << image.channels << ")";
   torch::Tensor t = torch::empty({3, image.height, image.width});
   auto a = t.accessor<float, 3>();
   for (int c = 0; c < 3; ++c) {
@@ -58,7 +68,8 @@ torch::Tensor ImageToTensor(ImageView<const std::uint8_t> image, const DetectorC
     const int src_c = image.channels == 3 ? c : 0;
     for (int y = 0; y < image.height; ++y) {
       const std::uint8_t* row = image.Row(y);
-      for (int x = 0; x < image.width; ++x) a[c][y][x] = row[x * image.channels + src_c] * scale - offset;
+      for (int x = 0; x < image.width; ++x)
+        a[c][y][x] = row[x * image.channels + src_c] * scale - offset;
     }
   }
   return t.unsqueeze(0);
@@ -80,7 +91,8 @@ class BasicBlockImpl : public nn::Module {
     conv2 = register_module("conv2", Conv(out, out, 3, 1, 1, false));
     bn2 = register_module("bn2", nn::BatchNorm2d(out));
     if (stride != 1 || in != out) {
-      downsample = register_module("downsample", nn::Sequential(Conv(in, out, 1, stride, 0, false), nn::BatchNorm2d(out)));
+      downsample = register_module(
+          "downsample", nn::Sequential(Conv(in, out, 1, stride, 0, false), nn::BatchNorm2d(out)));
     }
   }
   torch::Tensor forward(torch::Tensor x) {
@@ -98,7 +110,8 @@ nn::Sequential ResLayer(int in, int out, int stride) {
   return nn::Sequential(BasicBlock(in, out, stride), BasicBlock(out, out, 1));
 }
 
-// VGG-16 "features" up to relu5_3 (indices as torchvision: convs at 0,2,5,7,10,12,14,17,19,21,24,26,28).
+// VGG-16 "features" up to relu5_3 (indices as torchvision: convs at
+// 0,2,5,7,10,12,14,17,19,21,24,26,28).
 nn::Sequential VggFeatures() {
   nn::Sequential s;
   const int cfg[] = {64, 64, -1, 128, 128, -1, 256, 256, 256, -1, 512, 512, 512, -1, 512, 512, 512};
@@ -155,7 +168,10 @@ torch::Tensor BackboneImpl::forward(torch::Tensor x) {
 std::vector<std::shared_ptr<nn::Module>> BackboneImpl::FrozenModules(int n) {
   std::vector<std::shared_ptr<nn::Module>> out;
   if (type_ == BackboneType::kResNet18) {
-    if (n >= 1) { out.push_back(conv1_.ptr()); out.push_back(bn1_.ptr()); }
+    if (n >= 1) {
+      out.push_back(conv1_.ptr());
+      out.push_back(bn1_.ptr());
+    }
     const nn::Sequential layers[] = {layer1_, layer2_, layer3_};
     for (int k = 0; k + 1 < n && k < 3; ++k) out.push_back(layers[k].ptr());
   } else {
@@ -174,15 +190,18 @@ RoiHeadImpl::RoiHeadImpl(const DetectorConfig& config, int in_channels) : type_(
     InitResNet(*this);
   } else if (type_ == BackboneType::kVgg16) {
     const int d = config.vgg_fc_dim;
-    classifier_ = register_module("classifier", nn::Sequential(
-        nn::Linear(in_channels * p * p, d), nn::ReLU(nn::ReLUOptions(true)), nn::Dropout(0.5),
-        nn::Linear(d, d), nn::ReLU(nn::ReLUOptions(true)), nn::Dropout(0.5)));
+    classifier_ = register_module(
+        "classifier",
+        nn::Sequential(nn::Linear(in_channels * p * p, d), nn::ReLU(nn::ReLUOptions(true)),
+                       nn::Dropout(0.5), nn::Linear(d, d), nn::ReLU(nn::ReLUOptions(true)),
+                       nn::Dropout(0.5)));
     dim_ = d;
   } else {
     const int d = config.box_head_dim;
-    classifier_ = register_module("classifier", nn::Sequential(
-        nn::Linear(in_channels * p * p, d), nn::ReLU(nn::ReLUOptions(true)),
-        nn::Linear(d, d), nn::ReLU(nn::ReLUOptions(true))));
+    classifier_ = register_module(
+        "classifier",
+        nn::Sequential(nn::Linear(in_channels * p * p, d), nn::ReLU(nn::ReLUOptions(true)),
+                       nn::Linear(d, d), nn::ReLU(nn::ReLUOptions(true))));
     // Variance-preserving init (Detectron's "c2_xavier_fill" = Kaiming-uniform, a = 1): with
     // LibTorch's default the two layers shrink the pooled features ~36x and the head learns slowly.
     for (auto& m : classifier_->modules(false)) {
@@ -201,10 +220,13 @@ torch::Tensor RoiHeadImpl::forward(torch::Tensor pooled) {
 }
 
 FpnImpl::FpnImpl(const std::vector<int>& in_channels, int channels) {
-  input_scale = register_buffer("input_scale", torch::ones({static_cast<int64_t>(in_channels.size())}));
+  input_scale =
+      register_buffer("input_scale", torch::ones({static_cast<int64_t>(in_channels.size())}));
   for (std::size_t i = 0; i < in_channels.size(); ++i) {
-    lateral_.push_back(register_module("lateral" + std::to_string(i), Conv(in_channels[i], channels, 1, 1, 0, true)));
-    output_.push_back(register_module("output" + std::to_string(i), Conv(channels, channels, 3, 1, 1, true)));
+    lateral_.push_back(register_module("lateral" + std::to_string(i),
+                                       Conv(in_channels[i], channels, 1, 1, 0, true)));
+    output_.push_back(
+        register_module("output" + std::to_string(i), Conv(channels, channels, 3, 1, 1, true)));
   }
   for (auto& m : modules(false)) {
     if (auto* c = m->as<nn::Conv2d>()) {
@@ -274,7 +296,8 @@ FasterRcnnImpl::FasterRcnnImpl(const DetectorConfig& config) : config_(config) {
   nn::init::zeros_(cls_score_->bias);
   nn::init::normal_(bbox_pred_->weight, 0.0, 0.001);
   nn::init::zeros_(bbox_pred_->bias);
-  frozen_ = mobilenet_ ? mobilenet_->FrozenModules(config.frozen_blocks) : backbone_->FrozenModules(config.frozen_blocks);
+  frozen_ = mobilenet_ ? mobilenet_->FrozenModules(config.frozen_blocks)
+                       : backbone_->FrozenModules(config.frozen_blocks);
   for (auto& m : frozen_)
     for (auto& p : m->parameters()) p.set_requires_grad(false);
   for (auto& m : modules(false))
@@ -304,7 +327,9 @@ FeatureMaps FasterRcnnImpl::Features(const torch::Tensor& image) {
   return {{backbone_->forward(image)}, {16}};
 }
 
-torch::Tensor FasterRcnnImpl::HeadFeatures(const torch::Tensor& pooled) { return roi_head_->forward(pooled); }
+torch::Tensor FasterRcnnImpl::HeadFeatures(const torch::Tensor& pooled) {
+  return roi_head_->forward(pooled);
+}
 
 torch::Tensor FasterRcnnImpl::Pool(const FeatureMaps& f, const torch::Tensor& rois) {
   if (f.maps.size() == 1) {
@@ -318,14 +343,15 @@ torch::Tensor FasterRcnnImpl::Pool(const FeatureMaps& f, const torch::Tensor& ro
   const int levels = std::min<int>(3, static_cast<int>(f.maps.size()));
   const torch::Tensor w = (rois.select(1, 2) - rois.select(1, 0)).clamp_min(1e-3);
   const torch::Tensor h = (rois.select(1, 3) - rois.select(1, 1)).clamp_min(1e-3);
-  const torch::Tensor k = torch::floor(5 + torch::log2(torch::sqrt(w * h) / 224.0 + 1e-8)).clamp(3, 2 + levels) - 3;
-  torch::Tensor out = torch::zeros({rois.size(0), f.maps[0].size(1), config_.pool_size, config_.pool_size},
-                                   f.maps[0].options());
+  const torch::Tensor k =
+      torch::floor(5 + torch::log2(torch::sqrt(w * h) / 224.0 + 1e-8)).clamp(3, 2 + levels) - 3;
+  torch::Tensor out = torch::zeros(
+      {rois.size(0), f.maps[0].size(1), config_.pool_size, config_.pool_size}, f.maps[0].options());
   for (int l = 0; l < levels; ++l) {
     const torch::Tensor idx = torch::nonzero(k == l).squeeze(1);
     if (idx.numel() == 0) continue;
-    out = out.index_put(
-        {idx}, RoiAlign(f.maps[l], rois.index({idx}), f.strides[l], config_.pool_size, config_.align_sampling));
+    out = out.index_put({idx}, RoiAlign(f.maps[l], rois.index({idx}), f.strides[l],
+                                        config_.pool_size, config_.align_sampling));
   }
   return out;
 }
@@ -337,7 +363,9 @@ torch::Tensor FasterRcnnImpl::Anchors(int level, int stride, int feat_w, int fea
     AnchorOptions o = config_.anchors;
     o.stride = stride;
     const std::vector<Box> a = GenerateAnchors(o, feat_w, feat_h);
-    c.anchors = torch::from_blob(const_cast<Box*>(a.data()), {static_cast<int64_t>(a.size()), 4}, torch::kFloat).clone();
+    c.anchors = torch::from_blob(const_cast<Box*>(a.data()), {static_cast<int64_t>(a.size()), 4},
+                                 torch::kFloat)
+                    .clone();
     c.w = feat_w;
     c.h = feat_h;
   }
@@ -347,12 +375,14 @@ torch::Tensor FasterRcnnImpl::Anchors(int level, int stride, int feat_w, int fea
 namespace {
 torch::Tensor ClipBoxes(const torch::Tensor& b, int width, int height) {
   return torch::stack({b.select(1, 0).clamp(0, width), b.select(1, 1).clamp(0, height),
-                       b.select(1, 2).clamp(0, width), b.select(1, 3).clamp(0, height)}, 1);
+                       b.select(1, 2).clamp(0, width), b.select(1, 3).clamp(0, height)},
+                      1);
 }
 
 torch::Tensor Nms(const torch::Tensor& sorted_boxes, float iou, int max_keep) {
   const torch::Tensor b = sorted_boxes.contiguous();
-  const std::vector<int> keep = HardNmsSorted(b.data_ptr<float>(), static_cast<int>(b.size(0)), iou, max_keep);
+  const std::vector<int> keep =
+      HardNmsSorted(b.data_ptr<float>(), static_cast<int>(b.size(0)), iou, max_keep);
   return torch::tensor(std::vector<int64_t>(keep.begin(), keep.end()), torch::kLong);
 }
 
@@ -387,11 +417,14 @@ torch::Tensor FasterRcnnImpl::Proposals(const RpnOutput& rpn, int width, int hei
     offset += n;
   }
   torch::Tensor idx = torch::cat(picked);
-  if (rpn.level_sizes.size() > 1) idx = idx.index({std::get<1>(rpn.logits.index({idx}).sort(0, true))});
-  torch::Tensor boxes =
-      ClipBoxes(DecodeBoxes(rpn.deltas.index({idx}), rpn.anchors.index({idx}), {1, 1, 1, 1}), width, height);
-  const auto w = boxes.select(1, 2) - boxes.select(1, 0), h = boxes.select(1, 3) - boxes.select(1, 1);
-  const torch::Tensor ok = torch::nonzero((w >= config_.rpn_min_size) & (h >= config_.rpn_min_size)).squeeze(1);
+  if (rpn.level_sizes.size() > 1)
+    idx = idx.index({std::get<1>(rpn.logits.index({idx}).sort(0, true))});
+  torch::Tensor boxes = ClipBoxes(
+      DecodeBoxes(rpn.deltas.index({idx}), rpn.anchors.index({idx}), {1, 1, 1, 1}), width, height);
+  const auto w = boxes.select(1, 2) - boxes.select(1, 0),
+             h = boxes.select(1, 3) - boxes.select(1, 1);
+  const torch::Tensor ok =
+      torch::nonzero((w >= config_.rpn_min_size) & (h >= config_.rpn_min_size)).squeeze(1);
   boxes = boxes.index({ok});
   const torch::Tensor keep = Nms(boxes, static_cast<float>(config_.rpn_nms_iou), post);
   return boxes.index({keep});
@@ -416,7 +449,8 @@ FasterRcnnImpl::RpnOutput FasterRcnnImpl::Rpn(const FeatureMaps& f) {
   return out;
 }
 
-DetectionLosses FasterRcnnImpl::ForwardTrain(const torch::Tensor& image, const torch::Tensor& gt_all,
+DetectionLosses FasterRcnnImpl::ForwardTrain(const torch::Tensor& image,
+                                             const torch::Tensor& gt_all,
                                              const torch::Tensor& gt_ignore, std::mt19937* rng) {
   const int height = static_cast<int>(image.size(2)), width = static_cast<int>(image.size(3));
   const FeatureMaps feat = Features(image);
@@ -452,13 +486,15 @@ DetectionLosses FasterRcnnImpl::ForwardTrain(const torch::Tensor& image, const t
   }
   const int max_pos = static_cast<int>(config_.rpn_batch * config_.rpn_positive_fraction);
   const torch::Tensor pos = Sample(torch::nonzero(labels == 1).squeeze(1), max_pos, rng);
-  const torch::Tensor neg = Sample(torch::nonzero(labels == 0).squeeze(1), config_.rpn_batch - pos.size(0), rng);
+  const torch::Tensor neg =
+      Sample(torch::nonzero(labels == 0).squeeze(1), config_.rpn_batch - pos.size(0), rng);
   const torch::Tensor sampled = torch::cat({pos, neg});
   const double num_sampled = std::max<int64_t>(1, sampled.size(0));
-  losses.rpn_cls = torch::binary_cross_entropy_with_logits(logits.index({sampled}),
-                                                           labels.index({sampled}).to(torch::kFloat));
+  losses.rpn_cls = torch::binary_cross_entropy_with_logits(
+      logits.index({sampled}), labels.index({sampled}).to(torch::kFloat));
   if (pos.size(0) > 0) {
-    const torch::Tensor target = EncodeBoxes(gt.index({matched.index({pos})}), anchors.index({pos}), {1, 1, 1, 1});
+    const torch::Tensor target =
+        EncodeBoxes(gt.index({matched.index({pos})}), anchors.index({pos}), {1, 1, 1, 1});
     losses.rpn_box = SmoothL1Sum(deltas.index({pos}), target, 1.0 / 9.0) / num_sampled;
   } else {
     losses.rpn_box = deltas.sum() * 0.0;
@@ -482,13 +518,16 @@ DetectionLosses FasterRcnnImpl::ForwardTrain(const torch::Tensor& image, const t
       fg_idx = torch::zeros({0}, torch::kLong);
       bg_idx = torch::arange(props.size(0), torch::kLong);
     }
-    const int max_fg = static_cast<int>(std::lround(config_.roi_batch * config_.roi_positive_fraction));
+    const int max_fg =
+        static_cast<int>(std::lround(config_.roi_batch * config_.roi_positive_fraction));
     const torch::Tensor fg = Sample(fg_idx, max_fg, rng);
     const torch::Tensor bg = Sample(bg_idx, config_.roi_batch - fg.size(0), rng);
     const torch::Tensor sel = torch::cat({fg, bg});
     rois = props.index({sel});
-    roi_labels = torch::cat({torch::ones({fg.size(0)}, torch::kLong), torch::zeros({bg.size(0)}, torch::kLong)});
-    roi_targets = fg.size(0) > 0 ? EncodeBoxes(gt.index({arg.index({fg})}), props.index({fg}), config_.box_weights)
+    roi_labels = torch::cat(
+        {torch::ones({fg.size(0)}, torch::kLong), torch::zeros({bg.size(0)}, torch::kLong)});
+    roi_targets = fg.size(0) > 0 ? EncodeBoxes(gt.index({arg.index({fg})}), props.index({fg}),
+                                               config_.box_weights)
                                  : torch::zeros({0, 4});
   }
   const torch::Tensor head = HeadFeatures(Pool(feat, rois));
@@ -504,8 +543,9 @@ DetectionLosses FasterRcnnImpl::ForwardTrain(const torch::Tensor& image, const t
   return losses;
 }
 
-std::pair<torch::Tensor, torch::Tensor> FasterRcnnImpl::ForwardTest(const torch::Tensor& image, float min_score,
-                                                                     int max_proposals) {
+std::pair<torch::Tensor, torch::Tensor> FasterRcnnImpl::ForwardTest(const torch::Tensor& image,
+                                                                    float min_score,
+                                                                    int max_proposals) {
   torch::NoGradGuard no_grad;
   const int height = static_cast<int>(image.size(2)), width = static_cast<int>(image.size(3));
   const FeatureMaps feat = Features(image);
@@ -514,8 +554,9 @@ std::pair<torch::Tensor, torch::Tensor> FasterRcnnImpl::ForwardTest(const torch:
   if (props.size(0) == 0) return {torch::zeros({0, 4}), torch::zeros({0})};
   const torch::Tensor head = HeadFeatures(Pool(feat, props));
   const torch::Tensor prob = torch::softmax(cls_score_(head), 1).select(1, 1);
-  const torch::Tensor box = ClipBoxes(DecodeBoxes(bbox_pred_(head).index({Slice(), Slice(4, 8)}), props, config_.box_weights),
-                                      width, height);
+  const torch::Tensor box = ClipBoxes(
+      DecodeBoxes(bbox_pred_(head).index({Slice(), Slice(4, 8)}), props, config_.box_weights),
+      width, height);
   const torch::Tensor keep = torch::nonzero(prob >= min_score).squeeze(1);
   return {box.index({keep}).contiguous(), prob.index({keep}).contiguous()};
 }

@@ -4,11 +4,11 @@
 // ImageNet checkpoint maps by stripping the prefix.
 #pragma once
 
+#include <torch/torch.h>
+
 #include <random>
 #include <string>
 #include <vector>
-
-#include <torch/torch.h>
 
 #include "mobilenet_v3.h"
 #include "skysweep/core/image.h"
@@ -17,8 +17,10 @@
 namespace skysweep::detect {
 
 // Tensor versions of box_coding.h (boxes [N, 4] x0, y0, x1, y1).
-torch::Tensor EncodeBoxes(const torch::Tensor& boxes, const torch::Tensor& anchors, const std::array<float, 4>& w);
-torch::Tensor DecodeBoxes(const torch::Tensor& deltas, const torch::Tensor& anchors, const std::array<float, 4>& w);
+torch::Tensor EncodeBoxes(const torch::Tensor& boxes, const torch::Tensor& anchors,
+                          const std::array<float, 4>& w);
+torch::Tensor DecodeBoxes(const torch::Tensor& deltas, const torch::Tensor& anchors,
+                          const std::array<float, 4>& w);
 torch::Tensor BoxIouMatrix(const torch::Tensor& a, const torch::Tensor& b);  // [N, M]
 
 // RGB / gray uint8 view -> normalised float [1, 3, H, W].
@@ -93,8 +95,8 @@ class FasterRcnnImpl : public torch::nn::Module {
   explicit FasterRcnnImpl(const DetectorConfig& config);
 
   // image [1, 3, H, W] normalised; gt [G, 4] boxes in its pixels; gt_ignore [G] bool.
-  DetectionLosses ForwardTrain(const torch::Tensor& image, const torch::Tensor& gt, const torch::Tensor& gt_ignore,
-                               std::mt19937* rng);
+  DetectionLosses ForwardTrain(const torch::Tensor& image, const torch::Tensor& gt,
+                               const torch::Tensor& gt_ignore, std::mt19937* rng);
   // Class-1 boxes [N, 4] (clipped to the image) and scores [N] before NMS, score >= min_score.
   // max_proposals > 0 overrides config.rpn_post_nms_test (the RoI head dominates CPU time).
   std::pair<torch::Tensor, torch::Tensor> ForwardTest(const torch::Tensor& image, float min_score,
@@ -107,7 +109,7 @@ class FasterRcnnImpl : public torch::nn::Module {
   const DetectorConfig& config() const { return config_; }
 
   FeatureMaps Features(const torch::Tensor& image);
-  torch::Tensor HeadFeatures(const torch::Tensor& pooled);            // [R, D]
+  torch::Tensor HeadFeatures(const torch::Tensor& pooled);  // [R, D]
   // RoI features [R, C, P, P]; with a pyramid each RoI reads the level of its size (FPN Eq. 1).
   torch::Tensor Pool(const FeatureMaps& features, const torch::Tensor& rois);
   // The MobileNetV3 backbone (nullptr for the C4 backbones): the importer fills it.
@@ -123,7 +125,8 @@ class FasterRcnnImpl : public torch::nn::Module {
     std::vector<int64_t> level_sizes;
   };
   RpnOutput Rpn(const FeatureMaps& features);
-  torch::Tensor Proposals(const RpnOutput& rpn, int width, int height, bool training, int max_proposals = 0);
+  torch::Tensor Proposals(const RpnOutput& rpn, int width, int height, bool training,
+                          int max_proposals = 0);
 
   DetectorConfig config_;
   Backbone backbone_{nullptr};

@@ -10,7 +10,9 @@
 namespace skysweep::detect {
 namespace F = torch::nn::functional;
 
-torch::Tensor HardSwish(const torch::Tensor& x, float c) { return (x * c) * torch::clamp(x + 3.0f, 0.0f, 6.0f); }
+torch::Tensor HardSwish(const torch::Tensor& x, float c) {
+  return (x * c) * torch::clamp(x + 3.0f, 0.0f, 6.0f);
+}
 
 torch::Tensor PadSame(const torch::Tensor& x, int kernel, int stride) {
   auto total = [&](int64_t in) {
@@ -81,7 +83,9 @@ MobileNetBlockImpl::MobileNetBlockImpl(const MobileNetBlockSpec& s, float c) : s
 }
 
 torch::Tensor MobileNetBlockImpl::forward(const torch::Tensor& x) {
-  auto act = [&](const torch::Tensor& t) { return spec.hard_swish ? HardSwish(t, c_) : torch::relu(t); };
+  auto act = [&](const torch::Tensor& t) {
+    return spec.hard_swish ? HardSwish(t, c_) : torch::relu(t);
+  };
   torch::Tensor y = expand ? act(expand(x)) : x;
   y = act(depthwise(y));
   if (se_reduce) {
@@ -95,7 +99,8 @@ torch::Tensor MobileNetBlockImpl::forward(const torch::Tensor& x) {
 MobileNetV3Impl::MobileNetV3Impl(float c) : c_(c) {
   stem = register_module("stem", FoldedConv(3, 16, 3, 2, 1));
   for (std::size_t i = 0; i < MobileNetV3Large075Blocks().size(); ++i) {
-    blocks.push_back(register_module("block" + std::to_string(i), MobileNetBlock(MobileNetV3Large075Blocks()[i], c)));
+    blocks.push_back(register_module("block" + std::to_string(i),
+                                     MobileNetBlock(MobileNetV3Large075Blocks()[i], c)));
   }
   extern1 = register_module("extern1", FoldedConv(120, 480, 1, 1, 1));
 }
@@ -122,7 +127,8 @@ std::vector<torch::Tensor> MobileNetV3Impl::forward(const torch::Tensor& x) {
 std::vector<std::shared_ptr<torch::nn::Module>> MobileNetV3Impl::FrozenModules(int n) {
   std::vector<std::shared_ptr<torch::nn::Module>> out;
   if (n >= 1) out.push_back(stem.ptr());
-  for (int k = 0; k + 1 < n && k < static_cast<int>(blocks.size()); ++k) out.push_back(blocks[k].ptr());
+  for (int k = 0; k + 1 < n && k < static_cast<int>(blocks.size()); ++k)
+    out.push_back(blocks[k].ptr());
   if (n >= 17) out.push_back(extern1.ptr());
   return out;
 }

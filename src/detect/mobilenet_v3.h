@@ -10,10 +10,10 @@
 // 0..255 graph are multiplied by 255 on import).
 #pragma once
 
+#include <torch/torch.h>
+
 #include <string>
 #include <vector>
-
-#include <torch/torch.h>
 
 namespace skysweep::detect {
 

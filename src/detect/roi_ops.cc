@@ -9,7 +9,9 @@
 namespace skysweep::detect {
 
 namespace {
-struct CellRange { int x0, y0, x1, y1; };
+struct CellRange {
+  int x0, y0, x1, y1;
+};
 CellRange ToCells(const float* b, int stride, int w, int h) {
   CellRange c;
   c.x0 = std::clamp(static_cast<int>(std::floor(b[0] / stride)), 0, w - 1);
@@ -20,8 +22,10 @@ CellRange ToCells(const float* b, int stride, int w, int h) {
 }
 }  // namespace
 
-torch::Tensor RoiMaxPool(const torch::Tensor& features, const torch::Tensor& boxes, int stride, int pool) {
-  TORCH_CHECK(features.dim() == 4 && features.size(0) == 1, "RoiMaxPool: features must be [1, C, H, W]");
+torch::Tensor RoiMaxPool(const torch::Tensor& features, const torch::Tensor& boxes, int stride,
+                         int pool) {
+  TORCH_CHECK(features.dim() == 4 && features.size(0) == 1,
+              "RoiMaxPool: features must be [1, C, H, W]");
   const int h = static_cast<int>(features.size(2)), w = static_cast<int>(features.size(3));
   const torch::Tensor b = boxes.to(torch::kCPU, torch::kFloat).contiguous();
   const int r = static_cast<int>(b.size(0));
@@ -31,16 +35,19 @@ torch::Tensor RoiMaxPool(const torch::Tensor& features, const torch::Tensor& box
   const float* p = b.data_ptr<float>();
   for (int i = 0; i < r; ++i) {
     const CellRange c = ToCells(p + 4 * i, stride, w, h);
-    const torch::Tensor crop = features.index({0, torch::indexing::Slice(), torch::indexing::Slice(c.y0, c.y1),
-                                               torch::indexing::Slice(c.x0, c.x1)});
+    const torch::Tensor crop =
+        features.index({0, torch::indexing::Slice(), torch::indexing::Slice(c.y0, c.y1),
+                        torch::indexing::Slice(c.x0, c.x1)});
     out.push_back(std::get<0>(torch::adaptive_max_pool2d(crop.unsqueeze(0), {pool, pool})));
   }
   return torch::cat(out, 0);
 }
 
-torch::Tensor RoiMaxPoolReference(const torch::Tensor& features, const torch::Tensor& boxes, int stride, int pool) {
+torch::Tensor RoiMaxPoolReference(const torch::Tensor& features, const torch::Tensor& boxes,
+                                  int stride, int pool) {
   const torch::Tensor f = features.to(torch::kFloat).contiguous();
-  const int ch = static_cast<int>(f.size(1)), h = static_cast<int>(f.size(2)), w = static_cast<int>(f.size(3));
+  const int ch = static_cast<int>(f.size(1)), h = static_cast<int>(f.size(2)),
+            w = static_cast<int>(f.size(3));
   const torch::Tensor b = boxes.to(torch::kFloat).contiguous();
   const int r = static_cast<int>(b.size(0));
   torch::Tensor out = torch::empty({r, ch, pool, pool});
@@ -64,23 +71,30 @@ torch::Tensor RoiMaxPoolReference(const torch::Tensor& features, const torch::Te
   return out;
 }
 
-torch::Tensor RoiAlign(const torch::Tensor& features, const torch::Tensor& boxes, int stride, int pool,
-                       int sampling) {
-  TORCH_CHECK(features.dim() == 4 && features.size(0) == 1, "RoiAlign: features must be [1, C, H, W]");
+torch::Tensor RoiAlign(const torch::Tensor& features, const torch::Tensor& boxes, int stride,
+                       int pool, int sampling) {
+  TORCH_CHECK(features.dim() == 4 && features.size(0) == 1,
+              "RoiAlign: features must be [1, C, H, W]");
   const int64_t ch = features.size(1), h = features.size(2), w = features.size(3);
   const int64_t r = boxes.size(0);
   if (r == 0) return torch::zeros({0, ch, pool, pool}, features.options());
   const int n = pool * sampling;
-  const torch::Tensor b = boxes.to(features.device(), torch::kFloat) / static_cast<float>(stride);  // feature units
+  const torch::Tensor b =
+      boxes.to(features.device(), torch::kFloat) / static_cast<float>(stride);  // feature units
   // Sample offsets (k + 0.5) / n of the box side, k = 0..n-1.
   const torch::Tensor t = (torch::arange(n, features.options()) + 0.5) / n;
-  const torch::Tensor x = b.select(1, 0).unsqueeze(1) + t.unsqueeze(0) * (b.select(1, 2) - b.select(1, 0)).clamp_min(1e-3).unsqueeze(1);
-  const torch::Tensor y = b.select(1, 1).unsqueeze(1) + t.unsqueeze(0) * (b.select(1, 3) - b.select(1, 1)).clamp_min(1e-3).unsqueeze(1);
+  const torch::Tensor x =
+      b.select(1, 0).unsqueeze(1) +
+      t.unsqueeze(0) * (b.select(1, 2) - b.select(1, 0)).clamp_min(1e-3).unsqueeze(1);
+  const torch::Tensor y =
+      b.select(1, 1).unsqueeze(1) +
+      t.unsqueeze(0) * (b.select(1, 3) - b.select(1, 1)).clamp_min(1e-3).unsqueeze(1);
   // grid_sample, align_corners = false: normalised -1 is the left edge of cell 0.
   const torch::Tensor gx = (2.0 * x / w - 1.0).view({r, 1, n}).expand({r, n, n});
   const torch::Tensor gy = (2.0 * y / h - 1.0).view({r, n, 1}).expand({r, n, n});
   const torch::Tensor grid = torch::stack({gx, gy}, -1).reshape({1, r * n, n, 2});
-  const torch::Tensor sampled = torch::grid_sampler(features, grid, /*bilinear*/ 0, /*border*/ 1, false);
+  const torch::Tensor sampled =
+      torch::grid_sampler(features, grid, /*bilinear*/ 0, /*border*/ 1, false);
   // [1, C, R n, n] -> [R, C, n, n] -> average s x s blocks.
   const torch::Tensor s = sampled.view({ch, r, n, n}).permute({1, 0, 2, 3});
   return torch::avg_pool2d(s, {sampling, sampling});

@@ -16,12 +16,13 @@ namespace skysweep::detect {
 
 // features [1, C, H, W]; boxes [R, 4] float (x0, y0, x1, y1) in input pixels; stride S.
 // Returns [R, C, P, P].
-torch::Tensor RoiMaxPool(const torch::Tensor& features, const torch::Tensor& boxes, int stride, int pool);
-torch::Tensor RoiAlign(const torch::Tensor& features, const torch::Tensor& boxes, int stride, int pool,
-                       int sampling);
+torch::Tensor RoiMaxPool(const torch::Tensor& features, const torch::Tensor& boxes, int stride,
+                         int pool);
+torch::Tensor RoiAlign(const torch::Tensor& features, const torch::Tensor& boxes, int stride,
+                       int pool, int sampling);
 
 // Plain-loop RoI max pooling (the test oracle for RoiMaxPool).
-torch::Tensor RoiMaxPoolReference(const torch::Tensor& features, const torch::Tensor& boxes, int stride,
-                                  int pool);
+torch::Tensor RoiMaxPoolReference(const torch::Tensor& features, const torch::Tensor& boxes,
+                                  int stride, int pool);
 
 }  // namespace skysweep::detect

@@ -14,9 +14,12 @@ namespace skysweep::detect {
 
 std::string_view ToString(NmsMethod method) {
   switch (method) {
-    case NmsMethod::kLinear: return "linear";
-    case NmsMethod::kGaussian: return "gaussian";
-    case NmsMethod::kHard: return "hard";
+    case NmsMethod::kLinear:
+      return "linear";
+    case NmsMethod::kGaussian:
+      return "gaussian";
+    case NmsMethod::kHard:
+      return "hard";
   }
   return "?";
 }
@@ -32,7 +35,8 @@ std::string SoftNmsOptions::Validate() const {
   std::ostringstream os;
   if (!(iou_threshold > 0 && iou_threshold <= 1)) os << "nms.iou_threshold must be in (0, 1]; ";
   if (!(sigma > 0)) os << "nms.sigma must be > 0; ";
-  if (!(score_threshold >= 0 && score_threshold < 1)) os << "nms.score_threshold must be in [0, 1); ";
+  if (!(score_threshold >= 0 && score_threshold < 1))
+    os << "nms.score_threshold must be in [0, 1); ";
   if (max_detections < 0) os << "nms.max_detections must be >= 0; ";
   return os.str();
 }
@@ -60,15 +64,22 @@ std::vector<int> SoftNmsIndices(const std::vector<Roi>& rois, const SoftNmsOptio
     if (score[i] < options.score_threshold) break;  // everything left is lower
     keep.push_back(i);
     if (scores_out) scores_out->push_back(score[i]);
-    if (options.max_detections > 0 && static_cast<int>(keep.size()) >= options.max_detections) break;
+    if (options.max_detections > 0 && static_cast<int>(keep.size()) >= options.max_detections)
+      break;
     for (int m = k + 1; m < n; ++m) {
       const int j = order[m];
       const double iou = IoU(rois[i], rois[j]);
       double w = 1.0;
       switch (options.method) {
-        case NmsMethod::kLinear: w = iou >= options.iou_threshold ? 1.0 - iou : 1.0; break;
-        case NmsMethod::kGaussian: w = std::exp(-iou * iou / options.sigma); break;
-        case NmsMethod::kHard: w = iou >= options.iou_threshold ? 0.0 : 1.0; break;
+        case NmsMethod::kLinear:
+          w = iou >= options.iou_threshold ? 1.0 - iou : 1.0;
+          break;
+        case NmsMethod::kGaussian:
+          w = std::exp(-iou * iou / options.sigma);
+          break;
+        case NmsMethod::kHard:
+          w = iou >= options.iou_threshold ? 0.0 : 1.0;
+          break;
       }
       score[j] = static_cast<float>(score[j] * w);
     }

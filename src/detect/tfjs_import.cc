@@ -3,11 +3,13 @@
 // modules; the folded batch norms arrive as `<conv>_weights` + `<conv>_bn_offset`, the
 // squeeze-excite convolutions as `weights` + `biases`. The graph takes RGB 0..255, ours 0..1: the
 // stem weights are multiplied by 255.
+#include "tfjs_import.h"
+
+#include <torch/torch.h>
+
 #include <cmath>
 #include <fstream>
 #include <string>
-
-#include <torch/torch.h>
 
 #include "detector_impl.h"
 #include "mobilenet_v3.h"
@@ -16,7 +18,6 @@
 #include "skysweep/detect/detector.h"
 #include "skysweep/detect/tfjs_weights.h"
 #include "skysweep/io/image_io.h"
-#include "tfjs_import.h"
 
 namespace skysweep::detect {
 namespace {
@@ -24,11 +25,12 @@ namespace {
 constexpr const char* kBackboneKey = "skysweep_backbone";
 
 // A TF.js tensor as a torch tensor in its manifest shape, checked against `expected` (TF layout).
-torch::Tensor TfTensor(const TfjsWeights& w, const std::string& name, const std::vector<int64_t>& expected) {
+torch::Tensor TfTensor(const TfjsWeights& w, const std::string& name,
+                       const std::vector<int64_t>& expected) {
   const TfjsTensor& t = w.Get(name);
-  SKYSWEEP_REQUIRE(t.shape == expected) << w.model_path << ": weight '" << name << "' has shape "
-                                        << torch::IntArrayRef(t.shape) << ", the backbone needs "
-                                        << torch::IntArrayRef(expected);
+  SKYSWEEP_REQUIRE(t.shape == expected)
+      << w.model_path << ": weight '" << name << "' has shape " << torch::IntArrayRef(t.shape)
+      << ", the backbone needs " << torch::IntArrayRef(expected);
   return torch::from_blob(const_cast<float*>(t.values.data()), t.shape, torch::kFloat).clone();
 }
 
@@ -49,13 +51,15 @@ void SetConv(FoldedConvImpl& conv, const TfjsWeights& w, const std::string& weig
 void CheckConstant(const TfjsWeights& w, const std::string& name, float expected) {
   const TfjsTensor* t = w.Find(name);
   if (t == nullptr) return;  // the graph may share constants; absent ones are not checked
-  SKYSWEEP_REQUIRE(t->values.size() == 1 && std::abs(t->values[0] - expected) <= 1e-6f * std::abs(expected))
-      << w.model_path << ": constant '" << name << "' is " << (t->values.empty() ? NAN : t->values[0])
-      << ", the backbone uses " << expected;
+  SKYSWEEP_REQUIRE(t->values.size() == 1 &&
+                   std::abs(t->values[0] - expected) <= 1e-6f * std::abs(expected))
+      << w.model_path << ": constant '" << name << "' is "
+      << (t->values.empty() ? NAN : t->values[0]) << ", the backbone uses " << expected;
 }
 
 std::string BlockPrefix(std::size_t i) {
-  return i == 0 ? "MobilenetV3/expanded_conv/" : "MobilenetV3/expanded_conv_" + std::to_string(i) + "/";
+  return i == 0 ? "MobilenetV3/expanded_conv/"
+                : "MobilenetV3/expanded_conv_" + std::to_string(i) + "/";
 }
 
 }  // namespace
@@ -63,8 +67,8 @@ std::string BlockPrefix(std::size_t i) {
 int ImportTfjsBackboneInto(MobileNetV3Impl& net, const TfjsWeights& w, float hard_swish_scale) {
   torch::NoGradGuard no_grad;
   const std::string t0 = "tower_0/";
-  SetConv(*net.stem, w, t0 + "MobilenetV3/Conv/Conv2D_weights", t0 + "MobilenetV3/Conv/Conv2D_bn_offset", false,
-          255.0f);
+  SetConv(*net.stem, w, t0 + "MobilenetV3/Conv/Conv2D_weights",
+          t0 + "MobilenetV3/Conv/Conv2D_bn_offset", false, 255.0f);
   CheckConstant(w, t0 + "MobilenetV3/Conv/hard_swish/mul_1/y", hard_swish_scale);
   CheckConstant(w, t0 + "MobilenetV3/Conv/hard_swish/add/y", 3.0f);
   int convs = 1;
@@ -75,10 +79,12 @@ int ImportTfjsBackboneInto(MobileNetV3Impl& net, const TfjsWeights& w, float har
       SetConv(*b.expand, w, p + "expand/Conv2D_weights", p + "expand/Conv2D_bn_offset", false);
       ++convs;
     }
-    SetConv(*b.depthwise, w, p + "depthwise/depthwise_weights", p + "depthwise/depthwise_bn_offset", true);
+    SetConv(*b.depthwise, w, p + "depthwise/depthwise_weights", p + "depthwise/depthwise_bn_offset",
+            true);
     ++convs;
     if (b.se_reduce) {
-      const std::string se = BlockPrefix(i) + "squeeze_excite/";  // SE weights lack the tower_0/ prefix
+      const std::string se =
+          BlockPrefix(i) + "squeeze_excite/";  // SE weights lack the tower_0/ prefix
       SetConv(*b.se_reduce, w, se + "Conv/weights", se + "Conv/biases", false);
       SetConv(*b.se_expand, w, se + "Conv_1/weights", se + "Conv_1/biases", false);
       CheckConstant(w, p + "squeeze_excite/Conv_1/mul/y", hard_swish_scale);
@@ -105,7 +111,8 @@ int ImportTfjsBackbone(const std::string& model_json_path, const std::string& ou
   MobileNetV3 net(defaults.hard_swish_scale);
   const int convs = ImportTfjsBackboneInto(*net, w, defaults.hard_swish_scale);
   torch::serialize::OutputArchive archive;
-  archive.write(kBackboneKey, c10::IValue(std::string(ToString(BackboneType::kMobileNetV3Large075))));
+  archive.write(kBackboneKey,
+                c10::IValue(std::string(ToString(BackboneType::kMobileNetV3Large075))));
   archive.write("hard_swish_scale", c10::IValue(static_cast<double>(defaults.hard_swish_scale)));
   archive.write("source", c10::IValue(model_json_path));
   int tensors = 0;
@@ -118,8 +125,8 @@ int ImportTfjsBackbone(const std::string& model_json_path, const std::string& ou
     ++tensors;
   }
   WriteFileAtomically(out_path, [&](const std::string& temp) { archive.save_to(temp); });
-  SKYSWEEP_LOG(kInfo) << model_json_path << ": " << convs << " convolutions -> " << out_path << " (" << tensors
-                      << " tensors)";
+  SKYSWEEP_LOG(kInfo) << model_json_path << ": " << convs << " convolutions -> " << out_path << " ("
+                      << tensors << " tensors)";
   return tensors;
 }
 
@@ -141,7 +148,8 @@ int LoadBackboneFile(MobileNetV3Impl& net, const std::string& path, float hard_s
     torch::Tensor t;
     SKYSWEEP_REQUIRE(archive.try_read("p." + p.key(), t)) << path << ": missing tensor " << p.key();
     SKYSWEEP_REQUIRE(t.sizes() == p.value().sizes())
-        << path << ": tensor " << p.key() << " has shape " << t.sizes() << ", expected " << p.value().sizes();
+        << path << ": tensor " << p.key() << " has shape " << t.sizes() << ", expected "
+        << p.value().sizes();
     p.value().copy_(t.to(torch::kFloat));
     ++n;
   }
@@ -149,7 +157,8 @@ int LoadBackboneFile(MobileNetV3Impl& net, const std::string& path, float hard_s
     torch::Tensor t;
     SKYSWEEP_REQUIRE(archive.try_read("b." + b.key(), t)) << path << ": missing buffer " << b.key();
     SKYSWEEP_REQUIRE(t.sizes() == b.value().sizes())
-        << path << ": buffer " << b.key() << " has shape " << t.sizes() << ", expected " << b.value().sizes();
+        << path << ": buffer " << b.key() << " has shape " << t.sizes() << ", expected "
+        << b.value().sizes();
     b.value().copy_(t.to(b.value().scalar_type()));
     ++n;
   }

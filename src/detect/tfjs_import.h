@@ -11,7 +11,8 @@ namespace skysweep::detect {
 
 // Copies the TF-slim weights into `net` (shapes checked, stem x255 for 0..1 input). Returns the
 // number of convolutions set.
-int ImportTfjsBackboneInto(MobileNetV3Impl& net, const TfjsWeights& weights, float hard_swish_scale);
+int ImportTfjsBackboneInto(MobileNetV3Impl& net, const TfjsWeights& weights,
+                           float hard_swish_scale);
 
 // Loads a backbone file into `net`; one-line errors for a foreign file, another backbone or a
 // hard-swish constant that differs from the model config. Returns the number of tensors.

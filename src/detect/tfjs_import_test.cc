@@ -2,21 +2,21 @@
 // the stem and of strides 8, 16 and 32 for the oracle's fixed input must agree to <= 1e-4
 // relative (max |diff| / max |value|). The oracle outputs come from scripts/tfjs-oracle.sh (ctest
 // runs it first); the test skips with one line when the weights or the outputs are absent.
+#include "tfjs_import.h"
+
 #include <gtest/gtest.h>
+#include <torch/torch.h>
 
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <string>
-
 #include <nlohmann/json.hpp>
-#include <torch/torch.h>
+#include <string>
 
 #include "mobilenet_v3.h"
 #include "skysweep/core/error.h"
 #include "skysweep/detect/detector.h"
 #include "skysweep/detect/tfjs_weights.h"
-#include "tfjs_import.h"
 
 namespace skysweep::detect {
 namespace {
@@ -39,14 +39,17 @@ torch::Tensor ReadNhwc(const fs::path& path, const std::vector<int64_t>& shape) 
 }
 
 double RelativeError(const torch::Tensor& ours, const torch::Tensor& oracle) {
-  return (ours - oracle).abs().max().item<double>() / std::max(1e-12, oracle.abs().max().item<double>());
+  return (ours - oracle).abs().max().item<double>() /
+         std::max(1e-12, oracle.abs().max().item<double>());
 }
 
 void CompareWithOracle(const std::string& oracle_dir) {
   const std::string model_json = EnvOr("SKYSWEEP_PRETRAINED_MODEL", SKYSWEEP_PRETRAINED_MODEL_JSON);
-  if (!fs::exists(model_json)) GTEST_SKIP() << model_json << " absent (scripts/fetch-pretrained.sh fetches it)";
+  if (!fs::exists(model_json))
+    GTEST_SKIP() << model_json << " absent (scripts/fetch-pretrained.sh fetches it)";
   const fs::path dir(oracle_dir);
-  if (!fs::exists(dir / "outputs.json")) GTEST_SKIP() << (dir / "outputs.json") << " absent (scripts/tfjs-oracle.sh)";
+  if (!fs::exists(dir / "outputs.json"))
+    GTEST_SKIP() << (dir / "outputs.json") << " absent (scripts/tfjs-oracle.sh)";
   std::ifstream meta_in(dir / "outputs.json");
   const nlohmann::json meta = nlohmann::json::parse(meta_in);
 
@@ -57,7 +60,8 @@ void CompareWithOracle(const std::string& oracle_dir) {
   net->eval();
 
   const std::vector<int64_t> input_shape = meta.at("input").at("shape").get<std::vector<int64_t>>();
-  const torch::Tensor x = ReadNhwc(dir / "input.f32", input_shape) / 255.0f;  // the graph takes 0..255
+  const torch::Tensor x =
+      ReadNhwc(dir / "input.f32", input_shape) / 255.0f;  // the graph takes 0..255
   torch::NoGradGuard no_grad;
   const MobileNetV3Impl::Features f = net->ForwardAll(x);
   const std::map<std::string, torch::Tensor> ours = {
@@ -67,7 +71,8 @@ void CompareWithOracle(const std::string& oracle_dir) {
     const std::string name = o.at("name").get<std::string>();
     const auto it = ours.find(name);
     ASSERT_NE(it, ours.end()) << "oracle output " << name << " has no counterpart";
-    const torch::Tensor oracle = ReadNhwc(dir / (name + ".f32"), o.at("shape").get<std::vector<int64_t>>());
+    const torch::Tensor oracle =
+        ReadNhwc(dir / (name + ".f32"), o.at("shape").get<std::vector<int64_t>>());
     ASSERT_EQ(it->second.sizes(), oracle.sizes()) << name;
     const double err = RelativeError(it->second, oracle);
     std::cout << "  " << name << " " << oracle.sizes() << ": relative error " << err << "\n";
@@ -79,11 +84,14 @@ void CompareWithOracle(const std::string& oracle_dir) {
 
 TEST(TfjsImport, BackboneMatchesTfjsGraph512) { CompareWithOracle(SKYSWEEP_ORACLE_DIR "/512"); }
 // Odd sizes exercise TensorFlow's asymmetric "SAME" padding of the stride-2 convolutions.
-TEST(TfjsImport, BackboneMatchesTfjsGraphOddSize) { CompareWithOracle(SKYSWEEP_ORACLE_DIR "/300x400"); }
+TEST(TfjsImport, BackboneMatchesTfjsGraphOddSize) {
+  CompareWithOracle(SKYSWEEP_ORACLE_DIR "/300x400");
+}
 
 TEST(TfjsImport, BackboneFileRoundTripAndErrors) {
   const std::string model_json = EnvOr("SKYSWEEP_PRETRAINED_MODEL", SKYSWEEP_PRETRAINED_MODEL_JSON);
-  if (!fs::exists(model_json)) GTEST_SKIP() << model_json << " absent (scripts/fetch-pretrained.sh fetches it)";
+  if (!fs::exists(model_json))
+    GTEST_SKIP() << model_json << " absent (scripts/fetch-pretrained.sh fetches it)";
   const fs::path tmp = fs::temp_directory_path() / ("skysweep_tfjs_" + std::to_string(::getpid()));
   fs::create_directories(tmp);
   const std::string out = (tmp / "backbone.pt").string();
@@ -103,7 +111,8 @@ TEST(TfjsImport, BackboneFileRoundTripAndErrors) {
     EXPECT_NE(std::string(e.what()).find("hard_swish_scale"), std::string::npos) << e.what();
   }
   // A missing output folder leaves nothing behind.
-  EXPECT_THROW(ImportTfjsBackbone((tmp / "missing.json").string(), (tmp / "x.pt").string()), InputError);
+  EXPECT_THROW(ImportTfjsBackbone((tmp / "missing.json").string(), (tmp / "x.pt").string()),
+               InputError);
   EXPECT_FALSE(fs::exists(tmp / "x.pt"));
   fs::remove_all(tmp);
 }

@@ -3,6 +3,8 @@
 // random tiles of large images, SGD + momentum with linear warm-up and step decay, periodic
 // checkpoints (weights, optimizer, RNG state) and resume. Deviation: one image per step and no
 // aspect-ratio grouping; tiles cut randomly rather than on the paper's fixed 8 x 8 grid.
+#include <torch/torch.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -10,20 +12,18 @@
 #include <fstream>
 #include <iomanip>
 #include <map>
+#include <opencv2/imgproc.hpp>
 #include <random>
 #include <sstream>
 
-#include <opencv2/imgproc.hpp>
-#include <torch/torch.h>
-
 #include "detector_impl.h"
 #include "faster_rcnn.h"
-#include "tfjs_import.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/logging.h"
 #include "skysweep/core/timer.h"
 #include "skysweep/detect/training.h"
 #include "skysweep/io/image_io.h"
+#include "tfjs_import.h"
 
 namespace skysweep::detect {
 namespace fs = std::filesystem;
@@ -37,7 +37,8 @@ struct Example {
 };
 
 cv::Mat Header(ImageU8& im) {
-  return cv::Mat(im.height(), im.width(), im.channels() == 3 ? CV_8UC3 : CV_8UC1, im.data(), im.stride());
+  return cv::Mat(im.height(), im.width(), im.channels() == 3 ? CV_8UC3 : CV_8UC1, im.data(),
+                 im.stride());
 }
 
 ImageU8 FromMat(const cv::Mat& m) {
@@ -96,27 +97,31 @@ void PhotometricJitter(cv::Mat* rgb, double j, double gray_p, std::mt19937* rng)
 }
 
 // Crop -> scale -> random tile -> flip -> rot90.
-Example MakeExample(const DetectionSample& s, const ImageU8& full, double scale, int tile_w, int tile_h, bool flip,
-                    int rot, const TrainOptions& options, std::mt19937* rng) {
+Example MakeExample(const DetectionSample& s, const ImageU8& full, double scale, int tile_w,
+                    int tile_h, bool flip, int rot, const TrainOptions& options,
+                    std::mt19937* rng) {
   cv::Mat src(full.height(), full.width(), full.channels() == 3 ? CV_8UC3 : CV_8UC1,
               const_cast<std::uint8_t*>(full.data()), full.stride());
   if (!s.crop.empty()) {
     SKYSWEEP_REQUIRE(s.crop.x1 <= full.width() && s.crop.y1 <= full.height())
-        << s.image_path << ": region [" << s.crop.x0 << "," << s.crop.y0 << "," << s.crop.x1 << "," << s.crop.y1
-        << ") exceeds the image " << full.width() << "x" << full.height();
+        << s.image_path << ": region [" << s.crop.x0 << "," << s.crop.y0 << "," << s.crop.x1 << ","
+        << s.crop.y1 << ") exceeds the image " << full.width() << "x" << full.height();
     src = src(cv::Rect(s.crop.x0, s.crop.y0, s.crop.width(), s.crop.height()));
   }
   SKYSWEEP_REQUIRE(src.cols == s.width && src.rows == s.height)
-      << s.image_path << ": image is " << src.cols << "x" << src.rows << ", annotations say " << s.width << "x" << s.height;
+      << s.image_path << ": image is " << src.cols << "x" << src.rows << ", annotations say "
+      << s.width << "x" << s.height;
   cv::Mat m;
   if (scale != 1.0) {
-    cv::resize(src, m, cv::Size(std::max(1, static_cast<int>(std::lround(src.cols * scale))),
-                                std::max(1, static_cast<int>(std::lround(src.rows * scale)))),
+    cv::resize(src, m,
+               cv::Size(std::max(1, static_cast<int>(std::lround(src.cols * scale))),
+                        std::max(1, static_cast<int>(std::lround(src.rows * scale)))),
                0, 0, scale < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
   } else {
     m = src;
   }
-  const double sx = static_cast<double>(m.cols) / src.cols, sy = static_cast<double>(m.rows) / src.rows;
+  const double sx = static_cast<double>(m.cols) / src.cols,
+               sy = static_cast<double>(m.rows) / src.rows;
   std::vector<Roi> boxes;
   std::vector<bool> ignore;
   for (std::size_t k = 0; k < s.boxes.size(); ++k) {
@@ -146,7 +151,11 @@ Example MakeExample(const DetectionSample& s, const ImageU8& full, double scale,
   cv::Mat out = m.clone();
   if (flip) {
     cv::flip(out, out, 1);
-    for (Roi& b : boxes) { const double x0 = out.cols - b.x1; b.x1 = out.cols - b.x0; b.x0 = x0; }
+    for (Roi& b : boxes) {
+      const double x0 = out.cols - b.x1;
+      b.x1 = out.cols - b.x0;
+      b.x0 = x0;
+    }
   }
   for (int k = 0; k < rot; ++k) {  // 90 degrees clockwise: (x, y) -> (H - y, x)
     const int h = out.rows;
@@ -196,15 +205,17 @@ class TrainLog {
 };
 
 // The samples of every data set of the config (each non-empty), in config order.
-std::vector<std::vector<DetectionSample>> LoadTrainingData(const TrainOptions& options, TrainLog& log) {
+std::vector<std::vector<DetectionSample>> LoadTrainingData(const TrainOptions& options,
+                                                           TrainLog& log) {
   std::vector<std::vector<DetectionSample>> data;
   for (const auto& spec : options.datasets) {
     data.push_back(LoadDataset(spec));
-    SKYSWEEP_REQUIRE(!data.back().empty()) << "dataset '" << spec.name << "' (" << spec.annotations << ") is empty";
+    SKYSWEEP_REQUIRE(!data.back().empty())
+        << "dataset '" << spec.name << "' (" << spec.annotations << ") is empty";
     std::size_t nb = 0;
     for (const auto& s : data.back()) nb += s.boxes.size();
-    log("dataset '" + spec.name + "': " + std::to_string(data.back().size()) + " images, " + std::to_string(nb) +
-        " boxes, weight " + std::to_string(spec.weight));
+    log("dataset '" + spec.name + "': " + std::to_string(data.back().size()) + " images, " +
+        std::to_string(nb) + " boxes, weight " + std::to_string(spec.weight));
   }
   return data;
 }
@@ -213,7 +224,8 @@ std::vector<std::vector<DetectionSample>> LoadTrainingData(const TrainOptions& o
 // torchvision checkpoint for the other backbones.
 void LoadPretrainedBackbone(FasterRcnn& net, const TrainOptions& options, TrainLog& log) {
   if (net->mobilenet()) {
-    const int n = LoadBackboneFile(*net->mobilenet(), options.pretrained, options.model.hard_swish_scale);
+    const int n =
+        LoadBackboneFile(*net->mobilenet(), options.pretrained, options.model.hard_swish_scale);
     log("pretrained backbone: " + std::to_string(n) + " tensors from " + options.pretrained);
     return;
   }
@@ -238,15 +250,17 @@ void CalibratePyramidInputs(FasterRcnn& net, const std::vector<std::vector<Detec
     for (std::size_t i = 0; i < std::min<std::size_t>(4, data[d].size()); ++i) {
       const DetectionSample& s = data[d][i];
       std::mt19937 crop_rng(static_cast<unsigned>(i));
-      const Example ex = MakeExample(s, ReadImageRgb(s.image_path), options.datasets[d].scales[0], options.max_side,
-                                     options.max_side, false, 0, TrainOptions(), &crop_rng);
+      const Example ex =
+          MakeExample(s, ReadImageRgb(s.image_path), options.datasets[d].scales[0],
+                      options.max_side, options.max_side, false, 0, TrainOptions(), &crop_rng);
       outputs.push_back(net->mobilenet()->forward(ImageToTensor(ex.image.view(), options.model)));
     }
   }
   net->fpn()->SetInputScales(outputs);
   std::ostringstream os;
   os << "pyramid input scales (1 / RMS of the backbone outputs):";
-  for (int64_t l = 0; l < net->fpn()->input_scale.size(0); ++l) os << " " << net->fpn()->input_scale[l].item<double>();
+  for (int64_t l = 0; l < net->fpn()->input_scale.size(0); ++l)
+    os << " " << net->fpn()->input_scale[l].item<double>();
   log(os.str());
 }
 
@@ -256,8 +270,8 @@ void InitialiseFromModel(FasterRcnn& net, const TrainOptions& options, TrainLog&
   OpenModelArchive(options.init_model, &archive);
   const DetectorConfig init = ReadConfigFromArchive(archive, options.init_model);
   SKYSWEEP_REQUIRE(init.backbone == options.model.backbone)
-      << options.init_model << ": init_model has backbone " << ToString(init.backbone) << ", the config trains "
-      << ToString(options.model.backbone);
+      << options.init_model << ": init_model has backbone " << ToString(init.backbone)
+      << ", the config trains " << ToString(options.model.backbone);
   LoadNetWeights(*net, archive, options.init_model);
   log("initialised weights from " + options.init_model);
 }
@@ -280,7 +294,8 @@ void SaveCheckpoint(const std::string& path, const FasterRcnn& net, const TrainO
 }
 
 // Restores what SaveCheckpoint wrote; returns the iteration to continue from.
-int RestoreCheckpoint(const std::string& path, FasterRcnn& net, torch::optim::SGD& sgd, std::mt19937* rng) {
+int RestoreCheckpoint(const std::string& path, FasterRcnn& net, torch::optim::SGD& sgd,
+                      std::mt19937* rng) {
   torch::serialize::InputArchive archive;
   OpenModelArchive(path, &archive);  // one-line error for a truncated / foreign file
   LoadNetWeights(*net, archive, path);
@@ -308,21 +323,24 @@ TrainingInput SampleTrainingInput(const std::vector<std::vector<DetectionSample>
                                   const TrainOptions& options, std::mt19937* rng) {
   const int d = pick_set(*rng);
   const DatasetSpec& spec = options.datasets[d];
-  const DetectionSample& s = data[d][std::uniform_int_distribution<std::size_t>(0, data[d].size() - 1)(*rng)];
-  const double scale = spec.scales[std::uniform_int_distribution<std::size_t>(0, spec.scales.size() - 1)(*rng)];
+  const DetectionSample& s =
+      data[d][std::uniform_int_distribution<std::size_t>(0, data[d].size() - 1)(*rng)];
+  const double scale =
+      spec.scales[std::uniform_int_distribution<std::size_t>(0, spec.scales.size() - 1)(*rng)];
   const bool flip = options.flip && std::uniform_int_distribution<int>(0, 1)(*rng) == 1;
   const int rot = options.rotate90 ? std::uniform_int_distribution<int>(0, 3)(*rng) : 0;
   const int tw = spec.tile_width > 0 ? spec.tile_width : options.max_side;
   const int th = spec.tile_height > 0 ? spec.tile_height : options.max_side;
-  const Example ex = MakeExample(s, cache.Get(s.image_path), scale, tw, th, flip, rot, options, rng);
+  const Example ex =
+      MakeExample(s, cache.Get(s.image_path), scale, tw, th, flip, rot, options, rng);
   TrainingInput in;
   in.image = ImageToTensor(ex.image.view(), options.model);
   in.boxes = torch::zeros({static_cast<int64_t>(ex.boxes.size()), 4});
   in.ignore = torch::zeros({static_cast<int64_t>(ex.boxes.size())}, torch::kBool);
   for (std::size_t k = 0; k < ex.boxes.size(); ++k) {
     const Roi& b = ex.boxes[k];
-    in.boxes[k] = torch::tensor(
-        {static_cast<float>(b.x0), static_cast<float>(b.y0), static_cast<float>(b.x1), static_cast<float>(b.y1)});
+    in.boxes[k] = torch::tensor({static_cast<float>(b.x0), static_cast<float>(b.y0),
+                                 static_cast<float>(b.x1), static_cast<float>(b.y1)});
     in.ignore[k] = static_cast<bool>(ex.ignore[k]);
   }
   return in;
@@ -344,10 +362,11 @@ class LossWindow {
   std::string LineAndRestart(int done, int iterations, double lr) {
     const double ips = n_ / std::max(1e-9, timer_.ElapsedSeconds());
     std::ostringstream os;
-    os << std::fixed << std::setprecision(4) << "it " << done << "/" << iterations << "  loss " << sum_[0] / n_
-       << " (rpn_cls " << sum_[1] / n_ << " rpn_box " << sum_[2] / n_ << " cls " << sum_[3] / n_ << " box "
-       << sum_[4] / n_ << ")  lr " << std::setprecision(5) << lr << std::setprecision(2) << "  " << ips
-       << " it/s  ETA " << FormatDuration((iterations - done) / std::max(1e-9, ips));
+    os << std::fixed << std::setprecision(4) << "it " << done << "/" << iterations << "  loss "
+       << sum_[0] / n_ << " (rpn_cls " << sum_[1] / n_ << " rpn_box " << sum_[2] / n_ << " cls "
+       << sum_[3] / n_ << " box " << sum_[4] / n_ << ")  lr " << std::setprecision(5) << lr
+       << std::setprecision(2) << "  " << ips << " it/s  ETA "
+       << FormatDuration((iterations - done) / std::max(1e-9, ips));
     for (double& v : sum_) v = 0;
     n_ = 0;
     timer_.Restart();
@@ -366,8 +385,9 @@ TrainResult RunTrain(const TrainOptions& options) {
   const std::string error = options.Validate();
   SKYSWEEP_REQUIRE(error.empty()) << "training config: " << error;
   at::set_num_threads(options.num_threads);
-  const std::string work_dir =
-      options.work_dir.empty() ? fs::absolute(options.output_model).parent_path().string() : options.work_dir;
+  const std::string work_dir = options.work_dir.empty()
+                                   ? fs::absolute(options.output_model).parent_path().string()
+                                   : options.work_dir;
   EnsureDirectory(work_dir);
   const std::string checkpoint = (fs::path(work_dir) / "checkpoint.pt").string();
   TrainLog log(work_dir);
@@ -393,8 +413,9 @@ TrainResult RunTrain(const TrainOptions& options) {
     log("resumed from " + checkpoint + " at iteration " + std::to_string(it));
   }
 
-  log("training " + std::string(ToString(options.model.backbone)) + " for " + std::to_string(options.iterations) +
-      " iterations on " + std::to_string(options.num_threads) + " thread(s), seed " + std::to_string(options.seed));
+  log("training " + std::string(ToString(options.model.backbone)) + " for " +
+      std::to_string(options.iterations) + " iterations on " + std::to_string(options.num_threads) +
+      " thread(s), seed " + std::to_string(options.seed));
   net->SetTraining(true);
   ImageCache cache;
   std::vector<double> weights;
@@ -411,21 +432,25 @@ TrainResult RunTrain(const TrainOptions& options) {
     }
     const TrainingInput in = SampleTrainingInput(data, pick_set, cache, options, &rng);
     const double lr = LearningRate(options, it);
-    for (auto& group : sgd.param_groups()) static_cast<torch::optim::SGDOptions&>(group.options()).lr(lr);
+    for (auto& group : sgd.param_groups())
+      static_cast<torch::optim::SGDOptions&>(group.options()).lr(lr);
     const DetectionLosses losses = net->ForwardTrain(in.image, in.boxes, in.ignore, &rng);
     const torch::Tensor loss = losses.Total();
     SKYSWEEP_REQUIRE(std::isfinite(loss.item<double>()))
-        << "training diverged at iteration " << it << " (loss " << loss.item<double>() << "); lower base_lr";
+        << "training diverged at iteration " << it << " (loss " << loss.item<double>()
+        << "); lower base_lr";
     sgd.zero_grad();
     loss.backward();
-    if (options.grad_clip > 0) torch::nn::utils::clip_grad_norm_(net->TrainableParameters(), options.grad_clip);
+    if (options.grad_clip > 0)
+      torch::nn::utils::clip_grad_norm_(net->TrainableParameters(), options.grad_clip);
     sgd.step();
     window.Add(losses, loss);
     if ((it + 1) % options.log_every == 0 || it + 1 == options.iterations) {
       result.mean_loss_last = window.MeanTotal();
       log(window.LineAndRestart(it + 1, options.iterations, lr));
     }
-    if ((it + 1) % options.checkpoint_every == 0) SaveCheckpoint(checkpoint, net, options, sgd, it + 1, rng);
+    if ((it + 1) % options.checkpoint_every == 0)
+      SaveCheckpoint(checkpoint, net, options, sgd, it + 1, rng);
   }
   result.iterations_done = it;
   result.seconds = total.ElapsedSeconds();

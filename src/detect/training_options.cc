@@ -12,10 +12,14 @@ using ::skysweep::internal::JsonGet;
 
 std::string_view ToString(DatasetType type) {
   switch (type) {
-    case DatasetType::kCoco: return "coco";
-    case DatasetType::kVoc: return "voc";
-    case DatasetType::kCityscapes: return "cityscapes";
-    case DatasetType::kBoxCsv: return "box_csv";
+    case DatasetType::kCoco:
+      return "coco";
+    case DatasetType::kVoc:
+      return "voc";
+    case DatasetType::kCityscapes:
+      return "cityscapes";
+    case DatasetType::kBoxCsv:
+      return "box_csv";
   }
   return "?";
 }
@@ -25,19 +29,26 @@ DatasetType DatasetTypeFromString(std::string_view name) {
   if (name == "voc") return DatasetType::kVoc;
   if (name == "cityscapes") return DatasetType::kCityscapes;
   if (name == "box_csv") return DatasetType::kBoxCsv;
-  SKYSWEEP_FAIL() << "unknown dataset type '" << name << "' (expected coco, voc, cityscapes or box_csv)";
+  SKYSWEEP_FAIL() << "unknown dataset type '" << name
+                  << "' (expected coco, voc, cityscapes or box_csv)";
 }
 
 std::string DatasetSpec::Validate() const {
   std::ostringstream os;
   const std::string n = "dataset '" + name + "': ";
   if (annotations.empty()) os << n << "annotations must be set; ";
-  if (type == DatasetType::kBoxCsv && (images.empty() || regions.empty())) os << n << "box_csv needs images (the image file) and regions; ";
+  if (type == DatasetType::kBoxCsv && (images.empty() || regions.empty()))
+    os << n << "box_csv needs images (the image file) and regions; ";
   if (!(min_area >= 0)) os << n << "min_area must be >= 0; ";
   if (scales.empty()) os << n << "scales must not be empty; ";
-  for (double s : scales) if (!(s > 0 && s <= 4)) { os << n << "scales must be in (0, 4]; "; break; }
+  for (double s : scales)
+    if (!(s > 0 && s <= 4)) {
+      os << n << "scales must be in (0, 4]; ";
+      break;
+    }
   if (!(weight > 0)) os << n << "weight must be > 0; ";
-  if (tile_width < 0 || tile_height < 0 || (tile_width > 0) != (tile_height > 0)) os << n << "tile must be both > 0 or both 0; ";
+  if (tile_width < 0 || tile_height < 0 || (tile_width > 0) != (tile_height > 0))
+    os << n << "tile must be both > 0 or both 0; ";
   return os.str();
 }
 
@@ -46,13 +57,19 @@ std::vector<DetectionSample> LoadDataset(const DatasetSpec& spec) {
   SKYSWEEP_REQUIRE(error.empty()) << error;
   std::vector<DetectionSample> s;
   switch (spec.type) {
-    case DatasetType::kCoco: s = ReadCocoDataset(spec.annotations, spec.images, spec.categories); break;
-    case DatasetType::kVoc: s = ReadVocDataset(spec.annotations, spec.images, spec.categories); break;
-    case DatasetType::kCityscapes:
-      s = ReadCityscapesDataset(spec.annotations, spec.images,
-                                spec.categories.empty() ? std::vector<std::string>{"building"} : spec.categories);
+    case DatasetType::kCoco:
+      s = ReadCocoDataset(spec.annotations, spec.images, spec.categories);
       break;
-    case DatasetType::kBoxCsv: return ReadBoxCsvRegions(spec.annotations, spec.images, spec.regions, spec.min_area);
+    case DatasetType::kVoc:
+      s = ReadVocDataset(spec.annotations, spec.images, spec.categories);
+      break;
+    case DatasetType::kCityscapes:
+      s = ReadCityscapesDataset(
+          spec.annotations, spec.images,
+          spec.categories.empty() ? std::vector<std::string>{"building"} : spec.categories);
+      break;
+    case DatasetType::kBoxCsv:
+      return ReadBoxCsvRegions(spec.annotations, spec.images, spec.regions, spec.min_area);
   }
   if (spec.min_area > 0) {
     for (auto& x : s) {
@@ -60,7 +77,10 @@ std::vector<DetectionSample> LoadDataset(const DatasetSpec& spec) {
       y.boxes.clear();
       y.ignore.clear();
       for (std::size_t k = 0; k < x.boxes.size(); ++k)
-        if (x.boxes[k].area() >= spec.min_area) { y.boxes.push_back(x.boxes[k]); y.ignore.push_back(x.ignore[k]); }
+        if (x.boxes[k].area() >= spec.min_area) {
+          y.boxes.push_back(x.boxes[k]);
+          y.ignore.push_back(x.ignore[k]);
+        }
       x = std::move(y);
     }
   }
@@ -91,25 +111,35 @@ DatasetSpec SpecFromJson(const nlohmann::json& j, const std::string& where) {
     const std::string& k = it.key();
     const auto& v = it.value();
     const std::string field = where + ": " + k;
-    if (k == "name") d.name = v.get<std::string>();
-    else if (k == "type") d.type = DatasetTypeFromString(v.get<std::string>());
-    else if (k == "annotations") d.annotations = v.get<std::string>();
-    else if (k == "images") d.images = v.get<std::string>();
-    else if (k == "categories") d.categories = v.get<std::vector<std::string>>();
+    if (k == "name")
+      d.name = v.get<std::string>();
+    else if (k == "type")
+      d.type = DatasetTypeFromString(v.get<std::string>());
+    else if (k == "annotations")
+      d.annotations = v.get<std::string>();
+    else if (k == "images")
+      d.images = v.get<std::string>();
+    else if (k == "categories")
+      d.categories = v.get<std::vector<std::string>>();
     else if (k == "regions") {
       for (const auto& r : v) {
-        SKYSWEEP_REQUIRE(r.is_array() && r.size() == 4) << where << ": regions entries are [x0, y0, x1, y1]";
+        SKYSWEEP_REQUIRE(r.is_array() && r.size() == 4)
+            << where << ": regions entries are [x0, y0, x1, y1]";
         const auto c = JsonGet<std::array<int, 4>>(r, field);
         d.regions.push_back({c[0], c[1], c[2], c[3]});
       }
-    } else if (k == "min_area") d.min_area = v.get<double>();
-    else if (k == "scales") d.scales = JsonGet<std::vector<double>>(v, field);
-    else if (k == "weight") d.weight = v.get<double>();
+    } else if (k == "min_area")
+      d.min_area = v.get<double>();
+    else if (k == "scales")
+      d.scales = JsonGet<std::vector<double>>(v, field);
+    else if (k == "weight")
+      d.weight = v.get<double>();
     else if (k == "tile") {
       SKYSWEEP_REQUIRE(v.is_array() && v.size() == 2) << where << ": tile is [width, height]";
       d.tile_width = JsonGet<int>(v[0], field);
       d.tile_height = JsonGet<int>(v[1], field);
-    } else SKYSWEEP_FAIL() << where << ": unknown dataset field '" << k << "'";
+    } else
+      SKYSWEEP_FAIL() << where << ": unknown dataset field '" << k << "'";
   }
   return d;
 }
@@ -155,7 +185,8 @@ std::string TrainOptions::Validate() const {
   if (!pretrained.empty() && !init_model.empty()) os << "pretrained and init_model are exclusive; ";
   if (!(time_limit_s >= 0)) os << "time_limit_s must be >= 0; ";
   if (!(color_jitter >= 0 && color_jitter < 1)) os << "color_jitter must be in [0, 1); ";
-  if (!(gray_probability >= 0 && gray_probability <= 1)) os << "gray_probability must be in [0, 1]; ";
+  if (!(gray_probability >= 0 && gray_probability <= 1))
+    os << "gray_probability must be in [0, 1]; ";
   return os.str();
 }
 
@@ -205,35 +236,61 @@ TrainOptions TrainOptions::FromJson(const std::string& text, const std::string& 
       const std::string& k = it.key();
       const auto& v = it.value();
       const std::string field = source + ": " + k;
-      if (k == "model") o.model = DetectorConfig::FromJson(v.dump(), source + ":model");
+      if (k == "model")
+        o.model = DetectorConfig::FromJson(v.dump(), source + ":model");
       else if (k == "datasets") {
         for (std::size_t i = 0; i < v.size(); ++i)
           o.datasets.push_back(SpecFromJson(v[i], source + ":datasets[" + std::to_string(i) + "]"));
-      } else if (k == "output_model") o.output_model = v.get<std::string>();
-      else if (k == "work_dir") o.work_dir = v.get<std::string>();
-      else if (k == "pretrained") o.pretrained = v.get<std::string>();
-      else if (k == "init_model") o.init_model = v.get<std::string>();
-      else if (k == "iterations") o.iterations = JsonGet<int>(v, field);
-      else if (k == "base_lr") o.base_lr = v.get<double>();
-      else if (k == "momentum") o.momentum = v.get<double>();
-      else if (k == "weight_decay") o.weight_decay = v.get<double>();
-      else if (k == "warmup_iterations") o.warmup_iterations = JsonGet<int>(v, field);
-      else if (k == "warmup_factor") o.warmup_factor = v.get<double>();
-      else if (k == "lr_steps") o.lr_steps = JsonGet<std::vector<int>>(v, field);
-      else if (k == "lr_gamma") o.lr_gamma = v.get<double>();
-      else if (k == "grad_clip") o.grad_clip = v.get<double>();
-      else if (k == "seed") o.seed = JsonGet<unsigned>(v, field);
-      else if (k == "flip") o.flip = v.get<bool>();
-      else if (k == "rotate90") o.rotate90 = v.get<bool>();
-      else if (k == "color_jitter") o.color_jitter = JsonGet<double>(v, field);
-      else if (k == "gray_probability") o.gray_probability = JsonGet<double>(v, field);
-      else if (k == "max_side") o.max_side = JsonGet<int>(v, field);
-      else if (k == "checkpoint_every") o.checkpoint_every = JsonGet<int>(v, field);
-      else if (k == "resume") o.resume = v.get<bool>();
-      else if (k == "num_threads") o.num_threads = JsonGet<int>(v, field);
-      else if (k == "log_every") o.log_every = JsonGet<int>(v, field);
-      else if (k == "time_limit_s") o.time_limit_s = v.get<double>();
-      else SKYSWEEP_FAIL() << source << ": unknown training field '" << k << "'";
+      } else if (k == "output_model")
+        o.output_model = v.get<std::string>();
+      else if (k == "work_dir")
+        o.work_dir = v.get<std::string>();
+      else if (k == "pretrained")
+        o.pretrained = v.get<std::string>();
+      else if (k == "init_model")
+        o.init_model = v.get<std::string>();
+      else if (k == "iterations")
+        o.iterations = JsonGet<int>(v, field);
+      else if (k == "base_lr")
+        o.base_lr = v.get<double>();
+      else if (k == "momentum")
+        o.momentum = v.get<double>();
+      else if (k == "weight_decay")
+        o.weight_decay = v.get<double>();
+      else if (k == "warmup_iterations")
+        o.warmup_iterations = JsonGet<int>(v, field);
+      else if (k == "warmup_factor")
+        o.warmup_factor = v.get<double>();
+      else if (k == "lr_steps")
+        o.lr_steps = JsonGet<std::vector<int>>(v, field);
+      else if (k == "lr_gamma")
+        o.lr_gamma = v.get<double>();
+      else if (k == "grad_clip")
+        o.grad_clip = v.get<double>();
+      else if (k == "seed")
+        o.seed = JsonGet<unsigned>(v, field);
+      else if (k == "flip")
+        o.flip = v.get<bool>();
+      else if (k == "rotate90")
+        o.rotate90 = v.get<bool>();
+      else if (k == "color_jitter")
+        o.color_jitter = JsonGet<double>(v, field);
+      else if (k == "gray_probability")
+        o.gray_probability = JsonGet<double>(v, field);
+      else if (k == "max_side")
+        o.max_side = JsonGet<int>(v, field);
+      else if (k == "checkpoint_every")
+        o.checkpoint_every = JsonGet<int>(v, field);
+      else if (k == "resume")
+        o.resume = v.get<bool>();
+      else if (k == "num_threads")
+        o.num_threads = JsonGet<int>(v, field);
+      else if (k == "log_every")
+        o.log_every = JsonGet<int>(v, field);
+      else if (k == "time_limit_s")
+        o.time_limit_s = v.get<double>();
+      else
+        SKYSWEEP_FAIL() << source << ": unknown training field '" << k << "'";
     }
   } catch (const nlohmann::json::exception& e) {
     SKYSWEEP_FAIL() << source << ": bad training config value: " << e.what();

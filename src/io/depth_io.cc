@@ -12,10 +12,10 @@
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
-#include "skysweep/core/error.h"
-#include "skysweep/io/image_io.h"
 #include "io/opencv_image.h"
 #include "opencv_quiet.h"
+#include "skysweep/core/error.h"
+#include "skysweep/io/image_io.h"
 
 namespace skysweep {
 namespace fs = std::filesystem;
@@ -57,7 +57,9 @@ cv::Mat ReadUnchanged(const std::string& path) {
 
 // Jet colour ramp at v in [0, 1] (0 = dark blue, 1 = dark red), RGB.
 void Jet(double v, std::uint8_t* rgb) {
-  auto ramp = [](double x) { return static_cast<std::uint8_t>(std::lround(255.0 * std::clamp(x, 0.0, 1.0))); };
+  auto ramp = [](double x) {
+    return static_cast<std::uint8_t>(std::lround(255.0 * std::clamp(x, 0.0, 1.0)));
+  };
   rgb[0] = ramp(1.5 - std::abs(4.0 * v - 3.0));
   rgb[1] = ramp(1.5 - std::abs(4.0 * v - 2.0));
   rgb[2] = ramp(1.5 - std::abs(4.0 * v - 1.0));
@@ -221,7 +223,8 @@ ImageF32 ReadDepthTiff(const std::string& path) {
 
 ImageU8 ColorizeDepth(ImageView<const float> depth, const DepthColorRange& range, double* used_min,
                       double* used_max) {
-  SKYSWEEP_REQUIRE(depth.channels == 1) << "depth map must have one channel, has " << depth.channels;
+  SKYSWEEP_REQUIRE(depth.channels == 1)
+      << "depth map must have one channel, has " << depth.channels;
   ImageU8 out(depth.width, depth.height, 3);
   double lo = 0, hi = 0;
   bool have_range = false;

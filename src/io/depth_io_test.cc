@@ -162,7 +162,7 @@ TEST(DepthIoTest, ColorizeRedNearBlueFarInvalidBlack) {
   EXPECT_EQ(px(0, 2), 0);
   EXPECT_EQ(px(99, 2), 255);  // far: pure blue
   EXPECT_EQ(px(99, 0), 0);
-  EXPECT_GT(px(50, 1), 200);  // middle: green
+  EXPECT_GT(px(50, 1), 200);                           // middle: green
   EXPECT_EQ(px(100, 0) + px(100, 1) + px(100, 2), 0);  // invalid: black
   // Hue moves monotonically from red to blue: (blue - red) never decreases with depth.
   for (int x = 1; x < 100; ++x) EXPECT_GE(px(x, 2) - px(x, 0), px(x - 1, 2) - px(x - 1, 0)) << x;

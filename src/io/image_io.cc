@@ -18,9 +18,9 @@
 #include <system_error>
 #include <vector>
 
+#include "io/opencv_image.h"
 #include "opencv_quiet.h"
 #include "skysweep/core/error.h"
-#include "io/opencv_image.h"
 
 namespace skysweep {
 namespace fs = std::filesystem;
@@ -33,7 +33,8 @@ namespace {
 bool LacksTrailer(const std::string& path, const std::string& magic, const std::string& trailer) {
   std::ifstream in(path, std::ios::binary);
   std::string head(magic.size(), '\0');
-  if (!in.read(head.data(), static_cast<std::streamsize>(head.size())) || head != magic) return false;
+  if (!in.read(head.data(), static_cast<std::streamsize>(head.size())) || head != magic)
+    return false;
   in.seekg(0, std::ios::end);
   const std::streamoff size = in.tellg();
   const std::streamoff tail = std::min<std::streamoff>(size, 4096);
@@ -109,7 +110,8 @@ void WriteMat(const std::string& path, const cv::Mat& mat, const std::vector<int
     } catch (const cv::Exception& e) {
       SKYSWEEP_FAIL() << path << ": cannot write image (" << e.err << ")";
     }
-    SKYSWEEP_REQUIRE(ok) << path << ": cannot write image (unsupported extension or folder not writable)";
+    SKYSWEEP_REQUIRE(ok) << path
+                         << ": cannot write image (unsupported extension or folder not writable)";
   });
 }
 
@@ -121,7 +123,8 @@ bool ReadPngSize(const std::string& path, int* w, int* h) {
   static const unsigned char kSig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
   if (std::memcmp(b, kSig, 8) != 0 || std::memcmp(b + 12, "IHDR", 4) != 0) return false;
   const auto be32 = [](const unsigned char* p) {
-    return (std::uint32_t(p[0]) << 24) | (std::uint32_t(p[1]) << 16) | (std::uint32_t(p[2]) << 8) | p[3];
+    return (std::uint32_t(p[0]) << 24) | (std::uint32_t(p[1]) << 16) | (std::uint32_t(p[2]) << 8) |
+           p[3];
   };
   const std::uint32_t width = be32(b + 16), height = be32(b + 20);
   SKYSWEEP_REQUIRE(width > 0 && height > 0 && width < (1u << 30) && height < (1u << 30))
@@ -152,8 +155,8 @@ bool ReadJpegSize(const std::string& path, int* w, int* h) {
     if (hi == EOF || lo == EOF) return false;
     const int length = (hi << 8) | lo;
     if (length < 2) return false;
-    const bool sof = (marker >= 0xC0 && marker <= 0xCF) && marker != 0xC4 && marker != 0xC8 &&
-                     marker != 0xCC;
+    const bool sof =
+        (marker >= 0xC0 && marker <= 0xCF) && marker != 0xC4 && marker != 0xC8 && marker != 0xCC;
     if (sof) {
       unsigned char b[5];
       if (length < 7 || !in.read(reinterpret_cast<char*>(b), 5)) return false;
@@ -225,7 +228,8 @@ bool ReadPnmSize(const std::string& path, int* w, int* h) {
         break;
       }
     }
-    SKYSWEEP_REQUIRE(c >= '0' && c <= '9') << path << ": corrupt PNM header (" << what << " is not a number)";
+    SKYSWEEP_REQUIRE(c >= '0' && c <= '9')
+        << path << ": corrupt PNM header (" << what << " is not a number)";
     long long n = 0;
     for (; c >= '0' && c <= '9'; c = in.get()) {  // also consumes the one white space after it
       n = n * 10 + (c - '0');
@@ -238,10 +242,12 @@ bool ReadPnmSize(const std::string& path, int* w, int* h) {
       << path << ": corrupt PNM header (size " << width << "x" << height << ")";
   const char kind = magic[1];
   const long long maxval = kind == '1' || kind == '4' ? 1 : read_number("maxval");
-  SKYSWEEP_REQUIRE(maxval >= 1 && maxval <= 65535) << path << ": corrupt PNM header (maxval " << maxval << ")";
+  SKYSWEEP_REQUIRE(maxval >= 1 && maxval <= 65535)
+      << path << ": corrupt PNM header (maxval " << maxval << ")";
   if (kind >= '4') {
-    const long long bytes = kind == '4' ? (width + 7) / 8 * height
-                                        : width * height * (kind == '6' ? 3 : 1) * (maxval > 255 ? 2 : 1);
+    const long long bytes = kind == '4'
+                                ? (width + 7) / 8 * height
+                                : width * height * (kind == '6' ? 3 : 1) * (maxval > 255 ? 2 : 1);
     const std::streamoff data_start = in.tellg();
     in.seekg(0, std::ios::end);
     const std::streamoff have = in.tellg() - data_start;
@@ -408,8 +414,8 @@ void EnsureDirectory(const std::string& dir) {
   if (fs::is_directory(dir, ec)) return;
   SKYSWEEP_REQUIRE(!fs::exists(dir, ec)) << dir << ": exists and is not a folder";
   fs::create_directories(dir, ec);
-  SKYSWEEP_REQUIRE(!ec && fs::is_directory(dir)) << dir << ": cannot create folder (" << ec.message()
-                                                 << ")";
+  SKYSWEEP_REQUIRE(!ec && fs::is_directory(dir))
+      << dir << ": cannot create folder (" << ec.message() << ")";
 }
 
 }  // namespace skysweep

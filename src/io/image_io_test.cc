@@ -10,8 +10,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "io_test_util.h"
 #include "io/opencv_image.h"
+#include "io_test_util.h"
 
 namespace skysweep {
 namespace {
@@ -28,7 +28,8 @@ ImageU8 Pattern(int w, int h, int channels, std::ptrdiff_t stride = 0) {
   ImageU8 img(w, h, channels, stride);
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x)
-      for (int c = 0; c < channels; ++c) img(x, y, c) = static_cast<std::uint8_t>(x * 7 + y * 13 + c * 50);
+      for (int c = 0; c < channels; ++c)
+        img(x, y, c) = static_cast<std::uint8_t>(x * 7 + y * 13 + c * 50);
   return img;
 }
 
@@ -38,7 +39,8 @@ void ExpectEqual(const ImageU8& a, const ImageU8& b) {
   ASSERT_EQ(a.channels(), b.channels());
   for (int y = 0; y < a.height(); ++y)
     for (int x = 0; x < a.width(); ++x)
-      for (int c = 0; c < a.channels(); ++c) ASSERT_EQ(a(x, y, c), b(x, y, c)) << x << "," << y << "," << c;
+      for (int c = 0; c < a.channels(); ++c)
+        ASSERT_EQ(a(x, y, c), b(x, y, c)) << x << "," << y << "," << c;
 }
 
 TEST(ImageIoTest, RgbRoundTripKeepsChannelOrder) {
@@ -241,7 +243,8 @@ TEST(ImageIoTest, MissingAndCorruptFiles) {
   EXPECT_THAT(InputErrorOf([&] { ReadImageRgb(tmp / "bad.png"); }), HasSubstr("cannot decode"));
   EXPECT_THAT(InputErrorOf([&] { ReadImageGray(tmp / "bad.png"); }), HasSubstr("bad.png"));
   int w, h;
-  EXPECT_THAT(InputErrorOf([&] { ReadImageSize(tmp / "bad.png", &w, &h); }), HasSubstr("cannot decode"));
+  EXPECT_THAT(InputErrorOf([&] { ReadImageSize(tmp / "bad.png", &w, &h); }),
+              HasSubstr("cannot decode"));
   // A JPEG cut after its header still fails to decode as a whole image.
   WriteImage(tmp / "full.jpg", Pattern(64, 64, 3));
   const std::string bytes = ReadWholeFile(tmp / "full.jpg");

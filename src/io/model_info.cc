@@ -28,7 +28,8 @@ ModelInfo InspectSparseModel(const ModelInfoOptions& options) {
   ModelInfo info;
   info.sparse_dir = options.sparse_dir;
   const SparseModel model = ReadSparseModel(options.sparse_dir);
-  info.format = fs::is_regular_file(fs::path(options.sparse_dir) / "cameras.txt", ec) ? "text" : "binary";
+  info.format =
+      fs::is_regular_file(fs::path(options.sparse_dir) / "cameras.txt", ec) ? "text" : "binary";
   for (const auto& [id, cam] : model.cameras) info.cameras.push_back(cam);
   info.num_points3d = model.points3d.size();
 

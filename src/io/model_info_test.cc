@@ -21,9 +21,12 @@ TEST(ModelInfoTest, ReportsOrderSizesAndInconsistencies) {
   TempDir tmp;
   SparseModel m;
   // Added out of name order; centres 2 m apart along x.
-  m.AddImage("c.png", Camera::FromIntrinsics(30, 30, 16, 12, 32, 24, Matrix3d::Identity(), {4, 0, 0}));
-  m.AddImage("a.png", Camera::FromIntrinsics(30, 30, 16, 12, 32, 24, Matrix3d::Identity(), {0, 0, 0}));
-  m.AddImage("b.png", Camera::FromIntrinsics(30, 30, 16, 12, 32, 24, Matrix3d::Identity(), {2, 0, 0}));
+  m.AddImage("c.png",
+             Camera::FromIntrinsics(30, 30, 16, 12, 32, 24, Matrix3d::Identity(), {4, 0, 0}));
+  m.AddImage("a.png",
+             Camera::FromIntrinsics(30, 30, 16, 12, 32, 24, Matrix3d::Identity(), {0, 0, 0}));
+  m.AddImage("b.png",
+             Camera::FromIntrinsics(30, 30, 16, 12, 32, 24, Matrix3d::Identity(), {2, 0, 0}));
   WriteSparseModelText(m, tmp / "sparse");
   fs::create_directories(tmp.path() / "images");
   WriteImage(tmp / "images/a.png", ImageU8(32, 24, 3));
@@ -46,7 +49,8 @@ TEST(ModelInfoTest, ReportsOrderSizesAndInconsistencies) {
   EXPECT_NEAR(info.images[2].baseline_to_previous, 2.0, 1e-12);
   EXPECT_EQ(info.images[0].file_width, 32);
   ASSERT_EQ(info.inconsistencies.size(), 2u);
-  EXPECT_THAT(info.inconsistencies[0], HasSubstr("image b.png: file is 30x24 but camera 3 says 32x24"));
+  EXPECT_THAT(info.inconsistencies[0],
+              HasSubstr("image b.png: file is 30x24 but camera 3 says 32x24"));
   EXPECT_THAT(info.inconsistencies[1], HasSubstr("image c.png: file"));
   EXPECT_THAT(info.inconsistencies[1], HasSubstr("not found"));
   const std::string text = FormatModelInfo(info);
@@ -71,7 +75,8 @@ TEST(ModelInfoTest, UnreadableModelThrows) {
   EXPECT_THAT(InputErrorOf([&] { InspectSparseModel(options); }), HasSubstr("missing"));
   options.sparse_dir = tmp.str();
   options.images_dir = tmp / "noimages";
-  EXPECT_THAT(InputErrorOf([&] { InspectSparseModel(options); }), HasSubstr("image folder not found"));
+  EXPECT_THAT(InputErrorOf([&] { InspectSparseModel(options); }),
+              HasSubstr("image folder not found"));
 }
 
 }  // namespace

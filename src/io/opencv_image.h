@@ -15,8 +15,7 @@ cv::Mat AsMat(ImageView<const std::uint16_t> view);
 // Mutable views and owning images (the core view's converting constructor would otherwise make
 // these calls ambiguous between the three overloads above).
 template <typename T>
-  requires(!std::is_const_v<T>)
-cv::Mat AsMat(ImageView<T> view) {
+requires(!std::is_const_v<T>) cv::Mat AsMat(ImageView<T> view) {
   return AsMat(ImageView<const T>(view));
 }
 template <typename T>

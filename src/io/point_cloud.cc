@@ -8,20 +8,21 @@
 #include <fstream>
 #include <opencv2/imgproc.hpp>
 
+#include "io/opencv_image.h"
 #include "skysweep/core/error.h"
 #include "skysweep/io/image_io.h"
-#include "io/opencv_image.h"
 
 namespace skysweep {
 
 long long WriteDepthPly(const std::string& path, ImageView<const float> depth, const Camera& camera,
                         ImageView<const std::uint8_t> image) {
-  static_assert(std::endian::native == std::endian::little, "PLY writer assumes a little-endian host");
+  static_assert(std::endian::native == std::endian::little,
+                "PLY writer assumes a little-endian host");
   SKYSWEEP_REQUIRE(!depth.empty() && depth.channels == 1)
       << path << ": depth map is empty or has more than one channel";
   SKYSWEEP_REQUIRE(camera.width() == depth.width && camera.height() == depth.height)
-      << path << ": camera is " << camera.width() << "x" << camera.height() << " but the depth map is "
-      << depth.width << "x" << depth.height;
+      << path << ": camera is " << camera.width() << "x" << camera.height()
+      << " but the depth map is " << depth.width << "x" << depth.height;
   ImageU8 resized;
   if (!image.empty()) {
     SKYSWEEP_REQUIRE(image.channels == 1 || image.channels == 3)

@@ -4,7 +4,6 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
-
 #include <cstring>
 #include <sstream>
 
@@ -20,7 +19,8 @@ using ::testing::HasSubstr;
 
 TEST(PointCloudTest, HeaderAndPayloadParse) {
   TempDir tmp;
-  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.4, Eigen::Vector3d(0.2, 1, 0.1).normalized()).toRotationMatrix();
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(0.4, Eigen::Vector3d(0.2, 1, 0.1).normalized()).toRotationMatrix();
   const Camera cam = Camera::FromIntrinsics(50, 55, 4.5, 3.0, 9, 7, R, Eigen::Vector3d(1, 2, -3));
   ImageF32 depth(9, 7, 1);
   ImageU8 rgb(9, 7, 3);
@@ -42,9 +42,11 @@ TEST(PointCloudTest, HeaderAndPayloadParse) {
   for (std::string l; std::getline(header, l);) lines.push_back(l);
   EXPECT_EQ(lines[0], "ply");
   EXPECT_EQ(lines[1], "format binary_little_endian 1.0");
-  EXPECT_THAT(bytes.substr(0, end), HasSubstr("element vertex " + std::to_string(valid) + "\n"
-                                              "property float x\nproperty float y\nproperty float z\n"
-                                              "property uchar red\nproperty uchar green\nproperty uchar blue\n"));
+  EXPECT_THAT(bytes.substr(0, end),
+              HasSubstr("element vertex " + std::to_string(valid) +
+                        "\n"
+                        "property float x\nproperty float y\nproperty float z\n"
+                        "property uchar red\nproperty uchar green\nproperty uchar blue\n"));
   const std::size_t payload = end + std::strlen("end_header\n");
   ASSERT_EQ(bytes.size() - payload, static_cast<std::size_t>(valid) * 15);
 

@@ -12,9 +12,9 @@
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
+#include "io/opencv_image.h"
 #include "skysweep/core/error.h"
 #include "skysweep/io/image_io.h"
-#include "io/opencv_image.h"
 
 namespace skysweep {
 namespace fs = std::filesystem;
@@ -24,8 +24,8 @@ namespace {
 double RequireNumber(const json& obj, const char* key, const std::string& where) {
   const auto it = obj.find(key);
   SKYSWEEP_REQUIRE(it != obj.end()) << where << "." << key << " is missing";
-  SKYSWEEP_REQUIRE(it->is_number()) << where << "." << key << " must be a number, is "
-                                    << it->type_name();
+  SKYSWEEP_REQUIRE(it->is_number())
+      << where << "." << key << " must be a number, is " << it->type_name();
   return it->get<double>();
 }
 
@@ -47,8 +47,12 @@ std::string RoiListToJsonString(const RoiList& list) {
   j["height"] = list.height;
   json rois = json::array();
   for (const Roi& r : list.rois) {
-    rois.push_back({{"x0", r.x0}, {"y0", r.y0}, {"x1", r.x1}, {"y1", r.y1},
-                    {"score", static_cast<double>(r.score)}, {"label", r.label}});
+    rois.push_back({{"x0", r.x0},
+                    {"y0", r.y0},
+                    {"x1", r.x1},
+                    {"y1", r.y1},
+                    {"score", static_cast<double>(r.score)},
+                    {"label", r.label}});
   }
   j["rois"] = std::move(rois);
   return j.dump(2) + "\n";
@@ -61,8 +65,9 @@ RoiList RoiListFromJsonString(const std::string& text, const std::string& source
   } catch (const json::exception& e) {  // parse_error, or out_of_range for 1e999
     SKYSWEEP_FAIL() << source_name << ": invalid JSON (" << e.what() << ")";
   }
-  SKYSWEEP_REQUIRE(j.is_object()) << source_name << ": expected a JSON object {\"image\", \"width\", "
-                                                    "\"height\", \"rois\"}";
+  SKYSWEEP_REQUIRE(j.is_object()) << source_name
+                                  << ": expected a JSON object {\"image\", \"width\", "
+                                     "\"height\", \"rois\"}";
   RoiList list;
   if (j.contains("image")) {
     SKYSWEEP_REQUIRE(j["image"].is_string()) << source_name << ": field 'image' must be a string";

@@ -46,11 +46,12 @@ TEST(RoiJsonTest, RoundTripIsExact) {
   }
   // The documented layout.
   const RoiList s = RoiListFromJsonString(
-      R"({"image":"a.png","width":10,"height":8,"rois":[{"x0":1,"y0":2,"x1":3,"y1":4}]})", "inline");
+      R"({"image":"a.png","width":10,"height":8,"rois":[{"x0":1,"y0":2,"x1":3,"y1":4}]})",
+      "inline");
   ASSERT_EQ(s.rois.size(), 1u);
   EXPECT_EQ(s.rois[0].x1, 3.0);
-  EXPECT_EQ(s.rois[0].score, 1.0f);          // default
-  EXPECT_EQ(s.rois[0].label, "building");    // default
+  EXPECT_EQ(s.rois[0].score, 1.0f);        // default
+  EXPECT_EQ(s.rois[0].label, "building");  // default
   EXPECT_THAT(RoiListToJsonString(s), HasSubstr("\"rois\""));
 }
 
@@ -58,12 +59,15 @@ TEST(RoiJsonTest, Errors) {
   TempDir tmp;
   EXPECT_THAT(InputErrorOf([&] { ReadRoiJson(tmp / "none.json"); }), HasSubstr("none.json"));
   WriteTextFile(tmp / "bad.json", "{\"image\": ");
-  EXPECT_THAT(InputErrorOf([&] { ReadRoiJson(tmp / "bad.json"); }), HasSubstr("bad.json: invalid JSON"));
+  EXPECT_THAT(InputErrorOf([&] { ReadRoiJson(tmp / "bad.json"); }),
+              HasSubstr("bad.json: invalid JSON"));
   auto parse = [](const std::string& text) {
     return InputErrorOf([&] { RoiListFromJsonString(text, "f.json"); });
   };
-  EXPECT_THAT(parse(R"({"width":10,"height":8,"rois":[{"x0":1,"y0":2,"x1":3,"y1":4},{"x0":1,"y0":2,"y1":4}]})"),
-              HasSubstr("f.json: rois[1].x1 is missing"));
+  EXPECT_THAT(
+      parse(
+          R"({"width":10,"height":8,"rois":[{"x0":1,"y0":2,"x1":3,"y1":4},{"x0":1,"y0":2,"y1":4}]})"),
+      HasSubstr("f.json: rois[1].x1 is missing"));
   EXPECT_THAT(parse(R"({"width":10,"height":8,"rois":[{"x0":"1","y0":2,"x1":3,"y1":4}]})"),
               HasSubstr("rois[0].x0 must be a number"));
   EXPECT_THAT(parse(R"({"height":8,"rois":[]})"), HasSubstr("'width' is missing"));

@@ -117,8 +117,8 @@ double ParseDouble(const std::string& token, const std::string& where, const cha
   const double v = std::strtod(token.c_str(), &end);
   SKYSWEEP_REQUIRE(end != token.c_str() && *end == '\0')
       << where << ": " << field << " '" << token << "' is not a number";
-  SKYSWEEP_REQUIRE(std::isfinite(v)) << where << ": " << field << " '" << token
-                                     << "' is not finite";
+  SKYSWEEP_REQUIRE(std::isfinite(v))
+      << where << ": " << field << " '" << token << "' is not finite";
   return v;
 }
 
@@ -175,7 +175,8 @@ void ReadCamerasText(const std::string& path, SparseModel* model) {
         << where << ": camera size " << w << "x" << h << " is not valid";
     cam.width = static_cast<int>(w);
     cam.height = static_cast<int>(h);
-    for (std::size_t k = 4; k < t.size(); ++k) cam.params.push_back(ParseDouble(t[k], where, "PARAM"));
+    for (std::size_t k = 4; k < t.size(); ++k)
+      cam.params.push_back(ParseDouble(t[k], where, "PARAM"));
     ValidateCamera(cam, where);
     SKYSWEEP_REQUIRE(model->cameras.emplace(cam.id, cam).second)
         << where << ": duplicate CAMERA_ID " << cam.id;
@@ -224,8 +225,8 @@ void ReadImagesText(const std::string& path, SparseModel* model) {
         pt.xy.x() = ParseDouble(p[k], where2, "X");
         pt.xy.y() = ParseDouble(p[k + 1], where2, "Y");
         pt.point3d_id = ParseInt(p[k + 2], where2, "POINT3D_ID");
-        SKYSWEEP_REQUIRE(pt.point3d_id >= -1) << where2 << ": POINT3D_ID " << pt.point3d_id
-                                              << " is negative";
+        SKYSWEEP_REQUIRE(pt.point3d_id >= -1)
+            << where2 << ": POINT3D_ID " << pt.point3d_id << " is negative";
         img.points2d.push_back(pt);
       }
       ++i;
@@ -252,8 +253,8 @@ void ReadPoints3DText(const std::string& path, SparseModel* model) {
     const char* rgb[3] = {"R", "G", "B"};
     for (int k = 0; k < 3; ++k) {
       const long long c = ParseInt(t[4 + k], where, rgb[k]);
-      SKYSWEEP_REQUIRE(c >= 0 && c <= 255) << where << ": colour " << rgb[k] << " " << c
-                                           << " is outside 0..255";
+      SKYSWEEP_REQUIRE(c >= 0 && c <= 255)
+          << where << ": colour " << rgb[k] << " " << c << " is outside 0..255";
       pt.rgb[k] = static_cast<std::uint8_t>(c);
     }
     pt.error = ParseDouble(t[7], where, "ERROR");
@@ -356,9 +357,11 @@ void ReadImagesBinary(const std::string& path, SparseModel* model) {
     for (int k = 0; k < 4; ++k) img.qvec[k] = r.Read<double>("qvec");
     for (int k = 0; k < 3; ++k) img.tvec[k] = r.Read<double>("tvec");
     const auto cam_id = r.Read<std::uint32_t>("camera_id");
-    img.camera_id = static_cast<int>(std::min<std::uint32_t>(cam_id, std::numeric_limits<int>::max()));
+    img.camera_id =
+        static_cast<int>(std::min<std::uint32_t>(cam_id, std::numeric_limits<int>::max()));
     img.name = r.ReadCString("name");
-    SKYSWEEP_REQUIRE(img.tvec.allFinite()) << where << ": image " << img.id << " tvec is not finite";
+    SKYSWEEP_REQUIRE(img.tvec.allFinite())
+        << where << ": image " << img.id << " tvec is not finite";
     ValidateQuaternion(img.qvec, where);
     SKYSWEEP_REQUIRE(model->cameras.count(img.camera_id) == 1)
         << where << ": image " << img.id << " refers to unknown camera_id " << cam_id;
@@ -424,8 +427,9 @@ void ReadPoints3DBinary(const std::string& path, SparseModel* model) {
 
 // Writes several files so that either all are replaced or (on an error before the renames) none:
 // every file goes to a temporary name first, then all are renamed.
-void WriteFilesTogether(const std::vector<std::pair<fs::path, std::function<void(std::ostream&)>>>& files,
-                        bool binary) {
+void WriteFilesTogether(
+    const std::vector<std::pair<fs::path, std::function<void(std::ostream&)>>>& files,
+    bool binary) {
   std::vector<fs::path> temps;
   try {
     for (const auto& [path, write] : files) {
@@ -635,7 +639,8 @@ SparseModel ReadSparseModel(const std::string& dir) {
   SKYSWEEP_REQUIRE(fs::is_directory(dir, ec)) << dir << ": sparse model folder not found";
   if (fs::is_regular_file(fs::path(dir) / "cameras.txt", ec)) return ReadSparseModelText(dir);
   if (fs::is_regular_file(fs::path(dir) / "cameras.bin", ec)) return ReadSparseModelBinary(dir);
-  SKYSWEEP_FAIL() << dir << ": no COLMAP model found (expected cameras.txt/images.txt or "
+  SKYSWEEP_FAIL() << dir
+                  << ": no COLMAP model found (expected cameras.txt/images.txt or "
                      "cameras.bin/images.bin)";
 }
 
@@ -688,15 +693,15 @@ void WriteSparseModelTextFiles(const SparseModel& model, const fs::path& d) {
            "#   POINT3D_ID, X, Y, Z, R, G, B, ERROR, TRACK[] as (IMAGE_ID, POINT2D_IDX)\n"
         << "# Number of points: " << model.points3d.size() << "\n";
     for (const auto& [id, p] : model.points3d) {
-      out << id << ' ' << p.xyz.x() << ' ' << p.xyz.y() << ' ' << p.xyz.z() << ' '
-          << int(p.rgb[0]) << ' ' << int(p.rgb[1]) << ' ' << int(p.rgb[2]) << ' ' << p.error;
+      out << id << ' ' << p.xyz.x() << ' ' << p.xyz.y() << ' ' << p.xyz.z() << ' ' << int(p.rgb[0])
+          << ' ' << int(p.rgb[1]) << ' ' << int(p.rgb[2]) << ' ' << p.error;
       for (const auto& [image_id, idx] : p.track) out << ' ' << image_id << ' ' << idx;
       out << '\n';
     }
   };
-  WriteFilesTogether({{d / "cameras.txt", cameras}, {d / "images.txt", images},
-                      {d / "points3D.txt", points}},
-                     /*binary=*/false);
+  WriteFilesTogether(
+      {{d / "cameras.txt", cameras}, {d / "images.txt", images}, {d / "points3D.txt", points}},
+      /*binary=*/false);
 }
 
 void WriteSparseModelBinaryFiles(const SparseModel& model, const fs::path& d) {
@@ -745,9 +750,9 @@ void WriteSparseModelBinaryFiles(const SparseModel& model, const fs::path& d) {
       }
     }
   };
-  WriteFilesTogether({{d / "cameras.bin", cameras}, {d / "images.bin", images},
-                      {d / "points3D.bin", points}},
-                     /*binary=*/true);
+  WriteFilesTogether(
+      {{d / "cameras.bin", cameras}, {d / "images.bin", images}, {d / "points3D.bin", points}},
+      /*binary=*/true);
 }
 
 }  // namespace

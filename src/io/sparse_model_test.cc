@@ -260,8 +260,9 @@ TEST(SparseModelErrorTest, MalformedImagesLines) {
 
 TEST(SparseModelErrorTest, DistortionModelsAreRejected) {
   TempDir tmp;
-  for (const char* line : {"1 SIMPLE_RADIAL 640 480 500 320 240 0.1",
-                           "1 OPENCV 640 480 500 500 320 240 0.1 0 0 0", "1 RADIAL 640 480 1 2 3 4 5"}) {
+  for (const char* line :
+       {"1 SIMPLE_RADIAL 640 480 500 320 240 0.1", "1 OPENCV 640 480 500 500 320 240 0.1 0 0 0",
+        "1 RADIAL 640 480 1 2 3 4 5"}) {
     const std::string dir = ModelWithCameraLine(tmp, line);
     const std::string msg = InputErrorOf([&] { ReadSparseModel(dir); });
     EXPECT_THAT(msg, HasSubstr("cameras.txt:3"));
@@ -269,7 +270,8 @@ TEST(SparseModelErrorTest, DistortionModelsAreRejected) {
     EXPECT_THAT(msg, HasSubstr("undistort"));
   }
   const std::string dir = ModelWithCameraLine(tmp, "1 WEIRD 640 480 1 2 3");
-  EXPECT_THAT(InputErrorOf([&] { ReadSparseModel(dir); }), HasSubstr("unknown camera model 'WEIRD'"));
+  EXPECT_THAT(InputErrorOf([&] { ReadSparseModel(dir); }),
+              HasSubstr("unknown camera model 'WEIRD'"));
 }
 
 TEST(SparseModelErrorTest, NonFiniteOrSingularK) {
@@ -295,7 +297,8 @@ TEST(SparseModelErrorTest, TruncatedOrCorruptBinary) {
   EXPECT_THAT(msg, HasSubstr("truncated"));
   // Absurd count in cameras.bin.
   WriteTextFile(tmp / "m/cameras.bin", std::string("\xff\xff\xff\xff\xff\xff\xff\x0f", 8));
-  EXPECT_THAT(InputErrorOf([&] { ReadSparseModel(tmp / "m"); }), HasSubstr("cameras.bin: byte offset 0"));
+  EXPECT_THAT(InputErrorOf([&] { ReadSparseModel(tmp / "m"); }),
+              HasSubstr("cameras.bin: byte offset 0"));
   // A distortion model id (2 = SIMPLE_RADIAL) in cameras.bin.
   SparseModel m = MakeModel();
   m.cameras[3].model = "SIMPLE_RADIAL";

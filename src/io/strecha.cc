@@ -1,6 +1,7 @@
 // Strecha et al. (CVPR 2008) ".camera" files and data sets -> skysweep cameras / COLMAP models.
 // The file stores K, radial distortion (must be zero), R camera-to-world, C and the image size,
-// i.e. P = K [R^T | -R^T C] (see MANIFEST of herzjesu-p8). Deviation: non-zero distortion is rejected.
+// i.e. P = K [R^T | -R^T C] (see MANIFEST of herzjesu-p8). Deviation: non-zero distortion is
+// rejected.
 #include "skysweep/io/strecha.h"
 
 #include <Eigen/LU>
@@ -21,7 +22,8 @@ namespace {
 
 bool IsImageFile(const fs::path& p) {
   std::string ext = p.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
   return ext == ".jpg" || ext == ".jpeg" || ext == ".png" || ext == ".tif" || ext == ".tiff" ||
          ext == ".bmp" || ext == ".ppm" || ext == ".pgm";
 }
@@ -58,15 +60,16 @@ Camera ReadStrechaCamera(const std::string& path) {
       const double v = std::strtod(token.c_str(), &end);
       SKYSWEEP_REQUIRE(end != token.c_str() && *end == '\0')
           << path << ":" << line_no << ": '" << token << "' is not a number";
-      SKYSWEEP_REQUIRE(std::isfinite(v)) << path << ":" << line_no << ": value '" << token
-                                         << "' is not finite";
+      SKYSWEEP_REQUIRE(std::isfinite(v))
+          << path << ":" << line_no << ": value '" << token << "' is not finite";
       values.push_back(v);
     }
     if (!values.empty()) rows.emplace_back(line_no, std::move(values));
   }
   SKYSWEEP_REQUIRE(rows.size() == 9)
-      << path << ": expected 9 lines (K 3 rows, distortion, R 3 rows, C, W H), found " << rows.size();
-  const char* what[9] = {"K row 1", "K row 2", "K row 3", "distortion k1 k2 k3", "R row 1",
+      << path << ": expected 9 lines (K 3 rows, distortion, R 3 rows, C, W H), found "
+      << rows.size();
+  const char* what[9] = {"K row 1", "K row 2", "K row 3",  "distortion k1 k2 k3", "R row 1",
                          "R row 2", "R row 3", "centre C", "image size W H"};
   for (int r = 0; r < 9; ++r) {
     const std::size_t expected = r == 8 ? 2 : 3;
@@ -106,7 +109,8 @@ SparseModel ImportStrecha(const std::string& dir) {
   fs::path image_dir = root / "images";
   if (!fs::is_directory(image_dir, ec)) image_dir = root;
   const std::vector<fs::path> images = ListImages(image_dir);
-  SKYSWEEP_REQUIRE(!images.empty()) << image_dir.string() << ": no images (*.jpg, *.png, ...) found";
+  SKYSWEEP_REQUIRE(!images.empty())
+      << image_dir.string() << ": no images (*.jpg, *.png, ...) found";
 
   SparseModel model;
   for (const fs::path& image : images) {
@@ -114,10 +118,9 @@ SparseModel ImportStrecha(const std::string& dir) {
     fs::path with_ext = image.filename(), stem_only = image.stem();
     with_ext += ".camera";
     stem_only += ".camera";
-    const std::vector<fs::path> candidates = {root / "gt_dense_cameras" / with_ext, root / with_ext,
-                                              image_dir / with_ext,
-                                              root / "gt_dense_cameras" / stem_only,
-                                              root / stem_only};
+    const std::vector<fs::path> candidates = {
+        root / "gt_dense_cameras" / with_ext, root / with_ext, image_dir / with_ext,
+        root / "gt_dense_cameras" / stem_only, root / stem_only};
     const fs::path* found = nullptr;
     for (const fs::path& c : candidates) {
       if (fs::is_regular_file(c, ec)) {

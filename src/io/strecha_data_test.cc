@@ -34,7 +34,8 @@ TEST(StrechaDataTest, HerzJesuImportRoundTripAndGeometry) {
   for (int id : ids) {
     cams.push_back(model.CameraOf(id));
     // The written/read model reproduces the .camera file exactly (up to quaternion round-off).
-    const Camera direct = ReadStrechaCamera(kDataSet + "/gt_dense_cameras/" + model.images.at(id).name + ".camera");
+    const Camera direct =
+        ReadStrechaCamera(kDataSet + "/gt_dense_cameras/" + model.images.at(id).name + ".camera");
     EXPECT_LT((cams.back().R() - direct.R()).cwiseAbs().maxCoeff(), 1e-5);
     EXPECT_LT((cams.back().C() - direct.C()).norm(), 1e-9);
     EXPECT_LT((cams.back().K() - direct.K()).cwiseAbs().maxCoeff(), 1e-12);
@@ -60,7 +61,8 @@ TEST(StrechaDataTest, HerzJesuImportRoundTripAndGeometry) {
     min_z = std::min(min_z, c.WorldToCamera(X).z());
     max_z = std::max(max_z, c.WorldToCamera(X).z());
     EXPECT_LT(dist, 2.0) << "optical axis misses the common point by " << dist << " m";
-    // The point lies in front of every camera, near the image centre (not behind: R not transposed).
+    // The point lies in front of every camera, near the image centre (not behind: R not
+    // transposed).
     EXPECT_GT(c.WorldToCamera(X).z(), 15.0);
     EXPECT_LT(c.WorldToCamera(X).z(), 30.0);
   }

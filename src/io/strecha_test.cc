@@ -21,8 +21,8 @@ using ::testing::HasSubstr;
 // A camera looking along world +y (R columns = camera axes in world), centre (cx, -10, 1).
 std::string CameraText(double centre_x, const std::string& distortion = "0 0 0",
                        const std::string& r_row1 = "1 0 0", const std::string& size = "32 24") {
-  return "30 0 16\n0 31 12\n0 0 1\n" + distortion + "\n" + r_row1 +
-         "\n0 0 1\n0 -1 0\n" + std::to_string(centre_x) + " -10 1\n" + size + "\n";
+  return "30 0 16\n0 31 12\n0 0 1\n" + distortion + "\n" + r_row1 + "\n0 0 1\n0 -1 0\n" +
+         std::to_string(centre_x) + " -10 1\n" + size + "\n";
 }
 
 void MakeDataSet(const TempDir& tmp) {
@@ -69,7 +69,8 @@ TEST(StrechaTest, BadCameraFiles) {
     WriteTextFile(tmp / "x.camera", text);
     return InputErrorOf([&] { ReadStrechaCamera(tmp / "x.camera"); });
   };
-  EXPECT_THAT(InputErrorOf([&] { ReadStrechaCamera(tmp / "none.camera"); }), HasSubstr("none.camera"));
+  EXPECT_THAT(InputErrorOf([&] { ReadStrechaCamera(tmp / "none.camera"); }),
+              HasSubstr("none.camera"));
   EXPECT_THAT(error_for("30 0 16\n0 31 12\n0 0 1\n0 0 0\n"), HasSubstr("expected 9 lines"));
   EXPECT_THAT(error_for(CameraText(0, "0.1 0 0")), HasSubstr("x.camera:4: radial distortion"));
   EXPECT_THAT(error_for(CameraText(0, "0 0 0", "1 0.3 0")), HasSubstr("not a rotation"));
@@ -91,11 +92,13 @@ TEST(StrechaTest, BadDataSets) {
   fs::remove(tmp.path() / "ds/gt_dense_cameras/0001.png.camera");
   EXPECT_THAT(InputErrorOf([&] { ImportStrecha(tmp / "ds"); }),
               HasSubstr("0001.png: no camera file"));
-  WriteTextFile(tmp / "ds/gt_dense_cameras/0001.png.camera", CameraText(2, "0 0 0", "1 0 0", "64 48"));
+  WriteTextFile(tmp / "ds/gt_dense_cameras/0001.png.camera",
+                CameraText(2, "0 0 0", "1 0 0", "64 48"));
   EXPECT_THAT(InputErrorOf([&] { ImportStrecha(tmp / "ds"); }),
               HasSubstr("0001.png: image is 32x24 but"));
   WriteTextFile(tmp / "ds/images/0001.png", "corrupt");
-  EXPECT_THAT(InputErrorOf([&] { ImportStrecha(tmp / "ds"); }), HasSubstr("0001.png: cannot decode"));
+  EXPECT_THAT(InputErrorOf([&] { ImportStrecha(tmp / "ds"); }),
+              HasSubstr("0001.png: cannot decode"));
   EXPECT_EQ(CountEntries(tmp.path() / "ds/images"), 3);
 }
 

@@ -121,8 +121,11 @@ class DirectoryFeed final : public FrameFeed {
 std::unique_ptr<FrameFeed> MakeSequenceFeed(std::vector<std::string> names) {
   return std::make_unique<SequenceFeed>(std::move(names));
 }
-std::unique_ptr<FrameFeed> MakeStreamFeed(std::istream& in) { return std::make_unique<StreamFeed>(in); }
-std::unique_ptr<FrameFeed> MakeDirectoryFeed(std::string dir, double poll_s, double idle_timeout_s) {
+std::unique_ptr<FrameFeed> MakeStreamFeed(std::istream& in) {
+  return std::make_unique<StreamFeed>(in);
+}
+std::unique_ptr<FrameFeed> MakeDirectoryFeed(std::string dir, double poll_s,
+                                             double idle_timeout_s) {
   return std::make_unique<DirectoryFeed>(std::move(dir), poll_s, idle_timeout_s);
 }
 

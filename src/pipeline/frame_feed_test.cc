@@ -51,7 +51,7 @@ TEST(FrameFeedTest, DirectoryEmitsNewFilesInOrderAndTimesOut) {
   });
   EXPECT_EQ(feed->Next(nullptr), "000003.png");
   late.join();
-  touch("000000.png");  // sorts before the last emitted one: ignored
+  touch("000000.png");                            // sorts before the last emitted one: ignored
   EXPECT_FALSE(feed->Next(nullptr).has_value());  // idle timeout
   fs::remove_all(dir);
 }

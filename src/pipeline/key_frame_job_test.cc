@@ -27,12 +27,16 @@ std::string ReadFile(const fs::path& path) {
 }
 
 // The images a report embeds (std::regex recurses per character: too deep for base64 images).
-std::vector<std::string> DataUris(const std::string& html) {
+// The pictures a report shows and links to (src / href values naming a .jpg or .png file).
+std::vector<std::string> PictureRefs(const std::string& html) {
   std::vector<std::string> out;
-  const std::string prefix = "data:image/png;base64,";
-  for (std::size_t pos = html.find(prefix); pos != std::string::npos;
-       pos = html.find(prefix, pos + 1)) {
-    out.push_back(html.substr(pos, html.find('"', pos) - pos));
+  for (const std::string attr : {"src=\"", "href=\""}) {
+    for (std::size_t pos = html.find(attr); pos != std::string::npos;
+         pos = html.find(attr, pos + 1)) {
+      const std::size_t begin = pos + attr.size();
+      const std::string value = html.substr(begin, html.find('"', begin) - begin);
+      if (value.ends_with(".jpg") || value.ends_with(".png")) out.push_back(value);
+    }
   }
   return out;
 }
@@ -114,7 +118,7 @@ TEST_F(KeyFrameJobTest, AnyOrderGivesTheBytesOfRunPipeline) {
       EXPECT_EQ(ReadFile(entry.path()), ReadFile(b / entry.path().filename()))
           << t.out_subdir << "/" << entry.path().filename();
     }
-    EXPECT_EQ(files, 8);  // with depth_full.pfm / .png
+    EXPECT_EQ(files, 11);  // with depth_full.pfm / .png and the three report thumbnails
     EXPECT_EQ(std::distance(fs::directory_iterator(b), fs::directory_iterator{}), files);
   }
   const auto sa = nlohmann::json::parse(ReadFile(root_ / "ref" / "summary.json"));
@@ -128,9 +132,10 @@ TEST_F(KeyFrameJobTest, AnyOrderGivesTheBytesOfRunPipeline) {
   }
   EXPECT_EQ(sb["frames_seen"], 7);
   EXPECT_EQ(sb["totals"]["wall_s"], 1.5);
-  const auto ua = DataUris(ReadFile(root_ / "ref" / "report.html"));
-  EXPECT_EQ(ua.size(), 9u);  // detections, full and selective depth per key-frame
-  EXPECT_EQ(ua, DataUris(ReadFile(root_ / "jobs" / "report.html")));
+  // Thumbnail and full-size file of the detections, full and selective depth per key-frame.
+  const auto ua = PictureRefs(ReadFile(root_ / "ref" / "report.html"));
+  EXPECT_EQ(ua.size(), 18u);
+  EXPECT_EQ(ua, PictureRefs(ReadFile(root_ / "jobs" / "report.html")));
 }
 
 TEST_F(KeyFrameJobTest, RejectsBadIndexAndOptions) {

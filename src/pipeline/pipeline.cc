@@ -27,6 +27,7 @@
 #include "background.h"
 #include "frame_feed.h"
 #include "frame_input.h"
+#include "io/opencv_image.h"
 #include "key_frame_runner.h"
 #include "roi_source.h"
 #include "skysweep/core/error.h"
@@ -36,7 +37,6 @@
 #include "skysweep/depth/depth_engine.h"
 #include "skysweep/io/depth_io.h"
 #include "skysweep/io/image_io.h"
-#include "io/opencv_image.h"
 #include "skysweep/io/point_cloud.h"
 #include "skysweep/io/roi_json.h"
 #include "skysweep/io/sparse_model.h"
@@ -953,7 +953,8 @@ std::string RunOptions::Validate() const {
   if (out_dir.empty()) return "out_dir is required";
   if (key_every < 1) return "key_every must be >= 1";
   if (!(score_threshold >= 0 && score_threshold < 1)) return "score_threshold must be in [0, 1)";
-  if (!(detect_scale >= 0 && detect_scale <= 8)) return "detect_scale must be in [0, 8] (0 = the model's input size)";
+  if (!(detect_scale >= 0 && detect_scale <= 8))
+    return "detect_scale must be in [0, 8] (0 = the model's input size)";
   if (std::string e = ValidateFixedDepthRange(min_depth, max_depth); !e.empty()) return e;
   if (full && compare_full) return "full and compare_full exclude each other";
   if (decode_ahead_frames < 0 || decode_ahead_frames > 8) {

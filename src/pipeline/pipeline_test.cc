@@ -160,6 +160,10 @@ TEST_F(PipelineTest, BackgroundDecodeAndWritesAreByteIdenticalToTheSerialPath) {
   RunOptions serial = Options("out_serial");
   serial.depth.scale = 0.5;
   serial.compare_full = true;
+  // The selective map sweeps the full map's planes here, so the two must agree inside the RoIs
+  // (with per-RoI planes the selective sweep is finer than the full one and they agree less:
+  // 0.94 on this scene; its accuracy is measured against ground truth by depth_accuracy_eval).
+  serial.depth.per_roi_planes = false;
   serial.decode_ahead_frames = 0;
   serial.background_writes = false;
   RunOptions overlapped = serial;

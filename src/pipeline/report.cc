@@ -5,8 +5,8 @@
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
-#include "skysweep/core/error.h"
 #include "io/opencv_image.h"
+#include "skysweep/core/error.h"
 
 namespace skysweep {
 namespace {
@@ -16,11 +16,20 @@ std::string HtmlEscape(const std::string& s) {
   out.reserve(s.size());
   for (char c : s) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += c;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;

@@ -64,8 +64,10 @@ V3 Ground(const SurfacePoint& p) {
       return V3(0.26f, 0.18f, 0.11f) * d;
     }
     case Material::kField: {
-      static const V3 kCrops[] = {{0.38f, 0.32f, 0.14f}, {0.14f, 0.24f, 0.06f},
-                                  {0.30f, 0.22f, 0.13f}, {0.22f, 0.28f, 0.09f},
+      static const V3 kCrops[] = {{0.38f, 0.32f, 0.14f},
+                                  {0.14f, 0.24f, 0.06f},
+                                  {0.30f, 0.22f, 0.13f},
+                                  {0.22f, 0.28f, 0.09f},
                                   {0.45f, 0.40f, 0.22f}};
       const V3 base = Pick(kCrops, 5, s);
       const float across = g.axis == 0 ? y : x, along = g.axis == 0 ? x : y;
@@ -81,10 +83,12 @@ V3 Ground(const SurfacePoint& p) {
       const float d = Detail(x, y, 31, 0.1f, 5.0f, 0.3f, 0.45f);
       V3 c = V3(0.085f, 0.085f, 0.09f) * d;
       if (g.material == Material::kRoad) {
-        const float centre = g.axis == 0 ? 0.5f * (g.rect.y0 + g.rect.y1) : 0.5f * (g.rect.x0 + g.rect.x1);
+        const float centre =
+            g.axis == 0 ? 0.5f * (g.rect.y0 + g.rect.y1) : 0.5f * (g.rect.x0 + g.rect.x1);
         const float across = (g.axis == 0 ? y : x) - centre;
         const float along = g.axis == 0 ? x : y;
-        const float half = 0.5f * ((g.axis == 0) ? (g.rect.y1 - g.rect.y0) : (g.rect.x1 - g.rect.x0));
+        const float half =
+            0.5f * ((g.axis == 0) ? (g.rect.y1 - g.rect.y0) : (g.rect.x1 - g.rect.x0));
         bool paint = false;
         if (g.seed == 1) {
           paint = Frac(across / 1.0f) < 0.5f && std::abs(across) < half - 0.5f;  // zebra
@@ -104,7 +108,8 @@ V3 Ground(const SurfacePoint& p) {
     case Material::kSidewalk: {
       const float a = x / 0.5f, b = y / 0.5f;
       const bool grout = Frac(a) < 0.06f || Frac(b) < 0.06f;
-      const float tile = 0.85f + 0.3f * Cell(static_cast<int>(std::floor(a)), static_cast<int>(std::floor(b)), 41);
+      const float tile =
+          0.85f + 0.3f * Cell(static_cast<int>(std::floor(a)), static_cast<int>(std::floor(b)), 41);
       const float d = Detail(x, y, 43, 0.3f, 6.0f, 0.2f, 0.3f);
       return V3(0.30f, 0.29f, 0.27f) * (grout ? 0.6f : tile) * d;
     }
@@ -122,11 +127,13 @@ V3 Ground(const SurfacePoint& p) {
 }
 
 V3 Wall(const SurfacePoint& p) {
-  static const V3 kPlaster[] = {{0.62f, 0.58f, 0.50f}, {0.66f, 0.54f, 0.40f}, {0.55f, 0.55f, 0.52f},
-                                {0.64f, 0.60f, 0.44f}, {0.50f, 0.40f, 0.34f}, {0.70f, 0.68f, 0.64f}};
-  static const V3 kBrick[] = {{0.38f, 0.16f, 0.09f}, {0.45f, 0.24f, 0.14f}, {0.30f, 0.18f, 0.14f},
-                              {0.50f, 0.36f, 0.24f}};
-  static const V3 kConcrete[] = {{0.45f, 0.45f, 0.44f}, {0.52f, 0.50f, 0.46f}, {0.38f, 0.38f, 0.40f}};
+  static const V3 kPlaster[] = {{0.62f, 0.58f, 0.50f}, {0.66f, 0.54f, 0.40f},
+                                {0.55f, 0.55f, 0.52f}, {0.64f, 0.60f, 0.44f},
+                                {0.50f, 0.40f, 0.34f}, {0.70f, 0.68f, 0.64f}};
+  static const V3 kBrick[] = {
+      {0.38f, 0.16f, 0.09f}, {0.45f, 0.24f, 0.14f}, {0.30f, 0.18f, 0.14f}, {0.50f, 0.36f, 0.24f}};
+  static const V3 kConcrete[] = {
+      {0.45f, 0.45f, 0.44f}, {0.52f, 0.50f, 0.46f}, {0.38f, 0.38f, 0.40f}};
   float a, b;
   Planar(p, &a, &b);
   V3 wall;
@@ -186,8 +193,11 @@ V3 Wall(const SurfacePoint& p) {
 V3 Roof(const SurfacePoint& p) {
   switch (p.material) {
     case Material::kRoofTiles: {
-      static const V3 kTiles[] = {{0.34f, 0.11f, 0.06f}, {0.26f, 0.09f, 0.06f}, {0.10f, 0.10f, 0.11f},
-                                  {0.20f, 0.12f, 0.08f}, {0.40f, 0.17f, 0.08f}};
+      static const V3 kTiles[] = {{0.34f, 0.11f, 0.06f},
+                                  {0.26f, 0.09f, 0.06f},
+                                  {0.10f, 0.10f, 0.11f},
+                                  {0.20f, 0.12f, 0.08f},
+                                  {0.40f, 0.17f, 0.08f}};
       const float rowf = p.v / 0.32f;
       const int row = static_cast<int>(std::floor(rowf));
       const float col = p.u / 0.22f + 0.5f * (row & 1);
@@ -197,18 +207,22 @@ V3 Roof(const SurfacePoint& p) {
       return Pick(kTiles, 5, p.seed) * tile * shade * d;
     }
     case Material::kRoofMetal: {
-      static const V3 kMetal[] = {{0.30f, 0.31f, 0.32f}, {0.16f, 0.25f, 0.20f}, {0.35f, 0.20f, 0.15f}};
+      static const V3 kMetal[] = {
+          {0.30f, 0.31f, 0.32f}, {0.16f, 0.25f, 0.20f}, {0.35f, 0.20f, 0.15f}};
       float a, b;
       Planar(p, &a, &b);
       const bool seam = Frac(p.u / 0.5f) < 0.08f;
-      return Pick(kMetal, 3, p.seed) * (seam ? 1.3f : 1.0f) * Detail(a, b, p.seed, 0.3f, 6.0f, 0.3f, 0.3f);
+      return Pick(kMetal, 3, p.seed) * (seam ? 1.3f : 1.0f) *
+             Detail(a, b, p.seed, 0.3f, 6.0f, 0.3f, 0.3f);
     }
     case Material::kRoofGravel:
     default: {
-      static const V3 kGravel[] = {{0.30f, 0.29f, 0.27f}, {0.22f, 0.22f, 0.23f}, {0.36f, 0.33f, 0.28f}};
+      static const V3 kGravel[] = {
+          {0.30f, 0.29f, 0.27f}, {0.22f, 0.22f, 0.23f}, {0.36f, 0.33f, 0.28f}};
       // Bitumen patches and a parapet-like border darkening.
       const float d = Detail(p.X.x(), p.X.y(), p.seed, 0.2f, 7.0f, 0.6f, 0.6f);
-      const float joints = (Frac(p.X.x() / 4.0f) < 0.015f || Frac(p.X.y() / 4.0f) < 0.015f) ? 0.7f : 1.0f;
+      const float joints =
+          (Frac(p.X.x() / 4.0f) < 0.015f || Frac(p.X.y() / 4.0f) < 0.015f) ? 0.7f : 1.0f;
       return Pick(kGravel, 3, p.seed) * d * joints;
     }
   }
@@ -221,8 +235,9 @@ V3 Object(const SurfacePoint& p) {
     case Material::kBalcony:
       return V3(0.58f, 0.57f, 0.55f) * Detail(a, b, p.seed, 0.5f, 8.0f, 0.2f, 0.4f);
     case Material::kCar: {
-      static const V3 kCars[] = {{0.60f, 0.60f, 0.60f}, {0.05f, 0.05f, 0.05f}, {0.50f, 0.05f, 0.04f},
-                                 {0.08f, 0.12f, 0.35f}, {0.70f, 0.70f, 0.68f}, {0.30f, 0.30f, 0.32f},
+      static const V3 kCars[] = {{0.60f, 0.60f, 0.60f}, {0.05f, 0.05f, 0.05f},
+                                 {0.50f, 0.05f, 0.04f}, {0.08f, 0.12f, 0.35f},
+                                 {0.70f, 0.70f, 0.68f}, {0.30f, 0.30f, 0.32f},
                                  {0.55f, 0.45f, 0.10f}, {0.10f, 0.25f, 0.12f}};
       return Pick(kCars, 8, p.seed) * Detail(a, b, p.seed, 1.0f, 12.0f, 0.1f, 0.15f);
     }

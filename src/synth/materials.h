@@ -12,11 +12,11 @@ namespace skysweep::synth::internal {
 
 struct SurfacePoint {
   Material material = Material::kGrass;
-  float u = 0, v = 0;                          // texture coordinates of the triangle (town.h)
-  Eigen::Vector3f X = Eigen::Vector3f::Zero();  // world point
-  Eigen::Vector3f n = Eigen::Vector3f::UnitZ(); // unit normal
-  std::uint32_t seed = 0;                       // object seed
-  const GroundPatch* patch = nullptr;           // ground materials only
+  float u = 0, v = 0;                            // texture coordinates of the triangle (town.h)
+  Eigen::Vector3f X = Eigen::Vector3f::Zero();   // world point
+  Eigen::Vector3f n = Eigen::Vector3f::UnitZ();  // unit normal
+  std::uint32_t seed = 0;                        // object seed
+  const GroundPatch* patch = nullptr;            // ground materials only
 };
 
 // Linear-RGB albedo in [0, 1].

@@ -23,11 +23,13 @@ inline std::uint32_t Hash32(std::uint32_t x) {
   return x;
 }
 inline std::uint32_t Hash2(std::int32_t x, std::int32_t y, std::uint32_t seed) {
-  return Hash32(static_cast<std::uint32_t>(x) * 0x8da6b343U ^ static_cast<std::uint32_t>(y) * 0xd8163841U ^
-                Hash32(seed));
+  return Hash32(static_cast<std::uint32_t>(x) * 0x8da6b343U ^
+                static_cast<std::uint32_t>(y) * 0xd8163841U ^ Hash32(seed));
 }
 // Uniform in [0, 1).
-inline float HashToUnit(std::uint32_t h) { return static_cast<float>(h >> 8) * (1.0f / 16777216.0f); }
+inline float HashToUnit(std::uint32_t h) {
+  return static_cast<float>(h >> 8) * (1.0f / 16777216.0f);
+}
 
 class Rng {
  public:

@@ -35,7 +35,8 @@ inline void RasterizeTriangle(const ScreenTriangle& t, int row0, int row1, int w
   const double xmin = std::min({t.x[0], t.x[1], t.x[2]});
   const double xmax = std::max({t.x[0], t.x[1], t.x[2]});
   const int c0 = static_cast<int>(std::max(0.0, std::ceil(xmin - 0.5)));
-  const int c1 = static_cast<int>(std::min(static_cast<double>(width), std::floor(xmax - 0.5) + 1.0));
+  const int c1 =
+      static_cast<int>(std::min(static_cast<double>(width), std::floor(xmax - 0.5) + 1.0));
   row0 = std::max(row0, t.row0);
   row1 = std::min(row1, t.row1);
   if (c0 >= c1 || row0 >= row1) return;

@@ -28,7 +28,8 @@ using ::skysweep::internal::RejectUnknownKeys;
 
 std::string SensorOptions::Validate() const {
   std::ostringstream e;
-  if (!(exposure > 0 && exposure <= 8)) e << "sensor.exposure must be in (0, 8], got " << exposure;
+  if (!(exposure > 0 && exposure <= 8))
+    e << "sensor.exposure must be in (0, 8], got " << exposure;
   else if (!(white_balance_r > 0 && white_balance_r <= 4))
     e << "sensor.white_balance_r must be in (0, 4], got " << white_balance_r;
   else if (!(white_balance_b > 0 && white_balance_b <= 4))
@@ -54,16 +55,21 @@ std::string RenderOptions::Validate() const {
     e << "render.sky_intensity must be in [0, 2], got " << sky_intensity;
   else if (shadow_map_size < 256 || shadow_map_size > 8192)
     e << "render.shadow_map_size must be in [256, 8192], got " << shadow_map_size;
-  else if (!(near_m > 0 && near_m < 1000)) e << "render.near_m must be in (0, 1000), got " << near_m;
-  else if (num_threads < 0) e << "render.num_threads must be >= 0, got " << num_threads;
-  else return sensor.Validate();
+  else if (!(near_m > 0 && near_m < 1000))
+    e << "render.near_m must be in (0, 1000), got " << near_m;
+  else if (num_threads < 0)
+    e << "render.num_threads must be >= 0, got " << num_threads;
+  else
+    return sensor.Validate();
   return e.str();
 }
 
 std::string AnnotationRules::Validate() const {
   std::ostringstream e;
-  if (min_visible_pixels < 1) e << "rules.min_visible_pixels must be >= 1";
-  else if (min_box_side_px < 1) e << "rules.min_box_side_px must be >= 1";
+  if (min_visible_pixels < 1)
+    e << "rules.min_visible_pixels must be >= 1";
+  else if (min_box_side_px < 1)
+    e << "rules.min_box_side_px must be >= 1";
   else if (!(min_visible_fraction >= 0 && min_visible_fraction <= 1))
     e << "rules.min_visible_fraction must be in [0, 1]";
   else if (!(min_in_image_fraction >= 0 && min_in_image_fraction <= 1))
@@ -72,9 +78,12 @@ std::string AnnotationRules::Validate() const {
 }
 
 void to_json(nlohmann::json& j, const SensorOptions& o) {
-  j = nlohmann::json{{"exposure", o.exposure},         {"white_balance_r", o.white_balance_r},
-                     {"white_balance_b", o.white_balance_b}, {"noise_sigma", o.noise_sigma},
-                     {"blur_sigma_px", o.blur_sigma_px}, {"noise_seed", o.noise_seed}};
+  j = nlohmann::json{{"exposure", o.exposure},
+                     {"white_balance_r", o.white_balance_r},
+                     {"white_balance_b", o.white_balance_b},
+                     {"noise_sigma", o.noise_sigma},
+                     {"blur_sigma_px", o.blur_sigma_px},
+                     {"noise_seed", o.noise_seed}};
 }
 void from_json(const nlohmann::json& j, SensorOptions& o) {
   SensorOptions d;
@@ -144,8 +153,8 @@ constexpr int kStripeRows = 16;
 // scratch reused across stripes). Stripes are fixed and processed in triangle order, so the
 // result does not depend on the thread count.
 template <typename Fn>
-void RasterizeStripes(const std::vector<ScreenTriangle>& tris, int width, int height, int stripe_rows,
-                      int num_threads, Fn&& fn) {
+void RasterizeStripes(const std::vector<ScreenTriangle>& tris, int width, int height,
+                      int stripe_rows, int num_threads, Fn&& fn) {
   const int stripes = (height + stripe_rows - 1) / stripe_rows;
   std::vector<std::vector<int>> bins(stripes);
   for (int i = 0; i < static_cast<int>(tris.size()); ++i) {
@@ -199,7 +208,9 @@ void RasterizeIds(const std::vector<ScreenTriangle>& tris, int width, int height
                    });
 }
 
-inline float SrgbEncode(float x) { return x <= 0.0031308f ? 12.92f * x : 1.055f * std::pow(x, 1 / 2.4f) - 0.055f; }
+inline float SrgbEncode(float x) {
+  return x <= 0.0031308f ? 12.92f * x : 1.055f * std::pow(x, 1 / 2.4f) - 0.055f;
+}
 
 class RendererImpl final : public Renderer {
  public:
@@ -456,8 +467,9 @@ class RendererImpl final : public Renderer {
     float direct = 0;
     if (cos_sun > 0) direct = static_cast<float>(cos_sun) * (o_.shadows ? SunVisibility(X) : 1.0f);
     const float sky = static_cast<float>(0.6 + 0.4 * n.z());
-    const V3f light = V3f(1.0f, 0.95f, 0.86f) * (2.0f * static_cast<float>(o_.sun_intensity) * direct) +
-                      V3f(0.60f, 0.70f, 0.90f) * (2.0f * static_cast<float>(o_.sky_intensity) * sky);
+    const V3f light =
+        V3f(1.0f, 0.95f, 0.86f) * (2.0f * static_cast<float>(o_.sun_intensity) * direct) +
+        V3f(0.60f, 0.70f, 0.90f) * (2.0f * static_cast<float>(o_.sky_intensity) * sky);
     return albedo.cwiseProduct(light);
   }
 
@@ -466,7 +478,8 @@ class RendererImpl final : public Renderer {
              std::vector<float>* linear) const {
     const Vector3d C = ss_camera.C();
     const Matrix3d R = ss_camera.R();
-    const Vector3d r00 = R * Vector3d(-ss_camera.cx() / ss_camera.fx(), -ss_camera.cy() / ss_camera.fy(), 1.0);
+    const Vector3d r00 =
+        R * Vector3d(-ss_camera.cx() / ss_camera.fx(), -ss_camera.cy() / ss_camera.fy(), 1.0);
     const Vector3d rdx = R.col(0) / ss_camera.fx(), rdy = R.col(1) / ss_camera.fy();
     const int SW = W * s;
     const float inv = 1.0f / (s * s);
@@ -496,7 +509,8 @@ class RendererImpl final : public Renderer {
                            static_cast<float>(so.exposure * so.white_balance_b)};
     // Tone map (1 - exp(-x)) and sRGB encode, to [0, 255].
     ParallelFor(0, H, 32, o_.num_threads, [&](int y0, int y1) {
-      for (std::size_t k = static_cast<std::size_t>(y0) * W * 3; k < static_cast<std::size_t>(y1) * W * 3; ++k) {
+      for (std::size_t k = static_cast<std::size_t>(y0) * W * 3;
+           k < static_cast<std::size_t>(y1) * W * 3; ++k) {
         const float x = linear[k] * gain[k % 3];
         linear[k] = 255.0f * SrgbEncode(1.0f - std::exp(-1.6f * x));
       }
@@ -511,8 +525,10 @@ class RendererImpl final : public Renderer {
         for (int x = 0; x < W * 3; ++x) {
           float v = linear[static_cast<std::size_t>(y) * W * 3 + x];
           if (sigma > 0) {
-            const std::uint32_t h1 = internal::Hash2(x, y, nseed), h2 = internal::Hash32(h1 ^ 0x68bc21ebu);
-            const float u1 = std::max(internal::HashToUnit(h1), 1e-7f), u2 = internal::HashToUnit(h2);
+            const std::uint32_t h1 = internal::Hash2(x, y, nseed),
+                                h2 = internal::Hash32(h1 ^ 0x68bc21ebu);
+            const float u1 = std::max(internal::HashToUnit(h1), 1e-7f),
+                        u2 = internal::HashToUnit(h2);
             v += sigma * std::sqrt(-2.0f * std::log(u1)) * std::cos(6.2831853f * u2);
           }
           row[x] = static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L));
@@ -605,8 +621,10 @@ class RendererImpl final : public Renderer {
         ymax = std::max(ymax, t.y[v]);
       }
     // In-image coverage at pixel resolution over the clipped bounding box.
-    const int cx0 = std::max(0, static_cast<int>(std::floor(xmin))), cy0 = std::max(0, static_cast<int>(std::floor(ymin)));
-    const int cx1 = std::min(W, static_cast<int>(std::ceil(xmax)) + 1), cy1 = std::min(H, static_cast<int>(std::ceil(ymax)) + 1);
+    const int cx0 = std::max(0, static_cast<int>(std::floor(xmin))),
+              cy0 = std::max(0, static_cast<int>(std::floor(ymin)));
+    const int cx1 = std::min(W, static_cast<int>(std::ceil(xmax)) + 1),
+              cy1 = std::min(H, static_cast<int>(std::ceil(ymax)) + 1);
     long long full = 0;
     if (cx1 > cx0 && cy1 > cy0) {
       const int bw = cx1 - cx0, bh = cy1 - cy0;
@@ -617,7 +635,9 @@ class RendererImpl final : public Renderer {
           t.y[v] -= cy0;
         }
         SetRowRange(&t, bh);
-        RasterizeTriangle(t, 0, bh, bw, [&](int x, int y, double) { bits[static_cast<std::size_t>(y) * bw + x] = 1; });
+        RasterizeTriangle(t, 0, bh, bw, [&](int x, int y, double) {
+          bits[static_cast<std::size_t>(y) * bw + x] = 1;
+        });
       }
       for (std::uint8_t b : bits) full += b;
     }
@@ -640,7 +660,9 @@ class RendererImpl final : public Renderer {
           t.y[v] = (t.y[v] - gy0) / step;
         }
         SetRowRange(&t, gh);
-        RasterizeTriangle(t, 0, gh, gw, [&](int x, int y, double) { bits[static_cast<std::size_t>(y) * gw + x] = 1; });
+        RasterizeTriangle(t, 0, gh, gw, [&](int x, int y, double) {
+          bits[static_cast<std::size_t>(y) * gw + x] = 1;
+        });
       }
       long long total = 0, inside = 0;
       for (int y = 0; y < gh; ++y)
@@ -653,7 +675,8 @@ class RendererImpl final : public Renderer {
       box->in_image_fraction = total > 0 ? static_cast<double>(inside) / total : 1.0;
     }
     box->ignore = box->visible_pixels < rules.min_visible_pixels ||
-                  box->x1 - box->x0 < rules.min_box_side_px || box->y1 - box->y0 < rules.min_box_side_px ||
+                  box->x1 - box->x0 < rules.min_box_side_px ||
+                  box->y1 - box->y0 < rules.min_box_side_px ||
                   box->visible_fraction < rules.min_visible_fraction ||
                   box->in_image_fraction < rules.min_in_image_fraction;
   }
@@ -662,8 +685,8 @@ class RendererImpl final : public Renderer {
   RenderOptions o_;
   std::vector<SceneTriangle> tris_;  // town triangles, then the two ground triangles
   int num_town_tris_ = 0;
-  std::vector<Vector3d> normal_;     // unit normals (from the winding: outward)
-  std::vector<double> plane_d_;      // n . X + d = 0
+  std::vector<Vector3d> normal_;  // unit normals (from the winding: outward)
+  std::vector<double> plane_d_;   // n . X + d = 0
   std::vector<std::vector<int>> building_tris_;
   Vector3d sun_ = Vector3d(0, 0, 1);
   // Shadow map: texel (i, j) covers a in [a0 + i texel, ...), b likewise; key = -w . X (max kept).

@@ -103,13 +103,18 @@ std::string FrameFileFormat::Validate() const {
 
 std::string FlightOptions::Validate() const {
   std::ostringstream e;
-  if (frames < 1 || frames > 100000) e << "frames must be in [1, 100000], got " << frames;
-  else if (!(altitude_m > 2 && altitude_m <= 5000)) e << "altitude_m must be in (2, 5000], got " << altitude_m;
-  else if (!(off_nadir_deg >= 0 && off_nadir_deg <= 80)) e << "off_nadir_deg must be in [0, 80], got " << off_nadir_deg;
+  if (frames < 1 || frames > 100000)
+    e << "frames must be in [1, 100000], got " << frames;
+  else if (!(altitude_m > 2 && altitude_m <= 5000))
+    e << "altitude_m must be in (2, 5000], got " << altitude_m;
+  else if (!(off_nadir_deg >= 0 && off_nadir_deg <= 80))
+    e << "off_nadir_deg must be in [0, 80], got " << off_nadir_deg;
   else if (!(speed_m_per_frame > 0 && speed_m_per_frame < 1000))
     e << "speed_m_per_frame must be in (0, 1000), got " << speed_m_per_frame;
-  else if (!(orbit_radius_m > 0 && orbit_radius_m < 5000)) e << "orbit_radius_m must be in (0, 5000), got " << orbit_radius_m;
-  else if (!std::isfinite(heading_deg) || !std::isfinite(look_offset_deg)) e << "heading_deg / look_offset_deg must be finite";
+  else if (!(orbit_radius_m > 0 && orbit_radius_m < 5000))
+    e << "orbit_radius_m must be in (0, 5000), got " << orbit_radius_m;
+  else if (!std::isfinite(heading_deg) || !std::isfinite(look_offset_deg))
+    e << "heading_deg / look_offset_deg must be finite";
   if (!e.str().empty()) return e.str();
   return FirstError({SizeError("flight", width, height), FovError(hfov_deg), format.Validate(),
                      town.Validate(), render.Validate(), rules.Validate()});
@@ -117,12 +122,16 @@ std::string FlightOptions::Validate() const {
 
 std::string ViewsOptions::Validate() const {
   std::ostringstream e;
-  if (scenes < 1 || scenes > 10000) e << "scenes must be in [1, 10000], got " << scenes;
-  else if (off_nadir_deg.empty() || distance_m.empty()) e << "views need at least one off-nadir angle and distance";
+  if (scenes < 1 || scenes > 10000)
+    e << "scenes must be in [1, 10000], got " << scenes;
+  else if (off_nadir_deg.empty() || distance_m.empty())
+    e << "views need at least one off-nadir angle and distance";
   for (double a : off_nadir_deg)
-    if (e.str().empty() && !(a >= 0 && a <= 80)) e << "off_nadir_deg values must be in [0, 80], got " << a;
+    if (e.str().empty() && !(a >= 0 && a <= 80))
+      e << "off_nadir_deg values must be in [0, 80], got " << a;
   for (double d : distance_m)
-    if (e.str().empty() && !(d > 1 && d <= 5000)) e << "distance_m values must be in (1, 5000], got " << d;
+    if (e.str().empty() && !(d > 1 && d <= 5000))
+      e << "distance_m values must be in (1, 5000], got " << d;
   if (!e.str().empty()) return e.str();
   return FirstError({SizeError("views", width, height), FovError(hfov_deg), town.Validate(),
                      render.Validate(), rules.Validate()});
@@ -130,15 +139,19 @@ std::string ViewsOptions::Validate() const {
 
 std::string DatasetOptions::Validate() const {
   std::ostringstream e;
-  if (train < 0 || val < 0 || train + val < 1) e << "dataset needs train >= 0, val >= 0 and train + val >= 1";
-  else if (images_per_scene < 1) e << "images_per_scene must be >= 1, got " << images_per_scene;
+  if (train < 0 || val < 0 || train + val < 1)
+    e << "dataset needs train >= 0, val >= 0 and train + val >= 1";
+  else if (images_per_scene < 1)
+    e << "images_per_scene must be >= 1, got " << images_per_scene;
   else if (!(min_distance_m > 1 && min_distance_m <= max_distance_m && max_distance_m <= 5000))
     e << "distances must satisfy 1 < min_distance_m <= max_distance_m <= 5000";
-  else if (!(max_off_nadir_deg >= 0 && max_off_nadir_deg <= 80)) e << "max_off_nadir_deg must be in [0, 80]";
+  else if (!(max_off_nadir_deg >= 0 && max_off_nadir_deg <= 80))
+    e << "max_off_nadir_deg must be in [0, 80]";
   else if (!(min_hfov_deg > 5 && min_hfov_deg <= max_hfov_deg && max_hfov_deg < 150))
     e << "fields of view must satisfy 5 < min_hfov_deg <= max_hfov_deg < 150";
   if (!e.str().empty()) return e.str();
-  return FirstError({SizeError("dataset", width, height), town.Validate(), render.Validate(), rules.Validate()});
+  return FirstError(
+      {SizeError("dataset", width, height), town.Validate(), render.Validate(), rules.Validate()});
 }
 
 void to_json(nlohmann::json& j, const FlightOptions& o) {
@@ -183,11 +196,15 @@ void from_json(const nlohmann::json& j, FlightOptions& o) {
   if (j.contains("rules")) o.rules = j.at("rules").get<AnnotationRules>();
 }
 void to_json(nlohmann::json& j, const ViewsOptions& o) {
-  j = nlohmann::json{{"scenes", o.scenes},       {"width", o.width},
-                     {"height", o.height},       {"hfov_deg", o.hfov_deg},
-                     {"off_nadir_deg", o.off_nadir_deg}, {"distance_m", o.distance_m},
+  j = nlohmann::json{{"scenes", o.scenes},
+                     {"width", o.width},
+                     {"height", o.height},
+                     {"hfov_deg", o.hfov_deg},
+                     {"off_nadir_deg", o.off_nadir_deg},
+                     {"distance_m", o.distance_m},
                      {"previews", o.previews},
-                     {"town", o.town},           {"render", o.render},
+                     {"town", o.town},
+                     {"render", o.render},
                      {"rules", o.rules}};
 }
 void from_json(const nlohmann::json& j, ViewsOptions& o) {
@@ -252,7 +269,8 @@ const Building* NearestBuilding(const Town& town, double x, double y) {
   const Building* best = nullptr;
   double bd = 1e300;
   for (const Building& b : town.buildings) {
-    const double cx = 0.5 * (b.bounds_min.x() + b.bounds_max.x()), cy = 0.5 * (b.bounds_min.y() + b.bounds_max.y());
+    const double cx = 0.5 * (b.bounds_min.x() + b.bounds_max.x()),
+                 cy = 0.5 * (b.bounds_min.y() + b.bounds_max.y());
     const double d = std::hypot(cx - x, cy - y);
     if (d < bd) {
       bd = d;
@@ -298,7 +316,8 @@ std::vector<Camera> FlightCameras(const Town& town, const FlightOptions& o) {
   // The middle frame looks at the town centre.
   const Vector3d c_mid = Vector3d(0, 0, o.altitude_m) - o.altitude_m * std::tan(th) * look;
   for (int k = 0; k < o.frames; ++k)
-    cams.push_back(MakeCamera(o.width, o.height, o.hfov_deg, c_mid + (k - mid) * o.speed_m_per_frame * h, f, right));
+    cams.push_back(MakeCamera(o.width, o.height, o.hfov_deg,
+                              c_mid + (k - mid) * o.speed_m_per_frame * h, f, right));
   return cams;
 }
 
@@ -333,7 +352,7 @@ struct SynthFolderWriter::State {
 };
 
 namespace {
-constexpr int kPointStep = 24;   // grid step (px) of the sampled sparse points
+constexpr int kPointStep = 24;  // grid step (px) of the sampled sparse points
 // At most this many sampled points per frame (as SfM gives a few thousand per image at any
 // resolution): larger frames use a coarser grid, so a 12 MP model stays tens of MB.
 constexpr long long kMaxPointsPerFrame = 5000;
@@ -343,7 +362,7 @@ int PointStep(int width, int height) {
   const double per_point = static_cast<double>(width) * height / kMaxPointsPerFrame;
   return std::max(kPointStep, static_cast<int>(std::ceil(std::sqrt(per_point))));
 }
-constexpr int kCoarseStep = 4;   // subsampling of the visibility depth maps
+constexpr int kCoarseStep = 4;           // subsampling of the visibility depth maps
 constexpr double kVisibleRelTol = 0.01;  // |z - z_gt| <= 1 % of z: the point is visible
 constexpr int kTrackFrames = 10;         // frames searched on either side for observations
 
@@ -388,7 +407,8 @@ SynthFolderWriter::SynthFolderWriter(const std::string& out_dir, bool previews,
   state_->tmp_dir = state_->out_dir + ".tmp-" + std::to_string(::getpid());
   std::error_code ec;
   fs::remove_all(state_->tmp_dir, ec);
-  for (const char* sub : {"images", "depth", "masks", "sparse"}) EnsureDirectory(state_->tmp_dir + "/" + sub);
+  for (const char* sub : {"images", "depth", "masks", "sparse"})
+    EnsureDirectory(state_->tmp_dir + "/" + sub);
   if (previews) EnsureDirectory(state_->tmp_dir + "/previews");
 }
 
@@ -429,7 +449,8 @@ void SynthFolderWriter::Add(const RenderedFrame& frame) {
   ImageF32 coarse((frame.depth.width() + kCoarseStep - 1) / kCoarseStep,
                   (frame.depth.height() + kCoarseStep - 1) / kCoarseStep);
   for (int y = 0; y < coarse.height(); ++y)
-    for (int x = 0; x < coarse.width(); ++x) coarse(x, y) = frame.depth(x * kCoarseStep, y * kCoarseStep);
+    for (int x = 0; x < coarse.width(); ++x)
+      coarse(x, y) = frame.depth(x * kCoarseStep, y * kCoarseStep);
   state_->coarse_depth.push_back(std::move(coarse));
 }
 
@@ -445,8 +466,10 @@ void SynthFolderWriter::Finish(const SceneInfo& info) {
   for (int k = 0; k < num_frames(); ++k) {
     const int scene = info.frame_scene.empty() ? 0 : info.frame_scene[k];
     int first = k, last = k + 1;
-    while (first > 0 && (info.frame_scene.empty() ? 0 : info.frame_scene[first - 1]) == scene) --first;
-    while (last < num_frames() && (info.frame_scene.empty() ? 0 : info.frame_scene[last]) == scene) ++last;
+    while (first > 0 && (info.frame_scene.empty() ? 0 : info.frame_scene[first - 1]) == scene)
+      --first;
+    while (last < num_frames() && (info.frame_scene.empty() ? 0 : info.frame_scene[last]) == scene)
+      ++last;
     // Long flights: a point is looked for in the neighbouring frames only (bundles span +-2).
     first = std::max(first, k - kTrackFrames);
     last = std::min(last, k + kTrackFrames + 1);
@@ -459,7 +482,8 @@ void SynthFolderWriter::Finish(const SceneInfo& info) {
   nlohmann::json coco;
   coco["info"] = {{"description", "skysweep synthetic oblique aerial images (" + info.mode + ")"},
                   {"version", "1"}};
-  coco["categories"] = nlohmann::json::array({{{"id", 1}, {"name", "building"}, {"supercategory", "structure"}}});
+  coco["categories"] =
+      nlohmann::json::array({{{"id", 1}, {"name", "building"}, {"supercategory", "structure"}}});
   nlohmann::json images = nlohmann::json::array(), anns = nlohmann::json::array();
   long long ann_id = 1;
   for (int k = 0; k < num_frames(); ++k) {
@@ -500,7 +524,8 @@ void SynthFolderWriter::Finish(const SceneInfo& info) {
   scene["seeds"] = info.seeds;
   scene["frames"] = num_frames();
   if (!info.frame_scene.empty()) scene["frame_scene"] = info.frame_scene;
-  scene["options"] = info.options_json.empty() ? nlohmann::json::object() : nlohmann::json::parse(info.options_json);
+  scene["options"] = info.options_json.empty() ? nlohmann::json::object()
+                                               : nlohmann::json::parse(info.options_json);
   write_text(s.tmp_dir + "/scene.json", scene.dump(2) + "\n");
 
   // Swap into place: the old folder (if any) is removed only after the new one is complete.
@@ -509,7 +534,8 @@ void SynthFolderWriter::Finish(const SceneInfo& info) {
   const bool had_old = fs::exists(s.out_dir);
   if (had_old) {
     fs::rename(s.out_dir, old, ec);
-    SKYSWEEP_REQUIRE(!ec) << s.out_dir << ": cannot move the existing folder aside: " << ec.message();
+    SKYSWEEP_REQUIRE(!ec) << s.out_dir
+                          << ": cannot move the existing folder aside: " << ec.message();
   }
   fs::rename(s.tmp_dir, s.out_dir, ec);
   SKYSWEEP_REQUIRE(!ec) << s.out_dir << ": cannot rename " << s.tmp_dir << ": " << ec.message();
@@ -520,7 +546,8 @@ void SynthFolderWriter::Finish(const SceneInfo& info) {
 ImageU8 BoxOverlay(const RenderedFrame& frame) {
   ImageU8 out = frame.image;
   const int W = out.width(), H = out.height();
-  SKYSWEEP_REQUIRE(frame.instance_mask.width() == W && frame.instance_mask.height() == H && out.channels() == 3)
+  SKYSWEEP_REQUIRE(frame.instance_mask.width() == W && frame.instance_mask.height() == H &&
+                   out.channels() == 3)
       << "BoxOverlay: image and mask sizes differ";
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
@@ -574,8 +601,8 @@ void RunSynthFlight(const FlightOptions& options, std::uint64_t seed, const std:
   info.options_json = nlohmann::json(options).dump();
   writer.Finish(info);
   SKYSWEEP_LOG(kInfo) << "synth flight: " << cams.size() << " frames, " << town.buildings.size()
-                      << " buildings, " << town.triangles.size() << " triangles -> " << out_dir << " in "
-                      << timer.ElapsedSeconds() << " s";
+                      << " buildings, " << town.triangles.size() << " triangles -> " << out_dir
+                      << " in " << timer.ElapsedSeconds() << " s";
 }
 
 void RunSynthViews(const ViewsOptions& options, std::uint64_t seed, const std::string& out_dir) {
@@ -595,10 +622,13 @@ void RunSynthViews(const ViewsOptions& options, std::uint64_t seed, const std::s
     // Target: the building nearest the town centre at ground level (the scene's subject).
     const Building* b = NearestBuilding(town, 0, 0);
     Vector3d target(0, 0, 0);
-    if (b != nullptr) target = Vector3d(0.5 * (b->bounds_min.x() + b->bounds_max.x()), 0.5 * (b->bounds_min.y() + b->bounds_max.y()), 0);
+    if (b != nullptr)
+      target = Vector3d(0.5 * (b->bounds_min.x() + b->bounds_max.x()),
+                        0.5 * (b->bounds_min.y() + b->bounds_max.y()), 0);
     for (double off : options.off_nadir_deg) {
       for (double dist : options.distance_m) {
-        const Camera cam = LookAtCamera(options.width, options.height, options.hfov_deg, target, dist, off, azimuth);
+        const Camera cam = LookAtCamera(options.width, options.height, options.hfov_deg, target,
+                                        dist, off, azimuth);
         writer.Add(renderer->Render(cam, options.rules));
         info.frame_scene.push_back(s);
       }
@@ -607,8 +637,8 @@ void RunSynthViews(const ViewsOptions& options, std::uint64_t seed, const std::s
   }
   info.options_json = nlohmann::json(options).dump();
   writer.Finish(info);
-  SKYSWEEP_LOG(kInfo) << "synth views: " << writer.num_frames() << " images -> " << out_dir << " in "
-                      << timer.ElapsedSeconds() << " s";
+  SKYSWEEP_LOG(kInfo) << "synth views: " << writer.num_frames() << " images -> " << out_dir
+                      << " in " << timer.ElapsedSeconds() << " s";
 }
 
 namespace {
@@ -626,8 +656,9 @@ void DatasetSplit(const DatasetOptions& o, const std::vector<std::uint64_t>& sce
     TownOptions town = o.town;
     town.density = std::clamp(town.density + rng.Uniform(-0.25, 0.2), 0.2, 1.0);
     town.vegetation = std::clamp(town.vegetation + rng.Uniform(-0.2, 0.25), 0.0, 1.0);
-    town.max_storeys = std::clamp(rng.UniformInt(town.min_storeys, std::max(town.min_storeys, town.max_storeys) + 4),
-                                  town.min_storeys, 20);
+    town.max_storeys = std::clamp(
+        rng.UniformInt(town.min_storeys, std::max(town.min_storeys, town.max_storeys) + 4),
+        town.min_storeys, 20);
     RenderOptions render = o.render;
     if (o.vary_sun) {
       render.sun_azimuth_deg = rng.Uniform(0, 359.9);
@@ -647,11 +678,14 @@ void DatasetSplit(const DatasetOptions& o, const std::vector<std::uint64_t>& sce
       SensorOptions sensor = render.sensor;
       if (o.sensor_effects) {
         sensor.exposure = std::clamp(sensor.exposure * rng.Uniform(0.75, 1.3), 0.05, 8.0);
-        sensor.white_balance_r = std::clamp(sensor.white_balance_r * rng.Uniform(0.88, 1.12), 0.1, 4.0);
-        sensor.white_balance_b = std::clamp(sensor.white_balance_b * rng.Uniform(0.88, 1.12), 0.1, 4.0);
+        sensor.white_balance_r =
+            std::clamp(sensor.white_balance_r * rng.Uniform(0.88, 1.12), 0.1, 4.0);
+        sensor.white_balance_b =
+            std::clamp(sensor.white_balance_b * rng.Uniform(0.88, 1.12), 0.1, 4.0);
         sensor.noise_sigma = std::min(50.0, sensor.noise_sigma + rng.Uniform(0, 4));
-        sensor.blur_sigma_px = rng.Bernoulli(0.3) ? std::min(10.0, sensor.blur_sigma_px + rng.Uniform(0.3, 1.0))
-                                                  : sensor.blur_sigma_px;
+        sensor.blur_sigma_px = rng.Bernoulli(0.3)
+                                   ? std::min(10.0, sensor.blur_sigma_px + rng.Uniform(0.3, 1.0))
+                                   : sensor.blur_sigma_px;
         sensor.noise_seed = rng.Next();
       }
       const Camera cam = LookAtCamera(o.width, o.height, fov, target, dist, off, az);
@@ -666,7 +700,8 @@ void DatasetSplit(const DatasetOptions& o, const std::vector<std::uint64_t>& sce
 
 }  // namespace
 
-void RunSynthDataset(const DatasetOptions& options, std::uint64_t seed, const std::string& out_dir) {
+void RunSynthDataset(const DatasetOptions& options, std::uint64_t seed,
+                     const std::string& out_dir) {
   const std::string error = options.Validate();
   SKYSWEEP_REQUIRE(error.empty()) << error;
   // Disjoint scene seeds: two independent streams, collisions (never seen) skipped explicitly.
@@ -682,10 +717,12 @@ void RunSynthDataset(const DatasetOptions& options, std::uint64_t seed, const st
     }
     return out;
   };
-  const std::vector<std::uint64_t> train_seeds = draw(internal::Mix64(seed) ^ 0x747261696eULL, n_train);
+  const std::vector<std::uint64_t> train_seeds =
+      draw(internal::Mix64(seed) ^ 0x747261696eULL, n_train);
   const std::vector<std::uint64_t> val_seeds = draw(internal::Mix64(seed) ^ 0x76616cULL, n_val);
   // Both splits go into one temporary parent that replaces out_dir at the end.
-  const std::string parent_tmp = fs::path(out_dir).lexically_normal().string() + ".parts-" + std::to_string(::getpid());
+  const std::string parent_tmp =
+      fs::path(out_dir).lexically_normal().string() + ".parts-" + std::to_string(::getpid());
   std::error_code ec;
   fs::remove_all(parent_tmp, ec);
   EnsureDirectory(parent_tmp);
@@ -696,7 +733,8 @@ void RunSynthDataset(const DatasetOptions& options, std::uint64_t seed, const st
     const bool had_old = fs::exists(out_dir);
     if (had_old) {
       fs::rename(out_dir, old, ec);
-      SKYSWEEP_REQUIRE(!ec) << out_dir << ": cannot move the existing folder aside: " << ec.message();
+      SKYSWEEP_REQUIRE(!ec) << out_dir
+                            << ": cannot move the existing folder aside: " << ec.message();
     }
     fs::rename(parent_tmp, out_dir, ec);
     SKYSWEEP_REQUIRE(!ec) << out_dir << ": cannot rename " << parent_tmp << ": " << ec.message();

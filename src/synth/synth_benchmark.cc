@@ -32,8 +32,9 @@ void BM_Render1080p(benchmark::State& state) {
   ro.num_threads = 1;
   ro.supersampling = static_cast<int>(state.range(2));
   const auto renderer = Renderer::Create(town, ro);
-  const Camera cam = LookAtCamera(1920, 1080, 60, Vector3d(0, 0, 0), static_cast<double>(state.range(1)),
-                                  static_cast<double>(state.range(0)), 30);
+  const Camera cam =
+      LookAtCamera(1920, 1080, 60, Vector3d(0, 0, 0), static_cast<double>(state.range(1)),
+                   static_cast<double>(state.range(0)), 30);
   // Process CPU time: on a shared machine the single-core cost, independent of other load.
   double cpu_seconds = 0;
   for (auto _ : state) {

@@ -1,5 +1,7 @@
 // Tests of the synth module: ground-truth depth consistency across a flight, exact COCO boxes,
 // determinism across thread counts, analytic depth, options validation and the output folder.
+#include "skysweep/synth/synth.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -16,7 +18,6 @@
 #include "skysweep/io/depth_io.h"
 #include "skysweep/io/image_io.h"
 #include "skysweep/io/sparse_model.h"
-#include "skysweep/synth/synth.h"
 
 namespace skysweep::synth {
 namespace {
@@ -91,11 +92,12 @@ TEST(SynthGroundTruth, ReprojectedColoursAgreeAndFivePercentDepthErrorDoesNot) {
     std::size_t n_true = 0, n_bad = 0;
     const double m_true = ReprojectionMedian(frames[2], frames[k], 1.0, &n_true);
     const double m_bad = ReprojectionMedian(frames[2], frames[k], 1.05, &n_bad);
-    std::printf("ref 2 -> %d: median |dI| with GT depth %.2f (n=%zu), with depth x1.05 %.2f (n=%zu)\n", k,
-                m_true, n_true, m_bad, n_bad);
+    std::printf(
+        "ref 2 -> %d: median |dI| with GT depth %.2f (n=%zu), with depth x1.05 %.2f (n=%zu)\n", k,
+        m_true, n_true, m_bad, n_bad);
     EXPECT_GT(n_true, 640u * 360u / 2);  // most pixels are visible in the neighbour
     // Measured (seed 11): 1.46 / 1.48 with GT depth, 7.37 / 7.28 with depth x 1.05.
-    EXPECT_LT(m_true, 2.5);              // grey levels (of 255)
+    EXPECT_LT(m_true, 2.5);  // grey levels (of 255)
     EXPECT_GT(m_bad, 4.0 * m_true);
     EXPECT_GT(m_bad, 5.0);
   }
@@ -178,7 +180,8 @@ TEST(SynthBoxes, EveryBoxEnclosesExactlyTheVisibleMaskPixels) {
       }
     }
   }
-  std::printf("boxes: %d kept, %d flagged ignore, %d hidden buildings without box\n", kept, ignored, hidden);
+  std::printf("boxes: %d kept, %d flagged ignore, %d hidden buildings without box\n", kept, ignored,
+              hidden);
   EXPECT_GT(kept, 20);
   EXPECT_GT(ignored, 0);  // border-truncated / tiny / hidden ones are flagged, not dropped
 }
@@ -192,7 +195,8 @@ TEST(SynthDeterminism, SameSeedSameBytesOnAnyThreadCountDifferentSeedDiffers) {
   const auto a = RenderFlight(one, 21), b = RenderFlight(two, 21), c = RenderFlight(one, 22);
   ASSERT_EQ(a.size(), b.size());
   for (std::size_t k = 0; k < a.size(); ++k) {
-    EXPECT_TRUE(std::equal(a[k].image.data(), a[k].image.data() + 640 * 360 * 3, b[k].image.data()));
+    EXPECT_TRUE(
+        std::equal(a[k].image.data(), a[k].image.data() + 640 * 360 * 3, b[k].image.data()));
     EXPECT_TRUE(std::equal(a[k].depth.data(), a[k].depth.data() + 640 * 360, b[k].depth.data()));
     EXPECT_TRUE(std::equal(a[k].instance_mask.data(), a[k].instance_mask.data() + 640 * 360,
                            b[k].instance_mask.data()));
@@ -225,11 +229,12 @@ TEST(SynthFolder, CompleteReadableAndByteIdenticalAcrossThreadCounts) {
     if (e.is_regular_file()) files.push_back(fs::relative(e.path(), root / "a").string());
   std::sort(files.begin(), files.end());
   const std::vector<std::string> expected = {
-      "annotations.json",  "depth/000000.pfm",  "depth/000001.pfm",  "images/000000.png",
-      "images/000001.png", "masks/000000.png",  "masks/000001.png",  "scene.json",
+      "annotations.json",   "depth/000000.pfm",  "depth/000001.pfm",   "images/000000.png",
+      "images/000001.png",  "masks/000000.png",  "masks/000001.png",   "scene.json",
       "sparse/cameras.txt", "sparse/images.txt", "sparse/points3D.txt"};
   EXPECT_EQ(files, expected);
-  for (const std::string& f : files) EXPECT_EQ(ReadBytes(root / "a" / f), ReadBytes(root / "b" / f)) << f;
+  for (const std::string& f : files)
+    EXPECT_EQ(ReadBytes(root / "a" / f), ReadBytes(root / "b" / f)) << f;
   // Nothing temporary left behind.
   for (const auto& e : fs::directory_iterator(root))
     EXPECT_TRUE(e.path().filename() == "a" || e.path().filename() == "b") << e.path();
@@ -248,7 +253,8 @@ TEST(SynthFolder, CompleteReadableAndByteIdenticalAcrossThreadCounts) {
   const auto frames = RenderFlight(o, 9);
   const ImageF32 depth = ReadPfm((root / "a" / "depth" / "000001.pfm").string());
   EXPECT_TRUE(std::equal(depth.data(), depth.data() + 320 * 180, frames[1].depth.data()));
-  const cv::Mat mask = cv::imread((root / "a" / "masks" / "000001.png").string(), cv::IMREAD_UNCHANGED);
+  const cv::Mat mask =
+      cv::imread((root / "a" / "masks" / "000001.png").string(), cv::IMREAD_UNCHANGED);
   ASSERT_EQ(mask.type(), CV_16UC1);
   EXPECT_TRUE(std::equal(mask.ptr<std::uint16_t>(0), mask.ptr<std::uint16_t>(0) + 320 * 180,
                          frames[1].instance_mask.data()));
@@ -271,7 +277,8 @@ TEST(SynthFolder, WriterWithoutFinishLeavesNothing) {
     w.Add(frames[0]);
   }
   for (const auto& e : fs::directory_iterator(SKYSWEEP_BINARY_DIR))
-    EXPECT_EQ(e.path().filename().string().find("synth_test_unfinished"), std::string::npos) << e.path();
+    EXPECT_EQ(e.path().filename().string().find("synth_test_unfinished"), std::string::npos)
+        << e.path();
 }
 
 TEST(SynthDataset, DisjointSplitsWithCompleteFolders) {
@@ -330,7 +337,8 @@ TEST(SynthOptions, ValidationNamesTheField) {
     }
     return std::string("no InputError");
   };
-  EXPECT_EQ(error_of(R"({"frames": 1e300})"), "frames: 1e+300 is not an integer in -2147483648..2147483647");
+  EXPECT_EQ(error_of(R"({"frames": 1e300})"),
+            "frames: 1e+300 is not an integer in -2147483648..2147483647");
   EXPECT_EQ(error_of(R"({"town": {"max_storeys": -1e10}})"),
             "max_storeys: -1e+10 is not an integer in -2147483648..2147483647");
   // A misspelt key is an error at every level, not a silently kept default.
@@ -352,8 +360,8 @@ TEST(SynthTown, VariedBuildingsAndContent) {
   }
   std::set<int> materials;
   for (const SceneTriangle& t : town.triangles) materials.insert(static_cast<int>(t.material));
-  std::printf("town: %zu buildings, %zu triangles, %zu materials, max %d storeys\n", town.buildings.size(),
-              town.triangles.size(), materials.size(), max_storeys);
+  std::printf("town: %zu buildings, %zu triangles, %zu materials, max %d storeys\n",
+              town.buildings.size(), town.triangles.size(), materials.size(), max_storeys);
   EXPECT_EQ(kinds.size(), 3u);
   EXPECT_EQ(roofs.size(), 3u);
   EXPECT_GE(shapes.size(), 3u);  // rectangles, L (2), U (3) or courtyard (4)
@@ -436,7 +444,8 @@ TEST(SynthSensor, EffectsChangeOnlyTheImage) {
   const RenderedFrame noisy = renderer->Render(cam, {}, s);
   const int n = 320 * 180;
   EXPECT_TRUE(std::equal(clean.depth.data(), clean.depth.data() + n, noisy.depth.data()));
-  EXPECT_TRUE(std::equal(clean.instance_mask.data(), clean.instance_mask.data() + n, noisy.instance_mask.data()));
+  EXPECT_TRUE(std::equal(clean.instance_mask.data(), clean.instance_mask.data() + n,
+                         noisy.instance_mask.data()));
   double diff = 0, mean_clean = 0, mean_noisy = 0;
   for (int k = 0; k < 3 * n; ++k) {
     diff += std::abs(clean.image.data()[k] - noisy.image.data()[k]);

@@ -26,8 +26,10 @@ using internal::Rng;
 
 std::string TownOptions::Validate() const {
   std::ostringstream e;
-  if (!(size_m >= 100 && size_m <= 3000)) e << "town.size_m must be in [100, 3000], got " << size_m;
-  else if (!(density >= 0 && density <= 1)) e << "town.density must be in [0, 1], got " << density;
+  if (!(size_m >= 100 && size_m <= 3000))
+    e << "town.size_m must be in [100, 3000], got " << size_m;
+  else if (!(density >= 0 && density <= 1))
+    e << "town.density must be in [0, 1], got " << density;
   else if (min_storeys < 1 || max_storeys > 20 || min_storeys > max_storeys)
     e << "town storeys must satisfy 1 <= min_storeys <= max_storeys <= 20, got " << min_storeys
       << ".." << max_storeys;
@@ -41,9 +43,12 @@ std::string TownOptions::Validate() const {
 }
 
 void to_json(nlohmann::json& j, const TownOptions& o) {
-  j = nlohmann::json{{"size_m", o.size_m},           {"density", o.density},
-                     {"min_storeys", o.min_storeys}, {"max_storeys", o.max_storeys},
-                     {"vegetation", o.vegetation},   {"cars_per_100m", o.cars_per_100m},
+  j = nlohmann::json{{"size_m", o.size_m},
+                     {"density", o.density},
+                     {"min_storeys", o.min_storeys},
+                     {"max_storeys", o.max_storeys},
+                     {"vegetation", o.vegetation},
+                     {"cars_per_100m", o.cars_per_100m},
                      {"ground_extent_m", o.ground_extent_m}};
 }
 void from_json(const nlohmann::json& j, TownOptions& o) {
@@ -59,27 +64,32 @@ void from_json(const nlohmann::json& j, TownOptions& o) {
 }
 
 const char* ToString(Material m) {
-  static const char* kNames[] = {"grass",      "soil",       "field",       "asphalt",  "road",
-                                 "sidewalk",   "parking",    "paving",      "plaster",  "brick",
-                                 "concrete",   "glass",      "roof_tiles",  "roof_gravel",
-                                 "roof_metal", "balcony",    "car",         "car_glass",
-                                 "tree_crown", "trunk",      "hedge"};
+  static const char* kNames[] = {
+      "grass",      "soil",    "field", "asphalt",   "road",       "sidewalk",   "parking",
+      "paving",     "plaster", "brick", "concrete",  "glass",      "roof_tiles", "roof_gravel",
+      "roof_metal", "balcony", "car",   "car_glass", "tree_crown", "trunk",      "hedge"};
   const int i = static_cast<int>(m);
   return i >= 0 && i < static_cast<int>(Material::kCount) ? kNames[i] : "unknown";
 }
 const char* ToString(BuildingKind k) {
   switch (k) {
-    case BuildingKind::kDetached: return "detached";
-    case BuildingKind::kTerrace: return "terrace";
-    case BuildingKind::kBlock: return "block";
+    case BuildingKind::kDetached:
+      return "detached";
+    case BuildingKind::kTerrace:
+      return "terrace";
+    case BuildingKind::kBlock:
+      return "block";
   }
   return "unknown";
 }
 const char* ToString(RoofKind k) {
   switch (k) {
-    case RoofKind::kFlat: return "flat";
-    case RoofKind::kGabled: return "gabled";
-    case RoofKind::kHipped: return "hipped";
+    case RoofKind::kFlat:
+      return "flat";
+    case RoofKind::kGabled:
+      return "gabled";
+    case RoofKind::kHipped:
+      return "hipped";
   }
   return "unknown";
 }
@@ -110,7 +120,8 @@ GroundPatch Town::GroundAt(double x, double y) const {
     int ix = Bracket(g.road_x, x), iy = Bracket(g.road_y, y);
     auto nearest = [](const std::vector<double>& v, int i, double t, double* dist) {
       int best = std::clamp(i, 0, static_cast<int>(v.size()) - 1);
-      if (i + 1 < static_cast<int>(v.size()) && i >= 0 && std::abs(v[i + 1] - t) < std::abs(v[i] - t))
+      if (i + 1 < static_cast<int>(v.size()) && i >= 0 &&
+          std::abs(v[i + 1] - t) < std::abs(v[i] - t))
         best = i + 1;
       if (i < 0) best = 0;
       *dist = t - v[best];
@@ -125,12 +136,14 @@ GroundPatch Town::GroundAt(double x, double y) const {
       p.material = on_x_road && on_y_road ? Material::kAsphalt : Material::kRoad;
       if (on_x_road && !on_y_road) {
         p.axis = 1;
-        p.rect = {g.road_x[nx] - half_road, g.road_y.front(), g.road_x[nx] + half_road, g.road_y.back()};
+        p.rect = {g.road_x[nx] - half_road, g.road_y.front(), g.road_x[nx] + half_road,
+                  g.road_y.back()};
         // Distance to the crossing ahead (zebra crossings next to junctions).
         p.seed = static_cast<std::uint32_t>(std::abs(dy) < outer + 4.0 ? 1 : 0);
       } else if (on_y_road && !on_x_road) {
         p.axis = 0;
-        p.rect = {g.road_x.front(), g.road_y[ny] - half_road, g.road_x.back(), g.road_y[ny] + half_road};
+        p.rect = {g.road_x.front(), g.road_y[ny] - half_road, g.road_x.back(),
+                  g.road_y[ny] + half_road};
         p.seed = static_cast<std::uint32_t>(std::abs(dx) < outer + 4.0 ? 1 : 0);
       } else {
         p.rect = {g.road_x[nx] - half_road, g.road_y[ny] - half_road, g.road_x[nx] + half_road,
@@ -159,7 +172,8 @@ GroundPatch Town::GroundAt(double x, double y) const {
   }
   // Surrounding land: parcels of a jittered 120 m grid, fields / meadows / bare soil.
   const double cell = 120.0;
-  const int cx = static_cast<int>(std::floor(x / cell)), cy = static_cast<int>(std::floor(y / cell));
+  const int cx = static_cast<int>(std::floor(x / cell)),
+            cy = static_cast<int>(std::floor(y / cell));
   const std::uint32_t h = internal::Hash2(cx, cy, g.seed ^ 0x51ed27u);
   const float r = internal::HashToUnit(h);
   p.material = r < 0.5f ? Material::kField : (r < 0.8f ? Material::kGrass : Material::kSoil);
@@ -227,9 +241,11 @@ class Builder {
     Uv uy;
     uy.ua = F(0, 1, 0);
     uy.va = F(0, 0, 1);
-    Quad(F(x0, y0, z0), F(x1, y0, z0), F(x1, y0, z1), F(x0, y0, z1), F(0, -1, 0), m, inst, seed, ux);
+    Quad(F(x0, y0, z0), F(x1, y0, z0), F(x1, y0, z1), F(x0, y0, z1), F(0, -1, 0), m, inst, seed,
+         ux);
     Quad(F(x0, y1, z0), F(x1, y1, z0), F(x1, y1, z1), F(x0, y1, z1), F(0, 1, 0), m, inst, seed, ux);
-    Quad(F(x0, y0, z0), F(x0, y1, z0), F(x0, y1, z1), F(x0, y0, z1), F(-1, 0, 0), m, inst, seed, uy);
+    Quad(F(x0, y0, z0), F(x0, y1, z0), F(x0, y1, z1), F(x0, y0, z1), F(-1, 0, 0), m, inst, seed,
+         uy);
     Quad(F(x1, y0, z0), F(x1, y1, z0), F(x1, y1, z1), F(x1, y0, z1), F(1, 0, 0), m, inst, seed, uy);
   }
 
@@ -272,15 +288,16 @@ void Roof(Builder& b, const Rect2& r, double z0, RoofKind kind, double slope, Ma
     Uv uv;
     uv.ua = F(1, 0, 0);
     uv.va = F(0, 1, 0);
-    b.Quad(F(r.x0, r.y0, z0), F(r.x1, r.y0, z0), F(r.x1, r.y1, z0), F(r.x0, r.y1, z0), F(0, 0, 1), m,
-           inst, seed, uv);
+    b.Quad(F(r.x0, r.y0, z0), F(r.x1, r.y0, z0), F(r.x1, r.y1, z0), F(r.x0, r.y1, z0), F(0, 0, 1),
+           m, inst, seed, uv);
     return;
   }
   const bool along_x = ridge_axis < 0 ? w >= d : ridge_axis == 0;  // ridge direction
   const double half = 0.5 * (along_x ? d : w);
   const double rise = half * slope;
   const double zr = z0 + rise;
-  const double inset = kind == RoofKind::kHipped ? std::min(half, 0.5 * (along_x ? w : d) - 0.01) : 0;
+  const double inset =
+      kind == RoofKind::kHipped ? std::min(half, 0.5 * (along_x ? w : d) - 0.01) : 0;
   const double slope_len = std::hypot(half, rise);
   (void)storey_h;
   Uv plain;  // gable triangles: plain wall (v < 0)
@@ -372,7 +389,8 @@ void EmitBuilding(Builder& b, Building* bd, const FacadeStyle& style, Material r
       for (int k = 0; k < n; ++k) {
         const double sx = rng.Uniform(2, 5), sy = rng.Uniform(2, 5), sz = rng.Uniform(1.2, 3);
         if (r.x1 - r.x0 < sx + 2 || r.y1 - r.y0 < sy + 2) continue;
-        const double x0 = rng.Uniform(r.x0 + 1, r.x1 - 1 - sx), y0 = rng.Uniform(r.y0 + 1, r.y1 - 1 - sy);
+        const double x0 = rng.Uniform(r.x0 + 1, r.x1 - 1 - sx),
+                     y0 = rng.Uniform(r.y0 + 1, r.y1 - 1 - sy);
         b.Box(x0, y0, h - 0.1, x0 + sx, y0 + sy, h + sz, Material::kRoofMetal, inst, seed ^ k);
         top = std::max(top, h + sz);
       }
@@ -413,9 +431,9 @@ void Tree(Builder& b, double x, double y, double crown_r, double trunk_h) {
   b.Box(x - tw, y - tw, 0, x + tw, y + tw, trunk_h + crown_r * 0.5, Material::kTrunk, 0, seed);
   // Jittered icosahedron crown.
   static const double kPhi = 1.618033988749895;
-  static const double kIco[12][3] = {{-1, kPhi, 0}, {1, kPhi, 0},   {-1, -kPhi, 0}, {1, -kPhi, 0},
-                                     {0, -1, kPhi}, {0, 1, kPhi},   {0, -1, -kPhi}, {0, 1, -kPhi},
-                                     {kPhi, 0, -1}, {kPhi, 0, 1},   {-kPhi, 0, -1}, {-kPhi, 0, 1}};
+  static const double kIco[12][3] = {{-1, kPhi, 0}, {1, kPhi, 0}, {-1, -kPhi, 0}, {1, -kPhi, 0},
+                                     {0, -1, kPhi}, {0, 1, kPhi}, {0, -1, -kPhi}, {0, 1, -kPhi},
+                                     {kPhi, 0, -1}, {kPhi, 0, 1}, {-kPhi, 0, -1}, {-kPhi, 0, 1}};
   static const int kFaces[20][3] = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
                                     {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
                                     {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},
@@ -485,7 +503,8 @@ class TownGenerator {
       }
     }
     g.town = {g.road_x.front(), g.road_y.front(), g.road_x.back(), g.road_y.back()};
-    const int bxn = static_cast<int>(g.road_x.size()) - 1, byn = static_cast<int>(g.road_y.size()) - 1;
+    const int bxn = static_cast<int>(g.road_x.size()) - 1,
+              byn = static_cast<int>(g.road_y.size()) - 1;
     const double m = 0.5 * g.road_width_m + g.sidewalk_m;
     std::vector<std::vector<GroundPatch>> block_patches(bxn * byn);
     for (int by = 0; by < byn; ++by) {
@@ -517,7 +536,8 @@ class TownGenerator {
   }
 
   Building& NewBuilding(BuildingKind kind) {
-    SKYSWEEP_REQUIRE(town_->buildings.size() < 65535) << "too many buildings (> 65535): reduce town.size_m";
+    SKYSWEEP_REQUIRE(town_->buildings.size() < 65535)
+        << "too many buildings (> 65535): reduce town.size_m";
     town_->buildings.emplace_back();
     Building& bd = town_->buildings.back();
     bd.id = static_cast<std::uint16_t>(town_->buildings.size());
@@ -534,14 +554,20 @@ class TownGenerator {
     }
     if (rng.Bernoulli(o_.density)) {
       const double r = rng.Uniform();
-      if (r < 0.4) Detached(c);
-      else if (r < 0.65) Terraces(c);
-      else Apartments(c);
+      if (r < 0.4)
+        Detached(c);
+      else if (r < 0.65)
+        Terraces(c);
+      else
+        Apartments(c);
     } else {
       const double r = rng.Uniform();
-      if (r < 0.3) Park(c);
-      else if (r < 0.6) Fields(c);
-      else if (r < 0.85) Parking(c, c.area);
+      if (r < 0.3)
+        Park(c);
+      else if (r < 0.6)
+        Fields(c);
+      else if (r < 0.85)
+        Parking(c, c.area);
       else {
         Patch(c, c.area, Material::kSoil);
       }
@@ -551,7 +577,8 @@ class TownGenerator {
   void Trees(const Rect2& r, double density_per_100m2) {
     Rng& rng = b_.rng();
     const double area = (r.x1 - r.x0) * (r.y1 - r.y0);
-    const int n = static_cast<int>(area / 100.0 * density_per_100m2 * o_.vegetation / 0.35 + rng.Uniform());
+    const int n =
+        static_cast<int>(area / 100.0 * density_per_100m2 * o_.vegetation / 0.35 + rng.Uniform());
     for (int k = 0; k < n; ++k) {
       const double cr = rng.Uniform(1.5, 4.0);
       if (r.x1 - r.x0 < 2 * cr || r.y1 - r.y0 < 2 * cr) continue;
@@ -587,7 +614,8 @@ class TownGenerator {
           continue;
         }
         Building& bd = NewBuilding(BuildingKind::kDetached);
-        const double hw = std::min(lw - 6, rng.Uniform(7.5, 13)), hd = std::min(ld - 8, rng.Uniform(8, 12));
+        const double hw = std::min(lw - 6, rng.Uniform(7.5, 13)),
+                     hd = std::min(ld - 8, rng.Uniform(8, 12));
         if (hw < 4 || hd < 4) {
           town_->buildings.pop_back();
           continue;
@@ -598,7 +626,8 @@ class TownGenerator {
         if (rng.Bernoulli(0.35)) {  // L-shaped
           const double ew = hw * rng.Uniform(0.35, 0.5), ed = rng.Uniform(3, 5);
           const double ey = j % 2 == 0 ? y0 + hd : y0 - ed;
-          if (ey > lot.y0 + 1 && ey + ed < lot.y1 - 1) bd.footprint.push_back({x0, ey, x0 + ew, ey + ed});
+          if (ey > lot.y0 + 1 && ey + ed < lot.y1 - 1)
+            bd.footprint.push_back({x0, ey, x0 + ew, ey + ed});
         }
         bd.storeys = rng.UniformInt(1, 3);
         const double sh = rng.Uniform(2.7, 3.1);
@@ -624,7 +653,8 @@ class TownGenerator {
           const double hy = j % 2 == 0 ? lot.y0 + 0.6 : lot.y1 - 0.6;
           Hedge(lot.x0 + 0.5, hy, std::max(lot.x0 + 1.0, dx - 0.5), hy);
         }
-        if (rng.Bernoulli(0.3 * o_.vegetation / 0.35)) Hedge(lot.x1 - 0.5, lot.y0 + 1, lot.x1 - 0.5, lot.y1 - 1);
+        if (rng.Bernoulli(0.3 * o_.vegetation / 0.35))
+          Hedge(lot.x1 - 0.5, lot.y0 + 1, lot.x1 - 0.5, lot.y1 - 1);
       }
     }
   }
@@ -655,8 +685,9 @@ class TownGenerator {
         bd.eave_height_m = bd.storeys * sh + 0.2 + rng.Uniform(-0.2, 0.4);
         bd.roof = roof;
         FacadeStyle style{rng.Bernoulli(0.7) ? wall_base : RandomWall(rng, true), sh, hw / 2};
-        EmitBuilding(b_, &bd, style, roof == RoofKind::kFlat ? Material::kRoofGravel : Material::kRoofTiles,
-                     false, ridge_axis == 0 ? slope * 0.8 : slope, ridge_axis);
+        EmitBuilding(b_, &bd, style,
+                     roof == RoofKind::kFlat ? Material::kRoofGravel : Material::kRoofTiles, false,
+                     ridge_axis == 0 ? slope * 0.8 : slope, ridge_axis);
         x += hw;
       }
       if (rng.Bernoulli(0.6) && w > 20) {
@@ -666,7 +697,8 @@ class TownGenerator {
       }
     }
     // Back gardens with trees and a hedge between them.
-    const Rect2 gardens = {c.area.x0, c.area.y0 + front + depth + 1, c.area.x1, c.area.y1 - front - depth - 1};
+    const Rect2 gardens = {c.area.x0, c.area.y0 + front + depth + 1, c.area.x1,
+                           c.area.y1 - front - depth - 1};
     if (gardens.y1 - gardens.y0 > 4) {
       Trees(gardens, 0.5);
       if (rng.Bernoulli(0.6)) {
@@ -759,10 +791,12 @@ class TownGenerator {
     Rng& rng = b_.rng();
     const double w = c.area.x1 - c.area.x0;
     const double split = rng.Uniform(0.3, 0.7) * w;
-    Patch(c, {c.area.x0, c.area.y0, c.area.x0 + split, c.area.y1}, Material::kField, rng.UniformInt(0, 1));
+    Patch(c, {c.area.x0, c.area.y0, c.area.x0 + split, c.area.y1}, Material::kField,
+          rng.UniformInt(0, 1));
     Patch(c, {c.area.x0 + split, c.area.y0, c.area.x1, c.area.y1},
           rng.Bernoulli(0.5) ? Material::kSoil : Material::kField, rng.UniformInt(0, 1));
-    if (rng.Bernoulli(0.5)) Hedge(c.area.x0 + split, c.area.y0 + 1, c.area.x0 + split, c.area.y1 - 1);
+    if (rng.Bernoulli(0.5))
+      Hedge(c.area.x0 + split, c.area.y0 + 1, c.area.x0 + split, c.area.y1 - 1);
   }
 
   void Parking(BlockContext& c, const Rect2& r) {
@@ -807,8 +841,10 @@ class TownGenerator {
               (t - cross[j] < hr + 3 || cross[j + 1] - t < hr + 3))
             continue;
           const double lane = (rng.Bernoulli(0.5) ? 1 : -1) * hr * rng.Uniform(0.35, 0.7);
-          if (axis == 0) Car(b_, c + lane, t, false);
-          else Car(b_, t, c + lane, true);
+          if (axis == 0)
+            Car(b_, c + lane, t, false);
+          else
+            Car(b_, t, c + lane, true);
         }
       }
     }
@@ -823,10 +859,19 @@ class TownGenerator {
     for (int k = 0; k < n; ++k) {
       const double side = rng.Uniform(), off = rng.Uniform(m + 3, m + 100);
       double x, y;
-      if (side < 0.25) { x = rng.Uniform(t.x0, t.x1); y = t.y0 - off; }
-      else if (side < 0.5) { x = rng.Uniform(t.x0, t.x1); y = t.y1 + off; }
-      else if (side < 0.75) { x = t.x0 - off; y = rng.Uniform(t.y0, t.y1); }
-      else { x = t.x1 + off; y = rng.Uniform(t.y0, t.y1); }
+      if (side < 0.25) {
+        x = rng.Uniform(t.x0, t.x1);
+        y = t.y0 - off;
+      } else if (side < 0.5) {
+        x = rng.Uniform(t.x0, t.x1);
+        y = t.y1 + off;
+      } else if (side < 0.75) {
+        x = t.x0 - off;
+        y = rng.Uniform(t.y0, t.y1);
+      } else {
+        x = t.x1 + off;
+        y = rng.Uniform(t.y0, t.y1);
+      }
       Tree(b_, x, y, rng.Uniform(2, 4.5), rng.Uniform(2, 5));
     }
   }

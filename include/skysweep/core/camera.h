@@ -47,7 +47,7 @@ class Camera {
 
   Matrix3d RotationWorldToCamera() const { return R_.transpose(); }
   Vector3d TranslationWorldToCamera() const { return -R_.transpose() * C_; }
-  Matrix34d P() const;                  // K [R^T | -R^T C]
+  Matrix34d P() const;                                // K [R^T | -R^T C]
   Vector3d OpticalAxis() const { return R_.col(2); }  // viewing direction in world
 
   Vector3d WorldToCamera(const Vector3d& X) const { return R_.transpose() * (X - C_); }

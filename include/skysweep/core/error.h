@@ -37,8 +37,7 @@ namespace internal {
 class ErrorBuilder {
  public:
   // file == nullptr: an input error whose message is only the streamed text.
-  ErrorBuilder(const char* file, int line, const char* condition)
-      : internal_(file != nullptr) {
+  ErrorBuilder(const char* file, int line, const char* condition) : internal_(file != nullptr) {
     if (internal_) {
       stream_ << "Check failed: " << condition << " (" << file << ":" << line << ") ";
     }
@@ -67,16 +66,15 @@ struct ErrorThrower {
 }  // namespace internal
 }  // namespace skysweep
 
-#define SKYSWEEP_CHECK(cond)                     \
-  if (cond) {                                    \
-  } else                                         \
-    ::skysweep::internal::ErrorThrower{} &       \
+#define SKYSWEEP_CHECK(cond)               \
+  if (cond) {                              \
+  } else                                   \
+    ::skysweep::internal::ErrorThrower{} & \
         ::skysweep::internal::ErrorBuilder(__FILE__, __LINE__, #cond)
 
-#define SKYSWEEP_REQUIRE(cond)               \
-  if (cond) {                                \
-  } else                                     \
-    ::skysweep::internal::ErrorThrower{} &   \
-        ::skysweep::internal::ErrorBuilder(nullptr, 0, #cond)
+#define SKYSWEEP_REQUIRE(cond) \
+  if (cond) {                  \
+  } else                       \
+    ::skysweep::internal::ErrorThrower{} & ::skysweep::internal::ErrorBuilder(nullptr, 0, #cond)
 
 #define SKYSWEEP_FAIL() SKYSWEEP_REQUIRE(false)

@@ -88,8 +88,8 @@ class Image {
   std::vector<T> data_;
 };
 
-using ImageU8 = Image<std::uint8_t>;    // gray (1 channel) or RGB (3 channels, R,G,B order)
+using ImageU8 = Image<std::uint8_t>;  // gray (1 channel) or RGB (3 channels, R,G,B order)
 using ImageU16 = Image<std::uint16_t>;
-using ImageF32 = Image<float>;           // depth maps: metres, invalid = 0
+using ImageF32 = Image<float>;  // depth maps: metres, invalid = 0
 
 }  // namespace skysweep

@@ -39,7 +39,7 @@ class LogMessage {
 }  // namespace internal
 }  // namespace skysweep
 
-#define SKYSWEEP_LOG(level)                                            \
-  if (!::skysweep::LogEnabled(::skysweep::LogLevel::level)) {          \
-  } else                                                               \
+#define SKYSWEEP_LOG(level)                                   \
+  if (!::skysweep::LogEnabled(::skysweep::LogLevel::level)) { \
+  } else                                                      \
     ::skysweep::internal::LogMessage(::skysweep::LogLevel::level).stream()

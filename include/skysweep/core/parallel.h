@@ -16,7 +16,8 @@ void SetDefaultNumThreads(int num_threads);  // 0 restores the hardware default
 int ResolveNumThreads(int num_threads);
 
 // Calls fn(chunk_begin, chunk_end) for consecutive chunks of `grain` indices (the last may be
-// shorter) on up to `num_threads` threads (0 = default). Exceptions from fn are rethrown (first one).
+// shorter) on up to `num_threads` threads (0 = default). Exceptions from fn are rethrown (first
+// one).
 void ParallelFor(int begin, int end, int grain, int num_threads,
                  const std::function<void(int, int)>& fn);
 

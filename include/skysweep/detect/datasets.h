@@ -13,12 +13,12 @@ namespace skysweep::detect {
 
 struct DetectionSample {
   std::string image_path;
-  int width = 0, height = 0;        // of the (cropped) sample
+  int width = 0, height = 0;  // of the (cropped) sample
   // Optional crop of the image file: the sample is the region [x0,x1) x [y0,y1); boxes are
   // relative to the region's top-left corner. Empty = the whole image.
   PixelRect crop;
   std::vector<Roi> boxes;
-  std::vector<bool> ignore;         // same size as boxes (crowd / difficult / ignore flags)
+  std::vector<bool> ignore;  // same size as boxes (crowd / difficult / ignore flags)
 };
 
 // COCO: "images" [{id, file_name, width, height}], "annotations" [{image_id, bbox [x,y,w,h],
@@ -48,7 +48,8 @@ DetectionSample ReadCityscapesPolygons(const std::string& json_path, const std::
 // <images_dir>/<city>/<stem>_leftImg8bit.png.
 std::vector<DetectionSample> ReadCityscapesDataset(const std::string& gtfine_dir,
                                                    const std::string& images_dir,
-                                                   const std::vector<std::string>& labels = {"building"});
+                                                   const std::vector<std::string>& labels = {
+                                                       "building"});
 
 // Boxes from a CSV with a header holding xmin,ymin,xmax,ymax[,area_px] columns (pixel edges,
 // max exclusive) over one image; one sample per region. A box belongs to the region holding its

@@ -24,13 +24,13 @@ struct PrecisionRecall {
 };
 
 struct DetectionEvalResult {
-  double ap50 = 0;                  // VOC all-point AP at IoU 0.5
-  double ap75 = 0;                  // VOC all-point AP at IoU 0.75
-  double coco_ap = 0;               // mean over IoU 0.50:0.05:0.95 of the 101-point AP
+  double ap50 = 0;                      // VOC all-point AP at IoU 0.5
+  double ap75 = 0;                      // VOC all-point AP at IoU 0.75
+  double coco_ap = 0;                   // mean over IoU 0.50:0.05:0.95 of the 101-point AP
   std::vector<double> coco_ap_per_iou;  // 10 entries, IoU 0.50, 0.55, ..., 0.95
-  int num_ground_truth = 0;         // not ignored
+  int num_ground_truth = 0;             // not ignored
   int num_detections = 0;
-  PrecisionRecall pr50;             // PR curve at IoU 0.5
+  PrecisionRecall pr50;  // PR curve at IoU 0.5
 };
 
 // `detections[i]` are the detections of image i (Roi::score used), `ground_truth[i]` its boxes.

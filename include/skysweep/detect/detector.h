@@ -66,15 +66,15 @@ struct DetectorConfig {
   // RPN proposals kept before / after NMS (the paper: 12000 before NMS in training).
   int rpn_pre_nms_train = 12000, rpn_post_nms_train = 2000;
   int rpn_pre_nms_test = 3000, rpn_post_nms_test = 100;
-  double rpn_nms_iou = 0.7;       // proposal NMS IoU. (0, 1]
-  double rpn_min_size = 4;        // proposals with a side below this (input px) are dropped. >= 0
-  int rpn_batch = 256;            // anchors sampled per image for the RPN loss. >= 2
+  double rpn_nms_iou = 0.7;  // proposal NMS IoU. (0, 1]
+  double rpn_min_size = 4;   // proposals with a side below this (input px) are dropped. >= 0
+  int rpn_batch = 256;       // anchors sampled per image for the RPN loss. >= 2
   double rpn_positive_fraction = 0.5;
   double rpn_positive_iou = 0.7;  // anchor is positive at IoU >= this (or best for a GT box)
   double rpn_negative_iou = 0.3;  // negative below this
   int roi_batch = 128;            // RoIs sampled per image for the head loss. >= 2
   double roi_positive_fraction = 0.25;
-  double roi_foreground_iou = 0.5;  // foreground at IoU >= this, background below
+  double roi_foreground_iou = 0.5;                    // foreground at IoU >= this, background below
   std::array<float, 4> box_weights = {10, 10, 5, 5};  // head box-delta weights
   // Input normalisation (ImageNet statistics, RGB, 0..1 scale).
   std::array<float, 3> mean = {0.485f, 0.456f, 0.406f};
@@ -99,7 +99,7 @@ struct DetectOptions {
   // RPN proposals scored by the RoI head per image (tile); 0 = the model's rpn_post_nms_test.
   // The res5 / fc head dominates CPU time, so this trades recall for speed. >= 0
   int max_proposals = 0;
-  int num_threads = 2;       // at::set_num_threads; 0 = leave as is
+  int num_threads = 2;  // at::set_num_threads; 0 = leave as is
 
   std::string Validate() const;
 };

@@ -19,7 +19,7 @@ namespace skysweep {
 
 struct ColmapCamera {
   int id = 0;
-  std::string model;           // "PINHOLE" or "SIMPLE_PINHOLE"
+  std::string model;  // "PINHOLE" or "SIMPLE_PINHOLE"
   int width = 0, height = 0;
   std::vector<double> params;  // PINHOLE: fx fy cx cy; SIMPLE_PINHOLE: f cx cy
 };

@@ -28,8 +28,8 @@ struct DepthRequest {
   // Fixed depth range (metres); both 0 = from the sparse points the reference sees
   // (DepthRangeFromPoints: 2-98 percentiles, 10 % margin).
   double min_depth = 0.0, max_depth = 0.0;
-  int ply_stride = 1;     // depth.ply holds every ply_stride-th pixel of rows and columns, [1, 64]
-  std::string out_dir;    // created when missing
+  int ply_stride = 1;   // depth.ply holds every ply_stride-th pixel of rows and columns, [1, 64]
+  std::string out_dir;  // created when missing
   depth::DepthOptions depth;  // min_depth / max_depth of it are set from the range above
 
   std::string Validate() const;  // empty when valid, else one line naming the field

@@ -1,7 +1,7 @@
 // Online key-frame scheduling for five-image bundles.
 //
-// Frames arrive one by one in acquisition order (index 0, 1, 2, ...). Frame k is a key-frame when it
-// has two frames before it and (k - 2) % key_every == 0; its bundle (k-2, k-1, k, k+1, k+2) is
+// Frames arrive one by one in acquisition order (index 0, 1, 2, ...). Frame k is a key-frame when
+// it has two frames before it and (k - 2) % key_every == 0; its bundle (k-2, k-1, k, k+1, k+2) is
 // complete as soon as frame k+2 arrives, so the scheduler emits it then and from that moment needs
 // no frame older than k+3-2 = the next key-frame's ref-2. It therefore never holds more than the
 // five frames of the bundle being completed (for key_every <= 5; fewer than that for larger steps).

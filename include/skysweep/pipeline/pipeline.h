@@ -92,18 +92,18 @@ struct RunOptions {
 
 struct KeyFrameSummary {
   std::string name;
-  int index = 0;                  // position in the sequence
+  int index = 0;  // position in the sequence
   int num_rois = 0;
-  double roi_area_share = 0;      // share of the image's pixels inside >= 1 box
+  double roi_area_share = 0;  // share of the image's pixels inside >= 1 box
   double min_depth = 0, max_depth = 0;
   // read (main thread: decoding, or waiting for the decode-ahead, since the previous key-frame),
   // detect, depth stages (prefixed "depth."), depth (their sum), write; ms
   StageTimings timings;
-  double latency_ms = 0;          // detection + selective depth (what a key-frame costs online)
-  double full_depth_ms = 0;       // --compare-full: full-image depth time
-  double speedup = 0;             // full_depth_ms / selective depth time
-  double agreement = 0;           // share of RoI pixels whose selective depth is within one
-                                  // plane step (of the full sweep, in inverse depth) of the full
+  double latency_ms = 0;     // detection + selective depth (what a key-frame costs online)
+  double full_depth_ms = 0;  // --compare-full: full-image depth time
+  double speedup = 0;        // full_depth_ms / selective depth time
+  double agreement = 0;      // share of RoI pixels whose selective depth is within one
+                             // plane step (of the full sweep, in inverse depth) of the full
   std::vector<depth::RoiSweep> roi_sweeps;  // per RoI: depth range, planes, step (depth_engine.h)
 };
 

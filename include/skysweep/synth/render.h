@@ -10,10 +10,9 @@
 
 #include <cstdint>
 #include <memory>
+#include <nlohmann/json_fwd.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json_fwd.hpp>
 
 #include "skysweep/core/camera.h"
 #include "skysweep/core/image.h"
@@ -23,12 +22,12 @@ namespace skysweep::synth {
 
 // Image-only sensor effects (never applied to depth or masks).
 struct SensorOptions {
-  double exposure = 1.0;          // linear gain before tone mapping, (0, 8]
-  double white_balance_r = 1.0;   // per-channel linear gains, (0, 4]
+  double exposure = 1.0;         // linear gain before tone mapping, (0, 8]
+  double white_balance_r = 1.0;  // per-channel linear gains, (0, 4]
   double white_balance_b = 1.0;
-  double noise_sigma = 0.0;       // std. dev. of additive Gaussian noise, 8-bit grey levels, [0, 50]
-  double blur_sigma_px = 0.0;     // Gaussian blur of the final image, pixels, [0, 10] (0 = off)
-  std::uint64_t noise_seed = 0;   // noise pattern (hashed per pixel: thread-count independent)
+  double noise_sigma = 0.0;      // std. dev. of additive Gaussian noise, 8-bit grey levels, [0, 50]
+  double blur_sigma_px = 0.0;    // Gaussian blur of the final image, pixels, [0, 10] (0 = off)
+  std::uint64_t noise_seed = 0;  // noise pattern (hashed per pixel: thread-count independent)
 
   std::string Validate() const;
 };
@@ -39,36 +38,36 @@ struct RenderOptions {
   // Sun azimuth (degrees clockwise from north, [0, 360)) and elevation ([5, 90]).
   double sun_azimuth_deg = 135.0;
   double sun_elevation_deg = 45.0;
-  double sun_intensity = 1.0;     // relative to the sky light, [0, 4]
-  double sky_intensity = 0.45;    // ambient sky light, [0, 2]
-  bool shadows = true;            // cast shadows (shadow map)
-  int shadow_map_size = 4096;     // texels per side, [256, 8192]
-  double near_m = 0.5;            // near clipping plane, metres, > 0
+  double sun_intensity = 1.0;   // relative to the sky light, [0, 4]
+  double sky_intensity = 0.45;  // ambient sky light, [0, 2]
+  bool shadows = true;          // cast shadows (shadow map)
+  int shadow_map_size = 4096;   // texels per side, [256, 8192]
+  double near_m = 0.5;          // near clipping plane, metres, > 0
   SensorOptions sensor;
-  int num_threads = 0;            // 0 = DefaultNumThreads(); results do not depend on it
+  int num_threads = 0;  // 0 = DefaultNumThreads(); results do not depend on it
 
   std::string Validate() const;
 };
 
 // A building's annotation in one frame (from the instance mask at pixel resolution).
 struct BuildingBox {
-  std::uint16_t instance = 0;     // building id (Town::buildings[instance - 1])
+  std::uint16_t instance = 0;          // building id (Town::buildings[instance - 1])
   int x0 = 0, y0 = 0, x1 = 0, y1 = 0;  // [x0, x1) x [y0, y1): exactly the visible mask pixels
-  long long visible_pixels = 0;   // pixels of the mask with this id
-  long long full_pixels = 0;      // pixels it would cover inside the image with nothing in front
-  bool truncated = false;         // its unoccluded projection leaves the image
-  double in_image_fraction = 1;   // unoccluded projected pixels inside the image / in total
-  double visible_fraction = 1;    // visible_pixels / full_pixels
-  bool ignore = false;            // COCO iscrowd/ignore (rules in synth.h: AnnotationRules)
+  long long visible_pixels = 0;        // pixels of the mask with this id
+  long long full_pixels = 0;     // pixels it would cover inside the image with nothing in front
+  bool truncated = false;        // its unoccluded projection leaves the image
+  double in_image_fraction = 1;  // unoccluded projected pixels inside the image / in total
+  double visible_fraction = 1;   // visible_pixels / full_pixels
+  bool ignore = false;           // COCO iscrowd/ignore (rules in synth.h: AnnotationRules)
 };
 
 struct RenderedFrame {
-  std::string name;               // "000000.png" etc. (set by the callers that name frames)
+  std::string name;  // "000000.png" etc. (set by the callers that name frames)
   Camera camera;
-  ImageU8 image;                  // RGB
-  ImageF32 depth;                 // z-depth, metres, 0 = nothing hit
-  ImageU16 instance_mask;         // building id, 0 = no building
-  std::vector<BuildingBox> boxes; // one per building with >= 1 visible pixel, sorted by id
+  ImageU8 image;                   // RGB
+  ImageF32 depth;                  // z-depth, metres, 0 = nothing hit
+  ImageU16 instance_mask;          // building id, 0 = no building
+  std::vector<BuildingBox> boxes;  // one per building with >= 1 visible pixel, sorted by id
 };
 
 // Rules for the ignore flag (tiny, mostly hidden, border-truncated buildings are kept, flagged).

@@ -26,10 +26,9 @@
 
 #include <cstdint>
 #include <memory>
+#include <nlohmann/json_fwd.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json_fwd.hpp>
 
 #include "skysweep/core/camera.h"
 #include "skysweep/synth/render.h"
@@ -64,16 +63,16 @@ struct FlightOptions {
   // Distance between consecutive camera centres, metres, > 0. The default (about 3 % of the
   // viewing distance at the default altitude and tilt) suits five-image bundles.
   double speed_m_per_frame = 3.5;
-  double heading_deg = 0.0;       // strip: flight direction, degrees clockwise from north
+  double heading_deg = 0.0;  // strip: flight direction, degrees clockwise from north
   // strip: viewing azimuth relative to the heading, degrees (90 = looking to the right side,
   // baselines across the line of sight; 0 = looking forward along the track).
   double look_offset_deg = 90.0;
   // false: straight oblique strip over the town centre, looking sideways-forward along the
   // heading; true: low orbit around the building nearest the town centre, looking at it.
   bool orbit = false;
-  double orbit_radius_m = 60.0;   // orbit: horizontal distance from the building, > 0
-  bool previews = false;          // also write previews/ (colourised depth, boxes overlay)
-  FrameFileFormat format;         // PNG (default) or JPEG frames
+  double orbit_radius_m = 60.0;  // orbit: horizontal distance from the building, > 0
+  bool previews = false;         // also write previews/ (colourised depth, boxes overlay)
+  FrameFileFormat format;        // PNG (default) or JPEG frames
   TownOptions town;
   RenderOptions render;
   AnnotationRules rules;
@@ -87,12 +86,12 @@ std::vector<Camera> FlightCameras(const Town& town, const FlightOptions& options
 std::vector<RenderedFrame> RenderFlight(const FlightOptions& options, std::uint64_t seed);
 
 struct ViewsOptions {
-  int scenes = 1;                                  // number of towns (seeds seed, seed+1, ...)
-  int width = 1920, height = 1080;                 // image size, pixels
-  double hfov_deg = 60.0;                          // horizontal field of view
-  std::vector<double> off_nadir_deg = {0, 30, 60}; // paper protocol
+  int scenes = 1;                                   // number of towns (seeds seed, seed+1, ...)
+  int width = 1920, height = 1080;                  // image size, pixels
+  double hfov_deg = 60.0;                           // horizontal field of view
+  std::vector<double> off_nadir_deg = {0, 30, 60};  // paper protocol
   std::vector<double> distance_m = {100, 150, 200, 250, 300};
-  bool previews = false;                           // also write previews/
+  bool previews = false;  // also write previews/
   TownOptions town;
   RenderOptions render;
   AnnotationRules rules;
@@ -101,16 +100,16 @@ struct ViewsOptions {
 };
 
 struct DatasetOptions {
-  int train = 100, val = 20;          // images per split, >= 0
-  int width = 1024, height = 576;     // image size, pixels
-  int images_per_scene = 10;          // images rendered per town, >= 1
-  double min_distance_m = 60, max_distance_m = 350;   // viewing distance range
-  double max_off_nadir_deg = 65;      // off-nadir drawn from [0, max]
+  int train = 100, val = 20;                         // images per split, >= 0
+  int width = 1024, height = 576;                    // image size, pixels
+  int images_per_scene = 10;                         // images rendered per town, >= 1
+  double min_distance_m = 60, max_distance_m = 350;  // viewing distance range
+  double max_off_nadir_deg = 65;                     // off-nadir drawn from [0, max]
   double min_hfov_deg = 45, max_hfov_deg = 75;
-  bool sensor_effects = true;         // random exposure, white balance, noise, blur per image
-  bool vary_sun = true;               // random sun per scene
-  bool previews = false;              // also write previews/ in each split
-  TownOptions town;                   // knobs are also jittered per scene (density, storeys)
+  bool sensor_effects = true;  // random exposure, white balance, noise, blur per image
+  bool vary_sun = true;        // random sun per scene
+  bool previews = false;       // also write previews/ in each split
+  TownOptions town;            // knobs are also jittered per scene (density, storeys)
   RenderOptions render;
   AnnotationRules rules;
 
@@ -119,10 +118,10 @@ struct DatasetOptions {
 
 // What a folder was made from (written to scene.json).
 struct SceneInfo {
-  std::string mode;                    // "views" | "flight" | "dataset-train" | "dataset-val"
-  std::vector<std::uint64_t> seeds;    // town seeds used
-  std::vector<int> frame_scene;        // per frame: index into seeds (may be empty: all 0)
-  std::string options_json;            // the mode's options as a JSON text (copied verbatim)
+  std::string mode;                  // "views" | "flight" | "dataset-train" | "dataset-val"
+  std::vector<std::uint64_t> seeds;  // town seeds used
+  std::vector<int> frame_scene;      // per frame: index into seeds (may be empty: all 0)
+  std::string options_json;          // the mode's options as a JSON text (copied verbatim)
 };
 
 // Streams frames into an output folder (layout above) without keeping them in memory. Files go

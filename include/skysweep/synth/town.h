@@ -8,10 +8,9 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <nlohmann/json_fwd.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json_fwd.hpp>
 
 namespace skysweep::synth {
 
@@ -40,10 +39,27 @@ void from_json(const nlohmann::json& j, TownOptions& o);
 
 // Surface materials; each has a procedural texture (see materials.cc).
 enum class Material : std::uint8_t {
-  kGrass, kSoil, kField, kAsphalt, kRoad, kSidewalk, kParking, kPaving,      // ground
-  kWallPlaster, kWallBrick, kWallConcrete, kWallGlass,                     // facades
-  kRoofTiles, kRoofGravel, kRoofMetal,                                       // roofs
-  kBalcony, kCar, kCarGlass, kTreeCrown, kTrunk, kHedge,                     // objects
+  kGrass,
+  kSoil,
+  kField,
+  kAsphalt,
+  kRoad,
+  kSidewalk,
+  kParking,
+  kPaving,  // ground
+  kWallPlaster,
+  kWallBrick,
+  kWallConcrete,
+  kWallGlass,  // facades
+  kRoofTiles,
+  kRoofGravel,
+  kRoofMetal,  // roofs
+  kBalcony,
+  kCar,
+  kCarGlass,
+  kTreeCrown,
+  kTrunk,
+  kHedge,  // objects
   kCount
 };
 const char* ToString(Material m);
@@ -72,13 +88,13 @@ struct Rect2 {
 };
 
 struct Building {
-  std::uint16_t id = 0;              // instance id (1..65535), as in the masks
+  std::uint16_t id = 0;  // instance id (1..65535), as in the masks
   BuildingKind kind = BuildingKind::kDetached;
   RoofKind roof = RoofKind::kFlat;
-  std::vector<Rect2> footprint;      // union of rectangles (rectangle, L, U, courtyard)
+  std::vector<Rect2> footprint;  // union of rectangles (rectangle, L, U, courtyard)
   int storeys = 1;
-  double eave_height_m = 3.0;        // wall height
-  double top_height_m = 3.0;         // highest point (ridge / parapet)
+  double eave_height_m = 3.0;  // wall height
+  double top_height_m = 3.0;   // highest point (ridge / parapet)
   Eigen::Vector3d bounds_min = Eigen::Vector3d::Zero(), bounds_max = Eigen::Vector3d::Zero();
 };
 
@@ -96,12 +112,12 @@ struct GroundLayout {
   std::vector<double> road_x, road_y;
   double road_width_m = 10.0;
   double sidewalk_m = 3.0;
-  Rect2 town;                          // the built-up square
+  Rect2 town;  // the built-up square
   // Patches inside blocks, grouped by block (block b = bx + by * (road_x.size() - 1) owns
   // patches [block_first_patch[b], block_first_patch[b + 1])); later patches win.
   std::vector<GroundPatch> patches;
   std::vector<int> block_first_patch;
-  double extent_m = 6000.0;            // ground square side
+  double extent_m = 6000.0;  // ground square side
   std::uint32_t seed = 0;
 };
 
