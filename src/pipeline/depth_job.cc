@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "frame_input.h"
+#include "roi_source.h"
 #include "skysweep/core/bundle.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/logging.h"
@@ -32,18 +33,24 @@ void Subsample(const ImageF32& depth, const Camera& cam, int stride, ImageF32* o
                                     (cam.cy() - off) / stride, w, h, cam.R(), cam.C());
 }
 
-// The five images of the bundle with their cameras; `images` owns the pixels.
-Bundle LoadBundle(const DepthRequest& r, const SparseModel& model, std::array<ImageU8, 5>* images) {
+// The five images of the bundle with their cameras, read at the depth resolution when the scale is
+// <= 1/2 (ReadFrameImageForScale, the policy of RunPipeline); `images` owns the pixels and
+// `stored` receives the reference's stored size.
+Bundle LoadBundle(const DepthRequest& r, const SparseModel& model, std::array<ImageU8, 5>* images,
+                  int* stored_width, int* stored_height) {
   const std::vector<std::string> names = model.ImageNamesInOrder();
   const BundleIndices idx = SelectBundle(names, r.reference, r.views);
   auto load = [&](int index, int slot) {
     const std::string& name = names[index];
     const ColmapImage* im = model.FindImage(name);
     SKYSWEEP_REQUIRE(im != nullptr) << "image '" << name << "' is not in the sparse model";
+    ScaledFrameImage frame = ReadFrameImageForScale(r.images_dir, name, model.CameraOf(im->id),
+                                                    r.sparse_dir, r.depth.scale);
+    if (slot == 0) *stored_width = frame.stored_width, *stored_height = frame.stored_height;
     BundleView v;
     v.name = name;
-    v.camera = model.CameraOf(im->id);
-    (*images)[slot] = ReadFrameImage(r.images_dir, name, v.camera, r.sparse_dir);
+    v.camera = frame.camera;
+    (*images)[slot] = std::move(frame.image);
     v.image = (*images)[slot].view();
     return v;
   };
@@ -53,14 +60,20 @@ Bundle LoadBundle(const DepthRequest& r, const SparseModel& model, std::array<Im
   return bundle;
 }
 
-std::vector<Roi> LoadRois(const DepthRequest& r, const BundleView& reference) {
+// The RoIs of the request (stored-image pixels, as the file says) in the pixels of `reference`.
+std::vector<Roi> LoadRois(const DepthRequest& r, const BundleView& reference, int stored_width,
+                          int stored_height) {
   if (r.rois_path.empty()) return {};
   const RoiList list = ReadRoiJson(r.rois_path);
-  const int w = reference.image.width, h = reference.image.height;
-  SKYSWEEP_REQUIRE(list.width == 0 || (list.width == w && list.height == h))
+  SKYSWEEP_REQUIRE(list.width == 0 || (list.width == stored_width && list.height == stored_height))
       << r.rois_path << ": boxes are for a " << list.width << "x" << list.height << " image but "
-      << reference.name << " is " << w << "x" << h;
-  return list.rois;
+      << reference.name << " is " << stored_width << "x" << stored_height;
+  std::vector<Roi> rois;
+  for (const Roi& roi : list.rois) {
+    rois.push_back(RoiResized(roi, stored_width, stored_height, reference.image.width,
+                              reference.image.height));
+  }
+  return rois;
 }
 
 nlohmann::json RunJson(const DepthRequest& r, const DepthRunResult& out) {
@@ -110,7 +123,10 @@ DepthRunResult RunDepth(const DepthRequest& r) {
   // ---- inputs.
   const SparseModel model = ReadSparseModel(r.sparse_dir);
   std::array<ImageU8, 5> images;
-  const Bundle bundle = LoadBundle(r, model, &images);
+  int stored_width = 0, stored_height = 0;
+  const Bundle bundle = LoadBundle(r, model, &images, &stored_width, &stored_height);
+  // Frames read at the depth resolution are matched at scale 1 (the same maps and camera).
+  const bool reduced = bundle.reference.image.width != stored_width;
   DepthRunResult out;
   out.reference = bundle.reference.name;
   for (int v = 0; v < Bundle::kNumMatching; ++v) out.views[v] = bundle.matching[v].name;
@@ -128,7 +144,7 @@ DepthRunResult RunDepth(const DepthRequest& r) {
     out.depth_range_source = "sparse points (2-98 percentiles, 10% margin, " +
                              std::to_string(model.PointsSeenBy(ref.id).size()) + " points)";
   }
-  const std::vector<Roi> rois = LoadRois(r, bundle.reference);
+  const std::vector<Roi> rois = LoadRois(r, bundle.reference, stored_width, stored_height);
   out.num_rois = static_cast<int>(rois.size());
 
   // ---- compute.
@@ -143,7 +159,9 @@ DepthRunResult RunDepth(const DepthRequest& r) {
           ? depth::RoiDepthRangesFromPoints(bundle.reference.camera, rois,
                                             model.PointsSeenBy(ref_image.id))
           : std::vector<depth::DepthRange>{};
-  out.depth = depth::EstimateDepth(bundle, rois, out.options, roi_ranges);
+  depth::DepthOptions engine_options = out.options;
+  if (reduced) engine_options.scale = 1.0;
+  out.depth = depth::EstimateDepth(bundle, rois, engine_options, roi_ranges);
   const depth::DepthResult& d = out.depth;
   for (int y = 0; y < d.depth.height(); ++y)
     for (int x = 0; x < d.depth.width(); ++x) out.valid_pixels += d.depth(x, y) > 0;

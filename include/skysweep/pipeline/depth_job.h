@@ -5,7 +5,9 @@
 //   depth.ply (coloured points, every ply_stride-th pixel) and run.json (inputs, options,
 //   timings, counts).
 // Everything is computed before the first file is written; each file is written atomically.
-// Images must have the size of their camera in the model (the policy of RunPipeline too).
+// Images must have the size of their camera in the model, and at a depth scale <= 1/2 they are
+// read at the depth resolution (JPEG DCT scaling, then an exact area resize): the policy of
+// RunPipeline too. RoI files are in stored-image pixels.
 #pragma once
 
 #include <array>
