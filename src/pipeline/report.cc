@@ -1,12 +1,7 @@
 #include "skysweep/pipeline/report.h"
 
 #include <algorithm>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 #include <sstream>
-
-#include "io/opencv_image.h"
-#include "skysweep/core/error.h"
 
 namespace skysweep {
 namespace {
@@ -148,53 +143,6 @@ void StageChart(std::ostringstream& html, const std::vector<ReportFrame>& frames
 }
 
 }  // namespace
-
-std::string Base64Encode(const std::string& bytes) {
-  static constexpr char kTable[] =
-      "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  out.reserve((bytes.size() + 2) / 3 * 4);
-  std::size_t i = 0;
-  for (; i + 2 < bytes.size(); i += 3) {
-    const unsigned v = (static_cast<unsigned char>(bytes[i]) << 16) |
-                       (static_cast<unsigned char>(bytes[i + 1]) << 8) |
-                       static_cast<unsigned char>(bytes[i + 2]);
-    out += kTable[(v >> 18) & 63];
-    out += kTable[(v >> 12) & 63];
-    out += kTable[(v >> 6) & 63];
-    out += kTable[v & 63];
-  }
-  const std::size_t rest = bytes.size() - i;
-  if (rest > 0) {
-    unsigned v = static_cast<unsigned char>(bytes[i]) << 16;
-    if (rest == 2) v |= static_cast<unsigned char>(bytes[i + 1]) << 8;
-    out += kTable[(v >> 18) & 63];
-    out += kTable[(v >> 12) & 63];
-    out += rest == 2 ? kTable[(v >> 6) & 63] : '=';
-    out += '=';
-  }
-  return out;
-}
-
-std::string PngDataUri(ImageView<const std::uint8_t> image, int max_width) {
-  SKYSWEEP_CHECK(image.channels == 1 || image.channels == 3) << "channels " << image.channels;
-  cv::Mat mat = AsMat(image);
-  cv::Mat bgr;
-  if (image.channels == 3) {
-    cv::cvtColor(mat, bgr, cv::COLOR_RGB2BGR);
-  } else {
-    bgr = mat;
-  }
-  if (max_width > 0 && bgr.cols > max_width) {
-    const double f = static_cast<double>(max_width) / bgr.cols;
-    cv::Mat small;
-    cv::resize(bgr, small, cv::Size(), f, f, cv::INTER_AREA);
-    bgr = small;
-  }
-  std::vector<uchar> png;
-  SKYSWEEP_CHECK(cv::imencode(".png", bgr, png)) << "PNG encoding failed";
-  return "data:image/png;base64," + Base64Encode(std::string(png.begin(), png.end()));
-}
 
 std::string RenderHtmlReport(const std::vector<ReportFrame>& frames,
                              const std::vector<std::pair<std::string, std::string>>& totals,

@@ -5,14 +5,6 @@
 namespace skysweep {
 namespace {
 
-TEST(ReportTest, Base64KnownVectors) {
-  EXPECT_EQ(Base64Encode(""), "");
-  EXPECT_EQ(Base64Encode("f"), "Zg==");
-  EXPECT_EQ(Base64Encode("fo"), "Zm8=");
-  EXPECT_EQ(Base64Encode("foo"), "Zm9v");
-  EXPECT_EQ(Base64Encode("foobar"), "Zm9vYmFy");
-}
-
 TEST(ReportTest, LinksThumbnailsAndEscapesText) {
   ReportFrame f;
   f.name = "000002.png <ref>";

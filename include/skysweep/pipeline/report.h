@@ -12,8 +12,6 @@
 #include <utility>
 #include <vector>
 
-#include "skysweep/core/image.h"
-
 namespace skysweep {
 
 // One picture of a key-frame: paths relative to the report's folder; empty = not written.
@@ -43,9 +41,5 @@ struct ReportOptions {
 std::string RenderHtmlReport(const std::vector<ReportFrame>& frames,
                              const std::vector<std::pair<std::string, std::string>>& totals,
                              const ReportOptions& options = {});
-
-std::string Base64Encode(const std::string& bytes);
-// PNG-encodes an RGB or gray image and returns a data: URI.
-std::string PngDataUri(ImageView<const std::uint8_t> image, int max_width);
 
 }  // namespace skysweep
