@@ -25,6 +25,7 @@
 #include <sstream>
 
 #include "background.h"
+#include "fixed_format.h"
 #include "frame_feed.h"
 #include "frame_input.h"
 #include "io/opencv_image.h"
@@ -71,14 +72,6 @@ struct ComputedKeyFrame {
 constexpr int kThumbnailWidth = 320;  // px, the width the report shows the pictures at
 
 std::string FrameStem(const std::string& name) { return fs::path(name).stem().string(); }
-
-std::string Fixed(double v, int digits) {
-  std::ostringstream s;
-  s.setf(std::ios::fixed);
-  s.precision(digits);
-  s << v;
-  return s.str();
-}
 
 json TimingsToJson(const StageTimings& t) {
   json j = json::object();

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <sstream>
 
+#include "fixed_format.h"
+
 namespace skysweep {
 namespace {
 
@@ -28,14 +30,6 @@ std::string HtmlEscape(const std::string& s) {
     }
   }
   return out;
-}
-
-std::string Fixed(double v, int digits) {
-  std::ostringstream s;
-  s.setf(std::ios::fixed);
-  s.precision(digits);
-  s << v;
-  return s.str();
 }
 
 void FactsTable(std::ostringstream& html,
