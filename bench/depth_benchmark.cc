@@ -125,7 +125,11 @@ void BM_Depth(benchmark::State& state, const std::string& label, int num_boxes,
   o.matching_upsampling = upsampling;
   auto engine = depth::DepthEngine::Create(o);
   const std::vector<Roi> rois = Boxes(num_boxes);
-  engine->Run(*bundle, rois);  // warm-up: sizes the scratch buffers once
+  // The first run of a fresh engine is what a one-shot `skysweep depth` pays: it sizes the
+  // scratch buffers (and faults their pages in). Timed separately from the steady state.
+  Timer first_timer;
+  const depth::DepthResult first = engine->Run(*bundle, rois);
+  const double first_ms = first_timer.ElapsedMs();
   std::map<std::string, std::vector<double>> stages;
   std::vector<double> totals;
   double share = 1.0;
@@ -140,11 +144,14 @@ void BM_Depth(benchmark::State& state, const std::string& label, int num_boxes,
   const double total = Median(totals);
   for (const auto& [name, v] : stages) state.counters[name + "_ms"] = Median(v);
   state.counters["total_ms"] = total;
+  state.counters["first_run_ms"] = first_ms;
+  for (const auto& [name, ms] : first.timings.stages) state.counters["first_" + name + "_ms"] = ms;
   state.counters["roi_share"] = share;
   state.counters["Mpx_planes_per_s"] =
       kWidth * kHeight * static_cast<double>(kPlanes) / total / 1e3;
   state.counters["peak_rss_MB"] = PeakRssMb();
   GetResults().median_ms[label] = total;
+  GetResults().median_ms[label + "_first"] = first_ms;
   GetResults().median_ms[label + "_share"] = share;
   if (!rois.empty()) {
     const depth::DepthResult sel = engine->Run(*bundle, rois);
@@ -234,6 +241,9 @@ int main(int argc, char** argv) {
         full, full / hh, hh);
     std::printf("                              = %.3f x StereoSGBM MODE_SGBM (%.1f ms)\n",
                 full / sgbm, sgbm);
+    std::printf(
+        "  full, first run of a fresh engine %8.1f ms = %.3f x steady state  [target <= 1.3]\n",
+        get("full_first"), get("full_first") / full);
   }
   if (get("full_up2") > 0 && full > 0) {
     std::printf("  full, matching_upsampling 2: %8.1f ms = %.3f x full\n", get("full_up2"),

@@ -157,9 +157,9 @@ inline __m128i Subset16(__m128i a, __m128i b) {
   return _mm_or_si128(s, _mm_and_si128(ma, mb));
 }
 
-}  // namespace
-
-void CostRowsAvx2(const CostInput& in, const PixelRect& rect, int y0, int y1, std::uint8_t* cost) {
+// The row loop, instantiated per sampling mode so the view-cost function is inlined.
+template <bool kBilinear>
+void CostRows(const CostInput& in, const PixelRect& rect, int y0, int y1, std::uint8_t* cost) {
   const int P = in.warps->num_planes;
   const int stride = static_cast<int>(in.warps->h[0][0].size());
   const int P8 = P / 8 * 8;
@@ -175,7 +175,7 @@ void CostRowsAvx2(const CostInput& in, const PixelRect& rect, int y0, int y1, st
       const __m256i ref = _mm256_set1_epi64x(static_cast<long long>(ref_row[x]));
       std::uint8_t* out = row + (x - rect.x0) * P;
       for (int p = 0; p < P8; p += 8) {
-        const auto view_cost = in.bilinear ? ViewCost8Bilinear : ViewCost8;
+        constexpr auto view_cost = kBilinear ? ViewCost8Bilinear : ViewCost8;
         const __m128i c0 = view_cost(in, 0, p, xc, rc.data(), stride, ref);
         const __m128i c1 = view_cost(in, 1, p, xc, rc.data(), stride, ref);
         const __m128i c2 = view_cost(in, 2, p, xc, rc.data(), stride, ref);
@@ -186,6 +186,16 @@ void CostRowsAvx2(const CostInput& in, const PixelRect& rect, int y0, int y1, st
       }
       if (P8 < P) internal::CostPixelScalar(in, x, y, P8, P, rc.data(), stride, out);
     }
+  }
+}
+
+}  // namespace
+
+void CostRowsAvx2(const CostInput& in, const PixelRect& rect, int y0, int y1, std::uint8_t* cost) {
+  if (in.bilinear) {
+    CostRows<true>(in, rect, y0, y1, cost);
+  } else {
+    CostRows<false>(in, rect, y0, y1, cost);
   }
 }
 

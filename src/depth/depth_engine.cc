@@ -111,7 +111,7 @@ class DepthEngineImpl final : public DepthEngine {
   DepthResult Run(const Bundle& bundle, const std::vector<Roi>& rois,
                   const std::vector<DepthRange>& roi_ranges) override;
   std::size_t ScratchBytes() const override {
-    std::size_t b = cost_.size() + 2 * sum_.size() + 2 * sgm_.buffer.size() + 2 * sgm_.sum_b.size();
+    std::size_t b = cost_.size() + 2 * sum_.size() + 2 * sgm_.buffer.size();
     for (const auto& m : line_masks_) b += m.capacity();
     for (const auto& c : census_) b += 8 * c.stride() * c.height();
     for (const auto& g : gray_) b += g.stride() * g.height();

@@ -189,14 +189,19 @@ TEST_F(DepthEngineTest, SelectiveAgreesWithFullInsideRois) {
   EXPECT_GE(share, 0.95);
   // Work and memory scale with the domains, not the image (checked on the scratch size, not on
   // timings). Without margins the two boxes stay separate domains (their bounding box would be
-  // 1.31x their union, above the merge slack); the largest is 75x65 of 160x120 pixels.
+  // 1.31x their union, above the merge slack); the largest is 75x65 of 160x120 pixels, 0.25 of
+  // the image. The per-image buffers (gray images, Census descriptors) do not depend on the
+  // RoIs: they are measured with a 4x4 box and taken out of the comparison.
   DepthOptions bare = o;
   bare.roi_margin = 0;
   auto bare_engine = DepthEngine::Create(bare);
   bare_engine->Run(*bundle_, {a, b});
+  auto tiny_engine = DepthEngine::Create(bare);
+  tiny_engine->Run(*bundle_, {Roi{70, 50, 74, 54, 1.0f, "building"}});
   auto full_engine = DepthEngine::Create(o);
   full_engine->Run(*bundle_, {});
-  EXPECT_LT(bare_engine->ScratchBytes(), 0.4 * full_engine->ScratchBytes());
+  const double fixed = static_cast<double>(tiny_engine->ScratchBytes());
+  EXPECT_LT(bare_engine->ScratchBytes() - fixed, 0.3 * (full_engine->ScratchBytes() - fixed));
 }
 
 TEST_F(DepthEngineTest, BilinearSamplingSimdEqualsScalarAndIsAccurate) {

@@ -10,14 +10,17 @@
 
 namespace skysweep::depth {
 
+// One group of four paths over rows [row_begin, row_end) of its sweep (sign 1: forward, row r is
+// image row r; -1: backward, row r is image row height - 1 - r), continuing the path state kept in
+// `buffer` (initialised at row 0). accumulate: sum += the group's path costs, else sum = them.
 void SgmGroupAvx2(const std::uint8_t* cost, int width, int height, int num_planes,
-                  const std::uint8_t* line_mask, const SgmParams& params, int sign,
-                  std::uint16_t* sum, std::uint16_t* buffer);
+                  const std::uint8_t* line_mask, const SgmParams& params, int sign, int row_begin,
+                  int row_end, bool accumulate, std::uint16_t* sum, std::uint16_t* buffer);
 void SgmGroupAvx512(const std::uint8_t* cost, int width, int height, int num_planes,
                     const std::uint8_t* line_mask, const SgmParams& params, int sign,
-                    std::uint16_t* sum, std::uint16_t* buffer);
+                    int row_begin, int row_end, bool accumulate, std::uint16_t* sum,
+                    std::uint16_t* buffer);
 std::size_t SgmGroupBufferElements(int width, int num_planes);
-void AddSumsAvx2(std::uint16_t* dst, const std::uint16_t* src, std::size_t n);
 
 namespace {
 void CheckParams(int width, int height, int num_planes, const SgmParams& params) {
@@ -81,28 +84,32 @@ void Sgm(const std::uint8_t* cost, int width, int height, int num_planes,
   }
   const bool avx512 = SimdLevel() >= 2 && num_planes % 32 == 0;
   const std::size_t group = SgmGroupBufferElements(width, num_planes);
-  const std::size_t n = static_cast<std::size_t>(width) * height * num_planes;
   std::uint16_t* buffer = scratch->buffer.Get(2 * group);
-  std::uint16_t* sum_b = scratch->sum_b.Get(n);
-  // Group 0: the 4 forward paths into `sum`; group 1: the 4 backward paths into sum_b. Each group
-  // is sequential, the two run concurrently; integer sums make the result thread-independent.
-  ParallelFor(0, 2, 1, num_threads, [&](int g0, int g1) {
-    for (int g = g0; g < g1; ++g) {
-      std::uint16_t* out = g == 0 ? sum : sum_b;
-      std::uint16_t* buf = buffer + g * group;
-      if (avx512) {
-        SgmGroupAvx512(cost, width, height, num_planes, line_mask, params, g == 0 ? 1 : -1, out,
-                       buf);
-      } else {
-        SgmGroupAvx2(cost, width, height, num_planes, line_mask, params, g == 0 ? 1 : -1, out, buf);
+  // The forward group (4 paths from the top / left) and the backward group (the mirrored 4) run
+  // concurrently and add into the one `sum` volume, without a second volume: in phase 0 the
+  // forward group stores the top half of the rows and the backward group the bottom half; in
+  // phase 1 each adds into the half the other stored. The two groups never touch the same row at
+  // the same time, and integer sums make the result independent of the thread count.
+  const int top = height / 2;
+  const int first_rows[2] = {top, height - top};  // rows of each group's sweep in phase 0
+  for (int phase = 0; phase < 2; ++phase) {
+    ParallelFor(0, 2, 1, num_threads, [&](int g0, int g1) {
+      for (int g = g0; g < g1; ++g) {
+        const int begin = phase == 0 ? 0 : first_rows[g];
+        const int end = phase == 0 ? first_rows[g] : height;
+        const int sign = g == 0 ? 1 : -1;
+        const bool accumulate = phase == 1;
+        std::uint16_t* buf = buffer + g * group;
+        if (avx512) {
+          SgmGroupAvx512(cost, width, height, num_planes, line_mask, params, sign, begin, end,
+                         accumulate, sum, buf);
+        } else {
+          SgmGroupAvx2(cost, width, height, num_planes, line_mask, params, sign, begin, end,
+                       accumulate, sum, buf);
+        }
       }
-    }
-  });
-  const int rows = height;
-  const std::size_t row_elems = static_cast<std::size_t>(width) * num_planes;
-  ParallelFor(0, rows, 16, num_threads, [&](int y0, int y1) {
-    AddSumsAvx2(sum + y0 * row_elems, sum_b + y0 * row_elems, (y1 - y0) * row_elems);
-  });
+    });
+  }
 }
 
 }  // namespace skysweep::depth

@@ -1,6 +1,6 @@
 // AVX2 SGM kernel: one group of four paths (forward: from left, top-left, top, top-right; or the
-// mirrored backward group) in one sweep, 16 planes per vector, uint16 path costs with saturated
-// neighbour terms. Bit-identical to SgmReference (exact integer arithmetic, no saturation occurs
+// mirrored backward group) over a range of rows of its sweep, 16 planes per vector, uint16 path
+// costs with saturated neighbour terms, stored into or added to the sums. Bit-identical to SgmReference (exact integer arithmetic, no saturation occurs
 // for valid penalties).
 
 #include <cstddef>
@@ -31,19 +31,10 @@ std::size_t SgmGroupBufferElements(int width, int num_planes) {
   return static_cast<std::size_t>(7 * width + 1) * SlotSize(num_planes) + 7 * width + 16;
 }
 
-void AddSumsAvx2(std::uint16_t* dst, const std::uint16_t* src, std::size_t n) {
-  std::size_t i = 0;
-  for (; i + 16 <= n; i += 16) {
-    const __m256i a = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(dst + i));
-    const __m256i b = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(src + i));
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst + i), _mm256_add_epi16(a, b));
-  }
-  for (; i < n; ++i) dst[i] = static_cast<std::uint16_t>(dst[i] + src[i]);
-}
-
 void SgmGroupAvx2(const std::uint8_t* cost, int width, int height, int num_planes,
                   const std::uint8_t* line_mask, const SgmParams& params, int sign,
-                  std::uint16_t* sum, std::uint16_t* buffer) {
+                  int row_begin, int row_end, bool accumulate, std::uint16_t* sum,
+                  std::uint16_t* buffer) {
   const int D = num_planes, Ds = SlotSize(D), w = width, S = sign;
   const std::size_t row = static_cast<std::size_t>(w) * Ds;
   std::uint16_t* hrow = buffer;
@@ -54,16 +45,26 @@ void SgmGroupAvx2(const std::uint8_t* cost, int width, int height, int num_plane
   std::uint16_t* hmin = minima;
   std::uint16_t* mprev[3] = {minima + w, minima + 2 * w, minima + 3 * w};
   std::uint16_t* mcur[3] = {minima + 4 * w, minima + 5 * w, minima + 6 * w};
-  // Pads of every slot = 0xFFFF, the zero slot's planes = 0.
-  for (std::size_t s = 0; s < static_cast<std::size_t>(7 * w + 1); ++s) {
-    std::uint16_t* slot = buffer + s * Ds;
-    for (int i = 0; i < kPad; ++i) slot[i] = slot[kPad + D + i] = 0xFFFF;
+  if (row_begin == 0) {
+    // Pads of every slot = 0xFFFF, the zero slot's planes = 0.
+    for (std::size_t s = 0; s < static_cast<std::size_t>(7 * w + 1); ++s) {
+      std::uint16_t* slot = buffer + s * Ds;
+      for (int i = 0; i < kPad; ++i) slot[i] = slot[kPad + D + i] = 0xFFFF;
+    }
+    for (int d = 0; d < D; ++d) zero[kPad + d] = 0;
   }
-  for (int d = 0; d < D; ++d) zero[kPad + d] = 0;
+  // The previous / current row buffers alternate every row: after an odd number of rows the
+  // previous row of the sweep is in cur[].
+  if (row_begin % 2 != 0) {
+    for (int j = 0; j < 3; ++j) {
+      std::swap(prev[j], cur[j]);
+      std::swap(mprev[j], mcur[j]);
+    }
+  }
   const __m256i p1v = _mm256_set1_epi16(static_cast<short>(params.p1_half_bits));
   const std::uint16_t* zp = zero + kPad;
 
-  for (int yi = 0; yi < height; ++yi) {
+  for (int yi = row_begin; yi < row_end; ++yi) {
     const int y = S > 0 ? yi : height - 1 - yi;
     const bool has_row = yi > 0;
     for (int xi = 0; xi < w; ++xi) {
@@ -96,7 +97,8 @@ void SgmGroupAvx2(const std::uint8_t* cost, int width, int height, int num_plane
       for (int k = 0; k < D; k += 16) {
         const __m256i cv =
             _mm256_cvtepu8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(c + k)));
-        __m256i acc = _mm256_setzero_si256();
+        __m256i acc = accumulate ? _mm256_loadu_si256(reinterpret_cast<const __m256i*>(s + k))
+                                 : _mm256_setzero_si256();
         for (int j = 0; j < 4; ++j) {
           const std::uint16_t* p = pr[j] + k;
           const __m256i a = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));

@@ -30,7 +30,8 @@ inline std::uint16_t HorizontalMin(__m512i v512) {
 
 void SgmGroupAvx512(const std::uint8_t* cost, int width, int height, int num_planes,
                     const std::uint8_t* line_mask, const SgmParams& params, int sign,
-                    std::uint16_t* sum, std::uint16_t* buffer) {
+                    int row_begin, int row_end, bool accumulate, std::uint16_t* sum,
+                    std::uint16_t* buffer) {
   const int D = num_planes, Ds = SlotSize(D), w = width, S = sign;
   const std::size_t row = static_cast<std::size_t>(w) * Ds;
   std::uint16_t* hrow = buffer;
@@ -41,16 +42,26 @@ void SgmGroupAvx512(const std::uint8_t* cost, int width, int height, int num_pla
   std::uint16_t* hmin = minima;
   std::uint16_t* mprev[3] = {minima + w, minima + 2 * w, minima + 3 * w};
   std::uint16_t* mcur[3] = {minima + 4 * w, minima + 5 * w, minima + 6 * w};
-  // Pads of every slot = 0xFFFF, the zero slot's planes = 0.
-  for (std::size_t s = 0; s < static_cast<std::size_t>(7 * w + 1); ++s) {
-    std::uint16_t* slot = buffer + s * Ds;
-    for (int i = 0; i < kPad; ++i) slot[i] = slot[kPad + D + i] = 0xFFFF;
+  if (row_begin == 0) {
+    // Pads of every slot = 0xFFFF, the zero slot's planes = 0.
+    for (std::size_t s = 0; s < static_cast<std::size_t>(7 * w + 1); ++s) {
+      std::uint16_t* slot = buffer + s * Ds;
+      for (int i = 0; i < kPad; ++i) slot[i] = slot[kPad + D + i] = 0xFFFF;
+    }
+    for (int d = 0; d < D; ++d) zero[kPad + d] = 0;
   }
-  for (int d = 0; d < D; ++d) zero[kPad + d] = 0;
+  // The previous / current row buffers alternate every row: after an odd number of rows the
+  // previous row of the sweep is in cur[].
+  if (row_begin % 2 != 0) {
+    for (int j = 0; j < 3; ++j) {
+      std::swap(prev[j], cur[j]);
+      std::swap(mprev[j], mcur[j]);
+    }
+  }
   const __m512i p1v = _mm512_set1_epi16(static_cast<short>(params.p1_half_bits));
   const std::uint16_t* zp = zero + kPad;
 
-  for (int yi = 0; yi < height; ++yi) {
+  for (int yi = row_begin; yi < row_end; ++yi) {
     const int y = S > 0 ? yi : height - 1 - yi;
     const bool has_row = yi > 0;
     for (int xi = 0; xi < w; ++xi) {
@@ -83,7 +94,7 @@ void SgmGroupAvx512(const std::uint8_t* cost, int width, int height, int num_pla
       for (int k = 0; k < D; k += 32) {
         const __m512i cv =
             _mm512_cvtepu8_epi16(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(c + k)));
-        __m512i acc = _mm512_setzero_si512();
+        __m512i acc = accumulate ? _mm512_loadu_si512(s + k) : _mm512_setzero_si512();
         for (int j = 0; j < 4; ++j) {
           const std::uint16_t* p = pr[j] + k;
           const __m512i a = _mm512_loadu_si512(p);

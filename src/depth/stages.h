@@ -101,21 +101,23 @@ void SgmReference(const std::uint8_t* cost, int width, int height, int num_plane
 
 // Growable scratch array without value-initialisation (no zeroing pass over hundreds of MB; every
 // element is written before it is read). Grows on demand, never shrinks.
-// Large arrays are 2 MiB aligned and advised as transparent huge pages (Linux): first-touch page
-// faults of the ~200 MB SGM sums otherwise cost more than the SGM itself on a fresh engine.
+// The memory is mapped with MAP_POPULATE: the kernel provides all pages in one call instead of one
+// page fault per 4 KiB on first touch (tens of thousands of faults for the cost and SGM volumes,
+// which made the first run of an engine ~1.3x slower than the later ones). Advised as transparent
+// huge pages where the kernel offers them.
 template <typename T>
 class ScratchArray {
  public:
   T* Get(std::size_t n) {
     if (n > size_) {
-      constexpr std::size_t kAlign = std::size_t{2} << 20;
-      const std::size_t bytes = (n * sizeof(T) + kAlign - 1) / kAlign * kAlign;
-      void* p = std::aligned_alloc(kAlign, bytes);
-      SKYSWEEP_CHECK(p != nullptr) << "cannot allocate " << bytes << " bytes of depth scratch";
+      const std::size_t bytes = n * sizeof(T);
+      void* p = mmap(nullptr, bytes, PROT_READ | PROT_WRITE,
+                     MAP_PRIVATE | MAP_ANONYMOUS | MAP_POPULATE, -1, 0);
+      SKYSWEEP_CHECK(p != MAP_FAILED) << "cannot allocate " << bytes << " bytes of depth scratch";
 #ifdef MADV_HUGEPAGE
       madvise(p, bytes, MADV_HUGEPAGE);
 #endif
-      data_.reset(static_cast<T*>(p));
+      data_ = std::unique_ptr<T, Unmap>(static_cast<T*>(p), Unmap{bytes});
       size_ = n;
     }
     return data_.get();
@@ -123,17 +125,18 @@ class ScratchArray {
   std::size_t size() const { return size_; }
 
  private:
-  struct Free {
-    void operator()(T* p) const { std::free(p); }
+  struct Unmap {
+    std::size_t bytes = 0;
+    void operator()(T* p) const { munmap(p, bytes); }
   };
-  std::unique_ptr<T, Free> data_;
+  std::unique_ptr<T, Unmap> data_;
   std::size_t size_ = 0;
 };
 
-// Optimized SGM: scratch for the path buffers is owned by the caller and reused.
+// Optimized SGM: scratch for the path buffers (a few rows per path group) is owned by the caller
+// and reused; the sums are accumulated in `sum` itself, so the SGM needs no second volume.
 struct SgmScratch {
   ScratchArray<std::uint16_t> buffer;  // path rows and minima of the two sweeps
-  ScratchArray<std::uint16_t> sum_b;   // sums of the backward sweep
 };
 void Sgm(const std::uint8_t* cost, int width, int height, int num_planes,
          const std::uint8_t* line_mask, const SgmParams& params, std::uint16_t* sum,
