@@ -17,9 +17,8 @@ void SgmGroupAvx2(const std::uint8_t* cost, int width, int height, int num_plane
                   const std::uint8_t* line_mask, const SgmParams& params, int sign, int row_begin,
                   int row_end, bool accumulate, std::uint16_t* sum, std::uint16_t* buffer);
 void SgmGroupAvx512(const std::uint8_t* cost, int width, int height, int num_planes,
-                    const std::uint8_t* line_mask, const SgmParams& params, int sign,
-                    int row_begin, int row_end, bool accumulate, std::uint16_t* sum,
-                    std::uint16_t* buffer);
+                    const std::uint8_t* line_mask, const SgmParams& params, int sign, int row_begin,
+                    int row_end, bool accumulate, std::uint16_t* sum, std::uint16_t* buffer);
 std::size_t SgmGroupBufferElements(int width, int num_planes);
 
 namespace {

@@ -1,7 +1,7 @@
 // AVX2 SGM kernel: one group of four paths (forward: from left, top-left, top, top-right; or the
 // mirrored backward group) over a range of rows of its sweep, 16 planes per vector, uint16 path
-// costs with saturated neighbour terms, stored into or added to the sums. Bit-identical to SgmReference (exact integer arithmetic, no saturation occurs
-// for valid penalties).
+// costs with saturated neighbour terms, stored into or added to the sums. Bit-identical to
+// SgmReference (exact integer arithmetic, no saturation occurs for valid penalties).
 
 #include <cstddef>
 #include <cstdint>
@@ -32,9 +32,8 @@ std::size_t SgmGroupBufferElements(int width, int num_planes) {
 }
 
 void SgmGroupAvx2(const std::uint8_t* cost, int width, int height, int num_planes,
-                  const std::uint8_t* line_mask, const SgmParams& params, int sign,
-                  int row_begin, int row_end, bool accumulate, std::uint16_t* sum,
-                  std::uint16_t* buffer) {
+                  const std::uint8_t* line_mask, const SgmParams& params, int sign, int row_begin,
+                  int row_end, bool accumulate, std::uint16_t* sum, std::uint16_t* buffer) {
   const int D = num_planes, Ds = SlotSize(D), w = width, S = sign;
   const std::size_t row = static_cast<std::size_t>(w) * Ds;
   std::uint16_t* hrow = buffer;

@@ -29,9 +29,8 @@ inline std::uint16_t HorizontalMin(__m512i v512) {
 }  // namespace
 
 void SgmGroupAvx512(const std::uint8_t* cost, int width, int height, int num_planes,
-                    const std::uint8_t* line_mask, const SgmParams& params, int sign,
-                    int row_begin, int row_end, bool accumulate, std::uint16_t* sum,
-                    std::uint16_t* buffer) {
+                    const std::uint8_t* line_mask, const SgmParams& params, int sign, int row_begin,
+                    int row_end, bool accumulate, std::uint16_t* sum, std::uint16_t* buffer) {
   const int D = num_planes, Ds = SlotSize(D), w = width, S = sign;
   const std::size_t row = static_cast<std::size_t>(w) * Ds;
   std::uint16_t* hrow = buffer;
