@@ -4,17 +4,32 @@ add_executable(skysweep
   commands/info.cc
   commands/depth.cc
   commands/synth.cc
-  commands/train.cc
-  commands/eval_detect.cc
-  commands/detect.cc
   commands/plot_pr.cc
   commands/run.cc)
-target_include_directories(skysweep PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(skysweep PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(skysweep PRIVATE skysweep::core skysweep::io skysweep::depth skysweep::synth skysweep::pipeline skysweep::detect_core CLI11::CLI11
   nlohmann_json::nlohmann_json skysweep_compile_options)
 if(SKYSWEEP_WITH_TORCH)
-  target_link_libraries(skysweep PRIVATE skysweep::detect)
   target_compile_definitions(skysweep PRIVATE SKYSWEEP_WITH_TORCH=1)
+  # The LibTorch module (src/pipeline/torch_module.h): the detector commands and the detector RoI
+  # source, loaded by the program (and the Python package) only when they are used. It keeps its
+  # own copies of the skysweep libraries private (--exclude-libs) and exports one entry point.
+  add_library(skysweep_torch MODULE
+    torch_module_main.cc
+    commands/train.cc
+    commands/eval_detect.cc
+    commands/detect.cc
+    ${PROJECT_SOURCE_DIR}/src/pipeline/roi_source_detector.cc)
+  target_include_directories(skysweep_torch PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
+    ${PROJECT_SOURCE_DIR}/src)
+  target_link_libraries(skysweep_torch PRIVATE skysweep::detect skysweep::pipeline skysweep::io
+    skysweep::core CLI11::CLI11 nlohmann_json::nlohmann_json ${TORCH_LIBRARIES}
+    skysweep_compile_options)
+  target_link_options(skysweep_torch PRIVATE -Wl,--exclude-libs,ALL -Wl,--no-undefined)
+  set_target_properties(skysweep_torch PROPERTIES
+    LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib/skysweep)
+  add_dependencies(skysweep skysweep_torch)  # `make build` / the tests get both
+  install(TARGETS skysweep_torch LIBRARY DESTINATION lib/skysweep)
 endif()
 set_target_properties(skysweep PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 install(TARGETS skysweep RUNTIME DESTINATION bin)

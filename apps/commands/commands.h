@@ -8,7 +8,8 @@ int RunInfoCommand(int argc, char** argv);
 int RunImportCommand(int argc, char** argv);
 int RunDepthCommand(int argc, char** argv);
 int RunSynthCommand(int argc, char** argv);
-// Detector commands (issue 5); without LibTorch they fail with "built without LibTorch".
+// Detector commands: compiled into the LibTorch module (pipeline/torch_module.h), which the
+// program loads to run them.
 int RunTrainCommand(int argc, char** argv);
 int RunEvalDetectCommand(int argc, char** argv);
 int RunDetectCommand(int argc, char** argv);

@@ -8,11 +8,9 @@
 
 #include "commands/commands.h"
 #include "skysweep/core/error.h"
+#include "skysweep/detect/detector.h"
 #include "skysweep/io/image_io.h"
 #include "skysweep/io/roi_json.h"
-#ifdef SKYSWEEP_WITH_TORCH
-#include "skysweep/detect/detector.h"
-#endif
 
 namespace skysweep::apps {
 
@@ -42,7 +40,6 @@ int RunDetectCommand(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e, std::cout, std::cerr);
   }
-#ifdef SKYSWEEP_WITH_TORCH
   detect::DetectOptions options;
   options.scale = scale;
   options.score_threshold = threshold;
@@ -71,10 +68,6 @@ int RunDetectCommand(int argc, char** argv) {
   }
   std::cout << list.rois.size() << " buildings -> " << out << '\n';
   return 0;
-#else
-  SKYSWEEP_FAIL()
-      << "skysweep was built without LibTorch (SKYSWEEP_WITH_TORCH=OFF): detect is unavailable";
-#endif
 }
 
 }  // namespace skysweep::apps

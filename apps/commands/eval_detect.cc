@@ -7,9 +7,7 @@
 
 #include "commands/commands.h"
 #include "skysweep/core/error.h"
-#ifdef SKYSWEEP_WITH_TORCH
 #include "skysweep/detect/training.h"
-#endif
 
 namespace skysweep::apps {
 
@@ -38,7 +36,6 @@ int RunEvalDetectCommand(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e, std::cout, std::cerr);
   }
-#ifdef SKYSWEEP_WITH_TORCH
   SKYSWEEP_REQUIRE(coco.empty() != dataset.empty()) << "give exactly one of --coco and --dataset";
   detect::EvalDetectOptions options;
   options.model = model;
@@ -62,10 +59,6 @@ int RunEvalDetectCommand(int argc, char** argv) {
   std::cout << "AP50 " << r.ap50 << "  COCO AP " << r.coco_ap << "  (" << r.num_ground_truth
             << " boxes, " << options.samples.size() << " images) -> " << out << "/metrics.json\n";
   return 0;
-#else
-  SKYSWEEP_FAIL() << "skysweep was built without LibTorch (SKYSWEEP_WITH_TORCH=OFF): eval-detect "
-                     "is unavailable";
-#endif
 }
 
 }  // namespace skysweep::apps

@@ -10,12 +10,10 @@
 
 #include "commands/cli_parse.h"
 #include "commands/commands.h"
+#include "pipeline/torch_module.h"
 #include "skysweep/core/error.h"
 #include "skysweep/io/sparse_model.h"
 #include "skysweep/io/strecha.h"
-#ifdef SKYSWEEP_WITH_TORCH
-#include "skysweep/detect/detector.h"
-#endif
 
 namespace skysweep::apps {
 namespace {
@@ -28,16 +26,11 @@ struct ImportOptions {
 };
 
 int ImportTfjsBackboneCommand(const ImportOptions& options) {
-#ifdef SKYSWEEP_WITH_TORCH
-  const int tensors = skysweep::detect::ImportTfjsBackbone(options.model_json, options.out_file);
+  const int tensors = pipeline::LoadTorchModule("skysweep import tfjs-backbone")
+                          .import_tfjs_backbone(options.model_json, options.out_file);
   std::cout << "wrote " << options.out_file << " (MobileNetV3-Large x0.75, " << tensors
             << " tensors) from " << options.model_json << "\n";
   return 0;
-#else
-  SKYSWEEP_FAIL()
-      << "skysweep was built without LibTorch (SKYSWEEP_WITH_TORCH=OFF): import tfjs-backbone is "
-         "unavailable";
-#endif
 }
 
 }  // namespace

@@ -7,9 +7,7 @@
 
 #include "commands/commands.h"
 #include "skysweep/core/error.h"
-#ifdef SKYSWEEP_WITH_TORCH
 #include "skysweep/detect/training.h"
-#endif
 
 namespace skysweep::apps {
 
@@ -37,7 +35,6 @@ int RunTrainCommand(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e, std::cout, std::cerr);
   }
-#ifdef SKYSWEEP_WITH_TORCH
   std::ifstream in(config_path);
   SKYSWEEP_REQUIRE(in.good()) << config_path << ": cannot open";
   std::stringstream ss;
@@ -57,10 +54,6 @@ int RunTrainCommand(int argc, char** argv) {
             << (r.stopped_by_time_limit ? " (time limit)" : "")
             << "; model: " << options.output_model << '\n';
   return 0;
-#else
-  SKYSWEEP_FAIL()
-      << "skysweep was built without LibTorch (SKYSWEEP_WITH_TORCH=OFF): train is unavailable";
-#endif
 }
 
 }  // namespace skysweep::apps

@@ -1,13 +1,15 @@
 skysweep_add_library(pipeline
   SOURCES depth_job.cc frame_feed.cc frame_input.cc key_frame_job.cc key_frames.cc pipeline.cc report.cc
-          roi_source_detector.cc roi_source_files.cc
+          roi_source_files.cc torch_module.cc
   DEPS skysweep::core skysweep::io skysweep::depth
-  PRIVATE_DEPS nlohmann_json::nlohmann_json ${OpenCV_LIBS})
+  PRIVATE_DEPS nlohmann_json::nlohmann_json ${OpenCV_LIBS} ${CMAKE_DL_LIBS})
 target_compile_definitions(skysweep_pipeline PRIVATE
   SKYSWEEP_SOURCE_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 if(SKYSWEEP_WITH_TORCH)
-  target_link_libraries(skysweep_pipeline PRIVATE skysweep::detect)
-  target_compile_definitions(skysweep_pipeline PRIVATE SKYSWEEP_WITH_TORCH=1)
+  # The detector is reached through the LibTorch module (torch_module.h), built by apps/.
+  target_compile_definitions(skysweep_pipeline PRIVATE SKYSWEEP_WITH_TORCH=1
+    SKYSWEEP_TORCH_MODULE_BUILD_PATH="${PROJECT_BINARY_DIR}/lib/skysweep/libskysweep_torch.so"
+    SKYSWEEP_TORCH_MODULE_INSTALL_PATH="${CMAKE_INSTALL_PREFIX}/lib/skysweep/libskysweep_torch.so")
 endif()
 
 skysweep_add_test(pipeline_test

@@ -12,6 +12,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <deque>
 #include <filesystem>
 #include <fstream>
@@ -23,6 +24,7 @@
 #include <optional>
 #include <set>
 #include <sstream>
+#include <unordered_map>
 
 #include "background.h"
 #include "fixed_format.h"
@@ -140,7 +142,6 @@ class CameraCatalog {
     Camera camera;
     std::optional<depth::DepthRange> depth_range;  // from the points the image sees
     std::string depth_range_error;                 // why there is none
-    std::vector<Eigen::Vector3d> points;           // the points it sees (per-RoI depth ranges)
   };
   explicit CameraCatalog(std::string dir) : dir_(std::move(dir)) { Load(); }
   std::vector<std::string> ImageNamesInOrder() const {
@@ -169,8 +170,14 @@ class CameraCatalog {
   // `camera` and `rois` in the same pixels.
   std::vector<depth::DepthRange> RoiRangesOf(const std::string& name, const Camera& camera,
                                              const std::vector<Roi>& rois) const {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return depth::RoiDepthRangesFromPoints(camera, rois, entries_.at(name).points);
+    std::vector<Eigen::Vector3d> points;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      const std::vector<std::uint32_t>& seen = points_seen_.at(name);
+      points.reserve(seen.size());
+      for (const std::uint32_t i : seen) points.push_back(points_[i]);
+    }
+    return depth::RoiDepthRangesFromPoints(camera, rois, points);
   }
 
  private:
@@ -185,11 +192,27 @@ class CameraCatalog {
   void ExtractEntries(const SparseModel& model) {
     names_in_order_ = model.ImageNamesInOrder();
     entries_.clear();
+    // Each 3D point once, and per image the indices of the points it sees: a camera-resolution
+    // model has tens of observations per point (4 bytes each here instead of a copied point).
+    points_.clear();
+    points_seen_.clear();
+    std::unordered_map<std::int64_t, std::uint32_t> index_of;
+    index_of.reserve(model.points3d.size());
+    for (const auto& [id, point] : model.points3d) {
+      index_of.emplace(id, static_cast<std::uint32_t>(points_.size()));
+      points_.push_back(point.xyz);
+    }
     for (const auto& [id, image] : model.images) {
+      std::vector<std::uint32_t>& seen = points_seen_[image.name];
+      for (const ColmapPoint2D& p : image.points2d) {
+        if (p.point3d_id < 0) continue;
+        const auto it = index_of.find(p.point3d_id);
+        if (it != index_of.end()) seen.push_back(it->second);
+      }
+      seen.shrink_to_fit();
       Entry e;
       e.image_id = id;
       e.camera = model.CameraOf(id);
-      e.points = model.PointsSeenBy(id);
       try {
         e.depth_range = DepthRangeOfImage(model, dir_, id, image.name, e.camera);
       } catch (const InputError& error) {
@@ -203,6 +226,8 @@ class CameraCatalog {
   mutable std::mutex mutex_;
   std::vector<std::string> names_in_order_;
   std::map<std::string, Entry> entries_;
+  std::vector<Eigen::Vector3d> points_;                            // the model's 3D points
+  std::map<std::string, std::vector<std::uint32_t>> points_seen_;  // indices into points_
 };
 
 class Runner {

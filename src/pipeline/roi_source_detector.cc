@@ -1,18 +1,14 @@
-// The detector as a RoI source. Compiled in both builds; without LibTorch it explains why it
-// cannot run instead of silently falling back.
+// The detector as a RoI source. Part of the LibTorch module (torch_module.h), not of the pipeline
+// library: the pipeline reaches it through LoadTorchModule().
 #include <algorithm>
 #include <cmath>
 
 #include "roi_source.h"
 #include "skysweep/core/error.h"
-
-#ifdef SKYSWEEP_WITH_TORCH
 #include "skysweep/detect/detector.h"
-#endif
 
 namespace skysweep::pipeline {
 
-#ifdef SKYSWEEP_WITH_TORCH
 namespace {
 class DetectorRoiSource final : public RoiSource {
  public:
@@ -53,18 +49,10 @@ class DetectorRoiSource final : public RoiSource {
 };
 }  // namespace
 
-std::unique_ptr<RoiSource> MakeDetectorRoiSource(const std::string& model_path,
-                                                 float score_threshold, double scale,
-                                                 int num_threads) {
-  SKYSWEEP_REQUIRE(!model_path.empty())
-      << "no detector model: pass --model FILE (no shipped model was found; see models/)";
+std::unique_ptr<RoiSource> MakeTorchDetectorRoiSource(const std::string& model_path,
+                                                      float score_threshold, double scale,
+                                                      int num_threads) {
   return std::make_unique<DetectorRoiSource>(model_path, score_threshold, scale, num_threads);
 }
-#else
-std::unique_ptr<RoiSource> MakeDetectorRoiSource(const std::string&, float, double, int) {
-  SKYSWEEP_FAIL() << "this skysweep was built without LibTorch (SKYSWEEP_WITH_TORCH=OFF): "
-                     "use --full or --rois-dir DIR";
-}
-#endif
 
 }  // namespace skysweep::pipeline

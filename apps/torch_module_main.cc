@@ -1,0 +1,40 @@
+// Entry point of the LibTorch module libskysweep_torch.so (pipeline/torch_module.h): the detector
+// subcommands, the detector RoI source and the TF.js weight import, reached by the program
+// through one exported table.
+#include <string_view>
+
+#include "commands/commands.h"
+#include "pipeline/torch_module.h"
+#include "skysweep/core/error.h"
+#include "skysweep/detect/detector.h"
+
+namespace skysweep::pipeline {
+std::unique_ptr<RoiSource> MakeTorchDetectorRoiSource(const std::string& model_path,
+                                                      float score_threshold, double scale,
+                                                      int num_threads);
+}  // namespace skysweep::pipeline
+
+namespace {
+
+int RunCommand(const char* name, int argc, char** argv) {
+  const std::string_view n = name;
+  if (n == "train") return skysweep::apps::RunTrainCommand(argc, argv);
+  if (n == "eval-detect") return skysweep::apps::RunEvalDetectCommand(argc, argv);
+  if (n == "detect") return skysweep::apps::RunDetectCommand(argc, argv);
+  SKYSWEEP_FAIL() << "the LibTorch module has no command '" << n << "'";
+  return 2;
+}
+
+}  // namespace
+
+extern "C" __attribute__((visibility("default"))) const skysweep::pipeline::TorchModule*
+skysweep_torch_module() {
+  static const skysweep::pipeline::TorchModule module = [] {
+    skysweep::pipeline::TorchModule m;
+    m.run_command = RunCommand;
+    m.make_detector_roi_source = skysweep::pipeline::MakeTorchDetectorRoiSource;
+    m.import_tfjs_backbone = skysweep::detect::ImportTfjsBackbone;
+    return m;
+  }();
+  return &module;
+}

@@ -1,0 +1,36 @@
+// The LibTorch half of skysweep - the detector, its training, evaluation and weight import - is a
+// separate shared module, libskysweep_torch.so, loaded on first use. A process that needs no
+// detector (`depth`, `run --full`, `synth`, ...) does not load LibTorch and its ~280 libraries:
+// about 110 MB less resident memory and about a second less at start.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "roi_source.h"
+
+namespace skysweep::pipeline {
+
+// The module's entry points (one table; the module and the program are built together).
+struct TorchModule {
+  // train | eval-detect | detect | import-tfjs-backbone: the CLI subcommand (argv[0] = its name).
+  int (*run_command)(const char* name, int argc, char** argv) = nullptr;
+  // The detector as a RoI source (InputError when the model cannot be loaded).
+  std::unique_ptr<RoiSource> (*make_detector_roi_source)(const std::string& model_path,
+                                                         float score_threshold, double scale,
+                                                         int num_threads) = nullptr;
+  // detect::ImportTfjsBackbone: returns the number of tensors written.
+  int (*import_tfjs_backbone)(const std::string& model_json, const std::string& out_path) = nullptr;
+};
+
+// Loads the module once per process and returns its table. Looked for at $SKYSWEEP_TORCH_MODULE
+// (then only there), else next to the program or library that calls this, in lib/skysweep/ of its
+// installed tree (PREFIX/bin or PREFIX/lib/python3.X/dist-packages/skysweep), in the configured
+// install prefix and in the build tree. InputError naming `what` when the build
+// has no LibTorch, or naming the module and the loader's message when it cannot be loaded.
+const TorchModule& LoadTorchModule(const std::string& what);
+
+// The name of the symbol the module exports: `const TorchModule* skysweep_torch_module()`.
+inline constexpr const char* kTorchModuleSymbol = "skysweep_torch_module";
+
+}  // namespace skysweep::pipeline
