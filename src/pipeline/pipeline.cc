@@ -71,6 +71,22 @@ struct ComputedKeyFrame {
   KeyFrameSummary summary;
 };
 
+// rois.json of a key-frame: the RoI list (io/roi_json.h, readable by --rois-dir) with, per box,
+// the sweep it was matched with ("depth_sweep": range, planes, steps; depth::RoiSweep).
+void WriteKeyFrameRoiJson(const std::string& path, const RoiList& list,
+                          const std::vector<depth::RoiSweep>& sweeps) {
+  ValidateRois(list.rois, list.width, list.height, path);
+  json j = json::parse(RoiListToJsonString(list));
+  if (sweeps.size() == list.rois.size()) {
+    for (std::size_t i = 0; i < sweeps.size(); ++i) j["rois"][i]["depth_sweep"] = sweeps[i];
+  }
+  WriteFileAtomically(path, [&](const std::string& temp) {
+    std::ofstream out(temp);
+    out << j.dump(2) << '\n';
+    SKYSWEEP_REQUIRE(out.good()) << path << ": cannot write";
+  });
+}
+
 constexpr int kThumbnailWidth = 320;  // px, the width the report shows the pictures at
 
 std::string FrameStem(const std::string& name) { return fs::path(name).stem().string(); }
@@ -591,7 +607,7 @@ ReportFrame Runner::WriteKeyFrame(const ComputedKeyFrame& job, KeyFrameSummary* 
     list.width = ref.stored_width;
     list.height = ref.stored_height;
     list.rois = job.rois;
-    WriteRoiJson((tmp_dir / "rois.json").string(), list);
+    WriteKeyFrameRoiJson((tmp_dir / "rois.json").string(), list, job.result.roi_sweeps);
     std::vector<Roi> image_rois;
     for (const Roi& r : job.rois) {
       image_rois.push_back(RoiResized(r, ref.stored_width, ref.stored_height, ref.image.width(),

@@ -140,6 +140,14 @@ TEST_F(PipelineTest, SelectiveRunWritesEveryKeyFrameAndAgreesWithFull) {
   EXPECT_EQ(sweeps[0]["num_planes"], 48);
   EXPECT_GT(sweeps[0]["inverse_depth_step"].get<double>(), 0.0);
   EXPECT_GT(sweeps[0]["range"][1].get<double>(), sweeps[0]["range"][0].get<double>());
+  // rois.json carries the same sweep per box (and still reads as a RoI list).
+  const std::string first = j["key_frames"][0]["name"].get<std::string>();
+  std::ifstream rois_in(root_ / "out" / fs::path(first).stem() / "rois.json");
+  const auto rois = nlohmann::json::parse(rois_in);
+  ASSERT_EQ(rois["rois"].size(), sweeps.size());
+  for (std::size_t i = 0; i < sweeps.size(); ++i) {
+    EXPECT_EQ(rois["rois"][i]["depth_sweep"], sweeps[i]) << i;
+  }
 }
 
 std::map<std::string, std::string> KeyFrameFiles(const fs::path& out) {
