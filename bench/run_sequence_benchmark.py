@@ -4,7 +4,8 @@
 Makes (once) a 25-frame 4000x3000 JPEG flight with `skysweep synth flight --format jpg`, runs
 `skysweep run --full --scale 0.25 --key-every 5` on it and prints per key-frame: the wall time
 (summary.json totals.wall_s / key-frames: from the first frame read to the report written), the
-depth time and their ratio (target <= 1.5), the main thread's stages, and the peak RSS of the run
+depth time and their ratio (target <= 1.5), the first key-frame's depth time against the later
+ones' (cold start, target <= 1.3), the main thread's stages, and the peak RSS of the run
 (getrusage RUSAGE_CHILDREN, target <= 512 MB).
 
   bench/run_sequence_benchmark.py --skysweep build/bin/skysweep [--sequence DIR] [-- run args]
@@ -64,6 +65,13 @@ def main():
         ratio = wall_ms / depth_ms
         print(f"wall / depth:             {ratio:8.2f}   (target <= 1.5: "
               f"{'met' if ratio <= 1.5 else 'NOT met'})")
+        if n > 1:
+            # Cold start: the first key-frame fills the engine's buffers for the first time.
+            first = ks[0]["timings_ms"]["depth"]
+            later = statistics.median(k["timings_ms"]["depth"] for k in ks[1:])
+            cold = first / later
+            print(f"first key-frame's depth:  {first:8.0f} ms = {cold:.2f} x the later ones' median "
+                  f"(target <= 1.3: {'met' if cold <= 1.3 else 'NOT met'})")
         print(f"peak RSS:                 {peak_mb:8.0f} MB (target <= 512: "
               f"{'met' if peak_mb <= 512 else 'NOT met'})")
         stages = [st for st in ks[0]["timings_ms"] if not st.startswith("depth.") and st != "depth"]
