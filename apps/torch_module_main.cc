@@ -16,6 +16,24 @@ std::unique_ptr<RoiSource> MakeTorchDetectorRoiSource(const std::string& model_p
 
 namespace {
 
+class LoadedDetector final : public skysweep::pipeline::ModuleDetector {
+ public:
+  explicit LoadedDetector(const std::string& path)
+      : detector_(skysweep::detect::Detector::Load(path)) {}
+  std::vector<skysweep::Roi> Detect(skysweep::ImageView<const std::uint8_t> image,
+                                    const skysweep::detect::DetectOptions& options) const override {
+    return detector_->Detect(image, options);
+  }
+  const skysweep::detect::DetectorConfig& config() const override { return detector_->config(); }
+
+ private:
+  std::unique_ptr<skysweep::detect::Detector> detector_;
+};
+
+std::unique_ptr<skysweep::pipeline::ModuleDetector> LoadDetector(const std::string& path) {
+  return std::make_unique<LoadedDetector>(path);
+}
+
 int RunCommand(const char* name, int argc, char** argv) {
   const std::string_view n = name;
   if (n == "train") return skysweep::apps::RunTrainCommand(argc, argv);
@@ -33,6 +51,7 @@ skysweep_torch_module() {
     skysweep::pipeline::TorchModule m;
     m.run_command = RunCommand;
     m.make_detector_roi_source = skysweep::pipeline::MakeTorchDetectorRoiSource;
+    m.load_detector = LoadDetector;
     m.import_tfjs_backbone = skysweep::detect::ImportTfjsBackbone;
     return m;
   }();

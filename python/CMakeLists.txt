@@ -9,9 +9,13 @@ pybind11_add_module(skysweep_python MODULE src/module.cc)
 target_link_libraries(skysweep_python PRIVATE skysweep::core skysweep::io skysweep::depth
   skysweep::synth skysweep::pipeline nlohmann_json::nlohmann_json skysweep_compile_options)
 target_compile_definitions(skysweep_python PRIVATE SKYSWEEP_VERSION="${PROJECT_VERSION}")
+# The detector comes from the LibTorch module (src/pipeline/torch_module.h), loaded when a
+# Detector is made or a run uses it: `import skysweep` does not load LibTorch.
+target_link_libraries(skysweep_python PRIVATE skysweep::detect_core)
+target_include_directories(skysweep_python PRIVATE ${PROJECT_SOURCE_DIR}/src)
 if(SKYSWEEP_WITH_TORCH)
-  target_link_libraries(skysweep_python PRIVATE skysweep::detect)
   target_compile_definitions(skysweep_python PRIVATE SKYSWEEP_HAVE_TORCH=1)
+  add_dependencies(skysweep_python skysweep_torch)
 endif()
 set_target_properties(skysweep_python PROPERTIES
   OUTPUT_NAME _skysweep

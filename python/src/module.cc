@@ -25,7 +25,7 @@
 #include "skysweep/pipeline/pipeline.h"
 #include "skysweep/synth/synth.h"
 #ifdef SKYSWEEP_HAVE_TORCH
-#include "skysweep/detect/detector.h"
+#include "pipeline/torch_module.h"
 #endif
 
 namespace py = pybind11;
@@ -700,12 +700,12 @@ cameras: five Camera. rois: boxes in reference-image pixels; None = the full ima
 void BindDetect(py::module_& m) {
 #ifdef SKYSWEEP_HAVE_TORCH
   struct PyDetector {
-    std::unique_ptr<detect::Detector> detector;
+    std::unique_ptr<pipeline::ModuleDetector> detector;
     detect::DetectOptions options;
     std::string path;
   };
   py::class_<PyDetector>(m, "Detector", R"doc(
-Faster R-CNN building detector (LibTorch). Detector(model_path, score_threshold=0.5, scale=0,
+Faster R-CNN building detector (LibTorch, loaded with the first Detector). Detector(model_path, score_threshold=0.5, scale=0,
 num_threads=2); detect(image) -> list of (x0, y0, x1, y1, score) in the image's pixels, highest
 score first. scale 0 = the model's own input size.)doc")
       .def(py::init(
@@ -719,7 +719,9 @@ score first. scale 0 = the model's own input size.)doc")
                  if (!error.empty()) throw py::value_error(error);
                  d->path = path;
                  py::gil_scoped_release release;
-                 d->detector = FileCall([&] { return detect::Detector::Load(path); });
+                 d->detector = FileCall([&] {
+                   return pipeline::LoadTorchModule("skysweep.Detector").load_detector(path);
+                 });
                  return d;
                }),
            py::arg("model_path"), py::arg("score_threshold") = 0.5f, py::arg("scale") = 0.0,

@@ -8,8 +8,20 @@
 #include <string>
 
 #include "roi_source.h"
+#include "skysweep/detect/detector.h"  // DetectOptions, DetectorConfig: declarations free of LibTorch
 
 namespace skysweep::pipeline {
+
+// A detector loaded by the module, behind an interface without LibTorch types (the Python
+// package's Detector).
+class ModuleDetector {
+ public:
+  virtual ~ModuleDetector() = default;
+  // detect::Detector::Detect.
+  virtual std::vector<Roi> Detect(ImageView<const std::uint8_t> image,
+                                  const detect::DetectOptions& options) const = 0;
+  virtual const detect::DetectorConfig& config() const = 0;
+};
 
 // The module's entry points (one table; the module and the program are built together).
 struct TorchModule {
@@ -19,6 +31,8 @@ struct TorchModule {
   std::unique_ptr<RoiSource> (*make_detector_roi_source)(const std::string& model_path,
                                                          float score_threshold, double scale,
                                                          int num_threads) = nullptr;
+  // detect::Detector::Load (InputError naming the file).
+  std::unique_ptr<ModuleDetector> (*load_detector)(const std::string& model_path) = nullptr;
   // detect::ImportTfjsBackbone: returns the number of tensors written.
   int (*import_tfjs_backbone)(const std::string& model_json, const std::string& out_path) = nullptr;
 };
