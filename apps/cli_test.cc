@@ -73,13 +73,14 @@ std::string CameraText(double cx, int w = 32, int h = 24) {
   return s.str();
 }
 
-Result RunSkysweep(const std::string& args) {
+// `env`: variable assignments put before the command ("NAME='value' ...").
+Result RunSkysweep(const std::string& args, const std::string& env = "") {
   static int counter = 0;
   const fs::path base =
       fs::temp_directory_path() /
       ("skysweep_cli_run_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
-  const std::string cmd = std::string("'") + SKYSWEEP_BINARY + "' " + args + " > '" +
-                          base.string() + ".out' 2> '" + base.string() + ".err'";
+  const std::string cmd = env + " '" + SKYSWEEP_BINARY + "' " + args + " > '" + base.string() +
+                          ".out' 2> '" + base.string() + ".err'";
   const int status = std::system(cmd.c_str());
   Result r;
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -169,6 +170,23 @@ TEST(CliTest, BadArgumentsGiveOneLine) {
     const Result r = RunSkysweep(args);
     EXPECT_NE(r.code, 0) << args;
     EXPECT_EQ(r.ErrLines(), 1) << args << ": " << r.err;
+  }
+}
+
+// The detector commands run in the LibTorch module; when it cannot be loaded they say so in one
+// line naming the module (or, in a build without LibTorch, that the build has none).
+TEST(CliTest, DetectorCommandsWithoutTheLibTorchModuleGiveOneLine) {
+  TempDir tmp;
+  WriteFile(tmp.path() / "not_a_module.so", "text\n");
+  for (const std::string& module : {tmp / "missing.so", tmp / "not_a_module.so"}) {
+    for (const char* args : {"detect --model m.skym --image i.png --out o.json",
+                             "train --config c.json", "import tfjs-backbone m.json --out b.pt"}) {
+      const Result r = RunSkysweep(args, "SKYSWEEP_TORCH_MODULE='" + module + "'");
+      EXPECT_EQ(r.code, 1) << args;
+      EXPECT_EQ(r.ErrLines(), 1) << args << ": " << r.err;
+      const bool without_torch = r.err.find("built without LibTorch") != std::string::npos;
+      if (!without_torch) EXPECT_THAT(r.err, HasSubstr(module)) << args;
+    }
   }
 }
 
