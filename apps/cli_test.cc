@@ -190,6 +190,21 @@ TEST(CliTest, DetectorCommandsWithoutTheLibTorchModuleGiveOneLine) {
   }
 }
 
+// Commands that need no detector do not load LibTorch (about 110 MB and a second at start); the
+// dynamic loader's log (glibc LD_DEBUG=libs) lists every library it initialises.
+TEST(CliTest, CommandsWithoutTheDetectorDoNotLoadLibTorch) {
+  TempDir tmp;
+  MakeDataSet(tmp);
+  for (const std::string& args :
+       {std::string("--help"), "import strecha '" + tmp / "ds" + "' --out '" + tmp / "sparse" + "'",
+        "info --sparse '" + tmp / "sparse" + "'"}) {
+    const Result r = RunSkysweep(args, "LD_DEBUG=libs");
+    EXPECT_EQ(r.code, 0) << args << ": " << r.err;
+    EXPECT_THAT(r.err, HasSubstr("calling init")) << "no loader log for " << args;
+    EXPECT_THAT(r.err, ::testing::Not(HasSubstr("libtorch"))) << args;
+  }
+}
+
 TEST(CliTest, BadModelGivesOneLineNamingFileAndLine) {
   TempDir tmp;
   const Result missing = RunSkysweep("info --sparse '" + tmp / "nothing" + "'");
