@@ -13,6 +13,7 @@
 #include "skysweep/core/error.h"
 #include "skysweep/io/roi_json.h"
 #include "skysweep/synth/synth.h"
+#include "test_roi_files.h"
 
 namespace skysweep::pipeline {
 namespace {
@@ -57,18 +58,8 @@ class KeyFrameJobTest : public ::testing::Test {
     info.mode = "flight";
     info.seeds = {3};
     synth::WriteSynthFolder(frames, info, (root_ / "flight").string());
-    fs::create_directories(root_ / "rois");
-    for (const auto& f : frames) {  // ground-truth boxes as RoI files: the selective path
-      RoiList list;
-      list.image = f.name;
-      list.width = f.image.width();
-      list.height = f.image.height();
-      for (const auto& b : f.boxes) {
-        if (!b.ignore)
-          list.rois.push_back(Roi{double(b.x0), double(b.y0), double(b.x1), double(b.y1)});
-      }
-      WriteRoiJson((root_ / "rois" / (fs::path(f.name).stem().string() + ".json")).string(), list);
-    }
+    // Ground-truth boxes as RoI files: the selective path.
+    pipeline::test_support::WriteGroundTruthRoiFiles(frames, root_ / "rois");
   }
   void TearDown() override { fs::remove_all(root_); }
 

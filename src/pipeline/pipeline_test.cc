@@ -24,6 +24,7 @@
 #include "skysweep/io/depth_io.h"
 #include "skysweep/io/roi_json.h"
 #include "skysweep/synth/synth.h"
+#include "test_roi_files.h"
 
 namespace skysweep::pipeline {
 namespace {
@@ -46,24 +47,7 @@ class PipelineTest : public ::testing::Test {
     info.seeds = {7};
     synth::WriteSynthFolder(frames_, info, (root_ / "flight").string());
     // RoI files from the ground-truth boxes (what a perfect detector would give).
-    fs::create_directories(root_ / "rois");
-    for (const auto& f : frames_) {
-      RoiList list;
-      list.image = f.name;
-      list.width = f.image.width();
-      list.height = f.image.height();
-      for (const auto& b : f.boxes) {
-        if (b.ignore) continue;
-        Roi r;
-        r.x0 = b.x0;
-        r.y0 = b.y0;
-        r.x1 = b.x1;
-        r.y1 = b.y1;
-        r.score = 0.9f;
-        list.rois.push_back(r);
-      }
-      WriteRoiJson((root_ / "rois" / (fs::path(f.name).stem().string() + ".json")).string(), list);
-    }
+    pipeline::test_support::WriteGroundTruthRoiFiles(frames_, root_ / "rois", 0.9f);
     // Depth range from the ground truth of the reference frames.
     std::vector<float> d;
     for (const auto& f : frames_) {

@@ -19,6 +19,7 @@
 #include "skysweep/io/roi_json.h"
 #include "skysweep/pipeline/pipeline.h"
 #include "skysweep/synth/synth.h"
+#include "test_roi_files.h"
 
 namespace skysweep::pipeline {
 namespace {
@@ -53,24 +54,7 @@ fs::path RunSmallSequence(const fs::path& root) {
   info.mode = "flight";
   info.seeds = {3};
   synth::WriteSynthFolder(frames, info, (root / "flight").string());
-  fs::create_directories(root / "rois");
-  for (const auto& f : frames) {
-    RoiList list;
-    list.image = f.name;
-    list.width = f.image.width();
-    list.height = f.image.height();
-    for (const auto& b : f.boxes) {
-      if (b.ignore) continue;
-      Roi r;
-      r.x0 = b.x0;
-      r.y0 = b.y0;
-      r.x1 = b.x1;
-      r.y1 = b.y1;
-      r.score = 0.9f;
-      list.rois.push_back(r);
-    }
-    WriteRoiJson((root / "rois" / (fs::path(f.name).stem().string() + ".json")).string(), list);
-  }
+  pipeline::test_support::WriteGroundTruthRoiFiles(frames, root / "rois", 0.9f);
   RunOptions o;
   o.sparse_dir = (root / "flight" / "sparse").string();
   o.images_dir = (root / "flight" / "images").string();
