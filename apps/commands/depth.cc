@@ -25,6 +25,8 @@ int RunDepthCommand(int argc, char** argv) {
       ->delimiter(',')
       ->expected(4);
   app.add_option("--rois", r.rois_path, "RoI JSON in input-image pixels (default: full image)");
+  app.add_flag("--mask-filter,!--no-mask-filter", r.mask_filter,
+               "inside boxes with an outline keep depth on the outline only (default on)");
   AddDepthFlags(app, &r.depth, &r.depth.num_threads, &depth_flags);
   app.add_option("--ply-stride", r.ply_stride, "write every N-th pixel into depth.ply")
       ->capture_default_str();

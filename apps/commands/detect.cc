@@ -1,6 +1,7 @@
 // `skysweep detect --model M --image IMG [--scale S] [--score-threshold T] [--tile WxH]
-//  [--nms linear|gaussian|hard] --out rois.json [--overlay out.png]`: building RoIs of one image
-// (io/roi_json.h, input-image pixels).
+//  [--nms linear|gaussian|hard] --out rois.json [--overlay out.png] [--mask-out mask.png]`:
+// building RoIs of one image (io/roi_json.h, input-image pixels), with their outlines and a mask
+// image when the model has a mask head.
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <filesystem>
@@ -11,6 +12,7 @@
 #include "skysweep/detect/detector.h"
 #include "skysweep/io/image_io.h"
 #include "skysweep/io/roi_json.h"
+#include "skysweep/io/roi_mask.h"
 
 namespace skysweep::apps {
 
@@ -25,6 +27,12 @@ int RunDetectCommand(int argc, char** argv) {
   app.add_option("--image", image_path, "input image")->required();
   app.add_option("--out", out, "output RoI JSON")->required();
   app.add_option("--overlay", overlay, "also write the image with the boxes drawn");
+  std::string mask_out;
+  bool no_masks = false;
+  app.add_option("--mask-out", mask_out,
+                 "models with masks: the building mask image (16-bit PNG, k = the k-th box of "
+                 "--out, 0 = background); default: --out with .json replaced by _mask.png");
+  app.add_flag("--no-masks", no_masks, "do not compute building outlines");
   app.add_option(
       "--scale", scale,
       "resize factor before the network (boxes mapped back); 0 = the model's input size");
@@ -47,6 +55,7 @@ int RunDetectCommand(int argc, char** argv) {
   options.max_proposals = proposals;
   options.nms.method = detect::NmsMethodFromString(nms);
   options.nms.iou_threshold = nt;
+  options.masks = !no_masks;
   if (!tile.empty()) {
     SKYSWEEP_REQUIRE(
         std::sscanf(tile.c_str(), "%dx%d", &options.tile_width, &options.tile_height) == 2)
@@ -61,12 +70,24 @@ int RunDetectCommand(int argc, char** argv) {
   list.width = image.width();
   list.height = image.height();
   list.rois = detector->Detect(image.view(), options);
+  const bool masks = detector->has_masks() && options.masks;
+  if (masks && mask_out.empty()) {
+    const std::filesystem::path p(out);
+    mask_out = (p.parent_path() / (p.stem().string() + "_mask.png")).string();
+  }
   WriteRoiJson(out, list);
+  if (masks) {
+    const ImageU16 labels = RasterizeOutlines(list.rois, list.width, list.height);
+    WriteFileAtomically(mask_out,
+                        [&](const std::string& temp) { WriteImage16(temp, labels.view()); });
+  }
   if (!overlay.empty()) {
     const ImageU8 drawn = DrawRoiOverlay(image.view(), list.rois);
     WriteFileAtomically(overlay, [&](const std::string& temp) { WriteImage(temp, drawn.view()); });
   }
-  std::cout << list.rois.size() << " buildings -> " << out << '\n';
+  std::cout << list.rois.size() << " buildings -> " << out;
+  if (masks) std::cout << ", masks -> " << mask_out;
+  std::cout << '\n';
   return 0;
 }
 

@@ -45,6 +45,9 @@ int RunRunCommand(int argc, char** argv) {
   app.add_flag("--full", o.full, "depth for the whole image, no detection");
   app.add_flag("--compare-full", o.compare_full,
                "also compute full-image depth: speed-up and agreement inside the RoIs");
+  app.add_flag("--mask-filter,!--no-mask-filter", o.mask_filter,
+               "inside boxes with a building outline (a model with masks, or RoI files with "
+               "outlines) keep depth on the outline only (default on)");
   std::string follow;
   app.add_option("--follow", follow,
                  "online mode: 'dir' watches --images for new frames, 'stdin' reads frame names "

@@ -738,6 +738,33 @@ score first. scale 0 = the model's own input size.)doc")
             return RoisToPython(rois);
           },
           py::arg("image"), "Boxes (x0, y0, x1, y1, score) of an RGB or gray uint8 image.")
+      .def(
+          "detect_outlines",
+          [](const PyDetector& d, const py::object& image) {
+            const InputImage in = AsImage(image, "image");
+            std::vector<Roi> rois;
+            {
+              py::gil_scoped_release release;
+              rois = d.detector->Detect(in.view, d.options);
+            }
+            py::list out;
+            for (const Roi& r : rois) {
+              py::list outline;
+              for (const Polygon& p : r.outline) {
+                py::list vertices;
+                for (const auto& v : p) vertices.append(py::make_tuple(v[0], v[1]));
+                outline.append(vertices);
+              }
+              out.append(py::make_tuple(r.x0, r.y0, r.x1, r.y1, r.score, outline));
+            }
+            return out;
+          },
+          py::arg("image"),
+          "Boxes with building outlines: (x0, y0, x1, y1, score, outline), outline a list of "
+          "polygons, each a list of (x, y) in image pixels (empty without a mask head).")
+      .def_property_readonly(
+          "has_masks", [](const PyDetector& d) { return d.detector->config().mask_head; },
+          "whether the model has a mask head (detect_outlines gives outlines)")
       .def_property_readonly("config",
                              [](const PyDetector& d) {
                                return JsonToPython(json::parse(d.detector->config().ToJson()));
@@ -792,7 +819,8 @@ void BindPipeline(py::module_& m) {
   py::class_<RunOptions>(m, "RunOptions", R"doc(
 Options of run_sequence (`skysweep run`); construct with keyword arguments. Paths: sparse_dir,
 images_dir, out_dir, model_path (empty = shipped model), rois_dir (RoI files instead of the
-detector). full = whole image without detection. depth: DepthOptions (its min/max depth are set
+detector). full = whole image without detection. mask_filter: inside boxes with a building
+outline only the outline keeps its depth. depth: DepthOptions (its min/max depth are set
 per key-frame). follow: 'off', 'dir' or 'stdin'.)doc")
       .def(py::init([](const py::kwargs& kwargs) {
         auto o = std::make_unique<RunOptions>();
@@ -809,6 +837,7 @@ per key-frame). follow: 'off', 'dir' or 'stdin'.)doc")
       .def_readwrite("detect_scale", &RunOptions::detect_scale)
       .def_readwrite("full", &RunOptions::full)
       .def_readwrite("compare_full", &RunOptions::compare_full)
+      .def_readwrite("mask_filter", &RunOptions::mask_filter)
       .def_property(
           "follow", [](const RunOptions& o) { return FollowToString(o.follow); },
           [](RunOptions& o, const std::string& s) { o.follow = FollowFromString(s); })
@@ -828,12 +857,12 @@ per key-frame). follow: 'off', 'dir' or 'stdin'.)doc")
       .def("validate", &RunOptions::Validate)
       .def(py::pickle(
           [](const RunOptions& o) {
-            return py::make_tuple(o.sparse_dir, o.images_dir, o.out_dir, o.model_path, o.rois_dir,
-                                  o.key_every, o.score_threshold, o.detect_scale, o.full,
-                                  o.compare_full, FollowToString(o.follow), o.follow_idle_timeout_s,
-                                  o.follow_poll_s, o.min_depth, o.max_depth,
-                                  depth::ToJsonString(o.depth), o.num_threads, o.write_report,
-                                  o.outputs.ToString(), o.decode_ahead_frames, o.background_writes);
+            return py::make_tuple(
+                o.sparse_dir, o.images_dir, o.out_dir, o.model_path, o.rois_dir, o.key_every,
+                o.score_threshold, o.detect_scale, o.full, o.compare_full, FollowToString(o.follow),
+                o.follow_idle_timeout_s, o.follow_poll_s, o.min_depth, o.max_depth,
+                depth::ToJsonString(o.depth), o.num_threads, o.write_report, o.outputs.ToString(),
+                o.decode_ahead_frames, o.background_writes, o.mask_filter);
           },
           [](const py::tuple& t) {
             RunOptions o;
@@ -858,6 +887,7 @@ per key-frame). follow: 'off', 'dir' or 'stdin'.)doc")
             o.outputs = OutputsFromString(t[18].cast<std::string>());
             o.decode_ahead_frames = t[19].cast<int>();
             o.background_writes = t[20].cast<bool>();
+            o.mask_filter = t[21].cast<bool>();
             return o;
           }));
 

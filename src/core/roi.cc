@@ -8,25 +8,45 @@
 namespace skysweep {
 
 bool Roi::IsFinite() const {
-  return std::isfinite(x0) && std::isfinite(y0) && std::isfinite(x1) && std::isfinite(y1) &&
-         std::isfinite(score);
+  if (!(std::isfinite(x0) && std::isfinite(y0) && std::isfinite(x1) && std::isfinite(y1) &&
+        std::isfinite(score)))
+    return false;
+  for (const Polygon& polygon : outline)
+    for (const auto& v : polygon)
+      if (!std::isfinite(v[0]) || !std::isfinite(v[1])) return false;
+  return true;
 }
 
 Roi Roi::Clipped(int width, int height) const {
+  const double w = width, h = height;
   Roi r = *this;
-  r.x0 = std::clamp(x0, 0.0, static_cast<double>(width));
-  r.x1 = std::clamp(x1, 0.0, static_cast<double>(width));
-  r.y0 = std::clamp(y0, 0.0, static_cast<double>(height));
-  r.y1 = std::clamp(y1, 0.0, static_cast<double>(height));
+  r.x0 = std::clamp(x0, 0.0, w);
+  r.x1 = std::clamp(x1, 0.0, w);
+  r.y0 = std::clamp(y0, 0.0, h);
+  r.y1 = std::clamp(y1, 0.0, h);
+  for (Polygon& polygon : r.outline) {
+    for (auto& v : polygon) {
+      v[0] = std::clamp(v[0], 0.0, w);
+      v[1] = std::clamp(v[1], 0.0, h);
+    }
+  }
   return r;
 }
 
-Roi Roi::Scaled(double factor) const {
+Roi Roi::Scaled(double factor) const { return Scaled(factor, factor); }
+
+Roi Roi::Scaled(double sx, double sy) const {
   Roi r = *this;
-  r.x0 *= factor;
-  r.y0 *= factor;
-  r.x1 *= factor;
-  r.y1 *= factor;
+  r.x0 *= sx;
+  r.y0 *= sy;
+  r.x1 *= sx;
+  r.y1 *= sy;
+  for (Polygon& polygon : r.outline) {
+    for (auto& v : polygon) {
+      v[0] *= sx;
+      v[1] *= sy;
+    }
+  }
   return r;
 }
 
@@ -85,6 +105,17 @@ void ValidateRois(const std::vector<Roi>& rois, int width, int height, const std
                      r.y1 <= height + kTol)
         << what << ": roi " << i << " (" << r.x0 << "," << r.y0 << ")-(" << r.x1 << "," << r.y1
         << ") lies outside the " << width << "x" << height << " image";
+    for (std::size_t k = 0; k < r.outline.size(); ++k) {
+      SKYSWEEP_REQUIRE(r.outline[k].size() >= 3)
+          << what << ": roi " << i << " outline " << k << " has " << r.outline[k].size()
+          << " vertices (a polygon needs >= 3)";
+      for (const auto& v : r.outline[k]) {
+        SKYSWEEP_REQUIRE(v[0] >= -kTol && v[1] >= -kTol && v[0] <= width + kTol &&
+                         v[1] <= height + kTol)
+            << what << ": roi " << i << " outline vertex (" << v[0] << "," << v[1]
+            << ") lies outside the " << width << "x" << height << " image";
+      }
+    }
   }
 }
 

@@ -5,7 +5,8 @@ skysweep_add_library(detect_core
   SOURCES soft_nms.cc box_coding.cc detection_eval.cc datasets.cc detector_config.cc training_options.cc pr_plot.cc
           tfjs_weights.cc
   DEPS skysweep::core
-  PRIVATE_DEPS nlohmann_json::nlohmann_json pugixml::pugixml opencv_core opencv_imgproc)
+  PRIVATE_DEPS skysweep::io nlohmann_json::nlohmann_json pugixml::pugixml opencv_core
+               opencv_imgproc)
 
 skysweep_add_test(detect_core_test
   SOURCES detect_core_test.cc

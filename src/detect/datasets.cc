@@ -123,6 +123,25 @@ int ParseImageSide(const std::string& text, const std::string& where) {
   return static_cast<int>(v);
 }
 
+// COCO "segmentation" polygons [[x0, y0, x1, y1, ...], ...] (pixel (0, 0) covers [0, 1)^2, as
+// our coordinates); polygons of fewer than 3 vertices are skipped. Run-length encoded masks (an
+// object, used for crowds) give no outline.
+std::vector<Polygon> CocoPolygons(const nlohmann::json& seg, const std::string& where) {
+  std::vector<Polygon> outline;
+  if (!seg.is_array()) return outline;
+  for (std::size_t k = 0; k < seg.size(); ++k) {
+    const std::string at = where + ".segmentation[" + std::to_string(k) + "]";
+    SKYSWEEP_REQUIRE(seg[k].is_array()) << at << " must be an array [x0, y0, x1, y1, ...]";
+    Polygon p;
+    for (std::size_t i = 0; i + 1 < seg[k].size(); i += 2)
+      p.push_back({JsonNumber(seg[k][i], at), JsonNumber(seg[k][i + 1], at)});
+    for (const auto& v : p)
+      SKYSWEEP_REQUIRE(std::isfinite(v[0]) && std::isfinite(v[1])) << at << ": non-finite vertex";
+    if (p.size() >= 3) outline.push_back(std::move(p));
+  }
+  return outline;
+}
+
 }  // namespace
 
 std::vector<DetectionSample> ReadCocoDataset(const std::string& json_path,
@@ -189,6 +208,7 @@ std::vector<DetectionSample> ReadCocoDataset(const std::string& json_path,
         SKYSWEEP_REQUIRE(r.IsFinite() && w >= 0 && h >= 0) << wb << " is invalid";
         const bool ignore =
             JsonIntegerOr(a, "iscrowd", 0, where) != 0 || JsonIntegerOr(a, "ignore", 0, where) != 0;
+        if (a.contains("segmentation")) r.outline = CocoPolygons(a["segmentation"], where);
         AddClipped(&samples[it->second], r, ignore);
       }
     }
@@ -278,6 +298,7 @@ DetectionSample ReadCityscapesPolygons(const std::string& json_path, const std::
       SKYSWEEP_REQUIRE(o.contains("polygon") && o["polygon"].is_array() && !o["polygon"].empty())
           << where << " has no polygon";
       Roi r{1e30, 1e30, -1e30, -1e30};
+      Polygon outline;
       for (const auto& p : o["polygon"]) {
         SKYSWEEP_REQUIRE(p.is_array() && p.size() == 2)
             << where << ".polygon: a vertex is not [x, y]";
@@ -288,7 +309,9 @@ DetectionSample ReadCityscapesPolygons(const std::string& json_path, const std::
         // Polygon vertices are pixel indices: the covered pixel extends to x + 1.
         r.x1 = std::max(r.x1, x + 1);
         r.y1 = std::max(r.y1, y + 1);
+        outline.push_back({x + 0.5, y + 0.5});  // through the vertex pixels' centres
       }
+      if (outline.size() >= 3) r.outline = {std::move(outline)};
       AddClipped(&s, r, group);
     }
     return s;
@@ -397,12 +420,19 @@ std::string SamplesToCocoJson(const std::vector<DetectionSample>& samples) {
     for (std::size_t k = 0; k < s.boxes.size(); ++k) {
       const Roi& b = s.boxes[k];
       const bool ign = k < s.ignore.size() && s.ignore[k];
-      j["annotations"].push_back({{"id", ann_id++},
-                                  {"image_id", i + 1},
-                                  {"category_id", 1},
-                                  {"bbox", {b.x0, b.y0, b.width(), b.height()}},
-                                  {"area", b.area()},
-                                  {"iscrowd", ign ? 1 : 0}});
+      nlohmann::json a = {{"id", ann_id++},   {"image_id", i + 1},
+                          {"category_id", 1}, {"bbox", {b.x0, b.y0, b.width(), b.height()}},
+                          {"area", b.area()}, {"iscrowd", ign ? 1 : 0}};
+      if (!b.outline.empty()) {
+        nlohmann::json seg = nlohmann::json::array();
+        for (const Polygon& p : b.outline) {
+          nlohmann::json flat = nlohmann::json::array();
+          for (const auto& v : p) flat.push_back(v[0]), flat.push_back(v[1]);
+          seg.push_back(std::move(flat));
+        }
+        a["segmentation"] = std::move(seg);
+      }
+      j["annotations"].push_back(std::move(a));
     }
   }
   return j.dump(1) + "\n";

@@ -220,7 +220,8 @@ TEST_F(Fixture, CocoReader) {
     "images": [{"id": 7, "file_name": "a.png", "width": 100, "height": 50},
                {"id": 8, "file_name": "b.png", "width": 20, "height": 20}],
     "categories": [{"id": 1, "name": "building"}, {"id": 2, "name": "tree"}],
-    "annotations": [{"id": 1, "image_id": 7, "category_id": 1, "bbox": [10, 5, 20, 10]},
+    "annotations": [{"id": 1, "image_id": 7, "category_id": 1, "bbox": [10, 5, 20, 10],
+                     "segmentation": [[10, 5, 30, 5, 20, 15], [1, 2]]},
                     {"id": 2, "image_id": 7, "category_id": 1, "bbox": [90, 40, 20, 20], "iscrowd": 1},
                     {"id": 3, "image_id": 7, "category_id": 2, "bbox": [0, 0, 5, 5]}]})");
   const auto all = ReadCocoDataset(path);
@@ -235,11 +236,22 @@ TEST_F(Fixture, CocoReader) {
   EXPECT_TRUE(s[0].ignore[1]);
   EXPECT_DOUBLE_EQ(s[0].boxes[1].x1, 100);  // clipped
   EXPECT_TRUE(s[1].boxes.empty());
+  // The polygon segmentation is the outline (the 1-vertex polygon is skipped).
+  ASSERT_EQ(s[0].boxes[0].outline.size(), 1u);
+  EXPECT_EQ(s[0].boxes[0].outline[0], (Polygon{{10, 5}, {30, 5}, {20, 15}}));
+  EXPECT_TRUE(s[0].boxes[1].outline.empty());
   // Round trip through the writer.
   const std::string back = Write("back.json", SamplesToCocoJson(s));
   const auto s2 = ReadCocoDataset(back, "/imgs");
   ASSERT_EQ(s2[0].boxes.size(), 2u);
   EXPECT_TRUE(s2[0].ignore[1]);
+  EXPECT_EQ(s2[0].boxes[0].outline, s[0].boxes[0].outline);
+  EXPECT_THAT(InputErrorOf([&] {
+                ReadCocoDataset(Write("seg.json", R"({"images": [{"id": 1, "file_name": "a.png",
+                    "width": 9, "height": 9}], "annotations": [{"image_id": 1,
+                    "bbox": [1, 1, 2, 2], "segmentation": [[1, "x", 2, 2, 3, 3]]}]})"));
+              }),
+              HasSubstr("annotations[0].segmentation[0] must be a number"));
   EXPECT_THROW(ReadCocoDataset(Write("bad.json", R"({"images": [{"id": 1}]})")), InputError);
 }
 

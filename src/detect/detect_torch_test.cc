@@ -419,5 +419,93 @@ TEST_F(TempDir, DetectionsAreIdenticalForTheSameThreadCount) {
   }
 }
 
+TEST(MaskHead, TargetsAreTheOutlineOnTheBoxGrid) {
+  // Box [10, 30) x [20, 40) on a 4 x 4 grid (cells of 5 px); the outline covers its left half.
+  const std::vector<Polygon> outline = {{{10, 20}, {20, 20}, {20, 40}, {10, 40}}};
+  const torch::Tensor t =
+      MaskTargets({&outline}, torch::tensor({10.f, 20.f, 30.f, 40.f}).view({1, 4}), 4);
+  ASSERT_EQ(t.sizes(), (std::vector<int64_t>{1, 4, 4}));
+  for (int y = 0; y < 4; ++y)
+    for (int x = 0; x < 4; ++x) EXPECT_EQ(t[0][y][x].item<float>(), x < 2 ? 1.f : 0.f) << x << y;
+}
+
+TEST_F(TempDir, MaskHeadTrainsAloneAndGivesOutlinesInsideTheBoxes) {
+  DetectorConfig config = MobileNetTestConfig();
+  config.mask_head = true;
+  config.mask_pool_size = 7;
+  const std::string plain = (dir_ / "plain.skym").string();
+  Detector::Create(MobileNetTestConfig(), 3)->Save(plain, false);
+  // A model without a mask head starts one that has it: its weights load, the branch keeps its
+  // initialisation.
+  FasterRcnn net(config);
+  {
+    torch::serialize::InputArchive archive;
+    OpenModelArchive(plain, &archive);
+    EXPECT_THROW(LoadNetWeights(*net, archive, plain), InputError);
+    LoadNetWeights(*net, archive, plain, "mask_head.");
+  }
+  net->FreezeAllButMaskHead();
+  net->SetTraining(true);
+  const std::vector<torch::Tensor> trainable = net->TrainableParameters();
+  ASSERT_FALSE(trainable.empty());
+  std::size_t mask_params = 0;
+  for (const auto& p : net->named_parameters())
+    if (p.key().rfind("mask_head.", 0) == 0) ++mask_params;
+  EXPECT_EQ(trainable.size(), mask_params);
+  // One training step on a bright square "building": a finite mask loss whose gradient reaches
+  // the mask branch only.
+  ImageU8 image(160, 120, 3);
+  image.Fill(40);
+  for (int y = 30; y < 80; ++y)
+    for (int x = 50; x < 110; ++x)
+      for (int c = 0; c < 3; ++c) image(x, y, c) = 220;
+  const torch::Tensor x = ImageToTensor(image.view(), config);
+  const torch::Tensor gt = torch::tensor({50.f, 30.f, 110.f, 80.f}).view({1, 4});
+  const torch::Tensor ignore = torch::zeros({1}, torch::kBool);
+  const std::vector<std::vector<Polygon>> outlines = {{{{50, 30}, {110, 30}, {110, 80}, {50, 80}}}};
+  std::mt19937 rng(1);
+  const DetectionLosses losses = net->ForwardTrain(x, gt, ignore, &rng, outlines);
+  ASSERT_TRUE(losses.mask.defined());
+  EXPECT_GT(losses.mask.item<double>(), 0);
+  EXPECT_TRUE(std::isfinite(losses.Total().item<double>()));
+  losses.Total().backward();
+  for (const auto& p : net->named_parameters()) {
+    const bool in_mask_head = p.key().rfind("mask_head.", 0) == 0;
+    EXPECT_EQ(p.value().grad().defined(), in_mask_head) << p.key();
+  }
+  // Without outlines the loss is 0 and has no gradient.
+  std::mt19937 rng2(1);
+  EXPECT_EQ(net->ForwardTrain(x, gt, ignore, &rng2).mask.item<double>(), 0);
+
+  // Save / load keeps the mask head; detections and given boxes get outlines inside their boxes.
+  net->eval();
+  const std::string path = (dir_ / "mask.skym").string();
+  SaveNet(*net, config, path, false);
+  const auto det = Detector::Load(path);
+  EXPECT_TRUE(det->has_masks());
+  EXPECT_FALSE(Detector::Load(plain)->has_masks());
+  DetectOptions o;
+  o.score_threshold = 0.0f;
+  o.num_threads = 1;
+  o.mask_threshold = 0.01f;  // random-ish weights: take almost every cell
+  const std::vector<Roi> given = {Roi(50, 30, 110, 80), Roi(0, 0, 20, 20)};
+  const std::vector<Roi> with = det->Outlines(image.view(), given, o);
+  ASSERT_EQ(with.size(), 2u);
+  for (const Roi& r : with) {
+    for (const Polygon& p : r.outline) {
+      for (const auto& v : p) {
+        EXPECT_GE(v[0], r.x0);
+        EXPECT_LE(v[0], r.x1);
+        EXPECT_GE(v[1], r.y0);
+        EXPECT_LE(v[1], r.y1);
+      }
+    }
+  }
+  for (const Roi& r : det->Detect(image.view(), o)) EXPECT_GE(r.x1, r.x0);
+  o.masks = false;
+  for (const Roi& r : det->Detect(image.view(), o)) EXPECT_TRUE(r.outline.empty());
+  EXPECT_THROW(Detector::Load(plain)->Outlines(image.view(), given, o), InputError);
+}
+
 }  // namespace
 }  // namespace skysweep::detect

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "skysweep/core/error.h"
+#include "skysweep/io/roi_mask.h"
 
 namespace skysweep::detect {
 
@@ -42,12 +43,94 @@ double CocoAp(const std::vector<double>& recall, const std::vector<double>& prec
 }
 }  // namespace
 
-double AveragePrecision(const std::vector<GroundTruthImage>& gt,
-                        const std::vector<std::vector<Roi>>& dets, double iou_threshold,
-                        bool all_point, PrecisionRecall* pr) {
+namespace {
+
+// IoU of every detection (rows) with every ground-truth box (columns) of one image.
+using IouMatrix = std::vector<std::vector<double>>;
+
+IouMatrix BoxIous(const GroundTruthImage& g, const std::vector<Roi>& dets) {
+  IouMatrix m(dets.size(), std::vector<double>(g.boxes.size()));
+  for (std::size_t d = 0; d < dets.size(); ++d)
+    for (std::size_t k = 0; k < g.boxes.size(); ++k) m[d][k] = IoU(dets[d], g.boxes[k]);
+  return m;
+}
+
+// A RoI's mask as pixels of the image grid: its outline, or its box when it has none.
+struct MaskCrop {
+  PixelRect rect;
+  ImageU8 pixels;  // rect-sized, 1 = inside
+  long long area = 0;
+};
+
+MaskCrop MakeMaskCrop(const Roi& roi) {
+  MaskCrop c;
+  Roi bounds = roi;
+  for (const Polygon& p : roi.outline) {
+    for (const auto& v : p) {
+      bounds.x0 = std::min(bounds.x0, v[0]);
+      bounds.y0 = std::min(bounds.y0, v[1]);
+      bounds.x1 = std::max(bounds.x1, v[0]);
+      bounds.y1 = std::max(bounds.y1, v[1]);
+    }
+  }
+  constexpr int kLimit = 1 << 20;
+  c.rect = bounds.CoveredPixels(kLimit, kLimit);
+  if (c.rect.empty()) return c;
+  c.pixels = ImageU8(c.rect.width(), c.rect.height(), 1);
+  c.pixels.Fill(0);
+  const MaskGrid grid{static_cast<double>(c.rect.x0), static_cast<double>(c.rect.y0)};
+  const Roi box(roi.x0, roi.y0, roi.x1, roi.y1);
+  FillOutline(roi.outline.empty() ? std::vector<Polygon>{{{box.x0, box.y0},
+                                                          {box.x1, box.y0},
+                                                          {box.x1, box.y1},
+                                                          {box.x0, box.y1}}}
+                                  : roi.outline,
+              grid, 1, &c.pixels);
+  for (int y = 0; y < c.pixels.height(); ++y)
+    for (int x = 0; x < c.pixels.width(); ++x) c.area += c.pixels(x, y);
+  return c;
+}
+
+double MaskIou(const MaskCrop& a, const MaskCrop& b) {
+  const int x0 = std::max(a.rect.x0, b.rect.x0), x1 = std::min(a.rect.x1, b.rect.x1);
+  const int y0 = std::max(a.rect.y0, b.rect.y0), y1 = std::min(a.rect.y1, b.rect.y1);
+  long long inter = 0;
+  for (int y = y0; y < y1; ++y) {
+    const std::uint8_t* pa = a.pixels.Row(y - a.rect.y0) + (x0 - a.rect.x0);
+    const std::uint8_t* pb = b.pixels.Row(y - b.rect.y0) + (x0 - b.rect.x0);
+    for (int i = 0; i < x1 - x0; ++i) inter += pa[i] & pb[i];
+  }
+  const long long uni = a.area + b.area - inter;
+  return uni > 0 ? static_cast<double>(inter) / uni : 0.0;
+}
+
+IouMatrix MaskIous(const GroundTruthImage& g, const std::vector<Roi>& dets) {
+  std::vector<MaskCrop> gt_masks, det_masks;
+  for (const Roi& r : g.boxes) gt_masks.push_back(MakeMaskCrop(r));
+  for (const Roi& r : dets) det_masks.push_back(MakeMaskCrop(r));
+  IouMatrix m(dets.size(), std::vector<double>(g.boxes.size(), 0.0));
+  for (std::size_t d = 0; d < dets.size(); ++d)
+    for (std::size_t k = 0; k < g.boxes.size(); ++k)
+      if (IoU(dets[d], g.boxes[k]) > 0 || !g.boxes[k].outline.empty())
+        m[d][k] = MaskIou(det_masks[d], gt_masks[k]);
+  return m;
+}
+
+std::vector<IouMatrix> AllIous(const std::vector<GroundTruthImage>& gt,
+                               const std::vector<std::vector<Roi>>& dets, bool masks) {
   SKYSWEEP_REQUIRE(gt.size() == dets.size())
       << "evaluation: " << gt.size() << " ground-truth images but " << dets.size()
       << " detection lists";
+  std::vector<IouMatrix> ious;
+  for (std::size_t i = 0; i < gt.size(); ++i)
+    ious.push_back(masks ? MaskIous(gt[i], dets[i]) : BoxIous(gt[i], dets[i]));
+  return ious;
+}
+
+double AveragePrecisionOfIous(const std::vector<GroundTruthImage>& gt,
+                              const std::vector<std::vector<Roi>>& dets,
+                              const std::vector<IouMatrix>& ious, double iou_threshold,
+                              bool all_point, PrecisionRecall* pr) {
   struct Det {
     float score;
     int image;
@@ -71,7 +154,6 @@ double AveragePrecision(const std::vector<GroundTruthImage>& gt,
   int tp = 0, fp = 0;
   for (const Det& d : all) {
     const GroundTruthImage& g = gt[d.image];
-    const Roi& box = dets[d.image][d.index];
     // Best unmatched non-ignored box first (pycocotools prefers real over ignored matches).
     double best_iou = iou_threshold;
     int best = -1;
@@ -80,7 +162,7 @@ double AveragePrecision(const std::vector<GroundTruthImage>& gt,
       const bool ign = !g.ignore.empty() && g.ignore[k];
       if (!ign && used[d.image][k]) continue;
       if (best >= 0 && !best_ignored && ign) continue;
-      const double iou = IoU(box, g.boxes[k]);
+      const double iou = ious[d.image][d.index][k];
       if (iou >= best_iou || (best_ignored && !ign && iou >= iou_threshold)) {
         best_iou = iou;
         best = static_cast<int>(k);
@@ -103,14 +185,15 @@ double AveragePrecision(const std::vector<GroundTruthImage>& gt,
   return all_point ? AllPointAp(recall, precision) : CocoAp(recall, precision);
 }
 
-DetectionEvalResult EvaluateDetections(const std::vector<GroundTruthImage>& gt,
-                                       const std::vector<std::vector<Roi>>& dets) {
+DetectionEvalResult Evaluate(const std::vector<GroundTruthImage>& gt,
+                             const std::vector<std::vector<Roi>>& dets, bool masks) {
+  const std::vector<IouMatrix> ious = AllIous(gt, dets, masks);
   DetectionEvalResult r;
-  r.ap50 = AveragePrecision(gt, dets, 0.5, true, &r.pr50);
-  r.ap75 = AveragePrecision(gt, dets, 0.75, true, nullptr);
+  r.ap50 = AveragePrecisionOfIous(gt, dets, ious, 0.5, true, &r.pr50);
+  r.ap75 = AveragePrecisionOfIous(gt, dets, ious, 0.75, true, nullptr);
   double sum = 0;
   for (int t = 0; t < 10; ++t) {
-    const double ap = AveragePrecision(gt, dets, 0.5 + 0.05 * t, false, nullptr);
+    const double ap = AveragePrecisionOfIous(gt, dets, ious, 0.5 + 0.05 * t, false, nullptr);
     r.coco_ap_per_iou.push_back(ap);
     sum += ap;
   }
@@ -120,6 +203,24 @@ DetectionEvalResult EvaluateDetections(const std::vector<GroundTruthImage>& gt,
       if (g.ignore.empty() || !g.ignore[k]) ++r.num_ground_truth;
   for (const auto& d : dets) r.num_detections += static_cast<int>(d.size());
   return r;
+}
+
+}  // namespace
+
+double AveragePrecision(const std::vector<GroundTruthImage>& gt,
+                        const std::vector<std::vector<Roi>>& dets, double iou_threshold,
+                        bool all_point, PrecisionRecall* pr) {
+  return AveragePrecisionOfIous(gt, dets, AllIous(gt, dets, false), iou_threshold, all_point, pr);
+}
+
+DetectionEvalResult EvaluateDetections(const std::vector<GroundTruthImage>& gt,
+                                       const std::vector<std::vector<Roi>>& dets) {
+  return Evaluate(gt, dets, false);
+}
+
+DetectionEvalResult EvaluateMasks(const std::vector<GroundTruthImage>& gt,
+                                  const std::vector<std::vector<Roi>>& dets) {
+  return Evaluate(gt, dets, true);
 }
 
 std::string EvalResultToJson(const DetectionEvalResult& r) {

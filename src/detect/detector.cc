@@ -18,6 +18,7 @@
 #include "skysweep/core/error.h"
 #include "skysweep/core/logging.h"
 #include "skysweep/io/image_io.h"
+#include "skysweep/io/roi_mask.h"
 
 namespace skysweep::detect {
 
@@ -53,11 +54,15 @@ void SaveNet(FasterRcnnImpl& net, const DetectorConfig& config, const std::strin
 }
 
 void LoadNetWeights(FasterRcnnImpl& net, torch::serialize::InputArchive& archive,
-                    const std::string& path) {
+                    const std::string& path, const std::string& may_be_missing) {
   torch::NoGradGuard no_grad;
+  const auto optional = [&](const std::string& key) {
+    return !may_be_missing.empty() && key.rfind(may_be_missing, 0) == 0;
+  };
   for (auto& p : net.named_parameters()) {
     torch::Tensor t;
-    SKYSWEEP_REQUIRE(archive.try_read("p." + p.key(), t)) << path << ": missing tensor " << p.key();
+    if (!archive.try_read("p." + p.key(), t) && optional(p.key())) continue;
+    SKYSWEEP_REQUIRE(t.defined()) << path << ": missing tensor " << p.key();
     SKYSWEEP_REQUIRE(t.sizes() == p.value().sizes())
         << path << ": tensor " << p.key() << " has shape " << t.sizes() << ", expected "
         << p.value().sizes();
@@ -65,7 +70,8 @@ void LoadNetWeights(FasterRcnnImpl& net, torch::serialize::InputArchive& archive
   }
   for (auto& b : net.named_buffers()) {
     torch::Tensor t;
-    SKYSWEEP_REQUIRE(archive.try_read("b." + b.key(), t)) << path << ": missing buffer " << b.key();
+    if (!archive.try_read("b." + b.key(), t) && optional(b.key())) continue;
+    SKYSWEEP_REQUIRE(t.defined()) << path << ": missing buffer " << b.key();
     SKYSWEEP_REQUIRE(t.sizes() == b.value().sizes())
         << path << ": buffer " << b.key() << " has shape " << t.sizes() << ", expected "
         << b.value().sizes();
@@ -144,9 +150,9 @@ std::vector<int> TileStarts(int size, int tile, int overlap) {
 }  // namespace
 
 std::vector<Roi> Detector::Impl::DetectRaw(ImageView<const std::uint8_t> image, float min_score,
-                                           int max_proposals) const {
+                                           int max_proposals, FeatureMaps* features) const {
   const torch::Tensor x = ImageToTensor(image, config);
-  const auto [boxes, scores] = net->ForwardTest(x, min_score, max_proposals);
+  const auto [boxes, scores] = net->ForwardTest(x, min_score, max_proposals, features);
   std::vector<Roi> out(boxes.size(0));
   const auto b = boxes.accessor<float, 2>();
   const auto s = scores.accessor<float, 1>();
@@ -154,6 +160,100 @@ std::vector<Roi> Detector::Impl::DetectRaw(ImageView<const std::uint8_t> image, 
     out[i] = Roi{b[i][0], b[i][1], b[i][2], b[i][3], s[i], "building"};
   return out;
 }
+
+namespace {
+
+// One network input (the scaled image or a tile of it): its place in the scaled image and, when
+// masks are wanted, its feature maps.
+struct Tile {
+  int x0 = 0, y0 = 0, width = 0, height = 0;
+  FeatureMaps features;
+};
+
+// The tiles of a w x h scaled image under `options` (one when not tiling).
+std::vector<Tile> Tiles(int w, int h, const DetectOptions& options) {
+  if (options.tile_width == 0 || (w <= options.tile_width && h <= options.tile_height))
+    return {Tile{0, 0, w, h, {}}};
+  const int tw = std::min(options.tile_width, w), th = std::min(options.tile_height, h);
+  std::vector<Tile> tiles;
+  for (int y0 : TileStarts(h, th, options.tile_overlap))
+    for (int x0 : TileStarts(w, tw, options.tile_overlap))
+      tiles.push_back(Tile{x0, y0, tw, th, {}});
+  return tiles;
+}
+
+ImageView<const std::uint8_t> TileView(ImageView<const std::uint8_t> view, const Tile& t) {
+  return ImageView<const std::uint8_t>(
+      view.Row(t.y0) + static_cast<std::ptrdiff_t>(t.x0) * view.channels, t.width, t.height,
+      view.channels, view.stride);
+}
+
+// The tile that holds most of `box` (scaled-image pixels).
+const Tile& BestTile(const std::vector<Tile>& tiles, const Roi& box) {
+  std::size_t best = 0;
+  double best_area = -1;
+  for (std::size_t i = 0; i < tiles.size(); ++i) {
+    const Tile& t = tiles[i];
+    const double a = Intersection(box, Roi(t.x0, t.y0, t.x0 + t.width, t.y0 + t.height)).area();
+    if (a > best_area) best = i, best_area = a;
+  }
+  return tiles[best];
+}
+
+// A box's outline from its S x S mask probabilities: the pixels of `pixels` (image grid) whose
+// bilinearly interpolated probability is >= threshold, where `cells` places the S x S grid on the
+// image. Specks below 2 % of the box's pixels are dropped; vertices simplified to 0.5 px.
+std::vector<Polygon> PasteOutline(const torch::Tensor& prob, const MaskGrid& cells,
+                                  const PixelRect& pixels, float threshold) {
+  if (pixels.empty()) return {};
+  const int s = static_cast<int>(prob.size(0));
+  const auto a = prob.accessor<float, 2>();
+  auto sample_at = [s](double centre, double origin, double step, int* i0, int* i1, double* f) {
+    const double u = std::clamp((centre - origin) / step - 0.5, 0.0, s - 1.0);
+    *i0 = static_cast<int>(u);
+    *i1 = std::min(*i0 + 1, s - 1);
+    *f = u - *i0;
+  };
+  ImageU8 mask(pixels.width(), pixels.height(), 1);
+  for (int y = 0; y < pixels.height(); ++y) {
+    int j0, j1;
+    double fy;
+    sample_at(pixels.y0 + y + 0.5, cells.y0, cells.sy, &j0, &j1, &fy);
+    for (int x = 0; x < pixels.width(); ++x) {
+      int i0, i1;
+      double fx;
+      sample_at(pixels.x0 + x + 0.5, cells.x0, cells.sx, &i0, &i1, &fx);
+      const double top = a[j0][i0] + fx * (a[j0][i1] - a[j0][i0]);
+      const double bottom = a[j1][i0] + fx * (a[j1][i1] - a[j1][i0]);
+      mask(x, y) = top + fy * (bottom - top) >= threshold;
+    }
+  }
+  const int min_pixels = std::max<int>(1, static_cast<int>(0.02 * pixels.area()));
+  return TraceOutline(mask.view(),
+                      MaskGrid{static_cast<double>(pixels.x0), static_cast<double>(pixels.y0)}, 0.5,
+                      min_pixels);
+}
+
+// Sets the outline of every box of `boxes` (image pixels; `scale` = scaled / image pixels) from
+// the mask branch on the features of the tile holding most of it.
+void AddOutlines(FasterRcnnImpl& net, const std::vector<Tile>& tiles, double scale, int width,
+                 int height, float threshold, std::vector<Roi>* boxes) {
+  const int s = 2 * net.config().mask_pool_size;
+  for (Roi& box : *boxes) {
+    const Roi scaled = box.Scaled(scale);
+    const Tile& tile = BestTile(tiles, scaled);
+    const torch::Tensor b =
+        torch::tensor(
+            {static_cast<float>(scaled.x0 - tile.x0), static_cast<float>(scaled.y0 - tile.y0),
+             static_cast<float>(scaled.x1 - tile.x0), static_cast<float>(scaled.y1 - tile.y0)})
+            .view({1, 4});
+    const torch::Tensor prob = net.MaskProbabilities(tile.features, b)[0].contiguous();
+    const MaskGrid cells{box.x0, box.y0, box.width() / s, box.height() / s};
+    box.outline = PasteOutline(prob, cells, box.CoveredPixels(width, height), threshold);
+  }
+}
+
+}  // namespace
 
 std::vector<Roi> Detector::Detect(ImageView<const std::uint8_t> image,
                                   const DetectOptions& options) const {
@@ -170,26 +270,19 @@ std::vector<Roi> Detector::Detect(ImageView<const std::uint8_t> image,
     scaled = Resize(image, scale, &w, &h);
     view = scaled.view();
   }
+  const bool masks = options.masks && has_masks();
   // Raw candidates (score >= 0.01 before Soft-NMS; the threshold applies to decayed scores).
   const float kMinRaw = std::min(0.01f, options.score_threshold);
+  std::vector<Tile> tiles = Tiles(w, h, options);
   std::vector<Roi> raw;
-  if (options.tile_width == 0 || (w <= options.tile_width && h <= options.tile_height)) {
-    raw = impl_->DetectRaw(view, kMinRaw, options.max_proposals);
-  } else {
-    const int tw = std::min(options.tile_width, w), th = std::min(options.tile_height, h);
-    for (int y0 : TileStarts(h, th, options.tile_overlap)) {
-      for (int x0 : TileStarts(w, tw, options.tile_overlap)) {
-        const ImageView<const std::uint8_t> tile(
-            view.Row(y0) + static_cast<std::ptrdiff_t>(x0) * view.channels, tw, th, view.channels,
-            view.stride);
-        for (Roi r : impl_->DetectRaw(tile, kMinRaw, options.max_proposals)) {
-          r.x0 += x0;
-          r.x1 += x0;
-          r.y0 += y0;
-          r.y1 += y0;
-          raw.push_back(r);
-        }
-      }
+  for (Tile& t : tiles) {
+    for (Roi r : impl_->DetectRaw(TileView(view, t), kMinRaw, options.max_proposals,
+                                  masks ? &t.features : nullptr)) {
+      r.x0 += t.x0;
+      r.x1 += t.x0;
+      r.y0 += t.y0;
+      r.y1 += t.y0;
+      raw.push_back(r);
     }
   }
   SoftNmsOptions nms = options.nms;
@@ -202,6 +295,39 @@ std::vector<Roi> Detector::Detect(ImageView<const std::uint8_t> image,
     const Roi back = r.Scaled(1.0 / scale).Clipped(image.width, image.height);
     if (!back.empty()) out.push_back(back);
   }
+  if (masks)
+    AddOutlines(*impl_->net, tiles, scale, image.width, image.height, options.mask_threshold, &out);
+  return out;
+}
+
+bool Detector::has_masks() const { return impl_->net->has_mask_head(); }
+
+std::vector<Roi> Detector::Outlines(ImageView<const std::uint8_t> image,
+                                    const std::vector<Roi>& boxes,
+                                    const DetectOptions& options) const {
+  const std::string error = options.Validate();
+  SKYSWEEP_REQUIRE(error.empty()) << "detect options: " << error;
+  SKYSWEEP_REQUIRE(!image.empty()) << "outlines: empty image";
+  SKYSWEEP_REQUIRE(has_masks()) << "outlines: the detector model has no mask head";
+  ValidateRois(boxes, image.width, image.height, "outlines");
+  if (options.num_threads > 0) at::set_num_threads(options.num_threads);
+  impl_->net->eval();
+  int w = image.width, h = image.height;
+  const double scale = InputScale(image.width, image.height, options);
+  ImageU8 scaled;
+  ImageView<const std::uint8_t> view = image;
+  if (scale != 1.0) {
+    scaled = Resize(image, scale, &w, &h);
+    view = scaled.view();
+  }
+  std::vector<Tile> tiles = Tiles(w, h, options);
+  {
+    torch::NoGradGuard no_grad;
+    for (Tile& t : tiles)
+      t.features = impl_->net->Features(ImageToTensor(TileView(view, t), impl_->config));
+  }
+  std::vector<Roi> out = boxes;
+  AddOutlines(*impl_->net, tiles, scale, image.width, image.height, options.mask_threshold, &out);
   return out;
 }
 

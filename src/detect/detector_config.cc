@@ -53,6 +53,9 @@ std::string DetectorConfig::Validate() const {
   if (vgg_fc_dim < 64 || vgg_fc_dim > 4096) os << "vgg_fc_dim must be in [64, 4096]; ";
   if (fpn_channels < 16 || fpn_channels > 512) os << "fpn_channels must be in [16, 512]; ";
   if (box_head_dim < 64 || box_head_dim > 4096) os << "box_head_dim must be in [64, 4096]; ";
+  if (mask_head && !pyramid)
+    os << "mask_head needs the " << ToString(BackboneType::kMobileNetV3Large075) << " backbone; ";
+  if (mask_pool_size < 4 || mask_pool_size > 32) os << "mask_pool_size must be in [4, 32]; ";
   if (!(hard_swish_scale > 0 && hard_swish_scale < 1)) os << "hard_swish_scale must be in (0, 1); ";
   if (input_long_side < 0 || input_long_side > 8192) os << "input_long_side must be in [0, 8192]; ";
   if (rpn_pre_nms_train < 1 || rpn_post_nms_train < 1 || rpn_pre_nms_test < 1 ||
@@ -97,6 +100,8 @@ std::string DetectorConfig::ToJson() const {
   j["vgg_fc_dim"] = vgg_fc_dim;
   j["fpn_channels"] = fpn_channels;
   j["box_head_dim"] = box_head_dim;
+  j["mask_head"] = mask_head;
+  j["mask_pool_size"] = mask_pool_size;
   j["hard_swish_scale"] = hard_swish_scale;
   j["input_long_side"] = input_long_side;
   j["rpn_pre_nms_train"] = rpn_pre_nms_train;
@@ -154,6 +159,10 @@ DetectorConfig DetectorConfig::FromJson(const std::string& text, const std::stri
         c.fpn_channels = JsonGet<int>(v, field);
       else if (k == "box_head_dim")
         c.box_head_dim = JsonGet<int>(v, field);
+      else if (k == "mask_head")
+        c.mask_head = v.get<bool>();
+      else if (k == "mask_pool_size")
+        c.mask_pool_size = JsonGet<int>(v, field);
       else if (k == "hard_swish_scale")
         c.hard_swish_scale = JsonGet<float>(v, field);
       else if (k == "input_long_side")
@@ -214,6 +223,7 @@ std::string DetectOptions::Validate() const {
   if (max_detections < 1) os << "max_detections must be >= 1; ";
   if (max_proposals < 0) os << "max_proposals must be >= 0; ";
   if (num_threads < 0) os << "num_threads must be >= 0; ";
+  if (!(mask_threshold > 0 && mask_threshold < 1)) os << "mask_threshold must be in (0, 1); ";
   os << nms.Validate();
   return os.str();
 }

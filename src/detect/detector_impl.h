@@ -13,9 +13,10 @@ namespace skysweep::detect {
 
 struct Detector::Impl {
   explicit Impl(const DetectorConfig& config);
-  // Candidates before NMS with score >= min_score, in `image` pixels.
+  // Candidates before NMS with score >= min_score, in `image` pixels; `features` (may be
+  // nullptr) receives the feature maps.
   std::vector<Roi> DetectRaw(ImageView<const std::uint8_t> image, float min_score,
-                             int max_proposals = 0) const;
+                             int max_proposals = 0, FeatureMaps* features = nullptr) const;
 
   DetectorConfig config;
   mutable FasterRcnn net;
@@ -25,8 +26,10 @@ struct Detector::Impl {
 void OpenModelArchive(const std::string& path, torch::serialize::InputArchive* archive);
 void SaveNet(FasterRcnnImpl& net, const DetectorConfig& config, const std::string& path,
              bool float16);
+// Every parameter and buffer from the archive (shapes checked); those whose name starts with
+// `may_be_missing` (non-empty) keep their value when the archive lacks them.
 void LoadNetWeights(FasterRcnnImpl& net, torch::serialize::InputArchive& archive,
-                    const std::string& path);
+                    const std::string& path, const std::string& may_be_missing = "");
 DetectorConfig ReadConfigFromArchive(torch::serialize::InputArchive& archive,
                                      const std::string& path);
 

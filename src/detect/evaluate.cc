@@ -49,6 +49,7 @@ DetectionEvalResult RunEvalDetect(const EvalDetectOptions& options) {
   }
   const double seconds = timer.ElapsedSeconds();
   DetectionEvalResult result = EvaluateDetections(gt, dets);
+  const bool masks = detector->has_masks() && options.detect.masks;
   EnsureDirectory(options.out_dir);
   const fs::path out(options.out_dir);
   nlohmann::json metrics = nlohmann::json::parse(EvalResultToJson(result));
@@ -58,6 +59,12 @@ DetectionEvalResult RunEvalDetect(const EvalDetectOptions& options) {
   metrics["score_threshold"] = options.detect.score_threshold;
   metrics["scale"] = options.detect.scale;
   metrics["nms"] = std::string(ToString(options.detect.nms.method));
+  if (masks) {
+    const DetectionEvalResult segm = EvaluateMasks(gt, dets);
+    metrics["segm"] = nlohmann::json::parse(EvalResultToJson(segm));
+    metrics["segm"]["iou"] = "mask (outline pixels; ground truth without outline: its box)";
+    SKYSWEEP_LOG(kInfo) << "mask AP50 " << segm.ap50 << "  mask COCO AP " << segm.coco_ap;
+  }
   auto write_text = [](const fs::path& p, const std::string& text) {
     WriteFileAtomically(p.string(), [&](const std::string& temp) {
       std::ofstream f(temp);

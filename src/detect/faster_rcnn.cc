@@ -11,6 +11,7 @@
 
 #include "roi_ops.h"
 #include "skysweep/core/error.h"
+#include "skysweep/io/roi_mask.h"
 
 namespace skysweep::detect {
 namespace nn = torch::nn;
@@ -268,6 +269,51 @@ void FpnImpl::SetInputScales(const std::vector<std::vector<torch::Tensor>>& samp
   }
 }
 
+// ---- mask branch --------------------------------------------------------------------------------
+MaskHeadImpl::MaskHeadImpl(int channels) {
+  for (int i = 0; i < 4; ++i) {
+    convs_.push_back(
+        register_module("conv" + std::to_string(i), Conv(channels, channels, 3, 1, 1, true)));
+  }
+  upsample_ = register_module(
+      "upsample",
+      nn::ConvTranspose2d(nn::ConvTranspose2dOptions(channels, channels, 2).stride(2).bias(true)));
+  logits_ = register_module("logits", Conv(channels, 1, 1, 1, 0, true));
+  // torchvision's initialisation: Kaiming normal (fan out, ReLU), zero biases.
+  for (auto& m : modules(false)) {
+    torch::Tensor* w = nullptr;
+    torch::Tensor* b = nullptr;
+    if (auto* c = m->as<nn::Conv2d>()) w = &c->weight, b = &c->bias;
+    if (auto* t = m->as<nn::ConvTranspose2d>()) w = &t->weight, b = &t->bias;
+    if (w == nullptr) continue;
+    nn::init::kaiming_normal_(*w, 0.0, torch::kFanOut, torch::kReLU);
+    nn::init::zeros_(*b);
+  }
+}
+
+torch::Tensor MaskHeadImpl::forward(torch::Tensor x) {
+  for (auto& conv : convs_) x = torch::relu(conv(x));
+  return logits_(torch::relu(upsample_(x))).squeeze(1);
+}
+
+torch::Tensor MaskTargets(const std::vector<const std::vector<Polygon>*>& outlines,
+                          const torch::Tensor& boxes, int size) {
+  SKYSWEEP_CHECK(static_cast<int64_t>(outlines.size()) == boxes.size(0));
+  torch::Tensor out = torch::zeros({boxes.size(0), size, size});
+  const torch::Tensor b = boxes.to(torch::kDouble).contiguous();
+  const auto a = b.accessor<double, 2>();
+  ImageU8 grid(size, size, 1);
+  for (int64_t r = 0; r < boxes.size(0); ++r) {
+    grid.Fill(0);
+    const double w = std::max(a[r][2] - a[r][0], 1e-6), h = std::max(a[r][3] - a[r][1], 1e-6);
+    FillOutline(*outlines[r], MaskGrid{a[r][0], a[r][1], w / size, h / size}, 1, &grid);
+    float* t = out.data_ptr<float>() + r * size * size;
+    for (int y = 0; y < size; ++y)
+      for (int x = 0; x < size; ++x) t[y * size + x] = grid(x, y);
+  }
+  return out;
+}
+
 // ---- Faster R-CNN -------------------------------------------------------------------------------
 FasterRcnnImpl::FasterRcnnImpl(const DetectorConfig& config) : config_(config) {
   const std::string error = config.Validate();
@@ -288,6 +334,7 @@ FasterRcnnImpl::FasterRcnnImpl(const DetectorConfig& config) : config_(config) {
   roi_head_ = register_module("roi_head", RoiHead(config, c));
   cls_score_ = register_module("cls_score", nn::Linear(roi_head_->dim(), 2));
   bbox_pred_ = register_module("bbox_pred", nn::Linear(roi_head_->dim(), 8));
+  if (config.mask_head) mask_head_ = register_module("mask_head", MaskHead(c));
   for (auto* conv : {&rpn_conv_, &rpn_cls_, &rpn_box_}) {
     nn::init::normal_((*conv)->weight, 0.0, 0.01);
     nn::init::zeros_((*conv)->bias);
@@ -315,6 +362,18 @@ void FasterRcnnImpl::SetTraining(bool on) {
     for (auto& m : batchnorms_) m->eval();
 }
 
+void FasterRcnnImpl::FreezeAllButMaskHead() {
+  SKYSWEEP_REQUIRE(has_mask_head())
+      << "only the mask head is to be trained, but the model has none";
+  for (auto& p : parameters()) p.set_requires_grad(false);
+  for (auto& p : mask_head_->parameters()) p.set_requires_grad(true);
+  // The frozen parts behave as at inference (batch statistics of the backbone are not updated).
+  for (auto& m : modules(false)) m->eval();
+  frozen_.clear();
+  for (auto& child : children())
+    if (child.get() != mask_head_.ptr().get()) frozen_.push_back(child);
+}
+
 std::vector<torch::Tensor> FasterRcnnImpl::TrainableParameters() {
   std::vector<torch::Tensor> out;
   for (auto& p : parameters())
@@ -331,11 +390,12 @@ torch::Tensor FasterRcnnImpl::HeadFeatures(const torch::Tensor& pooled) {
   return roi_head_->forward(pooled);
 }
 
-torch::Tensor FasterRcnnImpl::Pool(const FeatureMaps& f, const torch::Tensor& rois) {
+torch::Tensor FasterRcnnImpl::Pool(const FeatureMaps& f, const torch::Tensor& rois, int pool_size) {
+  const int pool = pool_size > 0 ? pool_size : config_.pool_size;
   if (f.maps.size() == 1) {
     if (config_.roi_pool == RoiPoolType::kAlign)
-      return RoiAlign(f.maps[0], rois, f.strides[0], config_.pool_size, config_.align_sampling);
-    return RoiMaxPool(f.maps[0], rois, f.strides[0], config_.pool_size);
+      return RoiAlign(f.maps[0], rois, f.strides[0], pool, config_.align_sampling);
+    return RoiMaxPool(f.maps[0], rois, f.strides[0], pool);
   }
   // Pyramid level of each RoI (FPN Eq. 1 with k0 = 5 since P2 is absent): k = floor(5 +
   // log2(sqrt(w h) / 224)) clamped to P3..P5, so a RoI covers about 7 cells of its level (the
@@ -345,13 +405,13 @@ torch::Tensor FasterRcnnImpl::Pool(const FeatureMaps& f, const torch::Tensor& ro
   const torch::Tensor h = (rois.select(1, 3) - rois.select(1, 1)).clamp_min(1e-3);
   const torch::Tensor k =
       torch::floor(5 + torch::log2(torch::sqrt(w * h) / 224.0 + 1e-8)).clamp(3, 2 + levels) - 3;
-  torch::Tensor out = torch::zeros(
-      {rois.size(0), f.maps[0].size(1), config_.pool_size, config_.pool_size}, f.maps[0].options());
+  torch::Tensor out =
+      torch::zeros({rois.size(0), f.maps[0].size(1), pool, pool}, f.maps[0].options());
   for (int l = 0; l < levels; ++l) {
     const torch::Tensor idx = torch::nonzero(k == l).squeeze(1);
     if (idx.numel() == 0) continue;
-    out = out.index_put({idx}, RoiAlign(f.maps[l], rois.index({idx}), f.strides[l],
-                                        config_.pool_size, config_.align_sampling));
+    out = out.index_put(
+        {idx}, RoiAlign(f.maps[l], rois.index({idx}), f.strides[l], pool, config_.align_sampling));
   }
   return out;
 }
@@ -451,7 +511,8 @@ FasterRcnnImpl::RpnOutput FasterRcnnImpl::Rpn(const FeatureMaps& f) {
 
 DetectionLosses FasterRcnnImpl::ForwardTrain(const torch::Tensor& image,
                                              const torch::Tensor& gt_all,
-                                             const torch::Tensor& gt_ignore, std::mt19937* rng) {
+                                             const torch::Tensor& gt_ignore, std::mt19937* rng,
+                                             const std::vector<std::vector<Polygon>>& gt_outlines) {
   const int height = static_cast<int>(image.size(2)), width = static_cast<int>(image.size(3));
   const FeatureMaps feat = Features(image);
   const RpnOutput rpn = Rpn(feat);
@@ -503,7 +564,7 @@ DetectionLosses FasterRcnnImpl::ForwardTrain(const torch::Tensor& image,
   // Proposals (no gradient) + ground truth -> sampled RoIs.
   torch::Tensor props = Proposals(rpn, width, height, true);
   if (g > 0) props = torch::cat({props, gt});
-  torch::Tensor roi_labels, roi_targets, rois;
+  torch::Tensor roi_labels, roi_targets, rois, fg_gt;
   {
     torch::NoGradGuard no_grad;
     torch::Tensor fg_idx, bg_idx, arg;
@@ -529,6 +590,7 @@ DetectionLosses FasterRcnnImpl::ForwardTrain(const torch::Tensor& image,
     roi_targets = fg.size(0) > 0 ? EncodeBoxes(gt.index({arg.index({fg})}), props.index({fg}),
                                                config_.box_weights)
                                  : torch::zeros({0, 4});
+    fg_gt = fg.size(0) > 0 ? keep_gt.index({arg.index({fg})}) : torch::zeros({0}, torch::kLong);
   }
   const torch::Tensor head = HeadFeatures(Pool(feat, rois));
   const torch::Tensor cls = cls_score_(head), box = bbox_pred_(head);
@@ -540,15 +602,49 @@ DetectionLosses FasterRcnnImpl::ForwardTrain(const torch::Tensor& image,
   } else {
     losses.head_box = box.sum() * 0.0;
   }
+  if (has_mask_head()) losses.mask = MaskLoss(feat, rois.narrow(0, 0, nfg), fg_gt, gt_outlines);
   return losses;
+}
+
+torch::Tensor FasterRcnnImpl::MaskLoss(const FeatureMaps& feat, const torch::Tensor& fg_rois,
+                                       const torch::Tensor& fg_gt,
+                                       const std::vector<std::vector<Polygon>>& gt_outlines) {
+  // The foreground RoIs whose ground truth has an outline (indices into the full gt list).
+  std::vector<int64_t> keep;
+  std::vector<const std::vector<Polygon>*> outlines;
+  for (int64_t i = 0; i < fg_gt.size(0); ++i) {
+    const int64_t g = fg_gt[i].item<int64_t>();
+    if (g < static_cast<int64_t>(gt_outlines.size()) && !gt_outlines[g].empty()) {
+      keep.push_back(i);
+      outlines.push_back(&gt_outlines[g]);
+    }
+  }
+  if (keep.empty()) return torch::zeros({});
+  const torch::Tensor boxes = fg_rois.index({torch::tensor(keep, torch::kLong)});
+  const int size = 2 * config_.mask_pool_size;
+  const torch::Tensor logits = mask_head_(Pool(feat, boxes, config_.mask_pool_size));
+  return torch::binary_cross_entropy_with_logits(logits, MaskTargets(outlines, boxes, size));
+}
+
+torch::Tensor FasterRcnnImpl::MaskProbabilities(const FeatureMaps& features,
+                                                const torch::Tensor& boxes) {
+  SKYSWEEP_CHECK(has_mask_head());
+  torch::NoGradGuard no_grad;
+  if (boxes.size(0) == 0) {
+    const int s = 2 * config_.mask_pool_size;
+    return torch::zeros({0, s, s});
+  }
+  return torch::sigmoid(mask_head_(Pool(features, boxes, config_.mask_pool_size)));
 }
 
 std::pair<torch::Tensor, torch::Tensor> FasterRcnnImpl::ForwardTest(const torch::Tensor& image,
                                                                     float min_score,
-                                                                    int max_proposals) {
+                                                                    int max_proposals,
+                                                                    FeatureMaps* features) {
   torch::NoGradGuard no_grad;
   const int height = static_cast<int>(image.size(2)), width = static_cast<int>(image.size(3));
   const FeatureMaps feat = Features(image);
+  if (features != nullptr) *features = feat;
   const RpnOutput rpn = Rpn(feat);
   const torch::Tensor props = Proposals(rpn, width, height, false, max_proposals);
   if (props.size(0) == 0) return {torch::zeros({0, 4}), torch::zeros({0})};

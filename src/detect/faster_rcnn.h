@@ -28,7 +28,13 @@ torch::Tensor ImageToTensor(ImageView<const std::uint8_t> image, const DetectorC
 
 struct DetectionLosses {
   torch::Tensor rpn_cls, rpn_box, head_cls, head_box;
-  torch::Tensor Total() const { return rpn_cls + rpn_box + head_cls + head_box; }
+  // Mask branch: mean per-cell binary cross-entropy over the foreground RoIs whose ground truth
+  // has an outline; undefined without a mask head, 0 when no such RoI was sampled.
+  torch::Tensor mask;
+  torch::Tensor Total() const {
+    const torch::Tensor t = rpn_cls + rpn_box + head_cls + head_box;
+    return mask.defined() ? t + mask : t;
+  }
 };
 
 // ResNet-18 conv1..layer3 (C4, 256 channels) or VGG-16 conv1_1..conv5_3 (512 channels), stride 16.
@@ -90,17 +96,49 @@ class RoiHeadImpl : public torch::nn::Module {
 };
 TORCH_MODULE(RoiHead);
 
+// Mask R-CNN's mask branch (He et al. 2017; torchvision MaskRCNNHeads + MaskRCNNPredictor with
+// one class): four 3x3 conv + ReLU of `channels`, a 2x2 stride-2 transposed conv + ReLU, a 1x1
+// conv to one logit. [R, C, P, P] -> [R, 2P, 2P].
+class MaskHeadImpl : public torch::nn::Module {
+ public:
+  explicit MaskHeadImpl(int channels);
+  torch::Tensor forward(torch::Tensor pooled);
+
+ private:
+  std::vector<torch::nn::Conv2d> convs_;
+  torch::nn::ConvTranspose2d upsample_{nullptr};
+  torch::nn::Conv2d logits_{nullptr};
+};
+TORCH_MODULE(MaskHead);
+
+// Mask targets of the mask branch: the outline rasterised (pixel centres inside, roi_mask.h) on
+// the size x size grid that divides each box, 1 inside, 0 outside. boxes [R, 4] -> [R, size, size].
+torch::Tensor MaskTargets(const std::vector<const std::vector<Polygon>*>& outlines,
+                          const torch::Tensor& boxes, int size);
+
 class FasterRcnnImpl : public torch::nn::Module {
  public:
   explicit FasterRcnnImpl(const DetectorConfig& config);
 
-  // image [1, 3, H, W] normalised; gt [G, 4] boxes in its pixels; gt_ignore [G] bool.
+  // image [1, 3, H, W] normalised; gt [G, 4] boxes in its pixels; gt_ignore [G] bool;
+  // gt_outlines: G outlines in the same pixels (an empty one = no mask for that box), used by the
+  // mask branch; empty = none known.
   DetectionLosses ForwardTrain(const torch::Tensor& image, const torch::Tensor& gt,
-                               const torch::Tensor& gt_ignore, std::mt19937* rng);
+                               const torch::Tensor& gt_ignore, std::mt19937* rng,
+                               const std::vector<std::vector<Polygon>>& gt_outlines = {});
   // Class-1 boxes [N, 4] (clipped to the image) and scores [N] before NMS, score >= min_score.
   // max_proposals > 0 overrides config.rpn_post_nms_test (the RoI head dominates CPU time).
+  // `features` (may be nullptr) receives the feature maps, for MaskProbabilities().
   std::pair<torch::Tensor, torch::Tensor> ForwardTest(const torch::Tensor& image, float min_score,
-                                                      int max_proposals = 0);
+                                                      int max_proposals = 0,
+                                                      FeatureMaps* features = nullptr);
+  // The mask branch's per-cell building probability for boxes [R, 4] in the features' image
+  // pixels: [R, S, S] with S = 2 mask_pool_size (cell (i, j) covers the (i, j)-th of S x S equal
+  // parts of the box). Requires config.mask_head.
+  torch::Tensor MaskProbabilities(const FeatureMaps& features, const torch::Tensor& boxes);
+  bool has_mask_head() const { return !mask_head_.is_empty(); }
+  // Freezes every parameter but the mask branch's (training it on a trained detector).
+  void FreezeAllButMaskHead();
 
   // train(on) that keeps frozen parts (and frozen BatchNorm) in eval mode.
   void SetTraining(bool on);
@@ -110,8 +148,9 @@ class FasterRcnnImpl : public torch::nn::Module {
 
   FeatureMaps Features(const torch::Tensor& image);
   torch::Tensor HeadFeatures(const torch::Tensor& pooled);  // [R, D]
-  // RoI features [R, C, P, P]; with a pyramid each RoI reads the level of its size (FPN Eq. 1).
-  torch::Tensor Pool(const FeatureMaps& features, const torch::Tensor& rois);
+  // RoI features [R, C, P, P] (P = pool_size, 0 = config.pool_size); with a pyramid each RoI reads
+  // the level of its size (FPN Eq. 1).
+  torch::Tensor Pool(const FeatureMaps& features, const torch::Tensor& rois, int pool_size = 0);
   // The MobileNetV3 backbone (nullptr for the C4 backbones): the importer fills it.
   MobileNetV3 mobilenet() { return mobilenet_; }
   Fpn fpn() { return fpn_; }
@@ -125,6 +164,10 @@ class FasterRcnnImpl : public torch::nn::Module {
     std::vector<int64_t> level_sizes;
   };
   RpnOutput Rpn(const FeatureMaps& features);
+  // Mask loss over the foreground RoIs (fg_gt: their ground truth's index in gt_outlines).
+  torch::Tensor MaskLoss(const FeatureMaps& features, const torch::Tensor& fg_rois,
+                         const torch::Tensor& fg_gt,
+                         const std::vector<std::vector<Polygon>>& gt_outlines);
   torch::Tensor Proposals(const RpnOutput& rpn, int width, int height, bool training,
                           int max_proposals = 0);
 
@@ -135,6 +178,7 @@ class FasterRcnnImpl : public torch::nn::Module {
   RoiHead roi_head_{nullptr};
   torch::nn::Conv2d rpn_conv_{nullptr}, rpn_cls_{nullptr}, rpn_box_{nullptr};
   torch::nn::Linear cls_score_{nullptr}, bbox_pred_{nullptr};
+  MaskHead mask_head_{nullptr};
   std::vector<std::shared_ptr<torch::nn::Module>> frozen_;
   std::vector<std::shared_ptr<torch::nn::Module>> batchnorms_;
   struct AnchorCache {

@@ -96,6 +96,20 @@ void PhotometricJitter(cv::Mat* rgb, double j, double gray_p, std::mt19937* rng)
   f.convertTo(*rgb, CV_8UC3);  // saturating
 }
 
+using Vertex = std::array<double, 2>;
+
+// Applies a flip / rotation / shift f(x, y) to a box (its corners, re-sorted) and its outline.
+template <typename F>
+void MapVertices(Roi* b, F f) {
+  const Vertex a = f(b->x0, b->y0), c = f(b->x1, b->y1);
+  b->x0 = std::min(a[0], c[0]);
+  b->x1 = std::max(a[0], c[0]);
+  b->y0 = std::min(a[1], c[1]);
+  b->y1 = std::max(a[1], c[1]);
+  for (Polygon& polygon : b->outline)
+    for (Vertex& v : polygon) v = f(v[0], v[1]);
+}
+
 // Crop -> scale -> random tile -> flip -> rot90.
 Example MakeExample(const DetectionSample& s, const ImageU8& full, double scale, int tile_w,
                     int tile_h, bool flip, int rot, const TrainOptions& options,
@@ -125,8 +139,7 @@ Example MakeExample(const DetectionSample& s, const ImageU8& full, double scale,
   std::vector<Roi> boxes;
   std::vector<bool> ignore;
   for (std::size_t k = 0; k < s.boxes.size(); ++k) {
-    const Roi& b = s.boxes[k];
-    boxes.push_back(Roi{b.x0 * sx, b.y0 * sy, b.x1 * sx, b.y1 * sy});
+    boxes.push_back(s.boxes[k].Scaled(sx, sy));
     ignore.push_back(k < s.ignore.size() && s.ignore[k]);
   }
   // Random tile.
@@ -138,9 +151,11 @@ Example MakeExample(const DetectionSample& s, const ImageU8& full, double scale,
     std::vector<Roi> nb;
     std::vector<bool> ni;
     for (std::size_t k = 0; k < boxes.size(); ++k) {
-      const Roi moved{boxes[k].x0 - x0, boxes[k].y0 - y0, boxes[k].x1 - x0, boxes[k].y1 - y0};
-      const Roi c = moved.Clipped(tw, th);
+      Roi moved = boxes[k];
+      MapVertices(&moved, [&](double x, double y) { return Vertex{x - x0, y - y0}; });
+      Roi c = moved.Clipped(tw, th);
       if (c.empty() || c.width() < 2 || c.height() < 2) continue;
+      c.outline = moved.outline;  // not clamped: the mask target takes the part inside the box
       // Mostly cut-off buildings are neither positive nor negative.
       nb.push_back(c);
       ni.push_back(ignore[k] || c.area() < 0.5 * moved.area());
@@ -151,16 +166,13 @@ Example MakeExample(const DetectionSample& s, const ImageU8& full, double scale,
   cv::Mat out = m.clone();
   if (flip) {
     cv::flip(out, out, 1);
-    for (Roi& b : boxes) {
-      const double x0 = out.cols - b.x1;
-      b.x1 = out.cols - b.x0;
-      b.x0 = x0;
-    }
+    const double w = out.cols;
+    for (Roi& b : boxes) MapVertices(&b, [&](double x, double y) { return Vertex{w - x, y}; });
   }
   for (int k = 0; k < rot; ++k) {  // 90 degrees clockwise: (x, y) -> (H - y, x)
-    const int h = out.rows;
+    const double h = out.rows;
     cv::rotate(out, out, cv::ROTATE_90_CLOCKWISE);
-    for (Roi& b : boxes) b = Roi{h - b.y1, b.x0, h - b.y0, b.x1};
+    for (Roi& b : boxes) MapVertices(&b, [&](double x, double y) { return Vertex{h - y, x}; });
   }
   PhotometricJitter(&out, options.color_jitter, options.gray_probability, rng);
   Example e;
@@ -272,8 +284,11 @@ void InitialiseFromModel(FasterRcnn& net, const TrainOptions& options, TrainLog&
   SKYSWEEP_REQUIRE(init.backbone == options.model.backbone)
       << options.init_model << ": init_model has backbone " << ToString(init.backbone)
       << ", the config trains " << ToString(options.model.backbone);
-  LoadNetWeights(*net, archive, options.init_model);
-  log("initialised weights from " + options.init_model);
+  // A model without a mask head may start one that has it (the mask branch keeps its init).
+  const bool new_mask_head = options.model.mask_head && !init.mask_head;
+  LoadNetWeights(*net, archive, options.init_model, new_mask_head ? "mask_head." : "");
+  log("initialised weights from " + options.init_model +
+      (new_mask_head ? " (the mask head starts from random weights)" : ""));
 }
 
 // checkpoint.pt: config, weights, optimizer state, iteration and sampling RNG, written atomically.
@@ -313,8 +328,9 @@ int RestoreCheckpoint(const std::string& path, FasterRcnn& net, torch::optim::SG
 // One training step's input: an augmented example as a tensor with its boxes and ignore flags.
 struct TrainingInput {
   torch::Tensor image;
-  torch::Tensor boxes;   // [n, 4] x0, y0, x1, y1
-  torch::Tensor ignore;  // [n] bool
+  torch::Tensor boxes;                         // [n, 4] x0, y0, x1, y1
+  torch::Tensor ignore;                        // [n] bool
+  std::vector<std::vector<Polygon>> outlines;  // [n], empty = no mask
 };
 
 // Draws a data set (by weight), an image, a scale, flip and rotation, and cuts the example.
@@ -342,6 +358,7 @@ TrainingInput SampleTrainingInput(const std::vector<std::vector<DetectionSample>
     in.boxes[k] = torch::tensor({static_cast<float>(b.x0), static_cast<float>(b.y0),
                                  static_cast<float>(b.x1), static_cast<float>(b.y1)});
     in.ignore[k] = static_cast<bool>(ex.ignore[k]);
+    in.outlines.push_back(b.outline);
   }
   return in;
 }
@@ -355,6 +372,10 @@ class LossWindow {
     sum_[2] += losses.rpn_box.item<double>();
     sum_[3] += losses.head_cls.item<double>();
     sum_[4] += losses.head_box.item<double>();
+    if (losses.mask.defined()) {
+      sum_[5] += losses.mask.item<double>();
+      has_mask_ = true;
+    }
     ++n_;
   }
   double MeanTotal() const { return sum_[0] / n_; }
@@ -364,9 +385,10 @@ class LossWindow {
     std::ostringstream os;
     os << std::fixed << std::setprecision(4) << "it " << done << "/" << iterations << "  loss "
        << sum_[0] / n_ << " (rpn_cls " << sum_[1] / n_ << " rpn_box " << sum_[2] / n_ << " cls "
-       << sum_[3] / n_ << " box " << sum_[4] / n_ << ")  lr " << std::setprecision(5) << lr
-       << std::setprecision(2) << "  " << ips << " it/s  ETA "
-       << FormatDuration((iterations - done) / std::max(1e-9, ips));
+       << sum_[3] / n_ << " box " << sum_[4] / n_;
+    if (has_mask_) os << " mask " << sum_[5] / n_;
+    os << ")  lr " << std::setprecision(5) << lr << std::setprecision(2) << "  " << ips
+       << " it/s  ETA " << FormatDuration((iterations - done) / std::max(1e-9, ips));
     for (double& v : sum_) v = 0;
     n_ = 0;
     timer_.Restart();
@@ -374,7 +396,8 @@ class LossWindow {
   }
 
  private:
-  double sum_[5] = {0, 0, 0, 0, 0};
+  double sum_[6] = {0, 0, 0, 0, 0, 0};
+  bool has_mask_ = false;
   int n_ = 0;
   Timer timer_;
 };
@@ -403,6 +426,10 @@ TrainResult RunTrain(const TrainOptions& options) {
     CalibratePyramidInputs(net, data, options, log);
   }
   if (!options.init_model.empty() && !resuming) InitialiseFromModel(net, options, log);
+  if (options.train_mask_head_only) {
+    net->FreezeAllButMaskHead();
+    log("training the mask head only (every other weight frozen)");
+  }
   torch::optim::SGD sgd(net->TrainableParameters(), torch::optim::SGDOptions(options.base_lr)
                                                         .momentum(options.momentum)
                                                         .weight_decay(options.weight_decay));
@@ -434,13 +461,15 @@ TrainResult RunTrain(const TrainOptions& options) {
     const double lr = LearningRate(options, it);
     for (auto& group : sgd.param_groups())
       static_cast<torch::optim::SGDOptions&>(group.options()).lr(lr);
-    const DetectionLosses losses = net->ForwardTrain(in.image, in.boxes, in.ignore, &rng);
+    const DetectionLosses losses =
+        net->ForwardTrain(in.image, in.boxes, in.ignore, &rng, in.outlines);
     const torch::Tensor loss = losses.Total();
     SKYSWEEP_REQUIRE(std::isfinite(loss.item<double>()))
         << "training diverged at iteration " << it << " (loss " << loss.item<double>()
         << "); lower base_lr";
     sgd.zero_grad();
-    loss.backward();
+    // Training the mask head only, an image without a masked foreground RoI has no gradient.
+    if (loss.requires_grad()) loss.backward();
     if (options.grad_clip > 0)
       torch::nn::utils::clip_grad_norm_(net->TrainableParameters(), options.grad_clip);
     sgd.step();

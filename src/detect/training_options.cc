@@ -184,6 +184,8 @@ std::string TrainOptions::Validate() const {
   if (log_every < 1) os << "log_every must be >= 1; ";
   if (!pretrained.empty() && !init_model.empty()) os << "pretrained and init_model are exclusive; ";
   if (!(time_limit_s >= 0)) os << "time_limit_s must be >= 0; ";
+  if (train_mask_head_only && !model.mask_head)
+    os << "train_mask_head_only needs model.mask_head = true; ";
   if (!(color_jitter >= 0 && color_jitter < 1)) os << "color_jitter must be in [0, 1); ";
   if (!(gray_probability >= 0 && gray_probability <= 1))
     os << "gray_probability must be in [0, 1]; ";
@@ -219,6 +221,7 @@ std::string TrainOptions::ToJson() const {
   j["num_threads"] = num_threads;
   j["log_every"] = log_every;
   j["time_limit_s"] = time_limit_s;
+  j["train_mask_head_only"] = train_mask_head_only;
   return j.dump(2) + "\n";
 }
 
@@ -289,6 +292,8 @@ TrainOptions TrainOptions::FromJson(const std::string& text, const std::string& 
         o.log_every = JsonGet<int>(v, field);
       else if (k == "time_limit_s")
         o.time_limit_s = v.get<double>();
+      else if (k == "train_mask_head_only")
+        o.train_mask_head_only = v.get<bool>();
       else
         SKYSWEEP_FAIL() << source << ": unknown training field '" << k << "'";
     }

@@ -38,6 +38,34 @@ int RequireSize(const json& obj, const char* key, const std::string& source) {
   return it->get<int>();
 }
 
+json OutlineToJson(const std::vector<Polygon>& outline) {
+  json polygons = json::array();
+  for (const Polygon& polygon : outline) {
+    json vertices = json::array();
+    for (const auto& v : polygon) vertices.push_back({v[0], v[1]});
+    polygons.push_back(std::move(vertices));
+  }
+  return polygons;
+}
+
+std::vector<Polygon> OutlineFromJson(const json& j, const std::string& where) {
+  SKYSWEEP_REQUIRE(j.is_array()) << where << " must be an array of polygons";
+  std::vector<Polygon> outline;
+  for (std::size_t k = 0; k < j.size(); ++k) {
+    const json& polygon = j[k];
+    const std::string at = where + "[" + std::to_string(k) + "]";
+    SKYSWEEP_REQUIRE(polygon.is_array()) << at << " must be an array of [x, y] vertices";
+    Polygon p;
+    for (const json& v : polygon) {
+      SKYSWEEP_REQUIRE(v.is_array() && v.size() == 2 && v[0].is_number() && v[1].is_number())
+          << at << ": a vertex is not [x, y] numbers";
+      p.push_back({v[0].get<double>(), v[1].get<double>()});
+    }
+    outline.push_back(std::move(p));
+  }
+  return outline;
+}
+
 }  // namespace
 
 std::string RoiListToJsonString(const RoiList& list) {
@@ -47,12 +75,14 @@ std::string RoiListToJsonString(const RoiList& list) {
   j["height"] = list.height;
   json rois = json::array();
   for (const Roi& r : list.rois) {
-    rois.push_back({{"x0", r.x0},
-                    {"y0", r.y0},
-                    {"x1", r.x1},
-                    {"y1", r.y1},
-                    {"score", static_cast<double>(r.score)},
-                    {"label", r.label}});
+    json roi = {{"x0", r.x0},
+                {"y0", r.y0},
+                {"x1", r.x1},
+                {"y1", r.y1},
+                {"score", static_cast<double>(r.score)},
+                {"label", r.label}};
+    if (!r.outline.empty()) roi["outline"] = OutlineToJson(r.outline);
+    rois.push_back(std::move(roi));
   }
   j["rois"] = std::move(rois);
   return j.dump(2) + "\n";
@@ -98,7 +128,8 @@ RoiList RoiListFromJsonString(const std::string& text, const std::string& source
       SKYSWEEP_REQUIRE(r["label"].is_string()) << where << ".label must be a string";
       roi.label = r["label"].get<std::string>();
     }
-    list.rois.push_back(roi);
+    if (r.contains("outline")) roi.outline = OutlineFromJson(r["outline"], where + ".outline");
+    list.rois.push_back(std::move(roi));
   }
   ValidateRois(list.rois, list.width, list.height, source_name);
   return list;
@@ -141,11 +172,19 @@ ImageU8 DrawRoiOverlay(ImageView<const std::uint8_t> image, const std::vector<Ro
   const int size = std::min(image.width, image.height);
   const int thickness = std::max(1, static_cast<int>(std::lround(size / 400.0)));
   const double font_scale = std::max(0.4, size / 1500.0);
-  const cv::Scalar box_colour(255, 40, 40);  // R,G,B (the Mat is RGB)
+  const cv::Scalar box_colour(255, 40, 40);       // R,G,B (the Mat is RGB)
+  const cv::Scalar outline_colour(255, 230, 40);  // building outlines: yellow
   for (const Roi& roi : rois) {
     const PixelRect p = roi.CoveredPixels(image.width, image.height);
     if (p.empty()) continue;
     cv::rectangle(rgb, cv::Point(p.x0, p.y0), cv::Point(p.x1 - 1, p.y1 - 1), box_colour, thickness);
+    for (const Polygon& polygon : roi.outline) {
+      std::vector<cv::Point> pts;
+      for (const auto& v : polygon)
+        pts.emplace_back(static_cast<int>(std::lround(std::clamp(v[0] - 0.5, -1.0, 1e6))),
+                         static_cast<int>(std::lround(std::clamp(v[1] - 0.5, -1.0, 1e6))));
+      cv::polylines(rgb, pts, true, outline_colour, thickness, cv::LINE_AA);
+    }
     std::ostringstream text;
     text << roi.label << " " << std::fixed << std::setprecision(2) << roi.score;
     int baseline = 0;

@@ -55,6 +55,28 @@ TEST(RoiJsonTest, RoundTripIsExact) {
   EXPECT_THAT(RoiListToJsonString(s), HasSubstr("\"rois\""));
 }
 
+TEST(RoiJsonTest, OutlineRoundTripsAndIsChecked) {
+  RoiList l = MakeList();
+  l.rois[0].outline = {{{10.25, 20.5}, {100.125, 20.5}, {55.5, 199.75}},
+                       {{12, 30}, {14, 30}, {14, 32}, {12, 32}}};
+  const RoiList r = RoiListFromJsonString(RoiListToJsonString(l), "inline");
+  EXPECT_EQ(r.rois[0].outline, l.rois[0].outline);
+  EXPECT_TRUE(r.rois[1].outline.empty());
+  EXPECT_EQ(RoiListToJsonString(MakeList()).find("outline"), std::string::npos);
+  auto parse = [](const std::string& outline) {
+    return InputErrorOf([&] {
+      RoiListFromJsonString(
+          R"({"width":10,"height":8,"rois":[{"x0":1,"y0":2,"x1":3,"y1":4,"outline":)" + outline +
+              "}]}",
+          "f.json");
+    });
+  };
+  EXPECT_THAT(parse("3"), HasSubstr("f.json: rois[0].outline must be an array of polygons"));
+  EXPECT_THAT(parse("[[[1,2],[3]]]"), HasSubstr("rois[0].outline[0]: a vertex is not [x, y]"));
+  EXPECT_THAT(parse("[[[1,2],[3,4]]]"), HasSubstr("outline 0 has 2 vertices"));
+  EXPECT_THAT(parse("[[[1,2],[3,4],[30,4]]]"), HasSubstr("outline vertex (30,4) lies outside"));
+}
+
 TEST(RoiJsonTest, Errors) {
   TempDir tmp;
   EXPECT_THAT(InputErrorOf([&] { ReadRoiJson(tmp / "none.json"); }), HasSubstr("none.json"));

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "frame_input.h"
+#include "mask_filter.h"
 #include "roi_source.h"
 #include "skysweep/core/bundle.h"
 #include "skysweep/core/error.h"
@@ -15,6 +16,7 @@
 #include "skysweep/io/image_io.h"
 #include "skysweep/io/point_cloud.h"
 #include "skysweep/io/roi_json.h"
+#include "skysweep/io/roi_mask.h"
 #include "skysweep/io/sparse_model.h"
 
 namespace skysweep::pipeline {
@@ -95,6 +97,8 @@ nlohmann::json RunJson(const DepthRequest& r, const DepthRunResult& out) {
   for (const auto& [stage, ms] : out.depth.timings.stages) run["timings_ms"][stage] = ms;
   run["timings_ms"]["total"] = out.depth.timings.TotalMs();
   run["valid_pixels"] = out.valid_pixels;
+  run["mask_filter"] = r.mask_filter;
+  run["masked_out_pixels"] = out.masked_out_pixels;
   return run;
 }
 
@@ -162,6 +166,10 @@ DepthRunResult RunDepth(const DepthRequest& r) {
   depth::DepthOptions engine_options = out.options;
   if (reduced) engine_options.scale = 1.0;
   out.depth = depth::EstimateDepth(bundle, rois, engine_options, roi_ranges);
+  if (r.mask_filter) {
+    out.masked_out_pixels = FilterDepthByOutlines(rois, bundle.reference.image.width,
+                                                  bundle.reference.image.height, &out.depth);
+  }
   const depth::DepthResult& d = out.depth;
   for (int y = 0; y < d.depth.height(); ++y)
     for (int x = 0; x < d.depth.width(); ++x) out.valid_pixels += d.depth(x, y) > 0;
@@ -176,6 +184,16 @@ DepthRunResult RunDepth(const DepthRequest& r) {
   WritePfm(dir + "depth.pfm", d.depth.view());
   WriteColorizedDepth(dir + "depth.png", d.depth.view());
   WritePfm(dir + "confidence.pfm", d.confidence.view());
+  if (AnyOutline(rois)) {
+    std::vector<Roi> at_depth;
+    for (const Roi& roi : rois) {
+      at_depth.push_back(RoiResized(roi, bundle.reference.image.width,
+                                    bundle.reference.image.height, d.depth.width(),
+                                    d.depth.height()));
+    }
+    WriteImage16(dir + "mask.png",
+                 RasterizeOutlines(at_depth, d.depth.width(), d.depth.height()).view());
+  }
   out.ply_points =
       r.ply_stride > 1
           ? WriteDepthPly(dir + "depth.ply", ply_depth.view(), ply_cam, bundle.reference.image)

@@ -32,6 +32,7 @@
 #include "frame_input.h"
 #include "io/opencv_image.h"
 #include "key_frame_runner.h"
+#include "mask_filter.h"
 #include "roi_source.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/logging.h"
@@ -42,6 +43,7 @@
 #include "skysweep/io/image_io.h"
 #include "skysweep/io/point_cloud.h"
 #include "skysweep/io/roi_json.h"
+#include "skysweep/io/roi_mask.h"
 #include "skysweep/io/sparse_model.h"
 #include "skysweep/pipeline/key_frames.h"
 #include "skysweep/pipeline/report.h"
@@ -108,6 +110,8 @@ json KeyFrameToJson(const KeyFrameSummary& k) {
               {"full_depth_ms", k.full_depth_ms},
               {"selective_speedup", k.speedup},
               {"agreement_within_one_plane", k.agreement},
+              {"rois_with_outline", k.rois_with_outline},
+              {"masked_out_pixels", k.masked_out_pixels},
               {"roi_sweeps", k.roi_sweeps}};
 }
 
@@ -362,6 +366,7 @@ json Runner::OptionsJson() const {
               {"detect_scale", options_.detect_scale},
               {"full", options_.full},
               {"compare_full", options_.compare_full},
+              {"mask_filter", options_.mask_filter},
               {"fixed_depth_range", {options_.min_depth, options_.max_depth}},
               {"num_threads", ResolveNumThreads(options_.num_threads)},
               {"outputs", options_.outputs.ToString()},
@@ -613,6 +618,11 @@ ReportFrame Runner::WriteKeyFrame(const ComputedKeyFrame& job, KeyFrameSummary* 
       image_rois.push_back(RoiResized(r, ref.stored_width, ref.stored_height, ref.image.width(),
                                       ref.image.height()));
     }
+    if (AnyOutline(image_rois)) {
+      // Building masks: 16-bit labels, k = the k-th box of rois.json, 0 = background.
+      WriteImage16((tmp_dir / "mask.png").string(),
+                   RasterizeOutlines(image_rois, ref.image.width(), ref.image.height()).view());
+    }
     if (want.overlay || options_.write_report) {
       const ImageU8 overlay = DrawRoiOverlay(ref.image.view(), image_rois);
       rf.detections = picture("detections.png", "thumb_detections.jpg", want.overlay, overlay);
@@ -685,6 +695,11 @@ void Runner::ProcessKeyFrame(const BundleIndices& indices, const std::deque<Fram
   job.rois = FindRois(ref, &k);
   job.result = SelectiveDepth(ref, bundle, job.rois, range, &k);
   job.full = CompareWithFull(bundle, job.result, range, &k);
+  for (const Roi& r : job.rois) k.rois_with_outline += !r.outline.empty();
+  if (options_.mask_filter && !options_.full) {
+    k.masked_out_pixels =
+        FilterDepthByOutlines(job.rois, ref.stored_width, ref.stored_height, &job.result);
+  }
   job.reference = ref;
   if (writer_) {
     writer_->Submit(std::move(job));

@@ -14,6 +14,7 @@
 #include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <set>
 #include <sstream>
 #include <string>
@@ -23,6 +24,7 @@
 #include "skysweep/core/error.h"
 #include "skysweep/io/depth_io.h"
 #include "skysweep/io/roi_json.h"
+#include "skysweep/io/roi_mask.h"
 #include "skysweep/synth/synth.h"
 #include "test_roi_files.h"
 
@@ -79,6 +81,70 @@ class PipelineTest : public ::testing::Test {
   static inline std::vector<synth::RenderedFrame> frames_;
   static inline double min_depth_ = 0, max_depth_ = 0;
 };
+
+// Building outlines on the boxes (here the exact instance masks): depth survives on the outlines
+// only, mask.png labels them, and without the filter the same run keeps every pixel.
+TEST_F(PipelineTest, MaskFilterKeepsDepthOnTheBuildingOutlines) {
+  pipeline::test_support::WriteGroundTruthRoiFiles(frames_, root_ / "rois_outlined", 0.9f, true);
+  RunOptions o = Options("masked");
+  o.rois_dir = (root_ / "rois_outlined").string();
+  o.write_report = false;
+  const RunSummary masked = RunPipeline(o);
+  o.out_dir = (root_ / "unmasked").string();
+  o.mask_filter = false;
+  const RunSummary unmasked = RunPipeline(o);
+  ASSERT_EQ(masked.key_frames.size(), 2u);
+  for (std::size_t i = 0; i < masked.key_frames.size(); ++i) {
+    const KeyFrameSummary& k = masked.key_frames[i];
+    const fs::path stem = fs::path(k.name).stem();
+    const RoiList list = ReadRoiJson((root_ / "masked" / stem / "rois.json").string());
+    ASSERT_FALSE(list.rois.empty());
+    EXPECT_EQ(k.rois_with_outline, static_cast<int>(list.rois.size()));
+    for (const Roi& r : list.rois) EXPECT_FALSE(r.outline.empty());
+    const cv::Mat labels =
+        cv::imread((root_ / "masked" / stem / "mask.png").string(), cv::IMREAD_UNCHANGED);
+    ASSERT_EQ(labels.type(), CV_16UC1);
+    const ImageU16 expected = RasterizeOutlines(list.rois, list.width, list.height);
+    const ImageF32 with = ReadPfm((root_ / "masked" / stem / "depth.pfm").string());
+    const ImageF32 without = ReadPfm((root_ / "unmasked" / stem / "depth.pfm").string());
+    // The unfiltered run still labels the masks.
+    EXPECT_TRUE(fs::exists(root_ / "unmasked" / stem / "mask.png"));
+    std::vector<PixelRect> boxes;
+    for (const Roi& r : list.rois) boxes.push_back(r.CoveredPixels(with.width(), with.height()));
+    const auto in_a_box = [&](int x, int y) {
+      for (const PixelRect& p : boxes)
+        if (p.x0 <= x && x < p.x1 && p.y0 <= y && y < p.y1) return true;
+      return false;
+    };
+    const synth::RenderedFrame& f = frames_[k.index];
+    long long building = 0, building_kept = 0, other = 0, other_kept = 0, removed = 0;
+    for (int y = 0; y < with.height(); ++y) {
+      for (int x = 0; x < with.width(); ++x) {
+        ASSERT_EQ(labels.at<std::uint16_t>(y, x), expected(x, y));
+        if (with(x, y) > 0) {
+          EXPECT_EQ(with(x, y), without(x, y));
+        }
+        removed += without(x, y) > 0 && with(x, y) == 0;
+        if (!in_a_box(x, y) || without(x, y) <= 0) continue;
+        if (f.instance_mask(x, y) != 0) {
+          ++building;
+          building_kept += with(x, y) > 0;
+        } else {
+          ++other;
+          other_kept += with(x, y) > 0;
+        }
+      }
+    }
+    EXPECT_EQ(removed, k.masked_out_pixels);
+    EXPECT_EQ(unmasked.key_frames[i].masked_out_pixels, 0);
+    ASSERT_GT(building, 0);
+    ASSERT_GT(other, 0);
+    // Building pixels of neighbouring boxes' buildings count as building too (they are kept
+    // when their own box's outline holds them).
+    EXPECT_GT(static_cast<double>(building_kept) / building, 0.95);
+    EXPECT_EQ(other_kept, 0);
+  }
+}
 
 TEST_F(PipelineTest, SelectiveRunWritesEveryKeyFrameAndAgreesWithFull) {
   RunOptions o = Options("out");

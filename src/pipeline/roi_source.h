@@ -33,12 +33,7 @@ inline Roi RoiResized(const Roi& roi, int from_width, int from_height, int to_wi
                       int to_height) {
   const double sx = static_cast<double>(to_width) / from_width;
   const double sy = static_cast<double>(to_height) / from_height;
-  Roi r = roi;
-  r.x0 *= sx;
-  r.x1 *= sx;
-  r.y0 *= sy;
-  r.y1 *= sy;
-  return r.Clipped(to_width, to_height);
+  return roi.Scaled(sx, sy).Clipped(to_width, to_height);
 }
 
 // The detector (InputError when the build has no LibTorch or the model cannot be loaded).

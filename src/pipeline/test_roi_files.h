@@ -1,17 +1,20 @@
 // Test helper of the pipeline tests: the ground-truth boxes of rendered frames as RoI files (what
-// a perfect detector would give), DIR/<frame stem>.json per frame, ignored boxes left out.
+// a perfect detector would give), DIR/<frame stem>.json per frame, ignored boxes left out; with
+// `outlines`, each box carries its building's visible pixels as outline (a perfect mask head).
 #pragma once
 
 #include <filesystem>
 #include <vector>
 
 #include "skysweep/io/roi_json.h"
+#include "skysweep/io/roi_mask.h"
 #include "skysweep/synth/synth.h"
 
 namespace skysweep::pipeline::test_support {
 
 inline void WriteGroundTruthRoiFiles(const std::vector<synth::RenderedFrame>& frames,
-                                     const std::filesystem::path& dir, float score = 1.0f) {
+                                     const std::filesystem::path& dir, float score = 1.0f,
+                                     bool outlines = false) {
   std::filesystem::create_directories(dir);
   for (const auto& f : frames) {
     RoiList list;
@@ -26,6 +29,14 @@ inline void WriteGroundTruthRoiFiles(const std::vector<synth::RenderedFrame>& fr
       r.x1 = b.x1;
       r.y1 = b.y1;
       r.score = score;
+      if (outlines) {
+        ImageU8 mask(b.x1 - b.x0, b.y1 - b.y0, 1);
+        for (int y = b.y0; y < b.y1; ++y)
+          for (int x = b.x0; x < b.x1; ++x)
+            mask(x - b.x0, y - b.y0) = f.instance_mask(x, y) == b.instance;
+        r.outline = TraceOutline(
+            mask.view(), MaskGrid{static_cast<double>(b.x0), static_cast<double>(b.y0)}, 0.0);
+      }
       list.rois.push_back(r);
     }
     WriteRoiJson((dir / (std::filesystem::path(f.name).stem().string() + ".json")).string(), list);

@@ -1,4 +1,4 @@
-# module synth: procedural towns, software renderer, synthetic data set modes (issue 3).
+# module synth: procedural towns, software renderer, synthetic data set modes.
 skysweep_add_library(synth
   SOURCES town.cc materials.cc render.cc synth.cc
   DEPS skysweep::core skysweep::io nlohmann_json::nlohmann_json)

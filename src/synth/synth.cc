@@ -22,6 +22,7 @@
 #include "skysweep/core/timer.h"
 #include "skysweep/io/depth_io.h"
 #include "skysweep/io/image_io.h"
+#include "skysweep/io/roi_mask.h"
 #include "skysweep/io/sparse_model.h"
 #include "synth/random.h"
 
@@ -344,6 +345,7 @@ struct SynthFolderWriter::State {
   FrameFileFormat format;
   std::vector<Camera> cameras;
   std::vector<std::vector<BuildingBox>> boxes;
+  std::vector<std::vector<std::vector<Polygon>>> outlines;  // per frame, per box
   std::vector<std::pair<int, int>> sizes;
   // Sparse "SfM" points: per frame, ground-truth surface points sampled on a grid, and a coarse
   // depth map (every kCoarseStep-th pixel) to decide in which other frames a point is visible.
@@ -395,6 +397,40 @@ void AddTrack(const Eigen::Vector3d& X, std::int64_t id, int first, int last,
 }
 }  // namespace
 
+namespace {
+
+// Each box's visible mask pixels as polygons (roi_mask.h: vertices a quarter pixel inside the
+// pixel edges, simplified to half a pixel), in image coordinates.
+std::vector<std::vector<Polygon>> BoxOutlines(const RenderedFrame& frame) {
+  std::vector<std::vector<Polygon>> out;
+  for (const BuildingBox& b : frame.boxes) {
+    ImageU8 mask(b.x1 - b.x0, b.y1 - b.y0, 1);
+    for (int y = b.y0; y < b.y1; ++y) {
+      const std::uint16_t* row = frame.instance_mask.Row(y);
+      for (int x = b.x0; x < b.x1; ++x) mask(x - b.x0, y - b.y0) = row[x] == b.instance;
+    }
+    out.push_back(TraceOutline(
+        mask.view(), MaskGrid{static_cast<double>(b.x0), static_cast<double>(b.y0)}, 0.5));
+  }
+  return out;
+}
+
+// COCO polygons: [[x0, y0, x1, y1, ...], ...], rounded to 1/100 px.
+nlohmann::json CocoSegmentation(const std::vector<Polygon>& outline) {
+  nlohmann::json polygons = nlohmann::json::array();
+  for (const Polygon& p : outline) {
+    nlohmann::json flat = nlohmann::json::array();
+    for (const auto& v : p) {
+      flat.push_back(std::round(v[0] * 100) / 100);
+      flat.push_back(std::round(v[1] * 100) / 100);
+    }
+    polygons.push_back(std::move(flat));
+  }
+  return polygons;
+}
+
+}  // namespace
+
 SynthFolderWriter::SynthFolderWriter(const std::string& out_dir, bool previews,
                                      FrameFileFormat format)
     : state_(std::make_unique<State>()) {
@@ -436,6 +472,7 @@ void SynthFolderWriter::Add(const RenderedFrame& frame) {
   }
   state_->cameras.push_back(frame.camera);
   state_->boxes.push_back(frame.boxes);
+  state_->outlines.push_back(BoxOutlines(frame));
   state_->sizes.emplace_back(frame.image.width(), frame.image.height());
   std::vector<Eigen::Vector3d> points;
   const int step = PointStep(frame.depth.width(), frame.depth.height());
@@ -492,12 +529,14 @@ void SynthFolderWriter::Finish(const SceneInfo& info) {
                       {"file_name", FrameName(k) + s.format.Extension()},
                       {"width", s.sizes[k].first},
                       {"height", s.sizes[k].second}});
-    for (const BuildingBox& b : s.boxes[k]) {
+    for (std::size_t i = 0; i < s.boxes[k].size(); ++i) {
+      const BuildingBox& b = s.boxes[k][i];
       anns.push_back({{"id", ann_id++},
                       {"image_id", image_id},
                       {"category_id", 1},
                       {"bbox", {b.x0, b.y0, b.x1 - b.x0, b.y1 - b.y0}},
                       {"area", b.visible_pixels},
+                      {"segmentation", CocoSegmentation(s.outlines[k][i])},
                       {"iscrowd", b.ignore ? 1 : 0},
                       {"ignore", b.ignore ? 1 : 0},
                       {"instance_id", b.instance},

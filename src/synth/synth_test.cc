@@ -17,6 +17,7 @@
 #include "skysweep/core/error.h"
 #include "skysweep/io/depth_io.h"
 #include "skysweep/io/image_io.h"
+#include "skysweep/io/roi_mask.h"
 #include "skysweep/io/sparse_model.h"
 
 namespace skysweep::synth {
@@ -261,6 +262,34 @@ TEST(SynthFolder, CompleteReadableAndByteIdenticalAcrossThreadCounts) {
   const nlohmann::json coco = nlohmann::json::parse(ReadBytes(root / "a" / "annotations.json"));
   EXPECT_EQ(coco["images"].size(), 2u);
   EXPECT_EQ(coco["annotations"].size(), frames[0].boxes.size() + frames[1].boxes.size());
+  // Each annotation's segmentation polygons rasterise (pixel centres inside) to its instance's
+  // mask pixels, but for the half-pixel simplification along slanted edges.
+  long long mask_pixels = 0, agree = 0, extra = 0;
+  for (const auto& ann : coco["annotations"]) {
+    if (ann["image_id"] != 2) continue;
+    std::vector<Polygon> outline;
+    for (const auto& flat : ann["segmentation"]) {
+      Polygon p;
+      for (std::size_t i = 0; i + 1 < flat.size(); i += 2)
+        p.push_back({flat[i].get<double>(), flat[i + 1].get<double>()});
+      outline.push_back(p);
+    }
+    ImageU8 filled(320, 180, 1);
+    filled.Fill(0);
+    FillOutline(outline, MaskGrid{}, 1, &filled);
+    const int id = ann["instance_id"];
+    for (int y = 0; y < 180; ++y) {
+      for (int x = 0; x < 320; ++x) {
+        const bool in_mask = frames[1].instance_mask(x, y) == id;
+        mask_pixels += in_mask;
+        agree += in_mask && filled(x, y);
+        extra += !in_mask && filled(x, y);
+      }
+    }
+  }
+  ASSERT_GT(mask_pixels, 0);
+  EXPECT_GT(static_cast<double>(agree) / mask_pixels, 0.97);
+  EXPECT_LT(static_cast<double>(extra) / mask_pixels, 0.03);
   const nlohmann::json scene = nlohmann::json::parse(ReadBytes(root / "a" / "scene.json"));
   EXPECT_EQ(scene["seeds"][0], 9);
   EXPECT_EQ(scene["options"]["width"], 320);

@@ -4,7 +4,9 @@
 // {0, 0, W, H} is the whole W x H image and its area in pixels is (x1 - x0) * (y1 - y0).
 #pragma once
 
+#include <array>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace skysweep {
@@ -19,10 +21,21 @@ struct PixelRect {
   bool operator==(const PixelRect&) const = default;
 };
 
+// A simple closed polygon: vertices (x, y) in order, the last joined to the first.
+using Polygon = std::vector<std::array<double, 2>>;
+
 struct Roi {
+  Roi() = default;
+  Roi(double x0_, double y0_, double x1_, double y1_, float score_ = 1.0f,
+      std::string label_ = "building")
+      : x0(x0_), y0(y0_), x1(x1_), y1(y1_), score(score_), label(std::move(label_)) {}
+
   double x0 = 0, y0 = 0, x1 = 0, y1 = 0;
   float score = 1.0f;
   std::string label = "building";
+  // The object's outline (a building mask as polygons; pixels whose centre lies inside one of
+  // them belong to it), in the same pixel coordinates as the box; empty = no mask known.
+  std::vector<Polygon> outline;
 
   double width() const { return x1 - x0; }
   double height() const { return y1 - y0; }
@@ -30,10 +43,12 @@ struct Roi {
   bool empty() const { return !(x1 > x0 && y1 > y0); }
   bool IsFinite() const;
 
-  // Clipped to [0, width) x [0, height); may become empty.
+  // Clipped to [0, width) x [0, height); may become empty (outline vertices are clamped too).
   Roi Clipped(int width, int height) const;
-  // Coordinates multiplied by `factor` (an image resized by factor).
+  // Coordinates multiplied by `factor` (an image resized by factor), the outline's too.
   Roi Scaled(double factor) const;
+  // Box and outline with x multiplied by sx and y by sy.
+  Roi Scaled(double sx, double sy) const;
   // The pixels the box touches (floor of the start, ceil of the end), clipped to the image.
   PixelRect CoveredPixels(int width, int height) const;
 };

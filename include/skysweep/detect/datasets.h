@@ -17,13 +17,14 @@ struct DetectionSample {
   // Optional crop of the image file: the sample is the region [x0,x1) x [y0,y1); boxes are
   // relative to the region's top-left corner. Empty = the whole image.
   PixelRect crop;
-  std::vector<Roi> boxes;
+  std::vector<Roi> boxes;    // with the object's outline (Roi::outline) where the format has one
   std::vector<bool> ignore;  // same size as boxes (crowd / difficult / ignore flags)
 };
 
 // COCO: "images" [{id, file_name, width, height}], "annotations" [{image_id, bbox [x,y,w,h],
-// category_id, iscrowd?, ignore?}], optional "categories". `category_names` filters annotations
-// by category name (empty = all). Images without annotations are kept (pure negatives).
+// category_id, iscrowd?, ignore?, segmentation?}], optional "categories". Polygon segmentations
+// become the box's outline (run-length encoded ones are not read). `category_names` filters
+// annotations by category name (empty = all). Images without annotations are kept (pure negatives).
 // File names are resolved against `images_dir` (empty = the JSON's folder).
 std::vector<DetectionSample> ReadCocoDataset(const std::string& json_path,
                                              const std::string& images_dir = "",

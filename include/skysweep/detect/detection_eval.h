@@ -37,6 +37,12 @@ struct DetectionEvalResult {
 DetectionEvalResult EvaluateDetections(const std::vector<GroundTruthImage>& ground_truth,
                                        const std::vector<std::vector<Roi>>& detections);
 
+// The same measures with mask IoU (COCO's "segm" evaluation): the mask of a detection or a
+// ground-truth box is the pixels of its outline (Roi::outline, pixel centres inside), or of its
+// box when it has none. Ground-truth outlines may extend beyond their boxes.
+DetectionEvalResult EvaluateMasks(const std::vector<GroundTruthImage>& ground_truth,
+                                  const std::vector<std::vector<Roi>>& detections);
+
 // AP of one IoU threshold. `all_point` = VOC all-point interpolation; otherwise COCO 101 points.
 double AveragePrecision(const std::vector<GroundTruthImage>& ground_truth,
                         const std::vector<std::vector<Roi>>& detections, double iou_threshold,

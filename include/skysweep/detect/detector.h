@@ -55,6 +55,12 @@ struct DetectorConfig {
   // mobilenet_v3_large_075: feature pyramid channels [16, 512] and box-head width [64, 4096].
   int fpn_channels = 128;
   int box_head_dim = 512;
+  // mobilenet_v3_large_075: a Mask R-CNN mask branch (He et al. 2017): RoIAlign to
+  // mask_pool_size^2 from the RoI's pyramid level, four 3x3 convolutions of fpn_channels, a 2x
+  // transposed convolution and one mask logit per cell (class-agnostic: one class), so a
+  // 2 mask_pool_size square mask per box. mask_pool_size in [4, 32].
+  bool mask_head = false;
+  int mask_pool_size = 14;
   // mobilenet_v3_large_075: c in hard-swish (c x) relu6(x + 3) and hard-sigmoid c relu6(x + 3).
   // The imported graph stores 1/6 as float16 (0.16662598); the exact 1/6 drifts its outputs by
   // ~4e-3 at the last layer. Range (0, 1).
@@ -100,6 +106,10 @@ struct DetectOptions {
   // The res5 / fc head dominates CPU time, so this trades recall for speed. >= 0
   int max_proposals = 0;
   int num_threads = 2;  // at::set_num_threads; 0 = leave as is
+  // Models with a mask head: each detection gets its building outline (Roi::outline) from the
+  // mask branch, cells with probability >= mask_threshold inside. (0, 1).
+  bool masks = true;
+  float mask_threshold = 0.5f;
 
   std::string Validate() const;
 };
@@ -115,8 +125,14 @@ class Detector {
   const DetectorConfig& config() const;
   // The resize factor Detect() applies to an image of this size under `options`.
   double InputScale(int width, int height, const DetectOptions& options) const;
-  // RGB (3 channels) or gray image; boxes in its pixel coordinates, highest score first.
+  // RGB (3 channels) or gray image; boxes in its pixel coordinates, highest score first, with
+  // their outlines when the model has a mask head (and options.masks).
   std::vector<Roi> Detect(ImageView<const std::uint8_t> image, const DetectOptions& options) const;
+  // The mask branch's outlines for given boxes (e.g. ground-truth or edited boxes) in the image:
+  // a copy of `boxes` with Roi::outline set. InputError when the model has no mask head.
+  std::vector<Roi> Outlines(ImageView<const std::uint8_t> image, const std::vector<Roi>& boxes,
+                            const DetectOptions& options) const;
+  bool has_masks() const;
   // Writes the model file atomically; float16 storage halves the size (converted back on load).
   void Save(const std::string& model_path, bool float16 = true) const;
 

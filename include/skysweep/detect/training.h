@@ -79,6 +79,10 @@ struct TrainOptions {
   int num_threads = 1;         // at::set_num_threads. >= 1
   int log_every = 10;          // progress line period. >= 1
   double time_limit_s = 0;     // stop (and save) after this wall time; 0 = none
+  // Train only the mask branch (model.mask_head), every other weight frozen: adds masks to a
+  // trained detector (init_model) without changing its boxes. Data sets without outlines
+  // (Roi::outline) contribute nothing to the mask loss.
+  bool train_mask_head_only = false;
 
   std::string Validate() const;
   std::string ToJson() const;

@@ -1,6 +1,8 @@
 // RoI lists as JSON, in the input image's pixel coordinates (see roi.h):
 //   {"image": NAME, "width": W, "height": H,
-//    "rois": [{"x0":..,"y0":..,"x1":..,"y1":..,"score":..,"label":".."}]}
+//    "rois": [{"x0":..,"y0":..,"x1":..,"y1":..,"score":..,"label":"..",
+//              "outline": [[[x, y], [x, y], ...], ...]}]}
+// "outline" (optional) is the object's mask as polygons (roi.h; roi_mask.h rasterises them).
 #pragma once
 
 #include <string>
@@ -23,7 +25,7 @@ void WriteRoiJson(const std::string& path, const RoiList& list);  // atomic
 std::string RoiListToJsonString(const RoiList& list);
 RoiList RoiListFromJsonString(const std::string& text, const std::string& source_name);
 
-// The image with boxes drawn and "label score" text above each (RGB out).
+// The image with boxes drawn (red), outlines (yellow) and "label score" text above each (RGB out).
 ImageU8 DrawRoiOverlay(ImageView<const std::uint8_t> image, const std::vector<Roi>& rois);
 
 }  // namespace skysweep

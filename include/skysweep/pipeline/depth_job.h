@@ -2,8 +2,8 @@
 // images of the bundle and optional RoIs, runs the selective plane-sweep depth engine
 // (depth_engine.h) and writes into out_dir:
 //   depth.pfm (z-depth, metres, 0 = invalid), depth.png (colourised), confidence.pfm,
-//   depth.ply (coloured points, every ply_stride-th pixel) and run.json (inputs, options,
-//   timings, counts).
+//   depth.ply (coloured points, every ply_stride-th pixel), mask.png (when the RoIs carry
+//   outlines) and run.json (inputs, options, timings, counts).
 // Everything is computed before the first file is written; each file is written atomically.
 // Images must have the size of their camera in the model, and at a depth scale <= 1/2 they are
 // read at the depth resolution (JPEG DCT scaling, then an exact area resize): the policy of
@@ -27,6 +27,9 @@ struct DepthRequest {
   // the reference in name order.
   std::vector<std::string> views;
   std::string rois_path;  // RoI JSON in input-image pixels (io/roi_json.h); empty = full image
+  // Boxes with an outline keep depth on the outline only (pipeline.h RunOptions::mask_filter);
+  // mask.png (16-bit labels) is written when any box has one.
+  bool mask_filter = true;
   // Fixed depth range (metres); both 0 = from the sparse points the reference sees
   // (DepthRangeFromPoints: 2-98 percentiles, 10 % margin).
   double min_depth = 0.0, max_depth = 0.0;
@@ -41,11 +44,12 @@ struct DepthRunResult {
   std::string reference;
   std::array<std::string, 4> views;  // ref-2, ref-1, ref+1, ref+2
   int num_rois = 0;
-  std::string depth_range_source;  // "fixed" or how it was derived from the sparse points
-  depth::DepthOptions options;     // as run (with the depth range)
-  depth::DepthResult depth;        // maps at processing scale
-  long long valid_pixels = 0;      // depth > 0
-  long long ply_points = 0;        // points written to depth.ply
+  std::string depth_range_source;   // "fixed" or how it was derived from the sparse points
+  depth::DepthOptions options;      // as run (with the depth range)
+  depth::DepthResult depth;         // maps at processing scale
+  long long valid_pixels = 0;       // depth > 0
+  long long ply_points = 0;         // points written to depth.ply
+  long long masked_out_pixels = 0;  // depth pixels the mask filter set to 0
 };
 
 // Throws InputError (naming the file or the field) for invalid requests or inputs; writes nothing

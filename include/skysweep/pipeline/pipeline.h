@@ -3,7 +3,9 @@
 // and write per-key-frame results, a JSON summary and an HTML report.
 //
 // Output folder:
-//   OUT/<key-frame name without extension>/  rois.json (boxes in stored-frame pixels), and as
+//   OUT/<key-frame name without extension>/  rois.json (boxes in stored-frame pixels, with their
+//       building outlines when known), mask.png (when any box has an outline: 16-bit labels,
+//       k = the k-th box of rois.json, 0 = no building), and as
 //       chosen by RunOptions::outputs: detections.png (overlay), depth.pfm, depth.png (red near
 //       -> blue far), confidence.pfm, points.ply (binary, RoI points with colour), and with
 //       compare_full: depth_full.pfm, depth_full.png; with the report: thumb_*.jpg thumbnails
@@ -70,6 +72,11 @@ struct RunOptions {
   double detect_scale = 0.0;
   bool full = false;          // depth for the whole image, no detection
   bool compare_full = false;  // also compute the full-image depth and compare inside the RoIs
+  // Building masks filter the depth: inside a box that has an outline (a detector with a mask
+  // head, or RoI files with outlines) only the outline's pixels keep their depth (depth.pfm,
+  // depth.png, confidence.pfm, points.ply; depth_full.* stays unfiltered). No effect on boxes
+  // without outline.
+  bool mask_filter = true;
   FollowMode follow = FollowMode::kOff;
   double follow_idle_timeout_s = 30.0;  // kDirectory: stop after this long without a new frame
   double follow_poll_s = 0.25;          // kDirectory: polling interval
@@ -105,6 +112,8 @@ struct KeyFrameSummary {
   double agreement = 0;      // share of RoI pixels whose selective depth is within one
                              // plane step (of the full sweep, in inverse depth) of the full
   std::vector<depth::RoiSweep> roi_sweeps;  // per RoI: depth range, planes, step (depth_engine.h)
+  int rois_with_outline = 0;                // boxes with a building outline (mask)
+  long long masked_out_pixels = 0;          // depth pixels the mask filter set to 0
 };
 
 // Online mode (follow != kOff): a frame that cannot be used (not decodable, truncated, deleted

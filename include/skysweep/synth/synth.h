@@ -14,7 +14,10 @@
 //   annotations.json      COCO detection format, category 1 "building" (file_name relative to
 //                         images/, image ids 1..N in frame order). One annotation per
 //                         building with >= 1 visible pixel in an image; bbox [x, y, w, h] is
-//                         exactly the extent of its visible mask pixels; area = visible pixels.
+//                         exactly the extent of its visible mask pixels; area = visible pixels;
+//                         segmentation = those pixels as polygons (COCO [[x, y, x, y, ...]]:
+//                         vertices a quarter pixel inside the pixel edges, simplified to 0.5 px,
+//                         so the pixels whose centre is inside are the mask's).
 //                         Tiny, mostly hidden and border-truncated buildings (AnnotationRules) are
 //                         kept with "iscrowd": 1 and "ignore": 1; buildings with no visible pixel
 //                         get no annotation. Extra fields: instance_id, visible_fraction,
