@@ -6,3 +6,9 @@ skysweep_add_benchmark(depth_benchmark
 skysweep_add_benchmark(depth_accuracy_eval
   SOURCES ${PROJECT_SOURCE_DIR}/eval/depth_accuracy.cc
   DEPS skysweep::depth skysweep::synth opencv_calib3d opencv_imgcodecs opencv_imgproc)
+# Building masks filtering the depth, against ground truth (eval/mask_filter_eval.cc; LibTorch).
+if(SKYSWEEP_WITH_TORCH)
+  skysweep_add_benchmark(mask_filter_eval
+    SOURCES ${PROJECT_SOURCE_DIR}/eval/mask_filter_eval.cc
+    DEPS skysweep::depth skysweep::detect skysweep::io skysweep::synth ${TORCH_LIBRARIES})
+endif()

@@ -8,6 +8,9 @@
 //    0.5 % / 1 % relative depth error, missing = bad; depth ranges from "sparse points" (ground
 //    truth surface points every 24 px, as the synthetic COLMAP model has), per-RoI plane sweeps
 //    off and on; and within-1 % of the most confident 50 % of building pixels.
+//  * Whether the confidence ranks the errors: the sparsification AUC (mean error rate of the
+//    most confident 5 %, 10 %, ..., 100 % of the pixels) against the oracle's (ranked by the
+//    error) and an uninformative ranking's (the overall rate), on both.
 // Usage: depth_accuracy_eval   (prints one line per figure)
 #include <algorithm>
 #include <cmath>
@@ -54,8 +57,39 @@ BundleView TsukubaView(int col, ImageU8* image) {
   return v;
 }
 
+// Sparsification of an error by confidence: keep the most confident f of the pixels, f = 5 %,
+// 10 %, ..., 100 %, and average the error rate of what is kept (the area under that curve; lower
+// is better). The oracle ranks by the error itself; an uninformative confidence gives the overall
+// error rate.
+struct Sparsification {
+  double auc = 0, oracle_auc = 0;
+};
+
+Sparsification SparsificationAuc(std::vector<std::pair<float, bool>> ranked) {
+  Sparsification s;
+  if (ranked.empty()) return s;
+  std::stable_sort(ranked.begin(), ranked.end(),
+                   [](const auto& a, const auto& b) { return a.first > b.first; });
+  std::vector<char> oracle;
+  for (const auto& r : ranked) oracle.push_back(r.second ? 1 : 0);
+  std::sort(oracle.begin(), oracle.end());  // good (0) first
+  constexpr int kSteps = 20;
+  for (int k = 1; k <= kSteps; ++k) {
+    const std::size_t n = std::max<std::size_t>(1, ranked.size() * k / kSteps);
+    long long bad = 0, oracle_bad = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      bad += ranked[i].second;
+      oracle_bad += oracle[i];
+    }
+    s.auc += static_cast<double>(bad) / n / kSteps;
+    s.oracle_auc += static_cast<double>(oracle_bad) / n / kSteps;
+  }
+  return s;
+}
+
 struct BadRates {
   double bad05 = 0, bad1 = 0, bad1_confident_half = -1;
+  Sparsification bad1_by_confidence;
 };
 
 // Bad rates of a widest-pair disparity map (<= 0 = missing) against GT (2 * gray / 16); with a
@@ -85,6 +119,7 @@ BadRates TsukubaBad(const cv::Mat& disp2, const cv::Mat& gt, const ImageF32* con
     long long bad = 0;
     for (std::size_t i = 0; i < half; ++i) bad += ranked[i].second;
     r.bad1_confident_half = static_cast<double>(bad) / half;
+    r.bad1_by_confidence = SparsificationAuc(ranked);
   }
   return r;
 }
@@ -132,6 +167,9 @@ void EvalTsukuba(const Sampling& sampling) {
               a.bad1, p.bad1, a.bad1 / p.bad1);
   std::printf("  bad-1 of the most confident 50 %% of skysweep's pixels: %.4f (all: %.4f)\n",
               a.bad1_confident_half, a.bad1);
+  std::printf(
+      "  bad-1 sparsification AUC by confidence %.4f (oracle %.4f, uninformative = bad-1 %.4f)\n",
+      a.bad1_by_confidence.auc, a.bad1_by_confidence.oracle_auc, a.bad1);
 }
 
 // ---- Synthetic flight -------------------------------------------------------------------------
@@ -237,6 +275,13 @@ void EvalFlightRun(const Flight& f, bool per_roi, const Sampling& sampling) {
   std::printf(
       "                      within 1 %% of the most confident 50 %% of building px: %.3f\n",
       double(good_half) / (ranked.size() / 2));
+  std::vector<std::pair<float, bool>> errors;  // (confidence, outside 1 %)
+  for (const auto& [confidence, good] : ranked) errors.emplace_back(confidence, !good);
+  const Sparsification sp = SparsificationAuc(errors);
+  std::printf(
+      "                      outside-1 %% sparsification AUC by confidence %.4f (oracle %.4f, "
+      "uninformative %.4f)\n",
+      sp.auc, sp.oracle_auc, 1.0 - double(w1) / n);
 }
 
 void EvalFlight() {

@@ -12,8 +12,14 @@ $B import tfjs-backbone .cache/pretrained/mobilenetv3_centernet/model.json --out
   --supersampling 1 --seed 7001 --threads 2 --out build-detect/data/synth
 # 3. fine-tuning from the pretrained backbone (models/building_mobilenetv3_train.json)
 $B train --config models/building_mobilenetv3_train.json --time-limit "${TIME_LIMIT:-5100}"
-cp build-detect/mnv3/building_mobilenetv3.skym models/building_mobilenetv3.skym
+# 3b. the mask branch on the trained detector, every other weight frozen (boxes unchanged): 1400
+#     iterations with the detector's augmentation, then 2000 without the 90-degree rotations
+#     (their mask loss had levelled off), from the first stage's checkpoint
+$B train --config models/building_mobilenetv3_mask_train.json --init-model build-detect/mnv3/building_mobilenetv3.skym
+$B train --config models/building_mobilenetv3_mask_train_stage2.json
+cp build-detect/mask2/building_mobilenetv3.skym models/building_mobilenetv3.skym
 cp build-detect/mnv3/train_log.txt models/building_mobilenetv3_train_log.txt
+cat build-detect/mask/train_log.txt build-detect/mask2/train_log.txt > models/building_mobilenetv3_mask_train_log.txt
 # 4. evaluation: synthetic val (unseen scene seeds), Inria BR quadrant (held out), EPFL rooftop test
 #    split (another city and sensor, held out of training)
 M=models/building_mobilenetv3.skym
@@ -24,6 +30,9 @@ $B eval-detect --model $M --dataset models/inria_val_br.json --out eval/detect_v
   --title "MobileNetV3-FPN, Inria BR"
 $B eval-detect --model $M --dataset models/epfl_test.json --out eval/detect_v2_epfl_test \
   --title "MobileNetV3-FPN, EPFL rooftop test"
+# mask AP (metrics.json "segm") is in the synthetic val and EPFL test runs above; the depth
+# filtered by the masks on held-out synthetic flights:
+build/bench/mask_filter_eval $M
 $B plot-pr --title "MobileNetV3-FPN detector (IoU 0.5)" \
   --curve "synthetic val=eval/detect_v2_synth_val/pr_curve.csv" \
   --curve "Inria BR=eval/detect_v2_inria_br/pr_curve.csv" \

@@ -1,7 +1,8 @@
 // `skysweep detect --model M --image IMG [--scale S] [--score-threshold T] [--tile WxH]
-//  [--nms linear|gaussian|hard] --out rois.json [--overlay out.png] [--mask-out mask.png]`:
-// building RoIs of one image (io/roi_json.h, input-image pixels), with their outlines and a mask
-// image when the model has a mask head.
+//  [--nms linear|gaussian|hard] --out rois.json [--overlay out.png] [--mask-out mask.png]
+//  [--boxes given.json]`: building RoIs of one image (io/roi_json.h, input-image pixels), with
+// their outlines and a mask image when the model has a mask head; with --boxes, the outlines of
+// given boxes.
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <filesystem>
@@ -33,6 +34,10 @@ int RunDetectCommand(int argc, char** argv) {
                  "models with masks: the building mask image (16-bit PNG, k = the k-th box of "
                  "--out, 0 = background); default: --out with .json replaced by _mask.png");
   app.add_flag("--no-masks", no_masks, "do not compute building outlines");
+  std::string boxes_path;
+  app.add_option("--boxes", boxes_path,
+                 "models with masks: outline these boxes (RoI JSON of the image) instead of "
+                 "detecting");
   app.add_option(
       "--scale", scale,
       "resize factor before the network (boxes mapped back); 0 = the model's input size");
@@ -69,7 +74,16 @@ int RunDetectCommand(int argc, char** argv) {
   list.image = std::filesystem::path(image_path).filename().string();
   list.width = image.width();
   list.height = image.height();
-  list.rois = detector->Detect(image.view(), options);
+  if (boxes_path.empty()) {
+    list.rois = detector->Detect(image.view(), options);
+  } else {
+    const RoiList given = ReadRoiJson(boxes_path);
+    SKYSWEEP_REQUIRE(given.width == image.width() && given.height == image.height())
+        << boxes_path << ": boxes are for a " << given.width << "x" << given.height << " image, "
+        << image_path << " is " << image.width() << "x" << image.height();
+    SKYSWEEP_REQUIRE(!no_masks) << "--boxes and --no-masks exclude each other";
+    list.rois = detector->Outlines(image.view(), given.rois, options);
+  }
   const bool masks = detector->has_masks() && options.masks;
   if (masks && mask_out.empty()) {
     const std::filesystem::path p(out);

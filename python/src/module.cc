@@ -704,10 +704,17 @@ void BindDetect(py::module_& m) {
     detect::DetectOptions options;
     std::string path;
   };
+  // Detections of a numpy image, computed without the GIL.
+  static const auto DetectWithoutGil = [](const PyDetector& d, const py::object& image) {
+    const InputImage in = AsImage(image, "image");
+    py::gil_scoped_release release;
+    return d.detector->Detect(in.view, d.options);
+  };
   py::class_<PyDetector>(m, "Detector", R"doc(
 Faster R-CNN building detector (LibTorch, loaded with the first Detector). Detector(model_path, score_threshold=0.5, scale=0,
 num_threads=2); detect(image) -> list of (x0, y0, x1, y1, score) in the image's pixels, highest
-score first. scale 0 = the model's own input size.)doc")
+score first; detect_outlines(image) adds each box's building outline (models with a mask head).
+scale 0 = the model's own input size.)doc")
       .def(py::init(
                [](const std::string& path, float score_threshold, double scale, int num_threads) {
                  RequirePath(path, "detector model file");
@@ -729,26 +736,14 @@ score first. scale 0 = the model's own input size.)doc")
       .def(
           "detect",
           [](const PyDetector& d, const py::object& image) {
-            const InputImage in = AsImage(image, "image");
-            std::vector<Roi> rois;
-            {
-              py::gil_scoped_release release;
-              rois = d.detector->Detect(in.view, d.options);
-            }
-            return RoisToPython(rois);
+            return RoisToPython(DetectWithoutGil(d, image));
           },
           py::arg("image"), "Boxes (x0, y0, x1, y1, score) of an RGB or gray uint8 image.")
       .def(
           "detect_outlines",
           [](const PyDetector& d, const py::object& image) {
-            const InputImage in = AsImage(image, "image");
-            std::vector<Roi> rois;
-            {
-              py::gil_scoped_release release;
-              rois = d.detector->Detect(in.view, d.options);
-            }
             py::list out;
-            for (const Roi& r : rois) {
+            for (const Roi& r : DetectWithoutGil(d, image)) {
               py::list outline;
               for (const Polygon& p : r.outline) {
                 py::list vertices;

@@ -257,6 +257,13 @@ def test_run_sequence_errors(flight, tmp_path):
         skysweep.run_sequence(flight / "sparse", flight / "images", tmp_path, fulll=True)
 
 
+def test_run_options_mask_filter_pickles():
+    o = skysweep.RunOptions(mask_filter=False, compare_full=True)
+    back = pickle.loads(pickle.dumps(o))
+    assert back.mask_filter is False and back.compare_full is True
+    assert skysweep.RunOptions().mask_filter is True
+
+
 def test_key_frame_job(flight, tmp_path):
     o = skysweep.make_run_options(flight / "sparse", flight / "images", tmp_path, full=True)
     job = skysweep.KeyFrameJob(o)
@@ -294,6 +301,21 @@ def test_detector_matches_pipeline(tmp_path):
     assert len(rois) == len(boxes)
     for r, b in zip(rois, boxes):
         assert np.allclose([r["x0"], r["y0"], r["x1"], r["y1"], r["score"]], b, atol=1e-3)
+    # Building outlines: the same boxes, each with polygons inside it; the run's rois.json holds
+    # them and mask.png labels them.
+    outlined = det.detect_outlines(image)
+    assert [o[:5] for o in outlined] == boxes
+    if det.has_masks:
+        assert any(o[5] for o in outlined)
+        for o, r in zip(outlined, rois):
+            assert len(o[5]) == len(r.get("outline", []))
+            for polygon in o[5]:
+                assert len(polygon) >= 3
+                for x, y in polygon:
+                    assert o[0] - 1e-6 <= x <= o[2] + 1e-6 and o[1] - 1e-6 <= y <= o[3] + 1e-6
+        assert (tmp_path / "run" / "000002" / "mask.png").exists()
+    else:
+        assert all(not o[5] for o in outlined)
     with pytest.raises(OSError, match="no such"):
         skysweep.Detector(str(tmp_path / "missing.skym"))
     with pytest.raises(ValueError, match="uint8"):

@@ -234,6 +234,26 @@ std::vector<Polygon> PasteOutline(const torch::Tensor& prob, const MaskGrid& cel
                       min_pixels);
 }
 
+// The image pixels whose centre lies inside `box`, clipped to the image.
+PixelRect PixelsCentredIn(const Roi& box, int width, int height) {
+  const auto first = [](double edge, int limit) {
+    return static_cast<int>(std::clamp(std::ceil(edge - 0.5), 0.0, static_cast<double>(limit)));
+  };
+  return PixelRect{first(box.x0, width), first(box.y0, height), first(box.x1, width),
+                   first(box.y1, height)};
+}
+
+// Outline vertices moved into the box (tracing and its 0.5 px simplification may reach a fraction
+// of a pixel past the box's edges).
+void ClampToBox(const Roi& box, std::vector<Polygon>* outline) {
+  for (Polygon& polygon : *outline) {
+    for (auto& v : polygon) {
+      v[0] = std::clamp(v[0], box.x0, box.x1);
+      v[1] = std::clamp(v[1], box.y0, box.y1);
+    }
+  }
+}
+
 // Sets the outline of every box of `boxes` (image pixels; `scale` = scaled / image pixels) from
 // the mask branch on the features of the tile holding most of it.
 void AddOutlines(FasterRcnnImpl& net, const std::vector<Tile>& tiles, double scale, int width,
@@ -249,27 +269,37 @@ void AddOutlines(FasterRcnnImpl& net, const std::vector<Tile>& tiles, double sca
             .view({1, 4});
     const torch::Tensor prob = net.MaskProbabilities(tile.features, b)[0].contiguous();
     const MaskGrid cells{box.x0, box.y0, box.width() / s, box.height() / s};
-    box.outline = PasteOutline(prob, cells, box.CoveredPixels(width, height), threshold);
+    box.outline = PasteOutline(prob, cells, PixelsCentredIn(box, width, height), threshold);
+    ClampToBox(box, &box.outline);
   }
 }
 
 }  // namespace
 
-std::vector<Roi> Detector::Detect(ImageView<const std::uint8_t> image,
-                                  const DetectOptions& options) const {
+Detector::NetworkInput Detector::PrepareInput(ImageView<const std::uint8_t> image,
+                                              const DetectOptions& options,
+                                              const char* what) const {
   const std::string error = options.Validate();
   SKYSWEEP_REQUIRE(error.empty()) << "detect options: " << error;
-  SKYSWEEP_REQUIRE(!image.empty()) << "detect: empty image";
+  SKYSWEEP_REQUIRE(!image.empty()) << what << ": empty image";
   if (options.num_threads > 0) at::set_num_threads(options.num_threads);
   impl_->net->eval();
-  int w = image.width, h = image.height;
-  const double scale = InputScale(image.width, image.height, options);
-  ImageU8 scaled;
-  ImageView<const std::uint8_t> view = image;
-  if (scale != 1.0) {
-    scaled = Resize(image, scale, &w, &h);
-    view = scaled.view();
+  NetworkInput in;
+  in.scale = InputScale(image.width, image.height, options);
+  in.original = image;
+  if (in.scale != 1.0) {
+    int w = 0, h = 0;
+    in.scaled = Resize(image, in.scale, &w, &h);
   }
+  return in;
+}
+
+std::vector<Roi> Detector::Detect(ImageView<const std::uint8_t> image,
+                                  const DetectOptions& options) const {
+  const NetworkInput in = PrepareInput(image, options, "detect");
+  const double scale = in.scale;
+  const ImageView<const std::uint8_t> view = in.view();
+  const int w = view.width, h = view.height;
   const bool masks = options.masks && has_masks();
   // Raw candidates (score >= 0.01 before Soft-NMS; the threshold applies to decayed scores).
   const float kMinRaw = std::min(0.01f, options.score_threshold);
@@ -305,29 +335,19 @@ bool Detector::has_masks() const { return impl_->net->has_mask_head(); }
 std::vector<Roi> Detector::Outlines(ImageView<const std::uint8_t> image,
                                     const std::vector<Roi>& boxes,
                                     const DetectOptions& options) const {
-  const std::string error = options.Validate();
-  SKYSWEEP_REQUIRE(error.empty()) << "detect options: " << error;
-  SKYSWEEP_REQUIRE(!image.empty()) << "outlines: empty image";
   SKYSWEEP_REQUIRE(has_masks()) << "outlines: the detector model has no mask head";
+  const NetworkInput in = PrepareInput(image, options, "outlines");
   ValidateRois(boxes, image.width, image.height, "outlines");
-  if (options.num_threads > 0) at::set_num_threads(options.num_threads);
-  impl_->net->eval();
-  int w = image.width, h = image.height;
-  const double scale = InputScale(image.width, image.height, options);
-  ImageU8 scaled;
-  ImageView<const std::uint8_t> view = image;
-  if (scale != 1.0) {
-    scaled = Resize(image, scale, &w, &h);
-    view = scaled.view();
-  }
-  std::vector<Tile> tiles = Tiles(w, h, options);
+  const ImageView<const std::uint8_t> view = in.view();
+  std::vector<Tile> tiles = Tiles(view.width, view.height, options);
   {
     torch::NoGradGuard no_grad;
     for (Tile& t : tiles)
       t.features = impl_->net->Features(ImageToTensor(TileView(view, t), impl_->config));
   }
   std::vector<Roi> out = boxes;
-  AddOutlines(*impl_->net, tiles, scale, image.width, image.height, options.mask_threshold, &out);
+  AddOutlines(*impl_->net, tiles, in.scale, image.width, image.height, options.mask_threshold,
+              &out);
   return out;
 }
 

@@ -141,6 +141,15 @@ class Detector {
 
  private:
   explicit Detector(std::unique_ptr<Impl> impl);
+  // The image as the network sees it: options checked, resized by InputScale().
+  struct NetworkInput {
+    double scale = 1.0;
+    ImageView<const std::uint8_t> original;
+    ImageU8 scaled;  // the resized pixels (empty at scale 1)
+    ImageView<const std::uint8_t> view() const { return scaled.empty() ? original : scaled.view(); }
+  };
+  NetworkInput PrepareInput(ImageView<const std::uint8_t> image, const DetectOptions& options,
+                            const char* what) const;
   std::unique_ptr<Impl> impl_;
 };
 
