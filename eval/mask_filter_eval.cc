@@ -124,7 +124,8 @@ int main(int argc, char** argv) {
     for (int y = 12; y < ref.depth.height(); y += 24)
       for (int x = 12; x < ref.depth.width(); x += 24)
         if (ref.depth(x, y) > 0)
-          points.push_back(ref.camera.BackProject(Eigen::Vector2d(x + 0.5, y + 0.5), ref.depth(x, y)));
+          points.push_back(
+              ref.camera.BackProject(Eigen::Vector2d(x + 0.5, y + 0.5), ref.depth(x, y)));
     std::vector<Roi> gt;
     std::vector<int> instances;
     for (const synth::BuildingBox& b : ref.boxes) {
