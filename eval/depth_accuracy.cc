@@ -188,16 +188,8 @@ Flight MakeFlight() {
   o.width = 960;
   o.height = 540;
   f.frames = synth::RenderFlight(o, 7);
-  auto view = [](const synth::RenderedFrame& fr) {
-    BundleView v;
-    v.name = fr.name;
-    v.camera = fr.camera;
-    v.image = fr.image.view();
-    return v;
-  };
   const synth::RenderedFrame& ref = f.frames[2];
-  f.bundle.reference = view(ref);
-  f.bundle.matching = {view(f.frames[0]), view(f.frames[1]), view(f.frames[3]), view(f.frames[4])};
+  f.bundle = synth::FrameBundle(f.frames, 2);
   for (int y = 12; y < ref.depth.height(); y += 24)
     for (int x = 12; x < ref.depth.width(); x += 24)
       if (ref.depth(x, y) > 0)

@@ -109,17 +109,8 @@ int main(int argc, char** argv) {
     o.width = 960;
     o.height = 540;
     const std::vector<synth::RenderedFrame> frames = synth::RenderFlight(o, seed);
-    auto view = [](const synth::RenderedFrame& fr) {
-      BundleView v;
-      v.name = fr.name;
-      v.camera = fr.camera;
-      v.image = fr.image.view();
-      return v;
-    };
     const synth::RenderedFrame& ref = frames[2];
-    Bundle bundle;
-    bundle.reference = view(ref);
-    bundle.matching = {view(frames[0]), view(frames[1]), view(frames[3]), view(frames[4])};
+    const Bundle bundle = synth::FrameBundle(frames, 2);
     std::vector<Eigen::Vector3d> points;
     for (int y = 12; y < ref.depth.height(); y += 24)
       for (int x = 12; x < ref.depth.width(); x += 24)

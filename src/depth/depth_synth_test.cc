@@ -48,15 +48,7 @@ const Flight& GetFlight() {
     o.height = 720;
     fl->frames = synth::RenderFlight(o, 7);
     const std::vector<synth::RenderedFrame>& frames = fl->frames;
-    auto view = [](const synth::RenderedFrame& fr) {
-      BundleView v;
-      v.name = fr.name;
-      v.camera = fr.camera;
-      v.image = fr.image.view();
-      return v;
-    };
-    fl->bundle.reference = view(frames[2]);
-    fl->bundle.matching = {view(frames[0]), view(frames[1]), view(frames[3]), view(frames[4])};
+    fl->bundle = synth::FrameBundle(frames, 2);
     fl->gt = HalfScaleGroundTruth(frames[2].depth);
     std::vector<Eigen::Vector3d> points;
     const ImageF32& d = frames[2].depth;

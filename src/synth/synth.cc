@@ -397,6 +397,23 @@ void AddTrack(const Eigen::Vector3d& X, std::int64_t id, int first, int last,
 }
 }  // namespace
 
+Bundle FrameBundle(const std::vector<RenderedFrame>& frames, int reference) {
+  SKYSWEEP_CHECK(reference >= 2 && reference + 2 < static_cast<int>(frames.size()))
+      << "FrameBundle: reference " << reference << " of " << frames.size() << " frames";
+  auto view = [](const RenderedFrame& f) {
+    BundleView v;
+    v.name = f.name;
+    v.camera = f.camera;
+    v.image = f.image.view();
+    return v;
+  };
+  Bundle b;
+  b.reference = view(frames[reference]);
+  b.matching = {view(frames[reference - 2]), view(frames[reference - 1]),
+                view(frames[reference + 1]), view(frames[reference + 2])};
+  return b;
+}
+
 namespace {
 
 // Each box's visible mask pixels as polygons (roi_mask.h: vertices a quarter pixel inside the

@@ -33,6 +33,7 @@
 #include <string>
 #include <vector>
 
+#include "skysweep/core/bundle.h"
 #include "skysweep/core/camera.h"
 #include "skysweep/synth/render.h"
 #include "skysweep/synth/town.h"
@@ -87,6 +88,9 @@ struct FlightOptions {
 std::vector<Camera> FlightCameras(const Town& town, const FlightOptions& options);
 // Generates the town of `seed` and renders the flight in memory (frames named NNNNNN.png).
 std::vector<RenderedFrame> RenderFlight(const FlightOptions& options, std::uint64_t seed);
+// The five-image bundle around frames[reference] (views ref-2, ref-1, ref+1, ref+2): views into
+// the frames' images with their cameras; the frames must outlive it. reference in [2, size - 3].
+Bundle FrameBundle(const std::vector<RenderedFrame>& frames, int reference);
 
 struct ViewsOptions {
   int scenes = 1;                                   // number of towns (seeds seed, seed+1, ...)
