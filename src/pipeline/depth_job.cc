@@ -70,12 +70,8 @@ std::vector<Roi> LoadRois(const DepthRequest& r, const BundleView& reference, in
   SKYSWEEP_REQUIRE(list.width == 0 || (list.width == stored_width && list.height == stored_height))
       << r.rois_path << ": boxes are for a " << list.width << "x" << list.height << " image but "
       << reference.name << " is " << stored_width << "x" << stored_height;
-  std::vector<Roi> rois;
-  for (const Roi& roi : list.rois) {
-    rois.push_back(RoiResized(roi, stored_width, stored_height, reference.image.width,
-                              reference.image.height));
-  }
-  return rois;
+  return RoisResized(list.rois, stored_width, stored_height, reference.image.width,
+                     reference.image.height);
 }
 
 nlohmann::json RunJson(const DepthRequest& r, const DepthRunResult& out) {
@@ -185,12 +181,9 @@ DepthRunResult RunDepth(const DepthRequest& r) {
   WriteColorizedDepth(dir + "depth.png", d.depth.view());
   WritePfm(dir + "confidence.pfm", d.confidence.view());
   if (AnyOutline(rois)) {
-    std::vector<Roi> at_depth;
-    for (const Roi& roi : rois) {
-      at_depth.push_back(RoiResized(roi, bundle.reference.image.width,
-                                    bundle.reference.image.height, d.depth.width(),
-                                    d.depth.height()));
-    }
+    const std::vector<Roi> at_depth =
+        RoisResized(rois, bundle.reference.image.width, bundle.reference.image.height,
+                    d.depth.width(), d.depth.height());
     WriteImage16(dir + "mask.png",
                  RasterizeOutlines(at_depth, d.depth.width(), d.depth.height()).view());
   }

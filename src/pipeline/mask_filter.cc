@@ -15,9 +15,8 @@ long long FilterDepthByOutlines(const std::vector<Roi>& rois, int from_width, in
                                 depth::DepthResult* result) {
   ImageF32& depth = result->depth;
   if (!AnyOutline(rois) || depth.empty()) return 0;
-  std::vector<Roi> at_depth;
-  for (const Roi& r : rois)
-    at_depth.push_back(RoiResized(r, from_width, from_height, depth.width(), depth.height()));
+  const std::vector<Roi> at_depth =
+      RoisResized(rois, from_width, from_height, depth.width(), depth.height());
   const ImageU8 keep = OutlineKeepMask(at_depth, depth.width(), depth.height());
   const bool has_confidence =
       result->confidence.width() == depth.width() && result->confidence.height() == depth.height();

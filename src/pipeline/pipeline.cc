@@ -535,11 +535,10 @@ depth::DepthResult Runner::SelectiveDepth(const Frame& ref, const Bundle& bundle
   depth::DepthResult result;
   double ms = 0;
   if (options_.full || !rois.empty()) {
-    std::vector<Roi> image_rois;
-    for (const Roi& r : options_.full ? std::vector<Roi>{} : rois) {
-      image_rois.push_back(RoiResized(r, ref.stored_width, ref.stored_height, ref.image.width(),
-                                      ref.image.height()));
-    }
+    const std::vector<Roi> image_rois = options_.full
+                                            ? std::vector<Roi>{}
+                                            : RoisResized(rois, ref.stored_width, ref.stored_height,
+                                                          ref.image.width(), ref.image.height());
     Timer t;
     if (options_.full) {
       result = Engine(range)->Run(bundle, {});
@@ -613,11 +612,8 @@ ReportFrame Runner::WriteKeyFrame(const ComputedKeyFrame& job, KeyFrameSummary* 
     list.height = ref.stored_height;
     list.rois = job.rois;
     WriteKeyFrameRoiJson((tmp_dir / "rois.json").string(), list, job.result.roi_sweeps);
-    std::vector<Roi> image_rois;
-    for (const Roi& r : job.rois) {
-      image_rois.push_back(RoiResized(r, ref.stored_width, ref.stored_height, ref.image.width(),
-                                      ref.image.height()));
-    }
+    const std::vector<Roi> image_rois = RoisResized(job.rois, ref.stored_width, ref.stored_height,
+                                                    ref.image.width(), ref.image.height());
     if (AnyOutline(image_rois)) {
       // Building masks: 16-bit labels, k = the k-th box of rois.json, 0 = background.
       WriteImage16((tmp_dir / "mask.png").string(),

@@ -36,6 +36,16 @@ inline Roi RoiResized(const Roi& roi, int from_width, int from_height, int to_wi
   return roi.Scaled(sx, sy).Clipped(to_width, to_height);
 }
 
+// RoiResized of every box of a list.
+inline std::vector<Roi> RoisResized(const std::vector<Roi>& rois, int from_width, int from_height,
+                                    int to_width, int to_height) {
+  std::vector<Roi> out;
+  out.reserve(rois.size());
+  for (const Roi& r : rois)
+    out.push_back(RoiResized(r, from_width, from_height, to_width, to_height));
+  return out;
+}
+
 // The detector (InputError when the build has no LibTorch or the model cannot be loaded).
 std::unique_ptr<RoiSource> MakeDetectorRoiSource(const std::string& model_path,
                                                  float score_threshold, double scale,
