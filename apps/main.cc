@@ -7,6 +7,7 @@
 
 #include "commands/commands.h"
 #include "pipeline/torch_module.h"
+#include "skysweep/core/allocator.h"
 #include "skysweep/core/error.h"
 
 namespace {
@@ -61,6 +62,7 @@ void PrintUsage(std::ostream& os) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  skysweep::TuneAllocator();  // before the first large allocation (core/allocator.h)
   if (argc < 2) {
     PrintUsage(std::cerr);
     return 2;

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "io/opencv_image.h"
+#include "skysweep/core/allocator.h"
 #include "skysweep/core/parallel.h"
 #include "skysweep/depth/depth_engine.h"
 #include "skysweep/io/image_io.h"
@@ -191,6 +192,9 @@ void BM_StereoSgbm(benchmark::State& state, const std::string& label, int mode) 
 }  // namespace
 
 int main(int argc, char** argv) {
+  // The program's allocator policy for both sides (core/allocator.h): the peer allocates its
+  // buffers per call and is fair only with the same thresholds (SKYSWEEP_MALLOC=system: defaults).
+  skysweep::TuneAllocator();
   // Ours first, so peak RSS after them is the engine's own (the peer allocates afterwards).
   benchmark::RegisterBenchmark("depth/full", BM_Depth, std::string("full"), 0, 1)
       ->Unit(benchmark::kMillisecond)

@@ -16,6 +16,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "skysweep/core/allocator.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/logging.h"
 #include "skysweep/core/parallel.h"
@@ -828,6 +829,8 @@ per key-frame). follow: 'off', 'dir' or 'stdin'.)doc")
       .def_readwrite("model_path", &RunOptions::model_path)
       .def_readwrite("rois_dir", &RunOptions::rois_dir)
       .def_readwrite("key_every", &RunOptions::key_every)
+      .def_readwrite("detect_every", &RunOptions::detect_every)
+      .def_readwrite("new_view_share", &RunOptions::new_view_share)
       .def_readwrite("score_threshold", &RunOptions::score_threshold)
       .def_readwrite("detect_scale", &RunOptions::detect_scale)
       .def_readwrite("full", &RunOptions::full)
@@ -852,12 +855,13 @@ per key-frame). follow: 'off', 'dir' or 'stdin'.)doc")
       .def("validate", &RunOptions::Validate)
       .def(py::pickle(
           [](const RunOptions& o) {
-            return py::make_tuple(
-                o.sparse_dir, o.images_dir, o.out_dir, o.model_path, o.rois_dir, o.key_every,
-                o.score_threshold, o.detect_scale, o.full, o.compare_full, FollowToString(o.follow),
-                o.follow_idle_timeout_s, o.follow_poll_s, o.min_depth, o.max_depth,
-                depth::ToJsonString(o.depth), o.num_threads, o.write_report, o.outputs.ToString(),
-                o.decode_ahead_frames, o.background_writes, o.mask_filter);
+            return py::make_tuple(o.sparse_dir, o.images_dir, o.out_dir, o.model_path, o.rois_dir,
+                                  o.key_every, o.score_threshold, o.detect_scale, o.full,
+                                  o.compare_full, FollowToString(o.follow), o.follow_idle_timeout_s,
+                                  o.follow_poll_s, o.min_depth, o.max_depth,
+                                  depth::ToJsonString(o.depth), o.num_threads, o.write_report,
+                                  o.outputs.ToString(), o.decode_ahead_frames, o.background_writes,
+                                  o.mask_filter, o.detect_every, o.new_view_share);
           },
           [](const py::tuple& t) {
             RunOptions o;
@@ -883,6 +887,8 @@ per key-frame). follow: 'off', 'dir' or 'stdin'.)doc")
             o.decode_ahead_frames = t[19].cast<int>();
             o.background_writes = t[20].cast<bool>();
             o.mask_filter = t[21].cast<bool>();
+            o.detect_every = t[22].cast<int>();
+            o.new_view_share = t[23].cast<double>();
             return o;
           }));
 
@@ -947,6 +953,18 @@ report.html. The detector is loaded once per process.)doc")
 PYBIND11_MODULE(_skysweep, m) {
   using namespace skysweep::python;
   m.doc() = "skysweep: building-aware selective multi-view plane-sweep depth (C++ core).";
+  // The program's allocator policy for the whole Python process (core/allocator.h).
+  const skysweep::AllocatorPolicy policy = skysweep::TuneAllocator();
+  m.def(
+      "allocator_policy",
+      [policy]() {
+        py::dict d;
+        d["tuned"] = policy.tuned;
+        d["reason"] = policy.reason;
+        return d;
+      },
+      "Whether importing skysweep raised glibc's malloc thresholds (and why not, when not); "
+      "set SKYSWEEP_MALLOC=system before the import to keep glibc's defaults.");
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);

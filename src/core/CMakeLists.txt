@@ -1,5 +1,5 @@
 skysweep_add_library(core
-  SOURCES bundle.cc camera.cc logging.cc parallel.cc progress.cc roi.cc timer.cc
+  SOURCES allocator.cc bundle.cc camera.cc logging.cc parallel.cc progress.cc roi.cc timer.cc
   DEPS Eigen3::Eigen Threads::Threads)
 
 skysweep_add_test(core_test

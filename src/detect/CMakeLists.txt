@@ -37,13 +37,22 @@ endif()
 
 # The LibTorch network. Torch headers appear only in these TUs (and private src/detect headers).
 skysweep_add_library(detect
-  SOURCES roi_ops.cc mobilenet_v3.cc faster_rcnn.cc detector.cc tfjs_import.cc trainer.cc evaluate.cc
+  SOURCES roi_ops.cc roi_align.cc mobilenet_v3.cc faster_rcnn.cc detector.cc tfjs_import.cc trainer.cc evaluate.cc
   DEPS skysweep::detect_core skysweep::core
   PRIVATE_DEPS skysweep::io ${TORCH_LIBRARIES} opencv_core opencv_imgproc nlohmann_json::nlohmann_json)
 
 skysweep_add_test(detect_torch_test
   SOURCES detect_torch_test.cc
   DEPS skysweep::detect skysweep::io ${TORCH_LIBRARIES})
+# torchvision.ops.roi_align as the RoiAlign oracle (skips with exit 2 without python3-torchvision).
+if(SKYSWEEP_BUILD_TESTS)
+  set(SKYSWEEP_ROI_ALIGN_ORACLE "${PROJECT_BINARY_DIR}/roi_align_oracle.pt")
+  add_test(NAME roi_align_oracle
+    COMMAND sh -c "/usr/bin/python3 -c 'import torchvision' 2>/dev/null || { echo 'roi_align_oracle: no python3-torchvision'; exit 2; }; /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/roi_align_oracle.py ${SKYSWEEP_ROI_ALIGN_ORACLE}")
+  set_tests_properties(roi_align_oracle PROPERTIES LABELS unit SKIP_RETURN_CODE 2 TIMEOUT 300)
+  set_tests_properties(detect_torch_test PROPERTIES DEPENDS roi_align_oracle
+    ENVIRONMENT "SKYSWEEP_ROI_ALIGN_ORACLE=${SKYSWEEP_ROI_ALIGN_ORACLE}")
+endif()
 
 skysweep_add_test(detect_overfit_test
   SOURCES detect_overfit_test.cc

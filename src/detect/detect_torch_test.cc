@@ -62,6 +62,91 @@ TEST(RoiOps, AlignOfLinearFieldIsExact) {
     }
 }
 
+// Boxes inside an 11 x 13 stride-16 map, of every size class the pyramid uses, one thinner than
+// a cell and one on the map's far edge.
+torch::Tensor InsideBoxes() {
+  return torch::tensor({0.f,   0.f,   160.f, 160.f, 17.f, 33.f, 95.f,  70.f,
+                        100.f, 5.f,   108.f, 12.f,  3.f,  40.f, 200.f, 150.f,
+                        150.f, 150.f, 208.f, 176.f, 60.f, 20.f, 61.5f, 90.f})
+      .view({6, 4});
+}
+
+TEST(RoiOps, AlignMatchesGridSampleReferenceForwardAndBackward) {
+  torch::manual_seed(5);
+  for (const int sampling : {1, 2, 3}) {
+    const torch::Tensor f = torch::randn({1, 19, 11, 13});
+    const torch::Tensor b = TestBoxes();  // includes boxes past the map (border clamping)
+    torch::Tensor fa = f.clone().requires_grad_(true), fr = f.clone().requires_grad_(true);
+    const torch::Tensor fast = RoiAlign(fa, b, 16, 7, sampling);
+    const torch::Tensor ref = RoiAlignReference(fr, b, 16, 7, sampling);
+    ASSERT_EQ(fast.sizes(), ref.sizes());
+    EXPECT_TRUE(torch::allclose(fast, ref, 1e-5, 1e-5)) << "sampling " << sampling;
+    const torch::Tensor g = torch::randn(fast.sizes());
+    (fast * g).sum().backward();
+    (ref * g).sum().backward();
+    EXPECT_TRUE(torch::allclose(fa.grad(), fr.grad(), 1e-4, 1e-4)) << "sampling " << sampling;
+  }
+}
+
+TEST(RoiOps, AlignGradientMatchesFiniteDifferences) {
+  torch::manual_seed(6);
+  const torch::Tensor f = torch::randn({1, 3, 6, 7}, torch::kDouble).to(torch::kFloat);
+  const torch::Tensor b = torch::tensor({5.f, 9.f, 70.f, 60.f}).view({1, 4});
+  torch::Tensor x = f.clone().requires_grad_(true);
+  RoiAlign(x, b, 16, 3, 2).pow(2).sum().backward();
+  const float eps = 0.1f;  // the loss is quadratic in f: central differences are exact
+  for (const int64_t i : {0, 17, 40, 85, 100}) {
+    torch::Tensor p = f.clone(), m = f.clone();
+    p.view(-1)[i] += eps;
+    m.view(-1)[i] -= eps;
+    const double numeric = (RoiAlign(p, b, 16, 3, 2).pow(2).sum().item<double>() -
+                            RoiAlign(m, b, 16, 3, 2).pow(2).sum().item<double>()) /
+                           (2 * eps);
+    EXPECT_NEAR(x.grad().view(-1)[i].item<double>(), numeric, 2e-3) << i;
+  }
+}
+
+TEST(RoiOps, AlignIsIndependentOfTheThreadCount) {
+  torch::manual_seed(7);
+  const torch::Tensor f = torch::randn({1, 64, 11, 13});
+  const int before = at::get_num_threads();
+  at::set_num_threads(1);
+  torch::Tensor a1 = f.clone().requires_grad_(true);
+  const torch::Tensor o1 = RoiAlign(a1, InsideBoxes(), 16, 7, 2);
+  o1.sum().backward();
+  at::set_num_threads(2);
+  torch::Tensor a2 = f.clone().requires_grad_(true);
+  const torch::Tensor o2 = RoiAlign(a2, InsideBoxes(), 16, 7, 2);
+  o2.sum().backward();
+  at::set_num_threads(before);
+  EXPECT_TRUE(torch::equal(o1, o2));
+  EXPECT_TRUE(torch::equal(a1.grad(), a2.grad()));
+}
+
+// torchvision.ops.roi_align(aligned=True) as the oracle: src/detect/roi_align_oracle.py writes
+// its inputs, outputs and input gradient (torch.save); SKYSWEEP_ROI_ALIGN_ORACLE names the file.
+TEST(RoiOps, AlignMatchesTorchvision) {
+  const char* path = std::getenv("SKYSWEEP_ROI_ALIGN_ORACLE");
+  if (path == nullptr || !fs::exists(path))
+    GTEST_SKIP() << "no torchvision oracle file (SKYSWEEP_ROI_ALIGN_ORACLE)";
+  std::ifstream in(path, std::ios::binary);
+  const std::vector<char> bytes((std::istreambuf_iterator<char>(in)),
+                                std::istreambuf_iterator<char>());
+  const c10::Dict<c10::IValue, c10::IValue> d = torch::pickle_load(bytes).toGenericDict();
+  auto get = [&](const char* key) { return d.at(key).toTensor(); };
+  const torch::Tensor features = get("features"), boxes = get("boxes");
+  const int stride = static_cast<int>(get("stride").item<int64_t>());
+  const int pool = static_cast<int>(get("pool").item<int64_t>());
+  const int sampling = static_cast<int>(get("sampling").item<int64_t>());
+  torch::Tensor x = features.clone().requires_grad_(true);
+  const torch::Tensor out = RoiAlign(x, boxes, stride, pool, sampling);
+  EXPECT_TRUE(torch::allclose(out, get("output"), 1e-5, 2e-5))
+      << (out - get("output")).abs().max().item<float>();
+  (out * get("grad_output")).sum().backward();
+  EXPECT_TRUE(torch::allclose(x.grad(), get("grad_features"), 1e-4, 1e-4))
+      << (x.grad() - get("grad_features")).abs().max().item<float>();
+}
+
 TEST(BoxTensors, MatchReference) {
   const std::vector<Box> anchors = GenerateAnchors(AnchorOptions{}, 3, 2);
   const torch::Tensor a =

@@ -104,6 +104,9 @@ std::unique_ptr<Detector> Detector::Load(const std::string& path) {
   const DetectorConfig config = ReadConfigFromArchive(archive, path);
   auto impl = std::make_unique<Impl>(config);
   LoadNetWeights(*impl->net, archive, path);
+  // Inference: the folded backbone scales multiplied into the weights once (the same products
+  // forward() would form on every call).
+  if (impl->net->mobilenet()) impl->net->mobilenet()->MultiplyScalesIntoWeights();
   impl->net->eval();
   return std::unique_ptr<Detector>(new Detector(std::move(impl)));
 }
@@ -255,22 +258,38 @@ void ClampToBox(const Roi& box, std::vector<Polygon>* outline) {
 }
 
 // Sets the outline of every box of `boxes` (image pixels; `scale` = scaled / image pixels) from
-// the mask branch on the features of the tile holding most of it.
+// the mask branch on the features of the tile holding most of it: one batched mask-head call per
+// tile.
 void AddOutlines(FasterRcnnImpl& net, const std::vector<Tile>& tiles, double scale, int width,
                  int height, float threshold, std::vector<Roi>* boxes) {
   const int s = 2 * net.config().mask_pool_size;
-  for (Roi& box : *boxes) {
-    const Roi scaled = box.Scaled(scale);
-    const Tile& tile = BestTile(tiles, scaled);
+  std::vector<std::vector<int>> per_tile(tiles.size());
+  for (std::size_t i = 0; i < boxes->size(); ++i) {
+    const Tile& tile = BestTile(tiles, (*boxes)[i].Scaled(scale));
+    per_tile[&tile - tiles.data()].push_back(static_cast<int>(i));
+  }
+  for (std::size_t t = 0; t < tiles.size(); ++t) {
+    const std::vector<int>& members = per_tile[t];
+    if (members.empty()) continue;
+    const Tile& tile = tiles[t];
+    std::vector<float> coords;
+    coords.reserve(4 * members.size());
+    for (const int i : members) {
+      const Roi scaled = (*boxes)[i].Scaled(scale);
+      for (const double v :
+           {scaled.x0 - tile.x0, scaled.y0 - tile.y0, scaled.x1 - tile.x0, scaled.y1 - tile.y0})
+        coords.push_back(static_cast<float>(v));
+    }
     const torch::Tensor b =
-        torch::tensor(
-            {static_cast<float>(scaled.x0 - tile.x0), static_cast<float>(scaled.y0 - tile.y0),
-             static_cast<float>(scaled.x1 - tile.x0), static_cast<float>(scaled.y1 - tile.y0)})
-            .view({1, 4});
-    const torch::Tensor prob = net.MaskProbabilities(tile.features, b)[0].contiguous();
-    const MaskGrid cells{box.x0, box.y0, box.width() / s, box.height() / s};
-    box.outline = PasteOutline(prob, cells, PixelsCentredIn(box, width, height), threshold);
-    ClampToBox(box, &box.outline);
+        torch::from_blob(coords.data(), {static_cast<int64_t>(members.size()), 4}, torch::kFloat);
+    const torch::Tensor prob = net.MaskProbabilities(tile.features, b).contiguous();
+    for (std::size_t k = 0; k < members.size(); ++k) {
+      Roi& box = (*boxes)[members[k]];
+      const MaskGrid cells{box.x0, box.y0, box.width() / s, box.height() / s};
+      box.outline = PasteOutline(prob[static_cast<int64_t>(k)], cells,
+                                 PixelsCentredIn(box, width, height), threshold);
+      ClampToBox(box, &box.outline);
+    }
   }
 }
 

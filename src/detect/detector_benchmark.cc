@@ -15,6 +15,7 @@
 
 #include "detector_impl.h"
 #include "faster_rcnn.h"
+#include "skysweep/core/allocator.h"
 #include "skysweep/core/timer.h"
 #include "skysweep/detect/detector.h"
 
@@ -53,20 +54,28 @@ DetectorConfig MobileNetConfig() {
   return c;
 }
 
-void BM_Detect(benchmark::State& state, BackboneType backbone, int proposals, double scale = 1.0) {
+// masks: outlines of the (at most 100) kept boxes, as torchvision's Mask R-CNN computes masks for
+// its 100 detections; the model must have a mask head (SKYSWEEP_DETECT_MODEL, or random weights
+// with one).
+void BM_Detect(benchmark::State& state, BackboneType backbone, int proposals, double scale = 1.0,
+               bool masks = false) {
   DetectorConfig c =
       backbone == BackboneType::kMobileNetV3Large075 ? MobileNetConfig() : DetectorConfig();
   c.backbone = backbone;
   const char* model = std::getenv("SKYSWEEP_DETECT_MODEL");
   std::unique_ptr<Detector> d;
   if (model != nullptr && *model != '\0') d = Detector::Load(model);
-  if (!d || d->config().backbone != backbone) d = Detector::Create(c, 1);
+  if (masks) c.mask_head = true;
+  if (!d || d->config().backbone != backbone || (masks && !d->has_masks()))
+    d = Detector::Create(c, 1);
   const ImageU8 im = TestImage();
   DetectOptions o;
   o.num_threads = 2;
   o.score_threshold = 0.0f;
   o.max_proposals = proposals;
   o.scale = scale;
+  o.masks = masks;
+  o.max_detections = 100;
   RunOnce(*d, im, o);  // warm-up (allocator, oneDNN primitive cache)
   for (auto _ : state) RunOnce(*d, im, o);
   state.counters["proposals"] = proposals > 0 ? proposals : d->config().rpn_post_nms_test;
@@ -147,6 +156,14 @@ BENCHMARK_CAPTURE(BM_Detect, mobilenet_v3_fpn_960x540_full_size_1000,
                   BackboneType::kMobileNetV3Large075, 1000, 1.0)
     ->Unit(benchmark::kMillisecond)
     ->Iterations(5);
+BENCHMARK_CAPTURE(BM_Detect, mobilenet_v3_fpn_960x540_model_size_300_masks,
+                  BackboneType::kMobileNetV3Large075, 300, 0.0, true)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(5);
+BENCHMARK_CAPTURE(BM_Detect, mobilenet_v3_fpn_960x540_full_size_1000_masks,
+                  BackboneType::kMobileNetV3Large075, 1000, 1.0, true)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(5);
 BENCHMARK_CAPTURE(BM_Detect, resnet18_960x540, BackboneType::kResNet18, 0)
     ->Unit(benchmark::kMillisecond)
     ->Iterations(3);
@@ -161,4 +178,13 @@ BENCHMARK(BM_Ratio)->Unit(benchmark::kMillisecond)->Iterations(1);
 }  // namespace
 }  // namespace skysweep::detect
 
-BENCHMARK_MAIN();
+// The allocator policy of the program (core/allocator.h; SKYSWEEP_MALLOC=system times glibc's
+// defaults).
+int main(int argc, char** argv) {
+  skysweep::TuneAllocator();
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

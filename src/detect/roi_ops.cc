@@ -71,10 +71,10 @@ torch::Tensor RoiMaxPoolReference(const torch::Tensor& features, const torch::Te
   return out;
 }
 
-torch::Tensor RoiAlign(const torch::Tensor& features, const torch::Tensor& boxes, int stride,
-                       int pool, int sampling) {
+torch::Tensor RoiAlignReference(const torch::Tensor& features, const torch::Tensor& boxes,
+                                int stride, int pool, int sampling) {
   TORCH_CHECK(features.dim() == 4 && features.size(0) == 1,
-              "RoiAlign: features must be [1, C, H, W]");
+              "RoiAlignReference: features must be [1, C, H, W]");
   const int64_t ch = features.size(1), h = features.size(2), w = features.size(3);
   const int64_t r = boxes.size(0);
   if (r == 0) return torch::zeros({0, ch, pool, pool}, features.options());
