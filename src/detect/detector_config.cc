@@ -64,6 +64,9 @@ std::string DetectorConfig::Validate() const {
   if (!(rpn_nms_iou > 0 && rpn_nms_iou <= 1)) os << "rpn_nms_iou must be in (0, 1]; ";
   if (!(rpn_min_size >= 0)) os << "rpn_min_size must be >= 0; ";
   if (rpn_batch < 2 || roi_batch < 2) os << "rpn_batch and roi_batch must be >= 2; ";
+  if (!(head_box_beta > 0 && head_box_beta <= 1)) os << "head_box_beta must be in (0, 1]; ";
+  if (fpn_canonical_level < 3 || fpn_canonical_level > 5)
+    os << "fpn_canonical_level must be in [3, 5]; ";
   if (!(rpn_positive_fraction > 0 && rpn_positive_fraction <= 1))
     os << "rpn_positive_fraction must be in (0, 1]; ";
   if (!(roi_positive_fraction > 0 && roi_positive_fraction <= 1))
@@ -115,6 +118,8 @@ std::string DetectorConfig::ToJson() const {
   j["rpn_positive_iou"] = rpn_positive_iou;
   j["rpn_negative_iou"] = rpn_negative_iou;
   j["roi_batch"] = roi_batch;
+  j["head_box_beta"] = head_box_beta;
+  j["fpn_canonical_level"] = fpn_canonical_level;
   j["roi_positive_fraction"] = roi_positive_fraction;
   j["roi_foreground_iou"] = roi_foreground_iou;
   j["box_weights"] = box_weights;
@@ -189,6 +194,10 @@ DetectorConfig DetectorConfig::FromJson(const std::string& text, const std::stri
         c.rpn_negative_iou = v.get<double>();
       else if (k == "roi_batch")
         c.roi_batch = JsonGet<int>(v, field);
+      else if (k == "head_box_beta")
+        c.head_box_beta = v.get<double>();
+      else if (k == "fpn_canonical_level")
+        c.fpn_canonical_level = JsonGet<int>(v, field);
       else if (k == "roi_positive_fraction")
         c.roi_positive_fraction = v.get<double>();
       else if (k == "roi_foreground_iou")

@@ -381,6 +381,22 @@ std::vector<torch::Tensor> FasterRcnnImpl::TrainableParameters() {
   return out;
 }
 
+std::pair<std::vector<torch::Tensor>, std::vector<torch::Tensor>>
+FasterRcnnImpl::TrainableParameterGroups() {
+  std::vector<torch::Tensor> backbone, rest;
+  std::vector<const void*> in_backbone;
+  torch::nn::Module* b = mobilenet_ ? static_cast<torch::nn::Module*>(mobilenet_.get())
+                                    : static_cast<torch::nn::Module*>(backbone_.get());
+  for (const auto& p : b->parameters()) in_backbone.push_back(p.unsafeGetTensorImpl());
+  for (auto& p : parameters()) {
+    if (!p.requires_grad()) continue;
+    const bool is_backbone = std::find(in_backbone.begin(), in_backbone.end(),
+                                       p.unsafeGetTensorImpl()) != in_backbone.end();
+    (is_backbone ? backbone : rest).push_back(p);
+  }
+  return {backbone, rest};
+}
+
 FeatureMaps FasterRcnnImpl::Features(const torch::Tensor& image) {
   if (mobilenet_) return {fpn_->forward(mobilenet_->forward(image)), {8, 16, 32, 64}};
   return {{backbone_->forward(image)}, {16}};
@@ -397,23 +413,29 @@ torch::Tensor FasterRcnnImpl::Pool(const FeatureMaps& f, const torch::Tensor& ro
       return RoiAlign(f.maps[0], rois, f.strides[0], pool, config_.align_sampling);
     return RoiMaxPool(f.maps[0], rois, f.strides[0], pool);
   }
-  // Pyramid level of each RoI (FPN Eq. 1 with k0 = 5 since P2 is absent): k = floor(5 +
-  // log2(sqrt(w h) / 224)) clamped to P3..P5, so a RoI covers about 7 cells of its level (the
-  // pooled size): < 112 px -> P3, 112-224 -> P4, larger -> P5. P6 feeds the RPN only.
+  // Pyramid level of each RoI (FPN Eq. 1): k = floor(k0 + log2(sqrt(w h) / 224)) clamped to
+  // P3..P5. k0 = 5 (P2 is absent) makes a RoI cover about 7 cells of its level: < 112 px -> P3,
+  // 112-224 -> P4, larger -> P5; FPN's k0 = 4 reads each RoI one level finer. P6 feeds the RPN.
   const int levels = std::min<int>(3, static_cast<int>(f.maps.size()));
   const torch::Tensor w = (rois.select(1, 2) - rois.select(1, 0)).clamp_min(1e-3);
   const torch::Tensor h = (rois.select(1, 3) - rois.select(1, 1)).clamp_min(1e-3);
   const torch::Tensor k =
-      torch::floor(5 + torch::log2(torch::sqrt(w * h) / 224.0 + 1e-8)).clamp(3, 2 + levels) - 3;
-  torch::Tensor out =
-      torch::zeros({rois.size(0), f.maps[0].size(1), pool, pool}, f.maps[0].options());
+      torch::floor(config_.fpn_canonical_level + torch::log2(torch::sqrt(w * h) / 224.0 + 1e-8))
+          .clamp(3, 2 + levels) -
+      3;
+  // Pool each level's RoIs, concatenate, and put the rows back in RoI order (one gather).
+  std::vector<torch::Tensor> pooled, order;
   for (int l = 0; l < levels; ++l) {
     const torch::Tensor idx = torch::nonzero(k == l).squeeze(1);
     if (idx.numel() == 0) continue;
-    out = out.index_put(
-        {idx}, RoiAlign(f.maps[l], rois.index({idx}), f.strides[l], pool, config_.align_sampling));
+    pooled.push_back(
+        RoiAlign(f.maps[l], rois.index({idx}), f.strides[l], pool, config_.align_sampling));
+    order.push_back(idx);
   }
-  return out;
+  if (pooled.empty()) return torch::zeros({0, f.maps[0].size(1), pool, pool}, f.maps[0].options());
+  if (pooled.size() == 1) return pooled[0];
+  const torch::Tensor inverse = torch::argsort(torch::cat(order));
+  return torch::cat(pooled).index_select(0, inverse);
 }
 
 torch::Tensor FasterRcnnImpl::Anchors(int level, int stride, int feat_w, int feat_h) {
@@ -597,8 +619,9 @@ DetectionLosses FasterRcnnImpl::ForwardTrain(const torch::Tensor& image,
   losses.head_cls = torch::nn::functional::cross_entropy(cls, roi_labels);
   const int64_t nfg = roi_targets.size(0);
   if (nfg > 0) {
-    losses.head_box = SmoothL1Sum(box.index({Slice(0, nfg), Slice(4, 8)}), roi_targets, 1.0) /
-                      static_cast<double>(std::max<int64_t>(1, rois.size(0)));
+    losses.head_box =
+        SmoothL1Sum(box.index({Slice(0, nfg), Slice(4, 8)}), roi_targets, config_.head_box_beta) /
+        static_cast<double>(std::max<int64_t>(1, rois.size(0)));
   } else {
     losses.head_box = box.sum() * 0.0;
   }

@@ -144,6 +144,8 @@ class FasterRcnnImpl : public torch::nn::Module {
   void SetTraining(bool on);
   // Parameters that receive gradients (the frozen blocks excluded).
   std::vector<torch::Tensor> TrainableParameters();
+  // The same split into the backbone's and the rest (pyramid, RPN, heads).
+  std::pair<std::vector<torch::Tensor>, std::vector<torch::Tensor>> TrainableParameterGroups();
   const DetectorConfig& config() const { return config_; }
 
   FeatureMaps Features(const torch::Tensor& image);

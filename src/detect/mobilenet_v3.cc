@@ -32,7 +32,16 @@ FoldedConvImpl::FoldedConvImpl(int in, int out, int kernel, int stride, int grou
   torch::nn::init::kaiming_normal_(weight, 0.0, torch::kFanIn, torch::kReLU);
 }
 
-torch::Tensor FoldedConvImpl::EffectiveWeight() const { return weight * scale.view({-1, 1, 1, 1}); }
+torch::Tensor FoldedConvImpl::EffectiveWeight() const {
+  return unit_scale_ ? weight : weight * scale.view({-1, 1, 1, 1});
+}
+
+void FoldedConvImpl::MultiplyScaleIntoWeight() {
+  torch::NoGradGuard no_grad;
+  weight.mul_(scale.view({-1, 1, 1, 1}));
+  scale.fill_(1.0f);
+  unit_scale_ = true;
+}
 
 torch::Tensor FoldedConvImpl::forward(const torch::Tensor& x) {
   // Stride 1 with an odd kernel pads symmetrically, as conv2d's own padding does.
@@ -52,6 +61,7 @@ void FoldedConvImpl::SetFolded(const torch::Tensor& w, const torch::Tensor& b) {
   torch::Tensor s = rms / std::sqrt(2.0 / fan_in);
   s = torch::where(s > 0, s, torch::ones_like(s));
   scale.copy_(s);
+  unit_scale_ = false;
   weight.copy_(w.to(torch::kFloat) / s.view({-1, 1, 1, 1}));
   bias.copy_(b.to(torch::kFloat));
 }
@@ -131,6 +141,11 @@ std::vector<std::shared_ptr<torch::nn::Module>> MobileNetV3Impl::FrozenModules(i
     out.push_back(blocks[k].ptr());
   if (n >= 17) out.push_back(extern1.ptr());
   return out;
+}
+
+void MobileNetV3Impl::MultiplyScalesIntoWeights() {
+  for (auto& m : modules(/*include_self=*/false))
+    if (auto* conv = m->as<FoldedConvImpl>()) conv->MultiplyScaleIntoWeight();
 }
 
 }  // namespace skysweep::detect

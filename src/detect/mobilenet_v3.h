@@ -26,11 +26,15 @@ class FoldedConvImpl : public torch::nn::Module {
   // `weight` relative to a Kaiming-normal draw of this fan-in, weight = `weight` / scale.
   void SetFolded(const torch::Tensor& weight, const torch::Tensor& bias);
   torch::Tensor EffectiveWeight() const;
+  // weight *= scale, scale = 1: the same function, and forward() skips the per-call product.
+  // Idempotent; call it after the weights are loaded (loading may set scale again).
+  void MultiplyScaleIntoWeight();
 
   torch::Tensor weight, bias, scale;
 
  private:
   int kernel_, stride_, groups_;
+  bool unit_scale_ = false;  // scale is all ones (MultiplyScaleIntoWeight)
 };
 TORCH_MODULE(FoldedConv);
 
@@ -71,6 +75,8 @@ class MobileNetV3Impl : public torch::nn::Module {
   static std::vector<int> Channels() { return {32, 88, 480}; }
   // Modules of the first n units (unit 0 = stem, unit k = block k - 1, unit 16 = extern1).
   std::vector<std::shared_ptr<torch::nn::Module>> FrozenModules(int n);
+  // MultiplyScaleIntoWeight on every folded convolution.
+  void MultiplyScalesIntoWeights();
 
   FoldedConv stem{nullptr}, extern1{nullptr};
   std::vector<MobileNetBlock> blocks;

@@ -430,15 +430,35 @@ TrainResult RunTrain(const TrainOptions& options) {
     net->FreezeAllButMaskHead();
     log("training the mask head only (every other weight frozen)");
   }
-  torch::optim::SGD sgd(net->TrainableParameters(), torch::optim::SGDOptions(options.base_lr)
-                                                        .momentum(options.momentum)
-                                                        .weight_decay(options.weight_decay));
+  if (options.plain_folded_steps && net->mobilenet()) {
+    net->mobilenet()->MultiplyScalesIntoWeights();
+    log("backbone scales multiplied into its weights (SGD steps on the plain weights)");
+  }
+  // Two parameter groups: the trainable backbone blocks (backbone_lr_factor) and the rest.
+  auto [backbone_params, head_params] = net->TrainableParameterGroups();
+  const auto sgd_options = [&](double lr) {
+    return torch::optim::SGDOptions(lr)
+        .momentum(options.momentum)
+        .weight_decay(options.weight_decay);
+  };
+  std::vector<torch::optim::OptimizerParamGroup> groups;
+  groups.emplace_back(head_params,
+                      std::make_unique<torch::optim::SGDOptions>(sgd_options(options.base_lr)));
+  if (!backbone_params.empty())
+    groups.emplace_back(backbone_params, std::make_unique<torch::optim::SGDOptions>(sgd_options(
+                                             options.base_lr * options.backbone_lr_factor)));
+  torch::optim::SGD sgd(groups, sgd_options(options.base_lr));
   std::mt19937 rng(options.seed);
   int it = 0;
   if (resuming) {
     it = RestoreCheckpoint(checkpoint, net, sgd, &rng);
+    if (options.plain_folded_steps && net->mobilenet())
+      net->mobilenet()->MultiplyScalesIntoWeights();
     log("resumed from " + checkpoint + " at iteration " + std::to_string(it));
   }
+  if (!backbone_params.empty())
+    log("fine-tuning " + std::to_string(backbone_params.size()) + " backbone tensors at lr x " +
+        std::to_string(options.backbone_lr_factor));
 
   log("training " + std::string(ToString(options.model.backbone)) + " for " +
       std::to_string(options.iterations) + " iterations on " + std::to_string(options.num_threads) +
@@ -459,8 +479,9 @@ TrainResult RunTrain(const TrainOptions& options) {
     }
     const TrainingInput in = SampleTrainingInput(data, pick_set, cache, options, &rng);
     const double lr = LearningRate(options, it);
-    for (auto& group : sgd.param_groups())
-      static_cast<torch::optim::SGDOptions&>(group.options()).lr(lr);
+    for (std::size_t g = 0; g < sgd.param_groups().size(); ++g)
+      static_cast<torch::optim::SGDOptions&>(sgd.param_groups()[g].options())
+          .lr(g == 0 ? lr : lr * options.backbone_lr_factor);
     const DetectionLosses losses =
         net->ForwardTrain(in.image, in.boxes, in.ignore, &rng, in.outlines);
     const torch::Tensor loss = losses.Total();
@@ -471,7 +492,8 @@ TrainResult RunTrain(const TrainOptions& options) {
     // Training the mask head only, an image without a masked foreground RoI has no gradient.
     if (loss.requires_grad()) loss.backward();
     if (options.grad_clip > 0)
-      torch::nn::utils::clip_grad_norm_(net->TrainableParameters(), options.grad_clip);
+      for (auto& group : sgd.param_groups())
+        torch::nn::utils::clip_grad_norm_(group.params(), options.grad_clip);
     sgd.step();
     window.Add(losses, loss);
     if ((it + 1) % options.log_every == 0 || it + 1 == options.iterations) {

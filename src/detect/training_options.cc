@@ -178,6 +178,8 @@ std::string TrainOptions::Validate() const {
   if (!(warmup_factor > 0 && warmup_factor <= 1)) os << "warmup_factor must be in (0, 1]; ";
   if (!(lr_gamma > 0 && lr_gamma <= 1)) os << "lr_gamma must be in (0, 1]; ";
   if (!(grad_clip >= 0)) os << "grad_clip must be >= 0; ";
+  if (!(backbone_lr_factor > 0 && backbone_lr_factor <= 1))
+    os << "backbone_lr_factor must be in (0, 1]; ";
   if (max_side < 64) os << "max_side must be >= 64; ";
   if (checkpoint_every < 1) os << "checkpoint_every must be >= 1; ";
   if (num_threads < 1) os << "num_threads must be >= 1; ";
@@ -210,6 +212,8 @@ std::string TrainOptions::ToJson() const {
   j["lr_steps"] = lr_steps;
   j["lr_gamma"] = lr_gamma;
   j["grad_clip"] = grad_clip;
+  j["backbone_lr_factor"] = backbone_lr_factor;
+  j["plain_folded_steps"] = plain_folded_steps;
   j["seed"] = seed;
   j["flip"] = flip;
   j["rotate90"] = rotate90;
@@ -270,6 +274,10 @@ TrainOptions TrainOptions::FromJson(const std::string& text, const std::string& 
         o.lr_gamma = v.get<double>();
       else if (k == "grad_clip")
         o.grad_clip = v.get<double>();
+      else if (k == "backbone_lr_factor")
+        o.backbone_lr_factor = v.get<double>();
+      else if (k == "plain_folded_steps")
+        o.plain_folded_steps = v.get<bool>();
       else if (k == "seed")
         o.seed = JsonGet<unsigned>(v, field);
       else if (k == "flip")

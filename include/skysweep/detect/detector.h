@@ -79,6 +79,11 @@ struct DetectorConfig {
   double rpn_positive_iou = 0.7;  // anchor is positive at IoU >= this (or best for a GT box)
   double rpn_negative_iou = 0.3;  // negative below this
   int roi_batch = 128;            // RoIs sampled per image for the head loss. >= 2
+  // Box-head smooth-L1 transition (torchvision / Detectron2: 1/9; 1 = Fast R-CNN). (0, 1]
+  double head_box_beta = 1.0;
+  // FPN Eq. 1 canonical level k0: a 224 px RoI reads P_k0 (the pyramid has P3..P5, so FPN's k0 =
+  // 4 sends RoIs under 224 px to P3, 224-448 to P4). [3, 5]
+  int fpn_canonical_level = 5;
   double roi_positive_fraction = 0.25;
   double roi_foreground_iou = 0.5;                    // foreground at IoU >= this, background below
   std::array<float, 4> box_weights = {10, 10, 5, 5};  // head box-delta weights

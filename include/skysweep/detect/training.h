@@ -64,10 +64,17 @@ struct TrainOptions {
   double warmup_factor = 0.1;          // (0, 1]
   std::vector<int> lr_steps = {1500};  // iterations at which lr *= lr_gamma
   double lr_gamma = 0.1;               // (0, 1]
-  double grad_clip = 10.0;             // max global gradient norm; 0 = off
-  unsigned seed = 1;                   // fixed seed => repeatable run (same thread count)
-  bool flip = true;                    // random horizontal flip
-  bool rotate90 = true;                // random rotation by k * 90 degrees
+  double grad_clip = 10.0;             // max gradient norm per parameter group; 0 = off
+  // Learning rate of the trainable backbone blocks relative to base_lr (its own SGD parameter
+  // group, clipped on its own). (0, 1]
+  double backbone_lr_factor = 1.0;
+  // MobileNetV3 folded convolutions store W = W' * s (s per output channel, 1e-6..78 in the
+  // imported weights), so an SGD step on W' moves W by s^2 times the plain step. true multiplies
+  // s into the weights before training (s = 1): SGD then steps on the plain weights.
+  bool plain_folded_steps = false;
+  unsigned seed = 1;     // fixed seed => repeatable run (same thread count)
+  bool flip = true;      // random horizontal flip
+  bool rotate90 = true;  // random rotation by k * 90 degrees
   // Photometric jitter for sensors that differ: brightness, contrast and saturation each scaled
   // by a random factor in [1 - j, 1 + j]. [0, 1); 0 = off.
   double color_jitter = 0.0;

@@ -70,12 +70,15 @@ struct RenderedFrame {
   std::vector<BuildingBox> boxes;  // one per building with >= 1 visible pixel, sorted by id
 };
 
-// Rules for the ignore flag (tiny, mostly hidden, border-truncated buildings are kept, flagged).
+// Rules for the ignore flag (tiny and mostly hidden buildings are kept, flagged).
 struct AnnotationRules {
-  long long min_visible_pixels = 64;   // fewer visible pixels -> ignore
-  int min_box_side_px = 6;             // box narrower or lower -> ignore
-  double min_visible_fraction = 0.3;   // more than 70 % hidden by other objects -> ignore
-  double min_in_image_fraction = 0.5;  // more than half outside the image -> ignore
+  long long min_visible_pixels = 64;  // fewer visible pixels -> ignore
+  int min_box_side_px = 6;            // box narrower or lower -> ignore
+  double min_visible_fraction = 0.3;  // more than 70 % hidden by other objects -> ignore
+  // Share of the unoccluded projection inside the image below which -> ignore. 0 (the default)
+  // labels a building by what the frame shows, however much of it lies outside: the large
+  // buildings that a low oblique flight cuts at the border are the ones a detector must find.
+  double min_in_image_fraction = 0.0;
 
   std::string Validate() const;
 };

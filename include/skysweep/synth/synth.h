@@ -18,7 +18,7 @@
 //                         segmentation = those pixels as polygons (COCO [[x, y, x, y, ...]]:
 //                         vertices a quarter pixel inside the pixel edges, simplified to 0.5 px,
 //                         so the pixels whose centre is inside are the mask's).
-//                         Tiny, mostly hidden and border-truncated buildings (AnnotationRules) are
+//                         Tiny and mostly hidden buildings (AnnotationRules) are
 //                         kept with "iscrowd": 1 and "ignore": 1; buildings with no visible pixel
 //                         get no annotation. Extra fields: instance_id, visible_fraction,
 //                         in_image_fraction, truncated.
