@@ -42,6 +42,15 @@ int RunRunCommand(int argc, char** argv) {
   app.add_option("--detect-scale", o.detect_scale,
                  "detector input scale; 0 = the model's input size")
       ->capture_default_str();
+  app.add_option("--detect-every", o.detect_every,
+                 "run the detector on every N-th key-frame and when new ground enters the view; "
+                 "in between, buildings are carried from the previous key-frame's depth "
+                 "(1 = detect on every key-frame)")
+      ->capture_default_str();
+  app.add_option("--new-view-share", o.new_view_share,
+                 "also detect when more than this share of the view was outside the last "
+                 "detected key-frame's view [0, 1]")
+      ->capture_default_str();
   app.add_flag("--full", o.full, "depth for the whole image, no detection");
   app.add_flag("--compare-full", o.compare_full,
                "also compute full-image depth: speed-up and agreement inside the RoIs");
@@ -93,6 +102,8 @@ int RunRunCommand(int argc, char** argv) {
                                {"images_dir", "--images"},
                                {"out_dir", "--out"},
                                {"key_every", "--key-every"},
+                               {"detect_every", "--detect-every"},
+                               {"new_view_share", "--new-view-share"},
                                {"score_threshold", "--score-threshold"},
                                {"detect_scale", "--detect-scale"},
                                {"compare_full", "--compare-full"},

@@ -81,6 +81,8 @@ std::string RoiListToJsonString(const RoiList& list) {
                 {"y1", r.y1},
                 {"score", static_cast<double>(r.score)},
                 {"label", r.label}};
+    if (r.building_id > 0) roi["building_id"] = r.building_id;
+    if (r.carried) roi["carried"] = true;
     if (!r.outline.empty()) roi["outline"] = OutlineToJson(r.outline);
     rois.push_back(std::move(roi));
   }
@@ -128,6 +130,17 @@ RoiList RoiListFromJsonString(const std::string& text, const std::string& source
       SKYSWEEP_REQUIRE(r["label"].is_string()) << where << ".label must be a string";
       roi.label = r["label"].get<std::string>();
     }
+    if (r.contains("building_id")) {
+      const json& id = r["building_id"];
+      SKYSWEEP_REQUIRE(id.is_number_integer() && id.get<long long>() >= 0 &&
+                       id.get<long long>() <= std::numeric_limits<int>::max())
+          << where << ".building_id must be a non-negative integer";
+      roi.building_id = id.get<int>();
+    }
+    if (r.contains("carried")) {
+      SKYSWEEP_REQUIRE(r["carried"].is_boolean()) << where << ".carried must be true or false";
+      roi.carried = r["carried"].get<bool>();
+    }
     if (r.contains("outline")) roi.outline = OutlineFromJson(r["outline"], where + ".outline");
     list.rois.push_back(std::move(roi));
   }
@@ -172,11 +185,13 @@ ImageU8 DrawRoiOverlay(ImageView<const std::uint8_t> image, const std::vector<Ro
   const int size = std::min(image.width, image.height);
   const int thickness = std::max(1, static_cast<int>(std::lround(size / 400.0)));
   const double font_scale = std::max(0.4, size / 1500.0);
-  const cv::Scalar box_colour(255, 40, 40);       // R,G,B (the Mat is RGB)
+  const cv::Scalar detected_colour(255, 40, 40);  // R,G,B (the Mat is RGB)
+  const cv::Scalar carried_colour(40, 120, 255);  // boxes carried from earlier key-frames: blue
   const cv::Scalar outline_colour(255, 230, 40);  // building outlines: yellow
   for (const Roi& roi : rois) {
     const PixelRect p = roi.CoveredPixels(image.width, image.height);
     if (p.empty()) continue;
+    const cv::Scalar& box_colour = roi.carried ? carried_colour : detected_colour;
     cv::rectangle(rgb, cv::Point(p.x0, p.y0), cv::Point(p.x1 - 1, p.y1 - 1), box_colour, thickness);
     for (const Polygon& polygon : roi.outline) {
       std::vector<cv::Point> pts;
@@ -186,7 +201,9 @@ ImageU8 DrawRoiOverlay(ImageView<const std::uint8_t> image, const std::vector<Ro
       cv::polylines(rgb, pts, true, outline_colour, thickness, cv::LINE_AA);
     }
     std::ostringstream text;
-    text << roi.label << " " << std::fixed << std::setprecision(2) << roi.score;
+    text << roi.label;
+    if (roi.building_id > 0) text << " #" << roi.building_id;
+    text << " " << std::fixed << std::setprecision(2) << roi.score;
     int baseline = 0;
     const cv::Size ts =
         cv::getTextSize(text.str(), cv::FONT_HERSHEY_SIMPLEX, font_scale, thickness, &baseline);

@@ -114,6 +114,9 @@ std::string KeyFrameSummaryToJson(const KeyFrameSummary& k) {
               {"full_depth_ms", k.full_depth_ms},
               {"speedup", k.speedup},
               {"agreement", k.agreement},
+              {"rois_from", k.rois_from},
+              {"num_carried", k.num_carried},
+              {"building_ids", k.building_ids},
               {"roi_sweeps", k.roi_sweeps}}
       .dump();
 }
@@ -135,6 +138,9 @@ KeyFrameSummary KeyFrameSummaryFromJson(const std::string& text) {
     k.full_depth_ms = j.at("full_depth_ms").get<double>();
     k.speedup = j.at("speedup").get<double>();
     k.agreement = j.at("agreement").get<double>();
+    k.rois_from = j.at("rois_from").get<std::string>();
+    k.num_carried = j.at("num_carried").get<int>();
+    k.building_ids = j.at("building_ids").get<std::vector<int>>();
     k.roi_sweeps = j.at("roi_sweeps").get<std::vector<depth::RoiSweep>>();
   } catch (const json::exception& e) {
     SKYSWEEP_FAIL() << "invalid key-frame summary JSON: " << e.what();

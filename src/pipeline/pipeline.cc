@@ -34,6 +34,7 @@
 #include "key_frame_runner.h"
 #include "mask_filter.h"
 #include "roi_source.h"
+#include "roi_tracker.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/logging.h"
 #include "skysweep/core/parallel.h"
@@ -112,6 +113,9 @@ json KeyFrameToJson(const KeyFrameSummary& k) {
               {"agreement_within_one_plane", k.agreement},
               {"rois_with_outline", k.rois_with_outline},
               {"masked_out_pixels", k.masked_out_pixels},
+              {"rois_from", k.rois_from},
+              {"num_carried", k.num_carried},
+              {"building_ids", k.building_ids},
               {"roi_sweeps", k.roi_sweeps}};
 }
 
@@ -148,6 +152,12 @@ std::vector<std::pair<std::string, double>> ChartStages(const KeyFrameSummary& k
   }
   if (k.full_depth_ms > 0) stages.push_back({"full depth (comparison)", k.full_depth_ms});
   return stages;
+}
+
+// The timing chart's note on a key-frame's RoIs: "detector" or "carried" (a carrying run).
+std::string ChartTag(const KeyFrameSummary& k) {
+  if (k.rois_from.empty() || k.rois_from == "detector") return "";
+  return k.rois_from == "carried" ? "carried" : "detector (" + k.rois_from + ")";
 }
 
 // The cameras and depth ranges of the sparse model's images. The model itself is not kept (at
@@ -284,7 +294,9 @@ class Runner {
   depth::DepthRange DepthRangeOf(const Frame& ref);
   std::vector<depth::DepthRange> RoiRangesOf(const Frame& ref, const Camera& camera,
                                              const std::vector<Roi>& rois) const;
-  std::vector<Roi> FindRois(const Frame& ref, KeyFrameSummary* k);
+  // The key-frame's boxes: the RoI source's, or (tracker_) the carried ones merged with the
+  // detector's when the tracker asks for a detection.
+  std::vector<Roi> FindRois(const Frame& ref, const depth::DepthRange& range, KeyFrameSummary* k);
   depth::DepthEngine* Engine(const depth::DepthRange& range);
   // rois: stored-frame pixels (mapped to the frame's image here).
   depth::DepthResult SelectiveDepth(const Frame& ref, const Bundle& bundle,
@@ -304,6 +316,7 @@ class Runner {
   const std::atomic<bool>* stop_;
   CameraCatalog catalog_;
   std::shared_ptr<RoiSource> roi_source_;
+  std::unique_ptr<RoiTracker> tracker_;  // detector runs with detect_every > 1 (not in job mode)
   std::unique_ptr<depth::DepthEngine> engine_;
   bool job_mode_ = false;  // PrepareJob: no summary per key-frame, wall time given by the caller
   double job_total_s_ = 0;
@@ -362,6 +375,8 @@ json Runner::OptionsJson() const {
               {"images_dir", options_.images_dir},
               {"rois", roi_source_ ? roi_source_->Describe() : std::string("none (full image)")},
               {"key_every", options_.key_every},
+              {"detect_every", options_.detect_every},
+              {"new_view_share", options_.new_view_share},
               {"score_threshold", options_.score_threshold},
               {"detect_scale", options_.detect_scale},
               {"full", options_.full},
@@ -502,14 +517,37 @@ depth::DepthRange Runner::DepthRangeOf(const Frame& ref) {
   return catalog_.DepthRangeOf(ref.name);
 }
 
-std::vector<Roi> Runner::FindRois(const Frame& ref, KeyFrameSummary* k) {
+std::vector<Roi> Runner::FindRois(const Frame& ref, const depth::DepthRange& range,
+                                  KeyFrameSummary* k) {
   std::vector<Roi> rois;
-  if (roi_source_) {
+  if (roi_source_ && tracker_) {
+    // Carried boxes first; the detector only when the tracker asks for it.
+    Timer t;
+    const Camera stored = ref.camera.Resized(ref.stored_width, ref.stored_height);
+    const double mean_depth = std::sqrt(range.min_depth * range.max_depth);
+    const std::vector<Roi> carried = tracker_->Predict(stored);
+    const DetectReason reason = tracker_->NeedsDetection(stored, mean_depth, carried);
+    k->timings.Add("carry", t.ElapsedMs());
+    std::vector<Roi> detected;
+    if (reason != DetectReason::kNone) {
+      Timer d;
+      detected = roi_source_->Find(ref.name, ref.image.view(), ref.stored_width, ref.stored_height);
+      k->timings.Add("detect", d.ElapsedMs());
+      tracker_->DetectorRan(stored, mean_depth);
+    }
+    rois = tracker_->Merge(detected, carried);
+    k->rois_from = ToString(reason);
+  } else if (roi_source_) {
     Timer t;
     rois = roi_source_->Find(ref.name, ref.image.view(), ref.stored_width, ref.stored_height);
     k->timings.Add("detect", t.ElapsedMs());
+    k->rois_from = "detector";
   }
   k->num_rois = static_cast<int>(rois.size());
+  for (const Roi& r : rois) {
+    k->num_carried += r.carried;
+    k->building_ids.push_back(r.building_id);
+  }
   return rois;
 }
 
@@ -661,7 +699,8 @@ ReportFrame Runner::WriteKeyFrame(const ComputedKeyFrame& job, KeyFrameSummary* 
 std::vector<std::pair<std::string, std::string>> Runner::ReportFacts(
     const KeyFrameSummary& k) const {
   std::vector<std::pair<std::string, std::string>> facts = {
-      {"RoIs", std::to_string(k.num_rois)},
+      {"RoIs", std::to_string(k.num_rois) +
+                   (k.num_carried > 0 ? " (" + std::to_string(k.num_carried) + " carried)" : "")},
       {"RoI area share", Fixed(100 * k.roi_area_share, 1) + " %"},
       {"depth range", Fixed(k.min_depth, 2) + " - " + Fixed(k.max_depth, 2) + " m"},
       {"detection", Fixed(k.timings.Get("detect"), 0) + " ms"},
@@ -688,13 +727,19 @@ void Runner::ProcessKeyFrame(const BundleIndices& indices, const std::deque<Fram
   const depth::DepthRange range = DepthRangeOf(ref);
   k.min_depth = range.min_depth;
   k.max_depth = range.max_depth;
-  job.rois = FindRois(ref, &k);
+  job.rois = FindRois(ref, range, &k);
   job.result = SelectiveDepth(ref, bundle, job.rois, range, &k);
   job.full = CompareWithFull(bundle, job.result, range, &k);
   for (const Roi& r : job.rois) k.rois_with_outline += !r.outline.empty();
   if (options_.mask_filter && !options_.full) {
     k.masked_out_pixels =
         FilterDepthByOutlines(job.rois, ref.stored_width, ref.stored_height, &job.result);
+  }
+  if (tracker_) {
+    Timer t;
+    tracker_->Update(job.rois, ref.stored_width, ref.stored_height, job.result.depth.view(),
+                     job.result.camera);
+    k.timings.Add("carry", t.ElapsedMs());
   }
   job.reference = ref;
   if (writer_) {
@@ -709,6 +754,7 @@ void Runner::FinishKeyFrame(ComputedKeyFrame& job) {
   ReportFrame rf = WriteKeyFrame(job, &k);
   rf.facts = ReportFacts(k);
   rf.stage_ms = ChartStages(k);
+  rf.chart_tag = ChartTag(k);
   std::lock_guard<std::mutex> lock(summary_mutex_);
   report_frames_.push_back(std::move(rf));
   summary_.key_frames.push_back(k);
@@ -861,6 +907,14 @@ void Runner::WriteRunFiles(const std::vector<KeyFrameSummary>& key_frames, doubl
 
 RunSummary Runner::Run() {
   CreateRoiSource();
+  // A sequence run carries RoIs between the detector's key-frames (key-frame jobs run in any
+  // order and detect on each).
+  if (roi_source_ && options_.rois_dir.empty() && options_.detect_every > 1) {
+    RoiTrackerOptions t;
+    t.detect_every = options_.detect_every;
+    t.new_view_share = options_.new_view_share;
+    tracker_ = std::make_unique<RoiTracker>(t);
+  }
   ChooseFrameResolution();
   EnsureDirectory(options_.out_dir);
 
@@ -997,6 +1051,8 @@ std::string RunOptions::Validate() const {
   if (images_dir.empty()) return "images_dir is required";
   if (out_dir.empty()) return "out_dir is required";
   if (key_every < 1) return "key_every must be >= 1";
+  if (detect_every < 1 || detect_every > 1000) return "detect_every must be in [1, 1000]";
+  if (!(new_view_share >= 0 && new_view_share <= 1)) return "new_view_share must be in [0, 1]";
   if (!(score_threshold >= 0 && score_threshold < 1)) return "score_threshold must be in [0, 1)";
   if (!(detect_scale >= 0 && detect_scale <= 8))
     return "detect_scale must be in [0, 8] (0 = the model's input size)";

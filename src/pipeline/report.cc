@@ -132,6 +132,10 @@ void StageChart(std::ostringstream& html, const std::vector<ReportFrame>& frames
            << "</title></rect>";
       x += w;
     }
+    if (!frames[r].chart_tag.empty()) {
+      html << "<text x=\"" << Fixed(x + 6, 1) << "\" y=\"" << y + 12 << "\" font-size=\"11\">"
+           << HtmlEscape(frames[r].chart_tag) << "</text>";
+    }
   }
   html << "</svg>\n";
 }

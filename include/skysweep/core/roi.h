@@ -36,6 +36,11 @@ struct Roi {
   // The object's outline (a building mask as polygons; pixels whose centre lies inside one of
   // them belong to it), in the same pixel coordinates as the box; empty = no mask known.
   std::vector<Polygon> outline;
+  // The building's identity across the key-frames of a sequence (skysweep run); 0 = none.
+  int building_id = 0;
+  // The box was carried from earlier key-frames (their depth projected into this one), not found
+  // by the detector here.
+  bool carried = false;
 
   double width() const { return x1 - x0; }
   double height() const { return y1 - y0; }

@@ -25,7 +25,8 @@ void WriteRoiJson(const std::string& path, const RoiList& list);  // atomic
 std::string RoiListToJsonString(const RoiList& list);
 RoiList RoiListFromJsonString(const std::string& text, const std::string& source_name);
 
-// The image with boxes drawn (red), outlines (yellow) and "label score" text above each (RGB out).
+// The image with boxes drawn (red; carried boxes blue), outlines (yellow) and "label #id score"
+// text above each (RGB out; "#id" for boxes with a building_id).
 ImageU8 DrawRoiOverlay(ImageView<const std::uint8_t> image, const std::vector<Roi>& rois);
 
 }  // namespace skysweep

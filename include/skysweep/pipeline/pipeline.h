@@ -70,6 +70,14 @@ struct RunOptions {
   // Detector input scale relative to the frame, [0, 8]; 0 = the model's own input size (frames
   // are resized so their long side is the size the model was trained for).
   double detect_scale = 0.0;
+  // RoIs carried between key-frames (detector runs only): the detector runs on every
+  // detect_every-th key-frame, and whenever more than new_view_share of the key-frame's view lies
+  // outside the view of the last key-frame it ran on; in between, each building's depth points of
+  // the previous key-frame, projected into this one, give its box and outline. Every building
+  // keeps a building_id across key-frames. detect_every 1 = the detector on every key-frame.
+  // [1, 1000] and [0, 1]. Key-frame jobs (key_frame_job.h) run the detector on each key-frame.
+  int detect_every = 4;
+  double new_view_share = 0.25;
   bool full = false;          // depth for the whole image, no detection
   bool compare_full = false;  // also compute the full-image depth and compare inside the RoIs
   // Building masks filter the depth: inside a box that has an outline (a detector with a mask
@@ -114,6 +122,12 @@ struct KeyFrameSummary {
   std::vector<depth::RoiSweep> roi_sweeps;  // per RoI: depth range, planes, step (depth_engine.h)
   int rois_with_outline = 0;                // boxes with a building outline (mask)
   long long masked_out_pixels = 0;          // depth pixels the mask filter set to 0
+  // Where the RoIs came from: "detector" (every key-frame without carrying), "carried", or why
+  // the detector ran on a carrying run ("first", "schedule", "new view", "nothing carried"); ""
+  // for --full and RoI files.
+  std::string rois_from;
+  int num_carried = 0;            // RoIs carried from earlier key-frames
+  std::vector<int> building_ids;  // per RoI (rois.json order); 0 = none
 };
 
 // Online mode (follow != kOff): a frame that cannot be used (not decodable, truncated, deleted

@@ -26,7 +26,8 @@ struct ReportFrame {
   ReportImage full_depth;               // colourised full-image depth; empty when not computed
   ReportImage selective_depth;          // colourised selective depth
   double min_depth = 0, max_depth = 0;  // metres: the colour range of both depth pictures
-  std::vector<std::pair<std::string, double>> stage_ms;    // stage -> ms, drawn in the chart
+  std::vector<std::pair<std::string, double>> stage_ms;  // stage -> ms, drawn in the chart
+  std::string chart_tag;  // written after the key-frame's bar (where its RoIs came from)
   std::vector<std::pair<std::string, std::string>> facts;  // label -> value, shown beside it
 };
 

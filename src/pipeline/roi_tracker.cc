@@ -1,0 +1,219 @@
+// RoI propagation between key-frames (roi_tracker.h): projection of each building's depth points,
+// convex hull (OpenCV), id matching by overlap, and the detector schedule.
+#include "roi_tracker.h"
+
+#include <algorithm>
+#include <cmath>
+#include <opencv2/imgproc.hpp>
+
+#include "skysweep/core/error.h"
+#include "skysweep/io/roi_mask.h"
+
+namespace skysweep::pipeline {
+
+const char* ToString(DetectReason reason) {
+  switch (reason) {
+    case DetectReason::kNone:
+      return "carried";
+    case DetectReason::kFirst:
+      return "first";
+    case DetectReason::kSchedule:
+      return "schedule";
+    case DetectReason::kNewView:
+      return "new view";
+    case DetectReason::kNothingCarried:
+      return "nothing carried";
+  }
+  return "?";
+}
+
+RoiTracker::RoiTracker(const RoiTrackerOptions& options) : options_(options) {
+  SKYSWEEP_REQUIRE(options.detect_every >= 1) << "detect_every must be >= 1";
+  SKYSWEEP_REQUIRE(options.new_view_share >= 0 && options.new_view_share <= 1)
+      << "new_view_share must be in [0, 1]";
+  SKYSWEEP_REQUIRE(options.point_step_px >= 1 && options.min_points >= 3 &&
+                   options.max_misses >= 1 && options.margin_px >= 0 && options.match_iou > 0 &&
+                   options.match_iou <= 1)
+      << "invalid RoI tracker options";
+}
+
+RoiTracker::Building* RoiTracker::Find(int id) {
+  for (Building& b : buildings_)
+    if (b.id == id) return &b;
+  return nullptr;
+}
+
+namespace {
+
+// The hull of `pixels`, grown by `margin` away from its centroid, clipped to the image.
+Roi HullRoi(const std::vector<cv::Point2f>& pixels, double margin, int width, int height) {
+  std::vector<cv::Point2f> hull;
+  cv::convexHull(pixels, hull);
+  double cx = 0, cy = 0;
+  for (const cv::Point2f& p : hull) cx += p.x, cy += p.y;
+  cx /= static_cast<double>(hull.size());
+  cy /= static_cast<double>(hull.size());
+  Polygon polygon;
+  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  for (const cv::Point2f& p : hull) {
+    const double dx = p.x - cx, dy = p.y - cy, r = std::hypot(dx, dy);
+    const double grow = r > 1e-9 ? margin / r : 0.0;
+    const double x = std::clamp(p.x + dx * grow, 0.0, static_cast<double>(width));
+    const double y = std::clamp(p.y + dy * grow, 0.0, static_cast<double>(height));
+    polygon.push_back({x, y});
+    x0 = std::min(x0, x), y0 = std::min(y0, y), x1 = std::max(x1, x), y1 = std::max(y1, y);
+  }
+  Roi roi(x0, y0, x1, y1);
+  if (polygon.size() >= 3) roi.outline.push_back(std::move(polygon));
+  return roi;
+}
+
+// Share of the smaller box inside both.
+double OverlapOfSmaller(const Roi& a, const Roi& b) {
+  const double inter = Intersection(a, b).area();
+  const double smaller = std::min(a.area(), b.area());
+  return smaller > 0 ? inter / smaller : 0.0;
+}
+
+}  // namespace
+
+std::vector<Roi> RoiTracker::Predict(const Camera& camera) const {
+  std::vector<Roi> out;
+  const int w = camera.width(), h = camera.height();
+  for (const Building& b : buildings_) {
+    std::vector<cv::Point2f> pixels;
+    for (const Vector3d& X : b.points) {
+      const std::optional<Vector2d> p = camera.Project(X);
+      if (p && camera.InImage(*p)) pixels.emplace_back(p->x(), p->y());
+    }
+    if (static_cast<int>(pixels.size()) < options_.min_points) continue;
+    Roi roi = HullRoi(pixels, options_.margin_px, w, h);
+    if (roi.empty() || roi.width() < 2 || roi.height() < 2) continue;
+    roi.score = b.score;
+    roi.building_id = b.id;
+    roi.carried = true;
+    out.push_back(std::move(roi));
+  }
+  return out;
+}
+
+double ShareOutsideView(const Camera& camera, double depth, const Camera& previous) {
+  constexpr int kGrid = 16;
+  int outside = 0, total = 0;
+  for (int j = 0; j < kGrid; ++j)
+    for (int i = 0; i < kGrid; ++i) {
+      const Vector2d pixel((i + 0.5) * camera.width() / kGrid, (j + 0.5) * camera.height() / kGrid);
+      const std::optional<Vector2d> p = previous.Project(camera.BackProject(pixel, depth));
+      ++total;
+      outside += !(p && previous.InImage(*p));
+    }
+  return static_cast<double>(outside) / total;
+}
+
+DetectReason RoiTracker::NeedsDetection(const Camera& camera, double mean_depth,
+                                        const std::vector<Roi>& carried) const {
+  if (since_detection_ < 0 || !have_detection_view_) return DetectReason::kFirst;
+  if (since_detection_ >= options_.detect_every) return DetectReason::kSchedule;
+  if (carried.empty()) return DetectReason::kNothingCarried;
+  if (ShareOutsideView(camera, mean_depth, detection_camera_) > options_.new_view_share)
+    return DetectReason::kNewView;
+  return DetectReason::kNone;
+}
+
+void RoiTracker::DetectorRan(const Camera& camera, double mean_depth) {
+  since_detection_ = 0;
+  have_detection_view_ = true;
+  detection_camera_ = camera;
+  detection_depth_ = mean_depth;
+}
+
+std::vector<Roi> RoiTracker::Merge(const std::vector<Roi>& detected,
+                                   const std::vector<Roi>& carried) {
+  // Greedy matching, best overlap first.
+  struct Pair {
+    double iou;
+    int d, c;
+  };
+  std::vector<Pair> pairs;
+  for (int d = 0; d < static_cast<int>(detected.size()); ++d)
+    for (int c = 0; c < static_cast<int>(carried.size()); ++c) {
+      const double iou = IoU(detected[d], carried[c]);
+      if (iou >= options_.match_iou || OverlapOfSmaller(detected[d], carried[c]) >= 0.7)
+        pairs.push_back({iou, d, c});
+    }
+  std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) { return a.iou > b.iou; });
+  std::vector<int> id_of(detected.size(), 0);
+  std::vector<bool> carried_used(carried.size(), false);
+  for (const Pair& p : pairs) {
+    if (id_of[p.d] != 0 || carried_used[p.c]) continue;
+    id_of[p.d] = carried[p.c].building_id;
+    carried_used[p.c] = true;
+  }
+  std::vector<Roi> out;
+  for (std::size_t d = 0; d < detected.size(); ++d) {
+    Roi r = detected[d];
+    r.carried = false;
+    if (id_of[d] == 0) {
+      r.building_id = next_id_++;
+      Building b;
+      b.id = r.building_id;
+      buildings_.push_back(b);
+    } else {
+      r.building_id = id_of[d];
+    }
+    if (Building* b = Find(r.building_id)) b->score = r.score;
+    out.push_back(std::move(r));
+  }
+  std::stable_sort(out.begin(), out.end(),
+                   [](const Roi& a, const Roi& b) { return a.score > b.score; });
+  for (std::size_t c = 0; c < carried.size(); ++c) {
+    // A carried box mostly inside a detection of another building is that building's part.
+    bool covered = false;
+    for (const Roi& d : out) covered |= !carried_used[c] && OverlapOfSmaller(carried[c], d) >= 0.7;
+    if (!carried_used[c] && !covered) out.push_back(carried[c]);
+  }
+  return out;
+}
+
+void RoiTracker::Update(const std::vector<Roi>& rois, int stored_width, int stored_height,
+                        ImageView<const float> depth, const Camera& depth_camera) {
+  if (since_detection_ >= 0) ++since_detection_;
+  const double sx = static_cast<double>(depth.width) / stored_width;
+  const double sy = static_cast<double>(depth.height) / stored_height;
+  std::vector<int> updated;
+  for (const Roi& stored : rois) {
+    Building* b = Find(stored.building_id);
+    if (b == nullptr) continue;
+    const Roi r = stored.Scaled(sx, sy).Clipped(depth.width, depth.height);
+    const PixelRect px = r.CoveredPixels(depth.width, depth.height);
+    if (px.empty()) continue;
+    // The outline's pixels in the box (all of the box without one).
+    ImageU8 inside(px.width(), px.height(), 1);
+    inside.Fill(r.outline.empty() ? 1 : 0);
+    if (!r.outline.empty())
+      FillOutline(r.outline, MaskGrid{double(px.x0), double(px.y0)}, 1, &inside);
+    std::vector<Vector3d> points;
+    const int step = options_.point_step_px;
+    for (int y = px.y0; y < px.y1; y += step)
+      for (int x = px.x0; x < px.x1; x += step) {
+        const float z = depth(x, y);
+        // Outside the outline, filtered by the mask, low confidence or no hit: no point.
+        if (!(z > 0) || inside(x - px.x0, y - px.y0) == 0) continue;
+        points.push_back(depth_camera.BackProject(Vector2d(x + 0.5, y + 0.5), z));
+      }
+    if (static_cast<int>(points.size()) >= options_.min_points) {
+      b->points = std::move(points);
+      b->misses = 0;
+    } else {
+      ++b->misses;
+    }
+    updated.push_back(b->id);
+  }
+  // Buildings not in this key-frame's RoIs, or whose depth stayed empty too often, are dropped.
+  std::erase_if(buildings_, [&](const Building& b) {
+    const bool seen = std::find(updated.begin(), updated.end(), b.id) != updated.end();
+    return !seen || b.misses >= options_.max_misses || b.points.empty();
+  });
+}
+
+}  // namespace skysweep::pipeline
