@@ -66,7 +66,7 @@ def skysweep_ms(build_dir, repeats, env):
     result = {}
     for b in json.loads(out)["benchmarks"]:
         if b.get("aggregate_name") == "median":
-            result[b["run_name"].split("/")[0].replace("BM_Detect/", "")] = b["real_time"]
+            result[b["run_name"].split("/")[1]] = b["real_time"]  # BM_Detect/<name>/iterations:5
     return result
 
 

@@ -18,7 +18,7 @@ for alt in 50 70 90 60 80 100 55 75; do
   i=$((i + 1))
   tilt=$((35 + (i * 7) % 25))
   [ -d $D/flight3_$i ] || $B synth flight --seed $((2000 + i)) --frames 13 --width 768 --height 432 \
-    --altitude $alt --off-nadir $tilt --speed 6 --heading $((i * 40)) --out $D/flight3_$i
+    --altitude $alt --off-nadir $tilt --speed 6 --heading $((i * 40)) --out $D/flight3_$i >/dev/null
 done
 # 3. fine-tuning (models/building_mobilenetv3_v3_train.json), resumable
 $B train --config models/building_mobilenetv3_v3_train.json --resume --time-limit "${TIME_LIMIT:-0}"

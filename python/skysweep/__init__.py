@@ -30,6 +30,7 @@ from ._skysweep import (  # noqa: F401
     PlaneSet,
     RunOptions,
     SparseModel,
+    allocator_policy,
     default_model_path,
     depth_range_from_points,
     get_num_threads,
@@ -46,7 +47,7 @@ _sys.modules[__name__ + ".synth"] = synth
 __all__ = [
     "HAVE_TORCH", "Camera", "ColmapCamera", "ColmapImage", "DepthEngine", "DepthOptions",
     "DepthResult", "Detector", "KeyFrameJob", "PlaneSet", "RunOptions", "SparseModel",
-    "default_model_path", "depth_range_from_points", "get_num_threads", "make_run_options",
+    "allocator_policy", "default_model_path", "depth_range_from_points", "get_num_threads", "make_run_options",
     "read_model", "run_sequence", "set_log_level", "set_num_threads", "simd_level", "synth",
 ]
 

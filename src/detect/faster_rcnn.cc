@@ -398,7 +398,12 @@ FasterRcnnImpl::TrainableParameterGroups() {
 }
 
 FeatureMaps FasterRcnnImpl::Features(const torch::Tensor& image) {
-  if (mobilenet_) return {fpn_->forward(mobilenet_->forward(image)), {8, 16, 32, 64}};
+  if (mobilenet_) {
+    // Channels-last through backbone and pyramid: oneDNN's NHWC depthwise and 1x1 kernels are
+    // faster, and RoIAlign reads the levels as [H, W, C] without a copy.
+    const torch::Tensor nhwc = image.contiguous(at::MemoryFormat::ChannelsLast);
+    return {fpn_->forward(mobilenet_->forward(nhwc)), {8, 16, 32, 64}};
+  }
   return {{backbone_->forward(image)}, {16}};
 }
 

@@ -11,6 +11,8 @@ namespace skysweep::detect {
 namespace F = torch::nn::functional;
 
 torch::Tensor HardSwish(const torch::Tensor& x, float c) {
+  // Inference: one fused kernel (x relu6(x + 3) / 6) and one in-place scale, no temporaries.
+  if (!torch::GradMode::is_enabled()) return torch::hardswish(x).mul_(6.0f * c);
   return (x * c) * torch::clamp(x + 3.0f, 0.0f, 6.0f);
 }
 
