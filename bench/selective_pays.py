@@ -70,7 +70,7 @@ def evaluate(run_dir, flight, gt_boxes):
     detector_runs = 0
     for k in summary["key_frames"]:
         stem = os.path.splitext(k["name"])[0]
-        detector_runs += k.get("rois_from", "") not in ("carried",)
+        detector_runs += k.get("rois_from", "") not in ("", "carried")
         mask = np.array(Image.open(os.path.join(flight, "masks", stem + ".png"))).astype(np.int64)
         depth = read_pfm(os.path.join(run_dir, stem, "depth.pfm"))
         h, w = depth.shape

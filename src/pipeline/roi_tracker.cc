@@ -45,8 +45,10 @@ RoiTracker::Building* RoiTracker::Find(int id) {
 
 namespace {
 
-// The hull of `pixels`, grown by `margin` away from its centroid, clipped to the image.
-Roi HullRoi(const std::vector<cv::Point2f>& pixels, double margin, int width, int height) {
+// The hull of `pixels`, grown by `margin` away from its centroid, clipped to the image; the box
+// also encloses `extent` (clipped).
+Roi HullRoi(const std::vector<cv::Point2f>& pixels, const std::vector<cv::Point2f>& extent,
+            double margin, int width, int height) {
   std::vector<cv::Point2f> hull;
   cv::convexHull(pixels, hull);
   double cx = 0, cy = 0;
@@ -61,6 +63,10 @@ Roi HullRoi(const std::vector<cv::Point2f>& pixels, double margin, int width, in
     const double x = std::clamp(p.x + dx * grow, 0.0, static_cast<double>(width));
     const double y = std::clamp(p.y + dy * grow, 0.0, static_cast<double>(height));
     polygon.push_back({x, y});
+    x0 = std::min(x0, x), y0 = std::min(y0, y), x1 = std::max(x1, x), y1 = std::max(y1, y);
+  }
+  for (const cv::Point2f& p : extent) {
+    const double x = std::clamp<double>(p.x, 0.0, width), y = std::clamp<double>(p.y, 0.0, height);
     x0 = std::min(x0, x), y0 = std::min(y0, y), x1 = std::max(x1, x), y1 = std::max(y1, y);
   }
   Roi roi(x0, y0, x1, y1);
@@ -87,7 +93,10 @@ std::vector<Roi> RoiTracker::Predict(const Camera& camera) const {
       if (p && camera.InImage(*p)) pixels.emplace_back(p->x(), p->y());
     }
     if (static_cast<int>(pixels.size()) < options_.min_points) continue;
-    Roi roi = HullRoi(pixels, options_.margin_px, w, h);
+    std::vector<cv::Point2f> extent;
+    for (const Vector3d& X : b.corners)
+      if (const std::optional<Vector2d> p = camera.Project(X)) extent.emplace_back(p->x(), p->y());
+    Roi roi = HullRoi(pixels, extent, options_.margin_px, w, h);
     if (roi.empty() || roi.width() < 2 || roi.height() < 2) continue;
     roi.score = b.score;
     roi.building_id = b.id;
@@ -202,6 +211,13 @@ void RoiTracker::Update(const std::vector<Roi>& rois, int stored_width, int stor
         points.push_back(depth_camera.BackProject(Vector2d(x + 0.5, y + 0.5), z));
       }
     if (static_cast<int>(points.size()) >= options_.min_points) {
+      std::vector<double> depths;
+      for (const Vector3d& X : points) depths.push_back(depth_camera.WorldToCamera(X).z());
+      std::nth_element(depths.begin(), depths.begin() + depths.size() / 2, depths.end());
+      const double median = depths[depths.size() / 2];
+      b->corners.clear();
+      for (const auto& [cx, cy] : {std::pair{r.x0, r.y0}, {r.x1, r.y0}, {r.x1, r.y1}, {r.x0, r.y1}})
+        b->corners.push_back(depth_camera.BackProject(Vector2d(cx, cy), median));
       b->points = std::move(points);
       b->misses = 0;
     } else {

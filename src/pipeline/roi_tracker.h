@@ -1,8 +1,10 @@
 // Buildings carried from key-frame to key-frame by geometry: each building's masked depth points
 // (world frame) project into the next key-frame's camera; their convex hull, widened by a margin,
-// is its box and outline there. Every building keeps an id across key-frames; a new detection
-// that overlaps a carried building takes its id. The tracker also decides when the detector must
-// run: on a schedule and whenever new ground has entered the view.
+// is its outline there, and the hull together with its last box (corners placed at the points'
+// median depth, so the parts without depth keep their extent) gives its box. Every building keeps
+// an id across key-frames; a new detection that overlaps a carried building takes its id. The
+// tracker also decides when the detector must run: on a schedule and whenever new ground has
+// entered the view.
 //
 // Coordinates: boxes and outlines are in the pixels of the stored frame (the camera passed to
 // Predict); depth results come with their own camera (the depth resolution).
@@ -66,7 +68,8 @@ class RoiTracker {
   struct Building {
     int id = 0;
     float score = 1.0f;
-    std::vector<Vector3d> points;  // world frame
+    std::vector<Vector3d> points;   // world frame
+    std::vector<Vector3d> corners;  // its last box's corners at the points' median depth, world
     int misses = 0;
   };
   Building* Find(int id);
