@@ -4,7 +4,6 @@ project(skysweep VERSION 0.1.0 LANGUAGES CXX)
 # ---------------------------------------------------------------------------
 # Options
 option(SKYSWEEP_WITH_TORCH "Build the LibTorch building detector (module detect)" ON)
-option(SKYSWEEP_WITH_CUDA "Build CUDA kernels (.cu files) with nvcc" OFF)
 option(SKYSWEEP_WERROR "Treat compiler warnings as errors" OFF)
 option(SKYSWEEP_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(SKYSWEEP_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
@@ -31,10 +30,6 @@ if(SKYSWEEP_BUILD_FUZZERS)
   endif()
 endif()
 include(SkysweepHelpers)
-
-if(SKYSWEEP_WITH_CUDA)
-  enable_language(CUDA)
-endif()
 
 # ---------------------------------------------------------------------------
 # Dependencies (Debian 12 packages; see scripts/install-deps.sh)

@@ -280,7 +280,7 @@ TEST(CliTest, PlotPrWritesOnePngOrNothing) {
   const Result missing =
       RunSkysweep("plot-pr --curve 'A=" + tmp / "none.csv" + "' --out '" + tmp / "m.png" + "'");
   EXPECT_EQ(missing.code, 1);
-  EXPECT_THAT(missing.err, HasSubstr("none.csv: cannot open"));
+  EXPECT_THAT(missing.err, HasSubstr("none.csv: file not found"));
   const Result form =
       RunSkysweep("plot-pr --curve '" + tmp / "a.csv" + "' --out '" + tmp / "f.png" + "'");
   EXPECT_EQ(form.code, 1);

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "commands/cli_parse.h"
 #include "commands/commands.h"
 #include "skysweep/core/error.h"
 #include "skysweep/detect/detector.h"
@@ -48,11 +49,7 @@ int RunDetectCommand(int argc, char** argv) {
   app.add_option("--threads", threads, "LibTorch threads");
   app.add_option("--proposals", proposals,
                  "RPN proposals per image scored by the head (0 = model default)");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e, std::cout, std::cerr);
-  }
+  if (const int code = ParseCommandLine(app, argc, argv, "detect"); code >= 0) return code;
   detect::DetectOptions options;
   options.scale = scale;
   options.score_threshold = threshold;

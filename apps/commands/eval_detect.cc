@@ -5,17 +5,19 @@
 #include <iostream>
 #include <sstream>
 
+#include "commands/cli_parse.h"
 #include "commands/commands.h"
 #include "skysweep/core/error.h"
 #include "skysweep/detect/training.h"
+#include "skysweep/io/image_io.h"
 
 namespace skysweep::apps {
 
 int RunEvalDetectCommand(int argc, char** argv) {
   std::string model, coco, images, dataset, out, nms = "linear", title = "building detector";
-  double scale = 1.0;
+  double scale = 0.0;
   float threshold = 0.01f;
-  int threads = 2, proposals = 0;
+  int threads = 2, proposals = 0, long_side = 0;
   CLI::App app("Evaluate a detector model: AP50, COCO AP, PR curve.", "skysweep eval-detect");
   app.add_option("--model", model, "model file")->required();
   app.add_option("--coco", coco, "COCO annotation JSON");
@@ -23,7 +25,12 @@ int RunEvalDetectCommand(int argc, char** argv) {
   app.add_option("--dataset", dataset,
                  "data set JSON object (type coco|voc|cityscapes|box_csv, see docs/detector.md)");
   app.add_option("--out", out, "output folder")->required();
-  app.add_option("--scale", scale, "resize factor before the network");
+  app.add_option("--scale", scale,
+                 "resize factor before the network; 0 = the model's input size (as detect and run)")
+      ->capture_default_str();
+  app.add_option("--long-side", long_side,
+                 "with --scale 0: resize each image to this long side (px) instead of the model's "
+                 "input size");
   app.add_option("--score-threshold", threshold, "lowest score kept (low = full PR curve)");
   app.add_option("--nms", nms, "linear | gaussian | hard");
   app.add_option("--proposals", proposals,
@@ -31,17 +38,14 @@ int RunEvalDetectCommand(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   app.add_option("--threads", threads, "LibTorch threads");
   app.add_option("--title", title, "plot title");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e, std::cout, std::cerr);
-  }
+  if (const int code = ParseCommandLine(app, argc, argv, "eval-detect"); code >= 0) return code;
   SKYSWEEP_REQUIRE(coco.empty() != dataset.empty()) << "give exactly one of --coco and --dataset";
   detect::EvalDetectOptions options;
   options.model = model;
   options.out_dir = out;
   options.title = title;
   options.detect.scale = scale;
+  options.detect.input_long_side = long_side;
   options.detect.score_threshold = threshold;
   options.detect.num_threads = threads;
   options.detect.max_proposals = proposals;
@@ -49,11 +53,8 @@ int RunEvalDetectCommand(int argc, char** argv) {
   if (!coco.empty()) {
     options.samples = detect::ReadCocoDataset(coco, images);
   } else {
-    std::ifstream in(dataset);
-    SKYSWEEP_REQUIRE(in.good()) << dataset << ": cannot open";
-    std::stringstream ss;
-    ss << in.rdbuf();
-    options.samples = detect::LoadDataset(detect::DatasetSpecFromJson(ss.str(), dataset));
+    options.samples =
+        detect::LoadDataset(detect::DatasetSpecFromJson(ReadFileToString(dataset), dataset));
   }
   const detect::DetectionEvalResult r = detect::RunEvalDetect(options);
   std::cout << "AP50 " << r.ap50 << "  COCO AP " << r.coco_ap << "  (" << r.num_ground_truth

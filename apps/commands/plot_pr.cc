@@ -33,11 +33,8 @@ int RunPlotPrCommand(int argc, char** argv) {
     SKYSWEEP_REQUIRE(eq != std::string::npos && eq > 0 && eq + 1 < c.size())
         << "--curve '" << c << "': expected LABEL=path/to/pr_curve.csv";
     const std::string path = c.substr(eq + 1);
-    std::ifstream in(path);
-    SKYSWEEP_REQUIRE(in.good()) << path << ": cannot open";
-    std::stringstream ss;
-    ss << in.rdbuf();
-    series.push_back(detect::PrSeries{c.substr(0, eq), detect::PrCurveFromCsv(ss.str(), path)});
+    series.push_back(
+        detect::PrSeries{c.substr(0, eq), detect::PrCurveFromCsv(ReadFileToString(path), path)});
   }
   const ImageU8 plot = detect::DrawPrCurves(series, title, width, height);
   WriteImage(out, plot.view());

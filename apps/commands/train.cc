@@ -5,9 +5,11 @@
 #include <iostream>
 #include <sstream>
 
+#include "commands/cli_parse.h"
 #include "commands/commands.h"
 #include "skysweep/core/error.h"
 #include "skysweep/detect/training.h"
+#include "skysweep/io/image_io.h"
 
 namespace skysweep::apps {
 
@@ -30,16 +32,9 @@ int RunTrainCommand(int argc, char** argv) {
       "start from this model's weights (.skym or checkpoint.pt), fresh schedule: fine-tuning");
   app.add_option("--time-limit", time_limit,
                  "override time_limit_s (stop and save after this many seconds)");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e, std::cout, std::cerr);
-  }
-  std::ifstream in(config_path);
-  SKYSWEEP_REQUIRE(in.good()) << config_path << ": cannot open";
-  std::stringstream ss;
-  ss << in.rdbuf();
-  detect::TrainOptions options = detect::TrainOptions::FromJson(ss.str(), config_path);
+  if (const int code = ParseCommandLine(app, argc, argv, "train"); code >= 0) return code;
+  detect::TrainOptions options =
+      detect::TrainOptions::FromJson(ReadFileToString(config_path, "training config"), config_path);
   if (resume) options.resume = true;
   if (threads > 0) options.num_threads = threads;
   if (iterations > 0) options.iterations = iterations;

@@ -367,8 +367,7 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
 
 }  // namespace
 
-std::vector<SweepPlane> MakeSweepPlanes(const Camera& reference, const DepthOptions& options) {
-  (void)reference;  // the principal ray is (0, 0, 1) in the reference frame for any K
+std::vector<SweepPlane> MakeSweepPlanes(const DepthOptions& options) {
   return MakeSweepPlanes(options, DepthRange{options.min_depth, options.max_depth});
 }
 

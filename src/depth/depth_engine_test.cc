@@ -450,7 +450,7 @@ TEST(SweepPlanes, UniformInverseDepthAndTiltedSets) {
   o.max_depth = 20;
   o.plane_sets = {PlaneSet{{0, 0, -1}, 4}, PlaneSet{{0, 0.6, -0.8}, 3}};
   const Camera cam = Camera::FromIntrinsics(100, 100, 50, 50, 100, 100);
-  const auto planes = MakeSweepPlanes(cam, o);
+  const auto planes = MakeSweepPlanes(o);
   ASSERT_EQ(planes.size(), 7u);
   EXPECT_NEAR(planes[0].distance, 5, 1e-12);
   EXPECT_NEAR(planes[3].distance, 20, 1e-12);

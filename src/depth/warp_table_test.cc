@@ -19,7 +19,7 @@ TEST(WarpTable, EntriesArePlaneInducedHomographiesPaddedWithTheLastPlane) {
   o.min_depth = 5;
   o.max_depth = 50;
   o.plane_sets = {PlaneSet{{0, 0, -1}, 3}, PlaneSet{{0.3, 0, -1}, 2}};
-  const std::vector<SweepPlane> planes = MakeSweepPlanes(ref, o);
+  const std::vector<SweepPlane> planes = MakeSweepPlanes(o);
   WarpTable t;
   BuildWarpTable(ref, views, planes, &t);
   EXPECT_EQ(t.num_planes, 5);
@@ -37,7 +37,7 @@ TEST(WarpTable, EntriesArePlaneInducedHomographiesPaddedWithTheLastPlane) {
   }
   // The table is reused: fewer planes shrink it.
   o.plane_sets = {PlaneSet{{0, 0, -1}, 2}};
-  BuildWarpTable(ref, views, MakeSweepPlanes(ref, o), &t);
+  BuildWarpTable(ref, views, MakeSweepPlanes(o), &t);
   EXPECT_EQ(t.num_planes, 2);
   EXPECT_EQ(t.h[3][8].size(), 16u);
 }
@@ -57,7 +57,7 @@ TEST(WarpTable, SampleFootprintHoldsEverySampleOfTheRect) {
   o.max_depth = 100;
   o.plane_sets = {PlaneSet{{0, 0, -1}, 24}, PlaneSet{{0, 0.4, -1}, 8}};
   WarpTable t;
-  BuildWarpTable(ref, views, MakeSweepPlanes(ref, o), &t);
+  BuildWarpTable(ref, views, MakeSweepPlanes(o), &t);
   const PixelRect rect{50, 30, 90, 70};
   for (int v = 0; v < 4; ++v) {
     const PixelRect f = SampleFootprint(t, v, rect);

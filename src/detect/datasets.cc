@@ -14,19 +14,14 @@
 #include <sstream>
 
 #include "skysweep/core/error.h"
+#include "skysweep/io/image_io.h"
 
 namespace skysweep::detect {
 namespace fs = std::filesystem;
 
 namespace {
 
-std::string ReadText(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  SKYSWEEP_REQUIRE(in.good()) << path << ": cannot open";
-  std::ostringstream os;
-  os << in.rdbuf();
-  return os.str();
-}
+std::string ReadText(const std::string& path) { return ReadFileToString(path); }
 
 nlohmann::json ReadJson(const std::string& path) {
   const std::string text = ReadText(path);

@@ -118,8 +118,10 @@ void Detector::Save(const std::string& path, bool float16) const {
 double Detector::InputScale(int width, int height, const DetectOptions& options) const {
   if (options.scale > 0) return options.scale;
   const int long_side = std::max(width, height);
-  if (impl_->config.input_long_side <= 0 || long_side <= 0) return 1.0;
-  return static_cast<double>(impl_->config.input_long_side) / long_side;
+  const int input =
+      options.input_long_side > 0 ? options.input_long_side : impl_->config.input_long_side;
+  if (input <= 0 || long_side <= 0) return 1.0;
+  return static_cast<double>(input) / long_side;
 }
 
 namespace {

@@ -222,6 +222,7 @@ DetectorConfig DetectorConfig::FromJson(const std::string& text, const std::stri
 std::string DetectOptions::Validate() const {
   std::ostringstream os;
   if (!(scale >= 0 && scale <= 8)) os << "scale must be in [0, 8] (0 = the model's input size); ";
+  if (input_long_side < 0 || input_long_side > 8192) os << "input_long_side must be in [0, 8192]; ";
   if (!(score_threshold >= 0 && score_threshold < 1)) os << "score_threshold must be in [0, 1); ";
   if (tile_width < 0 || tile_height < 0 || (tile_width > 0) != (tile_height > 0))
     os << "tile must be WxH with both > 0 (or none); ";

@@ -57,7 +57,12 @@ DetectionEvalResult RunEvalDetect(const EvalDetectOptions& options) {
   metrics["num_images"] = options.samples.size();
   metrics["seconds_per_image"] = seconds / options.samples.size();
   metrics["score_threshold"] = options.detect.score_threshold;
-  metrics["scale"] = options.detect.scale;
+  metrics["scale"] = options.detect.scale;  // 0 = the model's input size
+  if (options.detect.scale == 0) {          // each image resized to this long side
+    metrics["input_long_side"] = options.detect.input_long_side > 0
+                                     ? options.detect.input_long_side
+                                     : detector->config().input_long_side;
+  }
   metrics["nms"] = std::string(ToString(options.detect.nms.method));
   if (masks) {
     const DetectionEvalResult segm = EvaluateMasks(gt, dets);

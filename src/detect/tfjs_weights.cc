@@ -14,6 +14,7 @@
 #include <unordered_set>
 
 #include "skysweep/core/error.h"
+#include "skysweep/io/image_io.h"
 
 namespace skysweep::detect {
 namespace fs = std::filesystem;
@@ -22,14 +23,9 @@ namespace {
 using Json = nlohmann::json;
 
 Json ReadJsonFile(const std::string& path) {
-  std::error_code ec;
-  SKYSWEEP_REQUIRE(fs::is_regular_file(path, ec)) << path << ": TF.js model file not found";
-  std::ifstream in(path, std::ios::binary);
-  SKYSWEEP_REQUIRE(in.good()) << path << ": cannot open";
-  std::ostringstream text;
-  text << in.rdbuf();
+  const std::string text = ReadFileToString(path, "TF.js model file");
   try {
-    return Json::parse(text.str());
+    return Json::parse(text);
   } catch (const Json::parse_error& e) {
     SKYSWEEP_FAIL() << path << ": invalid JSON: " << e.what();
   }

@@ -380,6 +380,18 @@ void WriteImage16(const std::string& path, ImageView<const std::uint16_t> image)
   WriteMat(path, out);
 }
 
+std::string ReadFileToString(const std::string& path, const std::string& what) {
+  std::error_code ec;
+  SKYSWEEP_REQUIRE(fs::is_regular_file(path, ec))
+      << path << ": " << what << " not found";
+  std::ifstream in(path, std::ios::binary);
+  SKYSWEEP_REQUIRE(in.good()) << path << ": cannot open " << what;
+  std::ostringstream bytes;
+  bytes << in.rdbuf();
+  SKYSWEEP_REQUIRE(!in.bad()) << path << ": read error";
+  return bytes.str();
+}
+
 void WriteFileAtomically(const std::string& path,
                          const std::function<void(const std::string& temp_path)>& write) {
   static std::atomic<unsigned> counter{0};

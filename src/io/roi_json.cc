@@ -149,13 +149,7 @@ RoiList RoiListFromJsonString(const std::string& text, const std::string& source
 }
 
 RoiList ReadRoiJson(const std::string& path) {
-  std::error_code ec;
-  SKYSWEEP_REQUIRE(fs::is_regular_file(path, ec)) << path << ": RoI file not found";
-  std::ifstream in(path);
-  SKYSWEEP_REQUIRE(in.good()) << path << ": cannot open RoI file";
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return RoiListFromJsonString(ss.str(), path);
+  return RoiListFromJsonString(ReadFileToString(path, "RoI file"), path);
 }
 
 void WriteRoiJson(const std::string& path, const RoiList& list) {

@@ -45,11 +45,6 @@ class Rng {
     return lo + static_cast<int>(Next() % static_cast<std::uint64_t>(hi - lo + 1));
   }
   bool Bernoulli(double p) { return Uniform() < p; }
-  double Normal() {  // Box-Muller, one value per call
-    double u1 = Uniform(), u2 = Uniform();
-    if (u1 < 1e-300) u1 = 1e-300;
-    return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
-  }
   std::uint32_t Seed32() { return static_cast<std::uint32_t>(Next() >> 32); }
 
  private:
@@ -70,19 +65,6 @@ inline float ValueNoise(float x, float y, std::uint32_t seed) {
   const float ab = a + (b - a) * tx;
   const float cd = c + (d - c) * tx;
   return ab + (cd - ab) * ty;
-}
-
-// Sum of `octaves` value-noise layers (frequency doubling, amplitude halving), in [0, 1).
-inline float Fbm(float x, float y, std::uint32_t seed, int octaves) {
-  float sum = 0, amp = 0.5f, norm = 0;
-  for (int o = 0; o < octaves; ++o) {
-    sum += amp * ValueNoise(x, y, seed + 101u * o);
-    norm += amp;
-    amp *= 0.5f;
-    x *= 2.03f;
-    y *= 2.03f;
-  }
-  return sum / norm;
 }
 
 }  // namespace skysweep::synth::internal

@@ -46,7 +46,6 @@ class Camera {
   int height() const { return height_; }
 
   Matrix3d RotationWorldToCamera() const { return R_.transpose(); }
-  Vector3d TranslationWorldToCamera() const { return -R_.transpose() * C_; }
   Matrix34d P() const;                                // K [R^T | -R^T C]
   Vector3d OpticalAxis() const { return R_.col(2); }  // viewing direction in world
 

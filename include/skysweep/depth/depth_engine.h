@@ -90,7 +90,7 @@ struct SweepPlane {
   double distance = 0;  // > 0
   int set = 0;          // index into DepthOptions::plane_sets
 };
-std::vector<SweepPlane> MakeSweepPlanes(const Camera& reference, const DepthOptions& options);
+std::vector<SweepPlane> MakeSweepPlanes(const DepthOptions& options);
 // The same plane sets over `range` instead of the options' range.
 std::vector<SweepPlane> MakeSweepPlanes(const DepthOptions& options, const DepthRange& range);
 

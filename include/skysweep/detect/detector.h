@@ -100,6 +100,9 @@ struct DetectOptions {
   // Resize factor applied before the network (boxes are mapped back). Range [0, 8]; 0 = the
   // model's own input size (DetectorConfig::input_long_side; 1 when the model records none).
   double scale = 0.0;
+  // With scale 0: the long side (px) frames are resized to before the network; 0 = the model's
+  // input_long_side. [0, 8192]
+  int input_long_side = 0;
   // Detections below this class score (after Soft-NMS) are dropped. Range [0, 1).
   float score_threshold = 0.5f;
   SoftNmsOptions nms;  // default: linear Soft-NMS, Nt = 0.3

@@ -53,6 +53,10 @@ void WriteImage16(const std::string& path, ImageView<const std::uint16_t> image)
 void WriteFileAtomically(const std::string& path,
                          const std::function<void(const std::string& temp_path)>& write);
 
+// The whole file as bytes. InputError "<path>: <what> not found" when it is not a
+// regular file, "<path>: cannot open <what>" / "<path>: read error" otherwise.
+std::string ReadFileToString(const std::string& path, const std::string& what = "file");
+
 // Creates `dir` (and parents) when missing; throws InputError when it cannot.
 void EnsureDirectory(const std::string& dir);
 
