@@ -1,5 +1,5 @@
 #!/bin/sh
-# AP50 / AP75 and detection time of a model at network input long sides 384-960 on the held-out
+# AP50 / AP75 of a model at network input long sides 384-960 on the held-out
 # sets (synthetic val, Inria BR quadrant, EPFL rooftop test): the curve the model's default input
 # size is chosen from (docs/detector.md). Run from the repository root after `make build`.
 #   eval/detect_input_size.sh [MODEL] [SYNTH_VAL_DIR]
@@ -19,10 +19,10 @@ done
 /usr/bin/python3 - "$O" <<'PY'
 import json, sys
 o = sys.argv[1]
-print("| input long side | synth val AP50 / AP75 | Inria BR AP50 / AP75 | EPFL test AP50 / AP75 | s / image (synth val) |")
-print("| --- | --- | --- | --- | --- |")
+print("| input long side | synth val AP50 / AP75 | Inria BR AP50 / AP75 | EPFL test AP50 / AP75 |")
+print("| --- | --- | --- | --- |")
 for L in (384, 512, 640, 768, 960):
     m = {s: json.load(open(f"{o}/{s}_{L}/metrics.json")) for s in ("synth_val", "inria_br", "epfl_test")}
     cells = [f"{m[s]['ap50']:.3f} / {m[s]['ap75']:.3f}" for s in ("synth_val", "inria_br", "epfl_test")]
-    print(f"| {L} | " + " | ".join(cells) + f" | {m['synth_val']['seconds_per_image']:.3f} |")
+    print(f"| {L} | " + " | ".join(cells) + " |")
 PY

@@ -382,8 +382,7 @@ void WriteImage16(const std::string& path, ImageView<const std::uint16_t> image)
 
 std::string ReadFileToString(const std::string& path, const std::string& what) {
   std::error_code ec;
-  SKYSWEEP_REQUIRE(fs::is_regular_file(path, ec))
-      << path << ": " << what << " not found";
+  SKYSWEEP_REQUIRE(fs::is_regular_file(path, ec)) << path << ": " << what << " not found";
   std::ifstream in(path, std::ios::binary);
   SKYSWEEP_REQUIRE(in.good()) << path << ": cannot open " << what;
   std::ostringstream bytes;
