@@ -144,7 +144,8 @@ def test_detector_key_frames_identical(client, tmp_path):
     flight = tmp_path / "flights" / "town"
     skysweep.synth.write_flight(str(flight), seed=1, frames=5, width=640, height=360,
                                 render={"shadows": False, "supersampling": 1})
-    skysweep_run(flight, tmp_path / "ref", "--threads", "1", "--model", model)
+    # Key-frame tasks run the detector on each key-frame, as `skysweep run --detect-every 1`.
+    skysweep_run(flight, tmp_path / "ref", "--threads", "1", "--model", model, "--detect-every", "1")
     r = run_flights([flight], tmp_path / "out", client=client, progress=False, num_threads=1,
                     model_path=model)
     assert r.key_frames_run == 1

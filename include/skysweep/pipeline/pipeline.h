@@ -74,8 +74,9 @@ struct RunOptions {
   // detect_every-th key-frame, and whenever more than new_view_share of the key-frame's view lies
   // outside the view of the last key-frame it ran on; in between, each building's depth points of
   // the previous key-frame, projected into this one, give its box and outline. Every building
-  // keeps a building_id across key-frames. detect_every 1 = the detector on every key-frame.
-  // [1, 1000] and [0, 1]. Key-frame jobs (key_frame_job.h) run the detector on each key-frame.
+  // keeps a building_id across key-frames. detect_every 1 = the detector on every key-frame, no
+  // carrying and no ids (the boxes of each key-frame its own). [1, 1000] and [0, 1]. Key-frame
+  // jobs (key_frame_job.h) run in any order, so they detect as detect_every 1.
   int detect_every = 4;
   double new_view_share = 0.25;
   bool full = false;          // depth for the whole image, no detection
