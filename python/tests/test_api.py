@@ -322,6 +322,45 @@ def test_detector_matches_pipeline(tmp_path):
         det.detect(image.astype(np.float32))
 
 
+@pytest.mark.skipif(not skysweep.HAVE_TORCH, reason="built without LibTorch")
+def test_buildings_carried_between_key_frames(tmp_path):
+    model = skysweep.default_model_path()
+    if not model:
+        pytest.skip("no shipped detector model")
+    opts = dict(frames=11, width=640, height=360, render={"shadows": False, "supersampling": 1})
+    skysweep.synth.write_flight(str(tmp_path / "flight"), seed=1, **opts)
+    skysweep.run_sequence(tmp_path / "flight" / "sparse", tmp_path / "flight" / "images",
+                          tmp_path / "run", model_path=model, num_threads=2, key_every=2,
+                          detect_every=3, new_view_share=1.0)
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    ks = summary["key_frames"]
+    assert [k["rois_from"] for k in ks] == ["first", "carried", "carried", "schedule"]
+    assert summary["options"]["detect_every"] == 3
+    first = json.loads((tmp_path / "run" / ks[0]["name"][:-4] / "rois.json").read_text())["rois"]
+    assert first and all(r["building_id"] > 0 and "carried" not in r for r in first)
+    ids = {r["building_id"] for r in first}
+    assert len(ids) == len(first)  # one id per building
+    carried = json.loads((tmp_path / "run" / ks[1]["name"][:-4] / "rois.json").read_text())["rois"]
+    assert carried and all(r["carried"] for r in carried)
+    assert {r["building_id"] for r in carried} <= ids  # the same buildings, same ids
+    assert ks[1]["num_carried"] == len(carried) and "detect" not in ks[1]["timings_ms"]
+    for r in carried:
+        assert len(r["outline"]) == 1 and len(r["outline"][0]) >= 3  # the projected hull
+    # The detector's key-frame keeps the ids of the buildings it finds again.
+    again = json.loads((tmp_path / "run" / ks[3]["name"][:-4] / "rois.json").read_text())["rois"]
+    assert ids & {r["building_id"] for r in again}
+    assert ks[3]["building_ids"] == [r["building_id"] for r in again]
+    # detect_every 1: every key-frame detects, no ids.
+    skysweep.run_sequence(tmp_path / "flight" / "sparse", tmp_path / "flight" / "images",
+                          tmp_path / "each", model_path=model, num_threads=2, key_every=2,
+                          detect_every=1)
+    each = json.loads((tmp_path / "each" / "summary.json").read_text())["key_frames"]
+    assert all(k["rois_from"] == "detector" and k["num_carried"] == 0 for k in each)
+    with pytest.raises(ValueError, match="detect_every"):
+        skysweep.run_sequence(tmp_path / "flight" / "sparse", tmp_path / "flight" / "images",
+                              tmp_path / "bad", detect_every=0)
+
+
 @pytest.mark.skipif(skysweep.HAVE_TORCH, reason="built with LibTorch")
 def test_detector_absent_without_torch():
     with pytest.raises(RuntimeError, match="without LibTorch"):
