@@ -144,6 +144,29 @@ TEST(Eval, IgnoredBoxesNeitherTpNorFp) {
   EXPECT_NEAR(AveragePrecision(gt, det, 0.5, true), 1.0, 1e-12);
 }
 
+TEST(Eval, SizeRangesCountOnlyTheirBoxes) {
+  // Image 0 at scale 0.5: a 40 px box (20 px at the network: small) and a 200 px one (100:
+  // large); image 1 at scale 1: a 50 px box (medium).
+  const std::vector<GroundTruthImage> gt = {{{Roi(0, 0, 40, 30), Roi(100, 100, 300, 250)}, {}},
+                                            {{Roi(10, 10, 60, 40)}, {}}};
+  const std::vector<std::vector<Roi>> dets = {
+      {Roi(0, 0, 40, 30, 0.9f), Roi(500, 500, 540, 520, 0.8f)},   // a hit, a small false positive
+      {Roi(10, 10, 60, 40, 0.7f), Roi(200, 0, 400, 200, 0.6f)}};  // a hit, a large false positive
+  const std::vector<double> scales = {0.5, 1.0};
+  const DetectionEvalResult small = EvaluateDetectionsInSizeRange(gt, dets, scales, 0, 32);
+  EXPECT_EQ(small.num_ground_truth, 1);
+  EXPECT_EQ(small.num_detections, 2);  // the hit and the small false positive
+  EXPECT_NEAR(small.ap50, 1.0, 1e-9);  // the hit scores higher than the false positive
+  const DetectionEvalResult medium = EvaluateDetectionsInSizeRange(gt, dets, scales, 32, 96);
+  EXPECT_EQ(medium.num_ground_truth, 1);
+  EXPECT_EQ(medium.num_detections, 1);
+  EXPECT_NEAR(medium.ap50, 1.0, 1e-9);
+  const DetectionEvalResult large = EvaluateDetectionsInSizeRange(gt, dets, scales, 96, 1e9);
+  EXPECT_EQ(large.num_ground_truth, 1);
+  EXPECT_EQ(large.num_detections, 1);  // the 200 px false positive; the large box is missed
+  EXPECT_NEAR(large.ap50, 0.0, 1e-9);
+}
+
 TEST(Eval, PrCurveCsvRoundTripAndErrors) {
   PrecisionRecall pr;
   pr.recall = {0.25, 0.5, 0.5, 0.75};

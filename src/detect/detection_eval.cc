@@ -270,4 +270,28 @@ PrecisionRecall PrCurveFromCsv(const std::string& text, const std::string& sourc
   return pr;
 }
 
+DetectionEvalResult EvaluateDetectionsInSizeRange(const std::vector<GroundTruthImage>& gt,
+                                                  const std::vector<std::vector<Roi>>& dets,
+                                                  const std::vector<double>& scales, double lo,
+                                                  double hi) {
+  auto inside = [&](const Roi& r, double s) {
+    const double side = s * std::max(r.width(), r.height());
+    return side >= lo && side < hi;
+  };
+  std::vector<GroundTruthImage> g = gt;
+  std::vector<std::vector<Roi>> d(dets.size());
+  for (std::size_t i = 0; i < gt.size(); ++i) {
+    g[i].ignore.resize(g[i].boxes.size(), false);
+    for (std::size_t k = 0; k < g[i].boxes.size(); ++k)
+      g[i].ignore[k] = g[i].ignore[k] || !inside(g[i].boxes[k], scales[i]);
+    for (const Roi& r : dets[i]) {
+      bool keep = inside(r, scales[i]);
+      for (std::size_t k = 0; k < g[i].boxes.size() && !keep; ++k)
+        keep = !g[i].ignore[k] && IoU(r, g[i].boxes[k]) >= 0.5;
+      if (keep) d[i].push_back(r);
+    }
+  }
+  return EvaluateDetections(g, d);
+}
+
 }  // namespace skysweep::detect

@@ -21,6 +21,7 @@ DetectionEvalResult RunEvalDetect(const EvalDetectOptions& options) {
   const std::unique_ptr<Detector> detector = Detector::Load(options.model);
   std::vector<GroundTruthImage> gt;
   std::vector<std::vector<Roi>> dets;
+  std::vector<double> scales;  // network / image pixels, per image
   nlohmann::json all = nlohmann::json::array();
   Timer timer;
   for (std::size_t i = 0; i < options.samples.size(); ++i) {
@@ -38,6 +39,7 @@ DetectionEvalResult RunEvalDetect(const EvalDetectOptions& options) {
         << s.image_path << ": image is " << view.width << "x" << view.height << ", annotations say "
         << s.width << "x" << s.height;
     dets.push_back(detector->Detect(view, options.detect));
+    scales.push_back(detector->InputScale(view.width, view.height, options.detect));
     gt.push_back({s.boxes, s.ignore});
     RoiList list;
     list.image = fs::path(s.image_path).filename().string();
@@ -64,6 +66,20 @@ DetectionEvalResult RunEvalDetect(const EvalDetectOptions& options) {
                                      : detector->config().input_long_side;
   }
   metrics["nms"] = std::string(ToString(options.detect.nms.method));
+  // AP by box size: the long side at the network input, < 32 px, 32-96 px, >= 96 px.
+  const std::pair<const char*, std::array<double, 2>> buckets[] = {
+      {"small", {0, 32}}, {"medium", {32, 96}}, {"large", {96, 1e9}}};
+  for (const auto& [name, range] : buckets) {
+    const DetectionEvalResult r =
+        EvaluateDetectionsInSizeRange(gt, dets, scales, range[0], range[1]);
+    metrics["by_size"][name] = {{"ap50", r.ap50},
+                                {"ap75", r.ap75},
+                                {"coco_ap", r.coco_ap},
+                                {"num_ground_truth", r.num_ground_truth}};
+  }
+  metrics["by_size"]["side"] =
+      "long side of the box at the network input: small < 32 px <= "
+      "medium < 96 px <= large";
   if (masks) {
     const DetectionEvalResult segm = EvaluateMasks(gt, dets);
     metrics["segm"] = nlohmann::json::parse(EvalResultToJson(segm));

@@ -43,6 +43,14 @@ DetectionEvalResult EvaluateDetections(const std::vector<GroundTruthImage>& grou
 DetectionEvalResult EvaluateMasks(const std::vector<GroundTruthImage>& ground_truth,
                                   const std::vector<std::vector<Roi>>& detections);
 
+// COCO's size-range evaluation on the long side of the boxes at the network input (`scales[i]` =
+// network / image pixels of image i): ground truth outside [lo, hi) is ignored, and a detection
+// outside it is dropped unless it overlaps (IoU >= 0.5) a ground-truth box inside it (the
+// pycocotools rule that unmatched detections outside the range do not count).
+DetectionEvalResult EvaluateDetectionsInSizeRange(const std::vector<GroundTruthImage>& ground_truth,
+                                                  const std::vector<std::vector<Roi>>& detections,
+                                                  const std::vector<double>& scales, double lo,
+                                                  double hi);
 // AP of one IoU threshold. `all_point` = VOC all-point interpolation; otherwise COCO 101 points.
 double AveragePrecision(const std::vector<GroundTruthImage>& ground_truth,
                         const std::vector<std::vector<Roi>>& detections, double iou_threshold,
