@@ -6,8 +6,18 @@
 // An exception on the thread is rethrown on the calling thread, in order: by Next() where the
 // item would have been, by the next Submit() or by Finish(). Destruction closes the queue and
 // joins the thread (a consumer first finishes what was submitted).
+// Both threads run at a lower priority (nice + 10): they fill the cores the computation leaves
+// idle instead of preempting it. The detector's OpenMP threads wait for their slowest member at
+// every barrier, so one of them preempted by a PNG encoder costs the whole team (measured: 200-225
+// instead of 85-110 ms per detection in `skysweep run` on two cores). The bounded queues keep the
+// throughput: a starved writer blocks the main thread's next Submit, which frees a core.
 #pragma once
 
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
 #include <exception>
 #include <functional>
 #include <mutex>
@@ -18,6 +28,19 @@
 #include "bounded_queue.h"
 
 namespace skysweep::pipeline {
+
+// Lowers the calling thread's priority by `increment` nice levels (Linux: per thread; no effect
+// where the call fails).
+inline void LowerThisThreadPriority(int increment = 10) {
+#ifdef __linux__
+  const id_t tid = static_cast<id_t>(::gettid());
+  errno = 0;
+  const int current = ::getpriority(PRIO_PROCESS, tid);
+  if (errno == 0) ::setpriority(PRIO_PROCESS, tid, std::min(19, current + increment));
+#else
+  (void)increment;
+#endif
+}
 
 template <typename T>
 class BackgroundProducer {
@@ -45,6 +68,7 @@ class BackgroundProducer {
     std::exception_ptr error;
   };
   void Loop() {
+    LowerThisThreadPriority();
     for (;;) {
       Item item;
       try {
@@ -93,6 +117,7 @@ class BackgroundConsumer {
 
  private:
   void Loop() {
+    LowerThisThreadPriority();
     while (std::optional<T> item = queue_.Pop()) {
       try {
         consume_(*item);
