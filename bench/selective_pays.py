@@ -91,10 +91,12 @@ def evaluate(run_dir, flight, gt_boxes):
             if best is not None:
                 found += 1
                 ids[inst].append(best.get("building_id", 0))
-    kept = sum(collections.Counter(v).most_common(1)[0][1] for v in ids.values())
-    seen = sum(len(v) for v in ids.values())
+    # Ids only exist when buildings are carried (detect_every > 1): None otherwise.
+    with_ids = {k: v for k, v in ids.items() if any(v)}
+    kept = sum(collections.Counter(v).most_common(1)[0][1] for v in with_ids.values())
+    seen = sum(len(v) for v in with_ids.values())
     return {"wall_s": summary["totals"]["wall_s"], "coverage": covered / max(1, total),
-            "recall": found / max(1, gt_count), "id_kept": kept / max(1, seen),
+            "recall": found / max(1, gt_count), "id_kept": kept / seen if seen else None,
             "key_frames": len(summary["key_frames"]), "detector_runs": detector_runs}
 
 
@@ -135,7 +137,8 @@ def main():
           f"{'recall':>6s} {'id kept':>7s}")
     for label, r in results.items():
         print(f"{label:26s} {r['process_s']:7.2f} {r['key_frames']:10d} {r['detector_runs']:8d} "
-              f"{r['coverage']:11.3f} {r['recall']:6.3f} {r['id_kept']:7.3f}")
+              f"{r['coverage']:11.3f} {r['recall']:6.3f} "
+              f"{'-' if r['id_kept'] is None else format(r['id_kept'], '7.3f'):>7s}")
     full = results["full"]["process_s"]
     sel = results["selective (default)"]["process_s"]
     print(f"selective / full wall time: {sel / full:.2f} (target <= 0.5)")
