@@ -48,6 +48,24 @@ void BoxTaps(const float* b, int stride, int n, int w, int h, std::vector<Tap>* 
   }
 }
 
+// Calls visit(cell, weight) for the 4 bilinear taps of each of the s x s samples of bin (py, px):
+// cell = y * width + x, weights summing to 1 over the bin.
+template <typename Visit>
+void ForEachBinTap(const std::vector<Tap>& tx, const std::vector<Tap>& ty, int py, int px,
+                   int sampling, int64_t width, Visit&& visit) {
+  const float norm = 1.0f / static_cast<float>(sampling * sampling);
+  for (int sy = 0; sy < sampling; ++sy) {
+    const Tap& a = ty[py * sampling + sy];
+    for (int sx = 0; sx < sampling; ++sx) {
+      const Tap& b = tx[px * sampling + sx];
+      const int ys[2] = {a.lo, a.hi}, xs[2] = {b.lo, b.hi};
+      const float wy[2] = {a.w_lo, a.w_hi}, wx[2] = {b.w_lo, b.w_hi};
+      for (int i = 0; i < 2; ++i)
+        for (int j = 0; j < 2; ++j) visit(ys[i] * width + xs[j], wy[i] * wx[j] * norm);
+    }
+  }
+}
+
 struct AlignShape {
   int64_t channels, height, width;
   int stride, pool, sampling;
@@ -58,7 +76,6 @@ void AlignForward(const float* features, const float* boxes, int64_t rois, const
                   float* out) {
   const int n = s.pool * s.sampling;
   const int64_t c_count = s.channels, bins = static_cast<int64_t>(s.pool) * s.pool;
-  const float norm = 1.0f / static_cast<float>(s.sampling * s.sampling);
   at::parallel_for(0, rois, 1, [&](int64_t begin, int64_t end) {
     std::vector<Tap> tx, ty;
     std::vector<float> acc(c_count);
@@ -69,20 +86,10 @@ void AlignForward(const float* features, const float* boxes, int64_t rois, const
       for (int py = 0; py < s.pool; ++py)
         for (int px = 0; px < s.pool; ++px) {
           std::fill(acc.begin(), acc.end(), 0.0f);
-          for (int sy = 0; sy < s.sampling; ++sy) {
-            const Tap& a = ty[py * s.sampling + sy];
-            for (int sx = 0; sx < s.sampling; ++sx) {
-              const Tap& b = tx[px * s.sampling + sx];
-              const int ys[2] = {a.lo, a.hi}, xs[2] = {b.lo, b.hi};
-              const float wy[2] = {a.w_lo, a.w_hi}, wx[2] = {b.w_lo, b.w_hi};
-              for (int i = 0; i < 2; ++i)
-                for (int j = 0; j < 2; ++j) {
-                  const float w = wy[i] * wx[j] * norm;
-                  const float* f = features + (ys[i] * s.width + xs[j]) * c_count;
-                  for (int64_t c = 0; c < c_count; ++c) acc[c] += w * f[c];
-                }
-            }
-          }
+          ForEachBinTap(tx, ty, py, px, s.sampling, s.width, [&](int64_t cell, float w) {
+            const float* f = features + cell * c_count;
+            for (int64_t c = 0; c < c_count; ++c) acc[c] += w * f[c];
+          });
           const int64_t bin = py * s.pool + px;
           for (int64_t c = 0; c < c_count; ++c) o[c * bins + bin] = acc[c];
         }
@@ -96,7 +103,6 @@ void AlignBackward(const float* grad_out, const float* boxes, int64_t rois, cons
                    float* grad) {
   const int n = s.pool * s.sampling;
   const int64_t c_count = s.channels, bins = static_cast<int64_t>(s.pool) * s.pool;
-  const float norm = 1.0f / static_cast<float>(s.sampling * s.sampling);
   const int64_t grain = std::max<int64_t>(8, c_count / std::max(1, at::get_num_threads()));
   at::parallel_for(0, c_count, grain, [&](int64_t c0, int64_t c1) {
     std::vector<Tap> tx, ty;
@@ -109,20 +115,10 @@ void AlignBackward(const float* grad_out, const float* boxes, int64_t rois, cons
         for (int px = 0; px < s.pool; ++px) {
           const int64_t bin = py * s.pool + px;
           for (int64_t c = c0; c < c1; ++c) g[c - c0] = go[c * bins + bin];
-          for (int sy = 0; sy < s.sampling; ++sy) {
-            const Tap& a = ty[py * s.sampling + sy];
-            for (int sx = 0; sx < s.sampling; ++sx) {
-              const Tap& b = tx[px * s.sampling + sx];
-              const int ys[2] = {a.lo, a.hi}, xs[2] = {b.lo, b.hi};
-              const float wy[2] = {a.w_lo, a.w_hi}, wx[2] = {b.w_lo, b.w_hi};
-              for (int i = 0; i < 2; ++i)
-                for (int j = 0; j < 2; ++j) {
-                  const float w = wy[i] * wx[j] * norm;
-                  float* d = grad + (ys[i] * s.width + xs[j]) * c_count;
-                  for (int64_t c = c0; c < c1; ++c) d[c] += w * g[c - c0];
-                }
-            }
-          }
+          ForEachBinTap(tx, ty, py, px, s.sampling, s.width, [&](int64_t cell, float w) {
+            float* d = grad + cell * c_count;
+            for (int64_t c = c0; c < c1; ++c) d[c] += w * g[c - c0];
+          });
         }
     }
   });
