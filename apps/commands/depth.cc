@@ -35,7 +35,9 @@ int RunDepthCommand(int argc, char** argv) {
   depth_flags.Apply(&r.depth, &r.min_depth, &r.max_depth);
 
   FieldFlags fields = DepthFieldFlags();
-  fields.insert(fields.end(), {{"ply_stride = ", "--ply-stride "}, {"views must", "--views must"}});
+  fields.insert(fields.end(), {{"ply_stride = ", "--ply-stride "},
+                               {"views must", "--views must"},
+                               {"views needs", "--views needs"}});
   const pipeline::DepthRunResult out = WithFlagNames(fields, [&] { return pipeline::RunDepth(r); });
 
   const depth::DepthResult& d = out.depth;

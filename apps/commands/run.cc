@@ -98,7 +98,10 @@ int RunRunCommand(int argc, char** argv) {
   std::signal(SIGINT, OnInterrupt);
   std::signal(SIGTERM, OnInterrupt);
   FieldFlags fields = DepthFieldFlags();
-  fields.insert(fields.end(), {{"sparse_dir", "--sparse"},
+  fields.insert(fields.end(), {{"set full, or rois_dir", "use --full or --rois-dir DIR"},
+                               {"set model_path", "pass --model FILE"},
+                               {"rois_dir", "--rois-dir"},
+                               {"sparse_dir", "--sparse"},
                                {"images_dir", "--images"},
                                {"out_dir", "--out"},
                                {"key_every", "--key-every"},

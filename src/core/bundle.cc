@@ -29,7 +29,7 @@ BundleIndices SelectBundle(const std::vector<std::string>& sequence, const std::
   const int ref = index_of(reference);
   if (views.empty()) return SelectBundle(static_cast<int>(sequence.size()), ref);
   SKYSWEEP_REQUIRE(views.size() == Bundle::kNumMatching)
-      << "--views needs 4 names (ref-2, ref-1, ref+1, ref+2), got " << views.size();
+      << "views needs 4 names (ref-2, ref-1, ref+1, ref+2), got " << views.size();
   BundleIndices b;
   b.reference = ref;
   std::set<int> seen{ref};

@@ -17,7 +17,7 @@ namespace fs = std::filesystem;
 
 DetectionEvalResult RunEvalDetect(const EvalDetectOptions& options) {
   SKYSWEEP_REQUIRE(!options.samples.empty()) << "eval-detect: no images to evaluate";
-  SKYSWEEP_REQUIRE(!options.out_dir.empty()) << "eval-detect: --out must be set";
+  SKYSWEEP_REQUIRE(!options.out_dir.empty()) << "eval-detect: out_dir must be set";
   const std::unique_ptr<Detector> detector = Detector::Load(options.model);
   std::vector<GroundTruthImage> gt;
   std::vector<std::vector<Roi>> dets;

@@ -35,7 +35,7 @@ class FileRoiSource final : public RoiSource {
 
 std::unique_ptr<RoiSource> MakeFileRoiSource(const std::string& dir, float score_threshold) {
   SKYSWEEP_REQUIRE(std::filesystem::is_directory(dir))
-      << "--rois-dir " << dir << " is not a folder";
+      << "rois_dir " << dir << " is not a folder";
   return std::make_unique<FileRoiSource>(dir, score_threshold);
 }
 

@@ -106,8 +106,8 @@ std::unique_ptr<RoiSource> MakeDetectorRoiSource(const std::string& model_path,
                                                  float score_threshold, double scale,
                                                  int num_threads) {
   SKYSWEEP_REQUIRE(!model_path.empty())
-      << "no detector model: pass --model FILE (no shipped model was found; see models/)";
-  return LoadTorchModule("the detector (use --full or --rois-dir DIR)")
+      << "no detector model: set model_path (no shipped model was found; see models/)";
+  return LoadTorchModule("the detector (or set full, or rois_dir)")
       .make_detector_roi_source(model_path, score_threshold, scale, num_threads);
 }
 

@@ -453,7 +453,7 @@ SynthFolderWriter::SynthFolderWriter(const std::string& out_dir, bool previews,
     : state_(std::make_unique<State>()) {
   state_->previews = previews;
   state_->format = format;
-  SKYSWEEP_REQUIRE(!out_dir.empty()) << "--out must name a folder";
+  SKYSWEEP_REQUIRE(!out_dir.empty()) << "out_dir must name a folder";
   fs::path out = fs::path(out_dir).lexically_normal();
   if (out.filename().empty()) out = out.parent_path();
   state_->out_dir = out.string();
