@@ -77,6 +77,34 @@ TEST(RoiJsonTest, OutlineRoundTripsAndIsChecked) {
   EXPECT_THAT(parse("[[[1,2],[3,4],[30,4]]]"), HasSubstr("outline vertex (30,4) lies outside"));
 }
 
+TEST(RoiJsonTest, BuildingIdAndCarriedRoundTripAndAreChecked) {
+  RoiList l;
+  l.width = 10;
+  l.height = 8;
+  Roi a(1, 2, 3, 4);
+  a.building_id = 7;
+  a.carried = true;
+  l.rois = {a, Roi(2, 2, 5, 5)};
+  const std::string text = RoiListToJsonString(l);
+  EXPECT_THAT(text, HasSubstr("\"building_id\": 7"));
+  const RoiList r = RoiListFromJsonString(text, "inline");
+  EXPECT_EQ(r.rois[0].building_id, 7);
+  EXPECT_TRUE(r.rois[0].carried);
+  EXPECT_EQ(r.rois[1].building_id, 0);  // absent = none
+  EXPECT_FALSE(r.rois[1].carried);
+  auto parse = [](const std::string& roi) {
+    return InputErrorOf([&] {
+      RoiListFromJsonString(R"({"width":10,"height":8,"rois":[)" + roi + "]}", "f.json");
+    });
+  };
+  EXPECT_THAT(parse(R"({"x0":1,"y0":2,"x1":3,"y1":4,"building_id":-1})"),
+              HasSubstr("f.json: rois[0].building_id must be a non-negative integer"));
+  EXPECT_THAT(parse(R"({"x0":1,"y0":2,"x1":3,"y1":4,"building_id":1.5})"),
+              HasSubstr("rois[0].building_id must be a non-negative integer"));
+  EXPECT_THAT(parse(R"({"x0":1,"y0":2,"x1":3,"y1":4,"carried":1})"),
+              HasSubstr("f.json: rois[0].carried must be true or false"));
+}
+
 TEST(RoiJsonTest, Errors) {
   TempDir tmp;
   EXPECT_THAT(InputErrorOf([&] { ReadRoiJson(tmp / "none.json"); }), HasSubstr("none.json"));
