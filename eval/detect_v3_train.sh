@@ -20,11 +20,11 @@ for alt in 50 70 90 60 80 100 55 75; do
   [ -d $D/flight3_$i ] || $B synth flight --seed $((2000 + i)) --frames 13 --width 768 --height 432 \
     --altitude $alt --off-nadir $tilt --speed 6 --heading $((i * 40)) --out $D/flight3_$i >/dev/null
 done
-# 3. fine-tuning (models/building_mobilenetv3_v3_train.json), resumable: a checkpoint committed in
-#    models/v3_training/ continues when build-detect/v3 has none (a fresh clone)
-C=models/v3_training/checkpoint.pt
+# 3. fine-tuning (models/building_mobilenetv3_v3_train.json), resumable: the checkpoint committed in
+#    models/v3_training/ (in 20 MB parts) continues when build-detect/v3 has none (a fresh clone)
+C=models/v3_training/checkpoint.pt.part00
 if [ ! -f build-detect/v3/checkpoint.pt ] && [ -f $C ]; then
-  mkdir -p build-detect/v3 && cp $C build-detect/v3/checkpoint.pt
+  mkdir -p build-detect/v3 && cat models/v3_training/checkpoint.pt.part* > build-detect/v3/checkpoint.pt
   [ -f models/v3_training/train_log.txt ] && cp models/v3_training/train_log.txt build-detect/v3/
 fi
 $B train --config models/building_mobilenetv3_v3_train.json --resume --time-limit "${TIME_LIMIT:-0}"
