@@ -279,11 +279,17 @@ def test_key_frame_job(flight, tmp_path):
     assert [f["name"] for f in summary["key_frames"]] == ["000003.png"]
 
 
-@pytest.mark.skipif(not skysweep.HAVE_TORCH, reason="built without LibTorch")
-def test_detector_matches_pipeline(tmp_path):
+def shipped_model():
+    """The shipped detector's path; skips the test without one."""
     model = skysweep.default_model_path()
     if not model:
         pytest.skip("no shipped detector model")
+    return model
+
+
+@pytest.mark.skipif(not skysweep.HAVE_TORCH, reason="built without LibTorch")
+def test_detector_matches_pipeline(tmp_path):
+    model = shipped_model()
     opts = dict(frames=5, width=640, height=360, render={"shadows": False, "supersampling": 1})
     skysweep.synth.write_flight(str(tmp_path / "flight"), seed=1, **opts)
     image = skysweep.synth.render_flight(seed=1, **opts)[2]["image"]  # = images/000002.png
@@ -324,9 +330,7 @@ def test_detector_matches_pipeline(tmp_path):
 
 @pytest.mark.skipif(not skysweep.HAVE_TORCH, reason="built without LibTorch")
 def test_buildings_carried_between_key_frames(tmp_path):
-    model = skysweep.default_model_path()
-    if not model:
-        pytest.skip("no shipped detector model")
+    model = shipped_model()
     opts = dict(frames=11, width=640, height=360, render={"shadows": False, "supersampling": 1})
     skysweep.synth.write_flight(str(tmp_path / "flight"), seed=1, **opts)
     skysweep.run_sequence(tmp_path / "flight" / "sparse", tmp_path / "flight" / "images",

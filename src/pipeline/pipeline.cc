@@ -533,7 +533,7 @@ std::vector<Roi> Runner::FindRois(const Frame& ref, const depth::DepthRange& ran
       Timer d;
       detected = roi_source_->Find(ref.name, ref.image.view(), ref.stored_width, ref.stored_height);
       k->timings.Add("detect", d.ElapsedMs());
-      tracker_->DetectorRan(stored, mean_depth);
+      tracker_->DetectorRan(stored);
     }
     rois = tracker_->Merge(detected, carried);
     k->rois_from = ToString(reason);

@@ -121,7 +121,7 @@ double ShareOutsideView(const Camera& camera, double depth, const Camera& previo
 
 DetectReason RoiTracker::NeedsDetection(const Camera& camera, double mean_depth,
                                         const std::vector<Roi>& carried) const {
-  if (since_detection_ < 0 || !have_detection_view_) return DetectReason::kFirst;
+  if (since_detection_ < 0) return DetectReason::kFirst;
   if (since_detection_ >= options_.detect_every) return DetectReason::kSchedule;
   if (carried.empty()) return DetectReason::kNothingCarried;
   if (ShareOutsideView(camera, mean_depth, detection_camera_) > options_.new_view_share)
@@ -129,11 +129,9 @@ DetectReason RoiTracker::NeedsDetection(const Camera& camera, double mean_depth,
   return DetectReason::kNone;
 }
 
-void RoiTracker::DetectorRan(const Camera& camera, double mean_depth) {
+void RoiTracker::DetectorRan(const Camera& camera) {
   since_detection_ = 0;
-  have_detection_view_ = true;
   detection_camera_ = camera;
-  detection_depth_ = mean_depth;
 }
 
 std::vector<Roi> RoiTracker::Merge(const std::vector<Roi>& detected,
@@ -176,10 +174,12 @@ std::vector<Roi> RoiTracker::Merge(const std::vector<Roi>& detected,
   std::stable_sort(out.begin(), out.end(),
                    [](const Roi& a, const Roi& b) { return a.score > b.score; });
   for (std::size_t c = 0; c < carried.size(); ++c) {
-    // A carried box mostly inside a detection of another building is that building's part.
-    bool covered = false;
-    for (const Roi& d : out) covered |= !carried_used[c] && OverlapOfSmaller(carried[c], d) >= 0.7;
-    if (!carried_used[c] && !covered) out.push_back(carried[c]);
+    if (carried_used[c]) continue;
+    // A carried box mostly inside a box already kept (another building's) is that one's part.
+    const auto holds_it = [&](const Roi& kept) {
+      return OverlapOfSmaller(carried[c], kept) >= 0.7;
+    };
+    if (std::none_of(out.begin(), out.end(), holds_it)) out.push_back(carried[c]);
   }
   return out;
 }

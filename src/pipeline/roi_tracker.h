@@ -54,7 +54,7 @@ class RoiTracker {
   // detection matched stay as they are. Highest score first, detections before carried boxes.
   std::vector<Roi> Merge(const std::vector<Roi>& detected, const std::vector<Roi>& carried);
   // Records that the detector ran on the key-frame seen by `camera`.
-  void DetectorRan(const Camera& camera, double mean_depth);
+  void DetectorRan(const Camera& camera);
   // Takes each box's depth points (pixels with depth > 0 inside its outline, or its box without
   // one, on the point grid) as its building's new points. rois: stored-frame pixels of an image
   // of stored_width x stored_height; depth and depth_camera: the depth map and its camera.
@@ -62,7 +62,6 @@ class RoiTracker {
               ImageView<const float> depth, const Camera& depth_camera);
 
   int num_buildings() const { return static_cast<int>(buildings_.size()); }
-  int key_frames_since_detection() const { return since_detection_; }
 
  private:
   struct Building {
@@ -78,9 +77,7 @@ class RoiTracker {
   std::vector<Building> buildings_;
   int next_id_ = 1;
   int since_detection_ = -1;  // key-frames since the detector last ran; -1 = never
-  bool have_detection_view_ = false;
-  Camera detection_camera_;
-  double detection_depth_ = 0;
+  Camera detection_camera_;   // the camera of that key-frame
 };
 
 // Share of `camera`'s view (a grid of pixels on the plane at z-depth `depth`) that falls outside

@@ -96,7 +96,7 @@ TEST(RoiTrackerTest, DetectorScheduleAndNewView) {
   const Camera a = NadirCamera(0);
   const std::vector<Roi> some = {Roi(0, 0, 10, 10)};
   EXPECT_EQ(tracker.NeedsDetection(a, 100, {}), DetectReason::kFirst);
-  tracker.DetectorRan(a, 100);
+  tracker.DetectorRan(a);
   tracker.Update({}, 640, 480, DepthOfBox(Roi()).view(), a);  // key-frame 0 done
   EXPECT_EQ(tracker.NeedsDetection(NadirCamera(2), 100, some), DetectReason::kNone);
   EXPECT_EQ(tracker.NeedsDetection(NadirCamera(2), 100, {}), DetectReason::kNothingCarried);
