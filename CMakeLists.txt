@@ -39,6 +39,11 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(pugixml REQUIRED)
+find_package(tinyobjloader REQUIRED)  # city models (OBJ)
+# City models (CityGML): libcitygml's Debian CMake package lists the -dev files of GDAL, GLU and
+# Xerces, which its shared library does not need at link time; the library is found directly.
+find_library(CITYGML_LIBRARY NAMES citygml REQUIRED)
+find_path(CITYGML_INCLUDE_DIR citygml/citygml.h REQUIRED)
 if(SKYSWEEP_WITH_TORCH)
   find_package(Torch REQUIRED)
 endif()
@@ -77,6 +82,7 @@ add_subdirectory(src/core)
 add_subdirectory(src/io)
 add_subdirectory(src/depth)
 add_subdirectory(src/synth)
+add_subdirectory(src/change)  # change detection against a city model
 add_subdirectory(src/detect)  # detect_core always; the LibTorch parts only with SKYSWEEP_WITH_TORCH
 add_subdirectory(src/pipeline)
 add_subdirectory(apps)
@@ -93,7 +99,7 @@ endif()
 # ---------------------------------------------------------------------------
 # Installation: the `skysweep` program, the module libraries with their public headers, the
 # shipped detector, and a CMake package (find_package(skysweep) -> skysweep::core, ::io, ::depth,
-# ::synth, ::detect_core, ::pipeline, and ::detect when built with LibTorch).
+# ::synth, ::change, ::detect_core, ::pipeline, and ::detect when built with LibTorch).
 include(CMakePackageConfigHelpers)
 install(DIRECTORY include/skysweep DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 set(SKYSWEEP_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/skysweep)

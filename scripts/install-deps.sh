@@ -12,6 +12,7 @@ packages=(
   libeigen3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev nlohmann-json3-dev libpugixml-dev libtbb-dev
+  libtinyobjloader-dev libcitygml-dev
   python3 python3-numpy python3-dev pybind11-dev python3-pytest python3-dask python3-distributed
   python3-torch python3-torchvision
 )

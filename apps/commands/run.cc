@@ -78,6 +78,16 @@ int RunRunCommand(int argc, char** argv) {
   app.add_option("--decode-ahead", o.decode_ahead_frames,
                  "frames decoded ahead on a background thread (fixed sequences; 0 = none)")
       ->capture_default_str();
+  app.add_option("--city-model", o.city_model,
+                 "city model (.obj with one group per building, or CityGML .gml): label each "
+                 "building unchanged / demolished / height_changed / new (change.json, change.png, "
+                 "changes.json)");
+  app.add_option("--city-transform", o.city_transform,
+                 "transform.json registering the city model to the sparse model's frame "
+                 "(default: the model is in that frame)");
+  app.add_option("--change-min-lod", o.change.min_lod_m,
+                 "smallest height change reported, metres (the level of detection's floor)")
+      ->capture_default_str();
   bool serial_writes = false;
   app.add_flag("--serial-writes", serial_writes,
                "write each key-frame's outputs before computing the next (default: in the "
@@ -112,7 +122,9 @@ int RunRunCommand(int argc, char** argv) {
                                {"compare_full", "--compare-full"},
                                {"full and", "--full and"},
                                {"follow_idle_timeout_s", "--idle-timeout"},
-                               {"decode_ahead_frames", "--decode-ahead"}});
+                               {"decode_ahead_frames", "--decode-ahead"},
+                               {"city_transform needs city_model", "--city-transform needs --city-model"},
+                               {"change.min_lod_m", "--change-min-lod"}});
   const pipeline::RunSummary s =
       WithFlagNames(fields, [&] { return pipeline::RunPipeline(o, &g_stop); });
   std::signal(SIGINT, SIG_DFL);
@@ -128,6 +140,15 @@ int RunRunCommand(int argc, char** argv) {
             << " frames in " << s.total_s << " s; mean latency " << latency / n << " ms";
   if (o.compare_full) std::cout << ", mean full-image depth " << full / n << " ms";
   std::cout << (s.interrupted ? " (interrupted)" : "") << "\n";
+  if (!o.city_model.empty()) {
+    using change::ChangeLabel;
+    const change::ChangeSummary& c = s.changes;
+    std::cout << "changes: " << c.Count(ChangeLabel::kUnchanged) << " unchanged, "
+              << c.Count(ChangeLabel::kDemolished) << " demolished, "
+              << c.Count(ChangeLabel::kHeightChanged) << " height changed, "
+              << c.Count(ChangeLabel::kNew) << " new, " << c.Count(ChangeLabel::kUnobserved)
+              << " unobserved -> " << o.out_dir << "/changes.json\n";
+  }
   std::cout << "summary: " << o.out_dir << "/summary.json\n";
   if (o.write_report) std::cout << "report:  " << o.out_dir << "/report.html\n";
   return s.interrupted ? 130 : 0;

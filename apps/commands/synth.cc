@@ -125,6 +125,30 @@ int RunSynthCommand(int argc, char** argv) {
       ->capture_default_str();
   f->add_option("--jpeg-quality", flight.format.jpeg_quality, "--format jpg: quality [1, 100]")
       ->capture_default_str();
+  f->add_option("--changes", flight.changes_seed,
+                "render the town edited with this seed (demolished, new, raised / lowered "
+                "buildings) and write the original as the city model in DIR/city_model/ "
+                "(city.obj, city.gml, transform.json, changes_gt.json); 0 = no edit")
+      ->capture_default_str();
+  TownChangeOptions& ch = flight.changes;
+  f->add_option("--changes-demolished", ch.demolished_share, "share of seen buildings demolished")
+      ->capture_default_str();
+  f->add_option("--changes-height", ch.height_changed_share,
+                "share of seen buildings raised or lowered")
+      ->capture_default_str();
+  f->add_option("--changes-min-dh", ch.min_abs_dh_m, "smallest |height change|, metres")
+      ->capture_default_str();
+  f->add_option("--changes-max-dh", ch.max_abs_dh_m, "largest |height change|, metres")
+      ->capture_default_str();
+  f->add_option("--changes-new", ch.new_buildings, "new buildings added in view")
+      ->capture_default_str();
+  f->add_flag("--changes-lod1", ch.lod1, "write the model as LoD1 prisms (mid-roof height)");
+  f->add_option("--registration-error", ch.registration_error_m,
+                "error of the written transform: translation, metres")
+      ->capture_default_str();
+  f->add_option("--registration-error-deg", ch.registration_error_deg,
+                "error of the written transform: rotation, degrees")
+      ->capture_default_str();
   AddTown(f, &flight.town);
   AddRender(f, &flight.render, &no_shadows);
 

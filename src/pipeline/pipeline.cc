@@ -72,6 +72,10 @@ struct ComputedKeyFrame {
   std::vector<Roi> rois;  // stored-frame pixels
   depth::DepthResult result, full;
   KeyFrameSummary summary;
+  // With a city model: the model's view at the depth resolution and the key-frame's evidence.
+  std::optional<change::ModelView> model_view;
+  change::KeyFrameChange change;
+  change::KeyFrameMeasurement measurement;  // its depth view points into `result`
 };
 
 // rois.json of a key-frame: the RoI list (io/roi_json.h, readable by --rois-dir) with, per box,
@@ -116,7 +120,56 @@ json KeyFrameToJson(const KeyFrameSummary& k) {
               {"rois_from", k.rois_from},
               {"num_carried", k.num_carried},
               {"building_ids", k.building_ids},
+              {"num_model_rois", k.num_model_rois},
+              {"change_counts", k.change_counts},
               {"roi_sweeps", k.roi_sweeps}};
+}
+
+// The fused change labels per kind (null without a city model).
+json ChangeCountsJson(const change::ChangeSummary& s, bool with_model) {
+  if (!with_model) return nullptr;
+  json j;
+  for (change::ChangeLabel l :
+       {change::ChangeLabel::kUnchanged, change::ChangeLabel::kDemolished,
+        change::ChangeLabel::kHeightChanged, change::ChangeLabel::kNew,
+        change::ChangeLabel::kUnobserved})
+    j[change::ToString(l)] = s.Count(l);
+  return j;
+}
+
+// The report's table of the changed buildings, largest |dh| first (demolished and new on top).
+ReportTable ChangeTable(const change::ChangeSummary& s) {
+  ReportTable t;
+  t.title = "Changes against the city model";
+  t.note = "unchanged " + std::to_string(s.Count(change::ChangeLabel::kUnchanged)) +
+           ", demolished " + std::to_string(s.Count(change::ChangeLabel::kDemolished)) +
+           ", height changed " + std::to_string(s.Count(change::ChangeLabel::kHeightChanged)) +
+           ", new " + std::to_string(s.Count(change::ChangeLabel::kNew)) + ", unobserved " +
+           std::to_string(s.Count(change::ChangeLabel::kUnobserved)) +
+           ". Overlay colours: unchanged green, demolished red, raised orange, lowered blue, "
+           "new magenta, unobserved grey.";
+  t.header = {"building", "label", "height change", "level of detection", "probability",
+              "key-frames"};
+  std::vector<const change::FusedBuilding*> changed;
+  for (const change::FusedBuilding& b : s.buildings)
+    if (b.label == change::ChangeLabel::kDemolished ||
+        b.label == change::ChangeLabel::kHeightChanged)
+      changed.push_back(&b);
+  std::sort(changed.begin(), changed.end(), [](const auto* a, const auto* b) {
+    const bool da = a->label == change::ChangeLabel::kDemolished;
+    const bool db = b->label == change::ChangeLabel::kDemolished;
+    if (da != db) return da;
+    return std::abs(a->dh) > std::abs(b->dh);
+  });
+  for (const change::FusedNewBuilding& n : s.new_buildings)
+    t.rows.push_back({n.id, "new", Fixed(n.height, 1) + " m tall, " + Fixed(n.area_m2, 0) + " m2",
+                      "", Fixed(n.probability, 2), std::to_string(n.key_frames.size())});
+  for (const auto* b : changed)
+    t.rows.push_back({b->id, change::ToString(b->label),
+                      b->label == change::ChangeLabel::kDemolished ? "" : Fixed(b->dh, 2) + " m",
+                      Fixed(b->lod, 2) + " m", Fixed(b->probability, 2),
+                      std::to_string(b->key_frames.size())});
+  return t;
 }
 
 // The depth colour map (io ColorizeDepth) sampled at n depths from near to far.
@@ -274,6 +327,13 @@ class Runner {
 
  private:
   void CreateRoiSource();
+  void LoadCityModel();
+  // With a city model: renders it into the key-frame and adds the model-guided RoIs to `job`.
+  void AddModelRois(const Frame& ref, const Bundle& bundle, ComputedKeyFrame* job);
+  // With a city model: the key-frame's change evidence (before the mask filter, so a building's
+  // measured ground counts), fused into fusion_.
+  void AnalyseChanges(const Frame& ref, ComputedKeyFrame* job);
+  void WriteChanges() const;
   // How frames are read (ReadsReducedFrames) and the engine's scale; after the RoI source exists.
   void ChooseFrameResolution();
   bool Stopped() const { return stop_ != nullptr && stop_->load(); }
@@ -318,6 +378,8 @@ class Runner {
   std::shared_ptr<RoiSource> roi_source_;
   std::unique_ptr<RoiTracker> tracker_;  // detector runs with detect_every > 1 (not in job mode)
   std::unique_ptr<depth::DepthEngine> engine_;
+  std::unique_ptr<change::CityModel> city_;      // with options_.city_model
+  std::unique_ptr<change::ChangeFusion> fusion_;  // evidence of the key-frames so far
   bool job_mode_ = false;  // PrepareJob: no summary per key-frame, wall time given by the caller
   double job_total_s_ = 0;
   // Frames are read at the depth resolution (ReadsReducedFrames); the engine then applies scale 1.
@@ -388,6 +450,9 @@ json Runner::OptionsJson() const {
               {"decode_ahead_frames", options_.decode_ahead_frames},
               {"background_writes", options_.background_writes},
               {"simd", depth::ActiveSimdLevel()},
+              {"city_model", options_.city_model},
+              {"city_transform", options_.city_transform},
+              {"change", options_.change},
               {"depth", depth_opts}};
 }
 
@@ -409,6 +474,7 @@ void Runner::WriteSummary() const {
          {"skipped_frames", skipped},
          {"key_frames", frames},
          {"interrupted", summary_.interrupted},
+         {"changes", ChangeCountsJson(summary_.changes, city_ != nullptr)},
          {"totals",
           {{"key_frames", summary_.key_frames.size()},
            {"wall_s", job_mode_ ? job_total_s_ : total_timer_.ElapsedSeconds()},
@@ -445,6 +511,7 @@ void Runner::WriteReport() const {
   ro.title = "skysweep run: " + fs::path(options_.images_dir).filename().string();
   ro.thumbnail_width = kThumbnailWidth;
   ro.depth_colors = DepthColorRamp(32);
+  if (city_) ro.tables.push_back(ChangeTable(summary_.changes));
   const std::string html = RenderHtmlReport(report_frames_, totals, ro);
   const std::string path = (fs::path(options_.out_dir) / "report.html").string();
   WriteFileAtomically(path, [&](const std::string& tmp) {
@@ -686,6 +753,19 @@ ReportFrame Runner::WriteKeyFrame(const ComputedKeyFrame& job, KeyFrameSummary* 
         rf.full_depth = picture("depth_full.png", "thumb_depth_full.jpg", want.png, full_color);
       }
     }
+    if (job.model_view) {
+      const std::string path = (tmp_dir / "change.json").string();
+      const json cj = change::KeyFrameChangeToJson(*city_, job.change);
+      WriteFileAtomically(path, [&](const std::string& tmp) {
+        std::ofstream out(tmp);
+        out << cj.dump(1) << '\n';
+        out.close();
+        SKYSWEEP_REQUIRE(out.good()) << "cannot write " << path;
+      });
+      const ImageU8 overlay = change::DrawChangeOverlay(ref.image.view(), *job.model_view,
+                                                        job.change, job.measurement);
+      rf.change = picture("change.png", "thumb_change.jpg", true, overlay);
+    }
     fs::remove_all(final_dir, ec);
     fs::rename(tmp_dir, final_dir);
   } catch (...) {
@@ -710,7 +790,84 @@ std::vector<std::pair<std::string, std::string>> Runner::ReportFacts(
         {"full depth", Fixed(k.full_depth_ms, 0) + " ms (speed-up " + Fixed(k.speedup, 2) + "x)"});
     facts.push_back({"agreement in RoIs (within 1 plane)", Fixed(100 * k.agreement, 1) + " %"});
   }
+  if (city_) {
+    std::string counts;
+    for (const auto& [label, n] : k.change_counts)
+      counts += (counts.empty() ? "" : ", ") + label + " " + std::to_string(n);
+    facts.push_back({"city model RoIs", std::to_string(k.num_model_rois)});
+    facts.push_back({"changes (this key-frame)", counts.empty() ? "none seen" : counts});
+    facts.push_back({"change analysis", Fixed(k.timings.Get("change.render") +
+                                                  k.timings.Get("change.compare"),
+                                              0) +
+                                            " ms"});
+  }
   return facts;
+}
+
+void Runner::LoadCityModel() {
+  if (options_.city_model.empty()) return;
+  Timer t;
+  const change::CityTransform transform = options_.city_transform.empty()
+                                              ? change::CityTransform{}
+                                              : change::ReadCityTransform(options_.city_transform);
+  city_ = std::make_unique<change::CityModel>(change::ReadCityModel(options_.city_model, transform));
+  fusion_ = std::make_unique<change::ChangeFusion>(*city_, options_.change);
+  SKYSWEEP_LOG(kInfo) << "city model: " << city_->buildings.size() << " buildings from "
+                      << options_.city_model << " in " << Fixed(t.ElapsedMs(), 0) << " ms";
+}
+
+void Runner::AddModelRois(const Frame& ref, const Bundle& bundle, ComputedKeyFrame* job) {
+  Timer t;
+  KeyFrameSummary& k = job->summary;
+  job->model_view = change::RenderModel(*city_, bundle.reference.camera.Scaled(engine_scale_),
+                                        options_.num_threads);
+  if (!options_.full) {
+    const std::size_t before = job->rois.size();
+    job->rois = change::AddModelGuidedRois(
+        job->rois, change::ModelGuidedRois(*city_, *job->model_view, ref.stored_width,
+                                           ref.stored_height, options_.change));
+    k.num_model_rois = static_cast<int>(job->rois.size() - before);
+    k.num_rois = static_cast<int>(job->rois.size());
+    k.building_ids.resize(job->rois.size(), 0);
+  }
+  k.timings.Add("change.render", t.ElapsedMs());
+}
+
+void Runner::AnalyseChanges(const Frame& ref, ComputedKeyFrame* job) {
+  Timer t;
+  change::KeyFrameMeasurement& m = job->measurement;
+  m.image = ref.name;
+  m.camera = job->result.camera;
+  m.depth = job->result.depth.view();
+  // The coarsest sweep of the key-frame (per-RoI sweeps differ; the full image has one).
+  const int planes = options_.depth.plane_sets.front().num_planes;
+  m.inverse_depth_step =
+      (1.0 / job->summary.min_depth - 1.0 / job->summary.max_depth) / std::max(1, planes - 1);
+  for (const depth::RoiSweep& s : job->result.roi_sweeps)
+    m.inverse_depth_step = std::max(m.inverse_depth_step, s.inverse_depth_step);
+  m.rois = RoisResized(job->rois, ref.stored_width, ref.stored_height, m.camera.width(),
+                       m.camera.height());
+  job->change = change::AnalyseKeyFrame(*city_, *job->model_view, m, options_.change);
+  m.depth = {};  // the overlay needs only the boxes
+  fusion_->Add(job->change);
+  std::map<std::string, int> counts;
+  for (const change::BuildingEvidence& e : job->change.buildings) ++counts[ToString(e.label)];
+  if (!job->change.new_buildings.empty())
+    counts["new"] = static_cast<int>(job->change.new_buildings.size());
+  job->summary.change_counts.assign(counts.begin(), counts.end());
+  job->summary.timings.Add("change.compare", t.ElapsedMs());
+}
+
+void Runner::WriteChanges() const {
+  if (!city_) return;
+  const json j = change::ChangeSummaryToJson(*city_, summary_.changes, options_.change);
+  const std::string path = (fs::path(options_.out_dir) / "changes.json").string();
+  WriteFileAtomically(path, [&](const std::string& tmp) {
+    std::ofstream out(tmp);
+    out << j.dump(1) << '\n';
+    out.close();
+    SKYSWEEP_REQUIRE(out.good()) << "cannot write " << path;
+  });
 }
 
 // The paper's per-key-frame pipeline (Fig. 5): bundle, depth range, detection, selective depth,
@@ -728,16 +885,19 @@ void Runner::ProcessKeyFrame(const BundleIndices& indices, const std::deque<Fram
   k.min_depth = range.min_depth;
   k.max_depth = range.max_depth;
   job.rois = FindRois(ref, range, &k);
+  const std::vector<Roi> found = job.rois;  // without the city model's boxes (the tracker's)
+  if (city_) AddModelRois(ref, bundle, &job);
   job.result = SelectiveDepth(ref, bundle, job.rois, range, &k);
   job.full = CompareWithFull(bundle, job.result, range, &k);
   for (const Roi& r : job.rois) k.rois_with_outline += !r.outline.empty();
+  if (city_) AnalyseChanges(ref, &job);
   if (options_.mask_filter && !options_.full) {
     k.masked_out_pixels =
         FilterDepthByOutlines(job.rois, ref.stored_width, ref.stored_height, &job.result);
   }
   if (tracker_) {
     Timer t;
-    tracker_->Update(job.rois, ref.stored_width, ref.stored_height, job.result.depth.view(),
+    tracker_->Update(found, ref.stored_width, ref.stored_height, job.result.depth.view(),
                      job.result.camera);
     k.timings.Add("carry", t.ElapsedMs());
   }
@@ -842,6 +1002,7 @@ void Runner::PrepareJob(std::shared_ptr<RoiSource> roi_source) {
     }
   }
   ChooseFrameResolution();
+  LoadCityModel();
 }
 
 // RunPipeline's steps for one key-frame: the five frames read as its window holds them, the
@@ -884,6 +1045,7 @@ ReportFrame Runner::ReportFrameFromFolder(const KeyFrameSummary& k) const {
   rf.detections = picture("detections.png", "thumb_detections.jpg");
   (options_.full ? rf.full_depth : rf.selective_depth) = picture("depth.png", "thumb_depth.jpg");
   if (!options_.full) rf.full_depth = picture("depth_full.png", "thumb_depth_full.jpg");
+  if (city_) rf.change = picture("change.png", "thumb_change.jpg");
   rf.facts = ReportFacts(k);
   rf.stage_ms = ChartStages(k);
   return rf;
@@ -916,6 +1078,7 @@ RunSummary Runner::Run() {
     tracker_ = std::make_unique<RoiTracker>(t);
   }
   ChooseFrameResolution();
+  LoadCityModel();
   EnsureDirectory(options_.out_dir);
 
   std::unique_ptr<FrameFeed> feed;
@@ -964,6 +1127,8 @@ RunSummary Runner::Run() {
   summary_.interrupted = Stopped();
   progress_->Finish(summary_.interrupted ? "interrupted" : "");
   summary_.total_s = total_timer_.ElapsedSeconds();
+  if (fusion_) summary_.changes = fusion_->Result();
+  WriteChanges();
   WriteSummary();
   WriteReport();
   return summary_;
@@ -1063,6 +1228,10 @@ std::string RunOptions::Validate() const {
   }
   if (!(follow_idle_timeout_s > 0) || !(follow_poll_s > 0)) {
     return "follow_idle_timeout_s and follow_poll_s must be positive";
+  }
+  if (city_model.empty() && !city_transform.empty()) return "city_transform needs city_model";
+  if (!city_model.empty()) {
+    if (std::string e = change.Validate(); !e.empty()) return "change." + e;
   }
   return ValidateDepthOptionsWithoutRange(depth);
 }

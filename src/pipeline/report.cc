@@ -169,6 +169,19 @@ std::string RenderHtmlReport(const std::vector<ReportFrame>& frames,
   html << "<h1>" << HtmlEscape(options.title) << "</h1>\n";
   FactsTable(html, totals);
   StageChart(html, frames);
+  for (const ReportTable& t : options.tables) {
+    html << "<h2>" << HtmlEscape(t.title) << "</h2>\n";
+    if (!t.note.empty()) html << "<p class=cap>" << HtmlEscape(t.note) << "</p>\n";
+    html << "<table class=facts><tr>";
+    for (const std::string& h : t.header) html << "<th>" << HtmlEscape(h) << "</th>";
+    html << "</tr>\n";
+    for (const auto& row : t.rows) {
+      html << "<tr>";
+      for (const std::string& c : row) html << "<td>" << HtmlEscape(c) << "</td>";
+      html << "</tr>\n";
+    }
+    html << "</table>\n";
+  }
   // A column that no key-frame has (full depth without the comparison, selective depth of a
   // full-image run) is left out rather than shown as "not computed" everywhere.
   const auto any = [&](ReportImage ReportFrame::*image) {
@@ -177,11 +190,13 @@ std::string RenderHtmlReport(const std::vector<ReportFrame>& frames,
   };
   const bool show_full = any(&ReportFrame::full_depth);
   const bool show_selective = any(&ReportFrame::selective_depth);
+  const bool show_change = any(&ReportFrame::change);
   for (const ReportFrame& f : frames) {
     html << "<h2>" << HtmlEscape(f.name) << "</h2>\n<div class=row>";
     Picture(html, "reference + detections", f.detections, w);
     if (show_full) Picture(html, "full-image depth", f.full_depth, w);
     if (show_selective) Picture(html, "selective depth (RoIs only)", f.selective_depth, w);
+    if (show_change) Picture(html, "changes against the city model", f.change, w);
     html << "<div>";
     FactsTable(html, f.facts);
     DepthColorBar(html, options.depth_colors, f.min_depth, f.max_depth, w);

@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -118,7 +119,8 @@ std::string FlightOptions::Validate() const {
     e << "heading_deg / look_offset_deg must be finite";
   if (!e.str().empty()) return e.str();
   return FirstError({SizeError("flight", width, height), FovError(hfov_deg), format.Validate(),
-                     town.Validate(), render.Validate(), rules.Validate()});
+                     town.Validate(), render.Validate(), rules.Validate(),
+                     changes_seed != 0 ? changes.Validate() : std::string()});
 }
 
 std::string ViewsOptions::Validate() const {
@@ -171,7 +173,9 @@ void to_json(nlohmann::json& j, const FlightOptions& o) {
                      {"format", {{"jpeg", o.format.jpeg}, {"jpeg_quality", o.format.jpeg_quality}}},
                      {"town", o.town},
                      {"render", o.render},
-                     {"rules", o.rules}};
+                     {"rules", o.rules},
+                     {"changes_seed", o.changes_seed},
+                     {"changes", o.changes}};
 }
 void from_json(const nlohmann::json& j, FlightOptions& o) {
   FlightOptions d;
@@ -195,6 +199,8 @@ void from_json(const nlohmann::json& j, FlightOptions& o) {
   if (j.contains("town")) o.town = j.at("town").get<TownOptions>();
   if (j.contains("render")) o.render = j.at("render").get<RenderOptions>();
   if (j.contains("rules")) o.rules = j.at("rules").get<AnnotationRules>();
+  o.changes_seed = JsonValue(j, "changes_seed", d.changes_seed);
+  if (j.contains("changes")) o.changes = j.at("changes").get<TownChangeOptions>();
 }
 void to_json(nlohmann::json& j, const ViewsOptions& o) {
   j = nlohmann::json{{"scenes", o.scenes},
@@ -472,6 +478,8 @@ SynthFolderWriter::~SynthFolderWriter() {
   }
 }
 
+const std::string& SynthFolderWriter::staging_dir() const { return state_->tmp_dir; }
+
 int SynthFolderWriter::num_frames() const { return static_cast<int>(state_->cameras.size()); }
 
 void SynthFolderWriter::Add(const RenderedFrame& frame) {
@@ -639,25 +647,66 @@ void WriteSynthFolder(const std::vector<RenderedFrame>& frames, const SceneInfo&
 // ---------------------------------------------------------------------------------------------
 // Run entry points
 
+namespace {
+
+// The city model of the original town and the ground truth of the edit, into dir.
+void WriteChangeFiles(const Town& original, const FlightOptions& o, TownEdit* edit,
+                      const std::vector<std::vector<BuildingBox>>& boxes,
+                      const std::vector<Camera>& cams, const std::string& dir) {
+  EnsureDirectory(dir);
+  WriteCityModelObj(original, o.changes, dir + "/city.obj");
+  WriteCityModelCityGml(original, o.changes, dir + "/city.gml");
+  WriteTownTransform(o.changes, o.changes_seed, dir + "/transform.json");
+  // Frames that see each building: >= min_visible_pixels of its mask (demolished ones: its
+  // original roof centre inside the image).
+  for (BuildingChangeTruth& t : edit->truth) {
+    for (std::size_t k = 0; k < boxes.size(); ++k) {
+      const std::string frame = FrameName(static_cast<int>(k)) + o.format.Extension();
+      if (t.instance == 0) {
+        const Building& b = original.buildings[std::stoi(t.id.substr(1)) - 1];
+        Vector3d top = 0.5 * (b.bounds_min + b.bounds_max);
+        top.z() = b.top_height_m;
+        const auto p = cams[k].Project(top);
+        if (p && cams[k].InImage(*p)) t.frames.push_back(frame);
+        continue;
+      }
+      for (const BuildingBox& box : boxes[k])
+        if (box.instance == t.instance && box.visible_pixels >= o.rules.min_visible_pixels)
+          t.frames.push_back(frame);
+    }
+  }
+  WriteChangeTruth(edit->truth, dir + "/changes_gt.json");
+}
+
+}  // namespace
+
 void RunSynthFlight(const FlightOptions& options, std::uint64_t seed, const std::string& out_dir) {
   const std::string error = options.Validate();
   SKYSWEEP_REQUIRE(error.empty()) << error;
   Timer timer;
   const Town town = GenerateTown(options.town, seed);
   const std::vector<Camera> cams = FlightCameras(town, options);
-  const auto renderer = Renderer::Create(town, options.render);
+  // Two epochs: the flight sees the edited town; the model is the original one.
+  std::optional<TownEdit> edit;
+  if (options.changes_seed != 0) edit = EditTown(town, cams, options.changes, options.changes_seed);
+  const Town& seen = edit ? edit->edited : town;
+  const auto renderer = Renderer::Create(seen, options.render);
   SynthFolderWriter writer(out_dir, options.previews, options.format);
+  std::vector<std::vector<BuildingBox>> boxes;
   for (std::size_t k = 0; k < cams.size(); ++k) {
-    writer.Add(renderer->Render(cams[k], options.rules));
+    const RenderedFrame frame = renderer->Render(cams[k], options.rules);
+    writer.Add(frame);
+    if (edit) boxes.push_back(frame.boxes);
     SKYSWEEP_LOG(kInfo) << "synth flight: frame " << k + 1 << "/" << cams.size();
   }
+  if (edit) WriteChangeFiles(town, options, &*edit, boxes, cams, writer.staging_dir() + "/city_model");
   SceneInfo info;
   info.mode = "flight";
   info.seeds = {seed};
   info.options_json = nlohmann::json(options).dump();
   writer.Finish(info);
-  SKYSWEEP_LOG(kInfo) << "synth flight: " << cams.size() << " frames, " << town.buildings.size()
-                      << " buildings, " << town.triangles.size() << " triangles -> " << out_dir
+  SKYSWEEP_LOG(kInfo) << "synth flight: " << cams.size() << " frames, " << seen.buildings.size()
+                      << " buildings, " << seen.triangles.size() << " triangles -> " << out_dir
                       << " in " << timer.ElapsedSeconds() << " s";
 }
 

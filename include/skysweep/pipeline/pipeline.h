@@ -9,6 +9,10 @@
 //       chosen by RunOptions::outputs: detections.png (overlay), depth.pfm, depth.png (red near
 //       -> blue far), confidence.pfm, points.ply (binary, RoI points with colour), and with
 //       compare_full: depth_full.pfm, depth_full.png; with the report: thumb_*.jpg thumbnails
+//   with a city model (RunOptions::city_model): change.json (per model building its label,
+//       height change, level of detection; new-building candidates) and change.png (the labels
+//       over the reference image) per key-frame, and OUT/changes.json (the labels fused over the
+//       sequence, change/change.h)
 //   OUT/summary.json   options, per-key-frame stage timings, RoI area share, totals (rewritten
 //                      after every key-frame, so an interrupted run leaves a consistent summary)
 //   OUT/report.html    thumbnails linking to the key-frame files, a per-stage time chart
@@ -27,6 +31,7 @@
 #include <string>
 #include <vector>
 
+#include "skysweep/change/change.h"
 #include "skysweep/core/timer.h"
 #include "skysweep/depth/depth_engine.h"
 #include "skysweep/depth/depth_options.h"
@@ -95,6 +100,13 @@ struct RunOptions {
   int num_threads = 0;        // 0 = all cores; used by depth and detection
   bool write_report = true;
   KeyFrameOutputs outputs;  // files written per key-frame
+  // Change detection against a city model (.obj or .gml, change/city_model.h) registered by
+  // city_transform (transform.json; empty = the model is already in the sequence's frame). The
+  // projected boxes of the model's visible buildings join each key-frame's RoIs, so buildings
+  // that are gone or lower still get depth.
+  std::string city_model;
+  std::string city_transform;
+  change::ChangeOptions change;
   // Fixed sequence (follow = kOff): frames decoded ahead on a background thread while a
   // key-frame computes, [0, 8]; 0 = each frame is decoded when the window needs it. Online
   // modes always decode a frame when it arrives (at most five frames held).
@@ -129,6 +141,9 @@ struct KeyFrameSummary {
   std::string rois_from;
   int num_carried = 0;            // RoIs carried from earlier key-frames
   std::vector<int> building_ids;  // per RoI (rois.json order); 0 = none
+  int num_model_rois = 0;         // RoIs added from the city model
+  // With a city model: model buildings per label in this key-frame (label -> count).
+  std::vector<std::pair<std::string, int>> change_counts;
 };
 
 // Online mode (follow != kOff): a frame that cannot be used (not decodable, truncated, deleted
@@ -141,6 +156,7 @@ struct SkippedFrame {
 
 struct RunSummary {
   std::vector<KeyFrameSummary> key_frames;
+  change::ChangeSummary changes;  // with a city model: the labels fused over the sequence
   int frames_seen = 0;                       // frames used (skipped ones not counted)
   std::vector<SkippedFrame> skipped_frames;  // online mode only
   bool interrupted = false;

@@ -25,10 +25,19 @@ struct ReportFrame {
   ReportImage detections;               // reference with boxes drawn
   ReportImage full_depth;               // colourised full-image depth; empty when not computed
   ReportImage selective_depth;          // colourised selective depth
+  ReportImage change;                   // change labels over the reference (with a city model)
   double min_depth = 0, max_depth = 0;  // metres: the colour range of both depth pictures
   std::vector<std::pair<std::string, double>> stage_ms;  // stage -> ms, drawn in the chart
   std::string chart_tag;  // written after the key-frame's bar (where its RoIs came from)
   std::vector<std::pair<std::string, std::string>> facts;  // label -> value, shown beside it
+};
+
+// A table shown after the time chart (the changes against a city model).
+struct ReportTable {
+  std::string title;
+  std::string note;  // a line under the title (e.g. the legend)
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
 };
 
 struct ReportOptions {
@@ -36,6 +45,7 @@ struct ReportOptions {
   int thumbnail_width = 320;  // px the thumbnails are shown at (three fit 1280 px side by side)
   // The depth colour map sampled from near (first) to far (last), RGB; empty = no colour bar.
   std::vector<std::array<std::uint8_t, 3>> depth_colors;
+  std::vector<ReportTable> tables;
 };
 
 // Renders the report as one HTML string.

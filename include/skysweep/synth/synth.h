@@ -37,6 +37,7 @@
 #include "skysweep/core/camera.h"
 #include "skysweep/synth/render.h"
 #include "skysweep/synth/town.h"
+#include "skysweep/synth/town_changes.h"
 
 namespace skysweep::synth {
 
@@ -80,6 +81,11 @@ struct FlightOptions {
   TownOptions town;
   RenderOptions render;
   AnnotationRules rules;
+  // Two epochs (town_changes.h): changes_seed != 0 renders the town edited with that seed and
+  // writes the original town as the city model: city_model/city.obj, city.gml, transform.json
+  // and changes_gt.json (the exact labels, with the frames that see each building).
+  std::uint64_t changes_seed = 0;
+  TownChangeOptions changes;
 
   std::string Validate() const;
 };
@@ -148,6 +154,8 @@ class SynthFolderWriter {
   void Add(const RenderedFrame& frame);
   void Finish(const SceneInfo& info);
   int num_frames() const;
+  // The folder the files are written to before Finish() renames it to out_dir (for extra files).
+  const std::string& staging_dir() const;
 
  private:
   struct State;
