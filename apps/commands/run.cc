@@ -81,13 +81,16 @@ int RunRunCommand(int argc, char** argv) {
   app.add_option("--city-model", o.city_model,
                  "city model (.obj with one group per building, or CityGML .gml): label each "
                  "building unchanged / demolished / height_changed / new (change.json, change.png, "
-                 "changes.json)");
+                 "changes.json); depth then runs at --scale 1 unless --scale is given");
   app.add_option("--city-transform", o.city_transform,
                  "transform.json registering the city model to the sparse model's frame "
                  "(default: the model is in that frame)");
   app.add_option("--change-min-lod", o.change.min_lod_m,
                  "smallest height change reported, metres (the level of detection's floor)")
       ->capture_default_str();
+  app.add_flag("--change-in-plan,!--change-along-rays", o.change.compare_in_plan,
+               "compare measured and model heights in plan (inside footprints; default) or along "
+               "the rays of the model's roof pixels");
   bool serial_writes = false;
   app.add_flag("--serial-writes", serial_writes,
                "write each key-frame's outputs before computing the next (default: in the "
@@ -96,6 +99,10 @@ int RunRunCommand(int argc, char** argv) {
   if (follow == "dir") o.follow = pipeline::FollowMode::kDirectory;
   if (follow == "stdin") o.follow = pipeline::FollowMode::kStdin;
   depth_flags.Apply(&o.depth, &o.min_depth, &o.max_depth);
+  // Change detection compares roofs to the model within decimetres: at half resolution the
+  // sweep flattens untextured roofs (about 1 m too low on the synthetic towns), so a city model
+  // brings full-resolution depth unless --scale says otherwise.
+  if (!o.city_model.empty() && app.count("--scale") == 0) o.depth.scale = 1.0;
   o.write_report = !no_report;
   o.background_writes = !serial_writes;
   if (const std::string e = pipeline::KeyFrameOutputs::FromString(outputs, &o.outputs);

@@ -3,6 +3,9 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -12,6 +15,7 @@
 #include "skysweep/change/change.h"
 #include "skysweep/core/error.h"
 #include "skysweep/io/roi_mask.h"
+#include "synth/rasterizer.h"
 
 namespace skysweep::change {
 
@@ -31,10 +35,12 @@ std::string ChangeOptions::Validate() const {
     e << "min_lod_m must be in (0, 100), got " << min_lod_m;
   else if (!(correlation_pixels >= 1 && correlation_pixels < 1e6))
     e << "correlation_pixels must be in [1, 1e6), got " << correlation_pixels;
+  else if (!(min_confidence >= 0 && min_confidence < 1))
+    e << "min_confidence must be in [0, 1), got " << min_confidence;
+  else if (!(footprint_margin_m >= 0 && footprint_margin_m < 50))
+    e << "footprint_margin_m must be in [0, 50), got " << footprint_margin_m;
   else if (min_pixels < 1)
     e << "min_pixels must be >= 1, got " << min_pixels;
-  else if (!(roof_min_up > 0 && roof_min_up <= 1))
-    e << "roof_min_up must be in (0, 1], got " << roof_min_up;
   else if (!(new_min_height_m > 0 && new_min_height_m < 1000))
     e << "new_min_height_m must be in (0, 1000), got " << new_min_height_m;
   else if (!(new_min_area_m2 > 0 && new_min_area_m2 < 1e7))
@@ -54,7 +60,9 @@ void to_json(nlohmann::json& j, const ChangeOptions& o) {
                      {"min_lod_m", o.min_lod_m},
                      {"correlation_pixels", o.correlation_pixels},
                      {"min_pixels", o.min_pixels},
-                     {"roof_min_up", o.roof_min_up},
+                     {"footprint_margin_m", o.footprint_margin_m},
+                     {"min_confidence", o.min_confidence},
+                     {"compare_in_plan", o.compare_in_plan},
                      {"new_min_height_m", o.new_min_height_m},
                      {"new_min_area_m2", o.new_min_area_m2},
                      {"new_max_model_overlap", o.new_max_model_overlap},
@@ -69,7 +77,9 @@ void from_json(const nlohmann::json& j, ChangeOptions& o) {
   o.min_lod_m = JsonValue(j, "min_lod_m", d.min_lod_m);
   o.correlation_pixels = JsonValue(j, "correlation_pixels", d.correlation_pixels);
   o.min_pixels = JsonValue(j, "min_pixels", d.min_pixels);
-  o.roof_min_up = JsonValue(j, "roof_min_up", d.roof_min_up);
+  o.footprint_margin_m = JsonValue(j, "footprint_margin_m", d.footprint_margin_m);
+  o.min_confidence = JsonValue(j, "min_confidence", d.min_confidence);
+  o.compare_in_plan = JsonValue(j, "compare_in_plan", d.compare_in_plan);
   o.new_min_height_m = JsonValue(j, "new_min_height_m", d.new_min_height_m);
   o.new_min_area_m2 = JsonValue(j, "new_min_area_m2", d.new_min_area_m2);
   o.new_max_model_overlap = JsonValue(j, "new_max_model_overlap", d.new_max_model_overlap);
@@ -113,6 +123,35 @@ std::pair<double, double> MedianAndSpread(std::vector<double>* v) {
   return {med, 1.4826 * median(&dev)};
 }
 
+double Quantile(std::vector<double> v, double q);
+
+// The roof's height difference: the densest value near the upper quartile (mean shift with a
+// Gaussian kernel of `bandwidth`, started at the 75th percentile). Inside a footprint the roof
+// is the highest surface; wall points that a depth error moved inside lie below it and pull a
+// median down, but not the upper mode.
+double RoofMode(std::vector<double> v, double bandwidth) {
+  if (v.empty()) return 0.0;
+  double mu = Quantile(v, 0.75);
+  for (int it = 0; it < 50; ++it) {
+    double sw = 0, swx = 0;
+    for (double x : v) {
+      const double d = (x - mu) / bandwidth;
+      if (std::abs(d) > 4) continue;
+      const double w = std::exp(-0.5 * d * d);
+      sw += w;
+      swx += w * x;
+    }
+    if (!(sw > 0)) break;
+    const double next = swx / sw;
+    if (std::abs(next - mu) < 1e-4) {
+      mu = next;
+      break;
+    }
+    mu = next;
+  }
+  return mu;
+}
+
 double Quantile(std::vector<double> v, double q) {
   if (v.empty()) return 0.0;
   const std::size_t k = std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1) + 0.5));
@@ -123,7 +162,7 @@ double Quantile(std::vector<double> v, double q) {
 // Level of detection (95 %) of dh: its standard error (the larger of the pixels' spread and the
 // sweep's step, over the independent samples) and the floor.
 void SetLevelOfDetection(const ChangeOptions& o, BuildingEvidence* e) {
-  const double n_eff = std::max(1.0, e->roof_pixels / o.correlation_pixels);
+  const double n_eff = std::max(1.0, e->measured_pixels / o.correlation_pixels);
   e->sigma_dh = 1.2533 * std::max(e->dh_spread, e->sigma_step) / std::sqrt(n_eff);
   e->lod = std::max(o.min_lod_m, 1.96 * e->sigma_dh);
 }
@@ -137,8 +176,8 @@ void LabelEvidence(const ChangeOptions& o, BuildingEvidence* e) {
     return;
   }
   // Demolished: most of the measured surface lies at ground level (slope 0.08 of share).
-  const double p_demolished = Logistic((e->ground_share - o.demolished_share) / 0.08);
-  if (e->ground_share >= o.demolished_share) {
+  const double p_demolished = Logistic((e->gone_share - o.demolished_share) / 0.08);
+  if (e->gone_share >= o.demolished_share) {
     e->label = ChangeLabel::kDemolished;
     e->probability = p_demolished;
     return;
@@ -173,54 +212,180 @@ struct PixelGeometry {
   Vector3d Ray(int x, int y) const { return r00 + (x + 0.5) * rdx + (y + 0.5) * rdy; }
 };
 
-std::vector<BuildingEvidence> ModelBuildingEvidence(const CityModel& model, const ModelView& view,
-                                                    const KeyFrameMeasurement& m,
-                                                    const ChangeOptions& o) {
-  const int W = view.depth.width(), H = view.depth.height();
+// A building's roof height over its plan: the highest model surface above each cell centre of a
+// grid in the model frame (x, y), and the cells at least `margin` cells inside the footprint.
+struct RoofGrid {
+  double x0 = 0, y0 = 0, cell = 0.5;
+  int nx = 0, ny = 0;
+  std::vector<float> top;       // model-frame height of the roof, NaN = not the building
+  std::vector<std::uint8_t> in;  // eroded footprint
+  // The roof height at plan point p, or NaN when p is not inside the eroded footprint.
+  double At(const Eigen::Vector2d& p) const {
+    const int ix = static_cast<int>(std::floor((p.x() - x0) / cell));
+    const int iy = static_cast<int>(std::floor((p.y() - y0) / cell));
+    if (ix < 0 || iy < 0 || ix >= nx || iy >= ny || !in[iy * nx + ix])
+      return std::numeric_limits<double>::quiet_NaN();
+    return top[iy * nx + ix];
+  }
+};
+
+RoofGrid MakeRoofGrid(const CityModel& model, const CityBuilding& b, double margin_m) {
+  RoofGrid g;
+  g.x0 = b.min_x - g.cell;
+  g.y0 = b.min_y - g.cell;
+  g.nx = static_cast<int>(std::ceil((b.max_x - b.min_x) / g.cell)) + 3;
+  g.ny = static_cast<int>(std::ceil((b.max_y - b.min_y) / g.cell)) + 3;
+  g.top.assign(static_cast<std::size_t>(g.nx) * g.ny, std::numeric_limits<float>::quiet_NaN());
+  const CityTransform& t = model.transform;
+  for (const Eigen::Vector3i& tri : b.triangles) {
+    synth::internal::ScreenTriangle st;
+    for (int k = 0; k < 3; ++k) {
+      // Back to the model frame (origin removed): plan (x, y) in cells and the height.
+      const Vector3d local = t.rotation.transpose() * (b.vertices[tri[k]] - t.translation) / t.scale;
+      st.x[k] = (local.x() - g.x0) / g.cell;
+      st.y[k] = (local.y() - g.y0) / g.cell;
+      st.key[k] = local.z();
+    }
+    synth::internal::SetRowRange(&st, g.ny);
+    synth::internal::RasterizeTriangle(st, 0, g.ny, g.nx, [&](int x, int y, double z) {
+      float& cell = g.top[static_cast<std::size_t>(y) * g.nx + x];
+      if (std::isnan(cell) || z > cell) cell = static_cast<float>(z);
+    });
+  }
+  const int r = static_cast<int>(std::ceil(margin_m / g.cell));
+  g.in.assign(g.top.size(), 0);
+  for (int y = r; y + r < g.ny; ++y)
+    for (int x = r; x + r < g.nx; ++x) {
+      bool inside = true;
+      for (int dy = -r; dy <= r && inside; ++dy)
+        for (int dx = -r; dx <= r && inside; ++dx)
+          inside = !std::isnan(g.top[static_cast<std::size_t>(y + dy) * g.nx + x + dx]);
+      g.in[static_cast<std::size_t>(y) * g.nx + x] = inside;
+    }
+  return g;
+}
+
+// The pixel box of the view in which a building may be measured: its visible pixels and where its
+// bounds would be seen raised by max_dh.
+void SearchBox(const CityModel& model, const ModelView& view, const ModelView::Visible& v,
+               double max_dh, int* x0, int* y0, int* x1, int* y1) {
+  const CityBuilding& b = model.buildings[v.building];
+  const Vector3d up = model.transform.UpInSequence() * model.transform.scale;
+  double bx0 = v.x0, by0 = v.y0, bx1 = v.x1, by1 = v.y1;
+  for (int c = 0; c < 8; ++c) {
+    const Vector3d X((c & 1) ? b.bounds_max.x() : b.bounds_min.x(),
+                     (c & 2) ? b.bounds_max.y() : b.bounds_min.y(),
+                     (c & 4) ? b.bounds_max.z() : b.bounds_min.z());
+    const auto p = view.camera.Project(X + max_dh * up);
+    if (!p) continue;
+    bx0 = std::min(bx0, p->x());
+    bx1 = std::max(bx1, p->x());
+    by0 = std::min(by0, p->y());
+    by1 = std::max(by1, p->y());
+  }
+  *x0 = std::max(0, static_cast<int>(std::floor(bx0)));
+  *y0 = std::max(0, static_cast<int>(std::floor(by0)));
+  *x1 = std::min(view.depth.width(), static_cast<int>(std::ceil(bx1)));
+  *y1 = std::min(view.depth.height(), static_cast<int>(std::ceil(by1)));
+}
+
+// Along the rays of the model's roof pixels (away from outlines): the measured minus the model
+// height of each pixel's two points. No plan shift from depth errors (on a sloped roof a point
+// measured too far lands under a higher part of the roof), but a raised roof is partly seen as
+// its new walls through the old roof's pixels (the roof mode keeps to the new roof).
+void RayEvidence(const CityModel& model, const ModelView& view, const KeyFrameMeasurement& m,
+                 const ChangeOptions& o, const ModelView::Visible& v, BuildingEvidence* e,
+                 std::vector<double>* dh, std::vector<double>* step, long long* ground) {
   const PixelGeometry geo(view.camera);
   const Vector3d C = view.camera.C();
   const Vector3d up = model.transform.UpInSequence() / model.transform.scale;
-  std::vector<int> slot(model.buildings.size(), -1);
-  std::vector<BuildingEvidence> out;
-  std::vector<std::vector<double>> dh(view.visible.size()), step(view.visible.size());
-  std::vector<long long> ground(view.visible.size(), 0);
-  for (const ModelView::Visible& v : view.visible) {
-    slot[v.building] = static_cast<int>(out.size());
-    BuildingEvidence e;
-    e.building = v.building;
-    e.id = model.buildings[v.building].id;
-    e.model_pixels = v.pixels;
-    out.push_back(e);
-  }
-  for (int y = 0; y < H; ++y) {
-    for (int x = 0; x < W; ++x) {
-      const int b = view.BuildingAt(x, y);
-      if (b < 0) continue;
+  const int W = view.depth.width(), H = view.depth.height();
+  const int b = v.building;
+  auto interior = [&](int x, int y, bool roof) {
+    if (x < 1 || y < 1 || x + 1 >= W || y + 1 >= H) return false;
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        if (view.BuildingAt(x + dx, y + dy) != b) return false;
+        if (roof && view.up(x + dx, y + dy) < 0.5) return false;
+      }
+    return true;
+  };
+  for (int y = v.y0; y < v.y1; ++y) {
+    for (int x = v.x0; x < v.x1; ++x) {
+      if (view.BuildingAt(x, y) != b) continue;
       const double z = m.depth(x, y);
       if (!(z > 0)) continue;
-      const int s = slot[b];
-      BuildingEvidence& e = out[s];
-      ++e.measured_pixels;
+      if (!m.confidence.empty() && m.confidence(x, y) < o.min_confidence) continue;
+      if (!interior(x, y, false)) continue;
+      ++e->measured_pixels;
       const Vector3d r = geo.Ray(x, y);
-      const double h_measured = up.dot(C + z * r - model.transform.translation);
-      const double ground_seq = model.buildings[b].ground_z;
-      // Heights in the model frame: HeightOf() of a point, minus the building's ground.
-      if (h_measured - ground_seq <= o.ground_tolerance_m) ++ground[s];
-      if (view.up(x, y) < o.roof_min_up) continue;
-      const double z_model = view.depth(x, y);
-      ++e.roof_pixels;
-      dh[s].push_back((z - z_model) * up.dot(r));
-      // One plane step in inverse depth at this depth, as height along the ray.
-      step[s].push_back(z * z * m.inverse_depth_step * std::abs(up.dot(r)));
+      const double h = up.dot(C + z * r - model.transform.translation);
+      if (h - model.buildings[b].ground_z <= o.ground_tolerance_m) ++*ground;
+      if (!interior(x, y, true)) continue;
+      dh->push_back((z - view.depth(x, y)) * up.dot(r));
+      step->push_back(z * z * m.inverse_depth_step * std::abs(up.dot(r)));
     }
   }
-  for (std::size_t s = 0; s < out.size(); ++s) {
-    BuildingEvidence& e = out[s];
-    e.ground_share = e.measured_pixels > 0 ? static_cast<double>(ground[s]) / e.measured_pixels : 0;
-    std::tie(e.dh, e.dh_spread) = MedianAndSpread(&dh[s]);
-    e.sigma_step = MedianAndSpread(&step[s]).first;
+}
+
+// Per visible model building: the measured points that fall inside its footprint (in plan, away
+// from its walls), compared with the model's roof above the same plan position. Comparing in plan
+// (as DSM differencing does) keeps an oblique view's facades out: a raised roof is measured where
+// it now is, not through the old roof's pixels.
+std::vector<BuildingEvidence> ModelBuildingEvidence(const CityModel& model, const ModelView& view,
+                                                    const KeyFrameMeasurement& m,
+                                                    const ChangeOptions& o) {
+  const PixelGeometry geo(view.camera);
+  const Vector3d C = view.camera.C();
+  const Vector3d up = model.transform.UpInSequence() / model.transform.scale;
+  std::vector<BuildingEvidence> out;
+  for (const ModelView::Visible& v : view.visible) {
+    const CityBuilding& building = model.buildings[v.building];
+    BuildingEvidence e;
+    e.building = v.building;
+    e.id = building.id;
+    e.model_pixels = v.pixels;
+    std::vector<double> dh, step;
+    long long ground = 0;
+    int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+    RoofGrid grid;
+    if (o.compare_in_plan) {
+      grid = MakeRoofGrid(model, building, o.footprint_margin_m);
+      SearchBox(model, view, v, o.max_height_change_m, &x0, &y0, &x1, &y1);
+    } else {
+      RayEvidence(model, view, m, o, v, &e, &dh, &step, &ground);
+    }
+    for (int y = y0; y < y1; ++y) {
+      for (int x = x0; x < x1; ++x) {
+        const double z = m.depth(x, y);
+        if (!(z > 0)) continue;
+        if (!m.confidence.empty() && m.confidence(x, y) < o.min_confidence) continue;
+        const Vector3d r = geo.Ray(x, y);
+        const Vector3d X = C + z * r;
+        const double roof = grid.At(model.PlanOf(X));
+        if (std::isnan(roof)) continue;
+        const double h = up.dot(X - model.transform.translation);  // model frame height
+        if (h > roof + o.max_height_change_m + o.ground_tolerance_m) continue;  // not this one
+        ++e.measured_pixels;
+        if (h - building.ground_z <= o.ground_tolerance_m) ++ground;
+        dh.push_back(h - roof);
+        // One plane step in inverse depth at this depth, as height along the ray.
+        step.push_back(z * z * m.inverse_depth_step * std::abs(up.dot(r)));
+      }
+    }
+    // A height change needs the roof in view: count the model's roof pixels (normal within 60
+    // degrees of up) that are not at the image border.
+    for (int y = std::max(1, v.y0); y < std::min(v.y1, view.depth.height() - 1); ++y)
+      for (int x = std::max(1, v.x0); x < std::min(v.x1, view.depth.width() - 1); ++x)
+        e.roof_pixels += view.BuildingAt(x, y) == v.building && view.up(x, y) >= 0.5;
+    e.gone_share = e.measured_pixels > 0 ? static_cast<double>(ground) / e.measured_pixels : 0;
+    // Spread about the median (the noise); the estimate itself is the roof's mode.
+    e.sigma_step = MedianAndSpread(&step).first;
+    e.dh_spread = MedianAndSpread(&dh).second;
+    e.dh = RoofMode(dh, std::max({0.5, e.sigma_step, 0.5 * e.dh_spread}));
     SetLevelOfDetection(o, &e);
     LabelEvidence(o, &e);
+    out.push_back(std::move(e));
   }
   return out;
 }

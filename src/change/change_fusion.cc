@@ -76,7 +76,7 @@ void ChangeFusion::Add(const KeyFrameChange& frame) {
     if (e.measured_pixels < options_.min_pixels) continue;  // seen, not measured
     Accumulator& a = acc_[e.building];
     a.measured += e.measured_pixels;
-    a.ground_weighted += e.ground_share * e.measured_pixels;
+    a.gone_weighted += e.gone_share * e.measured_pixels;
     a.key_frames.push_back(frame.image);
     if (e.roof_pixels >= options_.min_pixels && e.sigma_dh > 0) {
       const double w = 1.0 / (e.sigma_dh * e.sigma_dh);
@@ -100,7 +100,7 @@ void ChangeFusion::Add(const KeyFrameChange& frame) {
     }
     match->cells = CellUnion(match->cells, c.cells);
     match->height_weighted += c.height * c.pixels;
-    match->ground_weighted += c.ground_z * c.pixels;
+    match->gone_weighted += c.ground_z * c.pixels;
     match->probability_weighted += c.probability * c.pixels;
     match->pixels += c.pixels;
     match->key_frames.push_back(frame.image);
@@ -116,7 +116,7 @@ ChangeSummary ChangeFusion::Result() const {
     e.id = model_.buildings[b].id;
     e.measured_pixels = a.measured;
     e.roof_pixels = a.roof;
-    e.ground_share = a.measured > 0 ? a.ground_weighted / a.measured : 0;
+    e.gone_share = a.measured > 0 ? a.gone_weighted / a.measured : 0;
     if (a.inv_var > 0) {
       e.dh = a.dh_weighted / a.inv_var;
       e.sigma_dh = 1.0 / std::sqrt(a.inv_var);
@@ -133,7 +133,7 @@ ChangeSummary ChangeFusion::Result() const {
     f.dh = e.dh;
     f.lod = e.lod;
     f.sigma_dh = e.sigma_dh;
-    f.ground_share = e.ground_share;
+    f.gone_share = e.gone_share;
     f.measured_pixels = e.measured_pixels;
     f.roof_pixels = e.roof_pixels;
     f.key_frames = a.key_frames;
@@ -145,7 +145,7 @@ ChangeSummary ChangeFusion::Result() const {
     f.cells = n.cells;
     f.area_m2 = static_cast<double>(n.cells.size());
     f.height = n.height_weighted / n.pixels;
-    const double ground_local = n.ground_weighted / n.pixels;
+    const double ground_local = n.gone_weighted / n.pixels;
     f.ground_z = ground_local + model_.transform.origin.z();
     f.probability = n.probability_weighted / n.pixels;
     for (const Eigen::Vector2d& p : CellHull(n.cells))
@@ -169,7 +169,7 @@ json EvidenceJson(const BuildingEvidence& e) {
               {"dh_m", Round(e.dh, 1e-3)},
               {"lod_m", Round(e.lod, 1e-3)},
               {"dh_spread_m", Round(e.dh_spread, 1e-3)},
-              {"ground_share", Round(e.ground_share, 1e-3)},
+              {"gone_share", Round(e.gone_share, 1e-3)},
               {"model_pixels", e.model_pixels},
               {"measured_pixels", e.measured_pixels},
               {"roof_pixels", e.roof_pixels}};
@@ -219,7 +219,7 @@ json ChangeSummaryToJson(const CityModel& model, const ChangeSummary& s,
                              {"probability", Round(f.probability, 1e-3)},
                              {"dh_m", Round(f.dh, 1e-3)},
                              {"lod_m", Round(f.lod, 1e-3)},
-                             {"ground_share", Round(f.ground_share, 1e-3)},
+                             {"gone_share", Round(f.gone_share, 1e-3)},
                              {"measured_pixels", f.measured_pixels},
                              {"roof_pixels", f.roof_pixels},
                              {"model_height_m", Round(model.buildings[f.building].height(), 1e-3)},

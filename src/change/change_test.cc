@@ -38,7 +38,7 @@ std::vector<CityBuilding> Town(double dh_b = 0, bool with_c = true, double dh_d 
                                bool with_new = false) {
   std::vector<CityBuilding> b = {Box("a", -40, -10, -20, 10, 12), Box("b", -10, -10, 10, 10, 15 + dh_b),
                                  Box("d", 20, -10, 40, 10, 18 + dh_d)};
-  if (with_c) b.push_back(Box("c", -10, 20, 10, 35, 10));
+  if (with_c) b.push_back(Box("c", -75, 15, -55, 30, 10));
   if (with_new) b.push_back(Box("e", -12, -35, 8, -20, 9));
   return b;
 }
@@ -119,8 +119,7 @@ TEST(ChangeAnalysisTest, EachLabelFromAnEditedTown) {
   EXPECT_EQ(Find(c, "b").label, ChangeLabel::kHeightChanged);
   EXPECT_NEAR(Find(c, "b").dh, 3.0, 0.1);
   EXPECT_EQ(Find(c, "c").label, ChangeLabel::kDemolished);
-  // Most of c's pixels see the ground now; the rest see b, which is taller than before.
-  EXPECT_GT(Find(c, "c").ground_share, 0.7);
+  EXPECT_GT(Find(c, "c").gone_share, 0.9);
   EXPECT_EQ(Find(c, "d").label, ChangeLabel::kHeightChanged);
   EXPECT_NEAR(Find(c, "d").dh, -4.0, 0.1);
   ASSERT_EQ(c.new_buildings.size(), 1u);
@@ -142,14 +141,18 @@ TEST(ChangeAnalysisTest, NoiseBelowTheLevelOfDetectionIsUnchanged) {
   const Camera cam = ObliqueCamera();
   const CityModel model = Model(Town());
   ImageF32 depth = MeasuredDepth(Town(), cam);
-  // One-step quantisation noise of a coarse sweep: +-1 % of depth.
+  // One-step quantisation noise of a coarse sweep: uniform in +-0.5 % of depth.
+  std::uint32_t h = 1;
   for (int y = 0; y < depth.height(); ++y)
-    for (int x = 0; x < depth.width(); ++x)
-      if (depth(x, y) > 0) depth(x, y) *= 1.0f + 0.01f * (((x * 7 + y * 13) % 5) - 2) / 2.0f;
+    for (int x = 0; x < depth.width(); ++x) {
+      h = h * 1664525u + 1013904223u;
+      const float u = static_cast<float>(h >> 8) / 16777216.0f - 0.5f;
+      if (depth(x, y) > 0) depth(x, y) *= 1.0f + 0.01f * u;
+    }
   KeyFrameMeasurement m;
   m.camera = cam;
   m.depth = depth.view();
-  m.inverse_depth_step = 0.01 / 150;
+  m.inverse_depth_step = 0.005 / 150;
   const KeyFrameChange c = AnalyseKeyFrame(model, RenderModel(model, cam), m, {});
   for (const BuildingEvidence& e : c.buildings) {
     EXPECT_EQ(e.label, ChangeLabel::kUnchanged) << e.id << " dh " << e.dh << " lod " << e.lod;

@@ -839,6 +839,7 @@ void Runner::AnalyseChanges(const Frame& ref, ComputedKeyFrame* job) {
   m.image = ref.name;
   m.camera = job->result.camera;
   m.depth = job->result.depth.view();
+  m.confidence = job->result.confidence.view();
   // The coarsest sweep of the key-frame (per-RoI sweeps differ; the full image has one).
   const int planes = options_.depth.plane_sets.front().num_planes;
   m.inverse_depth_step =
@@ -849,6 +850,7 @@ void Runner::AnalyseChanges(const Frame& ref, ComputedKeyFrame* job) {
                        m.camera.height());
   job->change = change::AnalyseKeyFrame(*city_, *job->model_view, m, options_.change);
   m.depth = {};  // the overlay needs only the boxes
+  m.confidence = {};
   fusion_->Add(job->change);
   std::map<std::string, int> counts;
   for (const change::BuildingEvidence& e : job->change.buildings) ++counts[ToString(e.label)];

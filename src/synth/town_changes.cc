@@ -265,14 +265,15 @@ TownEdit EditTown(const Town& original, const std::vector<Camera>& cameras,
 
 namespace {
 
-// A building's model surfaces, model file coordinates: its LoD2 triangles, or its LoD1 prisms
-// (each footprint rectangle extruded to mid-roof height).
+// A building's model surfaces, model file coordinates: its LoD2 triangles (walls and roofs; an
+// LoD2 model has no balconies), or its LoD1 prisms (each footprint rectangle extruded to mid-roof
+// height).
 std::vector<std::array<Eigen::Vector3d, 3>> ModelTriangles(const Town& town, const Building& b,
                                                            const TownChangeOptions& o) {
   std::vector<std::array<Eigen::Vector3d, 3>> out;
   if (!o.lod1) {
     for (const SceneTriangle& t : town.triangles)
-      if (t.instance == b.id)
+      if (t.instance == b.id && t.material != Material::kBalcony)
         out.push_back({t.v[0].cast<double>() + o.origin, t.v[1].cast<double>() + o.origin,
                        t.v[2].cast<double>() + o.origin});
     return out;

@@ -7,16 +7,19 @@
 //      (the depth engine's convention), only for buildings in the frustum.
 //   2. ModelGuidedRois: the projected box of every visible model building (widened by how far a
 //      raised roof would move in the image), so a building that is gone or lower still gets depth.
-//   3. AnalyseKeyFrame: per visible model building, over its measured pixels, heights above the
-//      building's ground in the model frame (so oblique views compare like with like):
-//        - ground_share: pixels whose measured surface lies at ground level;
-//        - dh: median of (measured - model) height over the model's roof pixels, with a level
-//          of detection (95 %) from the plane sweep's depth step (sigma_z = z^2 * inverse-depth
-//          step, turned into height along the ray), the pixels' spread, the number of independent
-//          samples (pixels / correlation_pixels) and a floor (min_lod_m), as in M3C2;
+//   3. AnalyseKeyFrame: per visible model building, the measured points (of the box where it is
+//      or would be seen raised) whose plan position lies inside its footprint, at least
+//      footprint_margin_m from its walls, compared with the model's roof above the same plan
+//      position, in the model frame (DSM differencing: an oblique view's facades stay out, a
+//      raised roof is measured where it now is):
+//        - gone_share: points at ground level (within ground_tolerance_m of its ground);
+//        - dh: half-sample mode of (measured - model roof) height, with a level of detection
+//          (95 %) from its spread (1.4826 MAD) or the plane sweep's depth step (sigma_z = z^2 *
+//          inverse-depth step, as height along the ray), over the independent samples
+//          (points / correlation_pixels), floored at min_lod_m, as in M3C2;
 //      and per detector mask with (almost) no model building under it, its points higher than
 //      new_min_height_m above the model's ground, binned in 1 m cells of the model plan.
-//   Labels: demolished (ground_share >= demolished_share), height_changed (|dh| > lod),
+//   Labels: demolished (gone_share >= demolished_share), height_changed (|dh| > lod),
 //   unchanged, unobserved (too few measured pixels); new (area >= new_min_area_m2).
 // Over the sequence, ChangeFusion combines each building's key-frames (pixel-weighted ground
 // share, inverse-variance weighted dh) and labels the fused evidence with the same rules, so one
@@ -41,17 +44,25 @@ namespace skysweep::change {
 struct ChangeOptions {
   // A measured point at most this high above its building's ground counts as ground, metres.
   double ground_tolerance_m = 1.5;
-  // Share of a building's measured pixels at ground level from which it is demolished, (0, 1].
+  // Share of a building's measured pixels at ground level (gone_share) from which it is
+  // demolished, (0, 1].
   double demolished_share = 0.6;
   // Floor of the level of detection of a height change, metres (systematic errors of matching
   // and registration the sweep's step does not show), > 0.
-  double min_lod_m = 0.6;
+  double min_lod_m = 1.0;
   // Pixels per independent depth sample (SGM and the 3x3 median correlate neighbours), >= 1.
   double correlation_pixels = 25.0;
-  // Fewer measured pixels (roof pixels for a height change) -> unobserved, >= 1.
+  // Fewer measured points inside the footprint -> unobserved, >= 1.
   int min_pixels = 40;
-  // Model surfaces whose normal has at least this up component are roofs, (0, 1].
-  double roof_min_up = 0.5;
+  // Pixels whose matching confidence (the depth engine's relative cost margin) is below this are
+  // not compared: on textureless roofs SGM fills in a smooth guess, [0, 1).
+  double min_confidence = 0.1;
+  // true: compare in plan (DSM differencing of the measured points inside the footprint); false:
+  // along the rays of the model's roof pixels.
+  bool compare_in_plan = true;
+  // Measured points compared lie at least this far inside the building's footprint (plan), m:
+  // keeps wall points (and depth smeared across the outline) out, [0, 50).
+  double footprint_margin_m = 1.0;
   // New buildings: at least this high above the model's ground (m) and this large (m^2), and at
   // most this share of the mask on model buildings.
   double new_min_height_m = 2.5;
@@ -104,12 +115,13 @@ struct BuildingEvidence {
   int building = -1;  // index into CityModel::buildings
   std::string id;
   long long model_pixels = 0;     // visible pixels of the model building
-  long long measured_pixels = 0;  // of these, with a measured depth
-  long long roof_pixels = 0;      // measured pixels on the model's roofs
-  double ground_share = 0;        // measured pixels at ground level / measured pixels
-  double dh = 0;                  // median measured - model height on roof pixels, m
+  long long measured_pixels = 0;  // measured points inside its footprint (confident ones)
+  long long roof_pixels = 0;      // the model's roof pixels in view (a height change needs them)
+  // Measured pixels whose surface lies at ground level / measured pixels.
+  double gone_share = 0;
+  double dh = 0;                  // mode of measured - model roof height, m
   double dh_spread = 0;           // 1.4826 * MAD of it, m
-  double sigma_step = 0;          // median height error of one plane step on roof pixels, m
+  double sigma_step = 0;          // median height error of one plane step, m
   double sigma_dh = 0;            // standard error of dh, m
   double lod = 0;                 // level of detection (95 %), m
   ChangeLabel label = ChangeLabel::kUnobserved;
@@ -140,6 +152,7 @@ struct KeyFrameMeasurement {
   std::string image;
   Camera camera;
   ImageView<const float> depth;
+  ImageView<const float> confidence;  // the engine's (S2 - S1) / S2; empty = all confident
   double inverse_depth_step = 0;
   std::vector<Roi> rois;
 };
@@ -154,7 +167,7 @@ struct FusedBuilding {
   std::string id;
   ChangeLabel label = ChangeLabel::kUnobserved;
   double probability = 0;
-  double dh = 0, lod = 0, sigma_dh = 0, ground_share = 0;
+  double dh = 0, lod = 0, sigma_dh = 0, gone_share = 0;
   long long measured_pixels = 0, roof_pixels = 0;
   std::vector<std::string> key_frames;  // where it was measured
 };
@@ -183,13 +196,13 @@ class ChangeFusion {
  private:
   struct Accumulator {
     long long measured = 0, roof = 0;
-    double ground_weighted = 0;  // sum of ground_share * measured
+    double gone_weighted = 0;  // sum of gone_share * measured
     double inv_var = 0, dh_weighted = 0, spread_weighted = 0, step_weighted = 0;
     std::vector<std::string> key_frames;
   };
   struct NewAccumulator {
     std::vector<Eigen::Vector2i> cells;
-    double height_weighted = 0, ground_weighted = 0, probability_weighted = 0;
+    double height_weighted = 0, gone_weighted = 0, probability_weighted = 0;
     long long pixels = 0;
     std::vector<std::string> key_frames;
   };
@@ -200,7 +213,7 @@ class ChangeFusion {
 };
 
 // Labels a building's (fused or per-frame) evidence: fills label and probability from
-// measured_pixels, roof_pixels, ground_share, dh and lod.
+// measured_pixels, roof_pixels, gone_share, dh and lod.
 void LabelEvidence(const ChangeOptions& options, BuildingEvidence* evidence);
 
 nlohmann::json KeyFrameChangeToJson(const CityModel& model, const KeyFrameChange& change);
