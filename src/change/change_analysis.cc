@@ -175,9 +175,13 @@ void LabelEvidence(const ChangeOptions& o, BuildingEvidence* e) {
     e->probability = 0;
     return;
   }
-  // Demolished: most of the measured surface lies at ground level (slope 0.08 of share).
-  const double p_demolished = Logistic((e->gone_share - o.demolished_share) / 0.08);
-  if (e->gone_share >= o.demolished_share) {
+  // Demolished: most of the measured surface lies at ground level (slope 0.08 of share), or the
+  // roof's mode does (what stands there now is lower than the ground tolerance).
+  const bool roof_at_ground = e->roof_pixels >= o.min_pixels && e->model_roof_height > 0 &&
+                              e->model_roof_height + e->dh <= o.ground_tolerance_m;
+  const double p_demolished =
+      roof_at_ground ? 0.95 : Logistic((e->gone_share - o.demolished_share) / 0.08);
+  if (e->gone_share >= o.demolished_share || roof_at_ground) {
     e->label = ChangeLabel::kDemolished;
     e->probability = p_demolished;
     return;
@@ -347,6 +351,7 @@ std::vector<BuildingEvidence> ModelBuildingEvidence(const CityModel& model, cons
     e.model_pixels = v.pixels;
     std::vector<double> dh, step;
     long long ground = 0;
+    double roof_height = 0;  // sum over the compared points of the model roof above ground
     int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
     RoofGrid grid;
     if (o.compare_in_plan) {
@@ -369,6 +374,7 @@ std::vector<BuildingEvidence> ModelBuildingEvidence(const CityModel& model, cons
         ++e.measured_pixels;
         if (h - building.ground_z <= o.ground_tolerance_m) ++ground;
         dh.push_back(h - roof);
+        roof_height += roof - building.ground_z;
         // One plane step in inverse depth at this depth, as height along the ray.
         step.push_back(z * z * m.inverse_depth_step * std::abs(up.dot(r)));
       }
@@ -379,6 +385,8 @@ std::vector<BuildingEvidence> ModelBuildingEvidence(const CityModel& model, cons
       for (int x = std::max(1, v.x0); x < std::min(v.x1, view.depth.width() - 1); ++x)
         e.roof_pixels += view.BuildingAt(x, y) == v.building && view.up(x, y) >= 0.5;
     e.gone_share = e.measured_pixels > 0 ? static_cast<double>(ground) / e.measured_pixels : 0;
+    e.model_roof_height = o.compare_in_plan && !dh.empty() ? roof_height / dh.size()
+                                                            : building.height();
     // Spread about the median (the noise); the estimate itself is the roof's mode.
     e.sigma_step = MedianAndSpread(&step).first;
     e.dh_spread = MedianAndSpread(&dh).second;

@@ -77,6 +77,7 @@ void ChangeFusion::Add(const KeyFrameChange& frame) {
     Accumulator& a = acc_[e.building];
     a.measured += e.measured_pixels;
     a.gone_weighted += e.gone_share * e.measured_pixels;
+    a.roof_height_weighted += e.model_roof_height * e.measured_pixels;
     a.key_frames.push_back(frame.image);
     if (e.roof_pixels >= options_.min_pixels && e.sigma_dh > 0) {
       const double w = 1.0 / (e.sigma_dh * e.sigma_dh);
@@ -100,7 +101,7 @@ void ChangeFusion::Add(const KeyFrameChange& frame) {
     }
     match->cells = CellUnion(match->cells, c.cells);
     match->height_weighted += c.height * c.pixels;
-    match->gone_weighted += c.ground_z * c.pixels;
+    match->ground_weighted += c.ground_z * c.pixels;
     match->probability_weighted += c.probability * c.pixels;
     match->pixels += c.pixels;
     match->key_frames.push_back(frame.image);
@@ -117,6 +118,7 @@ ChangeSummary ChangeFusion::Result() const {
     e.measured_pixels = a.measured;
     e.roof_pixels = a.roof;
     e.gone_share = a.measured > 0 ? a.gone_weighted / a.measured : 0;
+    e.model_roof_height = a.measured > 0 ? a.roof_height_weighted / a.measured : 0;
     if (a.inv_var > 0) {
       e.dh = a.dh_weighted / a.inv_var;
       e.sigma_dh = 1.0 / std::sqrt(a.inv_var);
@@ -145,7 +147,7 @@ ChangeSummary ChangeFusion::Result() const {
     f.cells = n.cells;
     f.area_m2 = static_cast<double>(n.cells.size());
     f.height = n.height_weighted / n.pixels;
-    const double ground_local = n.gone_weighted / n.pixels;
+    const double ground_local = n.ground_weighted / n.pixels;
     f.ground_z = ground_local + model_.transform.origin.z();
     f.probability = n.probability_weighted / n.pixels;
     for (const Eigen::Vector2d& p : CellHull(n.cells))

@@ -14,7 +14,7 @@ endif()
 
 skysweep_add_test(pipeline_test
   SOURCES key_frames_test.cc frame_feed_test.cc report_test.cc pipeline_test.cc key_frame_job_test.cc
-          roi_tracker_test.cc
+          roi_tracker_test.cc change_run_test.cc
   DEPS skysweep::pipeline skysweep::io skysweep::synth nlohmann_json::nlohmann_json
        opencv_imgcodecs)
 

@@ -120,6 +120,7 @@ struct BuildingEvidence {
   // Measured pixels whose surface lies at ground level / measured pixels.
   double gone_share = 0;
   double dh = 0;                  // mode of measured - model roof height, m
+  double model_roof_height = 0;   // the model's roof above its ground where compared, m
   double dh_spread = 0;           // 1.4826 * MAD of it, m
   double sigma_step = 0;          // median height error of one plane step, m
   double sigma_dh = 0;            // standard error of dh, m
@@ -197,12 +198,13 @@ class ChangeFusion {
   struct Accumulator {
     long long measured = 0, roof = 0;
     double gone_weighted = 0;  // sum of gone_share * measured
+    double roof_height_weighted = 0;
     double inv_var = 0, dh_weighted = 0, spread_weighted = 0, step_weighted = 0;
     std::vector<std::string> key_frames;
   };
   struct NewAccumulator {
     std::vector<Eigen::Vector2i> cells;
-    double height_weighted = 0, gone_weighted = 0, probability_weighted = 0;
+    double height_weighted = 0, ground_weighted = 0, probability_weighted = 0;
     long long pixels = 0;
     std::vector<std::string> key_frames;
   };

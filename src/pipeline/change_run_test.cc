@@ -1,0 +1,180 @@
+// End to end: a two-epoch synthetic flight (synth --changes) run against its city model, with the
+// ground-truth masks as the detector's boxes; the fused labels match the exact ones.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <set>
+
+#include "skysweep/core/error.h"
+#include "skysweep/io/image_io.h"
+#include "skysweep/io/roi_json.h"
+#include "skysweep/io/roi_mask.h"
+#include "skysweep/pipeline/pipeline.h"
+#include "skysweep/synth/synth.h"
+
+namespace skysweep::pipeline {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+json ReadJson(const fs::path& p) {
+  std::ifstream f(p);
+  return json::parse(f);
+}
+
+class ChangeRunTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    root_ = fs::temp_directory_path() / ("skysweep_change_run_" + std::to_string(::getpid()));
+    fs::remove_all(root_);
+    synth::FlightOptions fo;
+    fo.frames = 13;
+    fo.changes_seed = 410;
+    synth::RunSynthFlight(fo, 410, (root_ / "flight").string());
+    // A perfect detector: each frame's building masks as boxes with outlines.
+    fs::create_directories(root_ / "rois");
+    for (const auto& e : fs::directory_iterator(root_ / "flight" / "masks")) {
+      const cv::Mat m16 = cv::imread(e.path().string(), cv::IMREAD_UNCHANGED);
+      ASSERT_EQ(m16.type(), CV_16U);
+      ImageU16 mask(m16.cols, m16.rows, 1);
+      for (int y = 0; y < m16.rows; ++y)
+        for (int x = 0; x < m16.cols; ++x) mask(x, y) = m16.at<std::uint16_t>(y, x);
+      std::map<int, std::array<int, 4>> boxes;
+      for (int y = 0; y < mask.height(); ++y)
+        for (int x = 0; x < mask.width(); ++x) {
+          const int id = mask(x, y);
+          if (id == 0) continue;
+          auto [it, fresh] = boxes.emplace(id, std::array<int, 4>{x, y, x + 1, y + 1});
+          auto& b = it->second;
+          b = {std::min(b[0], x), std::min(b[1], y), std::max(b[2], x + 1), std::max(b[3], y + 1)};
+        }
+      RoiList list;
+      list.image = e.path().stem().string() + ".png";
+      list.width = mask.width();
+      list.height = mask.height();
+      for (const auto& [id, b] : boxes) {
+        if ((b[2] - b[0]) * (b[3] - b[1]) < 100) continue;
+        Roi r(b[0], b[1], b[2], b[3]);
+        ImageU8 m(b[2] - b[0], b[3] - b[1], 1);
+        for (int y = b[1]; y < b[3]; ++y)
+          for (int x = b[0]; x < b[2]; ++x) m(x - b[0], y - b[1]) = mask(x, y) == id;
+        r.outline = TraceOutline(m.view(), MaskGrid{double(b[0]), double(b[1])}, 0.0);
+        list.rois.push_back(r);
+      }
+      WriteRoiJson((root_ / "rois" / (e.path().stem().string() + ".json")).string(), list);
+    }
+  }
+  static void TearDownTestSuite() { fs::remove_all(root_); }
+  static inline fs::path root_;
+};
+
+TEST_F(ChangeRunTest, LabelsMatchTheGroundTruth) {
+  RunOptions o;
+  o.sparse_dir = (root_ / "flight" / "sparse").string();
+  o.images_dir = (root_ / "flight" / "images").string();
+  o.out_dir = (root_ / "out").string();
+  o.rois_dir = (root_ / "rois").string();
+  o.city_model = (root_ / "flight" / "city_model" / "city.gml").string();
+  o.city_transform = (root_ / "flight" / "city_model" / "transform.json").string();
+  o.depth.scale = 1.0;
+  o.num_threads = 2;
+  const RunSummary s = RunPipeline(o);
+  ASSERT_EQ(s.key_frames.size(), 9u);
+  const json truth = ReadJson(root_ / "flight" / "city_model" / "changes_gt.json");
+  const json result = ReadJson(root_ / "out" / "changes.json");
+  std::set<std::string> key_frames;
+  for (const auto& k : s.key_frames) key_frames.insert(k.name);
+  auto seen = [&](const json& t) {
+    for (const auto& f : t["frames"])
+      if (key_frames.count(f.get<std::string>())) return true;
+    return false;
+  };
+  std::map<std::string, json> by_id;
+  for (const auto& b : result["buildings"]) by_id[b["id"].get<std::string>()] = b;
+  int unchanged = 0, false_alarms = 0, changed = 0;
+  for (const auto& t : truth["buildings"]) {
+    if (!seen(t)) continue;
+    const json& r = by_id.at(t["id"].get<std::string>());
+    const std::string label = t["label"], got = r["label"];
+    if (label == "unchanged") {
+      ++unchanged;
+      EXPECT_NE(got, "demolished") << t["id"];
+      false_alarms += got == "height_changed";
+    } else if (label == "demolished") {
+      ++changed;
+      EXPECT_EQ(got, "demolished") << t["id"];
+    } else if (std::abs(t["dh_m"].get<double>()) >= 2.5) {
+      ++changed;
+      EXPECT_EQ(got, "height_changed") << t["id"];
+      EXPECT_NEAR(r["dh_m"].get<double>(), t["dh_m"].get<double>(), 1.0) << t["id"];
+    }
+  }
+  EXPECT_GE(unchanged, 5);
+  EXPECT_GE(changed, 2);
+  EXPECT_LE(false_alarms, 1);
+  // New buildings: each seen one found, its centre inside the true footprint (+3 m).
+  int new_seen = 0;
+  for (const auto& t : truth["new"]) {
+    if (!seen(t)) continue;
+    ++new_seen;
+    double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+    for (const auto& p : t["footprint"]) {
+      x0 = std::min(x0, p[0].get<double>() - 3);
+      x1 = std::max(x1, p[0].get<double>() + 3);
+      y0 = std::min(y0, p[1].get<double>() - 3);
+      y1 = std::max(y1, p[1].get<double>() + 3);
+    }
+    bool found = false;
+    for (const auto& n : result["new"]) {
+      double cx = 0, cy = 0;
+      for (const auto& p : n["footprint"]) {
+        cx += p[0].get<double>() / n["footprint"].size();
+        cy += p[1].get<double>() / n["footprint"].size();
+      }
+      found |= cx >= x0 && cx <= x1 && cy >= y0 && cy <= y1;
+    }
+    EXPECT_TRUE(found) << t["id"];
+  }
+  EXPECT_GE(new_seen, 1);
+  // The files: per key-frame change.json / change.png, the counts in summary.json, the report.
+  for (const auto& k : s.key_frames) {
+    const fs::path dir = root_ / "out" / fs::path(k.name).stem();
+    EXPECT_TRUE(fs::is_regular_file(dir / "change.json")) << dir;
+    EXPECT_TRUE(fs::is_regular_file(dir / "change.png")) << dir;
+    EXPECT_GT(k.timings.Get("change.compare"), 0.0);
+  }
+  const json summary = ReadJson(root_ / "out" / "summary.json");
+  EXPECT_EQ(summary["changes"]["new"], result["counts"]["new"]);
+  std::ifstream html(root_ / "out" / "report.html");
+  const std::string report((std::istreambuf_iterator<char>(html)), {});
+  EXPECT_NE(report.find("Changes against the city model"), std::string::npos);
+}
+
+TEST_F(ChangeRunTest, BadCityModelEndsTheRunBeforeAnyKeyFrame) {
+  RunOptions o;
+  o.sparse_dir = (root_ / "flight" / "sparse").string();
+  o.images_dir = (root_ / "flight" / "images").string();
+  o.out_dir = (root_ / "bad").string();
+  o.rois_dir = (root_ / "rois").string();
+  o.city_model = (root_ / "none.obj").string();
+  try {
+    RunPipeline(o);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("none.obj: city model not found"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_FALSE(fs::exists(root_ / "bad" / "000002"));
+  o.city_model.clear();
+  o.city_transform = "t.json";
+  EXPECT_NE(o.Validate().find("city_transform needs city_model"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace skysweep::pipeline
