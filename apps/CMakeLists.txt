@@ -5,7 +5,7 @@ add_executable(skysweep
   commands/depth.cc
   commands/synth.cc
   commands/plot_pr.cc
-  commands/run.cc)
+  commands/run.cc commands/change.cc)
 target_include_directories(skysweep PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(skysweep PRIVATE skysweep::core skysweep::io skysweep::depth skysweep::synth skysweep::pipeline skysweep::detect_core CLI11::CLI11
   nlohmann_json::nlohmann_json skysweep_compile_options)

@@ -46,6 +46,8 @@ constexpr Command kCommands[] = {
      skysweep::apps::RunPlotPrCommand},
     {"run", "the end-to-end job: detect buildings and estimate selective depth for a sequence",
      skysweep::apps::RunRunCommand},
+    {"change", "label a city model's buildings (unchanged / demolished / height / new) from a run",
+     skysweep::apps::RunChangeCommand},
 };
 
 void PrintUsage(std::ostream& os) {

@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """Change detection on synthetic two-epoch flights: per-building F1 per label, height-change error,
 recall against |dh| and false alarms on unchanged buildings.
 
@@ -74,6 +74,36 @@ def evaluate(flight, result):
     return rows, len(seen_new), len(matched), new_fp, times
 
 
+def plot_recall(figures, path):
+    """Bars of recall per 0.5 m bin of |dh| (count above each), the false-alarm rate as a line."""
+    from PIL import Image, ImageDraw
+    bins = figures["recall_by_abs_dh"]
+    w, h, left, bottom = 640, 360, 60, 50
+    im = Image.new("RGB", (w, h), "white")
+    d = ImageDraw.Draw(im)
+    plot_w, plot_h = w - left - 20, h - bottom - 40
+    d.text((left, 10), "recall of height changes vs |dh| (%s, %d buildings)" %
+           (figures["seeds"], figures["buildings"]), fill="black")
+    for k in range(0, 11):
+        y = h - bottom - plot_h * k / 10
+        d.line([(left, y), (left + plot_w, y)], fill=(225, 225, 225))
+        d.text((5, y - 6), "%.1f" % (k / 10), fill="black")
+    n = max(1, len(bins))
+    bw = plot_w / n
+    for i, (label, (hit, total)) in enumerate(bins.items()):
+        r = hit / max(1, total)
+        x0 = left + i * bw + 4
+        d.rectangle([x0, h - bottom - plot_h * r, x0 + bw - 8, h - bottom], fill=(40, 110, 255))
+        d.text((x0, h - bottom + 5), label, fill="black")
+        d.text((x0 + 2, h - bottom - plot_h * r - 14), "%d/%d" % (hit, total), fill="black")
+    fa = figures["unchanged_flagged"]
+    y = h - bottom - plot_h * fa
+    d.line([(left, y), (left + plot_w, y)], fill=(230, 30, 30), width=2)
+    d.text((left + plot_w - 230, y - 14), "unchanged flagged: %.3f" % fa, fill=(230, 30, 30))
+    d.text((left + plot_w / 2 - 40, h - 18), "|dh| (m)", fill="black")
+    im.save(path)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("skysweep")
@@ -84,6 +114,7 @@ def main():
     ap.add_argument("--synth", nargs=argparse.REMAINDER, default=[])
     ap.add_argument("--run", dest="run_flags", default="", help="extra run flags, one string")
     ap.add_argument("--json", help="write the figures here")
+    ap.add_argument("--plot", help="draw recall against |dh| (PNG, needs PIL)")
     a = ap.parse_args()
     all_rows, n_new, n_new_hit, n_new_fp, times = [], 0, 0, 0, []
     for s in seeds_of(a.seeds):
@@ -149,6 +180,8 @@ def main():
         per["detect"].append(t.get("detect", 0))
     figures["mean_ms"] = {k: round(sum(v) / max(1, len(v)), 1) for k, v in per.items()}
     print(json.dumps(figures, indent=1))
+    if a.plot:
+        plot_recall(figures, a.plot)
     if a.json:
         with open(a.json, "w") as f:
             json.dump(figures, f, indent=1)

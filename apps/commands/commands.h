@@ -15,5 +15,6 @@ int RunEvalDetectCommand(int argc, char** argv);
 int RunDetectCommand(int argc, char** argv);
 int RunPlotPrCommand(int argc, char** argv);  // torch-free: PR curves of eval-detect in one plot
 int RunRunCommand(int argc, char** argv);
+int RunChangeCommand(int argc, char** argv);  // torch-free: change detection of a run folder
 
 }  // namespace skysweep::apps

@@ -817,7 +817,9 @@ Options of run_sequence (`skysweep run`); construct with keyword arguments. Path
 images_dir, out_dir, model_path (empty = shipped model), rois_dir (RoI files instead of the
 detector). full = whole image without detection. mask_filter: inside boxes with a building
 outline only the outline keeps its depth. depth: DepthOptions (its min/max depth are set
-per key-frame). follow: 'off', 'dir' or 'stdin'.)doc")
+per key-frame). follow: 'off', 'dir' or 'stdin'. city_model (.obj / .gml) and city_transform
+(transform.json): change detection against the model (change.json per key-frame, changes.json);
+change_options: its options as a JSON text (change/change.h ChangeOptions).)doc")
       .def(py::init([](const py::kwargs& kwargs) {
         auto o = std::make_unique<RunOptions>();
         SetFields(py::cast(o.get(), py::return_value_policy::reference), kwargs, "RunOptions");
@@ -852,6 +854,13 @@ per key-frame). follow: 'off', 'dir' or 'stdin'.)doc")
           "files per key-frame: comma-separated depth, confidence, ply, png, overlay or all")
       .def_readwrite("decode_ahead_frames", &RunOptions::decode_ahead_frames)
       .def_readwrite("background_writes", &RunOptions::background_writes)
+      .def_readwrite("city_model", &RunOptions::city_model)
+      .def_readwrite("city_transform", &RunOptions::city_transform)
+      .def_property(
+          "change_options", [](const RunOptions& o) { return nlohmann::json(o.change).dump(); },
+          [](RunOptions& o, const std::string& text) {
+            o.change = nlohmann::json::parse(text).get<change::ChangeOptions>();
+          })
       .def("validate", &RunOptions::Validate)
       .def(py::pickle(
           [](const RunOptions& o) {
@@ -861,7 +870,8 @@ per key-frame). follow: 'off', 'dir' or 'stdin'.)doc")
                                   o.follow_poll_s, o.min_depth, o.max_depth,
                                   depth::ToJsonString(o.depth), o.num_threads, o.write_report,
                                   o.outputs.ToString(), o.decode_ahead_frames, o.background_writes,
-                                  o.mask_filter, o.detect_every, o.new_view_share);
+                                  o.mask_filter, o.detect_every, o.new_view_share, o.city_model,
+                                  o.city_transform, nlohmann::json(o.change).dump());
           },
           [](const py::tuple& t) {
             RunOptions o;
@@ -889,6 +899,9 @@ per key-frame). follow: 'off', 'dir' or 'stdin'.)doc")
             o.mask_filter = t[21].cast<bool>();
             o.detect_every = t[22].cast<int>();
             o.new_view_share = t[23].cast<double>();
+            o.city_model = t[24].cast<std::string>();
+            o.city_transform = t[25].cast<std::string>();
+            o.change = nlohmann::json::parse(t[26].cast<std::string>()).get<change::ChangeOptions>();
             return o;
           }));
 

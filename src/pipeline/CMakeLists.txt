@@ -1,5 +1,5 @@
 skysweep_add_library(pipeline
-  SOURCES depth_job.cc frame_feed.cc frame_input.cc key_frame_job.cc key_frames.cc mask_filter.cc
+  SOURCES change_run.cc depth_job.cc frame_feed.cc frame_input.cc key_frame_job.cc key_frames.cc mask_filter.cc
           pipeline.cc report.cc roi_source_files.cc roi_tracker.cc torch_module.cc
   DEPS skysweep::core skysweep::io skysweep::depth skysweep::change
   PRIVATE_DEPS skysweep::detect_core nlohmann_json::nlohmann_json ${OpenCV_LIBS} ${CMAKE_DL_LIBS})

@@ -14,6 +14,7 @@
 #include "skysweep/io/image_io.h"
 #include "skysweep/io/roi_json.h"
 #include "skysweep/io/roi_mask.h"
+#include "skysweep/pipeline/change_run.h"
 #include "skysweep/pipeline/pipeline.h"
 #include "skysweep/synth/synth.h"
 
@@ -154,6 +155,20 @@ TEST_F(ChangeRunTest, LabelsMatchTheGroundTruth) {
   std::ifstream html(root_ / "out" / "report.html");
   const std::string report((std::istreambuf_iterator<char>(html)), {});
   EXPECT_NE(report.find("Changes against the city model"), std::string::npos);
+
+  // The same analysis over the written folder (skysweep change --run) finds the same changes.
+  ChangeRunOptions c;
+  c.run_dir = o.out_dir;
+  c.city_model = o.city_model;
+  c.city_transform = o.city_transform;
+  const change::ChangeSummary again = AnalyseRunFolder(c);
+  ASSERT_EQ(again.buildings.size(), result["buildings"].size());
+  for (std::size_t i = 0; i < again.buildings.size(); ++i) {
+    const std::string label = result["buildings"][i]["label"];
+    if (label == "demolished" || label == "height_changed")
+      EXPECT_EQ(change::ToString(again.buildings[i].label), label) << again.buildings[i].id;
+  }
+  EXPECT_EQ(again.new_buildings.size(), result["new"].size());
 }
 
 TEST_F(ChangeRunTest, BadCityModelEndsTheRunBeforeAnyKeyFrame) {

@@ -1,0 +1,27 @@
+// Change detection over an existing `skysweep run` folder (`skysweep change --run DIR`): each
+// key-frame's depth.pfm (and confidence.pfm, rois.json) against a city model, with the cameras of
+// the run's sparse model; writes change.json / change.png into each key-frame folder and
+// OUT/changes.json, as a run with the city model would (change/change.h). The run's boxes are
+// used as they are: without model-guided RoIs a building the detector did not box has no depth
+// (unobserved), and depth.pfm is filtered by the building masks unless the run used
+// --no-mask-filter.
+#pragma once
+
+#include <string>
+
+#include "skysweep/change/change.h"
+
+namespace skysweep::pipeline {
+
+struct ChangeRunOptions {
+  std::string run_dir;         // a `skysweep run` output folder (summary.json, key-frame folders)
+  std::string city_model;      // .obj / .gml
+  std::string city_transform;  // transform.json; empty = the model is in the sequence's frame
+  change::ChangeOptions change;
+  std::string Validate() const;  // empty when valid, else one line naming the field
+};
+
+// Throws InputError naming the file for a missing summary.json, key-frame folder or depth.pfm.
+change::ChangeSummary AnalyseRunFolder(const ChangeRunOptions& options);
+
+}  // namespace skysweep::pipeline
