@@ -22,8 +22,7 @@ int RunChangeCommand(int argc, char** argv) {
       ->required();
   app.add_option("--city-transform", o.city_transform,
                  "transform.json registering the model to the run's sparse model");
-  app.add_option("--change-min-lod", o.change.min_lod_m,
-                 "smallest height change reported, metres")
+  app.add_option("--change-min-lod", o.change.min_lod_m, "smallest height change reported, metres")
       ->capture_default_str();
   if (const int code = ParseCommandLine(app, argc, argv, "change"); code >= 0) return code;
   const FieldFlags fields = {{"run_dir", "--run"},

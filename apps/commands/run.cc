@@ -115,23 +115,24 @@ int RunRunCommand(int argc, char** argv) {
   std::signal(SIGINT, OnInterrupt);
   std::signal(SIGTERM, OnInterrupt);
   FieldFlags fields = DepthFieldFlags();
-  fields.insert(fields.end(), {{"set full, or rois_dir", "use --full or --rois-dir DIR"},
-                               {"set model_path", "pass --model FILE"},
-                               {"rois_dir", "--rois-dir"},
-                               {"sparse_dir", "--sparse"},
-                               {"images_dir", "--images"},
-                               {"out_dir", "--out"},
-                               {"key_every", "--key-every"},
-                               {"detect_every", "--detect-every"},
-                               {"new_view_share", "--new-view-share"},
-                               {"score_threshold", "--score-threshold"},
-                               {"detect_scale", "--detect-scale"},
-                               {"compare_full", "--compare-full"},
-                               {"full and", "--full and"},
-                               {"follow_idle_timeout_s", "--idle-timeout"},
-                               {"decode_ahead_frames", "--decode-ahead"},
-                               {"city_transform needs city_model", "--city-transform needs --city-model"},
-                               {"change.min_lod_m", "--change-min-lod"}});
+  fields.insert(fields.end(),
+                {{"set full, or rois_dir", "use --full or --rois-dir DIR"},
+                 {"set model_path", "pass --model FILE"},
+                 {"rois_dir", "--rois-dir"},
+                 {"sparse_dir", "--sparse"},
+                 {"images_dir", "--images"},
+                 {"out_dir", "--out"},
+                 {"key_every", "--key-every"},
+                 {"detect_every", "--detect-every"},
+                 {"new_view_share", "--new-view-share"},
+                 {"score_threshold", "--score-threshold"},
+                 {"detect_scale", "--detect-scale"},
+                 {"compare_full", "--compare-full"},
+                 {"full and", "--full and"},
+                 {"follow_idle_timeout_s", "--idle-timeout"},
+                 {"decode_ahead_frames", "--decode-ahead"},
+                 {"city_transform needs city_model", "--city-transform needs --city-model"},
+                 {"change.min_lod_m", "--change-min-lod"}});
   const pipeline::RunSummary s =
       WithFlagNames(fields, [&] { return pipeline::RunPipeline(o, &g_stop); });
   std::signal(SIGINT, SIG_DFL);

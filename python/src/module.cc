@@ -864,14 +864,13 @@ change_options: its options as a JSON text (change/change.h ChangeOptions).)doc"
       .def("validate", &RunOptions::Validate)
       .def(py::pickle(
           [](const RunOptions& o) {
-            return py::make_tuple(o.sparse_dir, o.images_dir, o.out_dir, o.model_path, o.rois_dir,
-                                  o.key_every, o.score_threshold, o.detect_scale, o.full,
-                                  o.compare_full, FollowToString(o.follow), o.follow_idle_timeout_s,
-                                  o.follow_poll_s, o.min_depth, o.max_depth,
-                                  depth::ToJsonString(o.depth), o.num_threads, o.write_report,
-                                  o.outputs.ToString(), o.decode_ahead_frames, o.background_writes,
-                                  o.mask_filter, o.detect_every, o.new_view_share, o.city_model,
-                                  o.city_transform, nlohmann::json(o.change).dump());
+            return py::make_tuple(
+                o.sparse_dir, o.images_dir, o.out_dir, o.model_path, o.rois_dir, o.key_every,
+                o.score_threshold, o.detect_scale, o.full, o.compare_full, FollowToString(o.follow),
+                o.follow_idle_timeout_s, o.follow_poll_s, o.min_depth, o.max_depth,
+                depth::ToJsonString(o.depth), o.num_threads, o.write_report, o.outputs.ToString(),
+                o.decode_ahead_frames, o.background_writes, o.mask_filter, o.detect_every,
+                o.new_view_share, o.city_model, o.city_transform, nlohmann::json(o.change).dump());
           },
           [](const py::tuple& t) {
             RunOptions o;
@@ -901,7 +900,8 @@ change_options: its options as a JSON text (change/change.h ChangeOptions).)doc"
             o.new_view_share = t[23].cast<double>();
             o.city_model = t[24].cast<std::string>();
             o.city_transform = t[25].cast<std::string>();
-            o.change = nlohmann::json::parse(t[26].cast<std::string>()).get<change::ChangeOptions>();
+            o.change =
+                nlohmann::json::parse(t[26].cast<std::string>()).get<change::ChangeOptions>();
             return o;
           }));
 

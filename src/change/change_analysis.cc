@@ -221,7 +221,7 @@ struct PixelGeometry {
 struct RoofGrid {
   double x0 = 0, y0 = 0, cell = 0.5;
   int nx = 0, ny = 0;
-  std::vector<float> top;       // model-frame height of the roof, NaN = not the building
+  std::vector<float> top;        // model-frame height of the roof, NaN = not the building
   std::vector<std::uint8_t> in;  // eroded footprint
   // The roof height at plan point p, or NaN when p is not inside the eroded footprint.
   double At(const Eigen::Vector2d& p) const {
@@ -245,7 +245,8 @@ RoofGrid MakeRoofGrid(const CityModel& model, const CityBuilding& b, double marg
     synth::internal::ScreenTriangle st;
     for (int k = 0; k < 3; ++k) {
       // Back to the model frame (origin removed): plan (x, y) in cells and the height.
-      const Vector3d local = t.rotation.transpose() * (b.vertices[tri[k]] - t.translation) / t.scale;
+      const Vector3d local =
+          t.rotation.transpose() * (b.vertices[tri[k]] - t.translation) / t.scale;
       st.x[k] = (local.x() - g.x0) / g.cell;
       st.y[k] = (local.y() - g.y0) / g.cell;
       st.key[k] = local.z();
@@ -385,8 +386,8 @@ std::vector<BuildingEvidence> ModelBuildingEvidence(const CityModel& model, cons
       for (int x = std::max(1, v.x0); x < std::min(v.x1, view.depth.width() - 1); ++x)
         e.roof_pixels += view.BuildingAt(x, y) == v.building && view.up(x, y) >= 0.5;
     e.gone_share = e.measured_pixels > 0 ? static_cast<double>(ground) / e.measured_pixels : 0;
-    e.model_roof_height = o.compare_in_plan && !dh.empty() ? roof_height / dh.size()
-                                                            : building.height();
+    e.model_roof_height =
+        o.compare_in_plan && !dh.empty() ? roof_height / dh.size() : building.height();
     // Spread about the median (the noise); the estimate itself is the roof's mode.
     e.sigma_step = MedianAndSpread(&step).first;
     e.dh_spread = MedianAndSpread(&dh).second;

@@ -239,7 +239,7 @@ json ChangeSummaryToJson(const CityModel& model, const ChangeSummary& s,
                          {"area_m2", f.area_m2},
                          {"ground_z", Round(f.ground_z, 1e-3)},
                          {"footprint", footprint},
-                         {"cells", CellsJson(f.cells)},
+                         {"cells_local", CellsJson(f.cells)},
                          {"key_frames", f.key_frames}});
   }
   j["new"] = fresh;

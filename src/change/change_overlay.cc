@@ -80,19 +80,16 @@ ImageU8 DrawChangeOverlay(ImageView<const std::uint8_t> image, const ModelView& 
   }
   // Legend, top left.
   cv::Mat mat = AsMat(out);
-  const std::pair<const char*, Rgb> legend[] = {{"unchanged", {40, 200, 60}},
-                                                {"demolished", {230, 30, 30}},
-                                                {"raised", {255, 150, 0}},
-                                                {"lowered", {40, 110, 255}},
-                                                {"new", {230, 0, 230}},
-                                                {"unobserved", {150, 150, 150}}};
+  const std::pair<const char*, Rgb> legend[] = {
+      {"unchanged", {40, 200, 60}}, {"demolished", {230, 30, 30}}, {"raised", {255, 150, 0}},
+      {"lowered", {40, 110, 255}},  {"new", {230, 0, 230}},        {"unobserved", {150, 150, 150}}};
   const int row = std::max(12, H / 40);
   cv::rectangle(mat, cv::Rect(0, 0, 7 * row, row * 6 + row / 2), cv::Scalar(0, 0, 0), cv::FILLED);
   for (int i = 0; i < 6; ++i) {
     const Rgb c = legend[i].second;
     const int y = row / 4 + i * row;
-    cv::rectangle(mat, cv::Rect(row / 4, y, row - row / 4, row - row / 4), cv::Scalar(c.r, c.g, c.b),
-                  cv::FILLED);
+    cv::rectangle(mat, cv::Rect(row / 4, y, row - row / 4, row - row / 4),
+                  cv::Scalar(c.r, c.g, c.b), cv::FILLED);
     cv::putText(mat, legend[i].first, cv::Point(row + row / 4, y + row * 3 / 4),
                 cv::FONT_HERSHEY_SIMPLEX, row / 30.0, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
   }

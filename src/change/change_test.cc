@@ -36,7 +36,8 @@ Camera ObliqueCamera(double x = 0) {
 // The town of the tests: four buildings and the ground (a huge flat slab, id "ground").
 std::vector<CityBuilding> Town(double dh_b = 0, bool with_c = true, double dh_d = 0,
                                bool with_new = false) {
-  std::vector<CityBuilding> b = {Box("a", -40, -10, -20, 10, 12), Box("b", -10, -10, 10, 10, 15 + dh_b),
+  std::vector<CityBuilding> b = {Box("a", -40, -10, -20, 10, 12),
+                                 Box("b", -10, -10, 10, 10, 15 + dh_b),
                                  Box("d", 20, -10, 40, 10, 18 + dh_d)};
   if (with_c) b.push_back(Box("c", -75, 15, -55, 30, 10));
   if (with_new) b.push_back(Box("e", -12, -35, 8, -20, 9));
@@ -228,7 +229,7 @@ TEST(ChangeFusionTest, NewBuildingsSeenTwiceAreOne) {
     return c;
   };
   fusion.Add(frame("1.png", 0));
-  fusion.Add(frame("2.png", 2));   // overlaps the first
+  fusion.Add(frame("2.png", 2));    // overlaps the first
   fusion.Add(frame("3.png", 100));  // elsewhere
   const ChangeSummary s = fusion.Result();
   ASSERT_EQ(s.new_buildings.size(), 2u);

@@ -72,11 +72,11 @@ CityTransform ReadCityTransform(const std::string& path) {
   }
   SKYSWEEP_REQUIRE(j.is_object()) << path << ": must be a JSON object";
   for (const auto& item : j.items()) {
-    static const char* kKnown[] = {"origin", "scale", "rotation", "quaternion", "translation",
-                                   "srs"};
-    SKYSWEEP_REQUIRE(std::find_if(std::begin(kKnown), std::end(kKnown), [&](const char* k) {
-                       return item.key() == k;
-                     }) != std::end(kKnown))
+    static const char* kKnown[] = {"origin",     "scale",       "rotation",
+                                   "quaternion", "translation", "srs"};
+    SKYSWEEP_REQUIRE(std::find_if(std::begin(kKnown), std::end(kKnown),
+                                  [&](const char* k) { return item.key() == k; }) !=
+                     std::end(kKnown))
         << path << ": unknown field '" << item.key() << "'";
   }
   CityTransform t;
@@ -117,7 +117,8 @@ void WriteCityTransform(const std::string& path, const CityTransform& t) {
   j["origin"] = {t.origin.x(), t.origin.y(), t.origin.z()};
   j["scale"] = t.scale;
   json rows = json::array();
-  for (int i = 0; i < 3; ++i) rows.push_back({t.rotation(i, 0), t.rotation(i, 1), t.rotation(i, 2)});
+  for (int i = 0; i < 3; ++i)
+    rows.push_back({t.rotation(i, 0), t.rotation(i, 1), t.rotation(i, 2)});
   j["rotation"] = rows;
   j["translation"] = {t.translation.x(), t.translation.y(), t.translation.z()};
   WriteFileAtomically(path, [&](const std::string& temp) {
@@ -142,8 +143,8 @@ double CityModel::HeightOf(const Vector3d& x_seq) const {
 }
 
 Eigen::Vector2d CityModel::PlanOf(const Vector3d& x_seq) const {
-  const Vector3d local = transform.rotation.transpose() * (x_seq - transform.translation) /
-                         transform.scale;
+  const Vector3d local =
+      transform.rotation.transpose() * (x_seq - transform.translation) / transform.scale;
   return local.head<2>();
 }
 
@@ -252,7 +253,8 @@ CityModel ReadCityModelObj(const std::string& path, const CityTransform& transfo
   config.mtl_search_path = "";  // materials are not used
   tinyobj::ObjReader reader;
   const bool ok = reader.ParseFromString(text, "", config);
-  SKYSWEEP_REQUIRE(ok) << path << ": " << (reader.Error().empty() ? "not an OBJ file" : reader.Error());
+  SKYSWEEP_REQUIRE(ok) << path << ": "
+                       << (reader.Error().empty() ? "not an OBJ file" : reader.Error());
   const tinyobj::attrib_t& attrib = reader.GetAttrib();
   const int num_vertices = static_cast<int>(attrib.vertices.size() / 3);
   std::map<std::string, int> index;  // group name -> building (a reopened group adds to it)
@@ -277,8 +279,9 @@ CityModel ReadCityModelObj(const std::string& path, const CityTransform& transfo
             << path << ": building '" << shape.name << "' has a face with a missing vertex "
             << v + 1;
         auto [lit, fresh] = local.emplace(v, static_cast<int>(b.vertices.size()));
-        if (fresh) b.vertices.emplace_back(attrib.vertices[3 * v], attrib.vertices[3 * v + 1],
-                                           attrib.vertices[3 * v + 2]);
+        if (fresh)
+          b.vertices.emplace_back(attrib.vertices[3 * v], attrib.vertices[3 * v + 1],
+                                  attrib.vertices[3 * v + 2]);
         tri[k] = lit->second;
       }
       b.triangles.push_back(tri);

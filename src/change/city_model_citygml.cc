@@ -56,7 +56,8 @@ void AddPolygon(const citygml::Polygon& polygon, const std::string& path, CityBu
     // Rings repeat their first vertex at the end; the tesselator keeps it as a sliver.
     const Vector3d e1 = b->vertices[t[1]] - b->vertices[t[0]];
     const Vector3d e2 = b->vertices[t[2]] - b->vertices[t[0]];
-    if (e1.cross(e2).norm() > 1e-12 * (e1.squaredNorm() + e2.squaredNorm())) b->triangles.push_back(t);
+    if (e1.cross(e2).norm() > 1e-12 * (e1.squaredNorm() + e2.squaredNorm()))
+      b->triangles.push_back(t);
   }
 }
 
@@ -75,8 +76,7 @@ void AddCityObject(const citygml::CityObject& o, const std::string& path, CityBu
 
 CityModel ReadCityModelCityGml(const std::string& path, const CityTransform& transform) {
   std::error_code ec;
-  SKYSWEEP_REQUIRE(std::filesystem::is_regular_file(path, ec))
-      << path << ": city model not found";
+  SKYSWEEP_REQUIRE(std::filesystem::is_regular_file(path, ec)) << path << ": city model not found";
   citygml::ParserParams params;
   params.tesselate = true;
   params.optimize = false;
@@ -103,8 +103,7 @@ CityModel ReadCityModelCityGml(const std::string& path, const CityTransform& tra
     SKYSWEEP_REQUIRE(seen.emplace(b.id, 1).second)
         << path << ": gml:id '" << b.id << "' appears twice";
     AddCityObject(*root, path, &b);
-    SKYSWEEP_REQUIRE(!b.triangles.empty())
-        << path << ": building '" << b.id << "' has no polygons";
+    SKYSWEEP_REQUIRE(!b.triangles.empty()) << path << ": building '" << b.id << "' has no polygons";
     buildings.push_back(std::move(b));
   }
   SKYSWEEP_REQUIRE(!buildings.empty()) << path << ": no bldg:Building";

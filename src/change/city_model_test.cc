@@ -100,15 +100,17 @@ TEST_F(CityModelTest, TransformFileReadsQuaternionOrMatrixAndNamesBadFields) {
   EXPECT_LT((back.rotation - t.rotation).norm(), 1e-15);
   EXPECT_EQ(back.origin, t.origin);
 
-  EXPECT_NE(ErrorOf([&] { ReadCityTransform(Write("a.json", R"({"scael": 1})")); })
-                .find("unknown field 'scael'"),
+  EXPECT_NE(ErrorOf([&] {
+              ReadCityTransform(Write("a.json", R"({"scael": 1})"));
+            }).find("unknown field 'scael'"),
             std::string::npos);
   EXPECT_NE(ErrorOf([&] {
               ReadCityTransform(Write("b.json", R"({"rotation": [[1,0,0],[0,1,0],[0,0,2]]})"));
             }).find("b.json: rotation is not a rotation"),
             std::string::npos);
-  EXPECT_NE(ErrorOf([&] { ReadCityTransform(Write("c.json", R"({"origin": [1, "x", 3]})")); })
-                .find("origin[1] is not a number"),
+  EXPECT_NE(ErrorOf([&] {
+              ReadCityTransform(Write("c.json", R"({"origin": [1, "x", 3]})"));
+            }).find("origin[1] is not a number"),
             std::string::npos);
   EXPECT_NE(ErrorOf([&] { ReadCityTransform(Write("d.json", "{")); }).find("d.json: not JSON"),
             std::string::npos);
@@ -191,16 +193,16 @@ TEST_F(CityModelTest, BadCityGmlFilesAreRefusedWithOneLine) {
   const CityTransform t;
   std::string dup = kCityGml;
   dup.replace(dup.find("BLDG_2"), 6, "BLDG_1");
-  EXPECT_NE(ErrorOf([&] { ReadCityModelCityGml(Write("dup.gml", dup), t); })
-                .find("dup.gml: gml:id 'BLDG_1' appears twice"),
+  EXPECT_NE(ErrorOf([&] {
+              ReadCityModelCityGml(Write("dup.gml", dup), t);
+            }).find("dup.gml: gml:id 'BLDG_1' appears twice"),
             std::string::npos);
   std::string nan = kCityGml;
   nan.replace(nan.find("30 10 10"), 8, "30 nan 10");
   const std::string nan_error = ErrorOf([&] { ReadCityModelCityGml(Write("nan.gml", nan), t); });
   EXPECT_NE(nan_error.find("nan.gml: "), std::string::npos) << nan_error;
   EXPECT_EQ(nan_error.find('\n'), std::string::npos);
-  EXPECT_NE(ErrorOf([&] { ReadCityModelCityGml(Write("x.gml", "<a><b></a>"), t); })
-                .find("x.gml: "),
+  EXPECT_NE(ErrorOf([&] { ReadCityModelCityGml(Write("x.gml", "<a><b></a>"), t); }).find("x.gml: "),
             std::string::npos);
   EXPECT_NE(ErrorOf([&] {
               ReadCityModelCityGml(Write("e.gml", R"(<?xml version="1.0"?>

@@ -87,8 +87,8 @@ change::ChangeSummary AnalyseRunFolder(const ChangeRunOptions& o) {
     // The coarsest sweep of the key-frame, as the run saw it.
     const json& range = k.at("depth_range");
     const int planes = summary["options"]["depth"]["plane_sets"][0].value("num_planes", 128);
-    m.inverse_depth_step = (1.0 / range[0].get<double>() - 1.0 / range[1].get<double>()) /
-                           std::max(1, planes - 1);
+    m.inverse_depth_step =
+        (1.0 / range[0].get<double>() - 1.0 / range[1].get<double>()) / std::max(1, planes - 1);
     for (const json& s : k.value("roi_sweeps", json::array()))
       m.inverse_depth_step = std::max(m.inverse_depth_step, s.value("inverse_depth_step", 0.0));
     if (fs::is_regular_file(dir / "rois.json")) {
@@ -113,15 +113,17 @@ change::ChangeSummary AnalyseRunFolder(const ChangeRunOptions& o) {
     fusion.Add(c);
     WriteJsonFile((dir / "change.json").string(), change::KeyFrameChangeToJson(model, c));
     if (!images_dir.empty() && fs::is_regular_file(fs::path(images_dir) / name)) {
-      const ImageU8 rgb =
-          ReadImageRgbResized((fs::path(images_dir) / name).string(), depth.width(), depth.height());
-      WriteImage((dir / "change.png").string(), change::DrawChangeOverlay(rgb.view(), view, c, m).view());
+      const ImageU8 rgb = ReadImageRgbResized((fs::path(images_dir) / name).string(), depth.width(),
+                                              depth.height());
+      WriteImage((dir / "change.png").string(),
+                 change::DrawChangeOverlay(rgb.view(), view, c, m).view());
     }
     SKYSWEEP_LOG(kInfo) << "change: " << name << ": " << c.buildings.size() << " model buildings, "
                         << c.new_buildings.size() << " new";
   }
   const change::ChangeSummary result = fusion.Result();
-  WriteJsonFile((run / "changes.json").string(), change::ChangeSummaryToJson(model, result, o.change));
+  WriteJsonFile((run / "changes.json").string(),
+                change::ChangeSummaryToJson(model, result, o.change));
   return result;
 }
 

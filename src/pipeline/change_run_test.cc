@@ -1,5 +1,7 @@
 // End to end: a two-epoch synthetic flight (synth --changes) run against its city model, with the
 // ground-truth masks as the detector's boxes; the fused labels match the exact ones.
+#include "skysweep/pipeline/change_run.h"
+
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -14,7 +16,6 @@
 #include "skysweep/io/image_io.h"
 #include "skysweep/io/roi_json.h"
 #include "skysweep/io/roi_mask.h"
-#include "skysweep/pipeline/change_run.h"
 #include "skysweep/pipeline/pipeline.h"
 #include "skysweep/synth/synth.h"
 

@@ -129,10 +129,9 @@ json KeyFrameToJson(const KeyFrameSummary& k) {
 json ChangeCountsJson(const change::ChangeSummary& s, bool with_model) {
   if (!with_model) return nullptr;
   json j;
-  for (change::ChangeLabel l :
-       {change::ChangeLabel::kUnchanged, change::ChangeLabel::kDemolished,
-        change::ChangeLabel::kHeightChanged, change::ChangeLabel::kNew,
-        change::ChangeLabel::kUnobserved})
+  for (change::ChangeLabel l : {change::ChangeLabel::kUnchanged, change::ChangeLabel::kDemolished,
+                                change::ChangeLabel::kHeightChanged, change::ChangeLabel::kNew,
+                                change::ChangeLabel::kUnobserved})
     j[change::ToString(l)] = s.Count(l);
   return j;
 }
@@ -148,8 +147,8 @@ ReportTable ChangeTable(const change::ChangeSummary& s) {
            std::to_string(s.Count(change::ChangeLabel::kUnobserved)) +
            ". Overlay colours: unchanged green, demolished red, raised orange, lowered blue, "
            "new magenta, unobserved grey.";
-  t.header = {"building", "label", "height change", "level of detection", "probability",
-              "key-frames"};
+  t.header = {"building",           "label",       "height change",
+              "level of detection", "probability", "key-frames"};
   std::vector<const change::FusedBuilding*> changed;
   for (const change::FusedBuilding& b : s.buildings)
     if (b.label == change::ChangeLabel::kDemolished ||
@@ -378,7 +377,7 @@ class Runner {
   std::shared_ptr<RoiSource> roi_source_;
   std::unique_ptr<RoiTracker> tracker_;  // detector runs with detect_every > 1 (not in job mode)
   std::unique_ptr<depth::DepthEngine> engine_;
-  std::unique_ptr<change::CityModel> city_;      // with options_.city_model
+  std::unique_ptr<change::CityModel> city_;       // with options_.city_model
   std::unique_ptr<change::ChangeFusion> fusion_;  // evidence of the key-frames so far
   bool job_mode_ = false;  // PrepareJob: no summary per key-frame, wall time given by the caller
   double job_total_s_ = 0;
@@ -762,8 +761,8 @@ ReportFrame Runner::WriteKeyFrame(const ComputedKeyFrame& job, KeyFrameSummary* 
         out.close();
         SKYSWEEP_REQUIRE(out.good()) << "cannot write " << path;
       });
-      const ImageU8 overlay = change::DrawChangeOverlay(ref.image.view(), *job.model_view,
-                                                        job.change, job.measurement);
+      const ImageU8 overlay =
+          change::DrawChangeOverlay(ref.image.view(), *job.model_view, job.change, job.measurement);
       rf.change = picture("change.png", "thumb_change.jpg", true, overlay);
     }
     fs::remove_all(final_dir, ec);
@@ -796,10 +795,9 @@ std::vector<std::pair<std::string, std::string>> Runner::ReportFacts(
       counts += (counts.empty() ? "" : ", ") + label + " " + std::to_string(n);
     facts.push_back({"city model RoIs", std::to_string(k.num_model_rois)});
     facts.push_back({"changes (this key-frame)", counts.empty() ? "none seen" : counts});
-    facts.push_back({"change analysis", Fixed(k.timings.Get("change.render") +
-                                                  k.timings.Get("change.compare"),
-                                              0) +
-                                            " ms"});
+    facts.push_back(
+        {"change analysis",
+         Fixed(k.timings.Get("change.render") + k.timings.Get("change.compare"), 0) + " ms"});
   }
   return facts;
 }
@@ -810,7 +808,8 @@ void Runner::LoadCityModel() {
   const change::CityTransform transform = options_.city_transform.empty()
                                               ? change::CityTransform{}
                                               : change::ReadCityTransform(options_.city_transform);
-  city_ = std::make_unique<change::CityModel>(change::ReadCityModel(options_.city_model, transform));
+  city_ =
+      std::make_unique<change::CityModel>(change::ReadCityModel(options_.city_model, transform));
   fusion_ = std::make_unique<change::ChangeFusion>(*city_, options_.change);
   SKYSWEEP_LOG(kInfo) << "city model: " << city_->buildings.size() << " buildings from "
                       << options_.city_model << " in " << Fixed(t.ElapsedMs(), 0) << " ms";

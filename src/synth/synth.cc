@@ -699,7 +699,8 @@ void RunSynthFlight(const FlightOptions& options, std::uint64_t seed, const std:
     if (edit) boxes.push_back(frame.boxes);
     SKYSWEEP_LOG(kInfo) << "synth flight: frame " << k + 1 << "/" << cams.size();
   }
-  if (edit) WriteChangeFiles(town, options, &*edit, boxes, cams, writer.staging_dir() + "/city_model");
+  if (edit)
+    WriteChangeFiles(town, options, &*edit, boxes, cams, writer.staging_dir() + "/city_model");
   SceneInfo info;
   info.mode = "flight";
   info.seeds = {seed};

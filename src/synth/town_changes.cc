@@ -18,10 +18,10 @@
 
 namespace skysweep::synth {
 
-using ::skysweep::internal::JsonValue;
-using ::skysweep::internal::RejectUnknownKeys;
 using internal::Rng;
 using nlohmann::json;
+using ::skysweep::internal::JsonValue;
+using ::skysweep::internal::RejectUnknownKeys;
 
 std::string TownChangeOptions::Validate() const {
   std::ostringstream e;
@@ -234,15 +234,14 @@ TownEdit EditTown(const Town& original, const std::vector<Camera>& cameras,
     if (!free || town.buildings.size() >= 65535) continue;
     // Clear trees, hedges and cars on the plot.
     const Rect2 plot{r.x0 - 1, r.y0 - 1, r.x1 + 1, r.y1 + 1};
-    town.triangles.erase(
-        std::remove_if(town.triangles.begin(), town.triangles.end(),
-                       [&](const SceneTriangle& s) {
-                         if (s.instance != 0) return false;
-                         for (const V3f& v : s.v)
-                           if (plot.Contains(v.x(), v.y())) return true;
-                         return false;
-                       }),
-        town.triangles.end());
+    town.triangles.erase(std::remove_if(town.triangles.begin(), town.triangles.end(),
+                                        [&](const SceneTriangle& s) {
+                                          if (s.instance != 0) return false;
+                                          for (const V3f& v : s.v)
+                                            if (plot.Contains(v.x(), v.y())) return true;
+                                          return false;
+                                        }),
+                         town.triangles.end());
     const auto inst = static_cast<std::uint16_t>(town.buildings.size() + 1);
     AddBoxBuilding(&town, r, h, inst, rng.Seed32());
     ++added;

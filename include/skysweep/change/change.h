@@ -77,7 +77,13 @@ struct ChangeOptions {
 void to_json(nlohmann::json& j, const ChangeOptions& o);
 void from_json(const nlohmann::json& j, ChangeOptions& o);
 
-enum class ChangeLabel : std::uint8_t { kUnchanged, kDemolished, kHeightChanged, kNew, kUnobserved };
+enum class ChangeLabel : std::uint8_t {
+  kUnchanged,
+  kDemolished,
+  kHeightChanged,
+  kNew,
+  kUnobserved
+};
 const char* ToString(ChangeLabel label);
 
 // The model seen by one camera.
@@ -119,23 +125,23 @@ struct BuildingEvidence {
   long long roof_pixels = 0;      // the model's roof pixels in view (a height change needs them)
   // Measured pixels whose surface lies at ground level / measured pixels.
   double gone_share = 0;
-  double dh = 0;                  // mode of measured - model roof height, m
-  double model_roof_height = 0;   // the model's roof above its ground where compared, m
-  double dh_spread = 0;           // 1.4826 * MAD of it, m
-  double sigma_step = 0;          // median height error of one plane step, m
-  double sigma_dh = 0;            // standard error of dh, m
-  double lod = 0;                 // level of detection (95 %), m
+  double dh = 0;                 // mode of measured - model roof height, m
+  double model_roof_height = 0;  // the model's roof above its ground where compared, m
+  double dh_spread = 0;          // 1.4826 * MAD of it, m
+  double sigma_step = 0;         // median height error of one plane step, m
+  double sigma_dh = 0;           // standard error of dh, m
+  double lod = 0;                // level of detection (95 %), m
   ChangeLabel label = ChangeLabel::kUnobserved;
   double probability = 0;  // of the label
 };
 
 // A detector mask over no model building, higher than the ground: a new-building candidate.
 struct NewBuildingEvidence {
-  int roi = -1;                             // index of the detector box
-  std::vector<Eigen::Vector2i> cells;       // 1 m cells of the model plan (x, y), sorted
-  double height = 0;                        // 90th percentile height above ground, m
-  double ground_z = 0;                      // model ground under it (model frame)
-  long long pixels = 0;                     // elevated measured pixels
+  int roi = -1;                        // index of the detector box
+  std::vector<Eigen::Vector2i> cells;  // 1 m cells of the model plan (x, y), sorted
+  double height = 0;                   // 90th percentile height above ground, m
+  double ground_z = 0;                 // model ground under it (model frame)
+  long long pixels = 0;                // elevated measured pixels
   double probability = 0;
   double area_m2() const { return static_cast<double>(cells.size()); }
 };

@@ -30,7 +30,7 @@ struct CityTransform {
   Vector3d translation = Vector3d::Zero();
 
   Vector3d ToSequence(const Vector3d& x_file) const;
-  Vector3d FromSequence(const Vector3d& x_seq) const;  // inverse (model file coordinates)
+  Vector3d FromSequence(const Vector3d& x_seq) const;        // inverse (model file coordinates)
   Vector3d UpInSequence() const { return rotation.col(2); }  // the model's z axis, unit
   // Empty when valid (finite, scale > 0, rotation orthonormal with det +1 within 1e-6), else one
   // line naming the field.
@@ -44,8 +44,8 @@ CityTransform ReadCityTransform(const std::string& path);
 void WriteCityTransform(const std::string& path, const CityTransform& transform);
 
 struct CityBuilding {
-  std::string id;                        // OBJ group name / gml:id
-  std::vector<Vector3d> vertices;        // sequence frame
+  std::string id;                          // OBJ group name / gml:id
+  std::vector<Vector3d> vertices;          // sequence frame
   std::vector<Eigen::Vector3i> triangles;  // indices into vertices
   // Model frame (local, z up, model units): lowest and highest vertex height, footprint bounds.
   double ground_z = 0, top_z = 0;

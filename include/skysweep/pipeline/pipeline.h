@@ -157,7 +157,7 @@ struct SkippedFrame {
 struct RunSummary {
   std::vector<KeyFrameSummary> key_frames;
   change::ChangeSummary changes;  // with a city model: the labels fused over the sequence
-  int frames_seen = 0;                       // frames used (skipped ones not counted)
+  int frames_seen = 0;            // frames used (skipped ones not counted)
   std::vector<SkippedFrame> skipped_frames;  // online mode only
   bool interrupted = false;
   double total_s = 0;

@@ -17,8 +17,8 @@
 namespace skysweep::synth {
 
 struct TownChangeOptions {
-  double demolished_share = 0.12;     // of the buildings the flight sees, [0, 1]
-  double height_changed_share = 0.3;  // of the buildings the flight sees, [0, 1]
+  double demolished_share = 0.12;                 // of the buildings the flight sees, [0, 1]
+  double height_changed_share = 0.3;              // of the buildings the flight sees, [0, 1]
   double min_abs_dh_m = 0.5, max_abs_dh_m = 6.0;  // |dh| uniform in [min, max], (0, 50]
   int new_buildings = 3;                          // added on free ground in view, [0, 100]
   // The written model: LoD1 prisms (flat roofs at mid-roof height) instead of the LoD2 meshes.
@@ -36,18 +36,18 @@ void to_json(nlohmann::json& j, const TownChangeOptions& o);
 void from_json(const nlohmann::json& j, TownChangeOptions& o);
 
 struct BuildingChangeTruth {
-  std::string id;     // "b<instance>" (model buildings) or "n<k>" (new ones)
-  std::string label;  // "unchanged" | "demolished" | "height_changed" | "new"
-  double dh_m = 0;    // height_changed: roof height change (every roof point moves by it)
-  double height_m = 0;                    // new: height above ground
+  std::string id;       // "b<instance>" (model buildings) or "n<k>" (new ones)
+  std::string label;    // "unchanged" | "demolished" | "height_changed" | "new"
+  double dh_m = 0;      // height_changed: roof height change (every roof point moves by it)
+  double height_m = 0;  // new: height above ground
   std::vector<Eigen::Vector2d> footprint;  // new: corners in model file coordinates (x, y)
   std::uint16_t instance = 0;              // id in the edited town's masks (0: demolished)
   std::vector<std::string> frames;         // frames that see it (filled by the flight writer)
 };
 
 struct TownEdit {
-  Town edited;                              // what the flight renders
-  std::vector<BuildingChangeTruth> truth;   // every original building, then the new ones
+  Town edited;                             // what the flight renders
+  std::vector<BuildingChangeTruth> truth;  // every original building, then the new ones
 };
 
 // Edits `original` with the seed: picks among the buildings whose centre some camera sees.
