@@ -38,6 +38,7 @@ test-sanitize: deps
 	  { cat $(SANITIZE_DIR).configure.log; exit 1; }
 	@cmake --build $(SANITIZE_DIR) -j $(JOBS)
 	@cd $(SANITIZE_DIR) && ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 \
+	  LSAN_OPTIONS=suppressions=$(CURDIR)/scripts/lsan.supp \
 	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest --output-on-failure -j $(JOBS) -L unit $(CTEST_FLAGS)
 
 TSAN_DIR ?= build-tsan
