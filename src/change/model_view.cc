@@ -53,21 +53,9 @@ bool InFrustum(const Camera& camera, const Vector3d& lo, const Vector3d& hi) {
 void ProjectTriangle(const Camera& camera, const Vector3d (&world)[3], int id,
                      std::vector<ScreenTriangle>* out) {
   Vector3d p[3];
-  int in_front = 0;
-  for (int v = 0; v < 3; ++v) {
-    p[v] = camera.WorldToCamera(world[v]);
-    in_front += p[v].z() >= kNear;
-  }
-  if (in_front == 0) return;
+  for (int v = 0; v < 3; ++v) p[v] = camera.WorldToCamera(world[v]);
   Vector3d poly[4];
-  int m = 0;
-  for (int v = 0; v < 3; ++v) {  // Sutherland-Hodgman against z >= kNear
-    const Vector3d& a = p[v];
-    const Vector3d& b = p[(v + 1) % 3];
-    const bool ain = a.z() >= kNear, bin = b.z() >= kNear;
-    if (ain) poly[m++] = a;
-    if (ain != bin) poly[m++] = a + (kNear - a.z()) / (b.z() - a.z()) * (b - a);
-  }
+  const int m = synth::internal::ClipToNearPlane(p, kNear, poly);
   double sx[4], sy[4], key[4];
   for (int v = 0; v < m; ++v) {
     key[v] = 1.0 / poly[v].z();

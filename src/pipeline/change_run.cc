@@ -6,6 +6,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "json_file.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/logging.h"
 #include "skysweep/io/depth_io.h"
@@ -26,15 +27,6 @@ std::string ChangeRunOptions::Validate() const {
 }
 
 namespace {
-
-void WriteJsonFile(const std::string& path, const json& j) {
-  WriteFileAtomically(path, [&](const std::string& tmp) {
-    std::ofstream out(tmp);
-    out << j.dump(1) << '\n';
-    out.close();
-    SKYSWEEP_REQUIRE(out.good()) << "cannot write " << path;
-  });
-}
 
 json ReadJsonFile(const std::string& path) {
   const std::string text = ReadFileToString(path, "run summary");

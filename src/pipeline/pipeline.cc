@@ -31,6 +31,7 @@
 #include "frame_feed.h"
 #include "frame_input.h"
 #include "io/opencv_image.h"
+#include "json_file.h"
 #include "key_frame_runner.h"
 #include "mask_filter.h"
 #include "roi_source.h"
@@ -753,14 +754,8 @@ ReportFrame Runner::WriteKeyFrame(const ComputedKeyFrame& job, KeyFrameSummary* 
       }
     }
     if (job.model_view) {
-      const std::string path = (tmp_dir / "change.json").string();
-      const json cj = change::KeyFrameChangeToJson(*city_, job.change);
-      WriteFileAtomically(path, [&](const std::string& tmp) {
-        std::ofstream out(tmp);
-        out << cj.dump(1) << '\n';
-        out.close();
-        SKYSWEEP_REQUIRE(out.good()) << "cannot write " << path;
-      });
+      WriteJsonFile((tmp_dir / "change.json").string(),
+                    change::KeyFrameChangeToJson(*city_, job.change));
       const ImageU8 overlay =
           change::DrawChangeOverlay(ref.image.view(), *job.model_view, job.change, job.measurement);
       rf.change = picture("change.png", "thumb_change.jpg", true, overlay);
@@ -861,14 +856,8 @@ void Runner::AnalyseChanges(const Frame& ref, ComputedKeyFrame* job) {
 
 void Runner::WriteChanges() const {
   if (!city_) return;
-  const json j = change::ChangeSummaryToJson(*city_, summary_.changes, options_.change);
-  const std::string path = (fs::path(options_.out_dir) / "changes.json").string();
-  WriteFileAtomically(path, [&](const std::string& tmp) {
-    std::ofstream out(tmp);
-    out << j.dump(1) << '\n';
-    out.close();
-    SKYSWEEP_REQUIRE(out.good()) << "cannot write " << path;
-  });
+  WriteJsonFile((fs::path(options_.out_dir) / "changes.json").string(),
+                change::ChangeSummaryToJson(*city_, summary_.changes, options_.change));
 }
 
 // The paper's per-key-frame pipeline (Fig. 5): bundle, depth range, detection, selective depth,

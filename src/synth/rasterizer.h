@@ -25,6 +25,28 @@ inline void SetRowRange(ScreenTriangle* t, int height) {
   t->row1 = static_cast<int>(std::min(static_cast<double>(height), std::floor(ymax - 0.5) + 1.0));
 }
 
+// Clips the camera-frame triangle p[0..2] to z >= near (Sutherland-Hodgman): writes the 0, 3 or 4
+// vertices of the clipped polygon to poly (in order) and returns their count.
+template <typename Vec3>
+inline int ClipToNearPlane(const Vec3 (&p)[3], double near, Vec3 (&poly)[4]) {
+  int in_front = 0;
+  for (int v = 0; v < 3; ++v) in_front += p[v].z() >= near;
+  if (in_front == 0) return 0;
+  if (in_front == 3) {
+    for (int v = 0; v < 3; ++v) poly[v] = p[v];
+    return 3;
+  }
+  int m = 0;
+  for (int v = 0; v < 3; ++v) {
+    const Vec3& a = p[v];
+    const Vec3& b = p[(v + 1) % 3];
+    const bool ain = a.z() >= near, bin = b.z() >= near;
+    if (ain) poly[m++] = a;
+    if (ain != bin) poly[m++] = a + (near - a.z()) / (b.z() - a.z()) * (b - a);
+  }
+  return m;
+}
+
 // Calls fn(x, y, key) for every pixel (x, y) of rows [row0, row1) and columns [0, width) whose
 // centre (x + 0.5, y + 0.5) lies inside or on the triangle.
 template <typename Fn>

@@ -321,32 +321,10 @@ class RendererImpl final : public Renderer {
       const SceneTriangle& tri = tris_[i];
       if (cull_back && normal_[i].dot(C) + plane_d_[i] <= 0) continue;  // camera behind the face
       Vector3d p[3];
-      int in_front = 0;
-      for (int v = 0; v < 3; ++v) {
-        p[v] = Rt * (tri.v[v].cast<double>() - C);
-        in_front += p[v].z() >= near;
-      }
-      if (in_front == 0) continue;
-      // Sutherland-Hodgman against z >= near (at most 4 vertices).
+      for (int v = 0; v < 3; ++v) p[v] = Rt * (tri.v[v].cast<double>() - C);
       Vector3d poly[4];
-      int m = 0;
-      if (in_front == 3) {
-        poly[0] = p[0];
-        poly[1] = p[1];
-        poly[2] = p[2];
-        m = 3;
-      } else {
-        for (int v = 0; v < 3; ++v) {
-          const Vector3d& a = p[v];
-          const Vector3d& b = p[(v + 1) % 3];
-          const bool ain = a.z() >= near, bin = b.z() >= near;
-          if (ain) poly[m++] = a;
-          if (ain != bin) {
-            const double t = (near - a.z()) / (b.z() - a.z());
-            poly[m++] = a + t * (b - a);
-          }
-        }
-      }
+      const int m = internal::ClipToNearPlane(p, near, poly);
+      if (m == 0) continue;
       double sx[4], sy[4], key[4];
       double xmin = 1e300, xmax = -1e300, ymin = 1e300, ymax = -1e300;
       for (int v = 0; v < m; ++v) {
