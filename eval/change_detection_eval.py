@@ -113,6 +113,8 @@ def main():
     ap.add_argument("--model", default="obj", choices=["obj", "gml"])
     ap.add_argument("--synth", nargs=argparse.REMAINDER, default=[])
     ap.add_argument("--run", dest="run_flags", default="", help="extra run flags, one string")
+    ap.add_argument("--refine", action="store_true",
+                    help="then `skysweep change --run ... --refine-registration` on each run")
     ap.add_argument("--json", help="write the figures here")
     ap.add_argument("--plot", help="draw recall against |dh| (PNG, needs PIL)")
     a = ap.parse_args()
@@ -128,6 +130,10 @@ def main():
              "--out", result, "--city-model", os.path.join(cm, "city." + a.model),
              "--city-transform", os.path.join(cm, "transform.json"), "--outputs", "depth",
              "--no-report"] + a.run_flags.split())
+        if a.refine:
+            run([a.skysweep, "change", "--run", result, "--city-model",
+                 os.path.join(cm, "city." + a.model), "--city-transform",
+                 os.path.join(cm, "transform.json"), "--refine-registration"])
         rows, nn, nh, nfp, t = evaluate(flight, result)
         all_rows += rows
         n_new += nn

@@ -24,6 +24,9 @@ int RunChangeCommand(int argc, char** argv) {
                  "transform.json registering the model to the run's sparse model");
   app.add_option("--change-min-lod", o.change.min_lod_m, "smallest height change reported, metres")
       ->capture_default_str();
+  app.add_flag("--refine-registration", o.refine_registration,
+               "refine the transform first (point-to-plane ICP on the buildings that look "
+               "unchanged); writes RUN/transform_refined.json");
   if (const int code = ParseCommandLine(app, argc, argv, "change"); code >= 0) return code;
   const FieldFlags fields = {{"run_dir", "--run"},
                              {"city_model", "--city-model"},

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "json_file.h"
+#include "skysweep/change/registration.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/logging.h"
 #include "skysweep/io/depth_io.h"
@@ -54,39 +55,47 @@ change::ChangeSummary AnalyseRunFolder(const ChangeRunOptions& o) {
   const change::CityTransform transform = o.city_transform.empty()
                                               ? change::CityTransform{}
                                               : change::ReadCityTransform(o.city_transform);
-  const change::CityModel model = change::ReadCityModel(o.city_model, transform);
-  change::ChangeFusion fusion(model, o.change);
-  for (const json& k : summary["key_frames"]) {
-    const std::string name = k.at("name").get<std::string>();
-    const fs::path dir = run / fs::path(name).stem();
-    const std::string depth_path = (dir / "depth.pfm").string();
+  const change::CityModel read = change::ReadCityModel(o.city_model, transform);
+  const int planes = summary["options"]["depth"]["plane_sets"][0].value("num_planes", 128);
+
+  // One key-frame's measurement from its folder; the depth maps are read again per pass.
+  struct Frame {
+    std::string name;
+    fs::path dir;
+    ImageF32 depth, confidence;
+    change::KeyFrameMeasurement m;
+  };
+  auto load = [&](const json& k) {
+    Frame f;
+    f.name = k.at("name").get<std::string>();
+    f.dir = run / fs::path(f.name).stem();
+    const std::string depth_path = (f.dir / "depth.pfm").string();
     SKYSWEEP_REQUIRE(fs::is_regular_file(depth_path))
         << depth_path << ": missing (run with --outputs including depth)";
-    const ImageF32 depth = ReadPfm(depth_path);
-    ImageF32 confidence;
-    if (fs::is_regular_file(dir / "confidence.pfm")) {
-      confidence = ReadPfm((dir / "confidence.pfm").string());
-      SKYSWEEP_REQUIRE(confidence.width() == depth.width() && confidence.height() == depth.height())
-          << (dir / "confidence.pfm").string() << ": size differs from depth.pfm";
+    f.depth = ReadPfm(depth_path);
+    if (fs::is_regular_file(f.dir / "confidence.pfm")) {
+      f.confidence = ReadPfm((f.dir / "confidence.pfm").string());
+      SKYSWEEP_REQUIRE(f.confidence.width() == f.depth.width() &&
+                       f.confidence.height() == f.depth.height())
+          << (f.dir / "confidence.pfm").string() << ": size differs from depth.pfm";
     }
-    const ColmapImage* image = sparse.FindImage(name);
-    SKYSWEEP_REQUIRE(image != nullptr) << sparse_dir << ": no camera for image '" << name << "'";
-    change::KeyFrameMeasurement m;
-    m.image = name;
-    m.camera = sparse.CameraOf(image->id).Resized(depth.width(), depth.height());
-    m.depth = depth.view();
-    if (!confidence.empty()) m.confidence = confidence.view();
+    const ColmapImage* image = sparse.FindImage(f.name);
+    SKYSWEEP_REQUIRE(image != nullptr) << sparse_dir << ": no camera for image '" << f.name << "'";
+    change::KeyFrameMeasurement& m = f.m;
+    m.image = f.name;
+    m.camera = sparse.CameraOf(image->id).Resized(f.depth.width(), f.depth.height());
+    m.depth = f.depth.view();
+    if (!f.confidence.empty()) m.confidence = f.confidence.view();
     // The coarsest sweep of the key-frame, as the run saw it.
     const json& range = k.at("depth_range");
-    const int planes = summary["options"]["depth"]["plane_sets"][0].value("num_planes", 128);
     m.inverse_depth_step =
         (1.0 / range[0].get<double>() - 1.0 / range[1].get<double>()) / std::max(1, planes - 1);
     for (const json& s : k.value("roi_sweeps", json::array()))
       m.inverse_depth_step = std::max(m.inverse_depth_step, s.value("inverse_depth_step", 0.0));
-    if (fs::is_regular_file(dir / "rois.json")) {
-      const RoiList list = ReadRoiJson((dir / "rois.json").string());
-      const double sx = static_cast<double>(depth.width()) / list.width;
-      const double sy = static_cast<double>(depth.height()) / list.height;
+    if (fs::is_regular_file(f.dir / "rois.json")) {
+      const RoiList list = ReadRoiJson((f.dir / "rois.json").string());
+      const double sx = static_cast<double>(f.depth.width()) / list.width;
+      const double sy = static_cast<double>(f.depth.height()) / list.height;
       for (Roi r : list.rois) {
         r.x0 *= sx;
         r.x1 *= sx;
@@ -100,22 +109,62 @@ change::ChangeSummary AnalyseRunFolder(const ChangeRunOptions& o) {
         m.rois.push_back(r);
       }
     }
-    const change::ModelView view = change::RenderModel(model, m.camera, o.change.num_threads);
-    const change::KeyFrameChange c = change::AnalyseKeyFrame(model, view, m, o.change);
-    fusion.Add(c);
-    WriteJsonFile((dir / "change.json").string(), change::KeyFrameChangeToJson(model, c));
-    if (!images_dir.empty() && fs::is_regular_file(fs::path(images_dir) / name)) {
-      const ImageU8 rgb = ReadImageRgbResized((fs::path(images_dir) / name).string(), depth.width(),
-                                              depth.height());
-      WriteImage((dir / "change.png").string(),
-                 change::DrawChangeOverlay(rgb.view(), view, c, m).view());
+    return f;
+  };
+
+  // Optional first pass: the points of the buildings that look unchanged refine the registration.
+  change::CityModel model = read;
+  json registration = nullptr;
+  if (o.refine_registration) {
+    change::ChangeFusion first(model, o.change);
+    std::vector<change::BuildingPoint> points;
+    for (const json& k : summary["key_frames"]) {
+      const Frame f = load(k);
+      const change::ModelView view = change::RenderModel(model, f.m.camera, o.change.num_threads);
+      first.Add(change::AnalyseKeyFrame(model, view, f.m, o.change));
+      const auto p = change::BuildingPointsOfKeyFrame(model, view, f.m);
+      points.insert(points.end(), p.begin(), p.end());
     }
-    SKYSWEEP_LOG(kInfo) << "change: " << name << ": " << c.buildings.size() << " model buildings, "
-                        << c.new_buildings.size() << " new";
+    const std::vector<bool> keep = change::LooksUnchanged(first.Result());
+    points.erase(std::remove_if(points.begin(), points.end(),
+                                [&](const change::BuildingPoint& p) { return !keep[p.building]; }),
+                 points.end());
+    const change::RegistrationResult r = change::RefineRegistration(model, points);
+    model = change::WithTransform(read, r.transform);
+    change::WriteCityTransform((run / "transform_refined.json").string(), r.transform);
+    registration =
+        json{{"points", r.points},
+             {"median_residual_before_m", r.median_before_m},
+             {"median_residual_after_m", r.median_after_m},
+             {"translation_change_m",
+              {r.translation_change.x(), r.translation_change.y(), r.translation_change.z()}},
+             {"rotation_change_deg", r.rotation_change_deg}};
+    SKYSWEEP_LOG(kInfo) << "change: registration refined on " << r.points << " points: median "
+                        << r.median_before_m << " -> " << r.median_after_m << " m, moved "
+                        << r.translation_change.norm() << " m / " << r.rotation_change_deg
+                        << " deg";
+  }
+
+  change::ChangeFusion fusion(model, o.change);
+  for (const json& k : summary["key_frames"]) {
+    const Frame f = load(k);
+    const change::ModelView view = change::RenderModel(model, f.m.camera, o.change.num_threads);
+    const change::KeyFrameChange c = change::AnalyseKeyFrame(model, view, f.m, o.change);
+    fusion.Add(c);
+    WriteJsonFile((f.dir / "change.json").string(), change::KeyFrameChangeToJson(model, c));
+    if (!images_dir.empty() && fs::is_regular_file(fs::path(images_dir) / f.name)) {
+      const ImageU8 rgb = ReadImageRgbResized((fs::path(images_dir) / f.name).string(),
+                                              f.depth.width(), f.depth.height());
+      WriteImage((f.dir / "change.png").string(),
+                 change::DrawChangeOverlay(rgb.view(), view, c, f.m).view());
+    }
+    SKYSWEEP_LOG(kInfo) << "change: " << f.name << ": " << c.buildings.size()
+                        << " model buildings, " << c.new_buildings.size() << " new";
   }
   const change::ChangeSummary result = fusion.Result();
-  WriteJsonFile((run / "changes.json").string(),
-                change::ChangeSummaryToJson(model, result, o.change));
+  json out = change::ChangeSummaryToJson(model, result, o.change);
+  if (!registration.is_null()) out["registration"] = registration;
+  WriteJsonFile((run / "changes.json").string(), out);
   return result;
 }
 

@@ -18,6 +18,10 @@ struct ChangeRunOptions {
   std::string city_model;      // .obj / .gml
   std::string city_transform;  // transform.json; empty = the model is in the sequence's frame
   change::ChangeOptions change;
+  // First pass, then point-to-plane ICP of the points of buildings that look unchanged against
+  // the model (change/registration.h); the analysis runs again with the refined transform, which
+  // is written to RUN/transform_refined.json (and its figures to changes.json "registration").
+  bool refine_registration = false;
   std::string Validate() const;  // empty when valid, else one line naming the field
 };
 
