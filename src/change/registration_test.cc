@@ -28,8 +28,7 @@ CityBuilding Box(const std::string& id, double x0, double y0, double x1, double 
 
 std::vector<CityBuilding> Buildings() {
   return {Box("a", -40, -10, -20, 10, 12), Box("b", -10, -10, 10, 12, 15),
-          Box("c", 20, -8, 42, 10, 18), Box("d", -30, 25, -8, 40, 9),
-          Box("e", 10, 25, 30, 38, 21)};
+          Box("c", 20, -8, 42, 10, 18), Box("d", -30, 25, -8, 40, 9), Box("e", 10, 25, 30, 38, 21)};
 }
 
 CityModel Placed(const CityTransform& t) {
@@ -51,8 +50,8 @@ TEST(RegistrationTest, RecoversAOneMetreHalfDegreeOffset) {
     world_model = MakeCityModel(std::move(b), truth, "world");
   }
   CityTransform wrong = truth;
-  wrong.rotation = Eigen::AngleAxisd(0.5 * M_PI / 180, Vector3d(0.3, -0.2, 1).normalized())
-                       .toRotationMatrix();
+  wrong.rotation =
+      Eigen::AngleAxisd(0.5 * M_PI / 180, Vector3d(0.3, -0.2, 1).normalized()).toRotationMatrix();
   wrong.translation = Vector3d(0.6, -0.7, 0.4);  // 1.0 m
   const CityModel model = Placed(wrong);
   std::vector<BuildingPoint> points;

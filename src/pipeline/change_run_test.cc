@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -170,6 +171,18 @@ TEST_F(ChangeRunTest, LabelsMatchTheGroundTruth) {
       EXPECT_EQ(change::ToString(again.buildings[i].label), label) << again.buildings[i].id;
   }
   EXPECT_EQ(again.new_buildings.size(), result["new"].size());
+
+  // With a correct registration the refinement keeps it (within the depth's own error).
+  c.refine_registration = true;
+  AnalyseRunFolder(c);
+  const json refined = ReadJson(root_ / "out" / "changes.json");
+  ASSERT_TRUE(refined.contains("registration"));
+  EXPECT_LE(refined["registration"]["median_residual_after_m"].get<double>(),
+            refined["registration"]["median_residual_before_m"].get<double>());
+  const json t = ReadJson(root_ / "out" / "transform_refined.json");
+  double moved = 0;
+  for (int i = 0; i < 3; ++i) moved += std::pow(t["translation"][i].get<double>(), 2);
+  EXPECT_LT(std::sqrt(moved), 0.5);
 }
 
 TEST_F(ChangeRunTest, BadCityModelEndsTheRunBeforeAnyKeyFrame) {
