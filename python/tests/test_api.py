@@ -264,6 +264,16 @@ def test_run_options_mask_filter_pickles():
     assert skysweep.RunOptions().mask_filter is True
 
 
+def test_run_options_city_model_pickles():
+    o = skysweep.RunOptions(city_model="city.gml", city_transform="transform.json",
+                            change_options='{"min_lod_m": 1.5}')
+    back = pickle.loads(pickle.dumps(o))
+    assert back.city_model == "city.gml" and back.city_transform == "transform.json"
+    assert json.loads(back.change_options)["min_lod_m"] == 1.5
+    with pytest.raises(ValueError, match="unknown change option"):
+        skysweep.RunOptions(change_options='{"min_lod": 1}')
+
+
 def test_key_frame_job(flight, tmp_path):
     o = skysweep.make_run_options(flight / "sparse", flight / "images", tmp_path, full=True)
     job = skysweep.KeyFrameJob(o)
