@@ -8,25 +8,12 @@
 
 #include "skysweep/core/error.h"
 #include "skysweep/synth/synth.h"
+#include "test_boxes.h"
 
 namespace skysweep::change {
 namespace {
 
-// An axis-aligned flat-roofed box building [x0, x1] x [y0, y1] x [z0, z1] (model file frame).
-CityBuilding Box(const std::string& id, double x0, double y0, double x1, double y1, double z1,
-                 double z0 = 0) {
-  CityBuilding b;
-  b.id = id;
-  for (int c = 0; c < 8; ++c)
-    b.vertices.emplace_back((c & 1) ? x1 : x0, (c & 2) ? y1 : y0, (c & 4) ? z1 : z0);
-  const int quads[6][4] = {{4, 5, 7, 6}, {0, 1, 5, 4}, {1, 3, 7, 5},
-                           {3, 2, 6, 7}, {2, 0, 4, 6}, {0, 2, 3, 1}};
-  for (const auto& q : quads) {
-    b.triangles.emplace_back(q[0], q[1], q[2]);
-    b.triangles.emplace_back(q[0], q[2], q[3]);
-  }
-  return b;
-}
+using test_support::Box;
 
 // An oblique camera 120 m south of and 90 m above the point (0, 0, 0), looking at it.
 Camera ObliqueCamera(double x = 0) {
