@@ -3,8 +3,6 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -12,6 +10,7 @@
 #include <sstream>
 
 #include "core/json_checked.h"
+#include "lifted_box.h"
 #include "skysweep/change/change.h"
 #include "skysweep/core/error.h"
 #include "skysweep/io/roi_mask.h"
@@ -123,7 +122,12 @@ std::pair<double, double> MedianAndSpread(std::vector<double>* v) {
   return {med, 1.4826 * median(&dev)};
 }
 
-double Quantile(std::vector<double> v, double q);
+double Quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  const std::size_t k = std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1) + 0.5));
+  std::nth_element(v.begin(), v.begin() + k, v.end());
+  return v[k];
+}
 
 // The roof's height difference: the densest value near the upper quartile (mean shift with a
 // Gaussian kernel of `bandwidth`, started at the 75th percentile). Inside a footprint the roof
@@ -150,13 +154,6 @@ double RoofMode(std::vector<double> v, double bandwidth) {
     mu = next;
   }
   return mu;
-}
-
-double Quantile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  const std::size_t k = std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1) + 0.5));
-  std::nth_element(v.begin(), v.begin() + k, v.end());
-  return v[k];
 }
 
 // Level of detection (95 %) of dh: its standard error (the larger of the pixels' spread and the
@@ -270,30 +267,6 @@ RoofGrid MakeRoofGrid(const CityModel& model, const CityBuilding& b, double marg
   return g;
 }
 
-// The pixel box of the view in which a building may be measured: its visible pixels and where its
-// bounds would be seen raised by max_dh.
-void SearchBox(const CityModel& model, const ModelView& view, const ModelView::Visible& v,
-               double max_dh, int* x0, int* y0, int* x1, int* y1) {
-  const CityBuilding& b = model.buildings[v.building];
-  const Vector3d up = model.transform.UpInSequence() * model.transform.scale;
-  double bx0 = v.x0, by0 = v.y0, bx1 = v.x1, by1 = v.y1;
-  for (int c = 0; c < 8; ++c) {
-    const Vector3d X((c & 1) ? b.bounds_max.x() : b.bounds_min.x(),
-                     (c & 2) ? b.bounds_max.y() : b.bounds_min.y(),
-                     (c & 4) ? b.bounds_max.z() : b.bounds_min.z());
-    const auto p = view.camera.Project(X + max_dh * up);
-    if (!p) continue;
-    bx0 = std::min(bx0, p->x());
-    bx1 = std::max(bx1, p->x());
-    by0 = std::min(by0, p->y());
-    by1 = std::max(by1, p->y());
-  }
-  *x0 = std::max(0, static_cast<int>(std::floor(bx0)));
-  *y0 = std::max(0, static_cast<int>(std::floor(by0)));
-  *x1 = std::min(view.depth.width(), static_cast<int>(std::ceil(bx1)));
-  *y1 = std::min(view.depth.height(), static_cast<int>(std::ceil(by1)));
-}
-
 // Along the rays of the model's roof pixels (away from outlines): the measured minus the model
 // height of each pixel's two points. No plan shift from depth errors (on a sloped roof a point
 // measured too far lands under a higher part of the roof), but a raised roof is partly seen as
@@ -353,16 +326,16 @@ std::vector<BuildingEvidence> ModelBuildingEvidence(const CityModel& model, cons
     std::vector<double> dh, step;
     long long ground = 0;
     double roof_height = 0;  // sum over the compared points of the model roof above ground
-    int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+    internal::PixelBox box;  // empty: nothing to scan in plan
     RoofGrid grid;
     if (o.compare_in_plan) {
       grid = MakeRoofGrid(model, building, o.footprint_margin_m);
-      SearchBox(model, view, v, o.max_height_change_m, &x0, &y0, &x1, &y1);
+      box = internal::LiftedBox(model, view, v, o.max_height_change_m);
     } else {
       RayEvidence(model, view, m, o, v, &e, &dh, &step, &ground);
     }
-    for (int y = y0; y < y1; ++y) {
-      for (int x = x0; x < x1; ++x) {
+    for (int y = box.y0; y < box.y1; ++y) {
+      for (int x = box.x0; x < box.x1; ++x) {
         const double z = m.depth(x, y);
         if (!(z > 0)) continue;
         if (!m.confidence.empty() && m.confidence(x, y) < o.min_confidence) continue;

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 
+#include "lifted_box.h"
 #include "skysweep/change/change.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/parallel.h"
@@ -163,6 +164,29 @@ ModelView RenderModel(const CityModel& model, const Camera& camera, int num_thre
   return view;
 }
 
+internal::PixelBox internal::LiftedBox(const CityModel& model, const ModelView& view,
+                                       const ModelView::Visible& v, double max_dh) {
+  const CityBuilding& b = model.buildings[v.building];
+  const Vector3d up = model.transform.UpInSequence() * model.transform.scale;
+  double x0 = v.x0, y0 = v.y0, x1 = v.x1, y1 = v.y1;
+  for (int c = 0; c < 8; ++c) {
+    const Vector3d X((c & 1) ? b.bounds_max.x() : b.bounds_min.x(),
+                     (c & 2) ? b.bounds_max.y() : b.bounds_min.y(),
+                     (c & 4) ? b.bounds_max.z() : b.bounds_min.z());
+    const auto p = view.camera.Project(X + max_dh * up);
+    if (!p) continue;
+    x0 = std::min(x0, p->x());
+    x1 = std::max(x1, p->x());
+    y0 = std::min(y0, p->y());
+    y1 = std::max(y1, p->y());
+  }
+  // Whole pixels (a corner inside a pixel may still cover its centre), inside the view.
+  return {std::max(0, static_cast<int>(std::floor(x0))),
+          std::max(0, static_cast<int>(std::floor(y0))),
+          std::min(view.depth.width(), static_cast<int>(std::ceil(x1))),
+          std::min(view.depth.height(), static_cast<int>(std::ceil(y1)))};
+}
+
 std::vector<Roi> ModelGuidedRois(const CityModel& model, const ModelView& view, int width,
                                  int height, const ChangeOptions& options) {
   std::vector<Roi> rois;
@@ -172,26 +196,8 @@ std::vector<Roi> ModelGuidedRois(const CityModel& model, const ModelView& view, 
   const Vector3d up = model.transform.UpInSequence() * model.transform.scale;
   for (const ModelView::Visible& v : view.visible) {
     if (v.pixels < options.min_pixels) continue;
-    const CityBuilding& b = model.buildings[v.building];
-    double x0 = v.x0, y0 = v.y0, x1 = v.x1, y1 = v.y1;
-    // Where the building would be seen if raised: its bounds' corners, lifted.
-    for (int c = 0; c < 8; ++c) {
-      const Vector3d X((c & 1) ? b.bounds_max.x() : b.bounds_min.x(),
-                       (c & 2) ? b.bounds_max.y() : b.bounds_min.y(),
-                       (c & 4) ? b.bounds_max.z() : b.bounds_min.z());
-      const auto p = cam.Project(X + options.max_height_change_m * up);
-      if (!p) continue;
-      x0 = std::min(x0, p->x());
-      x1 = std::max(x1, p->x());
-      y0 = std::min(y0, p->y());
-      y1 = std::max(y1, p->y());
-    }
-    // Whole pixels of the view (a corner inside a pixel may still cover its centre).
-    x0 = std::floor(x0);
-    y0 = std::floor(y0);
-    x1 = std::ceil(x1);
-    y1 = std::ceil(y1);
-    Roi r(x0 * sx, y0 * sy, x1 * sx, y1 * sy, 1.0f, "city model");
+    const internal::PixelBox box = internal::LiftedBox(model, view, v, options.max_height_change_m);
+    Roi r(box.x0 * sx, box.y0 * sy, box.x1 * sx, box.y1 * sy, 1.0f, "city model");
     r = r.Clipped(width, height);
     if (!r.empty()) rois.push_back(r);
   }

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "json_file.h"
+#include "roi_source.h"
 #include "skysweep/change/registration.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/logging.h"
@@ -94,20 +95,7 @@ change::ChangeSummary AnalyseRunFolder(const ChangeRunOptions& o) {
       m.inverse_depth_step = std::max(m.inverse_depth_step, s.value("inverse_depth_step", 0.0));
     if (fs::is_regular_file(f.dir / "rois.json")) {
       const RoiList list = ReadRoiJson((f.dir / "rois.json").string());
-      const double sx = static_cast<double>(f.depth.width()) / list.width;
-      const double sy = static_cast<double>(f.depth.height()) / list.height;
-      for (Roi r : list.rois) {
-        r.x0 *= sx;
-        r.x1 *= sx;
-        r.y0 *= sy;
-        r.y1 *= sy;
-        for (Polygon& p : r.outline)
-          for (auto& v : p) {
-            v[0] *= sx;
-            v[1] *= sy;
-          }
-        m.rois.push_back(r);
-      }
+      m.rois = RoisResized(list.rois, list.width, list.height, f.depth.width(), f.depth.height());
     }
     return f;
   };
