@@ -10,6 +10,15 @@ option(SKYSWEEP_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 set(SKYSWEEP_SANITIZE "" CACHE STRING "Sanitizer build: address | undefined | thread | address,undefined")
 option(SKYSWEEP_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (clang, ASan + UBSan, no LibTorch)" OFF)
 
+option(SKYSWEEP_CCACHE "Compile through ccache when it is installed" ON)
+
+if(SKYSWEEP_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  find_program(SKYSWEEP_CCACHE_PROGRAM ccache)
+  if(SKYSWEEP_CCACHE_PROGRAM)
+    set(CMAKE_CXX_COMPILER_LAUNCHER ${SKYSWEEP_CCACHE_PROGRAM})
+  endif()
+endif()
+
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()

@@ -7,7 +7,7 @@
 set -euo pipefail
 
 packages=(
-  build-essential cmake pkg-config git clang-format-14
+  build-essential cmake pkg-config git clang-format-14 ccache
   libopencv-dev libopencv-contrib-dev
   libeigen3-dev
   libgtest-dev libgmock-dev libbenchmark-dev

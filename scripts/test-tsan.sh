@@ -10,6 +10,7 @@ jobs=${2:-$(nproc)}
 start=$(date +%s)
 
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSKYSWEEP_WITH_TORCH=OFF \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="${SANITIZE_CXX_FLAGS:--O1 -g1 -DNDEBUG}" \
   -DSKYSWEEP_BUILD_BENCHMARKS=OFF -DSKYSWEEP_SANITIZE=thread > "$build.configure.log" 2>&1 ||
   { cat "$build.configure.log"; exit 1; }
 tests=(core_test depth_stages_test depth_engine_test synth_test synth_flight_test pipeline_test)
