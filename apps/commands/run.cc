@@ -32,6 +32,9 @@ int RunRunCommand(int argc, char** argv) {
   app.add_option("--sparse", o.sparse_dir, "COLMAP sparse model (text or binary)")->required();
   app.add_option("--images", o.images_dir, "folder with the frames named in the model")->required();
   app.add_option("--out", o.out_dir, "output folder (created)")->required();
+  app.add_flag("--resume", o.resume,
+               "continue an interrupted run into --out: its finished key-frames are kept, the "
+               "rest computed (refused when an option that decides the outputs differs)");
   app.add_option("--model", o.model_path, "detector model (default: the shipped model)");
   app.add_option("--rois-dir", o.rois_dir,
                  "use RoI files DIR/<frame>.json instead of the detector");
@@ -114,6 +117,9 @@ int RunRunCommand(int argc, char** argv) {
   g_stop = false;
   std::signal(SIGINT, OnInterrupt);
   std::signal(SIGTERM, OnInterrupt);
+  // A file size limit (ulimit -f) then fails the write (EFBIG), which ends the run with a line
+  // naming the file, instead of killing the process mid-write.
+  std::signal(SIGXFSZ, SIG_IGN);
   FieldFlags fields = DepthFieldFlags();
   fields.insert(fields.end(),
                 {{"set full, or rois_dir", "use --full or --rois-dir DIR"},
@@ -146,6 +152,9 @@ int RunRunCommand(int argc, char** argv) {
   const double n = std::max<std::size_t>(1, s.key_frames.size());
   std::cout << "skysweep run: " << s.key_frames.size() << " key-frames of " << s.frames_seen
             << " frames in " << s.total_s << " s; mean latency " << latency / n << " ms";
+  if (s.resumed_key_frames > 0) {
+    std::cout << " (" << s.resumed_key_frames << " key-frames finished before the resume)";
+  }
   if (o.compare_full) std::cout << ", mean full-image depth " << full / n << " ms";
   std::cout << (s.interrupted ? " (interrupted)" : "") << "\n";
   if (!o.city_model.empty()) {

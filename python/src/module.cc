@@ -291,6 +291,7 @@ py::dict RunSummaryToDict(const pipeline::RunSummary& s) {
   d["frames_seen"] = s.frames_seen;
   d["skipped_frames"] = skipped;
   d["interrupted"] = s.interrupted;
+  d["resumed_key_frames"] = s.resumed_key_frames;
   d["total_s"] = s.total_s;
   return d;
 }
@@ -819,7 +820,8 @@ detector). full = whole image without detection. mask_filter: inside boxes with 
 outline only the outline keeps its depth. depth: DepthOptions (its min/max depth are set
 per key-frame). follow: 'off', 'dir' or 'stdin'. city_model (.obj / .gml) and city_transform
 (transform.json): change detection against the model (change.json per key-frame, changes.json);
-change_options: its options as a JSON text (change/change.h ChangeOptions).)doc")
+change_options: its options as a JSON text (change/change.h ChangeOptions). resume: continue an
+interrupted run into out_dir (its finished key-frames are kept).)doc")
       .def(py::init([](const py::kwargs& kwargs) {
         auto o = std::make_unique<RunOptions>();
         SetFields(py::cast(o.get(), py::return_value_policy::reference), kwargs, "RunOptions");
@@ -828,6 +830,7 @@ change_options: its options as a JSON text (change/change.h ChangeOptions).)doc"
       .def_readwrite("sparse_dir", &RunOptions::sparse_dir)
       .def_readwrite("images_dir", &RunOptions::images_dir)
       .def_readwrite("out_dir", &RunOptions::out_dir)
+      .def_readwrite("resume", &RunOptions::resume)
       .def_readwrite("model_path", &RunOptions::model_path)
       .def_readwrite("rois_dir", &RunOptions::rois_dir)
       .def_readwrite("key_every", &RunOptions::key_every)
@@ -864,13 +867,14 @@ change_options: its options as a JSON text (change/change.h ChangeOptions).)doc"
       .def("validate", &RunOptions::Validate)
       .def(py::pickle(
           [](const RunOptions& o) {
-            return py::make_tuple(
-                o.sparse_dir, o.images_dir, o.out_dir, o.model_path, o.rois_dir, o.key_every,
-                o.score_threshold, o.detect_scale, o.full, o.compare_full, FollowToString(o.follow),
-                o.follow_idle_timeout_s, o.follow_poll_s, o.min_depth, o.max_depth,
-                depth::ToJsonString(o.depth), o.num_threads, o.write_report, o.outputs.ToString(),
-                o.decode_ahead_frames, o.background_writes, o.mask_filter, o.detect_every,
-                o.new_view_share, o.city_model, o.city_transform, nlohmann::json(o.change).dump());
+            return py::make_tuple(o.sparse_dir, o.images_dir, o.out_dir, o.model_path, o.rois_dir,
+                                  o.key_every, o.score_threshold, o.detect_scale, o.full,
+                                  o.compare_full, FollowToString(o.follow), o.follow_idle_timeout_s,
+                                  o.follow_poll_s, o.min_depth, o.max_depth,
+                                  depth::ToJsonString(o.depth), o.num_threads, o.write_report,
+                                  o.outputs.ToString(), o.decode_ahead_frames, o.background_writes,
+                                  o.mask_filter, o.detect_every, o.new_view_share, o.city_model,
+                                  o.city_transform, nlohmann::json(o.change).dump(), o.resume);
           },
           [](const py::tuple& t) {
             RunOptions o;
@@ -902,6 +906,7 @@ change_options: its options as a JSON text (change/change.h ChangeOptions).)doc"
             o.city_transform = t[25].cast<std::string>();
             o.change =
                 nlohmann::json::parse(t[26].cast<std::string>()).get<change::ChangeOptions>();
+            o.resume = t[27].cast<bool>();
             return o;
           }));
 

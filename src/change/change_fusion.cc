@@ -7,6 +7,7 @@
 
 #include "skysweep/change/change.h"
 #include "skysweep/core/error.h"
+#include "skysweep/core/state_bytes.h"
 
 namespace skysweep::change {
 
@@ -244,6 +245,93 @@ json ChangeSummaryToJson(const CityModel& model, const ChangeSummary& s,
   }
   j["new"] = fresh;
   return j;
+}
+
+namespace {
+
+constexpr std::uint32_t kFusionStateVersion = 1;
+
+void PutStrings(const std::vector<std::string>& strings, StateWriter* w) {
+  w->Put<std::uint64_t>(strings.size());
+  for (const std::string& s : strings) w->PutString(s);
+}
+
+std::vector<std::string> GetStrings(StateReader* r) {
+  std::uint64_t n = 0;
+  r->Get(&n);
+  std::vector<std::string> strings;
+  for (std::uint64_t i = 0; i < n; ++i) {
+    std::string s;
+    r->GetString(&s);
+    strings.push_back(std::move(s));
+  }
+  return strings;
+}
+
+}  // namespace
+
+std::string ChangeFusion::SaveState() const {
+  StateWriter w;
+  w.Put(kFusionStateVersion);
+  w.Put<std::uint64_t>(acc_.size());
+  for (const Accumulator& a : acc_) {
+    w.Put(a.measured);
+    w.Put(a.roof);
+    for (double v : {a.gone_weighted, a.roof_height_weighted, a.inv_var, a.dh_weighted,
+                     a.spread_weighted, a.step_weighted}) {
+      w.Put(v);
+    }
+    PutStrings(a.key_frames, &w);
+  }
+  w.Put<std::uint64_t>(new_.size());
+  for (const NewAccumulator& a : new_) {
+    std::vector<std::int32_t> cells;
+    for (const Eigen::Vector2i& c : a.cells) cells.insert(cells.end(), {c.x(), c.y()});
+    w.PutVector(cells);
+    for (double v : {a.height_weighted, a.ground_weighted, a.probability_weighted}) w.Put(v);
+    w.Put(a.pixels);
+    PutStrings(a.key_frames, &w);
+  }
+  return w.Take();
+}
+
+void ChangeFusion::LoadState(std::string_view bytes, const std::string& source) {
+  StateReader r(bytes, source);
+  std::uint32_t version = 0;
+  r.Get(&version);
+  SKYSWEEP_REQUIRE(version == kFusionStateVersion)
+      << source << ": change fusion state version " << version << ", expected "
+      << kFusionStateVersion;
+  std::uint64_t n = 0;
+  r.Get(&n);
+  SKYSWEEP_REQUIRE(n == acc_.size())
+      << source << ": change state holds " << n << " buildings, the city model " << acc_.size();
+  std::vector<Accumulator> acc(n);
+  for (Accumulator& a : acc) {
+    r.Get(&a.measured);
+    r.Get(&a.roof);
+    for (double* v : {&a.gone_weighted, &a.roof_height_weighted, &a.inv_var, &a.dh_weighted,
+                      &a.spread_weighted, &a.step_weighted}) {
+      r.Get(v);
+    }
+    a.key_frames = GetStrings(&r);
+  }
+  r.Get(&n);
+  std::vector<NewAccumulator> added;
+  for (std::uint64_t i = 0; i < n; ++i) {
+    NewAccumulator a;
+    std::vector<std::int32_t> cells;
+    r.GetVector(&cells);
+    SKYSWEEP_REQUIRE(cells.size() % 2 == 0) << source << ": odd cell list";
+    for (std::size_t c = 0; c < cells.size(); c += 2) a.cells.emplace_back(cells[c], cells[c + 1]);
+    for (double* v : {&a.height_weighted, &a.ground_weighted, &a.probability_weighted}) r.Get(v);
+    r.Get(&a.pixels);
+    a.key_frames = GetStrings(&r);
+    added.push_back(std::move(a));
+  }
+  SKYSWEEP_REQUIRE(r.AtEnd()) << source << ": unexpected bytes after the change state";
+  acc_ = std::move(acc);
+  new_ = std::move(added);
 }
 
 }  // namespace skysweep::change

@@ -80,9 +80,7 @@ double Percentile(std::vector<float>& values, double p) {
 
 void WritePfm(const std::string& path, ImageView<const float> depth) {
   RequireNonEmpty(depth, path);
-  WriteFileAtomically(path, [&](const std::string& temp) {
-    std::ofstream out(temp, std::ios::binary | std::ios::trunc);
-    SKYSWEEP_REQUIRE(out.good()) << path << ": cannot open for writing";
+  WriteStreamAtomically(path, [&](std::ostream& out) {
     out << "Pf\n" << depth.width << " " << depth.height << "\n-1.0\n";
     std::vector<float> row(depth.width);
     for (int y = depth.height - 1; y >= 0; --y) {  // PFM stores the bottom row first
@@ -100,8 +98,6 @@ void WritePfm(const std::string& path, ImageView<const float> depth) {
       out.write(reinterpret_cast<const char*>(row.data()),
                 static_cast<std::streamsize>(row.size() * sizeof(float)));
     }
-    out.flush();
-    SKYSWEEP_REQUIRE(out.good()) << path << ": write failed";
   });
 }
 

@@ -5,6 +5,9 @@
 // decoded; other formats are refused.
 #include "skysweep/io/image_io.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
 #include <cerrno>
@@ -102,17 +105,18 @@ cv::Mat ReadMat(const std::string& path, int flags) {
   return mat;
 }
 
+// Encoded in memory, then written as bytes: a failed write names the system's reason.
 void WriteMat(const std::string& path, const cv::Mat& mat, const std::vector<int>& params = {}) {
-  WriteFileAtomically(path, [&](const std::string& temp) {
-    bool ok = false;
-    try {
-      ok = cv::imwrite(temp, mat, params);
-    } catch (const cv::Exception& e) {
-      SKYSWEEP_FAIL() << path << ": cannot write image (" << e.err << ")";
-    }
-    SKYSWEEP_REQUIRE(ok) << path
-                         << ": cannot write image (unsupported extension or folder not writable)";
-  });
+  std::vector<std::uint8_t> bytes;
+  bool ok = false;
+  try {
+    ok = cv::imencode(fs::path(path).extension().string(), mat, bytes, params);
+  } catch (const cv::Exception& e) {
+    SKYSWEEP_FAIL() << path << ": cannot encode image (" << e.err << ")";
+  }
+  SKYSWEEP_REQUIRE(ok) << path << ": cannot encode image (unsupported extension)";
+  WriteBytesAtomically(path,
+                       std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
 }
 
 // Size from a PNG IHDR chunk; false when the file is not a PNG.
@@ -417,6 +421,44 @@ void WriteFileAtomically(const std::string& path,
     fs::remove(temp, ignore);
     throw;
   }
+}
+
+namespace {
+
+[[noreturn]] void FailWrite(const std::string& path, int error) {
+  SKYSWEEP_FAIL() << path << ": cannot write ("
+                  << (error != 0 ? std::strerror(error) : "write failed") << ")";
+}
+
+}  // namespace
+
+void WriteStreamAtomically(const std::string& path,
+                           const std::function<void(std::ostream&)>& write) {
+  WriteFileAtomically(path, [&](const std::string& temp) {
+    errno = 0;
+    std::ofstream out(temp, std::ios::binary | std::ios::trunc);
+    if (!out) FailWrite(path, errno);
+    write(out);
+    out.flush();
+    if (!out) FailWrite(path, errno);
+    out.close();
+    if (!out) FailWrite(path, errno);
+  });
+}
+
+void WriteBytesAtomically(const std::string& path, std::string_view bytes) {
+  WriteStreamAtomically(path, [&](std::ostream& out) {
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  });
+}
+
+void SyncToDisk(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  SKYSWEEP_REQUIRE(fd >= 0) << path << ": cannot sync to disk (" << std::strerror(errno) << ")";
+  const int rc = ::fsync(fd);
+  const int error = errno;
+  ::close(fd);
+  SKYSWEEP_REQUIRE(rc == 0) << path << ": cannot sync to disk (" << std::strerror(error) << ")";
 }
 
 void EnsureDirectory(const std::string& dir) {

@@ -41,9 +41,7 @@ long long WriteDepthPly(const std::string& path, ImageView<const float> depth, c
       if (std::isfinite(d) && d > 0) ++count;
     }
   }
-  WriteFileAtomically(path, [&](const std::string& temp) {
-    std::ofstream out(temp, std::ios::binary | std::ios::trunc);
-    SKYSWEEP_REQUIRE(out.good()) << path << ": cannot open for writing";
+  WriteStreamAtomically(path, [&](std::ostream& out) {
     out << "ply\nformat binary_little_endian 1.0\ncomment skysweep depth point cloud\n"
         << "element vertex " << count << "\n"
         << "property float x\nproperty float y\nproperty float z\n"
@@ -71,8 +69,6 @@ long long WriteDepthPly(const std::string& path, ImageView<const float> depth, c
         out.write(record, sizeof(record));
       }
     }
-    out.flush();
-    SKYSWEEP_REQUIRE(out.good()) << path << ": write failed";
   });
   return count;
 }

@@ -157,13 +157,7 @@ void WriteRoiJson(const std::string& path, const RoiList& list) {
       << path << ": RoI list has no image size (" << list.width << "x" << list.height << ")";
   ValidateRois(list.rois, list.width, list.height, path);
   const std::string text = RoiListToJsonString(list);
-  WriteFileAtomically(path, [&](const std::string& temp) {
-    std::ofstream out(temp, std::ios::trunc);
-    SKYSWEEP_REQUIRE(out.good()) << path << ": cannot open for writing";
-    out << text;
-    out.flush();
-    SKYSWEEP_REQUIRE(out.good()) << path << ": write failed";
-  });
+  WriteBytesAtomically(path, text);
 }
 
 ImageU8 DrawRoiOverlay(ImageView<const std::uint8_t> image, const std::vector<Roi>& rois) {

@@ -1,6 +1,6 @@
 skysweep_add_library(pipeline
   SOURCES change_run.cc depth_job.cc frame_feed.cc frame_input.cc key_frame_job.cc key_frames.cc mask_filter.cc
-          pipeline.cc report.cc roi_source_files.cc roi_tracker.cc torch_module.cc
+          pipeline.cc report.cc roi_source_files.cc roi_tracker.cc run_journal.cc torch_module.cc
   DEPS skysweep::core skysweep::io skysweep::depth skysweep::change
   PRIVATE_DEPS skysweep::detect_core nlohmann_json::nlohmann_json ${OpenCV_LIBS} ${CMAKE_DL_LIBS})
 target_compile_definitions(skysweep_pipeline PRIVATE
@@ -14,7 +14,7 @@ endif()
 
 skysweep_add_test(pipeline_test
   SOURCES key_frames_test.cc frame_feed_test.cc report_test.cc pipeline_test.cc key_frame_job_test.cc
-          roi_tracker_test.cc change_run_test.cc
+          roi_tracker_test.cc change_run_test.cc resume_test.cc
   DEPS skysweep::pipeline skysweep::io skysweep::synth nlohmann_json::nlohmann_json
        opencv_imgcodecs)
 

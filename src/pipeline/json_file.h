@@ -1,8 +1,7 @@
-// JSON files of the pipeline's outputs, written atomically (io/image_io.h WriteFileAtomically)
-// with a stream check, one space of indent.
+// JSON files of the pipeline's outputs, written atomically (io/image_io.h WriteBytesAtomically:
+// a failed write names the file and the reason), one space of indent.
 #pragma once
 
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -12,12 +11,7 @@
 namespace skysweep::pipeline {
 
 inline void WriteJsonFile(const std::string& path, const nlohmann::json& j, int indent = 1) {
-  WriteFileAtomically(path, [&](const std::string& tmp) {
-    std::ofstream out(tmp);
-    out << j.dump(indent) << '\n';
-    out.close();
-    SKYSWEEP_REQUIRE(out.good()) << "cannot write " << path;
-  });
+  WriteBytesAtomically(path, j.dump(indent) + '\n');
 }
 
 }  // namespace skysweep::pipeline

@@ -10,6 +10,7 @@
 
 #include "key_frame_runner.h"
 #include "roi_source.h"
+#include "run_journal.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/parallel.h"
 #include "skysweep/pipeline/key_frames.h"
@@ -101,51 +102,17 @@ void KeyFrameJob::WriteRunFiles(const std::vector<KeyFrameSummary>& key_frames, 
 }
 
 std::string KeyFrameSummaryToJson(const KeyFrameSummary& k) {
-  json timings = json::array();
-  for (const auto& [stage, ms] : k.timings.stages) timings.push_back({stage, ms});
-  return json{{"name", k.name},
-              {"index", k.index},
-              {"num_rois", k.num_rois},
-              {"roi_area_share", k.roi_area_share},
-              {"min_depth", k.min_depth},
-              {"max_depth", k.max_depth},
-              {"timings_ms", timings},
-              {"latency_ms", k.latency_ms},
-              {"full_depth_ms", k.full_depth_ms},
-              {"speedup", k.speedup},
-              {"agreement", k.agreement},
-              {"rois_from", k.rois_from},
-              {"num_carried", k.num_carried},
-              {"building_ids", k.building_ids},
-              {"roi_sweeps", k.roi_sweeps}}
-      .dump();
+  return SummaryToJson(k, true).dump();
 }
 
 KeyFrameSummary KeyFrameSummaryFromJson(const std::string& text) {
-  KeyFrameSummary k;
+  json j;
   try {
-    const json j = json::parse(text);
-    k.name = j.at("name").get<std::string>();
-    k.index = j.at("index").get<int>();
-    k.num_rois = j.at("num_rois").get<int>();
-    k.roi_area_share = j.at("roi_area_share").get<double>();
-    k.min_depth = j.at("min_depth").get<double>();
-    k.max_depth = j.at("max_depth").get<double>();
-    for (const json& t : j.at("timings_ms")) {
-      k.timings.stages.emplace_back(t.at(0).get<std::string>(), t.at(1).get<double>());
-    }
-    k.latency_ms = j.at("latency_ms").get<double>();
-    k.full_depth_ms = j.at("full_depth_ms").get<double>();
-    k.speedup = j.at("speedup").get<double>();
-    k.agreement = j.at("agreement").get<double>();
-    k.rois_from = j.at("rois_from").get<std::string>();
-    k.num_carried = j.at("num_carried").get<int>();
-    k.building_ids = j.at("building_ids").get<std::vector<int>>();
-    k.roi_sweeps = j.at("roi_sweeps").get<std::vector<depth::RoiSweep>>();
+    j = json::parse(text);
   } catch (const json::exception& e) {
     SKYSWEEP_FAIL() << "invalid key-frame summary JSON: " << e.what();
   }
-  return k;
+  return SummaryFromJson(j, "key-frame summary");
 }
 
 }  // namespace skysweep::pipeline

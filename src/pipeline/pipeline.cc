@@ -36,10 +36,12 @@
 #include "mask_filter.h"
 #include "roi_source.h"
 #include "roi_tracker.h"
+#include "run_journal.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/logging.h"
 #include "skysweep/core/parallel.h"
 #include "skysweep/core/progress.h"
+#include "skysweep/core/state_bytes.h"
 #include "skysweep/depth/depth_engine.h"
 #include "skysweep/io/depth_io.h"
 #include "skysweep/io/image_io.h"
@@ -65,6 +67,7 @@ struct Frame {
   Camera camera;
   ImageU8 image;
   int stored_width = 0, stored_height = 0;  // the file's size: RoI files and rois.json use it
+  // A resumed run does not decode frames that only finished key-frames need: no image then.
 };
 
 // A computed key-frame on its way to the disk.
@@ -77,6 +80,7 @@ struct ComputedKeyFrame {
   std::optional<change::ModelView> model_view;
   change::KeyFrameChange change;
   change::KeyFrameMeasurement measurement;  // its depth view points into `result`
+  std::string carried_state;  // what the run carries on after this key-frame (CarriedState)
 };
 
 // rois.json of a key-frame: the RoI list (io/roi_json.h, readable by --rois-dir) with, per box,
@@ -88,43 +92,12 @@ void WriteKeyFrameRoiJson(const std::string& path, const RoiList& list,
   if (sweeps.size() == list.rois.size()) {
     for (std::size_t i = 0; i < sweeps.size(); ++i) j["rois"][i]["depth_sweep"] = sweeps[i];
   }
-  WriteFileAtomically(path, [&](const std::string& temp) {
-    std::ofstream out(temp);
-    out << j.dump(2) << '\n';
-    SKYSWEEP_REQUIRE(out.good()) << path << ": cannot write";
-  });
+  WriteBytesAtomically(path, j.dump(2) + '\n');
 }
 
 constexpr int kThumbnailWidth = 320;  // px, the width the report shows the pictures at
 
 std::string FrameStem(const std::string& name) { return fs::path(name).stem().string(); }
-
-json TimingsToJson(const StageTimings& t) {
-  json j = json::object();
-  for (const auto& [name, ms] : t.stages) j[name] = ms;
-  return j;
-}
-
-json KeyFrameToJson(const KeyFrameSummary& k) {
-  return json{{"name", k.name},
-              {"index", k.index},
-              {"num_rois", k.num_rois},
-              {"roi_area_share", k.roi_area_share},
-              {"depth_range", {k.min_depth, k.max_depth}},
-              {"timings_ms", TimingsToJson(k.timings)},
-              {"latency_ms", k.latency_ms},
-              {"full_depth_ms", k.full_depth_ms},
-              {"selective_speedup", k.speedup},
-              {"agreement_within_one_plane", k.agreement},
-              {"rois_with_outline", k.rois_with_outline},
-              {"masked_out_pixels", k.masked_out_pixels},
-              {"rois_from", k.rois_from},
-              {"num_carried", k.num_carried},
-              {"building_ids", k.building_ids},
-              {"num_model_rois", k.num_model_rois},
-              {"change_counts", k.change_counts},
-              {"roi_sweeps", k.roi_sweeps}};
-}
 
 // The fused change labels per kind (null without a city model).
 json ChangeCountsJson(const change::ChangeSummary& s, bool with_model) {
@@ -364,7 +337,16 @@ class Runner {
                                     KeyFrameSummary* k);
   depth::DepthResult CompareWithFull(const Bundle& bundle, const depth::DepthResult& selective,
                                      const depth::DepthRange& range, KeyFrameSummary* k);
-  ReportFrame WriteKeyFrame(const ComputedKeyFrame& job, KeyFrameSummary* k) const;
+  void WriteKeyFrame(const ComputedKeyFrame& job, KeyFrameSummary* k) const;
+  // --resume: the journal's finished key-frames are taken over (RestoreKeyFrame) instead of
+  // computed; the state they carried restores the tracker and the change fusion.
+  void OpenJournal();
+  void RestoreKeyFrame(const Frame& ref);
+  std::string CarriedState() const;
+  void RestoreCarriedState(const std::string& bytes);
+  // Rewrites summary.json while that costs under a tenth of the time since the last rewrite (its
+  // cost grows with the key-frames; a long online run must not slow down). With summary_mutex_.
+  void MaybeWriteSummary();
   // The report row of a written key-frame, from the files in its folder (key-frame jobs).
   ReportFrame ReportFrameFromFolder(const KeyFrameSummary& k) const;
   std::vector<std::pair<std::string, std::string>> ReportFacts(const KeyFrameSummary& k) const;
@@ -385,10 +367,15 @@ class Runner {
   // Frames are read at the depth resolution (ReadsReducedFrames); the engine then applies scale 1.
   bool read_reduced_ = false;
   double engine_scale_ = 1.0;
-  mutable std::mutex summary_mutex_;  // guards summary_ and report_frames_
+  mutable std::mutex summary_mutex_;  // guards summary_
   RunSummary summary_;
-  std::set<std::string> arrived_;  // online mode: names seen so far (used or skipped)
-  std::vector<ReportFrame> report_frames_;
+  std::set<std::string> arrived_;        // online mode: names seen so far (used or skipped)
+  std::unique_ptr<OutputLock> lock_;     // a sequence run: one writer per output folder
+  std::unique_ptr<RunJournal> journal_;  // a sequence run: what --resume continues from
+  std::size_t restored_ = 0;             // key-frames taken over from the journal so far
+  int first_decoded_frame_ = 0;          // frames before it are needed by finished key-frames only
+  Timer since_summary_;
+  double summary_write_ms_ = 0;
   std::unique_ptr<ProgressBar> progress_;
   std::unique_ptr<BackgroundProducer<Frame>> decode_ahead_;
   std::unique_ptr<BackgroundConsumer<ComputedKeyFrame>> writer_;
@@ -400,6 +387,12 @@ Frame Runner::LoadFrame(int index, const std::string& name) {
   const std::optional<CameraCatalog::Entry> entry = catalog_.Find(name);
   SKYSWEEP_REQUIRE(entry.has_value())
       << options_.sparse_dir << ": no camera for image '" << name << "'";
+  if (index < first_decoded_frame_) {
+    Frame placeholder;
+    placeholder.index = index;
+    placeholder.name = name;
+    return placeholder;
+  }
   ScaledFrameImage image =
       ReadFrameImageForScale(options_.images_dir, name, entry->camera, options_.sparse_dir,
                              read_reduced_ ? options_.depth.scale : 1.0);
@@ -441,6 +434,9 @@ json Runner::OptionsJson() const {
               {"new_view_share", options_.new_view_share},
               {"score_threshold", options_.score_threshold},
               {"detect_scale", options_.detect_scale},
+              {"follow", options_.follow == FollowMode::kOff         ? "off"
+                         : options_.follow == FollowMode::kDirectory ? "directory"
+                                                                     : "stdin"},
               {"full", options_.full},
               {"compare_full", options_.compare_full},
               {"mask_filter", options_.mask_filter},
@@ -460,7 +456,7 @@ void Runner::WriteSummary() const {
   json frames = json::array();
   double latency = 0, full = 0, share = 0;
   for (const auto& k : summary_.key_frames) {
-    frames.push_back(KeyFrameToJson(k));
+    frames.push_back(SummaryToJson(k));
     latency += k.latency_ms;
     full += k.full_depth_ms;
     share += k.roi_area_share;
@@ -480,13 +476,10 @@ void Runner::WriteSummary() const {
            {"wall_s", job_mode_ ? job_total_s_ : total_timer_.ElapsedSeconds()},
            {"mean_latency_ms", latency / n},
            {"mean_full_depth_ms", full / n},
-           {"mean_roi_area_share", share / n}}}};
+           {"mean_roi_area_share", share / n},
+           {"resumed_key_frames", summary_.resumed_key_frames}}}};
   const std::string path = (fs::path(options_.out_dir) / "summary.json").string();
-  WriteFileAtomically(path, [&](const std::string& tmp) {
-    std::ofstream out(tmp);
-    out << j.dump(2) << '\n';
-    SKYSWEEP_REQUIRE(out.good()) << "cannot write " << path;
-  });
+  WriteBytesAtomically(path, j.dump(2) + '\n');
 }
 
 void Runner::WriteReport() const {
@@ -512,13 +505,13 @@ void Runner::WriteReport() const {
   ro.thumbnail_width = kThumbnailWidth;
   ro.depth_colors = DepthColorRamp(32);
   if (city_) ro.tables.push_back(ChangeTable(summary_.changes));
-  const std::string html = RenderHtmlReport(report_frames_, totals, ro);
+  // Each key-frame's row from the files in its folder: the same for computed, resumed and
+  // key-frame job runs, and nothing held in memory while a long run goes on.
+  std::vector<ReportFrame> frames;
+  for (const KeyFrameSummary& k : summary_.key_frames) frames.push_back(ReportFrameFromFolder(k));
+  const std::string html = RenderHtmlReport(frames, totals, ro);
   const std::string path = (fs::path(options_.out_dir) / "report.html").string();
-  WriteFileAtomically(path, [&](const std::string& tmp) {
-    std::ofstream out(tmp);
-    out << html;
-    SKYSWEEP_REQUIRE(out.good()) << "cannot write " << path;
-  });
+  WriteBytesAtomically(path, html);
 }
 
 const Frame& FrameAt(const std::deque<Frame>& window, int index) {
@@ -681,7 +674,7 @@ depth::DepthResult Runner::CompareWithFull(const Bundle& bundle,
   return full;
 }
 
-ReportFrame Runner::WriteKeyFrame(const ComputedKeyFrame& job, KeyFrameSummary* k) const {
+void Runner::WriteKeyFrame(const ComputedKeyFrame& job, KeyFrameSummary* k) const {
   // Into a temporary folder, renamed when complete.
   Timer write_timer;
   const Frame& ref = job.reference;
@@ -693,22 +686,10 @@ ReportFrame Runner::WriteKeyFrame(const ComputedKeyFrame& job, KeyFrameSummary* 
   std::error_code ec;
   fs::remove_all(tmp_dir, ec);
   EnsureDirectory(tmp_dir.string());
-  ReportFrame rf;
-  rf.name = ref.name;
-  rf.min_depth = k->min_depth;
-  rf.max_depth = k->max_depth;
-  // A picture: its file when chosen, its thumbnail for the report; paths relative to out_dir.
+  // A picture: its file when chosen, its thumbnail for the report (ReportFrameFromFolder).
   auto picture = [&](const char* file, const char* thumb, bool write_full, const ImageU8& image) {
-    ReportImage ri;
-    if (write_full) {
-      WriteImage((tmp_dir / file).string(), image.view());
-      ri.full_size = stem + "/" + file;
-    }
-    if (options_.write_report) {
-      WriteThumbnail((tmp_dir / thumb).string(), image);
-      ri.thumbnail = stem + "/" + thumb;
-    }
-    return ri;
+    if (write_full) WriteImage((tmp_dir / file).string(), image.view());
+    if (options_.write_report) WriteThumbnail((tmp_dir / thumb).string(), image);
   };
   try {
     RoiList list;
@@ -725,8 +706,8 @@ ReportFrame Runner::WriteKeyFrame(const ComputedKeyFrame& job, KeyFrameSummary* 
                    RasterizeOutlines(image_rois, ref.image.width(), ref.image.height()).view());
     }
     if (want.overlay || options_.write_report) {
-      const ImageU8 overlay = DrawRoiOverlay(ref.image.view(), image_rois);
-      rf.detections = picture("detections.png", "thumb_detections.jpg", want.overlay, overlay);
+      picture("detections.png", "thumb_detections.jpg", want.overlay,
+              DrawRoiOverlay(ref.image.view(), image_rois));
     }
     if (want.depth) WritePfm((tmp_dir / "depth.pfm").string(), job.result.depth.view());
     if (want.confidence) {
@@ -736,11 +717,9 @@ ReportFrame Runner::WriteKeyFrame(const ComputedKeyFrame& job, KeyFrameSummary* 
     DepthColorRange range;
     range.min_depth = k->min_depth;
     range.max_depth = k->max_depth;
-    ImageU8 sel_color;
     if (want.png || options_.write_report) {
-      sel_color = ColorizeDepth(job.result.depth.view(), range);
-      const ReportImage ri = picture("depth.png", "thumb_depth.jpg", want.png, sel_color);
-      (options_.full ? rf.full_depth : rf.selective_depth) = ri;
+      picture("depth.png", "thumb_depth.jpg", want.png,
+              ColorizeDepth(job.result.depth.view(), range));
     }
     if (want.ply) {
       WriteDepthPly((tmp_dir / "points.ply").string(), job.result.depth.view(), job.result.camera,
@@ -749,25 +728,26 @@ ReportFrame Runner::WriteKeyFrame(const ComputedKeyFrame& job, KeyFrameSummary* 
     if (!job.full.depth.empty()) {
       if (want.depth) WritePfm((tmp_dir / "depth_full.pfm").string(), job.full.depth.view());
       if (want.png || options_.write_report) {
-        const ImageU8 full_color = ColorizeDepth(job.full.depth.view(), range);
-        rf.full_depth = picture("depth_full.png", "thumb_depth_full.jpg", want.png, full_color);
+        picture("depth_full.png", "thumb_depth_full.jpg", want.png,
+                ColorizeDepth(job.full.depth.view(), range));
       }
     }
     if (job.model_view) {
       WriteJsonFile((tmp_dir / "change.json").string(),
                     change::KeyFrameChangeToJson(*city_, job.change));
-      const ImageU8 overlay =
-          change::DrawChangeOverlay(ref.image.view(), *job.model_view, job.change, job.measurement);
-      rf.change = picture("change.png", "thumb_change.jpg", true, overlay);
+      picture("change.png", "thumb_change.jpg", true,
+              change::DrawChangeOverlay(ref.image.view(), *job.model_view, job.change,
+                                        job.measurement));
     }
     fs::remove_all(final_dir, ec);
-    fs::rename(tmp_dir, final_dir);
+    fs::rename(tmp_dir, final_dir, ec);
+    SKYSWEEP_REQUIRE(!ec) << final_dir.string() << ": cannot move the key-frame folder into place ("
+                          << ec.message() << ")";
   } catch (...) {
     fs::remove_all(tmp_dir, ec);
     throw;
   }
   k->timings.Add("write", write_timer.ElapsedMs());
-  return rf;
 }
 
 std::vector<std::pair<std::string, std::string>> Runner::ReportFacts(
@@ -891,6 +871,7 @@ void Runner::ProcessKeyFrame(const BundleIndices& indices, const std::deque<Fram
                      job.result.camera);
     k.timings.Add("carry", t.ElapsedMs());
   }
+  if (journal_) job.carried_state = CarriedState();
   job.reference = ref;
   if (writer_) {
     writer_->Submit(std::move(job));
@@ -901,18 +882,74 @@ void Runner::ProcessKeyFrame(const BundleIndices& indices, const std::deque<Fram
 
 void Runner::FinishKeyFrame(ComputedKeyFrame& job) {
   KeyFrameSummary& k = job.summary;
-  ReportFrame rf = WriteKeyFrame(job, &k);
-  rf.facts = ReportFacts(k);
-  rf.stage_ms = ChartStages(k);
-  rf.chart_tag = ChartTag(k);
+  WriteKeyFrame(job, &k);
+  if (journal_) {
+    journal_->Record(k, (fs::path(options_.out_dir) / FrameStem(k.name)).string(),
+                     job.carried_state);
+  }
   std::lock_guard<std::mutex> lock(summary_mutex_);
-  report_frames_.push_back(std::move(rf));
   summary_.key_frames.push_back(k);
   if (job_mode_) return;
-  WriteSummary();
+  MaybeWriteSummary();
   progress_->Update(
       static_cast<long long>(summary_.key_frames.size()),
       k.name + ": " + Fixed(k.latency_ms, 0) + " ms, " + std::to_string(k.num_rois) + " RoIs");
+}
+
+void Runner::MaybeWriteSummary() {
+  if (since_summary_.ElapsedMs() < 10 * summary_write_ms_) return;
+  Timer t;
+  WriteSummary();
+  summary_write_ms_ = t.ElapsedMs();
+  since_summary_.Restart();
+}
+
+std::string Runner::CarriedState() const {
+  if (!tracker_ && !fusion_) return "";  // nothing is carried between key-frames
+  StateWriter w;
+  w.PutString(tracker_ ? tracker_->SaveState() : std::string());
+  w.PutString(fusion_ ? fusion_->SaveState() : std::string());
+  return w.Take();
+}
+
+void Runner::RestoreCarriedState(const std::string& bytes) {
+  if (bytes.empty()) return;
+  const std::string source = (fs::path(options_.out_dir) / ".skysweep" / "state").string();
+  StateReader r(bytes, source);
+  std::string tracker, fusion;
+  r.GetString(&tracker);
+  r.GetString(&fusion);
+  if (tracker_ && !tracker.empty()) tracker_->LoadState(tracker, source);
+  if (fusion_ && !fusion.empty()) fusion_->LoadState(fusion, source);
+}
+
+void Runner::OpenJournal() {
+  lock_ = std::make_unique<OutputLock>(options_.out_dir);
+  RemoveLeftoverTemporaries(options_.out_dir);
+  journal_ = std::make_unique<RunJournal>(options_.out_dir, OptionsJson(), options_.resume);
+  const std::vector<RunJournal::Entry>& done = journal_->completed();
+  if (done.empty()) return;
+  RestoreCarriedState(journal_->LastState());
+  // The next key-frame's bundle starts two frames before its reference.
+  if (options_.follow == FollowMode::kOff) {
+    first_decoded_frame_ = done.back().summary.index + options_.key_every - 2;
+  }
+  SKYSWEEP_LOG(kInfo) << options_.out_dir << ": resuming after " << done.size()
+                      << " finished key-frames (the last " << done.back().summary.name << ")";
+}
+
+void Runner::RestoreKeyFrame(const Frame& ref) {
+  const KeyFrameSummary& k = journal_->completed()[restored_].summary;
+  SKYSWEEP_REQUIRE(k.name == ref.name && k.index == ref.index)
+      << options_.out_dir << ": cannot resume: key-frame " << restored_ + 1
+      << " of the interrupted run is " << k.name << " (frame " << k.index << "), of this sequence "
+      << ref.name << " (frame " << ref.index << "); the sequence changed";
+  ++restored_;
+  std::lock_guard<std::mutex> lock(summary_mutex_);
+  summary_.key_frames.push_back(k);
+  ++summary_.resumed_key_frames;
+  progress_->Update(static_cast<long long>(summary_.key_frames.size()),
+                    k.name + ": finished before");
 }
 
 std::optional<Frame> Runner::NextFrame(FrameFeed* feed) {
@@ -1009,7 +1046,6 @@ KeyFrameSummary Runner::RunKeyFrame(int reference_index) {
   std::lock_guard<std::mutex> lock(summary_mutex_);
   KeyFrameSummary k = std::move(summary_.key_frames.back());
   summary_.key_frames.clear();
-  report_frames_.clear();
   return k;
 }
 
@@ -1038,6 +1074,7 @@ ReportFrame Runner::ReportFrameFromFolder(const KeyFrameSummary& k) const {
   if (city_) rf.change = picture("change.png", "thumb_change.jpg");
   rf.facts = ReportFacts(k);
   rf.stage_ms = ChartStages(k);
+  rf.chart_tag = ChartTag(k);
   return rf;
 }
 
@@ -1048,10 +1085,6 @@ void Runner::WriteRunFiles(const std::vector<KeyFrameSummary>& key_frames, doubl
   summary_.frames_seen = static_cast<int>(SequenceNames().size());
   summary_.total_s = total_s;
   job_total_s_ = total_s;
-  report_frames_.clear();
-  if (options_.write_report) {
-    for (const KeyFrameSummary& k : key_frames) report_frames_.push_back(ReportFrameFromFolder(k));
-  }
   EnsureDirectory(options_.out_dir);
   WriteSummary();
   WriteReport();
@@ -1070,6 +1103,7 @@ RunSummary Runner::Run() {
   ChooseFrameResolution();
   LoadCityModel();
   EnsureDirectory(options_.out_dir);
+  OpenJournal();
 
   std::unique_ptr<FrameFeed> feed;
   std::vector<std::string> names;
@@ -1106,7 +1140,13 @@ RunSummary Runner::Run() {
       std::lock_guard<std::mutex> lock(summary_mutex_);
       ++summary_.frames_seen;
     }
-    if (const auto bundle = scheduler.Push()) ProcessKeyFrame(*bundle, window);
+    if (const auto bundle = scheduler.Push()) {
+      if (restored_ < journal_->completed().size()) {
+        RestoreKeyFrame(FrameAt(window, bundle->reference));
+      } else {
+        ProcessKeyFrame(*bundle, window);
+      }
+    }
     while (!window.empty() && window.front().index < scheduler.FirstNeededFrame()) {
       window.pop_front();
     }

@@ -203,7 +203,11 @@ TEST_F(PipelineTest, SelectiveRunWritesEveryKeyFrameAndAgreesWithFull) {
 std::map<std::string, std::string> KeyFrameFiles(const fs::path& out) {
   std::map<std::string, std::string> files;
   for (const auto& entry : fs::recursive_directory_iterator(out)) {
-    if (!entry.is_regular_file() || entry.path().parent_path() == out) continue;  // summary, report
+    // Not summary.json and report.html, nor the run's record for --resume (.skysweep/).
+    if (!entry.is_regular_file() || entry.path().parent_path() == out ||
+        fs::relative(entry.path(), out).string().rfind(".skysweep", 0) == 0) {
+      continue;
+    }
     std::ifstream in(entry.path(), std::ios::binary);
     std::ostringstream bytes;
     bytes << in.rdbuf();
@@ -274,6 +278,7 @@ TEST_F(PipelineTest, StopDuringARunLeavesEveryListedKeyFrameComplete) {
     }
   }
   for (const auto& entry : fs::directory_iterator(root_ / "out_stop_mid")) {
+    if (entry.path().filename() == ".skysweep") continue;  // the record --resume continues from
     EXPECT_EQ(entry.path().filename().string().rfind(".", 0), std::string::npos)
         << "left over: " << entry.path();
   }

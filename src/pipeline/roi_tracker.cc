@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "skysweep/core/error.h"
+#include "skysweep/core/state_bytes.h"
 #include "skysweep/io/roi_mask.h"
 
 namespace skysweep::pipeline {
@@ -230,6 +231,106 @@ void RoiTracker::Update(const std::vector<Roi>& rois, int stored_width, int stor
     const bool seen = std::find(updated.begin(), updated.end(), b.id) != updated.end();
     return !seen || b.misses >= options_.max_misses || b.points.empty();
   });
+}
+
+namespace {
+
+void PutPoints(const std::vector<Vector3d>& points, StateWriter* w) {
+  std::vector<double> flat;
+  flat.reserve(points.size() * 3);
+  for (const Vector3d& p : points) flat.insert(flat.end(), {p.x(), p.y(), p.z()});
+  w->PutVector(flat);
+}
+
+std::vector<Vector3d> GetPoints(StateReader* r) {
+  std::vector<double> flat;
+  r->GetVector(&flat);
+  SKYSWEEP_REQUIRE(flat.size() % 3 == 0)
+      << r->source() << ": point list of " << flat.size() << " numbers is not a list of 3D points";
+  std::vector<Vector3d> points(flat.size() / 3);
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    points[i] = Vector3d(flat[3 * i], flat[3 * i + 1], flat[3 * i + 2]);
+  }
+  return points;
+}
+
+void PutCamera(const Camera& c, StateWriter* w) {
+  const Matrix3d K = c.K(), R = c.R();
+  const Vector3d C = c.C();
+  w->PutVector(std::vector<double>(K.data(), K.data() + 9));
+  w->PutVector(std::vector<double>(R.data(), R.data() + 9));
+  w->PutVector(std::vector<double>(C.data(), C.data() + 3));
+  w->Put<std::int32_t>(c.width());
+  w->Put<std::int32_t>(c.height());
+}
+
+Camera GetCamera(StateReader* r) {
+  std::vector<double> k, rot, c;
+  r->GetVector(&k);
+  r->GetVector(&rot);
+  r->GetVector(&c);
+  std::int32_t width = 0, height = 0;
+  r->Get(&width);
+  r->Get(&height);
+  SKYSWEEP_REQUIRE(k.size() == 9 && rot.size() == 9 && c.size() == 3)
+      << r->source() << ": camera record has the wrong size";
+  return Camera(Eigen::Map<const Matrix3d>(k.data()), Eigen::Map<const Matrix3d>(rot.data()),
+                Eigen::Map<const Vector3d>(c.data()), width, height);
+}
+
+constexpr std::uint32_t kTrackerStateVersion = 1;
+
+}  // namespace
+
+std::string RoiTracker::SaveState() const {
+  StateWriter w;
+  w.Put(kTrackerStateVersion);
+  w.Put<std::int32_t>(next_id_);
+  w.Put<std::int32_t>(since_detection_);
+  if (since_detection_ >= 0) PutCamera(detection_camera_, &w);
+  w.Put<std::uint64_t>(buildings_.size());
+  for (const Building& b : buildings_) {
+    w.Put<std::int32_t>(b.id);
+    w.Put(b.score);
+    w.Put<std::int32_t>(b.misses);
+    PutPoints(b.points, &w);
+    PutPoints(b.corners, &w);
+  }
+  return w.Take();
+}
+
+void RoiTracker::LoadState(std::string_view bytes, const std::string& source) {
+  StateReader r(bytes, source);
+  std::uint32_t version = 0;
+  r.Get(&version);
+  SKYSWEEP_REQUIRE(version == kTrackerStateVersion)
+      << source << ": RoI tracker state version " << version << ", expected "
+      << kTrackerStateVersion;
+  std::int32_t next_id = 0, since = 0;
+  r.Get(&next_id);
+  r.Get(&since);
+  Camera camera;
+  if (since >= 0) camera = GetCamera(&r);
+  std::uint64_t n = 0;
+  r.Get(&n);
+  std::vector<Building> buildings;
+  for (std::uint64_t i = 0; i < n; ++i) {
+    Building b;
+    std::int32_t id = 0, misses = 0;
+    r.Get(&id);
+    r.Get(&b.score);
+    r.Get(&misses);
+    b.id = id;
+    b.misses = misses;
+    b.points = GetPoints(&r);
+    b.corners = GetPoints(&r);
+    buildings.push_back(std::move(b));
+  }
+  SKYSWEEP_REQUIRE(r.AtEnd()) << source << ": unexpected bytes after the RoI tracker state";
+  next_id_ = next_id;
+  since_detection_ = since;
+  detection_camera_ = camera;
+  buildings_ = std::move(buildings);
 }
 
 }  // namespace skysweep::pipeline

@@ -10,6 +10,8 @@
 // Predict); depth results come with their own camera (the depth resolution).
 #pragma once
 
+#include <string>
+#include <string_view>
 #include <vector>
 
 #include "skysweep/core/camera.h"
@@ -62,6 +64,11 @@ class RoiTracker {
               ImageView<const float> depth, const Camera& depth_camera);
 
   int num_buildings() const { return static_cast<int>(buildings_.size()); }
+
+  // Everything the tracker carries to the next key-frame, as bytes (core/state_bytes.h), and
+  // back: a tracker restored from SaveState() continues exactly as the one that saved it.
+  std::string SaveState() const;
+  void LoadState(std::string_view bytes, const std::string& source);
 
  private:
   struct Building {

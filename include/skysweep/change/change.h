@@ -32,6 +32,7 @@
 #include <cstdint>
 #include <nlohmann/json_fwd.hpp>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "skysweep/change/city_model.h"
@@ -199,6 +200,10 @@ class ChangeFusion {
   ChangeFusion(const CityModel& model, const ChangeOptions& options);
   void Add(const KeyFrameChange& frame);
   ChangeSummary Result() const;
+  // The evidence so far as bytes (core/state_bytes.h) and back, for a run that resumes: a fusion
+  // restored from SaveState() continues exactly as the one that saved it (same model).
+  std::string SaveState() const;
+  void LoadState(std::string_view bytes, const std::string& source);
 
  private:
   struct Accumulator {

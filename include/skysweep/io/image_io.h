@@ -3,7 +3,9 @@
 
 #include <cstdint>
 #include <functional>
+#include <ostream>
 #include <string>
+#include <string_view>
 
 #include "skysweep/core/image.h"
 
@@ -52,6 +54,19 @@ void WriteImage16(const std::string& path, ImageView<const std::uint16_t> image)
 // rethrown, so `path` is either the complete new file or whatever it was before.
 void WriteFileAtomically(const std::string& path,
                          const std::function<void(const std::string& temp_path)>& write);
+
+// Atomic output through a stream: `write` fills a binary stream on a temporary file, which is
+// then checked, closed and renamed to `path`. Any failed write (a full disk, a file size limit,
+// an I/O error) throws InputError "<path>: cannot write (<the system's reason>)" and leaves
+// `path` as it was.
+void WriteStreamAtomically(const std::string& path,
+                           const std::function<void(std::ostream&)>& write);
+// The same for bytes already in memory.
+void WriteBytesAtomically(const std::string& path, std::string_view bytes);
+
+// Forces a file or folder (its entries: renames, new files) to the disk (fsync); InputError
+// "<path>: cannot sync to disk (<reason>)" when the system reports a failure.
+void SyncToDisk(const std::string& path);
 
 // The whole file as bytes. InputError "<path>: <what> not found" when it is not a
 // regular file, "<path>: cannot open <what>" / "<path>: read error" otherwise.

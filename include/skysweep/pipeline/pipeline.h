@@ -14,10 +14,18 @@
 //       over the reference image) per key-frame, and OUT/changes.json (the labels fused over the
 //       sequence, change/change.h)
 //   OUT/summary.json   options, per-key-frame stage timings, RoI area share, totals (rewritten
-//                      after every key-frame, so an interrupted run leaves a consistent summary)
+//                      after key-frames - every one while that costs under a tenth of the time
+//                      between rewrites - so an interrupted run leaves a consistent summary)
 //   OUT/report.html    thumbnails linking to the key-frame files, a per-stage time chart
 //                      (written at the end, also after Ctrl-C)
-// Every file is written atomically; each key-frame folder appears complete or not at all.
+//   OUT/.skysweep/     what `resume` continues from: the recorded options, a journal of the
+//                      finished key-frames, the state carried after the last (run_journal.h);
+//                      and the lock that keeps a second run from writing into OUT
+// Every file is written atomically; each key-frame folder appears complete or not at all, and is
+// synced to the disk before the journal records it, so a kill or a power loss at any instant
+// loses at most the key-frames being computed. A write that fails (a full disk, a file size
+// limit, an I/O error) ends the run with an InputError naming the file and the reason; the
+// finished key-frames stay, and `resume` continues once the cause is gone.
 // Images, depth maps and overlays are at the depth resolution when depth.scale <= 1/2 (frames are
 // then decoded at that size, JPEGs by DCT scaling), else at the stored size.
 //
@@ -62,6 +70,12 @@ struct RunOptions {
   std::string sparse_dir;  // COLMAP model (text or binary) with the cameras of all frames
   std::string images_dir;  // the frames, named as in the model
   std::string out_dir;     // created; existing key-frame folders of the same names are replaced
+  // Continue an interrupted run into out_dir: the key-frames it finished are taken over (not
+  // recomputed, their frames not decoded), the rest computed; the outputs are identical to an
+  // uninterrupted run's. Refused (InputError naming the option) when an option that decides the
+  // outputs differs from the interrupted run's; without an earlier run it starts afresh. false =
+  // start afresh (key-frame folders are replaced as they are computed).
+  bool resume = false;
   // Detector model file; empty = the shipped model (DefaultModelPath()).
   std::string model_path;
   // Optional: a folder of RoI JSON files "<image name without extension>.json" used instead of
@@ -160,6 +174,7 @@ struct RunSummary {
   int frames_seen = 0;            // frames used (skipped ones not counted)
   std::vector<SkippedFrame> skipped_frames;  // online mode only
   bool interrupted = false;
+  int resumed_key_frames = 0;  // taken over from the interrupted run (RunOptions::resume)
   double total_s = 0;
 };
 
