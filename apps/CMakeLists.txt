@@ -41,6 +41,16 @@ if(TARGET cli_test)
   add_dependencies(cli_test skysweep)
 endif()
 
+# Kills `skysweep run` (with the shipped detector, so the carried RoIs are restored) at random
+# instants and resumes it: the key-frame files must equal the uninterrupted run's.
+if(SKYSWEEP_BUILD_TESTS AND SKYSWEEP_WITH_TORCH AND Python3_Interpreter_FOUND)
+  add_test(NAME resume_after_kills_test
+    COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/eval/resume_after_kills.py
+            $<TARGET_FILE:skysweep> --kills 4 --frames 12 --width 320 --height 180
+            --out ${PROJECT_BINARY_DIR}/resume_after_kills_test)
+  set_tests_properties(resume_after_kills_test PROPERTIES LABELS unit TIMEOUT 600)
+endif()
+
 # The shipped detector, found by `skysweep run` at ../share/skysweep/models next to the binary.
 install(FILES ${PROJECT_SOURCE_DIR}/models/building_mobilenetv3.skym
         DESTINATION share/skysweep/models OPTIONAL)

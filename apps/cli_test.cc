@@ -1,16 +1,21 @@
 // Runs the built skysweep binary: --help for every command, and bad inputs that must end with one
 // line on stderr, a non-zero exit and no output left behind.
+#include <fcntl.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <csignal>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
+#include <thread>
 
 namespace {
 
@@ -39,6 +44,13 @@ class TempDir {
 struct Result {
   int code = -1;
   std::string out, err;
+  // Lines of stderr that are not progress or info lines.
+  int ErrorLines() const {
+    std::istringstream lines(err);
+    int n = 0;
+    for (std::string line; std::getline(lines, line);) n += line.rfind("[info]", 0) != 0;
+    return n;
+  }
   int ErrLines() const {
     int n = 0;
     for (char c : err) n += c == '\n';
@@ -285,6 +297,101 @@ TEST(CliTest, PlotPrWritesOnePngOrNothing) {
       RunSkysweep("plot-pr --curve '" + tmp / "a.csv" + "' --out '" + tmp / "f.png" + "'");
   EXPECT_EQ(form.code, 1);
   EXPECT_THAT(form.err, HasSubstr("LABEL=path"));
+}
+
+// A small synthetic flight and the `skysweep run` arguments for it (no detector: --full).
+std::string RunArgs(const TempDir& tmp, const std::string& out) {
+  return "run --sparse '" + tmp / "f/sparse" + "' --images '" + tmp / "f/images" + "' --out '" +
+         tmp / out + "' --full --planes 16 --outputs depth --no-report";
+}
+
+void MakeFlight(const TempDir& tmp) {
+  const Result r = RunSkysweep("synth flight --seed 3 --frames 24 --width 96 --height 54 --out '" +
+                               tmp / "f" + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+}
+
+// depth.pfm of every key-frame folder, by folder.
+std::map<std::string, std::string> DepthMaps(const fs::path& out) {
+  std::map<std::string, std::string> maps;
+  for (const auto& e : fs::directory_iterator(out)) {
+    if (fs::is_regular_file(e.path() / "depth.pfm")) {
+      maps[e.path().filename().string()] = Slurp(e.path() / "depth.pfm");
+    }
+  }
+  return maps;
+}
+
+// A file size limit (ulimit -f, as a full disk) reached in the middle of a run: one line naming
+// the file and the reason, a non-zero exit, the finished key-frames intact and nothing
+// half-written; --resume then completes the run with the files of an unlimited run.
+TEST(CliTest, WriteLimitEndsTheRunCleanlyAndResumeCompletesIt) {
+  TempDir tmp;
+  MakeFlight(tmp);
+  ASSERT_EQ(RunSkysweep(RunArgs(tmp, "ref")).code, 0);
+  const auto reference = DepthMaps(tmp.path() / "ref");
+  ASSERT_EQ(reference.size(), 20u);
+  // 16 blocks of 512 bytes: each depth map fits (5 KB), summary.json outgrows it (1 KB per
+  // key-frame).
+  const Result limited = RunSkysweep(RunArgs(tmp, "out"), "ulimit -f 16;");
+  EXPECT_EQ(limited.code, 1);
+  EXPECT_EQ(limited.ErrorLines(), 1) << limited.err;
+  EXPECT_THAT(limited.err, HasSubstr("cannot write (File too large)"));
+  const auto partial = DepthMaps(tmp.path() / "out");
+  EXPECT_GT(partial.size(), 2u);
+  EXPECT_LT(partial.size(), 20u);
+  for (const auto& [folder, bytes] : partial) EXPECT_EQ(bytes, reference.at(folder)) << folder;
+  for (const auto& e : fs::recursive_directory_iterator(tmp.path() / "out")) {
+    EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos) << e.path();
+  }
+  const Result resumed = RunSkysweep(RunArgs(tmp, "out") + " --resume");
+  EXPECT_EQ(resumed.code, 0) << resumed.err;
+  // The key-frames the journal recorded are kept: all folders in place, or all but the last
+  // when the limit struck between its folder and its journal line (that one is redone).
+  const std::size_t at = resumed.out.find(" key-frames finished before the resume");
+  ASSERT_NE(at, std::string::npos) << resumed.out;
+  const std::size_t kept = std::stoul(resumed.out.substr(resumed.out.rfind('(', at) + 1));
+  EXPECT_TRUE(kept == partial.size() || kept + 1 == partial.size()) << kept;
+  EXPECT_EQ(DepthMaps(tmp.path() / "out"), reference);
+  // A resume with other options is refused, naming the option.
+  const Result other = RunSkysweep(RunArgs(tmp, "out") + " --resume --key-every 2");
+  EXPECT_EQ(other.code, 1);
+  EXPECT_EQ(other.ErrLines(), 1) << other.err;
+  EXPECT_THAT(other.err, HasSubstr("cannot resume: option --key-every is 2"));
+}
+
+// One writer per output folder; a killed writer leaves no stale lock.
+TEST(CliTest, SecondRunIntoTheSameFolderIsRefusedWhileTheFirstLives) {
+  TempDir tmp;
+  MakeFlight(tmp);
+  // A run that waits for frame names on standard input (a FIFO this test keeps open) holds the
+  // folder until it is killed.
+  const std::string fifo = tmp / "names";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  const int keep_open = ::open(fifo.c_str(), O_RDWR);
+  ASSERT_GE(keep_open, 0);
+  const std::string pid_file = tmp / "pid";
+  const std::string cmd = "'" + std::string(SKYSWEEP_BINARY) + "' " + RunArgs(tmp, "out") +
+                          " --follow stdin < '" + fifo + "' > /dev/null 2>&1 & echo $! > '" +
+                          pid_file + "'";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  const fs::path lock = tmp.path() / "out/.skysweep/lock";
+  for (int i = 0; i < 400 && !(fs::exists(lock) && fs::file_size(lock) > 0); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(25));
+  }
+  const std::string pid = Slurp(pid_file).substr(0, Slurp(pid_file).find('\n'));
+  const Result second = RunSkysweep(RunArgs(tmp, "out"));
+  EXPECT_EQ(second.code, 1);
+  EXPECT_EQ(second.ErrLines(), 1) << second.err;
+  EXPECT_THAT(second.err,
+              HasSubstr("another skysweep run (pid " + pid + ") is writing into this folder"));
+  ASSERT_EQ(::kill(std::stoi(pid), SIGKILL), 0);
+  for (int i = 0; i < 400 && ::kill(std::stoi(pid), 0) == 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(25));
+  }
+  ::close(keep_open);
+  const Result third = RunSkysweep(RunArgs(tmp, "out"));
+  EXPECT_EQ(third.code, 0) << third.err;
 }
 
 }  // namespace

@@ -68,6 +68,10 @@ int RunRunCommand(int argc, char** argv) {
   app.add_option("--idle-timeout", o.follow_idle_timeout_s,
                  "--follow dir: stop after this many seconds without a new frame")
       ->capture_default_str();
+  app.add_option("--max-backlog", o.follow_max_backlog,
+                 "--follow dir: when more than N finished frames wait, skip the oldest (each "
+                 "reported) to stay at most N frames behind; 0 = process every frame")
+      ->capture_default_str();
   DepthFlags depth_flags;
   AddDepthFlags(app, &o.depth, &o.num_threads, &depth_flags);
   bool no_report = false;
@@ -136,6 +140,7 @@ int RunRunCommand(int argc, char** argv) {
                  {"compare_full", "--compare-full"},
                  {"full and", "--full and"},
                  {"follow_idle_timeout_s", "--idle-timeout"},
+                 {"follow_max_backlog", "--max-backlog"},
                  {"decode_ahead_frames", "--decode-ahead"},
                  {"city_transform needs city_model", "--city-transform needs --city-model"},
                  {"change.min_lod_m", "--change-min-lod"}});

@@ -846,6 +846,7 @@ interrupted run into out_dir (its finished key-frames are kept).)doc")
           [](RunOptions& o, const std::string& s) { o.follow = FollowFromString(s); })
       .def_readwrite("follow_idle_timeout_s", &RunOptions::follow_idle_timeout_s)
       .def_readwrite("follow_poll_s", &RunOptions::follow_poll_s)
+      .def_readwrite("follow_max_backlog", &RunOptions::follow_max_backlog)
       .def_readwrite("min_depth", &RunOptions::min_depth)
       .def_readwrite("max_depth", &RunOptions::max_depth)
       .def_readwrite("depth", &RunOptions::depth)
@@ -867,14 +868,14 @@ interrupted run into out_dir (its finished key-frames are kept).)doc")
       .def("validate", &RunOptions::Validate)
       .def(py::pickle(
           [](const RunOptions& o) {
-            return py::make_tuple(o.sparse_dir, o.images_dir, o.out_dir, o.model_path, o.rois_dir,
-                                  o.key_every, o.score_threshold, o.detect_scale, o.full,
-                                  o.compare_full, FollowToString(o.follow), o.follow_idle_timeout_s,
-                                  o.follow_poll_s, o.min_depth, o.max_depth,
-                                  depth::ToJsonString(o.depth), o.num_threads, o.write_report,
-                                  o.outputs.ToString(), o.decode_ahead_frames, o.background_writes,
-                                  o.mask_filter, o.detect_every, o.new_view_share, o.city_model,
-                                  o.city_transform, nlohmann::json(o.change).dump(), o.resume);
+            return py::make_tuple(
+                o.sparse_dir, o.images_dir, o.out_dir, o.model_path, o.rois_dir, o.key_every,
+                o.score_threshold, o.detect_scale, o.full, o.compare_full, FollowToString(o.follow),
+                o.follow_idle_timeout_s, o.follow_poll_s, o.min_depth, o.max_depth,
+                depth::ToJsonString(o.depth), o.num_threads, o.write_report, o.outputs.ToString(),
+                o.decode_ahead_frames, o.background_writes, o.mask_filter, o.detect_every,
+                o.new_view_share, o.city_model, o.city_transform, nlohmann::json(o.change).dump(),
+                o.resume, o.follow_max_backlog);
           },
           [](const py::tuple& t) {
             RunOptions o;
@@ -907,6 +908,7 @@ interrupted run into out_dir (its finished key-frames are kept).)doc")
             o.change =
                 nlohmann::json::parse(t[26].cast<std::string>()).get<change::ChangeOptions>();
             o.resume = t[27].cast<bool>();
+            o.follow_max_backlog = t[28].cast<int>();
             return o;
           }));
 

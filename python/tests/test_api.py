@@ -274,6 +274,20 @@ def test_run_options_city_model_pickles():
         skysweep.RunOptions(change_options='{"min_lod": 1}')
 
 
+def test_run_sequence_resumes(flight, tmp_path):
+    s = skysweep.run_sequence(flight / "sparse", flight / "images", tmp_path, full=True)
+    assert s["resumed_key_frames"] == 0
+    depth = (tmp_path / "000003" / "depth.pfm").read_bytes()
+    r = skysweep.run_sequence(flight / "sparse", flight / "images", tmp_path, full=True, resume=True)
+    assert r["resumed_key_frames"] == len(s["key_frames"])
+    assert (tmp_path / "000003" / "depth.pfm").read_bytes() == depth
+    with pytest.raises(OSError, match="cannot resume: option key_every is 2"):
+        skysweep.run_sequence(flight / "sparse", flight / "images", tmp_path, full=True,
+                              resume=True, key_every=2)
+    o = pickle.loads(pickle.dumps(skysweep.RunOptions(resume=True, follow_max_backlog=8)))
+    assert o.resume and o.follow_max_backlog == 8
+
+
 def test_key_frame_job(flight, tmp_path):
     o = skysweep.make_run_options(flight / "sparse", flight / "images", tmp_path, full=True)
     job = skysweep.KeyFrameJob(o)

@@ -61,7 +61,8 @@ def report_images(path):
 
 def assert_same_as_reference(out, reference):
     for name in FLIGHTS:
-        ref_entries = sorted(os.listdir(reference / name))
+        # `skysweep run` keeps its record for --resume in .skysweep/; not an output.
+        ref_entries = sorted(e for e in os.listdir(reference / name) if e != ".skysweep")
         assert sorted(os.listdir(out / name)) == ref_entries  # no temporary folders left
         for k in KEY_FRAMES:
             files = sorted(os.listdir(reference / name / k))

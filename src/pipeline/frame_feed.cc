@@ -55,65 +55,114 @@ bool IsImageFile(const fs::path& p) {
 
 class DirectoryFeed final : public FrameFeed {
  public:
-  DirectoryFeed(std::string dir, double poll_s, double idle_timeout_s)
-      : dir_(std::move(dir)), poll_s_(poll_s), idle_timeout_s_(idle_timeout_s) {}
+  DirectoryFeed(std::string dir, const DirectoryFeedOptions& options)
+      : dir_(std::move(dir)), options_(options) {}
 
   std::optional<std::string> Next(const std::atomic<bool>* stop) override {
     Timer idle;
     for (;;) {
       if (stop && stop->load()) return std::nullopt;
-      // Candidates: names after the last emitted one, with their current sizes.
-      std::map<std::string, std::uintmax_t> now;
-      std::error_code ec;
-      for (fs::directory_iterator it(dir_, ec), end; !ec && it != end; it.increment(ec)) {
-        if (!it->is_regular_file(ec) || !IsImageFile(it->path())) continue;
-        const std::string name = it->path().filename().string();
-        const std::uintmax_t size = it->file_size(ec);
-        if (!last_.empty() && name <= last_) {
-          ReportNotTaken(name, size);
-          continue;
+      const std::map<std::string, std::uintmax_t> waiting = Poll();
+      if (!waiting.empty()) {
+        SkipBacklog(waiting);
+        const auto first = waiting.upper_bound(last_);
+        if (first != waiting.end()) {
+          const auto& [name, size] = *first;
+          // A later frame exists: the camera has finished this one. The newest must keep its
+          // size over two polls (it may still be written).
+          const bool later = std::next(first) != waiting.end();
+          const auto seen = sizes_.find(name);
+          if (size > 0 && (later || (seen != sizes_.end() && seen->second == size))) {
+            Take(name, size);
+            return name;
+          }
         }
-        now[name] = size;
+        sizes_ = waiting;
       }
-      if (!now.empty()) {
-        const auto& [name, size] = *now.begin();
-        const auto seen = sizes_.find(name);
-        if (seen != sizes_.end() && seen->second == size && size > 0) {
-          last_ = name;
-          taken_[name] = size;
-          sizes_.clear();
-          return name;
-        }
-        sizes_ = now;
-      }
-      if (idle.ElapsedSeconds() > idle_timeout_s_) return std::nullopt;
-      std::this_thread::sleep_for(std::chrono::duration<double>(poll_s_));
+      if (idle.ElapsedSeconds() > options_.idle_timeout_s) return std::nullopt;
+      std::this_thread::sleep_for(std::chrono::duration<double>(options_.poll_s));
     }
   }
 
  private:
-  // A frame cannot go back in the sequence: files at or before the last emitted name are not
-  // taken. Each is reported once: rewritten after it was taken, or arrived after later frames.
-  void ReportNotTaken(const std::string& name, std::uintmax_t size) {
-    const auto taken = taken_.find(name);
-    if (taken != taken_.end() && taken->second == size) return;  // the frame already emitted
-    if (!reported_.insert(name).second) return;
-    const std::string path = (fs::path(dir_) / name).string();
-    if (taken != taken_.end()) {
-      SKYSWEEP_LOG(kWarning) << "skipping frame " << name << ": " << path
-                             << " was rewritten after it was taken; the new version is ignored";
-    } else {
-      SKYSWEEP_LOG(kWarning) << "skipping frame " << name << ": " << path
-                             << " arrived after later frames";
+  // Image files after the last emitted name, with their sizes; files at or before it are
+  // checked by ReportNotTaken (a frame cannot go back in the sequence).
+  std::map<std::string, std::uintmax_t> Poll() {
+    std::map<std::string, std::uintmax_t> waiting;
+    std::set<std::string> old;
+    std::error_code ec;
+    for (fs::directory_iterator it(dir_, ec), end; !ec && it != end; it.increment(ec)) {
+      if (!IsImageFile(it->path()) || !it->is_regular_file(ec)) continue;
+      const std::string name = it->path().filename().string();
+      if (!last_.empty() && name <= last_) {
+        ReportNotTaken(name);
+        old.insert(name);
+      } else {
+        waiting[name] = it->file_size(ec);
+      }
+    }
+    // What is remembered is what the folder holds now: memory follows the folder, not the run.
+    old_names_ = std::move(old);
+    for (auto it = reported_.begin(); it != reported_.end();) {
+      it = old_names_.count(*it) ? std::next(it) : reported_.erase(it);
+    }
+    return waiting;
+  }
+
+  // Online runs that fall behind: beyond max_backlog finished frames waiting, the oldest are
+  // skipped (reported through on_skip) so that the run stays at most max_backlog frames late.
+  void SkipBacklog(const std::map<std::string, std::uintmax_t>& waiting) {
+    if (options_.max_backlog <= 0) return;
+    // The newest may still be written; the others are finished frames that wait.
+    const int finished = static_cast<int>(waiting.size()) - 1;
+    const int skip = finished - options_.max_backlog;
+    if (skip <= 0) return;
+    const std::string reason = std::to_string(finished) +
+                               " frames were waiting, more than max_backlog " +
+                               std::to_string(options_.max_backlog) + "; skipped to keep up";
+    auto it = waiting.begin();
+    for (int i = 0; i < skip; ++i, ++it) {
+      if (options_.on_skip) options_.on_skip(it->first, reason);
+      Take(it->first, it->second);
     }
   }
 
+  void Take(const std::string& name, std::uintmax_t size) {
+    last_ = name;
+    old_names_.insert(name);
+    recent_.emplace_back(name, size);
+    if (recent_.size() > kRecent) recent_.erase(recent_.begin());
+    sizes_.clear();
+  }
+
+  // Each once: a frame that arrives after later ones (it was not in the folder before), or one
+  // of the last taken frames rewritten after it was taken.
+  void ReportNotTaken(const std::string& name) {
+    if (reported_.count(name)) return;
+    const std::string path = (fs::path(dir_) / name).string();
+    for (const auto& [taken, size] : recent_) {
+      if (taken != name) continue;
+      std::error_code ec;
+      if (fs::file_size(path, ec) == size || ec) return;  // the frame already emitted
+      reported_.insert(name);
+      SKYSWEEP_LOG(kWarning) << "skipping frame " << name << ": " << path
+                             << " was rewritten after it was taken; the new version is ignored";
+      return;
+    }
+    if (old_names_.count(name)) return;  // listed before: taken, skipped or reported
+    reported_.insert(name);
+    SKYSWEEP_LOG(kWarning) << "skipping frame " << name << ": " << path
+                           << " arrived after later frames";
+  }
+
+  static constexpr std::size_t kRecent = 8;  // taken frames watched for rewrites
   std::string dir_;
-  double poll_s_, idle_timeout_s_;
+  DirectoryFeedOptions options_;
   std::string last_;
   std::map<std::string, std::uintmax_t> sizes_;  // sizes at the previous poll
-  std::map<std::string, std::uintmax_t> taken_;  // emitted names and their sizes then
-  std::set<std::string> reported_;               // names reported by ReportNotTaken
+  std::set<std::string> old_names_;  // files at or before last_ at the last poll, and the taken
+  std::vector<std::pair<std::string, std::uintmax_t>> recent_;  // the last taken, their sizes
+  std::set<std::string> reported_;  // names reported by ReportNotTaken, still in the folder
 };
 
 }  // namespace
@@ -124,9 +173,8 @@ std::unique_ptr<FrameFeed> MakeSequenceFeed(std::vector<std::string> names) {
 std::unique_ptr<FrameFeed> MakeStreamFeed(std::istream& in) {
   return std::make_unique<StreamFeed>(in);
 }
-std::unique_ptr<FrameFeed> MakeDirectoryFeed(std::string dir, double poll_s,
-                                             double idle_timeout_s) {
-  return std::make_unique<DirectoryFeed>(std::move(dir), poll_s, idle_timeout_s);
+std::unique_ptr<FrameFeed> MakeDirectoryFeed(std::string dir, const DirectoryFeedOptions& options) {
+  return std::make_unique<DirectoryFeed>(std::move(dir), options);
 }
 
 }  // namespace skysweep::pipeline

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "skysweep/core/logging.h"
+#include "skysweep/core/timer.h"
 
 namespace skysweep::pipeline {
 namespace {
@@ -42,7 +43,7 @@ TEST(FrameFeedTest, DirectoryEmitsNewFilesInOrderAndTimesOut) {
   touch("000002.png");
   touch("000001.png");
   touch("notes.txt");  // not an image
-  auto feed = MakeDirectoryFeed(dir.string(), 0.01, 0.3);
+  auto feed = MakeDirectoryFeed(dir.string(), {.poll_s = 0.01, .idle_timeout_s = 0.3});
   EXPECT_EQ(feed->Next(nullptr), "000001.png");
   EXPECT_EQ(feed->Next(nullptr), "000002.png");
   std::thread late([&] {
@@ -67,7 +68,7 @@ TEST(FrameFeedTest, DirectoryReportsRewrittenAndLateFilesOnce) {
   });
   std::ofstream(dir / "000001.png") << "data";
   std::ofstream(dir / "000002.png") << "data";
-  auto feed = MakeDirectoryFeed(dir.string(), 0.01, 0.2);
+  auto feed = MakeDirectoryFeed(dir.string(), {.poll_s = 0.01, .idle_timeout_s = 0.2});
   EXPECT_EQ(feed->Next(nullptr), "000001.png");
   EXPECT_EQ(feed->Next(nullptr), "000002.png");
   EXPECT_TRUE(warnings.empty());
@@ -81,6 +82,40 @@ TEST(FrameFeedTest, DirectoryReportsRewrittenAndLateFilesOnce) {
       << warnings[0];
   EXPECT_NE(warnings[1].find("000001.png was rewritten after it was taken"), std::string::npos)
       << warnings[1];
+  fs::remove_all(dir);
+}
+
+// A run that falls behind skips the oldest waiting frames, reporting each, and keeps at most
+// max_backlog frames of delay; without max_backlog every frame is taken.
+TEST(FrameFeedTest, DirectorySkipsTheBacklogBeyondMaxBacklog) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("skysweep_feed_backlog_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  for (int i = 0; i < 10; ++i) std::ofstream(dir / ("00000" + std::to_string(i) + ".png")) << "d";
+  std::vector<std::string> skipped;
+  DirectoryFeedOptions o{.poll_s = 0.01, .idle_timeout_s = 0.1, .max_backlog = 3};
+  o.on_skip = [&](const std::string& name, const std::string& reason) {
+    skipped.push_back(name);
+    EXPECT_NE(reason.find("9 frames were waiting, more than max_backlog 3"), std::string::npos)
+        << reason;
+  };
+  auto feed = MakeDirectoryFeed(dir.string(), o);
+  // Nine finished frames wait (the newest may still be written): six are skipped.
+  EXPECT_EQ(feed->Next(nullptr), "000006.png");
+  EXPECT_EQ(skipped, (std::vector<std::string>{"000000.png", "000001.png", "000002.png",
+                                               "000003.png", "000004.png", "000005.png"}));
+  EXPECT_EQ(feed->Next(nullptr), "000007.png");
+  EXPECT_EQ(feed->Next(nullptr), "000008.png");
+  EXPECT_EQ(feed->Next(nullptr), "000009.png");
+  EXPECT_FALSE(feed->Next(nullptr).has_value());
+  EXPECT_EQ(skipped.size(), 6u);
+  // Every frame without a limit, the earlier ones at once (later ones exist).
+  auto all = MakeDirectoryFeed(dir.string(), {.poll_s = 2.0, .idle_timeout_s = 0.1});
+  Timer t;
+  for (int i = 0; i < 9; ++i) EXPECT_EQ(all->Next(nullptr), "00000" + std::to_string(i) + ".png");
+  EXPECT_LT(t.ElapsedSeconds(), 2.0);           // no poll interval waited
+  EXPECT_EQ(all->Next(nullptr), "000009.png");  // the newest after a second poll
   fs::remove_all(dir);
 }
 

@@ -1121,8 +1121,16 @@ RunSummary Runner::Run() {
       break;
     }
     case FollowMode::kDirectory:
-      feed = MakeDirectoryFeed(options_.images_dir, options_.follow_poll_s,
-                               options_.follow_idle_timeout_s);
+      feed = MakeDirectoryFeed(
+          options_.images_dir,
+          {.poll_s = options_.follow_poll_s,
+           .idle_timeout_s = options_.follow_idle_timeout_s,
+           .max_backlog = options_.follow_max_backlog,
+           .on_skip = [this](const std::string& name, const std::string& reason) {
+             SKYSWEEP_LOG(kWarning) << "skipping frame " << name << ": " << reason;
+             std::lock_guard<std::mutex> lock(summary_mutex_);
+             summary_.skipped_frames.push_back({name, reason});
+           }});
       break;
     case FollowMode::kStdin:
       feed = MakeStreamFeed(std::cin);
@@ -1258,6 +1266,9 @@ std::string RunOptions::Validate() const {
   }
   if (!(follow_idle_timeout_s > 0) || !(follow_poll_s > 0)) {
     return "follow_idle_timeout_s and follow_poll_s must be positive";
+  }
+  if (follow_max_backlog < 0) {
+    return "follow_max_backlog must not be negative";
   }
   if (city_model.empty() && !city_transform.empty()) return "city_transform needs city_model";
   if (!city_model.empty()) {

@@ -160,8 +160,7 @@ TEST_F(ResumeTest, OtherOptionsAreRefusedNamingTheOption) {
     RunPipeline(o);
     FAIL() << "resumed with another key_every";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("cannot resume: option key_every is 2"),
-              std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("cannot resume: option key_every is 2"), std::string::npos)
         << e.what();
   }
   o.key_every = 1;

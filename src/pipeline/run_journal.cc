@@ -102,23 +102,23 @@ json SummaryToJson(const KeyFrameSummary& k, bool with_stage_order) {
   json timings = json::object();
   for (const auto& [name, ms] : k.timings.stages) timings[name] = ms;
   json j{{"name", k.name},
-              {"index", k.index},
-              {"num_rois", k.num_rois},
-              {"roi_area_share", k.roi_area_share},
-              {"depth_range", {k.min_depth, k.max_depth}},
-              {"timings_ms", timings},
-              {"latency_ms", k.latency_ms},
-              {"full_depth_ms", k.full_depth_ms},
-              {"selective_speedup", k.speedup},
-              {"agreement_within_one_plane", k.agreement},
-              {"rois_with_outline", k.rois_with_outline},
-              {"masked_out_pixels", k.masked_out_pixels},
-              {"rois_from", k.rois_from},
-              {"num_carried", k.num_carried},
-              {"building_ids", k.building_ids},
-              {"num_model_rois", k.num_model_rois},
-              {"change_counts", k.change_counts},
-              {"roi_sweeps", k.roi_sweeps}};
+         {"index", k.index},
+         {"num_rois", k.num_rois},
+         {"roi_area_share", k.roi_area_share},
+         {"depth_range", {k.min_depth, k.max_depth}},
+         {"timings_ms", timings},
+         {"latency_ms", k.latency_ms},
+         {"full_depth_ms", k.full_depth_ms},
+         {"selective_speedup", k.speedup},
+         {"agreement_within_one_plane", k.agreement},
+         {"rois_with_outline", k.rois_with_outline},
+         {"masked_out_pixels", k.masked_out_pixels},
+         {"rois_from", k.rois_from},
+         {"num_carried", k.num_carried},
+         {"building_ids", k.building_ids},
+         {"num_model_rois", k.num_model_rois},
+         {"change_counts", k.change_counts},
+         {"roi_sweeps", k.roi_sweeps}};
   if (with_stage_order) {
     json stages = json::array();
     for (const auto& [name, ms] : k.timings.stages) stages.push_back({name, ms});
@@ -139,7 +139,8 @@ KeyFrameSummary SummaryFromJson(const json& j, const std::string& source) {
     // In stage order when written by the journal ([name, ms] pairs), else by name.
     const json& t = j.contains("timings_in_order") ? j.at("timings_in_order") : j.at("timings_ms");
     if (t.is_array()) {
-      for (const json& s : t) k.timings.stages.emplace_back(s.at(0).get<std::string>(), Number(s.at(1)));
+      for (const json& s : t)
+        k.timings.stages.emplace_back(s.at(0).get<std::string>(), Number(s.at(1)));
     } else {
       for (const auto& [name, ms] : t.items()) k.timings.stages.emplace_back(name, Number(ms));
     }

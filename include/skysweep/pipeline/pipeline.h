@@ -108,6 +108,11 @@ struct RunOptions {
   FollowMode follow = FollowMode::kOff;
   double follow_idle_timeout_s = 30.0;  // kDirectory: stop after this long without a new frame
   double follow_poll_s = 0.25;          // kDirectory: polling interval
+  // kDirectory: when the run falls behind by more than this many finished frames, the oldest
+  // waiting frames are skipped (each reported as a skipped frame) so it stays at most this many
+  // frames late; 0 = every frame is processed, however late (the backlog waits on disk, so
+  // memory does not grow either way). >= 0
+  int follow_max_backlog = 0;
   // Fixed depth range (metres); both 0 = from the sparse points seen by each key-frame.
   double min_depth = 0.0, max_depth = 0.0;
   depth::DepthOptions depth;  // scale, planes, penalties, ...; min/max depth are set per frame

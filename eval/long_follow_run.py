@@ -1,0 +1,154 @@
+#!/usr/bin/python3
+"""A long online run: `skysweep run --follow dir` over thousands of frames fed into a folder,
+first faster than they are processed, then slower. Samples the process's resident memory and
+open descriptors, and compares the first and last key-frames' latency.
+
+    eval/long_follow_run.py build/bin/skysweep --frames 2000 --out build-eval/long_follow
+
+Frames come from a synthetic orbit (`skysweep synth flight --orbit`), hard-linked into the
+watched folder: --fast-fps for the first half, --slow-fps for the rest. Targets: resident memory
+at the end within 5 % of its value after the first 100 key-frames, the same number of open
+descriptors throughout, the mean latency of the last 100 key-frames within 10 % of the first
+100's. Exit status 0 when all three hold.
+"""
+import argparse
+import json
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import threading
+import time
+
+
+def rss_kb(pid):
+    with open("/proc/%d/status" % pid) as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+    return 0
+
+
+def open_fds(pid):
+    return len(os.listdir("/proc/%d/fd" % pid))
+
+
+def journal_lines(out):
+    try:
+        with open(os.path.join(out, ".skysweep", "journal.jsonl"), "rb") as f:
+            return f.read().count(b"\n")
+    except OSError:
+        return 0
+
+
+def feed(frames, src, dst, fast_fps, slow_fps, stop):
+    """Hard-links the frames into dst: the first half at fast_fps, the rest at slow_fps."""
+    start = time.time()
+    due = 0.0
+    for i, name in enumerate(frames):
+        if stop.is_set():
+            return
+        due += 1.0 / (fast_fps if i < len(frames) // 2 else slow_fps)
+        delay = start + due - time.time()
+        if delay > 0:
+            time.sleep(delay)
+        os.link(os.path.join(src, name), os.path.join(dst, name))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("skysweep")
+    ap.add_argument("--frames", type=int, default=2000)
+    ap.add_argument("--width", type=int, default=320)
+    ap.add_argument("--height", type=int, default=180)
+    ap.add_argument("--fast-fps", type=float, default=60.0)
+    ap.add_argument("--slow-fps", type=float, default=4.0)
+    ap.add_argument("--out", default="build-eval/long_follow")
+    ap.add_argument("--run-args", default="--no-report",
+                    help="extra `skysweep run` arguments (default: the shipped detector)")
+    ap.add_argument("--keep-flight", action="store_true", help="reuse OUT/flight when present")
+    args = ap.parse_args()
+    flight = os.path.join(args.out, "flight")
+    if not (args.keep_flight and os.path.isdir(flight)):
+        shutil.rmtree(args.out, ignore_errors=True)
+        os.makedirs(args.out)
+        r = subprocess.run([args.skysweep, "synth", "flight", "--orbit", "--frames",
+                            str(args.frames), "--width", str(args.width), "--height",
+                            str(args.height), "--supersampling", "1", "--out", flight],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        if r.returncode != 0:
+            sys.exit("synth flight failed: " + r.stderr)
+    watched = os.path.join(args.out, "watched")
+    out = os.path.join(args.out, "run")
+    for d in (watched, out):
+        shutil.rmtree(d, ignore_errors=True)
+    os.makedirs(watched)
+    frames = sorted(os.listdir(os.path.join(flight, "images")))
+    cmd = [args.skysweep, "run", "--follow", "dir", "--sparse", flight + "/sparse", "--images",
+           watched, "--out", out, "--idle-timeout", "15"] + args.run_args.split()
+    stop = threading.Event()
+    feeder = threading.Thread(target=feed, args=(frames, os.path.join(flight, "images"), watched,
+                                                 args.fast_fps, args.slow_fps, stop))
+    log = open(os.path.join(args.out, "run.log"), "w")
+    t0 = time.time()
+    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
+    feeder.start()
+    samples = []  # (seconds, key-frames done, rss kB, open fds)
+    while proc.poll() is None:
+        try:
+            samples.append((time.time() - t0, journal_lines(out), rss_kb(proc.pid),
+                            open_fds(proc.pid)))
+        except (OSError, ValueError):
+            pass
+        time.sleep(0.25)
+    stop.set()
+    feeder.join()
+    wall = time.time() - t0
+    if proc.returncode != 0:
+        sys.exit("run failed (%d): see %s/run.log" % (proc.returncode, args.out))
+    summary = json.load(open(os.path.join(out, "summary.json")))
+    kfs = summary["key_frames"]
+    lat = [k["latency_ms"] for k in kfs]
+    after100 = [s for s in samples if s[1] >= 100]
+    if len(kfs) < 200 or not after100:
+        sys.exit("too few key-frames (%d) to compare" % len(kfs))
+    rss_100, rss_end = after100[0][2], after100[-1][2]
+    fds = sorted({s[3] for s in after100})
+    first, last = statistics.mean(lat[:100]), statistics.mean(lat[-100:])
+    mem_ok = abs(rss_end - rss_100) <= 0.05 * rss_100
+    fd_ok = len(fds) == 1
+    lat_ok = abs(last - first) <= 0.10 * first
+    result = {
+        "frames_fed": len(frames),
+        "key_frames": len(kfs),
+        "skipped_frames": len(summary["skipped_frames"]),
+        "wall_s": wall,
+        "rss_after_100_key_frames_mb": rss_100 / 1024.0,
+        "rss_at_end_mb": rss_end / 1024.0,
+        "rss_peak_mb": max(s[2] for s in samples) / 1024.0,
+        "open_fds_after_100_key_frames": fds,
+        "latency_first_100_ms": first,
+        "latency_last_100_ms": last,
+        "memory_ok": mem_ok,
+        "descriptors_ok": fd_ok,
+        "latency_ok": lat_ok,
+    }
+    with open(os.path.join(args.out, "long_follow.json"), "w") as f:
+        json.dump({"result": result, "samples": samples}, f)
+    print("%d frames fed (%.0f/s, then %.0f/s), %d key-frames, %d skipped, %.0f s" %
+          (len(frames), args.fast_fps, args.slow_fps, len(kfs), result["skipped_frames"], wall))
+    print("resident memory: %.1f MB after 100 key-frames, %.1f MB at the end (%+.1f %%), peak %.1f MB"
+          % (rss_100 / 1024.0, rss_end / 1024.0, 100.0 * (rss_end - rss_100) / rss_100,
+             result["rss_peak_mb"]))
+    print("open descriptors after 100 key-frames: %s" % fds)
+    print("latency: first 100 key-frames %.1f ms, last 100 %.1f ms (%+.1f %%)" %
+          (first, last, 100.0 * (last - first) / first))
+    ok = mem_ok and fd_ok and lat_ok
+    print("memory %s, descriptors %s, latency %s" %
+          tuple("ok" if v else "NOT within target" for v in (mem_ok, fd_ok, lat_ok)))
+    sys.exit(0 if ok else 1)
+
+
+if __name__ == "__main__":
+    main()
