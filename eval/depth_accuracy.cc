@@ -17,12 +17,15 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <iterator>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "skysweep/core/timer.h"
 #include "skysweep/depth/depth_engine.h"
 #include "skysweep/synth/synth.h"
 
@@ -30,14 +33,27 @@ namespace {
 
 using namespace skysweep;
 
-// Sampling of the matching images (depth_options.h): nearest, bilinear costs, 2x upsampling.
+// Sampling of the matching images (depth_options.h): nearest, bilinear costs, 2x upsampling; or
+// (--presets) the named depth presets (DepthQuality), which also set the plane count.
 struct Sampling {
   const char* name;
   bool bilinear;
   int upsampling;
+  std::optional<depth::DepthQuality> quality;
+  void Apply(depth::DepthOptions* o) const {
+    if (quality) {
+      depth::ApplyQuality(*quality, o);
+    } else {
+      o->bilinear_sampling = bilinear;
+      o->matching_upsampling = upsampling;
+    }
+  }
 };
-constexpr Sampling kSamplings[] = {
-    {"nearest", false, 1}, {"bilinear", true, 1}, {"upsampled2x", false, 2}};
+const Sampling kSamplings[] = {
+    {"nearest", false, 1, {}}, {"bilinear", true, 1, {}}, {"upsampled2x", false, 2, {}}};
+const Sampling kPresets[] = {{"fast", false, 1, depth::DepthQuality::kFast},
+                             {"balanced", false, 1, depth::DepthQuality::kBalanced},
+                             {"accurate", false, 1, depth::DepthQuality::kAccurate}};
 
 // ---- Tsukuba ----------------------------------------------------------------------------------
 const std::string kTsukuba = std::string(SKYSWEEP_SHARED_DATA_DIR) + "/tsukuba-5view";
@@ -140,9 +156,10 @@ void EvalTsukuba(const Sampling& sampling) {
   o.min_depth = kF * kB / 17.0;
   o.max_depth = kF * kB / 1.0;
   o.plane_sets = {depth::PlaneSet{{0, 0, -1}, 128}};
-  o.bilinear_sampling = sampling.bilinear;
-  o.matching_upsampling = sampling.upsampling;
+  sampling.Apply(&o);
+  Timer timer;
   const depth::DepthResult r = depth::EstimateDepth(b, {}, o);
+  const double ms = timer.ElapsedMs();
   cv::Mat ours(gt.rows, gt.cols, CV_32F);
   for (int y = 0; y < gt.rows; ++y)
     for (int x = 0; x < gt.cols; ++x) {
@@ -160,7 +177,10 @@ void EvalTsukuba(const Sampling& sampling) {
   disp16.convertTo(peer, CV_32F, 1.0 / 16.0);
   const BadRates a = TsukubaBad(ours, gt, &r.confidence);
   const BadRates p = TsukubaBad(peer, gt, nullptr);
-  std::printf("tsukuba (col3-col5 disparity px, missing = bad), sampling %s:\n", sampling.name);
+  std::printf(
+      "tsukuba (col3-col5 disparity px, missing = bad), sampling %s (%d planes, %.0f ms "
+      "one-shot):\n",
+      sampling.name, o.TotalPlanes(), ms);
   std::printf("  bad-0.5  skysweep %.4f  StereoSGBM MODE_HH %.4f  ratio %.2f  [target < 1]\n",
               a.bad05, p.bad05, a.bad05 / p.bad05);
   std::printf("  bad-1    skysweep %.4f  StereoSGBM MODE_HH %.4f  ratio %.2f  [target <= 0.75]\n",
@@ -226,11 +246,12 @@ void EvalFlightRun(const Flight& f, bool per_roi, const Sampling& sampling) {
   o.min_depth = range.min_depth;
   o.max_depth = range.max_depth;
   o.per_roi_planes = per_roi;
-  o.bilinear_sampling = sampling.bilinear;
-  o.matching_upsampling = sampling.upsampling;
+  sampling.Apply(&o);
   const std::vector<depth::DepthRange> roi_ranges =
       depth::RoiDepthRangesFromPoints(ref.camera, f.rois, f.points);
+  Timer timer;
   const depth::DepthResult r = depth::EstimateDepth(f.bundle, f.rois, o, roi_ranges);
+  const double ms = timer.ElapsedMs();
   long long n = 0, w05 = 0, w1 = 0;
   std::vector<std::pair<float, bool>> ranked;
   std::vector<double> rel;
@@ -261,9 +282,10 @@ void EvalFlightRun(const Flight& f, bool per_roi, const Sampling& sampling) {
       "  per_roi_planes %-3s sampling %-11s  within 0.5 %% %.3f [target >= 0.85]  within 1 %% %.3f "
       "[target >= "
       "0.95]  median rel. error %.4f  (%lld building px, %d/%zu RoIs with their own range, mean "
-      "inverse-depth step %.3g 1/m; image step %.3g)\n",
+      "inverse-depth step %.3g 1/m; image step %.3g; %.0f ms one-shot)\n",
       per_roi ? "on" : "off", sampling.name, double(w05) / n, double(w1) / n, rel[rel.size() / 2],
-      n, own, r.roi_sweeps.size(), mean_step, (1 / o.min_depth - 1 / o.max_depth) / 127);
+      n, own, r.roi_sweeps.size(), mean_step,
+      (1 / o.min_depth - 1 / o.max_depth) / (o.TotalPlanes() - 1), ms);
   std::printf(
       "                      within 1 %% of the most confident 50 %% of building px: %.3f\n",
       double(good_half) / (ranked.size() / 2));
@@ -276,21 +298,25 @@ void EvalFlightRun(const Flight& f, bool per_roi, const Sampling& sampling) {
       sp.auc, sp.oracle_auc, 1.0 - double(w1) / n);
 }
 
-void EvalFlight() {
+void EvalFlight(const Sampling* samplings, std::size_t count) {
   const Flight f = MakeFlight();
-  std::printf(
-      "synthetic flight 960x540 seed 7, ref frame 2, GT boxes (%zu), scale 1, 128 planes:\n",
-      f.rois.size());
-  for (const Sampling& sampling : kSamplings) {
-    EvalFlightRun(f, false, sampling);
-    EvalFlightRun(f, true, sampling);
+  std::printf("synthetic flight 960x540 seed 7, ref frame 2, GT boxes (%zu), scale 1:\n",
+              f.rois.size());
+  for (std::size_t i = 0; i < count; ++i) {
+    EvalFlightRun(f, false, samplings[i]);
+    EvalFlightRun(f, true, samplings[i]);
   }
 }
 
 }  // namespace
 
-int main() {
-  for (const Sampling& sampling : kSamplings) EvalTsukuba(sampling);
-  EvalFlight();
+// depth_accuracy_eval            the three samplings of the matching images
+// depth_accuracy_eval --presets  the depth presets fast, balanced, accurate (DepthQuality)
+int main(int argc, char** argv) {
+  const bool presets = argc > 1 && std::strcmp(argv[1], "--presets") == 0;
+  const Sampling* samplings = presets ? kPresets : kSamplings;
+  const std::size_t count = presets ? std::size(kPresets) : std::size(kSamplings);
+  for (std::size_t i = 0; i < count; ++i) EvalTsukuba(samplings[i]);
+  EvalFlight(samplings, count);
   return 0;
 }

@@ -34,6 +34,10 @@ inline int ParseCommandLine(CLI::App& app, int argc, char** argv, const char* co
 // parsing. The depth range and thread count go to the caller's own fields (the commands keep them
 // outside DepthOptions).
 struct DepthFlags {
+  std::string quality;  // a DepthQuality name; empty = the defaults
+  CLI::Option* planes_option = nullptr;
+  CLI::Option* upsampling_option = nullptr;
+  CLI::Option* bilinear_option = nullptr;
   int planes = 0;
   std::vector<double> depth_range;  // MIN, MAX; empty = from the sparse points
   bool no_lsd = false;
@@ -42,8 +46,19 @@ struct DepthFlags {
 
   // Sets the fronto-parallel plane set, LSD and refinement of `options`, and min / max depth
   // when --depth-range was given.
+  // With --quality, the preset's fields that no flag of their own set come from the preset.
   void Apply(depth::DepthOptions* options, double* min_depth, double* max_depth) const {
-    options->plane_sets = {depth::PlaneSet{{0, 0, -1}, planes}};
+    int total_planes = planes;
+    if (!quality.empty()) {
+      depth::DepthOptions preset = *options;
+      depth::ApplyQuality(*depth::DepthQualityFromString(quality), &preset);
+      if (planes_option->count() == 0) total_planes = preset.TotalPlanes();
+      if (upsampling_option->count() == 0) {
+        options->matching_upsampling = preset.matching_upsampling;
+      }
+      if (bilinear_option->count() == 0) options->bilinear_sampling = preset.bilinear_sampling;
+    }
+    options->plane_sets = {depth::PlaneSet{{0, 0, -1}, total_planes}};
     options->lsd_adaptive_p2 = !no_lsd;
     options->refine = !no_refine;
     options->per_roi_planes = !no_per_roi_planes;
@@ -59,8 +74,14 @@ inline void AddDepthFlags(CLI::App& app, depth::DepthOptions* options, int* num_
   flags->planes = options->TotalPlanes();
   app.add_option("--scale", options->scale, "depth processing scale (0, 1] (the paper: 0.5)")
       ->capture_default_str();
-  app.add_option("--planes", flags->planes, "number of fronto-parallel planes")
-      ->capture_default_str();
+  app.add_option("--quality", flags->quality,
+                 "depth preset: fast (64 planes), balanced (the defaults) or accurate (2x "
+                 "matching upsampling and bilinear sampling: sub-pixel, ~2x the time); flags "
+                 "given with it override its fields")
+      ->check(CLI::IsMember({"fast", "balanced", "accurate"}));
+  flags->planes_option =
+      app.add_option("--planes", flags->planes, "number of fronto-parallel planes")
+          ->capture_default_str();
   app.add_option("--depth-range", flags->depth_range,
                  "MIN,MAX z-depth in metres (default: percentiles of the sparse points)")
       ->delimiter(',')
@@ -74,12 +95,13 @@ inline void AddDepthFlags(CLI::App& app, depth::DepthOptions* options, int* num_
   app.add_flag("--no-per-roi-planes", flags->no_per_roi_planes,
                "every RoI sweeps the image's depth range (default: each RoI its own, from the "
                "sparse points inside its box)");
-  app.add_option("--matching-upsampling", options->matching_upsampling,
-                 "1 or 2: upsample the matching images 2x before their Census (half-pixel "
-                 "sampling, more accurate depth, ~1.6x time)")
-      ->capture_default_str();
-  app.add_flag("--bilinear-sampling", options->bilinear_sampling,
-               "interpolate the view costs bilinearly between pixels");
+  flags->upsampling_option =
+      app.add_option("--matching-upsampling", options->matching_upsampling,
+                     "1 or 2: upsample the matching images 2x before their Census (half-pixel "
+                     "sampling, more accurate depth, ~1.6x time)")
+          ->capture_default_str();
+  flags->bilinear_option = app.add_flag("--bilinear-sampling", options->bilinear_sampling,
+                                        "interpolate the view costs bilinearly between pixels");
   app.add_option("--threads", *num_threads, "worker threads (0 = all cores)")
       ->capture_default_str();
 }

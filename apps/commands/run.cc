@@ -103,8 +103,7 @@ int RunRunCommand(int argc, char** argv) {
                "write each key-frame's outputs before computing the next (default: in the "
                "background; the files are the same)");
   if (const int code = ParseCommandLine(app, argc, argv, "run"); code >= 0) return code;
-  if (follow == "dir") o.follow = pipeline::FollowMode::kDirectory;
-  if (follow == "stdin") o.follow = pipeline::FollowMode::kStdin;
+  if (!follow.empty()) o.follow = *pipeline::FollowModeFromString(follow);  // checked above
   depth_flags.Apply(&o.depth, &o.min_depth, &o.max_depth);
   // Change detection compares roofs to the model within decimetres: at half resolution the
   // sweep flattens untextured roofs (about 1 m too low on the synthetic towns), so a city model

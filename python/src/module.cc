@@ -243,23 +243,12 @@ class PyDepthEngine {
 // ---------------------------------------------------------------------------------------------
 // pipeline
 
-std::string FollowToString(pipeline::FollowMode m) {
-  switch (m) {
-    case pipeline::FollowMode::kOff:
-      return "off";
-    case pipeline::FollowMode::kDirectory:
-      return "dir";
-    case pipeline::FollowMode::kStdin:
-      return "stdin";
-  }
-  return "off";
-}
+std::string FollowToString(pipeline::FollowMode m) { return pipeline::ToString(m); }
 
 pipeline::FollowMode FollowFromString(const std::string& s) {
-  if (s == "off") return pipeline::FollowMode::kOff;
-  if (s == "dir") return pipeline::FollowMode::kDirectory;
-  if (s == "stdin") return pipeline::FollowMode::kStdin;
-  throw py::value_error("follow must be 'off', 'dir' or 'stdin', got '" + s + "'");
+  const std::optional<pipeline::FollowMode> mode = pipeline::FollowModeFromString(s);
+  if (!mode) throw py::value_error("follow must be 'off', 'dir' or 'stdin', got '" + s + "'");
+  return *mode;
 }
 
 py::dict KeyFrameToDict(const pipeline::KeyFrameSummary& k) {
@@ -593,12 +582,26 @@ void BindDepth(py::module_& m) {
 
   py::class_<depth::DepthOptions> o(m, "DepthOptions", R"doc(
 Options of the selective multi-view plane-sweep depth engine. Construct with keyword arguments,
-e.g. DepthOptions(scale=0.5, min_depth=20, max_depth=200). Fields (units and ranges as in the
+e.g. DepthOptions(scale=0.5, min_depth=20, max_depth=200); quality='fast' | 'balanced' |
+'accurate' starts from that preset (the other arguments apply over it). Fields (units and ranges as in the
 C++ header include/skysweep/depth/depth_options.h); plane_sets is copied on access: assign a new
 list to change it.)doc");
   o.def(py::init([](const py::kwargs& kwargs) {
      auto opts = std::make_unique<depth::DepthOptions>();
-     SetFields(py::cast(opts.get(), py::return_value_policy::reference), kwargs, "DepthOptions");
+     py::kwargs fields = kwargs;
+     if (fields.contains("quality")) {  // the preset first, the other fields over it
+       const std::string name = py::str(fields["quality"]);
+       const std::optional<depth::DepthQuality> q = depth::DepthQualityFromString(name);
+       if (!q) {
+         throw py::value_error(
+             "DepthOptions: quality must be 'fast', 'balanced' or 'accurate', "
+             "got '" +
+             name + "'");
+       }
+       depth::ApplyQuality(*q, opts.get());
+       PyDict_DelItemString(fields.ptr(), "quality");
+     }
+     SetFields(py::cast(opts.get(), py::return_value_policy::reference), fields, "DepthOptions");
      return opts;
    }))
       .def_readwrite("scale", &depth::DepthOptions::scale, "processing scale, (0, 1]")
@@ -866,51 +869,10 @@ interrupted run into out_dir (its finished key-frames are kept).)doc")
             o.change = nlohmann::json::parse(text).get<change::ChangeOptions>();
           })
       .def("validate", &RunOptions::Validate)
-      .def(py::pickle(
-          [](const RunOptions& o) {
-            return py::make_tuple(
-                o.sparse_dir, o.images_dir, o.out_dir, o.model_path, o.rois_dir, o.key_every,
-                o.score_threshold, o.detect_scale, o.full, o.compare_full, FollowToString(o.follow),
-                o.follow_idle_timeout_s, o.follow_poll_s, o.min_depth, o.max_depth,
-                depth::ToJsonString(o.depth), o.num_threads, o.write_report, o.outputs.ToString(),
-                o.decode_ahead_frames, o.background_writes, o.mask_filter, o.detect_every,
-                o.new_view_share, o.city_model, o.city_transform, nlohmann::json(o.change).dump(),
-                o.resume, o.follow_max_backlog);
-          },
-          [](const py::tuple& t) {
-            RunOptions o;
-            o.sparse_dir = t[0].cast<std::string>();
-            o.images_dir = t[1].cast<std::string>();
-            o.out_dir = t[2].cast<std::string>();
-            o.model_path = t[3].cast<std::string>();
-            o.rois_dir = t[4].cast<std::string>();
-            o.key_every = t[5].cast<int>();
-            o.score_threshold = t[6].cast<float>();
-            o.detect_scale = t[7].cast<double>();
-            o.full = t[8].cast<bool>();
-            o.compare_full = t[9].cast<bool>();
-            o.follow = FollowFromString(t[10].cast<std::string>());
-            o.follow_idle_timeout_s = t[11].cast<double>();
-            o.follow_poll_s = t[12].cast<double>();
-            o.min_depth = t[13].cast<double>();
-            o.max_depth = t[14].cast<double>();
-            o.depth = depth::DepthOptionsFromJsonString(t[15].cast<std::string>());
-            o.num_threads = t[16].cast<int>();
-            o.write_report = t[17].cast<bool>();
-            o.outputs = OutputsFromString(t[18].cast<std::string>());
-            o.decode_ahead_frames = t[19].cast<int>();
-            o.background_writes = t[20].cast<bool>();
-            o.mask_filter = t[21].cast<bool>();
-            o.detect_every = t[22].cast<int>();
-            o.new_view_share = t[23].cast<double>();
-            o.city_model = t[24].cast<std::string>();
-            o.city_transform = t[25].cast<std::string>();
-            o.change =
-                nlohmann::json::parse(t[26].cast<std::string>()).get<change::ChangeOptions>();
-            o.resume = t[27].cast<bool>();
-            o.follow_max_backlog = t[28].cast<int>();
-            return o;
-          }));
+      .def(py::pickle([](const RunOptions& o) { return py::make_tuple(nlohmann::json(o).dump()); },
+                      [](const py::tuple& t) {
+                        return nlohmann::json::parse(t[0].cast<std::string>()).get<RunOptions>();
+                      }));
 
   m.def("_run_sequence", &RunSequence, py::arg("options"));
 

@@ -288,6 +288,15 @@ def test_run_sequence_resumes(flight, tmp_path):
     assert o.resume and o.follow_max_backlog == 8
 
 
+def test_depth_quality_presets():
+    o = skysweep.DepthOptions(quality="accurate", scale=1.0)
+    assert o.matching_upsampling == 2 and o.bilinear_sampling and o.scale == 1.0
+    assert sum(s.num_planes for s in skysweep.DepthOptions(quality="fast").plane_sets) == 64
+    assert skysweep.DepthOptions(quality="accurate", matching_upsampling=1).matching_upsampling == 1
+    with pytest.raises(ValueError, match="quality must be"):
+        skysweep.DepthOptions(quality="best")
+
+
 def test_key_frame_job(flight, tmp_path):
     o = skysweep.make_run_options(flight / "sparse", flight / "images", tmp_path, full=True)
     job = skysweep.KeyFrameJob(o)

@@ -3,8 +3,8 @@ skysweep_add_library(depth
   SOURCES census.cc census_avx2.cc cost.cc cost_avx2.cc cost_avx512.cc sgm.cc sgm_avx2.cc sgm_avx512.cc
           wta.cc wta_avx2.cc median.cc median_avx2.cc simd.cc preprocess.cc domains.cc line_mask.cc
           warp_table.cc depth_conversion.cc depth_options.cc depth_engine.cc
-  DEPS skysweep::core
-  PRIVATE_DEPS nlohmann_json::nlohmann_json opencv_core opencv_imgproc)
+  DEPS skysweep::core nlohmann_json::nlohmann_json
+  PRIVATE_DEPS opencv_core opencv_imgproc)
 # Same float results in every kernel: no contraction into FMA anywhere in the module.
 target_compile_options(skysweep_depth PRIVATE -ffp-contract=off)
 # The SIMD files (*_avx2.cc, *_avx512.cc) select their instruction set per function region

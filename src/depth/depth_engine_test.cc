@@ -407,6 +407,35 @@ TEST(DepthOptions, ValidateAndJsonRoundTrip) {
   EXPECT_THROW(DepthEngine::Create(bad), InputError);
 }
 
+// A preset sets its fields and nothing else; in JSON it applies before the other keys.
+TEST(DepthOptions, QualityPresets) {
+  DepthOptions o;
+  o.scale = 1.0;
+  o.p1 = 7;
+  ApplyQuality(DepthQuality::kAccurate, &o);
+  EXPECT_EQ(o.matching_upsampling, 2);
+  EXPECT_TRUE(o.bilinear_sampling);
+  EXPECT_EQ(o.TotalPlanes(), 128);
+  EXPECT_EQ(o.scale, 1.0);
+  EXPECT_EQ(o.p1, 7);
+  ApplyQuality(DepthQuality::kFast, &o);
+  EXPECT_EQ(o.TotalPlanes(), 64);
+  EXPECT_EQ(o.matching_upsampling, 1);
+  EXPECT_FALSE(o.bilinear_sampling);
+  DepthOptions balanced;
+  ApplyQuality(DepthQuality::kBalanced, &balanced);
+  EXPECT_EQ(ToJsonString(balanced), ToJsonString(DepthOptions{}));  // the defaults
+  for (DepthQuality q : {DepthQuality::kFast, DepthQuality::kBalanced, DepthQuality::kAccurate}) {
+    EXPECT_EQ(DepthQualityFromString(ToString(q)), q);
+  }
+  EXPECT_FALSE(DepthQualityFromString("best").has_value());
+  const DepthOptions j =
+      DepthOptionsFromJsonString(R"({"quality": "accurate", "matching_upsampling": 1})");
+  EXPECT_EQ(j.matching_upsampling, 1);  // the explicit key wins over the preset
+  EXPECT_TRUE(j.bilinear_sampling);
+  EXPECT_THROW(DepthOptionsFromJsonString(R"({"quality": "best"})"), InputError);
+}
+
 std::string InputErrorMessage(const std::function<void()>& fn) {
   try {
     fn();

@@ -108,12 +108,48 @@ void to_json(nlohmann::json& j, const DepthOptions& o) {
                      {"use_simd", o.use_simd}};
 }
 
+const char* ToString(DepthQuality quality) {
+  switch (quality) {
+    case DepthQuality::kFast:
+      return "fast";
+    case DepthQuality::kBalanced:
+      return "balanced";
+    case DepthQuality::kAccurate:
+      return "accurate";
+  }
+  return "balanced";
+}
+
+std::optional<DepthQuality> DepthQualityFromString(const std::string& name) {
+  for (DepthQuality q : {DepthQuality::kFast, DepthQuality::kBalanced, DepthQuality::kAccurate}) {
+    if (name == ToString(q)) return q;
+  }
+  return std::nullopt;
+}
+
+void ApplyQuality(DepthQuality quality, DepthOptions* options) {
+  const bool accurate = quality == DepthQuality::kAccurate;
+  options->plane_sets = {PlaneSet{{0, 0, -1}, quality == DepthQuality::kFast ? 64 : 128}};
+  options->matching_upsampling = accurate ? 2 : 1;
+  options->bilinear_sampling = accurate;
+}
+
 void from_json(const nlohmann::json& j, DepthOptions& o) {
   SKYSWEEP_REQUIRE(j.is_object()) << "depth options must be a JSON object";
+  if (const auto q = j.find("quality"); q != j.end()) {
+    const std::optional<DepthQuality> quality =
+        q->is_string() ? DepthQualityFromString(q->get<std::string>()) : std::nullopt;
+    SKYSWEEP_REQUIRE(quality.has_value())
+        << "depth option 'quality' must be \"fast\", \"balanced\" or \"accurate\", is "
+        << q->dump();
+    ApplyQuality(*quality, &o);
+  }
   for (const auto& [key, v] : j.items()) {
     const std::string field = "depth option '" + key + "'";
     try {
-      if (key == "scale")
+      if (key == "quality")
+        continue;  // applied first
+      else if (key == "scale")
         o.scale = v.get<double>();
       else if (key == "min_depth")
         o.min_depth = v.get<double>();

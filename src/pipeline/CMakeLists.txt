@@ -1,8 +1,9 @@
 skysweep_add_library(pipeline
   SOURCES change_run.cc depth_job.cc frame_feed.cc frame_input.cc key_frame_job.cc key_frames.cc mask_filter.cc
-          pipeline.cc report.cc roi_source_files.cc roi_tracker.cc run_journal.cc torch_module.cc
-  DEPS skysweep::core skysweep::io skysweep::depth skysweep::change
-  PRIVATE_DEPS skysweep::detect_core nlohmann_json::nlohmann_json ${OpenCV_LIBS} ${CMAKE_DL_LIBS})
+          camera_catalog.cc pipeline.cc report.cc roi_source_files.cc roi_tracker.cc run_journal.cc
+          run_options.cc torch_module.cc
+  DEPS skysweep::core skysweep::io skysweep::depth skysweep::change nlohmann_json::nlohmann_json
+  PRIVATE_DEPS skysweep::detect_core ${OpenCV_LIBS} ${CMAKE_DL_LIBS})
 target_compile_definitions(skysweep_pipeline PRIVATE
   SKYSWEEP_SOURCE_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 if(SKYSWEEP_WITH_TORCH)

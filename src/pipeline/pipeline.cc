@@ -27,6 +27,7 @@
 #include <unordered_map>
 
 #include "background.h"
+#include "camera_catalog.h"
 #include "fixed_format.h"
 #include "frame_feed.h"
 #include "frame_input.h"
@@ -191,100 +192,6 @@ std::string ChartTag(const KeyFrameSummary& k) {
 // and the depth range of the points it sees (or why there is none). Re-reads the model when an
 // unknown frame arrives (online mode: the model grows with the sequence). Thread-safe (the
 // decode-ahead thread looks cameras up while the main thread reads depth ranges).
-class CameraCatalog {
- public:
-  struct Entry {
-    int image_id = 0;
-    Camera camera;
-    std::optional<depth::DepthRange> depth_range;  // from the points the image sees
-    std::string depth_range_error;                 // why there is none
-  };
-  explicit CameraCatalog(std::string dir) : dir_(std::move(dir)) { Load(); }
-  std::vector<std::string> ImageNamesInOrder() const {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return names_in_order_;
-  }
-  // nullopt when the model has no such image (after one reload).
-  std::optional<Entry> Find(const std::string& name) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    auto it = entries_.find(name);
-    if (it == entries_.end()) {
-      Load();
-      it = entries_.find(name);
-    }
-    if (it == entries_.end()) return std::nullopt;
-    return it->second;
-  }
-  // Throws InputError naming the model and the image when the image sees too few points.
-  depth::DepthRange DepthRangeOf(const std::string& name) const {
-    std::lock_guard<std::mutex> lock(mutex_);
-    const Entry& e = entries_.at(name);
-    SKYSWEEP_REQUIRE(e.depth_range.has_value()) << e.depth_range_error;
-    return *e.depth_range;
-  }
-  // Per-RoI depth ranges (depth::RoiDepthRangesFromPoints) from the points the image sees;
-  // `camera` and `rois` in the same pixels.
-  std::vector<depth::DepthRange> RoiRangesOf(const std::string& name, const Camera& camera,
-                                             const std::vector<Roi>& rois) const {
-    std::vector<Eigen::Vector3d> points;
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      const std::vector<std::uint32_t>& seen = points_seen_.at(name);
-      points.reserve(seen.size());
-      for (const std::uint32_t i : seen) points.push_back(points_[i]);
-    }
-    return depth::RoiDepthRangesFromPoints(camera, rois, points);
-  }
-
- private:
-  void Load() {
-    ExtractEntries(ReadSparseModel(dir_));
-#ifdef __GLIBC__
-    // The model's many small blocks are free now; hand them back to the system before the depth
-    // engine allocates its volumes (glibc keeps freed heap memory resident otherwise).
-    ::malloc_trim(0);
-#endif
-  }
-  void ExtractEntries(const SparseModel& model) {
-    names_in_order_ = model.ImageNamesInOrder();
-    entries_.clear();
-    // Each 3D point once, and per image the indices of the points it sees: a camera-resolution
-    // model has tens of observations per point (4 bytes each here instead of a copied point).
-    points_.clear();
-    points_seen_.clear();
-    std::unordered_map<std::int64_t, std::uint32_t> index_of;
-    index_of.reserve(model.points3d.size());
-    for (const auto& [id, point] : model.points3d) {
-      index_of.emplace(id, static_cast<std::uint32_t>(points_.size()));
-      points_.push_back(point.xyz);
-    }
-    for (const auto& [id, image] : model.images) {
-      std::vector<std::uint32_t>& seen = points_seen_[image.name];
-      for (const ColmapPoint2D& p : image.points2d) {
-        if (p.point3d_id < 0) continue;
-        const auto it = index_of.find(p.point3d_id);
-        if (it != index_of.end()) seen.push_back(it->second);
-      }
-      seen.shrink_to_fit();
-      Entry e;
-      e.image_id = id;
-      e.camera = model.CameraOf(id);
-      try {
-        e.depth_range = DepthRangeOfImage(model, dir_, id, image.name, e.camera);
-      } catch (const InputError& error) {
-        e.depth_range_error = error.what();
-      }
-      entries_.emplace(image.name, std::move(e));
-    }
-  }
-
-  std::string dir_;
-  mutable std::mutex mutex_;
-  std::vector<std::string> names_in_order_;
-  std::map<std::string, Entry> entries_;
-  std::vector<Eigen::Vector3d> points_;                            // the model's 3D points
-  std::map<std::string, std::vector<std::uint32_t>> points_seen_;  // indices into points_
-};
 
 class Runner {
  public:
@@ -315,6 +222,8 @@ class Runner {
   std::optional<Frame> TryLoadFollowedFrame(int index, const std::string& name);
   // The next frame of the sequence (decoded ahead or now), nullopt at the end or when stopped.
   std::optional<Frame> NextFrame(FrameFeed* feed);
+  // The frame names: a fixed sequence (also listed in *names), a watched folder or stdin.
+  std::unique_ptr<FrameFeed> MakeFeed(std::vector<std::string>* names);
   void StartBackgroundThreads(const std::vector<std::string>& names);
   // Whether frames can be read at the depth resolution: depth.scale <= 1/2 and the RoI source
   // (the detector) needs no more pixels than that (judged on the model's first image).
@@ -434,9 +343,7 @@ json Runner::OptionsJson() const {
               {"new_view_share", options_.new_view_share},
               {"score_threshold", options_.score_threshold},
               {"detect_scale", options_.detect_scale},
-              {"follow", options_.follow == FollowMode::kOff         ? "off"
-                         : options_.follow == FollowMode::kDirectory ? "directory"
-                                                                     : "stdin"},
+              {"follow", ToString(options_.follow)},
               {"full", options_.full},
               {"compare_full", options_.compare_full},
               {"mask_filter", options_.mask_filter},
@@ -452,34 +359,80 @@ json Runner::OptionsJson() const {
               {"depth", depth_opts}};
 }
 
+namespace {
+
+// `j` as dump(2) does it, every line after the first indented by `indent` more spaces.
+void DumpIndented(std::ostream& out, const json& j, int indent) {
+  const std::string text = j.dump(2);
+  const std::string pad(indent, ' ');
+  for (std::size_t start = 0; start < text.size();) {
+    const std::size_t end = std::min(text.find('\n', start), text.size());
+    if (start > 0) out << '\n' << pad;
+    out.write(text.data() + start, static_cast<std::streamsize>(end - start));
+    start = end + 1;
+  }
+}
+
+// A JSON array written element by element, so its size never builds up in memory.
+template <typename T, typename F>
+void StreamArray(std::ostream& out, const std::vector<T>& items, F&& to_json) {
+  if (items.empty()) {
+    out << "[]";
+    return;
+  }
+  out << "[\n";
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    out << "    ";
+    DumpIndented(out, to_json(items[i]), 4);
+    out << (i + 1 < items.size() ? ",\n" : "\n");
+  }
+  out << "  ]";
+}
+
+}  // namespace
+
+// Streamed: a long run's summary costs no memory beyond its key-frame records.
 void Runner::WriteSummary() const {
-  json frames = json::array();
   double latency = 0, full = 0, share = 0;
   for (const auto& k : summary_.key_frames) {
-    frames.push_back(SummaryToJson(k));
     latency += k.latency_ms;
     full += k.full_depth_ms;
     share += k.roi_area_share;
   }
   const double n = std::max<std::size_t>(1, summary_.key_frames.size());
-  json skipped = json::array();
-  for (const auto& f : summary_.skipped_frames)
-    skipped.push_back({{"name", f.name}, {"reason", f.reason}});
-  json j{{"options", OptionsJson()},
-         {"frames_seen", summary_.frames_seen},
-         {"skipped_frames", skipped},
-         {"key_frames", frames},
-         {"interrupted", summary_.interrupted},
-         {"changes", ChangeCountsJson(summary_.changes, city_ != nullptr)},
-         {"totals",
-          {{"key_frames", summary_.key_frames.size()},
-           {"wall_s", job_mode_ ? job_total_s_ : total_timer_.ElapsedSeconds()},
-           {"mean_latency_ms", latency / n},
-           {"mean_full_depth_ms", full / n},
-           {"mean_roi_area_share", share / n},
-           {"resumed_key_frames", summary_.resumed_key_frames}}}};
+  // Keys in name order, as nlohmann::json writes an object; the arrays are streamed.
+  const json j{{"changes", ChangeCountsJson(summary_.changes, city_ != nullptr)},
+               {"frames_seen", summary_.frames_seen},
+               {"interrupted", summary_.interrupted},
+               {"key_frames", nullptr},
+               {"options", OptionsJson()},
+               {"skipped_frames", nullptr},
+               {"totals",
+                {{"key_frames", summary_.key_frames.size()},
+                 {"wall_s", job_mode_ ? job_total_s_ : total_timer_.ElapsedSeconds()},
+                 {"mean_latency_ms", latency / n},
+                 {"mean_full_depth_ms", full / n},
+                 {"mean_roi_area_share", share / n},
+                 {"resumed_key_frames", summary_.resumed_key_frames}}}};
   const std::string path = (fs::path(options_.out_dir) / "summary.json").string();
-  WriteBytesAtomically(path, j.dump(2) + '\n');
+  WriteStreamAtomically(path, [&](std::ostream& out) {
+    out << "{\n";
+    for (auto it = j.begin(); it != j.end(); ++it) {
+      out << "  " << json(it.key()).dump() << ": ";
+      if (it.key() == "key_frames") {
+        StreamArray(out, summary_.key_frames,
+                    [](const KeyFrameSummary& k) { return SummaryToJson(k); });
+      } else if (it.key() == "skipped_frames") {
+        StreamArray(out, summary_.skipped_frames, [](const SkippedFrame& f) {
+          return json{{"name", f.name}, {"reason", f.reason}};
+        });
+      } else {
+        DumpIndented(out, it.value(), 2);
+      }
+      out << (std::next(it) != j.end() ? ",\n" : "\n");
+    }
+    out << "}\n";
+  });
 }
 
 void Runner::WriteReport() const {
@@ -1090,6 +1043,30 @@ void Runner::WriteRunFiles(const std::vector<KeyFrameSummary>& key_frames, doubl
   WriteReport();
 }
 
+std::unique_ptr<FrameFeed> Runner::MakeFeed(std::vector<std::string>* names) {
+  switch (options_.follow) {
+    case FollowMode::kOff:
+      *names = catalog_.ImageNamesInOrder();
+      SKYSWEEP_REQUIRE(names->size() >= 5) << options_.sparse_dir << ": " << names->size()
+                                           << " images; a five-image bundle needs at least 5";
+      return MakeSequenceFeed(*names);
+    case FollowMode::kDirectory:
+      return MakeDirectoryFeed(
+          options_.images_dir,
+          {.poll_s = options_.follow_poll_s,
+           .idle_timeout_s = options_.follow_idle_timeout_s,
+           .max_backlog = options_.follow_max_backlog,
+           .on_skip = [this](const std::string& name, const std::string& reason) {
+             SKYSWEEP_LOG(kWarning) << "skipping frame " << name << ": " << reason;
+             std::lock_guard<std::mutex> lock(summary_mutex_);
+             summary_.skipped_frames.push_back({name, reason});
+           }});
+    case FollowMode::kStdin:
+      return MakeStreamFeed(std::cin);
+  }
+  return nullptr;
+}
+
 RunSummary Runner::Run() {
   CreateRoiSource();
   // A sequence run carries RoIs between the detector's key-frames (key-frame jobs run in any
@@ -1105,38 +1082,13 @@ RunSummary Runner::Run() {
   EnsureDirectory(options_.out_dir);
   OpenJournal();
 
-  std::unique_ptr<FrameFeed> feed;
-  std::vector<std::string> names;
-  long long expected_key_frames = 0;
+  std::vector<std::string> names;  // a fixed sequence's, for the decode-ahead
+  const std::unique_ptr<FrameFeed> feed = MakeFeed(&names);
   KeyFrameScheduler scheduler(options_.key_every);
-  switch (options_.follow) {
-    case FollowMode::kOff: {
-      names = catalog_.ImageNamesInOrder();
-      SKYSWEEP_REQUIRE(names.size() >= 5) << options_.sparse_dir << ": " << names.size()
-                                          << " images; a five-image bundle needs at least 5";
-      for (int k = 2; k + 2 < static_cast<int>(names.size()); ++k) {
-        if (scheduler.IsKeyFrame(k)) ++expected_key_frames;
-      }
-      feed = MakeSequenceFeed(names);
-      break;
-    }
-    case FollowMode::kDirectory:
-      feed = MakeDirectoryFeed(
-          options_.images_dir,
-          {.poll_s = options_.follow_poll_s,
-           .idle_timeout_s = options_.follow_idle_timeout_s,
-           .max_backlog = options_.follow_max_backlog,
-           .on_skip = [this](const std::string& name, const std::string& reason) {
-             SKYSWEEP_LOG(kWarning) << "skipping frame " << name << ": " << reason;
-             std::lock_guard<std::mutex> lock(summary_mutex_);
-             summary_.skipped_frames.push_back({name, reason});
-           }});
-      break;
-    case FollowMode::kStdin:
-      feed = MakeStreamFeed(std::cin);
-      break;
+  long long expected_key_frames = 0;
+  for (int k = 2; k + 2 < static_cast<int>(names.size()); ++k) {
+    expected_key_frames += scheduler.IsKeyFrame(k);
   }
-
   progress_ = std::make_unique<ProgressBar>("key-frames", expected_key_frames);
   StartBackgroundThreads(names);
   std::deque<Frame> window;
@@ -1204,77 +1156,6 @@ std::unique_ptr<KeyFrameRunner> MakeKeyFrameRunner(const RunOptions& options,
   SKYSWEEP_REQUIRE(options.follow == FollowMode::kOff)
       << "key-frame jobs need a fixed sequence (follow off)";
   return std::make_unique<JobRunner>(options, std::move(roi_source));
-}
-
-std::string KeyFrameOutputs::ToString() const {
-  std::string list;
-  for (const auto& [name, on] :
-       {std::pair{"depth", depth}, std::pair{"confidence", confidence}, std::pair{"ply", ply},
-        std::pair{"png", png}, std::pair{"overlay", overlay}}) {
-    if (!on) continue;
-    if (!list.empty()) list += ',';
-    list += name;
-  }
-  return list;
-}
-
-std::string KeyFrameOutputs::FromString(const std::string& list, KeyFrameOutputs* outputs) {
-  KeyFrameOutputs o;
-  o.depth = o.confidence = o.ply = o.png = o.overlay = false;
-  std::stringstream in(list);
-  std::string name;
-  int count = 0;
-  while (std::getline(in, name, ',')) {
-    if (name == "all") {
-      o = KeyFrameOutputs{};
-    } else if (name == "depth") {
-      o.depth = true;
-    } else if (name == "confidence") {
-      o.confidence = true;
-    } else if (name == "ply") {
-      o.ply = true;
-    } else if (name == "png") {
-      o.png = true;
-    } else if (name == "overlay") {
-      o.overlay = true;
-    } else {
-      return "outputs: unknown output '" + name +
-             "' (expected a comma-separated list of depth, confidence, ply, png, overlay, all)";
-    }
-    ++count;
-  }
-  if (count == 0)
-    return "outputs: the list is empty (rois.json is always written; name at least one)";
-  *outputs = o;
-  return "";
-}
-
-std::string RunOptions::Validate() const {
-  if (sparse_dir.empty()) return "sparse_dir is required";
-  if (images_dir.empty()) return "images_dir is required";
-  if (out_dir.empty()) return "out_dir is required";
-  if (key_every < 1) return "key_every must be >= 1";
-  if (detect_every < 1 || detect_every > 1000) return "detect_every must be in [1, 1000]";
-  if (!(new_view_share >= 0 && new_view_share <= 1)) return "new_view_share must be in [0, 1]";
-  if (!(score_threshold >= 0 && score_threshold < 1)) return "score_threshold must be in [0, 1)";
-  if (!(detect_scale >= 0 && detect_scale <= 8))
-    return "detect_scale must be in [0, 8] (0 = the model's input size)";
-  if (std::string e = ValidateFixedDepthRange(min_depth, max_depth); !e.empty()) return e;
-  if (full && compare_full) return "full and compare_full exclude each other";
-  if (decode_ahead_frames < 0 || decode_ahead_frames > 8) {
-    return "decode_ahead_frames must be in [0, 8]";
-  }
-  if (!(follow_idle_timeout_s > 0) || !(follow_poll_s > 0)) {
-    return "follow_idle_timeout_s and follow_poll_s must be positive";
-  }
-  if (follow_max_backlog < 0) {
-    return "follow_max_backlog must not be negative";
-  }
-  if (city_model.empty() && !city_transform.empty()) return "city_transform needs city_model";
-  if (!city_model.empty()) {
-    if (std::string e = change.Validate(); !e.empty()) return "change." + e;
-  }
-  return ValidateDepthOptionsWithoutRange(depth);
 }
 
 RunSummary RunPipeline(const RunOptions& options, const std::atomic<bool>* stop) {

@@ -186,6 +186,46 @@ TEST_F(ResumeTest, WithoutAnEarlierRunItStartsAfresh) {
   EXPECT_EQ(KeyFrameFiles(root_ / "fresh"), reference_);
 }
 
+// Every field survives the JSON round trip (Python pickles RunOptions through it); unknown keys
+// and bad values are refused naming them.
+TEST(RunOptionsTest, JsonRoundTripAndErrors) {
+  RunOptions o;
+  o.sparse_dir = "s";
+  o.images_dir = "i";
+  o.out_dir = "o";
+  o.resume = true;
+  o.key_every = 3;
+  o.score_threshold = 0.37f;
+  o.follow = FollowMode::kDirectory;
+  o.follow_max_backlog = 9;
+  o.min_depth = 10.125;
+  o.max_depth = 99.5;
+  o.depth.plane_sets[0].num_planes = 48;
+  o.outputs.ply = false;
+  o.city_model = "city.gml";
+  o.change.min_lod_m = 1.25;
+  o.background_writes = false;
+  const nlohmann::json j = o;
+  const RunOptions back = j.get<RunOptions>();
+  EXPECT_EQ(nlohmann::json(back), j);
+  EXPECT_EQ(back.score_threshold, 0.37f);
+  EXPECT_EQ(back.follow, FollowMode::kDirectory);
+  EXPECT_EQ(back.outputs.ToString(), "depth,confidence,png,overlay");
+  const auto error = [](const char* text) {
+    try {
+      nlohmann::json::parse(text).get<RunOptions>();
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(error(R"({"key_evry": 2})"), "unknown run option 'key_evry'");
+  EXPECT_NE(error(R"({"follow": "sometimes"})").find("'follow' must be"), std::string::npos);
+  EXPECT_NE(error(R"({"outputs": "depth,video"})").find("unknown output 'video'"),
+            std::string::npos);
+  EXPECT_NE(error(R"({"key_every": "two"})").find("key_every"), std::string::npos);
+}
+
 TEST(OutputLockTest, SecondWriterIsRefusedUntilTheFirstEnds) {
   const fs::path dir = fs::temp_directory_path() / ("skysweep_lock_" + std::to_string(::getpid()));
   fs::remove_all(dir);

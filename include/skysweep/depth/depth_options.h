@@ -11,6 +11,7 @@
 
 #include <array>
 #include <nlohmann/json_fwd.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -99,10 +100,22 @@ struct DepthOptions {
   std::string Validate() const;
 };
 
+// Named trade-offs between accuracy and time (`--quality`, the options JSON's "quality", Python
+// DepthOptions(quality=...)); each sets only the fields it names, the rest stay as they are.
+// Their accuracy and time, measured, are in docs/depth.md.
+//   fast      64 fronto-parallel planes (half the cost volume), nearest sampling
+//   balanced  128 planes, nearest sampling (the defaults)
+//   accurate  128 planes, matching_upsampling 2 and bilinear_sampling (sub-pixel matching)
+enum class DepthQuality { kFast, kBalanced, kAccurate };
+const char* ToString(DepthQuality quality);
+std::optional<DepthQuality> DepthQualityFromString(const std::string& name);
+void ApplyQuality(DepthQuality quality, DepthOptions* options);
+
 void to_json(nlohmann::json& j, const PlaneSet& s);
 void from_json(const nlohmann::json& j, PlaneSet& s);
 void to_json(nlohmann::json& j, const DepthOptions& o);
-// Missing keys keep their defaults; unknown keys are an InputError naming them.
+// Missing keys keep their defaults; unknown keys are an InputError naming them. "quality" (a
+// DepthQuality name) is applied first, the other keys after it.
 void from_json(const nlohmann::json& j, DepthOptions& o);
 std::string ToJsonString(const DepthOptions& o);
 DepthOptions DepthOptionsFromJsonString(const std::string& text);

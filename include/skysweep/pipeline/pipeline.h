@@ -36,6 +36,8 @@
 #pragma once
 
 #include <atomic>
+#include <nlohmann/json_fwd.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -51,6 +53,9 @@ enum class FollowMode {
   kDirectory,  // watch the images folder for new frames (re-reading the sparse model as needed)
   kStdin,      // read image names, one per line, from standard input until EOF
 };
+
+const char* ToString(FollowMode mode);  // "off", "dir", "stdin"
+std::optional<FollowMode> FollowModeFromString(const std::string& name);
 
 // What is written per key-frame besides rois.json (always written).
 struct KeyFrameOutputs {
@@ -182,6 +187,11 @@ struct RunSummary {
   int resumed_key_frames = 0;  // taken over from the interrupted run (RunOptions::resume)
   double total_s = 0;
 };
+
+// Every field, by name (depth and change as their own JSON objects); from_json starts from the
+// defaults, takes the keys given and refuses unknown ones (InputError naming the key).
+void to_json(nlohmann::json& j, const RunOptions& o);
+void from_json(const nlohmann::json& j, RunOptions& o);
 
 // Runs the job. `stop` (may be nullptr) is polled between frames and stages: when it becomes
 // true the run ends after writing what is finished (summary.interrupted = true).

@@ -1,0 +1,194 @@
+// RunOptions: validation, FollowMode and KeyFrameOutputs as strings, and the JSON round trip the
+// CLI, Python (pickling) and the distributed jobs share.
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "core/json_checked.h"
+#include "frame_input.h"
+#include "skysweep/core/error.h"
+#include "skysweep/pipeline/pipeline.h"
+
+namespace skysweep::pipeline {
+
+using nlohmann::json;
+
+namespace {
+
+// j[key] as a T (fallback when absent); a wrong type or range is an InputError naming the key.
+template <typename T>
+T Get(const json& j, const char* key, const T& fallback) {
+  try {
+    return internal::JsonValue(j, key, fallback);
+  } catch (const json::exception& e) {
+    SKYSWEEP_FAIL() << "run option '" << key << "': " << e.what();
+  }
+}
+
+}  // namespace
+
+const char* ToString(FollowMode mode) {
+  switch (mode) {
+    case FollowMode::kOff:
+      return "off";
+    case FollowMode::kDirectory:
+      return "dir";
+    case FollowMode::kStdin:
+      return "stdin";
+  }
+  return "off";
+}
+
+std::optional<FollowMode> FollowModeFromString(const std::string& name) {
+  if (name == "off") return FollowMode::kOff;
+  if (name == "dir") return FollowMode::kDirectory;
+  if (name == "stdin") return FollowMode::kStdin;
+  return std::nullopt;
+}
+
+std::string KeyFrameOutputs::ToString() const {
+  std::string list;
+  for (const auto& [name, on] :
+       {std::pair{"depth", depth}, std::pair{"confidence", confidence}, std::pair{"ply", ply},
+        std::pair{"png", png}, std::pair{"overlay", overlay}}) {
+    if (!on) continue;
+    if (!list.empty()) list += ',';
+    list += name;
+  }
+  return list;
+}
+
+std::string KeyFrameOutputs::FromString(const std::string& list, KeyFrameOutputs* outputs) {
+  KeyFrameOutputs o;
+  o.depth = o.confidence = o.ply = o.png = o.overlay = false;
+  std::stringstream in(list);
+  std::string name;
+  int count = 0;
+  while (std::getline(in, name, ',')) {
+    if (name == "all") {
+      o = KeyFrameOutputs{};
+    } else if (name == "depth") {
+      o.depth = true;
+    } else if (name == "confidence") {
+      o.confidence = true;
+    } else if (name == "ply") {
+      o.ply = true;
+    } else if (name == "png") {
+      o.png = true;
+    } else if (name == "overlay") {
+      o.overlay = true;
+    } else {
+      return "outputs: unknown output '" + name +
+             "' (expected a comma-separated list of depth, confidence, ply, png, overlay, all)";
+    }
+    ++count;
+  }
+  if (count == 0)
+    return "outputs: the list is empty (rois.json is always written; name at least one)";
+  *outputs = o;
+  return "";
+}
+
+std::string RunOptions::Validate() const {
+  if (sparse_dir.empty()) return "sparse_dir is required";
+  if (images_dir.empty()) return "images_dir is required";
+  if (out_dir.empty()) return "out_dir is required";
+  if (key_every < 1) return "key_every must be >= 1";
+  if (detect_every < 1 || detect_every > 1000) return "detect_every must be in [1, 1000]";
+  if (!(new_view_share >= 0 && new_view_share <= 1)) return "new_view_share must be in [0, 1]";
+  if (!(score_threshold >= 0 && score_threshold < 1)) return "score_threshold must be in [0, 1)";
+  if (!(detect_scale >= 0 && detect_scale <= 8))
+    return "detect_scale must be in [0, 8] (0 = the model's input size)";
+  if (std::string e = ValidateFixedDepthRange(min_depth, max_depth); !e.empty()) return e;
+  if (full && compare_full) return "full and compare_full exclude each other";
+  if (decode_ahead_frames < 0 || decode_ahead_frames > 8) {
+    return "decode_ahead_frames must be in [0, 8]";
+  }
+  if (!(follow_idle_timeout_s > 0) || !(follow_poll_s > 0)) {
+    return "follow_idle_timeout_s and follow_poll_s must be positive";
+  }
+  if (follow_max_backlog < 0) {
+    return "follow_max_backlog must not be negative";
+  }
+  if (city_model.empty() && !city_transform.empty()) return "city_transform needs city_model";
+  if (!city_model.empty()) {
+    if (std::string e = change.Validate(); !e.empty()) return "change." + e;
+  }
+  return ValidateDepthOptionsWithoutRange(depth);
+}
+
+void to_json(json& j, const RunOptions& o) {
+  j = json{{"sparse_dir", o.sparse_dir},
+           {"images_dir", o.images_dir},
+           {"out_dir", o.out_dir},
+           {"resume", o.resume},
+           {"model_path", o.model_path},
+           {"rois_dir", o.rois_dir},
+           {"key_every", o.key_every},
+           {"score_threshold", o.score_threshold},
+           {"detect_scale", o.detect_scale},
+           {"detect_every", o.detect_every},
+           {"new_view_share", o.new_view_share},
+           {"full", o.full},
+           {"compare_full", o.compare_full},
+           {"mask_filter", o.mask_filter},
+           {"follow", ToString(o.follow)},
+           {"follow_idle_timeout_s", o.follow_idle_timeout_s},
+           {"follow_poll_s", o.follow_poll_s},
+           {"follow_max_backlog", o.follow_max_backlog},
+           {"min_depth", o.min_depth},
+           {"max_depth", o.max_depth},
+           {"depth", o.depth},
+           {"num_threads", o.num_threads},
+           {"write_report", o.write_report},
+           {"outputs", o.outputs.ToString()},
+           {"city_model", o.city_model},
+           {"city_transform", o.city_transform},
+           {"change", o.change},
+           {"decode_ahead_frames", o.decode_ahead_frames},
+           {"background_writes", o.background_writes}};
+}
+
+void from_json(const json& j, RunOptions& o) {
+  SKYSWEEP_REQUIRE(j.is_object()) << "run options must be a JSON object";
+  internal::RejectUnknownKeys(j, json(RunOptions{}), "run option");
+  RunOptions r;
+  r.sparse_dir = Get(j, "sparse_dir", r.sparse_dir);
+  r.images_dir = Get(j, "images_dir", r.images_dir);
+  r.out_dir = Get(j, "out_dir", r.out_dir);
+  r.resume = Get(j, "resume", r.resume);
+  r.model_path = Get(j, "model_path", r.model_path);
+  r.rois_dir = Get(j, "rois_dir", r.rois_dir);
+  r.key_every = Get(j, "key_every", r.key_every);
+  r.score_threshold = Get(j, "score_threshold", r.score_threshold);
+  r.detect_scale = Get(j, "detect_scale", r.detect_scale);
+  r.detect_every = Get(j, "detect_every", r.detect_every);
+  r.new_view_share = Get(j, "new_view_share", r.new_view_share);
+  r.full = Get(j, "full", r.full);
+  r.compare_full = Get(j, "compare_full", r.compare_full);
+  r.mask_filter = Get(j, "mask_filter", r.mask_filter);
+  const std::string follow = Get(j, "follow", std::string(ToString(r.follow)));
+  const std::optional<FollowMode> mode = FollowModeFromString(follow);
+  SKYSWEEP_REQUIRE(mode.has_value())
+      << "run option 'follow' must be 'off', 'dir' or 'stdin', is '" << follow << "'";
+  r.follow = *mode;
+  r.follow_idle_timeout_s = Get(j, "follow_idle_timeout_s", r.follow_idle_timeout_s);
+  r.follow_poll_s = Get(j, "follow_poll_s", r.follow_poll_s);
+  r.follow_max_backlog = Get(j, "follow_max_backlog", r.follow_max_backlog);
+  r.min_depth = Get(j, "min_depth", r.min_depth);
+  r.max_depth = Get(j, "max_depth", r.max_depth);
+  if (j.contains("depth")) depth::from_json(j.at("depth"), r.depth);
+  r.num_threads = Get(j, "num_threads", r.num_threads);
+  r.write_report = Get(j, "write_report", r.write_report);
+  if (j.contains("outputs")) {
+    const std::string e = KeyFrameOutputs::FromString(Get(j, "outputs", std::string()), &r.outputs);
+    SKYSWEEP_REQUIRE(e.empty()) << "run option " << e;
+  }
+  r.city_model = Get(j, "city_model", r.city_model);
+  r.city_transform = Get(j, "city_transform", r.city_transform);
+  if (j.contains("change")) change::from_json(j.at("change"), r.change);
+  r.decode_ahead_frames = Get(j, "decode_ahead_frames", r.decode_ahead_frames);
+  r.background_writes = Get(j, "background_writes", r.background_writes);
+  o = std::move(r);
+}
+
+}  // namespace skysweep::pipeline
