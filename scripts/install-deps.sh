@@ -20,7 +20,8 @@ if [[ "${1:-}" == "--fuzz" ]]; then
   packages=(clang-14 libclang-rt-14-dev)
 elif [[ "${SKYSWEEP_WITH_TORCH:-ON}" != "OFF" ]]; then
   # libopenblas0-openmp: without it LibTorch's fully connected layers run ~50x slower.
-  packages+=(libtorch-dev libopenblas0-openmp)
+  # zlib1g-dev: the CRC-32 of model-file records (src/detect/model_archive.cc).
+  packages+=(libtorch-dev libopenblas0-openmp zlib1g-dev)
 fi
 
 missing=()

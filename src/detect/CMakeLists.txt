@@ -36,10 +36,13 @@ if(NOT SKYSWEEP_WITH_TORCH)
 endif()
 
 # The LibTorch network. Torch headers appear only in these TUs (and private src/detect headers).
+find_package(ZLIB REQUIRED)  # CRC-32 of model-file records (model_archive.cc)
 skysweep_add_library(detect
-  SOURCES roi_ops.cc roi_align.cc mobilenet_v3.cc faster_rcnn.cc detector.cc tfjs_import.cc trainer.cc evaluate.cc
+  SOURCES roi_ops.cc roi_align.cc mobilenet_v3.cc faster_rcnn.cc model_archive.cc detector.cc tfjs_import.cc
+          trainer.cc evaluate.cc
   DEPS skysweep::detect_core skysweep::core
-  PRIVATE_DEPS skysweep::io ${TORCH_LIBRARIES} opencv_core opencv_imgproc nlohmann_json::nlohmann_json)
+  PRIVATE_DEPS skysweep::io ${TORCH_LIBRARIES} opencv_core opencv_imgproc nlohmann_json::nlohmann_json
+               ZLIB::ZLIB)
 
 skysweep_add_test(detect_torch_test
   SOURCES detect_torch_test.cc
@@ -53,6 +56,14 @@ if(SKYSWEEP_BUILD_TESTS)
   set_tests_properties(detect_torch_test PROPERTIES DEPENDS roi_align_oracle
     ENVIRONMENT "SKYSWEEP_ROI_ALIGN_ORACLE=${SKYSWEEP_ROI_ALIGN_ORACLE}")
 endif()
+
+# Corrupted copies of the shipped model (truncations, bit flips, overwritten zip headers, pickle
+# and config bytes, wrong tensors): every load succeeds or gives one line naming the file.
+# SKYSWEEP_MODEL_MUTATIONS sets the number of random mutations (default 120; ~5 s).
+skysweep_add_test(model_mutation_test
+  SOURCES model_mutation_test.cc
+  DEPS skysweep::detect skysweep::io ${TORCH_LIBRARIES} ZLIB::ZLIB
+  TIMEOUT 300)
 
 skysweep_add_test(detect_overfit_test
   SOURCES detect_overfit_test.cc

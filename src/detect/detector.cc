@@ -8,13 +8,17 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <functional>
 #include <iterator>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
+#include <set>
 #include <sstream>
 
 #include "detector_impl.h"
 #include "faster_rcnn.h"
+#include "model_archive.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/logging.h"
 #include "skysweep/io/image_io.h"
@@ -53,29 +57,172 @@ void SaveNet(FasterRcnnImpl& net, const DetectorConfig& config, const std::strin
   WriteFileAtomically(path, [&](const std::string& temp) { archive.save_to(temp); });
 }
 
-void LoadNetWeights(FasterRcnnImpl& net, torch::serialize::InputArchive& archive,
-                    const std::string& path, const std::string& may_be_missing) {
+namespace {
+
+// Where LoadWeights finds the file's tensors: false when the file has no value `key`.
+using TensorLookup = std::function<bool(const std::string& key, torch::Tensor* t)>;
+
+// The file's tensor `t` for the network's `target` (`kind` "tensor" or "buffer"): it stays inside
+// its stored data, has the target's shape, a dtype that converts to the target's without loss of
+// meaning (float16 or float32 for floating-point targets, one of them for the whole file) and, for
+// floating point, only finite values. Returns it converted to the target's dtype.
+torch::Tensor CheckedWeight(const torch::Tensor& t, const torch::Tensor& target, const char* kind,
+                            const std::string& name, const std::string& path,
+                            c10::optional<c10::ScalarType>* float_dtype) {
+  SKYSWEEP_REQUIRE(TensorFitsItsStorage(t))
+      << path << ": " << kind << " " << name << " reaches past its stored data";
+  SKYSWEEP_REQUIRE(t.sizes() == target.sizes())
+      << path << ": " << kind << " " << name << " has shape " << t.sizes() << ", expected "
+      << target.sizes();
+  const c10::ScalarType dtype = t.scalar_type();
+  if (!target.is_floating_point()) {
+    SKYSWEEP_REQUIRE(dtype == target.scalar_type())
+        << path << ": " << kind << " " << name << " has dtype " << dtype << ", expected "
+        << target.scalar_type();
+    return t.clone();
+  }
+  SKYSWEEP_REQUIRE(dtype == torch::kHalf || dtype == torch::kFloat)
+      << path << ": " << kind << " " << name << " has dtype " << dtype
+      << ", expected Half or Float";
+  if (!float_dtype->has_value()) *float_dtype = dtype;
+  SKYSWEEP_REQUIRE(dtype == **float_dtype) << path << ": " << kind << " " << name << " is " << dtype
+                                           << " but the weights before it are " << **float_dtype;
+  torch::Tensor value = t.to(target.scalar_type());
+  SKYSWEEP_REQUIRE(torch::isfinite(value).all().item<bool>())
+      << path << ": " << kind << " " << name << " contains non-finite values (NaN or infinity)";
+  return value;
+}
+
+void LoadWeights(FasterRcnnImpl& net, const TensorLookup& get, const std::string& path,
+                 const std::string& may_be_missing) {
   torch::NoGradGuard no_grad;
   const auto optional = [&](const std::string& key) {
     return !may_be_missing.empty() && key.rfind(may_be_missing, 0) == 0;
   };
+  const auto hint = [&](const std::string& key) -> std::string {
+    return key.rfind("mask_head.", 0) == 0 ? " (config_json has mask_head true)" : "";
+  };
+  c10::optional<c10::ScalarType> float_dtype;
   for (auto& p : net.named_parameters()) {
     torch::Tensor t;
-    if (!archive.try_read("p." + p.key(), t) && optional(p.key())) continue;
-    SKYSWEEP_REQUIRE(t.defined()) << path << ": missing tensor " << p.key();
-    SKYSWEEP_REQUIRE(t.sizes() == p.value().sizes())
-        << path << ": tensor " << p.key() << " has shape " << t.sizes() << ", expected "
-        << p.value().sizes();
-    p.value().copy_(t.to(torch::kFloat));
+    if (!get("p." + p.key(), &t) && optional(p.key())) continue;
+    SKYSWEEP_REQUIRE(t.defined()) << path << ": missing tensor " << p.key() << hint(p.key());
+    p.value().copy_(CheckedWeight(t, p.value(), "tensor", p.key(), path, &float_dtype));
   }
   for (auto& b : net.named_buffers()) {
     torch::Tensor t;
-    if (!archive.try_read("b." + b.key(), t) && optional(b.key())) continue;
-    SKYSWEEP_REQUIRE(t.defined()) << path << ": missing buffer " << b.key();
-    SKYSWEEP_REQUIRE(t.sizes() == b.value().sizes())
-        << path << ": buffer " << b.key() << " has shape " << t.sizes() << ", expected "
-        << b.value().sizes();
-    b.value().copy_(t.to(b.value().scalar_type()));
+    if (!get("b." + b.key(), &t) && optional(b.key())) continue;
+    SKYSWEEP_REQUIRE(t.defined()) << path << ": missing buffer " << b.key() << hint(b.key());
+    b.value().copy_(CheckedWeight(t, b.value(), "buffer", b.key(), path, &float_dtype));
+  }
+}
+
+using ArchiveValues = std::map<std::string, c10::IValue>;
+
+bool StartsWith(const std::string& s, std::string_view prefix) {
+  return s.compare(0, prefix.size(), prefix) == 0;
+}
+
+// Before the network is built: the config fields that size its layers against the shapes of the
+// file's tensors, so a config_json that disagrees with the weights is refused naming the field,
+// and a corrupted one cannot make the network larger than the weights in the file (whose tensors
+// ReadArchiveValues checked against the bytes behind them).
+void CheckConfigMatchesWeights(const DetectorConfig& c, const ArchiveValues& values,
+                               const std::string& path) {
+  const auto require = [&](const std::string& field, int64_t value, const char* key, int64_t d) {
+    const auto it = values.find(std::string("p.") + key);
+    SKYSWEEP_REQUIRE(it != values.end()) << path << ": missing tensor " << key;
+    SKYSWEEP_REQUIRE(it->second.isTensor()) << path << ": p." << key << " is not a tensor";
+    const torch::Tensor& t = it->second.toTensor();
+    SKYSWEEP_REQUIRE(t.dim() > d) << path << ": config_json field " << field << " but tensor "
+                                  << key << " has shape " << t.sizes();
+    SKYSWEEP_REQUIRE(t.size(d) == value)
+        << path << ": config_json field " << field << " but the weights have " << t.size(d)
+        << " (tensor " << key << " dimension " << d << ")";
+  };
+  const bool pyramid = c.backbone == BackboneType::kMobileNetV3Large075;
+  const char* marker = pyramid                                 ? "backbone.stem.weight"
+                       : c.backbone == BackboneType::kResNet18 ? "backbone.conv1.weight"
+                                                               : "backbone.features.0.weight";
+  SKYSWEEP_REQUIRE(values.count(std::string("p.") + marker))
+      << path << ": config_json field backbone is " << ToString(c.backbone)
+      << " but the file holds no " << ToString(c.backbone) << " weights (no tensor " << marker
+      << ")";
+  const int channels = pyramid ? c.fpn_channels : c.backbone == BackboneType::kVgg16 ? 512 : 256;
+  if (pyramid) {
+    const std::string field = "fpn_channels is " + std::to_string(c.fpn_channels);
+    require(field, c.fpn_channels, "fpn.lateral0.weight", 0);
+    require(field, c.fpn_channels, "rpn_conv.weight", 0);
+  }
+  const int anchors = c.anchors.NumAnchorsPerCell();
+  require("anchors gives " + std::to_string(anchors) + " anchors per cell (" +
+              std::to_string(c.anchors.scales.size()) + " scales x " +
+              std::to_string(c.anchors.ratios.size()) + " ratios)",
+          anchors, "rpn_cls.weight", 0);
+  if (c.backbone != BackboneType::kResNet18) {
+    const int inputs = channels * c.pool_size * c.pool_size;
+    require("pool_size is " + std::to_string(c.pool_size) + " (" + std::to_string(inputs) +
+                " box-head inputs)",
+            inputs, "roi_head.classifier.0.weight", 1);
+    const bool vgg = c.backbone == BackboneType::kVgg16;
+    const int dim = vgg ? c.vgg_fc_dim : c.box_head_dim;
+    require(std::string(vgg ? "vgg_fc_dim" : "box_head_dim") + " is " + std::to_string(dim), dim,
+            "cls_score.weight", 1);
+  }
+  const auto mask = std::find_if(values.begin(), values.end(),
+                                 [](const auto& v) { return StartsWith(v.first, "p.mask_head."); });
+  SKYSWEEP_REQUIRE(c.mask_head || mask == values.end())
+      << path << ": config_json field mask_head is false but the file holds mask-head weights "
+      << "(tensor " << mask->first.substr(2) << ")";
+  SKYSWEEP_REQUIRE(!c.mask_head || mask != values.end())
+      << path << ": config_json field mask_head is true but the file holds no mask-head weights";
+}
+
+DetectorConfig ConfigFromValues(const ArchiveValues& values, const std::string& path) {
+  const auto config = values.find("config_json");
+  SKYSWEEP_REQUIRE(config != values.end() && config->second.isString())
+      << path << ": not a skysweep detector model (no config_json)";
+  const auto version = values.find("skysweep_model_version");
+  if (version != values.end()) {
+    SKYSWEEP_REQUIRE(version->second.isInt() && version->second.toInt() == 1)
+        << path << ": model format version "
+        << (version->second.isInt() ? std::to_string(version->second.toInt()) : "?")
+        << ", this build reads version 1";
+  }
+  return DetectorConfig::FromJson(config->second.toStringRef(), path + ":config_json");
+}
+
+// Every "p." / "b." value of the file is a parameter / buffer of `net`.
+void CheckNoExtraTensors(FasterRcnnImpl& net, const ArchiveValues& values,
+                         const std::string& path) {
+  std::set<std::string> expected;
+  for (const auto& p : net.named_parameters()) expected.insert("p." + p.key());
+  for (const auto& b : net.named_buffers()) expected.insert("b." + b.key());
+  for (const auto& [key, value] : values) {
+    SKYSWEEP_REQUIRE(!(StartsWith(key, "p.") || StartsWith(key, "b.")) || expected.count(key))
+        << path << ": tensor " << FirstLine(key.substr(2))
+        << " is not part of the network config_json describes";
+  }
+}
+
+// `message` on one printable line, naming `path`.
+std::string OneLineNaming(const std::string& path, std::string_view message) {
+  const std::string line = PrintableLine(message);
+  return line.find(PrintableLine(path)) == std::string::npos ? PrintableLine(path) + ": " + line
+                                                             : line;
+}
+
+}  // namespace
+
+void LoadNetWeights(FasterRcnnImpl& net, torch::serialize::InputArchive& archive,
+                    const std::string& path, const std::string& may_be_missing) {
+  try {
+    LoadWeights(
+        net, [&](const std::string& key, torch::Tensor* t) { return archive.try_read(key, *t); },
+        path, may_be_missing);
+  } catch (const c10::Error& e) {
+    SKYSWEEP_FAIL() << path << ": unreadable weights (" << FirstLine(e.what_without_backtrace())
+                    << ")";
   }
 }
 
@@ -88,27 +235,46 @@ DetectorConfig ReadConfigFromArchive(torch::serialize::InputArchive& archive,
 }
 
 void OpenModelArchive(const std::string& path, torch::serialize::InputArchive* archive) {
-  std::ifstream probe(path, std::ios::binary);
-  SKYSWEEP_REQUIRE(probe.good()) << path << ": cannot open model file";
+  CheckArchiveFile(path);
   try {
     archive->load_from(path);
   } catch (const c10::Error& e) {
-    SKYSWEEP_FAIL() << path << ": not a LibTorch archive ("
-                    << std::string(e.what_without_backtrace()).substr(0, 200) << ")";
+    SKYSWEEP_FAIL() << path << ": not a LibTorch archive (" << FirstLine(e.what_without_backtrace())
+                    << ")";
+  } catch (const std::bad_alloc&) {
+    SKYSWEEP_FAIL() << path << ": out of memory while reading the archive";
   }
 }
 
 std::unique_ptr<Detector> Detector::Load(const std::string& path) {
-  torch::serialize::InputArchive archive;
-  OpenModelArchive(path, &archive);
-  const DetectorConfig config = ReadConfigFromArchive(archive, path);
-  auto impl = std::make_unique<Impl>(config);
-  LoadNetWeights(*impl->net, archive, path);
-  // Inference: the folded backbone scales multiplied into the weights once (the same products
-  // forward() would form on every call).
-  if (impl->net->mobilenet()) impl->net->mobilenet()->MultiplyScalesIntoWeights();
-  impl->net->eval();
-  return std::unique_ptr<Detector>(new Detector(std::move(impl)));
+  try {
+    const ArchiveValues values = ReadArchiveValues(path);
+    const DetectorConfig config = ConfigFromValues(values, path);
+    CheckConfigMatchesWeights(config, values, path);
+    auto impl = std::make_unique<Impl>(config);
+    LoadWeights(
+        *impl->net,
+        [&](const std::string& key, torch::Tensor* t) {
+          const auto it = values.find(key);
+          if (it == values.end()) return false;
+          SKYSWEEP_REQUIRE(it->second.isTensor()) << path << ": " << key << " is not a tensor";
+          *t = it->second.toTensor();
+          return true;
+        },
+        path, "");
+    CheckNoExtraTensors(*impl->net, values, path);
+    // Inference: the folded backbone scales multiplied into the weights once (the same products
+    // forward() would form on every call).
+    if (impl->net->mobilenet()) impl->net->mobilenet()->MultiplyScalesIntoWeights();
+    impl->net->eval();
+    return std::unique_ptr<Detector>(new Detector(std::move(impl)));
+  } catch (const InputError& e) {
+    throw InputError(OneLineNaming(path, e.what()));
+  } catch (const c10::Error& e) {
+    throw InputError(OneLineNaming(path, FirstLine(e.what_without_backtrace())));
+  } catch (const std::exception& e) {
+    throw InputError(OneLineNaming(path, FirstLine(e.what())));
+  }
 }
 
 void Detector::Save(const std::string& path, bool float16) const {

@@ -22,11 +22,13 @@ struct Detector::Impl {
   mutable FasterRcnn net;
 };
 
-// Opens a model file or training checkpoint; one-line error when missing or not an archive.
+// Opens a model file or training checkpoint after CheckArchiveFile (model_archive.h); one-line
+// InputError naming the file when it is missing, too large, not an archive or malformed.
 void OpenModelArchive(const std::string& path, torch::serialize::InputArchive* archive);
 void SaveNet(FasterRcnnImpl& net, const DetectorConfig& config, const std::string& path,
              bool float16);
-// Every parameter and buffer from the archive (shapes checked); those whose name starts with
+// Every parameter and buffer from the archive, each checked for shape, dtype (float16 / float32
+// for floating point, one of them throughout) and finite values; those whose name starts with
 // `may_be_missing` (non-empty) keep their value when the archive lacks them.
 void LoadNetWeights(FasterRcnnImpl& net, torch::serialize::InputArchive& archive,
                     const std::string& path, const std::string& may_be_missing = "");

@@ -124,7 +124,9 @@ struct DetectOptions {
 
 class Detector {
  public:
-  // Reads a model file (InputError naming the file when it is missing or not a skysweep model).
+  // Reads a model file. A file that is missing, truncated or corrupted (zip records, CRC-32,
+  // pickle structure), whose config does not match its weights, or whose tensors have the wrong
+  // shape or dtype or non-finite values, is an InputError of one line naming the file.
   static std::unique_ptr<Detector> Load(const std::string& model_path);
   // A randomly initialised network (tests, benchmarks, training start).
   static std::unique_ptr<Detector> Create(const DetectorConfig& config, unsigned seed = 0);
