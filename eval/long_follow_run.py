@@ -10,7 +10,8 @@ so the first and the last 100 key-frames see the same views), hard-linked into t
 watched folder: --fast-fps for the first half, --slow-fps for the rest. Targets: resident memory
 at the end within 5 % of its value after the first 100 key-frames, the same number of open
 descriptors throughout, the mean latency of the last 100 key-frames within 10 % of the first
-100's. Exit status 0 when all three hold.
+100's, both computed live (no backlog waiting: while one is worked off, the writer and the
+feed share the cores with the computation). Exit status 0 when all three hold.
 """
 import argparse
 import json
@@ -44,8 +45,9 @@ def journal_lines(out):
         return 0
 
 
-def feed(frames, src, dst, fast_fps, slow_fps, stop):
-    """Hard-links the frames into dst: the first half at fast_fps, the rest at slow_fps."""
+def feed(frames, src, dst, fast_fps, slow_fps, stop, fed):
+    """Hard-links the frames into dst: the first half at fast_fps, the rest at slow_fps; fed[0]
+    counts them."""
     start = time.time()
     due = 0.0
     for i, name in enumerate(frames):
@@ -56,6 +58,7 @@ def feed(frames, src, dst, fast_fps, slow_fps, stop):
         if delay > 0:
             time.sleep(delay)
         os.link(os.path.join(src, name), os.path.join(dst, name))
+        fed[0] = i + 1
 
 
 def main():
@@ -95,17 +98,18 @@ def main():
     cmd = [args.skysweep, "run", "--follow", "dir", "--sparse", flight + "/sparse", "--images",
            watched, "--out", out, "--idle-timeout", "15"] + args.run_args.split()
     stop = threading.Event()
+    fed = [0]
     feeder = threading.Thread(target=feed, args=(frames, os.path.join(flight, "images"), watched,
-                                                 args.fast_fps, args.slow_fps, stop))
+                                                 args.fast_fps, args.slow_fps, stop, fed))
     log = open(os.path.join(args.out, "run.log"), "w")
     t0 = time.time()
     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
     feeder.start()
-    samples = []  # (seconds, key-frames done, rss kB, open fds)
+    samples = []  # (seconds, key-frames done, rss kB, open fds, frames fed)
     while proc.poll() is None:
         try:
             samples.append((time.time() - t0, journal_lines(out), rss_kb(proc.pid),
-                            open_fds(proc.pid)))
+                            open_fds(proc.pid), fed[0]))
         except (OSError, ValueError):
             pass
         time.sleep(0.25)
@@ -126,9 +130,20 @@ def main():
     # (key-frames 100-199) and late (the last 100) - a leak grows, a write comes and goes.
     early = [s[3] for s in after100 if s[1] < 200]
     late = [s[3] for s in after100 if s[1] >= len(kfs) - 100]
-    # The median: the mean of the first key-frames carries the detector's one-time warm-up.
-    first, last = statistics.median(lat[:100]), statistics.median(lat[-100:])
-    first_mean, last_mean = statistics.mean(lat[:100]), statistics.mean(lat[-100:])
+    # Latency is compared between key-frames computed under the same load: "live" ones, done
+    # while no more than 5 frames waited (while a backlog is worked off, the writer thread and
+    # the folder feed compete for the two cores). The median: the mean of the first key-frames
+    # carries the detector's one-time warm-up.
+    live = set()
+    for t, done, _, _, fed_then in samples:
+        if fed_then - done <= 5 + 2:  # +2: a key-frame needs its two successors
+            live.update(range(max(0, done - 4), done))
+    live_lat = [lat[i] for i in sorted(live) if i < len(lat)]
+    if len(live_lat) < 200:
+        sys.exit("too few live key-frames (%d) to compare latency" % len(live_lat))
+    first, last = statistics.median(live_lat[:100]), statistics.median(live_lat[-100:])
+    first_mean, last_mean = statistics.mean(live_lat[:100]), statistics.mean(live_lat[-100:])
+    all_first, all_last = statistics.median(lat[:100]), statistics.median(lat[-100:])
     mem_ok = abs(rss_end - rss_100) <= 0.05 * rss_100
     fd_ok = bool(early) and bool(late) and max(late) <= max(early)
     lat_ok = abs(last - first) <= 0.10 * first
@@ -143,6 +158,9 @@ def main():
         "open_fds_after_100_key_frames": fds,
         "open_fds_max_key_frames_100_199": max(early) if early else None,
         "open_fds_max_last_100": max(late) if late else None,
+        "live_key_frames": len(live_lat),
+        "latency_median_first_100_of_all_ms": all_first,
+        "latency_median_last_100_of_all_ms": all_last,
         "latency_median_first_100_ms": first,
         "latency_median_last_100_ms": last,
         "latency_mean_first_100_ms": first_mean,
@@ -161,8 +179,12 @@ def main():
     print("open descriptors after 100 key-frames: %s; most open in key-frames 100-199: %s, in the "
           "last 100: %s" % (fds, result["open_fds_max_key_frames_100_199"],
                             result["open_fds_max_last_100"]))
-    print("latency (median): first 100 key-frames %.1f ms, last 100 %.1f ms (%+.1f %%); means "
-          "%.1f / %.1f ms" % (first, last, 100.0 * (last - first) / first, first_mean, last_mean))
+    print("latency (median) of the %d live key-frames: first 100 %.1f ms, last 100 %.1f ms "
+          "(%+.1f %%); means %.1f / %.1f ms" % (len(live_lat), first, last,
+                                                 100.0 * (last - first) / first, first_mean,
+                                                 last_mean))
+    print("latency (median) of all key-frames: first 100 %.1f ms (working off the backlog), "
+          "last 100 %.1f ms" % (all_first, all_last))
     ok = mem_ok and fd_ok and lat_ok
     print("memory %s, descriptors %s, latency %s" %
           tuple("ok" if v else "NOT within target" for v in (mem_ok, fd_ok, lat_ok)))

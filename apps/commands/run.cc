@@ -20,110 +20,109 @@ extern "C" void OnInterrupt(int) {
   if (g_stop.exchange(true)) std::_Exit(130);  // second Ctrl-C: leave now
 }
 
-}  // namespace
+// What the flags fill besides RunOptions itself.
+struct RunFlags {
+  std::string follow;
+  DepthFlags depth;
+  bool no_report = false;
+  std::string outputs;
+  bool serial_writes = false;
+};
 
-int RunRunCommand(int argc, char** argv) {
-  pipeline::RunOptions o;
-  CLI::App app{
-      "Building-aware selective depth for a sequence: for each key-frame with two frames on "
-      "either side, detect buildings, estimate depth inside the boxes, write results, summary and "
-      "an HTML report.",
-      "skysweep run"};
-  app.add_option("--sparse", o.sparse_dir, "COLMAP sparse model (text or binary)")->required();
-  app.add_option("--images", o.images_dir, "folder with the frames named in the model")->required();
-  app.add_option("--out", o.out_dir, "output folder (created)")->required();
-  app.add_flag("--resume", o.resume,
+void AddRunFlags(CLI::App& app, pipeline::RunOptions* o, RunFlags* f) {
+  app.add_option("--sparse", o->sparse_dir, "COLMAP sparse model (text or binary)")->required();
+  app.add_option("--images", o->images_dir, "folder with the frames named in the model")->required();
+  app.add_option("--out", o->out_dir, "output folder (created)")->required();
+  app.add_flag("--resume", o->resume,
                "continue an interrupted run into --out: its finished key-frames are kept, the "
                "rest computed (refused when an option that decides the outputs differs)");
-  app.add_option("--model", o.model_path, "detector model (default: the shipped model)");
-  app.add_option("--rois-dir", o.rois_dir,
+  app.add_option("--model", o->model_path, "detector model (default: the shipped model)");
+  app.add_option("--rois-dir", o->rois_dir,
                  "use RoI files DIR/<frame>.json instead of the detector");
-  app.add_option("--key-every", o.key_every, "every N-th frame is a key-frame")
+  app.add_option("--key-every", o->key_every, "every N-th frame is a key-frame")
       ->capture_default_str();
-  app.add_option("--score-threshold", o.score_threshold, "minimum detection score")
+  app.add_option("--score-threshold", o->score_threshold, "minimum detection score")
       ->capture_default_str();
-  app.add_option("--detect-scale", o.detect_scale,
+  app.add_option("--detect-scale", o->detect_scale,
                  "detector input scale; 0 = the model's input size")
       ->capture_default_str();
-  app.add_option("--detect-every", o.detect_every,
+  app.add_option("--detect-every", o->detect_every,
                  "run the detector on every N-th key-frame and when new ground enters the view; "
                  "in between, buildings are carried from the previous key-frame's depth "
                  "(1 = detect on every key-frame)")
       ->capture_default_str();
-  app.add_option("--new-view-share", o.new_view_share,
+  app.add_option("--new-view-share", o->new_view_share,
                  "also detect when more than this share of the view was outside the last "
                  "detected key-frame's view [0, 1]")
       ->capture_default_str();
-  app.add_flag("--full", o.full, "depth for the whole image, no detection");
-  app.add_flag("--compare-full", o.compare_full,
+  app.add_flag("--full", o->full, "depth for the whole image, no detection");
+  app.add_flag("--compare-full", o->compare_full,
                "also compute full-image depth: speed-up and agreement inside the RoIs");
-  app.add_flag("--mask-filter,!--no-mask-filter", o.mask_filter,
+  app.add_flag("--mask-filter,!--no-mask-filter", o->mask_filter,
                "inside boxes with a building outline (a model with masks, or RoI files with "
                "outlines) keep depth on the outline only (default on)");
-  std::string follow;
-  app.add_option("--follow", follow,
+  app.add_option("--follow", f->follow,
                  "online mode: 'dir' watches --images for new frames, 'stdin' reads frame names "
                  "from standard input")
       ->check(CLI::IsMember({"dir", "stdin"}));
-  app.add_option("--idle-timeout", o.follow_idle_timeout_s,
+  app.add_option("--idle-timeout", o->follow_idle_timeout_s,
                  "--follow dir: stop after this many seconds without a new frame")
       ->capture_default_str();
-  app.add_option("--max-backlog", o.follow_max_backlog,
+  app.add_option("--max-backlog", o->follow_max_backlog,
                  "--follow dir: when more than N finished frames wait, skip the oldest (each "
                  "reported) to stay at most N frames behind; 0 = process every frame")
       ->capture_default_str();
-  DepthFlags depth_flags;
-  AddDepthFlags(app, &o.depth, &o.num_threads, &depth_flags);
-  bool no_report = false;
-  app.add_flag("--no-report", no_report, "do not write report.html");
-  std::string outputs = o.outputs.ToString();
-  app.add_option("--outputs", outputs,
+  AddDepthFlags(app, &o->depth, &o->num_threads, &f->depth);
+  app.add_flag("--no-report", f->no_report, "do not write report.html");
+  f->outputs = o->outputs.ToString();
+  app.add_option("--outputs", f->outputs,
                  "files per key-frame besides rois.json: comma-separated depth (depth.pfm), "
                  "confidence, ply (points.ply), png (colourised depth), overlay (detections.png), "
                  "or all")
       ->capture_default_str();
-  app.add_option("--decode-ahead", o.decode_ahead_frames,
+  app.add_option("--decode-ahead", o->decode_ahead_frames,
                  "frames decoded ahead on a background thread (fixed sequences; 0 = none)")
       ->capture_default_str();
-  app.add_option("--city-model", o.city_model,
+  app.add_option("--city-model", o->city_model,
                  "city model (.obj with one group per building, or CityGML .gml): label each "
                  "building unchanged / demolished / height_changed / new (change.json, change.png, "
                  "changes.json); depth then runs at --scale 1 unless --scale is given");
-  app.add_option("--city-transform", o.city_transform,
+  app.add_option("--city-transform", o->city_transform,
                  "transform.json registering the city model to the sparse model's frame "
                  "(default: the model is in that frame)");
-  app.add_option("--change-min-lod", o.change.min_lod_m,
+  app.add_option("--change-min-lod", o->change.min_lod_m,
                  "smallest height change reported, metres (the level of detection's floor)")
       ->capture_default_str();
-  app.add_flag("--change-in-plan,!--change-along-rays", o.change.compare_in_plan,
+  app.add_flag("--change-in-plan,!--change-along-rays", o->change.compare_in_plan,
                "compare measured and model heights in plan (inside footprints; default) or along "
                "the rays of the model's roof pixels");
-  bool serial_writes = false;
-  app.add_flag("--serial-writes", serial_writes,
+  app.add_flag("--serial-writes", f->serial_writes,
                "write each key-frame's outputs before computing the next (default: in the "
                "background; the files are the same)");
-  if (const int code = ParseCommandLine(app, argc, argv, "run"); code >= 0) return code;
-  if (!follow.empty()) o.follow = *pipeline::FollowModeFromString(follow);  // checked above
-  depth_flags.Apply(&o.depth, &o.min_depth, &o.max_depth);
+}
+
+// The flags' values into `o`; false (after one line on stderr) when they do not parse.
+bool ApplyRunFlags(const CLI::App& app, const RunFlags& f, pipeline::RunOptions* o) {
+  if (!f.follow.empty()) o->follow = *pipeline::FollowModeFromString(f.follow);  // checked by CLI11
+  f.depth.Apply(&o->depth, &o->min_depth, &o->max_depth);
   // Change detection compares roofs to the model within decimetres: at half resolution the
   // sweep flattens untextured roofs (about 1 m too low on the synthetic towns), so a city model
   // brings full-resolution depth unless --scale says otherwise.
-  if (!o.city_model.empty() && app.count("--scale") == 0) o.depth.scale = 1.0;
-  o.write_report = !no_report;
-  o.background_writes = !serial_writes;
-  if (const std::string e = pipeline::KeyFrameOutputs::FromString(outputs, &o.outputs);
+  if (!o->city_model.empty() && app.count("--scale") == 0) o->depth.scale = 1.0;
+  o->write_report = !f.no_report;
+  o->background_writes = !f.serial_writes;
+  if (const std::string e = pipeline::KeyFrameOutputs::FromString(f.outputs, &o->outputs);
       !e.empty()) {
     std::cerr << "skysweep run: error: --" << e << "\n";
-    return 2;
+    return false;
   }
+  return true;
+}
 
-  g_stop = false;
-  std::signal(SIGINT, OnInterrupt);
-  std::signal(SIGTERM, OnInterrupt);
-  // A file size limit (ulimit -f) then fails the write (EFBIG), which ends the run with a line
-  // naming the file, instead of killing the process mid-write.
-  std::signal(SIGXFSZ, SIG_IGN);
-  FieldFlags fields = DepthFieldFlags();
+// The library's field names as the flags that set them (WithFlagNames).
+const FieldFlags& RunFieldFlags() {
+  static const FieldFlags kFields = [] {
+    FieldFlags fields = DepthFieldFlags();
   fields.insert(fields.end(),
                 {{"set full, or rois_dir", "use --full or --rois-dir DIR"},
                  {"set model_path", "pass --model FILE"},
@@ -143,11 +142,12 @@ int RunRunCommand(int argc, char** argv) {
                  {"decode_ahead_frames", "--decode-ahead"},
                  {"city_transform needs city_model", "--city-transform needs --city-model"},
                  {"change.min_lod_m", "--change-min-lod"}});
-  const pipeline::RunSummary s =
-      WithFlagNames(fields, [&] { return pipeline::RunPipeline(o, &g_stop); });
-  std::signal(SIGINT, SIG_DFL);
-  std::signal(SIGTERM, SIG_DFL);
+    return fields;
+  }();
+  return kFields;
+}
 
+void PrintRunSummary(const pipeline::RunOptions& o, const pipeline::RunSummary& s) {
   double latency = 0, full = 0;
   for (const auto& k : s.key_frames) {
     latency += k.latency_ms;
@@ -172,6 +172,32 @@ int RunRunCommand(int argc, char** argv) {
   }
   std::cout << "summary: " << o.out_dir << "/summary.json\n";
   if (o.write_report) std::cout << "report:  " << o.out_dir << "/report.html\n";
+}
+
+}  // namespace
+
+int RunRunCommand(int argc, char** argv) {
+  pipeline::RunOptions o;
+  CLI::App app{
+      "Building-aware selective depth for a sequence: for each key-frame with two frames on "
+      "either side, detect buildings, estimate depth inside the boxes, write results, summary and "
+      "an HTML report.",
+      "skysweep run"};
+  RunFlags flags;
+  AddRunFlags(app, &o, &flags);
+  if (const int code = ParseCommandLine(app, argc, argv, "run"); code >= 0) return code;
+  if (!ApplyRunFlags(app, flags, &o)) return 2;
+  g_stop = false;
+  std::signal(SIGINT, OnInterrupt);
+  std::signal(SIGTERM, OnInterrupt);
+  // A file size limit (ulimit -f) then fails the write (EFBIG), which ends the run with a line
+  // naming the file, instead of killing the process mid-write.
+  std::signal(SIGXFSZ, SIG_IGN);
+  const pipeline::RunSummary s =
+      WithFlagNames(RunFieldFlags(), [&] { return pipeline::RunPipeline(o, &g_stop); });
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+  PrintRunSummary(o, s);
   return s.interrupted ? 130 : 0;
 }
 

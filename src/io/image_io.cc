@@ -112,9 +112,9 @@ void WriteMat(const std::string& path, const cv::Mat& mat, const std::vector<int
   try {
     ok = cv::imencode(fs::path(path).extension().string(), mat, bytes, params);
   } catch (const cv::Exception& e) {
-    SKYSWEEP_FAIL() << path << ": cannot encode image (" << e.err << ")";
+    SKYSWEEP_FAIL() << path << ": cannot write image (" << e.err << ")";
   }
-  SKYSWEEP_REQUIRE(ok) << path << ": cannot encode image (unsupported extension)";
+  SKYSWEEP_REQUIRE(ok) << path << ": cannot write image (unsupported extension)";
   WriteBytesAtomically(path,
                        std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
 }
