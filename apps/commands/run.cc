@@ -31,7 +31,8 @@ struct RunFlags {
 
 void AddRunFlags(CLI::App& app, pipeline::RunOptions* o, RunFlags* f) {
   app.add_option("--sparse", o->sparse_dir, "COLMAP sparse model (text or binary)")->required();
-  app.add_option("--images", o->images_dir, "folder with the frames named in the model")->required();
+  app.add_option("--images", o->images_dir, "folder with the frames named in the model")
+      ->required();
   app.add_option("--out", o->out_dir, "output folder (created)")->required();
   app.add_flag("--resume", o->resume,
                "continue an interrupted run into --out: its finished key-frames are kept, the "
@@ -123,25 +124,25 @@ bool ApplyRunFlags(const CLI::App& app, const RunFlags& f, pipeline::RunOptions*
 const FieldFlags& RunFieldFlags() {
   static const FieldFlags kFields = [] {
     FieldFlags fields = DepthFieldFlags();
-  fields.insert(fields.end(),
-                {{"set full, or rois_dir", "use --full or --rois-dir DIR"},
-                 {"set model_path", "pass --model FILE"},
-                 {"rois_dir", "--rois-dir"},
-                 {"sparse_dir", "--sparse"},
-                 {"images_dir", "--images"},
-                 {"out_dir", "--out"},
-                 {"key_every", "--key-every"},
-                 {"detect_every", "--detect-every"},
-                 {"new_view_share", "--new-view-share"},
-                 {"score_threshold", "--score-threshold"},
-                 {"detect_scale", "--detect-scale"},
-                 {"compare_full", "--compare-full"},
-                 {"full and", "--full and"},
-                 {"follow_idle_timeout_s", "--idle-timeout"},
-                 {"follow_max_backlog", "--max-backlog"},
-                 {"decode_ahead_frames", "--decode-ahead"},
-                 {"city_transform needs city_model", "--city-transform needs --city-model"},
-                 {"change.min_lod_m", "--change-min-lod"}});
+    fields.insert(fields.end(),
+                  {{"set full, or rois_dir", "use --full or --rois-dir DIR"},
+                   {"set model_path", "pass --model FILE"},
+                   {"rois_dir", "--rois-dir"},
+                   {"sparse_dir", "--sparse"},
+                   {"images_dir", "--images"},
+                   {"out_dir", "--out"},
+                   {"key_every", "--key-every"},
+                   {"detect_every", "--detect-every"},
+                   {"new_view_share", "--new-view-share"},
+                   {"score_threshold", "--score-threshold"},
+                   {"detect_scale", "--detect-scale"},
+                   {"compare_full", "--compare-full"},
+                   {"full and", "--full and"},
+                   {"follow_idle_timeout_s", "--idle-timeout"},
+                   {"follow_max_backlog", "--max-backlog"},
+                   {"decode_ahead_frames", "--decode-ahead"},
+                   {"city_transform needs city_model", "--city-transform needs --city-model"},
+                   {"change.min_lod_m", "--change-min-lod"}});
     return fields;
   }();
   return kFields;
