@@ -15,7 +15,9 @@ option(SKYSWEEP_CCACHE "Compile through ccache when it is installed" ON)
 if(SKYSWEEP_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
   find_program(SKYSWEEP_CCACHE_PROGRAM ccache)
   if(SKYSWEEP_CCACHE_PROGRAM)
-    set(CMAKE_CXX_COMPILER_LAUNCHER ${SKYSWEEP_CCACHE_PROGRAM})
+    # Paths relative to the checkout, so clones in other folders share the cache.
+    set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env CCACHE_BASEDIR=${PROJECT_SOURCE_DIR}
+        CCACHE_NOHASHDIR=1 ${SKYSWEEP_CCACHE_PROGRAM})
   endif()
 endif()
 
