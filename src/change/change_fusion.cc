@@ -251,23 +251,6 @@ namespace {
 
 constexpr std::uint32_t kFusionStateVersion = 1;
 
-void PutStrings(const std::vector<std::string>& strings, StateWriter* w) {
-  w->Put<std::uint64_t>(strings.size());
-  for (const std::string& s : strings) w->PutString(s);
-}
-
-std::vector<std::string> GetStrings(StateReader* r) {
-  std::uint64_t n = 0;
-  r->Get(&n);
-  std::vector<std::string> strings;
-  for (std::uint64_t i = 0; i < n; ++i) {
-    std::string s;
-    r->GetString(&s);
-    strings.push_back(std::move(s));
-  }
-  return strings;
-}
-
 }  // namespace
 
 std::string ChangeFusion::SaveState() const {
@@ -281,7 +264,7 @@ std::string ChangeFusion::SaveState() const {
                      a.spread_weighted, a.step_weighted}) {
       w.Put(v);
     }
-    PutStrings(a.key_frames, &w);
+    w.PutStrings(a.key_frames);
   }
   w.Put<std::uint64_t>(new_.size());
   for (const NewAccumulator& a : new_) {
@@ -290,7 +273,7 @@ std::string ChangeFusion::SaveState() const {
     w.PutVector(cells);
     for (double v : {a.height_weighted, a.ground_weighted, a.probability_weighted}) w.Put(v);
     w.Put(a.pixels);
-    PutStrings(a.key_frames, &w);
+    w.PutStrings(a.key_frames);
   }
   return w.Take();
 }
@@ -314,7 +297,7 @@ void ChangeFusion::LoadState(std::string_view bytes, const std::string& source) 
                       &a.spread_weighted, &a.step_weighted}) {
       r.Get(v);
     }
-    a.key_frames = GetStrings(&r);
+    a.key_frames = r.GetStrings();
   }
   r.Get(&n);
   std::vector<NewAccumulator> added;
@@ -326,7 +309,7 @@ void ChangeFusion::LoadState(std::string_view bytes, const std::string& source) 
     for (std::size_t c = 0; c < cells.size(); c += 2) a.cells.emplace_back(cells[c], cells[c + 1]);
     for (double* v : {&a.height_weighted, &a.ground_weighted, &a.probability_weighted}) r.Get(v);
     r.Get(&a.pixels);
-    a.key_frames = GetStrings(&r);
+    a.key_frames = r.GetStrings();
     added.push_back(std::move(a));
   }
   SKYSWEEP_REQUIRE(r.AtEnd()) << source << ": unexpected bytes after the change state";

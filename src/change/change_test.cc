@@ -228,6 +228,17 @@ TEST(ChangeFusionTest, NewBuildingsSeenTwiceAreOne) {
   EXPECT_NEAR(s.new_buildings[0].ground_z, 50.0, 1e-9);
   const nlohmann::json j = ChangeSummaryToJson(model, s, {});
   EXPECT_EQ(j["counts"]["new"], 2);
+  // A fusion restored from the saved state (a resumed run) continues as the one that saved it.
+  ChangeFusion restored(model, {});
+  restored.LoadState(fusion.SaveState(), "state");
+  EXPECT_EQ(restored.SaveState(), fusion.SaveState());
+  restored.Add(frame("4.png", 200));
+  fusion.Add(frame("4.png", 200));
+  EXPECT_EQ(ChangeSummaryToJson(model, restored.Result(), {}),
+            ChangeSummaryToJson(model, fusion.Result(), {}));
+  const std::string state = fusion.SaveState();
+  EXPECT_THROW(restored.LoadState(std::string_view(state).substr(0, state.size() - 3), "S"),
+               InputError);
 }
 
 TEST(ModelGuidedRoisTest, BoxesCoverARaisedRoofAndSkipCoveredOnes) {

@@ -5,13 +5,18 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <set>
+#include <thread>
 
 #include "skysweep/core/error.h"
 #include "skysweep/io/image_io.h"
@@ -183,6 +188,50 @@ TEST_F(ChangeRunTest, LabelsMatchTheGroundTruth) {
   double moved = 0;
   for (int i = 0; i < 3; ++i) moved += std::pow(t["translation"][i].get<double>(), 2);
   EXPECT_LT(std::sqrt(moved), 0.5);
+}
+
+// A run stopped after two key-frames and resumed fuses the same changes as one that ran through:
+// the change evidence of the finished key-frames comes back from the saved state.
+TEST_F(ChangeRunTest, ResumeAfterAStopFusesTheSameChanges) {
+  RunOptions o;
+  o.sparse_dir = (root_ / "flight" / "sparse").string();
+  o.images_dir = (root_ / "flight" / "images").string();
+  o.out_dir = (root_ / "resume_ref").string();
+  o.rois_dir = (root_ / "rois").string();
+  o.city_model = (root_ / "flight" / "city_model" / "city.obj").string();
+  o.city_transform = (root_ / "flight" / "city_model" / "transform.json").string();
+  o.depth.scale = 1.0;
+  o.key_every = 2;
+  o.num_threads = 2;
+  o.write_report = false;
+  RunPipeline(o);
+  o.out_dir = (root_ / "resumed").string();
+  std::atomic<bool> stop{false};
+  std::thread watcher([&] {
+    const fs::path journal = root_ / "resumed" / ".skysweep" / "journal.jsonl";
+    for (int i = 0; i < 20000 && !stop; ++i) {
+      std::ifstream in(journal);
+      const std::string text((std::istreambuf_iterator<char>(in)),
+                             std::istreambuf_iterator<char>());
+      if (std::count(text.begin(), text.end(), '\n') >= 2) stop = true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+  });
+  const RunSummary stopped = RunPipeline(o, &stop);
+  stop = true;
+  watcher.join();
+  o.resume = true;
+  const RunSummary s = RunPipeline(o);
+  EXPECT_GE(s.resumed_key_frames, 2);
+  EXPECT_EQ(s.resumed_key_frames, static_cast<int>(stopped.key_frames.size()));
+  EXPECT_EQ(ReadJson(root_ / "resumed" / "changes.json"),
+            ReadJson(root_ / "resume_ref" / "changes.json"));
+  for (const auto& k : s.key_frames) {
+    const std::string stem = fs::path(k.name).stem().string();
+    EXPECT_EQ(ReadJson(root_ / "resumed" / stem / "change.json"),
+              ReadJson(root_ / "resume_ref" / stem / "change.json"))
+        << stem;
+  }
 }
 
 TEST_F(ChangeRunTest, BadCityModelEndsTheRunBeforeAnyKeyFrame) {

@@ -38,6 +38,10 @@ class StateWriter {
     Put<std::uint64_t>(s.size());
     bytes_.append(s.data(), s.size());
   }
+  void PutStrings(const std::vector<std::string>& strings) {
+    Put<std::uint64_t>(strings.size());
+    for (const std::string& s : strings) PutString(s);
+  }
   std::string Take() { return std::move(bytes_); }
 
  private:
@@ -69,6 +73,13 @@ class StateReader {
     const std::uint64_t n = Count(1);
     s->assign(bytes_.data() + pos_, n);
     pos_ += n;
+  }
+  // A list written by PutStrings (each string at least its 8-byte length: the count is checked).
+  std::vector<std::string> GetStrings() {
+    const std::uint64_t n = Count(sizeof(std::uint64_t));
+    std::vector<std::string> strings(n);
+    for (std::string& s : strings) GetString(&s);
+    return strings;
   }
   bool AtEnd() const { return pos_ == bytes_.size(); }
   const std::string& source() const { return source_; }
