@@ -53,11 +53,7 @@ class KeyFrameJobTest : public ::testing::Test {
     fo.height = 120;
     fo.render.shadows = false;
     fo.render.supersampling = 1;
-    const auto frames = synth::RenderFlight(fo, 3);
-    synth::SceneInfo info;
-    info.mode = "flight";
-    info.seeds = {3};
-    synth::WriteSynthFolder(frames, info, (root_ / "flight").string());
+    const auto frames = pipeline::test_support::WriteTestFlight(fo, 3, root_ / "flight");
     // Ground-truth boxes as RoI files: the selective path.
     pipeline::test_support::WriteGroundTruthRoiFiles(frames, root_ / "rois");
   }

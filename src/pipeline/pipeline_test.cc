@@ -43,11 +43,7 @@ class PipelineTest : public ::testing::Test {
     fo.frames = 6;
     fo.width = 480;
     fo.height = 270;
-    frames_ = synth::RenderFlight(fo, 7);
-    synth::SceneInfo info;
-    info.mode = "flight";
-    info.seeds = {7};
-    synth::WriteSynthFolder(frames_, info, (root_ / "flight").string());
+    frames_ = pipeline::test_support::WriteTestFlight(fo, 7, root_ / "flight");
     // RoI files from the ground-truth boxes (what a perfect detector would give).
     pipeline::test_support::WriteGroundTruthRoiFiles(frames_, root_ / "rois", 0.9f);
     // Depth range from the ground truth of the reference frames.
@@ -404,12 +400,8 @@ TEST_F(PipelineTest, FollowModeReportsAndSkipsFaultyFrames) {
   fo.frames = 9;
   fo.width = 480;
   fo.height = 270;
-  const auto frames = synth::RenderFlight(fo, 11);
-  synth::SceneInfo info;
-  info.mode = "flight";
-  info.seeds = {11};
   const fs::path flight = root_ / "follow_flight";
-  synth::WriteSynthFolder(frames, info, flight.string());
+  const auto frames = pipeline::test_support::WriteTestFlight(fo, 11, flight);
   std::vector<std::string> names;
   for (const auto& f : frames) names.push_back(f.name);
   const fs::path images = flight / "images";

@@ -49,11 +49,8 @@ fs::path RunSmallSequence(const fs::path& root) {
   fo.frames = 7;
   fo.width = 960;
   fo.height = 540;
-  const std::vector<synth::RenderedFrame> frames = synth::RenderFlight(fo, 3);
-  synth::SceneInfo info;
-  info.mode = "flight";
-  info.seeds = {3};
-  synth::WriteSynthFolder(frames, info, (root / "flight").string());
+  const std::vector<synth::RenderedFrame> frames =
+      pipeline::test_support::WriteTestFlight(fo, 3, root / "flight");
   pipeline::test_support::WriteGroundTruthRoiFiles(frames, root / "rois", 0.9f);
   RunOptions o;
   o.sparse_dir = (root / "flight" / "sparse").string();

@@ -55,11 +55,8 @@ class ResumeTest : public ::testing::Test {
     fo.frames = 9;
     fo.width = 240;
     fo.height = 135;
-    const std::vector<synth::RenderedFrame> frames = synth::RenderFlight(fo, 11);
-    synth::SceneInfo info;
-    info.mode = "flight";
-    info.seeds = {11};
-    synth::WriteSynthFolder(frames, info, (root_ / "flight").string());
+    const std::vector<synth::RenderedFrame> frames =
+        test_support::WriteTestFlight(fo, 11, root_ / "flight");
     test_support::WriteGroundTruthRoiFiles(frames, root_ / "rois", 0.9f, true);
     RunPipeline(Options("reference"));
     reference_ = KeyFrameFiles(root_ / "reference");

@@ -1,8 +1,10 @@
-// Test helper of the pipeline tests: the ground-truth boxes of rendered frames as RoI files (what
-// a perfect detector would give), DIR/<frame stem>.json per frame, ignored boxes left out; with
-// `outlines`, each box carries its building's visible pixels as outline (a perfect mask head).
+// Test helpers of the pipeline tests: a rendered flight written to disk, and the ground-truth boxes
+// of rendered frames as RoI files (what a perfect detector would give), DIR/<frame stem>.json per
+// frame, ignored boxes left out; with `outlines`, each box carries its building's visible pixels as
+// outline (a perfect mask head).
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 #include <vector>
 
@@ -11,6 +13,19 @@
 #include "skysweep/synth/synth.h"
 
 namespace skysweep::pipeline::test_support {
+
+// A rendered flight written as a synth folder at `dir` (images, sparse model, ground truth);
+// returns its frames.
+inline std::vector<synth::RenderedFrame> WriteTestFlight(const synth::FlightOptions& options,
+                                                         std::uint64_t seed,
+                                                         const std::filesystem::path& dir) {
+  std::vector<synth::RenderedFrame> frames = synth::RenderFlight(options, seed);
+  synth::SceneInfo info;
+  info.mode = "flight";
+  info.seeds = {seed};
+  synth::WriteSynthFolder(frames, info, dir.string());
+  return frames;
+}
 
 inline void WriteGroundTruthRoiFiles(const std::vector<synth::RenderedFrame>& frames,
                                      const std::filesystem::path& dir, float score = 1.0f,
