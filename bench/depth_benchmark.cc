@@ -111,8 +111,8 @@ double AgreementWithFull(const depth::DepthResult& sel, const depth::DepthResult
   return n ? static_cast<double>(agree) / n : 0.0;
 }
 
-void BM_Depth(benchmark::State& state, const std::string& label, int num_boxes,
-              int upsampling = 1) {
+void BM_Depth(benchmark::State& state, const std::string& label, int num_boxes, int upsampling,
+              bool coarse_to_fine) {
   const Bundle* bundle = GetBundle();
   if (bundle == nullptr) {
     state.SkipWithError(("shared data " + kDir + " is absent").c_str());
@@ -124,6 +124,7 @@ void BM_Depth(benchmark::State& state, const std::string& label, int num_boxes,
   o.max_depth = 25.0;
   o.plane_sets = {depth::PlaneSet{{0, 0, -1}, kPlanes}};
   o.matching_upsampling = upsampling;
+  o.coarse_to_fine = coarse_to_fine;
   auto engine = depth::DepthEngine::Create(o);
   const std::vector<Roi> rois = Boxes(num_boxes);
   // The first run of a fresh engine is what a one-shot `skysweep depth` pays: it sizes the
@@ -174,7 +175,9 @@ void BM_StereoSgbm(benchmark::State& state, const std::string& label, int mode) 
   cv::Ptr<cv::StereoSGBM> sgbm = cv::StereoSGBM::create(
       0, kPlanes, block, 8 * cn * block * block, 32 * cn * block * block, -1, 0, 0, 0, 0, mode);
   cv::Mat disp;
-  sgbm->compute(left, right, disp);  // warm-up
+  Timer first_timer;
+  sgbm->compute(left, right, disp);  // a fresh matcher's first call: the peer's one-shot time
+  GetResults().median_ms[label + "_first"] = first_timer.ElapsedMs();
   std::vector<double> totals;
   for (auto _ : state) {
     Timer t;
@@ -194,26 +197,34 @@ void BM_StereoSgbm(benchmark::State& state, const std::string& label, int mode) 
 int main(int argc, char** argv) {
   // The program's allocator policy for both sides (core/allocator.h): the peer allocates its
   // buffers per call and is fair only with the same thresholds (SKYSWEEP_MALLOC=system: defaults).
-  skysweep::TuneAllocator();
+  const AllocatorPolicy policy = skysweep::TuneAllocator();
+  std::printf("allocator: %s\n", policy.tuned ? "tuned (core/allocator.h), both sides"
+                                              : ("glibc defaults: " + policy.reason).c_str());
   // Ours first, so peak RSS after them is the engine's own (the peer allocates afterwards).
-  benchmark::RegisterBenchmark("depth/full", BM_Depth, std::string("full"), 0, 1)
+  benchmark::RegisterBenchmark("depth/full", BM_Depth, std::string("full"), 0, 1, false)
       ->Unit(benchmark::kMillisecond)
       ->Iterations(5)
       ->UseRealTime();
-  benchmark::RegisterBenchmark("depth/selective_10", BM_Depth, std::string("sel10"), -1, 1)
+  benchmark::RegisterBenchmark("depth/full_coarse_to_fine", BM_Depth, std::string("full_c2f"), 0, 1,
+                               true)
       ->Unit(benchmark::kMillisecond)
       ->Iterations(5)
       ->UseRealTime();
-  benchmark::RegisterBenchmark("depth/selective_25", BM_Depth, std::string("sel25"), 2, 1)
+  benchmark::RegisterBenchmark("depth/selective_10", BM_Depth, std::string("sel10"), -1, 1, false)
       ->Unit(benchmark::kMillisecond)
       ->Iterations(5)
       ->UseRealTime();
-  benchmark::RegisterBenchmark("depth/selective_50", BM_Depth, std::string("sel50"), 4, 1)
+  benchmark::RegisterBenchmark("depth/selective_25", BM_Depth, std::string("sel25"), 2, 1, false)
+      ->Unit(benchmark::kMillisecond)
+      ->Iterations(5)
+      ->UseRealTime();
+  benchmark::RegisterBenchmark("depth/selective_50", BM_Depth, std::string("sel50"), 4, 1, false)
       ->Unit(benchmark::kMillisecond)
       ->Iterations(5)
       ->UseRealTime();
   // After the RSS-measured runs: its 4x matching Census is larger.
-  benchmark::RegisterBenchmark("depth/full_upsampled2x", BM_Depth, std::string("full_up2"), 0, 2)
+  benchmark::RegisterBenchmark("depth/full_upsampled2x", BM_Depth, std::string("full_up2"), 0, 2,
+                               false)
       ->Unit(benchmark::kMillisecond)
       ->Iterations(5)
       ->UseRealTime();
@@ -236,7 +247,7 @@ int main(int argc, char** argv) {
     auto it = m.find(k);
     return it == m.end() ? 0.0 : it->second;
   };
-  const double full = get("full"), hh = get("hh"), sgbm = get("sgbm");
+  const double full = get("full"), hh = get("hh"), sgbm = get("sgbm"), c2f = get("full_c2f");
   std::printf("\nsummary (%dx%d, %d planes, 5 views, %d threads, simd %s; medians):\n", kWidth,
               kHeight, kPlanes, ResolveNumThreads(0), depth::ActiveSimdLevel());
   if (full > 0 && hh > 0) {
@@ -248,6 +259,19 @@ int main(int argc, char** argv) {
     std::printf(
         "  full, first run of a fresh engine %8.1f ms = %.3f x steady state  [target <= 1.3]\n",
         get("full_first"), get("full_first") / full);
+    std::printf(
+        "                              = %.3f x StereoSGBM MODE_HH's first call (%.1f ms)  "
+        "[target <= 0.75]\n",
+        get("full_first") / get("hh_first"), get("hh_first"));
+  }
+  if (c2f > 0 && hh > 0) {
+    std::printf("  full, coarse_to_fine %8.1f ms = %.3f x StereoSGBM MODE_HH  [target <= 0.5]\n",
+                c2f, c2f / hh);
+    std::printf(
+        "                       first run %.1f ms = %.3f x steady state  [target <= 1.3], "
+        "%.3f x MODE_HH's first call  [target <= 0.75]\n",
+        get("full_c2f_first"), get("full_c2f_first") / c2f,
+        get("full_c2f_first") / get("hh_first"));
   }
   if (get("full_up2") > 0 && full > 0) {
     std::printf("  full, matching_upsampling 2: %8.1f ms = %.3f x full\n", get("full_up2"),

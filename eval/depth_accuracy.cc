@@ -18,6 +18,7 @@
 #include <cstring>
 #include <filesystem>
 #include <iterator>
+#include <nlohmann/json.hpp>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -33,6 +34,12 @@ namespace {
 
 using namespace skysweep;
 
+// --options JSON: depth options applied on top of every configuration (e.g. the sweep).
+nlohmann::json& ExtraOptions() {
+  static nlohmann::json extra = nlohmann::json::object();
+  return extra;
+}
+
 // Sampling of the matching images (depth_options.h): nearest, bilinear costs, 2x upsampling; or
 // (--presets) the named depth presets (DepthQuality), which also set the plane count.
 struct Sampling {
@@ -47,6 +54,7 @@ struct Sampling {
       o->bilinear_sampling = bilinear;
       o->matching_upsampling = upsampling;
     }
+    depth::from_json(ExtraOptions(), *o);
   }
 };
 const Sampling kSamplings[] = {
@@ -312,8 +320,19 @@ void EvalFlight(const Sampling* samplings, std::size_t count) {
 
 // depth_accuracy_eval            the three samplings of the matching images
 // depth_accuracy_eval --presets  the depth presets fast, balanced, accurate (DepthQuality)
+// ... --options JSON             depth options set on top, e.g. '{"coarse_to_fine": false}'
 int main(int argc, char** argv) {
-  const bool presets = argc > 1 && std::strcmp(argv[1], "--presets") == 0;
+  bool presets = false;
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--presets") == 0) {
+      presets = true;
+    } else if (std::strcmp(argv[i], "--options") == 0 && i + 1 < argc) {
+      ExtraOptions() = nlohmann::json::parse(argv[++i]);
+    } else {
+      std::fprintf(stderr, "usage: depth_accuracy_eval [--presets] [--options JSON]\n");
+      return 2;
+    }
+  }
   const Sampling* samplings = presets ? kPresets : kSamplings;
   const std::size_t count = presets ? std::size(kPresets) : std::size(kSamplings);
   for (std::size_t i = 0; i < count; ++i) EvalTsukuba(samplings[i]);

@@ -102,6 +102,15 @@ inline void AddDepthFlags(CLI::App& app, depth::DepthOptions* options, int* num_
           ->capture_default_str();
   flags->bilinear_option = app.add_flag("--bilinear-sampling", options->bilinear_sampling,
                                         "interpolate the view costs bilinearly between pixels");
+  app.add_flag("--coarse-to-fine", options->coarse_to_fine,
+               "sweep all planes at half resolution, then only a band of planes per pixel at "
+               "full resolution (~1.6x faster at 960x540, 128 planes; docs/depth.md)");
+  app.add_option("--band-planes", options->band_planes,
+                 "--coarse-to-fine: narrowest band (a multiple of 16)")
+      ->capture_default_str();
+  app.add_option("--max-band-planes", options->max_band_planes,
+                 "--coarse-to-fine: widest band, at depth edges and ambiguous coarse costs")
+      ->capture_default_str();
   app.add_option("--threads", *num_threads, "worker threads (0 = all cores)")
       ->capture_default_str();
 }

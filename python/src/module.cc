@@ -632,6 +632,12 @@ list to change it.)doc");
                      "bilinear interpolation of the matching costs between pixels")
       .def_readwrite("matching_upsampling", &depth::DepthOptions::matching_upsampling,
                      "1 or 2: matching images upsampled before Census (half-pixel samples)")
+      .def_readwrite("coarse_to_fine", &depth::DepthOptions::coarse_to_fine,
+                     "half-resolution sweep of all planes, then a band of planes per pixel")
+      .def_readwrite("band_planes", &depth::DepthOptions::band_planes,
+                     "coarse_to_fine: narrowest band, a multiple of 16")
+      .def_readwrite("max_band_planes", &depth::DepthOptions::max_band_planes,
+                     "coarse_to_fine: widest band, a multiple of 16")
       .def("total_planes", &depth::DepthOptions::TotalPlanes)
       .def("validate", &depth::DepthOptions::Validate,
            "Empty string when valid, else one line naming the field and its range.")

@@ -26,7 +26,8 @@ AllocatorPolicy Apply() {
 #if defined(__GLIBC__)
   constexpr int kMiB = 1 << 20;
   const bool ok = mallopt(M_MMAP_THRESHOLD, 32 * kMiB) == 1 &&
-                  mallopt(M_TRIM_THRESHOLD, 1024 * kMiB) == 1 && mallopt(M_TOP_PAD, 64 * kMiB) == 1;
+                  mallopt(M_TRIM_THRESHOLD, 1024 * kMiB) == 1 &&
+                  mallopt(M_TOP_PAD, 256 * kMiB) == 1;
   p.tuned = ok;
   if (!ok) p.reason = "mallopt refused";
 #else

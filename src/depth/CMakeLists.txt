@@ -2,7 +2,8 @@
 skysweep_add_library(depth
   SOURCES census.cc census_avx2.cc cost.cc cost_avx2.cc cost_avx512.cc sgm.cc sgm_avx2.cc sgm_avx512.cc
           wta.cc wta_avx2.cc median.cc median_avx2.cc simd.cc preprocess.cc domains.cc line_mask.cc
-          warp_table.cc depth_conversion.cc depth_options.cc depth_engine.cc
+          warp_table.cc depth_conversion.cc depth_options.cc coarse_to_fine.cc sgm_band_avx2.cc
+          depth_engine.cc
   DEPS skysweep::core nlohmann_json::nlohmann_json
   PRIVATE_DEPS opencv_core opencv_imgproc)
 # Same float results in every kernel: no contraction into FMA anywhere in the module.
@@ -17,7 +18,7 @@ if(SKYSWEEP_BUILD_TESTS)
 endif()
 
 skysweep_add_test(depth_stages_test
-  SOURCES depth_stages_test.cc
+  SOURCES depth_stages_test.cc band_stages_test.cc
   DEPS skysweep::depth
   LABELS unit)
 # The engine's own stages (domains, warp table, line mask, depth conversion, preprocessing).

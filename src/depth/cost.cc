@@ -26,6 +26,11 @@ void CheckInput(const CostInput& in, const PixelRect& rect) {
   SKYSWEEP_CHECK(rect.x0 >= 0 && rect.y0 >= 0 && rect.x1 <= in.ref_census.width &&
                  rect.y1 <= in.ref_census.height && !rect.empty())
       << "cost rect outside the reference image";
+  SKYSWEEP_CHECK(in.bands == nullptr ||
+                 (in.bands->first.size() == static_cast<std::size_t>(rect.area()) &&
+                  in.bands->start.size() == in.bands->first.size()))
+      << "plane bands for " << (in.bands ? in.bands->first.size() : 0) << " of " << rect.area()
+      << " pixels";
   for (int v = 0; v < 4; ++v) {
     SKYSWEEP_CHECK(in.census[v].width == in.warps->width[v] &&
                    in.census[v].height == in.warps->height[v])
@@ -44,13 +49,13 @@ void CheckInput(const CostInput& in, const PixelRect& rect) {
 
 void CostRowsScalar(const CostInput& in, const PixelRect& rect, int y0, int y1,
                     std::uint8_t* cost) {
-  const int P = in.warps->num_planes, stride = PaddedPlanes(*in.warps);
+  const int stride = PaddedPlanes(*in.warps);
   std::vector<float> rc(12 * stride);
   for (int y = y0; y < y1; ++y) {
     internal::CostRowConstants(*in.warps, y, stride, rc.data());
-    std::uint8_t* row = cost + static_cast<std::ptrdiff_t>(y - rect.y0) * rect.width() * P;
     for (int x = rect.x0; x < rect.x1; ++x) {
-      internal::CostPixelScalar(in, x, y, 0, P, rc.data(), stride, row + (x - rect.x0) * P);
+      const internal::PixelPlanes pp = internal::PixelPlanesOf(in, rect, x, y, cost);
+      internal::CostPixelScalar(in, x, y, pp.first, pp.first + pp.count, rc.data(), stride, pp.out);
     }
   }
 }

@@ -160,21 +160,21 @@ inline __m128i Subset16(__m128i a, __m128i b) {
 // The row loop, instantiated per sampling mode so the view-cost function is inlined.
 template <bool kBilinear>
 void CostRows(const CostInput& in, const PixelRect& rect, int y0, int y1, std::uint8_t* cost) {
-  const int P = in.warps->num_planes;
   const int stride = static_cast<int>(in.warps->h[0][0].size());
-  const int P8 = P / 8 * 8;
   std::vector<float> rc(12 * stride);
   const __m128i m = _mm_set1_epi8(static_cast<char>(kMissing));
   const __m128i outside = _mm_set1_epi8(static_cast<char>(kOutsideCost));
   for (int y = y0; y < y1; ++y) {
     internal::CostRowConstants(*in.warps, y, stride, rc.data());
-    std::uint8_t* row = cost + static_cast<std::ptrdiff_t>(y - rect.y0) * rect.width() * P;
     const std::uint64_t* ref_row = in.ref_census.Row(y);
     for (int x = rect.x0; x < rect.x1; ++x) {
       const __m256 xc = _mm256_set1_ps(static_cast<float>(x) + 0.5f);
       const __m256i ref = _mm256_set1_epi64x(static_cast<long long>(ref_row[x]));
-      std::uint8_t* out = row + (x - rect.x0) * P;
-      for (int p = 0; p < P8; p += 8) {
+      const internal::PixelPlanes pp = internal::PixelPlanesOf(in, rect, x, y, cost);
+      std::uint8_t* out = pp.out;
+      const int first = pp.first, count = pp.count, P8 = count / 8 * 8;
+      for (int k = 0; k < P8; k += 8) {
+        const int p = first + k;
         constexpr auto view_cost = kBilinear ? ViewCost8Bilinear : ViewCost8;
         const __m128i c0 = view_cost(in, 0, p, xc, rc.data(), stride, ref);
         const __m128i c1 = view_cost(in, 1, p, xc, rc.data(), stride, ref);
@@ -182,9 +182,11 @@ void CostRows(const CostInput& in, const PixelRect& rect, int y0, int y1, std::u
         const __m128i c3 = view_cost(in, 3, p, xc, rc.data(), stride, ref);
         __m128i c = _mm_min_epu8(Subset16(c1, c0), Subset16(c2, c3));
         c = _mm_blendv_epi8(c, outside, _mm_cmpeq_epi8(c, m));
-        _mm_storel_epi64(reinterpret_cast<__m128i*>(out + p), c);
+        _mm_storel_epi64(reinterpret_cast<__m128i*>(out + k), c);
       }
-      if (P8 < P) internal::CostPixelScalar(in, x, y, P8, P, rc.data(), stride, out);
+      if (P8 < count) {
+        internal::CostPixelScalar(in, x, y, first + P8, first + count, rc.data(), stride, out + P8);
+      }
     }
   }
 }

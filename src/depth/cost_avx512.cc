@@ -76,9 +76,7 @@ inline __m128i Subset16(__m128i a, __m128i b) {
 
 void CostRowsAvx512(const CostInput& in, const PixelRect& rect, int y0, int y1,
                     std::uint8_t* cost) {
-  const int P = in.warps->num_planes;
   const int stride = static_cast<int>(in.warps->h[0][0].size());
-  const int P16 = P / 16 * 16;
   std::vector<float> rc(12 * stride);
   const __m128i m = _mm_set1_epi8(static_cast<char>(kMissing));
   const __m128i outside = _mm_set1_epi8(static_cast<char>(kOutsideCost));
@@ -91,23 +89,28 @@ void CostRowsAvx512(const CostInput& in, const PixelRect& rect, int y0, int y1,
   }
   for (int y = y0; y < y1; ++y) {
     internal::CostRowConstants(*in.warps, y, stride, rc.data());
-    std::uint8_t* row = cost + static_cast<std::ptrdiff_t>(y - rect.y0) * rect.width() * P;
     const std::uint64_t* ref_row = in.ref_census.Row(y);
     for (int x = rect.x0; x < rect.x1; ++x) {
       const float xcs = static_cast<float>(x) + 0.5f;
       const __m512 xc = _mm512_set1_ps(xcs);
       const __m512i ref = _mm512_set1_epi64(static_cast<long long>(ref_row[x]));
-      std::uint8_t* out = row + (x - rect.x0) * P;
-      for (int p = 0; p < P16; p += 16) {
+      const internal::PixelPlanes pp = internal::PixelPlanesOf(in, rect, x, y, cost);
+      std::uint8_t* out = pp.out;
+      const int first = pp.first, count = pp.count, P16 = count / 16 * 16;
+      for (int k = 0; k < P16; k += 16) {
+        const int p = first + k;
         const __m128i c0 = ViewCost16(in, vc[0], 0, p, xc, rc.data(), stride, ref);
         const __m128i c1 = ViewCost16(in, vc[1], 1, p, xc, rc.data(), stride, ref);
         const __m128i c2 = ViewCost16(in, vc[2], 2, p, xc, rc.data(), stride, ref);
         const __m128i c3 = ViewCost16(in, vc[3], 3, p, xc, rc.data(), stride, ref);
         __m128i c = _mm_min_epu8(Subset16(c1, c0), Subset16(c2, c3));
         c = _mm_blendv_epi8(c, outside, _mm_cmpeq_epi8(c, m));
-        _mm_storeu_si128(reinterpret_cast<__m128i*>(out + p), c);
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(out + k), c);
       }
-      if (P16 < P) internal::CostPixelScalar(in, x, y, P16, P, rc.data(), stride, out);
+      if (P16 < count) {
+        internal::CostPixelScalar(in, x, y, first + P16, first + count, rc.data(), stride,
+                                  out + P16);
+      }
     }
   }
 }

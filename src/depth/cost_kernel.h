@@ -82,7 +82,8 @@ static inline std::uint8_t PixelCost(std::uint8_t c0, std::uint8_t c1, std::uint
   return m == kMissing ? kOutsideCost : m;
 }
 
-// Scalar cost of planes [p0, p1) of pixel x in row y (row constants rc as above).
+// Scalar cost of planes [p0, p1) of pixel x in row y into out[0, p1 - p0) (row constants rc as
+// above).
 static inline void CostPixelScalar(const CostInput& in, int x, int y, int p0, int p1,
                                    const float* rc, int stride, std::uint8_t* out) {
   const float xc = static_cast<float>(x) + 0.5f;
@@ -93,8 +94,28 @@ static inline void CostPixelScalar(const CostInput& in, int x, int y, int p0, in
       c[v] = ViewCost(in, v, p, xc, rc[(v * 3 + 0) * stride + p], rc[(v * 3 + 1) * stride + p],
                       rc[(v * 3 + 2) * stride + p], ref);
     }
-    out[p] = PixelCost(c[0], c[1], c[2], c[3]);
+    out[p - p0] = PixelCost(c[0], c[1], c[2], c[3]);
   }
+}
+
+}  // namespace skysweep::depth::internal
+
+namespace skysweep::depth::internal {
+
+// Where pixel x of row y writes its costs: planes [first, first + count) from `out`
+// (CostInput::bands, or every plane in the row-major full volume).
+struct PixelPlanes {
+  int first, count;
+  std::uint8_t* out;
+};
+static inline PixelPlanes PixelPlanesOf(const CostInput& in, const PixelRect& rect, int x, int y,
+                                        std::uint8_t* cost) {
+  const std::ptrdiff_t i = static_cast<std::ptrdiff_t>(y - rect.y0) * rect.width() + (x - rect.x0);
+  if (in.bands == nullptr) {
+    const int P = in.warps->num_planes;
+    return PixelPlanes{0, P, cost + i * P};
+  }
+  return PixelPlanes{in.bands->first[i], in.bands->count[i], cost + in.bands->start[i]};
 }
 
 }  // namespace skysweep::depth::internal

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <utility>
 
+#include "depth/coarse_to_fine.h"
 #include "depth/depth_conversion.h"
 #include "depth/domains.h"
 #include "depth/line_mask.h"
@@ -41,6 +42,11 @@ struct DomainSweep {
   std::vector<SweepPlane> planes;
   std::vector<std::uint8_t> refinable;
   WarpTable warps;
+  // Coarse-to-fine: the coarse pass's planes (CoarsePlaneSets) and homographies between the
+  // coarse images.
+  std::vector<SweepPlane> coarse_planes;
+  std::vector<std::uint8_t> coarse_refinable;
+  WarpTable coarse_warps;
 };
 
 void CheckRoiRanges(const std::vector<DepthRange>& ranges, std::size_t num_rois) {
@@ -117,11 +123,19 @@ class DepthEngineImpl final : public DepthEngine {
     for (const auto& g : gray_) b += g.stride() * g.height();
     for (const auto& g : smooth_) b += g.stride() * g.height();
     for (const auto& g : upsampled_) b += g.stride() * g.height();
-    return b;
+    for (const auto& c : coarse_census_) b += 8 * c.stride() * c.height();
+    for (const auto& g : coarse_gray_) b += g.stride() * g.height();
+    for (const auto& g : coarse_smooth_) b += g.stride() * g.height();
+    return b + 8 * bands_.first.capacity();
   }
 
  private:
-  // Gray images at processing scale into gray_; returns their cameras (0 = reference).
+  // Coarse-to-fine sweep in effect (DepthOptions::coarse_to_fine, more planes than a band).
+  bool CoarseToFine() const {
+    return options_.coarse_to_fine && options_.TotalPlanes() > options_.band_planes;
+  }
+  // Gray images at processing scale into gray_ (and their half-size copies into coarse_gray_,
+  // cameras into coarse_cams_, when coarse-to-fine); returns their cameras (0 = reference).
   std::array<Camera, 5> Preprocess(const Bundle& bundle);
   // Depth range, planes and homographies of each domain into sweeps_.
   void PlanSweeps(const std::array<Camera, 5>& cams, const std::vector<SgmDomain>& domains,
@@ -129,12 +143,26 @@ class DepthEngineImpl final : public DepthEngine {
   // Per image, the rects whose Census the domains' sweeps read: the domain rects in the
   // reference, their sample footprints (SampleFootprint) in the matching views.
   std::array<std::vector<PixelRect>, 5> CensusFootprints(const std::vector<SgmDomain>& domains);
+  // The same for the coarse pass's images (empty rects when not coarse-to-fine).
+  std::array<std::vector<PixelRect>, 5> CoarseCensusFootprints(
+      const std::vector<SgmDomain>& domains);
   // Census of the five images over their footprints and the LSD masks of the domains, as
   // independent tasks (LSD is single-threaded; running it beside the Census keeps all cores busy).
   void CensusAndLineMasks(const std::vector<SgmDomain>& domains,
-                          const std::array<std::vector<PixelRect>, 5>& footprints);
+                          const std::array<std::vector<PixelRect>, 5>& footprints,
+                          const std::array<std::vector<PixelRect>, 5>& coarse_footprints);
   // Cost volume, SGM and WTA of one domain into dom_index_ / dom_conf_ (timings: cost, sgm, wta).
   void MatchDomain(const SgmDomain& domain, int index, StageTimings* timings);
+  // The coarse-to-fine version: the coarse pass of the domain (timing: coarse), its band offsets,
+  // then band cost, band SGM and band WTA.
+  void MatchDomainCoarseToFine(const SgmDomain& domain, int index, StageTimings* timings);
+  // The coarse pass: exact sweep of the domain's coarse rect into coarse_index_ / coarse_conf_.
+  void MatchCoarse(const SgmDomain& domain, int index, const PixelRect& coarse_rect);
+  // Stage calls shared by the passes: SIMD kernels or the references (DepthOptions::use_simd).
+  CostInput MakeCostInput(const std::array<Image<std::uint64_t>, 5>& census, const WarpTable& warps,
+                          bool bilinear) const;
+  void ComputeCost(const CostInput& in, const PixelRect& rect, std::uint8_t* cost) const;
+  SgmParams Penalties() const;
 
   DepthOptions options_;
   std::array<ImageU8, 5> gray_;       // 0 = reference, 1..4 = matching 0..3
@@ -147,6 +175,14 @@ class DepthEngineImpl final : public DepthEngine {
   SgmScratch sgm_;
   std::vector<std::vector<std::uint8_t>> line_masks_;  // per domain
   ImageF32 dom_index_, dom_conf_, dom_depth_, pre_median_;
+  // Coarse-to-fine: the coarse pass's images, cameras, Census, line mask and winners; the plane
+  // bands of the domain's pixels.
+  std::array<ImageU8, 5> coarse_gray_, coarse_smooth_;
+  std::array<Camera, 5> coarse_cams_;
+  std::array<Image<std::uint64_t>, 5> coarse_census_;
+  std::vector<std::uint8_t> coarse_mask_;
+  ImageF32 coarse_index_, coarse_conf_;
+  PlaneBands bands_;
 };
 
 std::array<Camera, 5> DepthEngineImpl::Preprocess(const Bundle& bundle) {
@@ -157,6 +193,11 @@ std::array<Camera, 5> DepthEngineImpl::Preprocess(const Bundle& bundle) {
     const int h = ScaledSize(view.image.height, options_.scale);
     cams[v] = view.camera.Resized(w, h);
     ToGrayResized(view.image, w, h, &gray_[v]);
+    if (CoarseToFine()) {
+      const int cw = CoarseSize(w), ch = CoarseSize(h);
+      coarse_cams_[v] = cams[v].Resized(cw, ch);
+      ToGrayResized(gray_[v].view(), cw, ch, &coarse_gray_[v]);
+    }
   }
   return cams;
 }
@@ -182,6 +223,15 @@ void DepthEngineImpl::PlanSweeps(const std::array<Camera, 5>& cams,
                         : cams[v + 1].Resized(f * cams[v + 1].width(), f * cams[v + 1].height());
     }
     BuildWarpTable(cams[0], views, s.planes, &s.warps);
+    if (CoarseToFine()) {
+      DepthOptions coarse = o;
+      coarse.plane_sets = CoarsePlaneSets(o.plane_sets);
+      s.coarse_planes = MakeSweepPlanes(coarse, s.range);
+      s.coarse_refinable = RefinablePlanes(s.coarse_planes);
+      const std::array<Camera, 4> coarse_views = {coarse_cams_[1], coarse_cams_[2], coarse_cams_[3],
+                                                  coarse_cams_[4]};
+      BuildWarpTable(coarse_cams_[0], coarse_views, s.coarse_planes, &s.coarse_warps);
+    }
   }
 }
 
@@ -198,16 +248,38 @@ std::array<std::vector<PixelRect>, 5> DepthEngineImpl::CensusFootprints(
   return rects;
 }
 
-void DepthEngineImpl::CensusAndLineMasks(const std::vector<SgmDomain>& domains,
-                                         const std::array<std::vector<PixelRect>, 5>& footprints) {
+std::array<std::vector<PixelRect>, 5> DepthEngineImpl::CoarseCensusFootprints(
+    const std::vector<SgmDomain>& domains) {
+  std::array<std::vector<PixelRect>, 5> rects;
+  if (!CoarseToFine()) return rects;
+  for (std::size_t i = 0; i < domains.size(); ++i) {
+    const PixelRect c =
+        CoarseRect(domains[i].rect, coarse_gray_[0].width(), coarse_gray_[0].height());
+    rects[0].push_back(c);
+    for (int v = 0; v < 4; ++v)
+      rects[v + 1].push_back(SampleFootprint(sweeps_[i].coarse_warps, v, c));
+  }
+  for (auto& r : rects) MergeOverlappingRects(&r);
+  return rects;
+}
+
+void DepthEngineImpl::CensusAndLineMasks(
+    const std::vector<SgmDomain>& domains, const std::array<std::vector<PixelRect>, 5>& footprints,
+    const std::array<std::vector<PixelRect>, 5>& coarse_footprints) {
   const DepthOptions& o = options_;
   line_masks_.resize(domains.size());
-  // Tasks [0, num_lsd): LSD of each domain (the longest, scheduled first), then the 5 Census.
+  // Tasks [0, num_lsd): LSD of each domain (the longest, scheduled first), then the 5 Census,
+  // then the 5 coarse Census when coarse-to-fine.
   const int num_lsd = static_cast<int>(o.lsd_adaptive_p2 ? domains.size() : 0);
+  const int num_census = CoarseToFine() ? 10 : 5;
   auto task = [&](int t) {
     if (t < num_lsd) {
       LineMask(gray_[0].view(), domains[t].rect, o.lsd_min_length, o.lsd_line_width,
                &line_masks_[t]);
+    } else if (t >= num_lsd + 5) {
+      const int i = t - num_lsd - 5;
+      CensusOfGrayInRects(coarse_gray_[i], o.census_prefilter_sigma, o.use_simd,
+                          coarse_footprints[i], &coarse_smooth_[i], &coarse_census_[i]);
     } else {
       const int i = t - num_lsd;
       if (i > 0 && o.matching_upsampling == 2) {
@@ -220,12 +292,41 @@ void DepthEngineImpl::CensusAndLineMasks(const std::vector<SgmDomain>& domains,
     }
   };
   const int threads = o.use_simd ? ResolveNumThreads(o.num_threads) : 1;
-  ParallelFor(0, num_lsd + 5, 1, threads, [&](int t0, int t1) {
+  ParallelFor(0, num_lsd + num_census, 1, threads, [&](int t0, int t1) {
     for (int t = t0; t < t1; ++t) task(t);
   });
 }
 
+CostInput DepthEngineImpl::MakeCostInput(const std::array<Image<std::uint64_t>, 5>& census,
+                                         const WarpTable& warps, bool bilinear) const {
+  CostInput in;
+  in.ref_census = census[0].view();
+  for (int v = 0; v < 4; ++v) in.census[v] = census[v + 1].view();
+  in.warps = &warps;
+  in.bilinear = bilinear;
+  return in;
+}
+
+void DepthEngineImpl::ComputeCost(const CostInput& in, const PixelRect& rect,
+                                  std::uint8_t* cost) const {
+  if (options_.use_simd) {
+    CostVolume(in, rect, cost, ResolveNumThreads(options_.num_threads));
+  } else {
+    CostVolumeReference(in, rect, cost);
+  }
+}
+
+// DepthOptions' penalties are in bits per view, the SGM kernels' in half-bits (stages.h).
+SgmParams DepthEngineImpl::Penalties() const {
+  return SgmParams{static_cast<int>(std::lround(2 * options_.p1)),
+                   static_cast<int>(std::lround(2 * options_.p2))};
+}
+
 void DepthEngineImpl::MatchDomain(const SgmDomain& domain, int index, StageTimings* timings) {
+  if (CoarseToFine()) {
+    MatchDomainCoarseToFine(domain, index, timings);
+    return;
+  }
   const DepthOptions& o = options_;
   const DomainSweep& sweep = sweeps_[index];
   const bool simd = o.use_simd;
@@ -236,28 +337,15 @@ void DepthEngineImpl::MatchDomain(const SgmDomain& domain, int index, StageTimin
   std::uint8_t* cost = cost_.Get(volume);
   std::uint16_t* sum = sum_.Get(volume);
   Timer timer;
-
-  CostInput in;
-  in.ref_census = census_[0].view();
-  for (int v = 0; v < 4; ++v) in.census[v] = census_[v + 1].view();
-  in.warps = &sweep.warps;
-  in.bilinear = o.bilinear_sampling;
-  if (simd) {
-    CostVolume(in, rect, cost, threads);
-  } else {
-    CostVolumeReference(in, rect, cost);
-  }
+  ComputeCost(MakeCostInput(census_, sweep.warps, o.bilinear_sampling), rect, cost);
   timings->Add("cost", timer.ElapsedMs());
 
   timer.Restart();
   const std::uint8_t* mask = o.lsd_adaptive_p2 ? line_masks_[index].data() : nullptr;
-  // DepthOptions' penalties are in bits per view, the SGM kernels' in half-bits (stages.h).
-  const SgmParams params{static_cast<int>(std::lround(2 * o.p1)),
-                         static_cast<int>(std::lround(2 * o.p2))};
   if (simd) {
-    Sgm(cost, dw, dh, D, mask, params, sum, &sgm_, threads);
+    Sgm(cost, dw, dh, D, mask, Penalties(), sum, &sgm_, threads);
   } else {
-    SgmReference(cost, dw, dh, D, mask, params, sum);
+    SgmReference(cost, dw, dh, D, mask, Penalties(), sum);
   }
   timings->Add("sgm", timer.ElapsedMs());
 
@@ -272,6 +360,87 @@ void DepthEngineImpl::MatchDomain(const SgmDomain& domain, int index, StageTimin
     Wta(sum, dw, dh, D, refinable, o.refine, dom_index_.view(), dom_conf_.view(), threads);
   } else {
     WtaReference(sum, dw, dh, D, refinable, o.refine, dom_index_.view(), dom_conf_.view());
+  }
+  timings->Add("wta", timer.ElapsedMs());
+}
+
+void DepthEngineImpl::MatchCoarse(const SgmDomain& domain, int index, const PixelRect& crect) {
+  const DepthOptions& o = options_;
+  const DomainSweep& sweep = sweeps_[index];
+  const int threads = ResolveNumThreads(o.num_threads);
+  const int cw = crect.width(), ch = crect.height();
+  const int D = static_cast<int>(sweep.coarse_planes.size());
+  const std::size_t volume = static_cast<std::size_t>(cw) * ch * D;
+  std::uint8_t* cost = cost_.Get(volume);
+  std::uint16_t* sum = sum_.Get(volume);
+  // Nearest sampling at the coarse level: it only has to find the band.
+  ComputeCost(MakeCostInput(coarse_census_, sweep.coarse_warps, false), crect, cost);
+  const std::uint8_t* mask = nullptr;
+  if (o.lsd_adaptive_p2) {
+    CoarseLineMask(line_masks_[index], domain.rect, crect, &coarse_mask_);
+    mask = coarse_mask_.data();
+  }
+  if (coarse_index_.width() != cw || coarse_index_.height() != ch) {
+    coarse_index_.Reset(cw, ch);
+    coarse_conf_.Reset(cw, ch);
+  }
+  const std::uint8_t* refinable = sweep.coarse_refinable.data();
+  if (o.use_simd) {
+    Sgm(cost, cw, ch, D, mask, Penalties(), sum, &sgm_, threads);
+    Wta(sum, cw, ch, D, refinable, true, coarse_index_.view(), coarse_conf_.view(), threads);
+  } else {
+    SgmReference(cost, cw, ch, D, mask, Penalties(), sum);
+    WtaReference(sum, cw, ch, D, refinable, true, coarse_index_.view(), coarse_conf_.view());
+  }
+}
+
+void DepthEngineImpl::MatchDomainCoarseToFine(const SgmDomain& domain, int index,
+                                              StageTimings* timings) {
+  const DepthOptions& o = options_;
+  const DomainSweep& sweep = sweeps_[index];
+  const int threads = ResolveNumThreads(o.num_threads);
+  const PixelRect& rect = domain.rect;
+  const int dw = rect.width(), dh = rect.height();
+  const int D = static_cast<int>(sweep.planes.size());
+  Timer timer;
+  const PixelRect crect = CoarseRect(rect, coarse_gray_[0].width(), coarse_gray_[0].height());
+  MatchCoarse(domain, index, crect);
+  BandLimits limits;
+  limits.min_planes = o.band_planes;
+  limits.max_planes = o.max_band_planes;
+  MakePlaneBands(coarse_index_.view(), coarse_conf_.view(), crect, rect,
+                 CoarseToFineIndex(o.plane_sets), limits, D, &bands_);
+  timings->Add("coarse", timer.ElapsedMs());
+
+  timer.Restart();
+  std::uint8_t* cost = cost_.Get(bands_.total);
+  std::uint16_t* sum = sum_.Get(bands_.total);
+  CostInput in = MakeCostInput(census_, sweep.warps, o.bilinear_sampling);
+  in.bands = &bands_;
+  ComputeCost(in, rect, cost);
+  timings->Add("cost", timer.ElapsedMs());
+
+  timer.Restart();
+  const std::uint8_t* mask = o.lsd_adaptive_p2 ? line_masks_[index].data() : nullptr;
+  if (o.use_simd) {
+    SgmBand(cost, bands_, dw, dh, mask, Penalties(), sum, &sgm_, threads);
+  } else {
+    SgmBandReference(cost, bands_, dw, dh, mask, Penalties(), sum);
+  }
+  timings->Add("sgm", timer.ElapsedMs());
+
+  timer.Restart();
+  if (dom_index_.width() != dw || dom_index_.height() != dh) {
+    dom_index_.Reset(dw, dh);
+    dom_conf_.Reset(dw, dh);
+    dom_depth_.Reset(dw, dh);
+  }
+  if (o.use_simd) {
+    WtaBand(sum, bands_, dw, dh, sweep.refinable.data(), o.refine, dom_index_.view(),
+            dom_conf_.view(), threads);
+  } else {
+    WtaBandReference(sum, bands_, dw, dh, sweep.refinable.data(), o.refine, dom_index_.view(),
+                     dom_conf_.view());
   }
   timings->Add("wta", timer.ElapsedMs());
 }
@@ -326,7 +495,7 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
 
   // 3. Census of the five images over the footprints of the sweeps, LSD masks of the domains.
   timer.Restart();
-  CensusAndLineMasks(domains, CensusFootprints(domains));
+  CensusAndLineMasks(domains, CensusFootprints(domains), CoarseCensusFootprints(domains));
   result.timings.Add("census_lsd", timer.ElapsedMs());
 
   // 4. Per domain: matching cost, SGM, WTA, ray-plane depth with the domain's planes; fused

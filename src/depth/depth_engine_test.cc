@@ -130,6 +130,43 @@ TEST_F(DepthEngineTest, SimdEqualsScalarAndThreadIndependent) {
   EXPECT_TRUE(SameImage(a.confidence, c.confidence));
 }
 
+// The coarse-to-fine sweep: SIMD == scalar, thread-independent, full and selective; close to the
+// exact sweep on this small scene (160x120, coarse 80x60: within 1 plane step on 0.85 of the
+// pixels against the exact sweep's 0.99; at 960x540 the two agree closely, docs/depth.md), and
+// its scratch well below the exact sweep's.
+TEST_F(DepthEngineTest, CoarseToFineIsDeterministicAndCloseToTheExactSweep) {
+  const std::vector<Roi> rois = {Roi{100, 50, 250, 180}};
+  DepthOptions o = SceneOptions();
+  o.coarse_to_fine = true;
+  for (const bool selective : {false, true}) {
+    const std::vector<Roi> r = selective ? rois : std::vector<Roi>{};
+    o.use_simd = false;
+    o.num_threads = 1;
+    const DepthResult ref = EstimateDepth(*bundle_, r, o);
+    o.use_simd = true;
+    for (const int threads : {1, 2}) {
+      o.num_threads = threads;
+      const DepthResult opt = EstimateDepth(*bundle_, r, o);
+      EXPECT_TRUE(SameImage(ref.depth, opt.depth)) << selective << " " << threads;
+      EXPECT_TRUE(SameImage(ref.plane_index, opt.plane_index));
+      EXPECT_TRUE(SameImage(ref.confidence, opt.confidence));
+    }
+    EXPECT_GT(ref.timings.Get("coarse"), 0.0);
+  }
+  o.num_threads = 0;
+  auto engine = DepthEngine::Create(o);
+  const DepthResult c = engine->Run(*bundle_, {});
+  const ImageF32 gt = testing::GroundTruth(*spec_, c.camera);
+  const double within1 = ShareWithin(c.depth, gt, PlaneStep(o), 1.0, 10);
+  std::printf("scene: coarse-to-fine, share within 1 plane step = %.4f\n", within1);
+  EXPECT_GT(within1, 0.80);
+  DepthOptions exact = o;
+  exact.coarse_to_fine = false;
+  auto exact_engine = DepthEngine::Create(exact);
+  exact_engine->Run(*bundle_, {});
+  EXPECT_LT(engine->ScratchBytes(), exact_engine->ScratchBytes());
+}
+
 // Determinism: depth, plane index and confidence are bit-identical for 1, 2 and 4 threads and
 // for every kernel set this CPU runs (scalar reference, AVX2, AVX-512), full and selective.
 TEST_F(DepthEngineTest, BitIdenticalForThreadCountsAndInstructionSets) {

@@ -45,6 +45,11 @@ std::string DepthOptions::Validate() const {
     e << "roi_margin = " << roi_margin << " must be in [0, 256]";
   } else if (matching_upsampling != 1 && matching_upsampling != 2) {
     e << "matching_upsampling = " << matching_upsampling << " must be 1 or 2";
+  } else if (band_planes < 16 || band_planes > 512 || band_planes % 16 != 0) {
+    e << "band_planes = " << band_planes << " must be a multiple of 16 in [16, 512]";
+  } else if (max_band_planes < band_planes || max_band_planes > 512 || max_band_planes % 16 != 0) {
+    e << "max_band_planes = " << max_band_planes
+      << " must be a multiple of 16 in [band_planes, 512]";
   } else if (num_threads < 0 || num_threads > 256) {
     e << "num_threads = " << num_threads << " must be in [0, 256]";
   } else {
@@ -101,6 +106,9 @@ void to_json(nlohmann::json& j, const DepthOptions& o) {
                      {"per_roi_planes", o.per_roi_planes},
                      {"bilinear_sampling", o.bilinear_sampling},
                      {"matching_upsampling", o.matching_upsampling},
+                     {"coarse_to_fine", o.coarse_to_fine},
+                     {"band_planes", o.band_planes},
+                     {"max_band_planes", o.max_band_planes},
                      {"refine", o.refine},
                      {"median", o.median},
                      {"min_confidence", o.min_confidence},
@@ -177,6 +185,12 @@ void from_json(const nlohmann::json& j, DepthOptions& o) {
         o.bilinear_sampling = v.get<bool>();
       else if (key == "matching_upsampling")
         o.matching_upsampling = JsonGet<int>(v, field);
+      else if (key == "coarse_to_fine")
+        o.coarse_to_fine = v.get<bool>();
+      else if (key == "band_planes")
+        o.band_planes = JsonGet<int>(v, field);
+      else if (key == "max_band_planes")
+        o.max_band_planes = JsonGet<int>(v, field);
       else if (key == "refine")
         o.refine = v.get<bool>();
       else if (key == "median")

@@ -72,15 +72,43 @@ struct WarpTable {
 // ub = u - 0.5f, vb = v - 0.5f, x0 = int(ub + 1.0f) - 1 (floor), fx = ub - float(x0) (same for
 // y), indices clamped to the image, top = c00 + fx * (c10 - c00), bottom = c01 + fx * (c11 - c01),
 // c = top + fy * (bottom - top) in float (ints converted), cost = int(c + 0.5f). Validity as above.
+// Per-pixel plane bands of a band-limited sweep (coarse-to-fine): pixel i of a rect (row-major)
+// takes the count[i] planes [first[i], first[i] + count[i]) (absolute plane indices, within the
+// sweep's planes); its values in a band volume are the count[i] elements from start[i]
+// (start = prefix sums of count, total = their sum). The SIMD kernels need counts that are
+// multiples of 16.
+struct PlaneBands {
+  std::vector<std::uint16_t> first, count;
+  std::vector<std::uint32_t> start;
+  int max_count = 0;
+  std::size_t total = 0;
+  // Sets start, total and max_count from count.
+  void Pack() {
+    start.resize(count.size());
+    total = 0;
+    max_count = 0;
+    for (std::size_t i = 0; i < count.size(); ++i) {
+      start[i] = static_cast<std::uint32_t>(total);
+      total += count[i];
+      max_count = count[i] > max_count ? count[i] : max_count;
+    }
+  }
+};
+
 struct CostInput {
   ImageView<const std::uint64_t> ref_census;
   std::array<ImageView<const std::uint64_t>, 4> census;  // matching views, same order as WarpTable
   const WarpTable* warps = nullptr;
   bool bilinear = false;  // bilinear sampling of the view costs (above); false = nearest
+  // Band-limited sweep (coarse-to-fine): the planes of each pixel of the rect (PlaneBands);
+  // nullptr = every plane.
+  const PlaneBands* bands = nullptr;
 };
 
 // Fills cost[(y - rect.y0) * rect.width() * P + (x - rect.x0) * P + p] for the pixels of `rect`
-// (reference-image coordinates) and all P = warps->num_planes planes.
+// (reference-image coordinates) and all P = warps->num_planes planes; with in.bands, the band
+// volume: cost[start[i] + b] = the cost of plane first[i] + b of pixel i. A band's costs equal the
+// full volume's at its planes.
 void CostVolumeReference(const CostInput& in, const PixelRect& rect, std::uint8_t* cost);
 void CostVolume(const CostInput& in, const PixelRect& rect, std::uint8_t* cost, int num_threads);
 
@@ -141,6 +169,23 @@ void Sgm(const std::uint8_t* cost, int width, int height, int num_planes,
          const std::uint8_t* line_mask, const SgmParams& params, std::uint16_t* sum,
          SgmScratch* scratch, int num_threads);
 
+// ---- Band-limited SGM (coarse-to-fine) -------------------------------------------------------
+// The recursion above over per-pixel plane bands (PlaneBands of the width x height rect; cost and
+// sum are band volumes). A predecessor's path cost at an absolute plane outside its band is
+// infinite, so
+//   L_r(p, d) = C(p, d) + min(L_r(q, d), L_r(q, d +- 1) + P1, min_k L_r(q, k) + P2(p)) - min_k
+//   L_r(q, k)
+// with q = p - r, the terms of planes outside q's band left out (the P2 term always exists) and
+// the minima over q's band. With every band the full plane range it is SgmReference. Same
+// penalties limit as Sgm.
+void SgmBandReference(const std::uint8_t* cost, const PlaneBands& bands, int width, int height,
+                      const std::uint8_t* line_mask, const SgmParams& params, std::uint16_t* sum);
+// Optimized: counts multiples of 16 (AVX2, also on AVX-512 CPUs); otherwise, and at SIMD level 0,
+// the reference. Bit-identical to it.
+void SgmBand(const std::uint8_t* cost, const PlaneBands& bands, int width, int height,
+             const std::uint8_t* line_mask, const SgmParams& params, std::uint16_t* sum,
+             SgmScratch* scratch, int num_threads);
+
 // ---- Winner-take-all + refinement + confidence -----------------------------------------------
 // Plateau rule: first = the lowest index of the minimum S1, [first, last] the run of equal values
 // that follows; best = first + (last - first) / 2 (nearest-neighbour sampling makes costs
@@ -157,6 +202,16 @@ void WtaReference(const std::uint16_t* sum, int width, int height, int num_plane
 void Wta(const std::uint16_t* sum, int width, int height, int num_planes,
          const std::uint8_t* refinable, bool refine, ImageView<float> plane_index,
          ImageView<float> confidence, int num_threads);
+// WTA over per-pixel bands (a band volume, as for SgmBand): the rule above within each pixel's
+// band, the winner's index absolute (first[i] + band index); refinement needs both neighbours
+// inside the band and refinable[first[i] + best] (indexed by absolute plane); S2 is taken over
+// the band.
+void WtaBandReference(const std::uint16_t* sum, const PlaneBands& bands, int width, int height,
+                      const std::uint8_t* refinable, bool refine, ImageView<float> plane_index,
+                      ImageView<float> confidence);
+void WtaBand(const std::uint16_t* sum, const PlaneBands& bands, int width, int height,
+             const std::uint8_t* refinable, bool refine, ImageView<float> plane_index,
+             ImageView<float> confidence, int num_threads);
 
 // ---- 3x3 median over valid pixels --------------------------------------------------------------
 // out(x, y) = 0 where in(x, y) is invalid (0 or non-finite); else the median of the valid values

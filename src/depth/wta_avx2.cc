@@ -1,5 +1,6 @@
-// AVX2 winner-take-all: vector minimum + phminposuw for S1 and the first arg-min, a masked copy for
-// the second-best cost; the float tail is shared with the reference (wta_kernel.h).
+// AVX2 winner-take-all (optionally over per-pixel bands): vector minimum + phminposuw for S1 and
+// the first arg-min, a masked copy for the second-best cost; the float tail is shared with the
+// reference (wta_kernel.h).
 
 #include <cstdint>
 
@@ -18,14 +19,16 @@ inline unsigned HorizontalMin(__m256i v) {
 }
 }  // namespace
 
-void WtaRowsAvx2(const std::uint16_t* sum, int width, int num_planes, const std::uint8_t* refinable,
-                 bool refine, ImageView<float> plane_index, ImageView<float> confidence, int y0,
-                 int y1) {
-  const int D = num_planes;
+void WtaRowsAvx2(const std::uint16_t* sum, const PlaneBands* bands, int width, int num_planes,
+                 const std::uint8_t* refinable, bool refine, ImageView<float> plane_index,
+                 ImageView<float> confidence, int y0, int y1) {
   alignas(32) std::uint16_t tmp[1024];
   for (int y = y0; y < y1; ++y) {
     for (int x = 0; x < width; ++x) {
-      const std::uint16_t* s = sum + (static_cast<std::size_t>(y) * width + x) * D;
+      const std::size_t i = static_cast<std::size_t>(y) * width + x;
+      const int D = bands != nullptr ? bands->count[i] : num_planes;
+      const int o = bands != nullptr ? bands->first[i] : 0;
+      const std::uint16_t* s = sum + (bands != nullptr ? bands->start[i] : i * D);
       __m256i m = _mm256_set1_epi16(-1);
       for (int k = 0; k < D; k += 16) {
         m = _mm256_min_epu16(m, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(s + k)));
@@ -62,8 +65,9 @@ void WtaRowsAvx2(const std::uint16_t* sum, int width, int num_planes, const std:
       } else {
         s2 = s1;
       }
-      internal::WtaFinish(s, D, best, s1, s2, refinable, refine, &plane_index(x, y),
+      internal::WtaFinish(s, D, best, s1, s2, refinable + o, refine, &plane_index(x, y),
                           &confidence(x, y));
+      plane_index(x, y) += static_cast<float>(o);
     }
   }
 }

@@ -81,6 +81,17 @@ struct DepthOptions {
   // homographies map into the upsampled grid, so samples snap to 1 / factor pixel instead of one
   // pixel. 2 costs 4x the matching images' Census work and memory; the cost stage is unchanged.
   int matching_upsampling = 1;
+  // Coarse-to-fine sweep: first the exact sweep at half resolution with half the planes of each
+  // set, then at full resolution only a band of consecutive planes per pixel around its coarse
+  // depth, matched and aggregated by a band-limited SGM (src/depth/coarse_to_fine.h). A band spans
+  // the coarse depths of the pixel's neighbourhood, band_planes wide at least (smooth surfaces)
+  // and max_band_planes at most (depth edges, ambiguous coarse costs). Off = every plane at full
+  // resolution (the paper's scheme, the reference). Runs the exact sweep when the total plane
+  // count is not above band_planes. Accuracy and time of both: docs/depth.md.
+  bool coarse_to_fine = false;
+  // Narrowest and widest band, multiples of 16, 16 <= band_planes <= max_band_planes <= 512.
+  int band_planes = 16;
+  int max_band_planes = 64;
   // Sub-plane refinement by a parabola through the aggregated costs of the winner and its two
   // neighbours in index space (inverse distance is interpolated). Off = the paper's WTA.
   bool refine = true;

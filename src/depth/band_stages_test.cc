@@ -1,0 +1,259 @@
+// Band-limited stages of the coarse-to-fine sweep (stages.h: PlaneBands, band cost, SgmBand,
+// WtaBand; coarse_to_fine.h): against the full-volume stages where the bands span every plane,
+// against the full volume at the band planes, and optimized == reference on ragged random bands.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <random>
+#include <vector>
+
+#include "depth/coarse_to_fine.h"
+#include "depth/stages.h"
+
+namespace skysweep::depth {
+
+void CostRowsAvx2(const CostInput& in, const PixelRect& rect, int y0, int y1, std::uint8_t* cost);
+void CostRowsAvx512(const CostInput& in, const PixelRect& rect, int y0, int y1, std::uint8_t* cost);
+
+namespace {
+
+// Random bands of 16 / 32 / 48 planes (or `fixed` planes) inside num_planes, neighbours' first
+// planes jumping by up to +-70 so every shift case of the SIMD kernel occurs.
+PlaneBands RandomBands(int n, int num_planes, std::uint32_t seed, int fixed = 0) {
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> widths(1, 3), jump(-70, 70), small(-3, 3), kind(0, 3);
+  PlaneBands b;
+  int first = num_planes / 3;
+  for (int i = 0; i < n; ++i) {
+    const int count = fixed > 0 ? fixed : std::min(num_planes, 16 * widths(rng));
+    first += kind(rng) == 0 ? jump(rng) : small(rng);
+    first = std::clamp(first, 0, num_planes - count);
+    b.first.push_back(static_cast<std::uint16_t>(first));
+    b.count.push_back(static_cast<std::uint16_t>(count));
+  }
+  b.Pack();
+  return b;
+}
+
+std::vector<std::uint8_t> RandomCosts(std::size_t n, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> dist(0, 124);
+  std::vector<std::uint8_t> c(n);
+  for (auto& v : c) v = static_cast<std::uint8_t>(dist(rng));
+  return c;
+}
+
+TEST(PlaneBandsTest, PackSetsStartsTotalAndWidest) {
+  PlaneBands b;
+  b.first = {0, 5, 9};
+  b.count = {16, 32, 16};
+  b.Pack();
+  EXPECT_EQ(b.start, (std::vector<std::uint32_t>{0, 16, 48}));
+  EXPECT_EQ(b.total, 64u);
+  EXPECT_EQ(b.max_count, 32);
+}
+
+TEST(SgmBandTest, FullBandsAreTheExactSgm) {
+  const int w = 9, h = 6, D = 32;
+  const std::vector<std::uint8_t> cost = RandomCosts(static_cast<std::size_t>(w) * h * D, 3);
+  std::vector<std::uint8_t> mask(w * h, 0);
+  mask[7] = mask[20] = 1;
+  PlaneBands full;
+  full.first.assign(w * h, 0);
+  full.count.assign(w * h, D);
+  full.Pack();
+  const SgmParams params{10, 100};
+  std::vector<std::uint16_t> exact(w * h * D), band(w * h * D);
+  SgmReference(cost.data(), w, h, D, mask.data(), params, exact.data());
+  SgmBandReference(cost.data(), full, w, h, mask.data(), params, band.data());
+  EXPECT_EQ(band, exact);
+}
+
+TEST(SgmBandTest, OptimizedMatchesReferenceOnRaggedBands) {
+  for (auto [w, h, D, fixed] : {std::tuple{13, 7, 128, 0}, std::tuple{1, 5, 64, 0},
+                                std::tuple{9, 1, 128, 16}, std::tuple{11, 8, 48, 0}}) {
+    const PlaneBands bands = RandomBands(w * h, D, w * 31 + h, fixed);
+    const std::vector<std::uint8_t> cost = RandomCosts(bands.total, w + h);
+    std::vector<std::uint8_t> mask(w * h);
+    for (int i = 0; i < w * h; ++i) mask[i] = i % 5 == 0;
+    const SgmParams params{10, 100};
+    std::vector<std::uint16_t> ref(bands.total), opt(bands.total);
+    SgmBandReference(cost.data(), bands, w, h, mask.data(), params, ref.data());
+    SgmScratch scratch;
+    for (int threads : {1, 2}) {
+      std::fill(opt.begin(), opt.end(), 7);
+      SgmBand(cost.data(), bands, w, h, mask.data(), params, opt.data(), &scratch, threads);
+      ASSERT_EQ(opt, ref) << w << "x" << h << " D " << D << " threads " << threads;
+    }
+  }
+}
+
+TEST(SgmBandTest, PlanesOutsideThePredecessorsBandCostP2) {
+  // Two pixels in a row, disjoint bands: the second's path from the left sees only the P2 term,
+  // so L = C + P2 at every plane (minus nothing: the predecessor's minimum cancels).
+  PlaneBands b;
+  b.first = {0, 32};
+  b.count = {16, 16};
+  b.Pack();
+  std::vector<std::uint8_t> cost(32, 0);
+  for (int k = 0; k < 16; ++k) cost[k] = static_cast<std::uint8_t>(k);  // pixel 0: min 0 at plane 0
+  for (int k = 0; k < 16; ++k) cost[16 + k] = 5;
+  std::vector<std::uint16_t> sum(32);
+  SgmBandReference(cost.data(), b, 2, 1, nullptr, SgmParams{10, 100}, sum.data());
+  // Pixel 1: 3 paths start at it (L = C = 5 each, 3 directions from above / right are borders),
+  // actually every path but the one from the left starts there: 7 x 5 + (5 + 100).
+  for (int k = 0; k < 16; ++k) EXPECT_EQ(sum[16 + k], 7 * 5 + 5 + 100) << k;
+}
+
+TEST(WtaBandTest, OptimizedMatchesReferenceAndFullBandsAreTheExactWta) {
+  const int w = 7, h = 5, D = 64;
+  const PlaneBands bands = RandomBands(w * h, D, 11);
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<int> dist(0, 3000);
+  std::vector<std::uint16_t> s(bands.total);
+  for (auto& v : s) v = static_cast<std::uint16_t>(dist(rng) / 50 * 50);
+  std::vector<std::uint8_t> refinable(D, 1);
+  refinable[0] = refinable[D - 1] = refinable[D / 2] = 0;
+  ImageF32 i1(w, h), c1(w, h), i2(w, h), c2(w, h);
+  WtaBandReference(s.data(), bands, w, h, refinable.data(), true, i1.view(), c1.view());
+  WtaBand(s.data(), bands, w, h, refinable.data(), true, i2.view(), c2.view(), 2);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      ASSERT_EQ(i1(x, y), i2(x, y));
+      ASSERT_EQ(c1(x, y), c2(x, y));
+      const int i = y * w + x;
+      EXPECT_GE(i1(x, y), bands.first[i] - 0.5f);
+      EXPECT_LE(i1(x, y), bands.first[i] + bands.count[i] - 0.5f);
+    }
+  }
+  PlaneBands full;
+  full.first.assign(w * h, 0);
+  full.count.assign(w * h, D);
+  full.Pack();
+  std::vector<std::uint16_t> fs(static_cast<std::size_t>(w) * h * D);
+  for (auto& v : fs) v = static_cast<std::uint16_t>(dist(rng) / 50 * 50);
+  WtaReference(fs.data(), w, h, D, refinable.data(), true, i1.view(), c1.view());
+  WtaBand(fs.data(), full, w, h, refinable.data(), true, i2.view(), c2.view(), 1);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) ASSERT_EQ(i1(x, y), i2(x, y));
+}
+
+// The band cost of a pixel is the full volume's at the band's planes, in every kernel.
+struct BandCostCheck {
+  static void Run(const CostInput& full_in, const PixelRect& rect, int num_planes, bool bilinear) {
+    CostInput in = full_in;
+    in.bilinear = bilinear;
+    std::vector<std::uint8_t> full(static_cast<std::size_t>(rect.area()) * num_planes);
+    CostVolumeReference(in, rect, full.data());
+    const PlaneBands bands = RandomBands(static_cast<int>(rect.area()), num_planes, 17);
+    in.bands = &bands;
+    std::vector<std::uint8_t> expected(bands.total);
+    for (std::size_t i = 0; i < bands.first.size(); ++i)
+      for (int k = 0; k < bands.count[i]; ++k)
+        expected[bands.start[i] + k] = full[i * num_planes + bands.first[i] + k];
+    std::vector<std::uint8_t> got(bands.total);
+    CostVolumeReference(in, rect, got.data());
+    ASSERT_EQ(got, expected) << "reference";
+    std::fill(got.begin(), got.end(), 0xAB);
+    CostVolume(in, rect, got.data(), 2);
+    ASSERT_EQ(got, expected) << "optimized";
+    if (SimdLevel() >= 1) {
+      std::fill(got.begin(), got.end(), 0xAB);
+      CostRowsAvx2(in, rect, rect.y0, rect.y1, got.data());
+      ASSERT_EQ(got, expected) << "avx2";
+    }
+    if (SimdLevel() >= 2 && !bilinear) {
+      std::fill(got.begin(), got.end(), 0xAB);
+      CostRowsAvx512(in, rect, rect.y0, rect.y1, got.data());
+      ASSERT_EQ(got, expected) << "avx512";
+    }
+  }
+};
+
+TEST(BandCostTest, BandsEqualTheFullVolumeAtTheirPlanes) {
+  const int w = 23, h = 11, D = 64;
+  std::mt19937_64 rng(9);
+  std::array<Image<std::uint64_t>, 5> census;
+  for (auto& c : census) {
+    c.Reset(w, h, 1, w + 2);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) c(x, y) = rng() & ((std::uint64_t{1} << 62) - 1);
+  }
+  WarpTable table;
+  table.num_planes = D;
+  for (int v = 0; v < 4; ++v) {
+    table.width[v] = w;
+    table.height[v] = h;
+    for (int k = 0; k < 9; ++k) table.h[v][k].assign(D, 0.0f);
+    for (int p = 0; p < D; ++p) {
+      const float shift = (v < 2 ? -1.0f : 1.0f) * (v == 0 || v == 3 ? 2.0f : 1.0f) * 0.13f * p;
+      table.h[v][0][p] = 1.0f;
+      table.h[v][2][p] = shift;
+      table.h[v][4][p] = 1.0f;
+      table.h[v][8][p] = 1.0f;
+    }
+  }
+  CostInput in;
+  in.ref_census = census[0].view();
+  for (int v = 0; v < 4; ++v) in.census[v] = census[v + 1].view();
+  in.warps = &table;
+  const PixelRect rect{2, 1, 21, 10};
+  BandCostCheck::Run(in, rect, D, false);
+  BandCostCheck::Run(in, rect, D, true);
+}
+
+TEST(CoarseToFineTest, CoarsePlaneSetsAndIndexMapping) {
+  const std::vector<PlaneSet> fine = {PlaneSet{{0, 0, -1}, 128}, PlaneSet{{0, 0.5, -1}, 32}};
+  const std::vector<PlaneSet> coarse = CoarsePlaneSets(fine);
+  ASSERT_EQ(coarse.size(), 2u);
+  EXPECT_EQ(coarse[0].num_planes, 64);
+  EXPECT_EQ(coarse[1].num_planes, 16);
+  const CoarseToFineIndex to_fine(fine);
+  EXPECT_FLOAT_EQ(to_fine(0.0f), 0.0f);
+  EXPECT_FLOAT_EQ(to_fine(63.0f), 127.0f);      // last coarse plane of set 0 = last fine plane
+  EXPECT_FLOAT_EQ(to_fine(64.0f), 128.0f);      // first plane of set 1
+  EXPECT_FLOAT_EQ(to_fine(79.0f), 159.0f);      // its last
+  EXPECT_NEAR(to_fine(31.5f), 31.5f * 127.0f / 63.0f, 1e-4);
+  EXPECT_EQ(CoarseRect(PixelRect{3, 2, 11, 9}, 50, 50), (PixelRect{1, 1, 6, 5}));
+}
+
+TEST(CoarseToFineTest, BandsSpanTheNeighbourhoodAndWidenWhereAmbiguous) {
+  // Coarse 4x2 cells: a smooth left part (winners 10, 11), a step to 40 on the right, one
+  // ambiguous cell. Fine planes = coarse index * 127 / 63 (one set of 128).
+  const std::vector<PlaneSet> sets = {PlaneSet{{0, 0, -1}, 128}};
+  ImageF32 index(4, 2), confidence(4, 2);
+  const float winners[2][4] = {{10, 11, 40, 40}, {10, 10, 40, 40}};
+  for (int y = 0; y < 2; ++y)
+    for (int x = 0; x < 4; ++x) {
+      index(x, y) = winners[y][x];
+      confidence(x, y) = 0.5f;
+    }
+  confidence(3, 1) = 0.01f;
+  const PixelRect crect{0, 0, 4, 2}, rect{0, 0, 8, 4};
+  BandLimits limits;  // 16..64, margin 2, ambiguous below 0.1
+  PlaneBands bands;
+  MakePlaneBands(index.view(), confidence.view(), crect, rect, CoarseToFineIndex(sets), limits,
+                 128, &bands);
+  ASSERT_EQ(bands.first.size(), 32u);
+  const auto at = [&](int x, int y) { return static_cast<std::size_t>(y) * 8 + x; };
+  const float f10 = 10 * 127.0f / 63, f11 = 11 * 127.0f / 63, f40 = 40 * 127.0f / 63;
+  // Cell (0, 0): neighbourhood 10..11 -> narrowest band around both.
+  EXPECT_EQ(bands.count[at(0, 0)], 16);
+  EXPECT_LE(bands.first[at(0, 0)], f10);
+  EXPECT_GE(bands.first[at(0, 0)] + 16, f11 + 1);
+  // Cell (1, 0) sees 10..40 (spread ~62 planes + margins > 64): the widest band, on its own 11.
+  EXPECT_EQ(bands.count[at(2, 0)], 64);
+  EXPECT_LE(bands.first[at(2, 0)], f11);
+  EXPECT_GE(bands.first[at(2, 0)] + 64, f11 + 1);
+  // The ambiguous cell (3, 1): the widest band. Pixels of one cell share its band.
+  EXPECT_EQ(bands.count[at(6, 2)], 64);
+  EXPECT_EQ(bands.first[at(7, 3)], bands.first[at(6, 2)]);
+  EXPECT_LE(bands.first[at(6, 2)], f40);
+  for (std::size_t i = 0; i < bands.first.size(); ++i) {
+    EXPECT_EQ(bands.count[i] % 16, 0);
+    EXPECT_LE(bands.first[i] + bands.count[i], 128);
+  }
+}
+
+}  // namespace
+}  // namespace skysweep::depth

@@ -1,0 +1,64 @@
+// Coarse-to-fine plane sweep (DepthOptions::coarse_to_fine): the pieces that tie the coarse pass
+// (half resolution, half the planes of each set, the exact sweep) to the band-limited full-
+// resolution pass (stages.h: CostInput::band_offset, SgmBand, WtaBand).
+//
+// A full-resolution pixel takes a band of consecutive planes around the depth its coarse cell
+// found, as narrow as the coarse pass allows: it spans the coarse winners of the 3x3 cells around
+// it (so the fine pass can still choose any of them near an edge) plus a margin, at least
+// min_planes and at most max_planes wide; where the coarse winner is ambiguous (coarse confidence
+// below ambiguous_confidence) it is max_planes wide. Where even max_planes cannot span the 3x3
+// winners (a large depth discontinuity) it is centred on the cell's own winner. Planes outside a
+// pixel's band are never matched nor aggregated.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "skysweep/core/image.h"
+#include "skysweep/core/roi.h"
+#include "depth/stages.h"
+#include "skysweep/depth/depth_options.h"
+
+namespace skysweep::depth {
+
+// The plane sets of the coarse pass: each set with half its planes (at least 2), same normals.
+std::vector<PlaneSet> CoarsePlaneSets(const std::vector<PlaneSet>& fine);
+
+// Size of the coarse image of a width x height image: half, rounded up.
+inline int CoarseSize(int size) { return (size + 1) / 2; }
+
+// The coarse pixels covering the full-resolution `rect` (clipped to coarse_width x coarse_height).
+PixelRect CoarseRect(const PixelRect& rect, int coarse_width, int coarse_height);
+
+// 2x2 maximum of a rect-sized mask (full resolution, `rect`) onto the coarse rect's pixels: a
+// coarse pixel is on a line when any of its full-resolution pixels inside `rect` is.
+void CoarseLineMask(const std::vector<std::uint8_t>& mask, const PixelRect& rect,
+                    const PixelRect& coarse_rect, std::vector<std::uint8_t>* out);
+
+// Maps a coarse plane index (continuous, index space of CoarsePlaneSets(fine)) to the fine index
+// space of the same depth along the same set (inverse depth is linear in the index in both).
+class CoarseToFineIndex {
+ public:
+  explicit CoarseToFineIndex(const std::vector<PlaneSet>& fine);
+  float operator()(float coarse_index) const;
+
+ private:
+  std::vector<int> coarse_start_, fine_start_, coarse_count_, fine_count_;
+};
+
+struct BandLimits {
+  int min_planes = 16;  // multiples of 16 keep the SIMD kernels
+  int max_planes = 64;
+  int margin = 2;                      // planes beyond the 3x3 winners on either side
+  float ambiguous_confidence = 0.1f;  // coarse confidence below which the band is widest
+};
+
+// The bands of the full-resolution pixels of `rect` (row-major, rect-sized, packed) among the
+// `num_planes` fine planes, from the coarse winners and confidences (coarse index space,
+// covering `coarse_rect`), by the rule at the top of this file.
+void MakePlaneBands(ImageView<const float> coarse_index, ImageView<const float> coarse_confidence,
+                    const PixelRect& coarse_rect, const PixelRect& rect,
+                    const CoarseToFineIndex& to_fine, const BandLimits& limits, int num_planes,
+                    PlaneBands* bands);
+
+}  // namespace skysweep::depth
