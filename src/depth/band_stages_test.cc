@@ -210,9 +210,9 @@ TEST(CoarseToFineTest, CoarsePlaneSetsAndIndexMapping) {
   EXPECT_EQ(coarse[1].num_planes, 16);
   const CoarseToFineIndex to_fine(fine);
   EXPECT_FLOAT_EQ(to_fine(0.0f), 0.0f);
-  EXPECT_FLOAT_EQ(to_fine(63.0f), 127.0f);      // last coarse plane of set 0 = last fine plane
-  EXPECT_FLOAT_EQ(to_fine(64.0f), 128.0f);      // first plane of set 1
-  EXPECT_FLOAT_EQ(to_fine(79.0f), 159.0f);      // its last
+  EXPECT_FLOAT_EQ(to_fine(63.0f), 127.0f);  // last coarse plane of set 0 = last fine plane
+  EXPECT_FLOAT_EQ(to_fine(64.0f), 128.0f);  // first plane of set 1
+  EXPECT_FLOAT_EQ(to_fine(79.0f), 159.0f);  // its last
   EXPECT_NEAR(to_fine(31.5f), 31.5f * 127.0f / 63.0f, 1e-4);
   EXPECT_EQ(CoarseRect(PixelRect{3, 2, 11, 9}, 50, 50), (PixelRect{1, 1, 6, 5}));
 }
@@ -232,8 +232,8 @@ TEST(CoarseToFineTest, BandsSpanTheNeighbourhoodAndWidenWhereAmbiguous) {
   const PixelRect crect{0, 0, 4, 2}, rect{0, 0, 8, 4};
   BandLimits limits;  // 16..64, margin 2, ambiguous below 0.1
   PlaneBands bands;
-  MakePlaneBands(index.view(), confidence.view(), crect, rect, CoarseToFineIndex(sets), limits,
-                 128, &bands);
+  MakePlaneBands(index.view(), confidence.view(), crect, rect, CoarseToFineIndex(sets), limits, 128,
+                 &bands);
   ASSERT_EQ(bands.first.size(), 32u);
   const auto at = [&](int x, int y) { return static_cast<std::size_t>(y) * 8 + x; };
   const float f10 = 10 * 127.0f / 63, f11 = 11 * 127.0f / 63, f40 = 40 * 127.0f / 63;

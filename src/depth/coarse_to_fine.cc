@@ -93,8 +93,8 @@ void MakePlaneBands(ImageView<const float> coarse_index, ImageView<const float> 
           hi = std::max(hi, v);
         }
       }
-      const int span =
-          static_cast<int>(std::ceil(hi)) - static_cast<int>(std::floor(lo)) + 1 + 2 * limits.margin;
+      const int span = static_cast<int>(std::ceil(hi)) - static_cast<int>(std::floor(lo)) + 1 +
+                       2 * limits.margin;
       int count = RoundUpTo16(std::max(span, min_planes));
       float centre = 0.5f * (lo + hi);
       if (coarse_confidence(x, y) < limits.ambiguous_confidence) count = max_planes;
@@ -103,7 +103,8 @@ void MakePlaneBands(ImageView<const float> coarse_index, ImageView<const float> 
         if (span > max_planes) centre = own;
       }
       count = std::min(count, num_planes);
-      const int first = static_cast<int>(std::lround(centre - 0.5f * static_cast<float>(count - 1)));
+      const int first =
+          static_cast<int>(std::lround(centre - 0.5f * static_cast<float>(count - 1)));
       cell_first[static_cast<std::size_t>(y) * cw + x] =
           static_cast<std::uint16_t>(std::clamp(first, 0, num_planes - count));
       cell_count[static_cast<std::size_t>(y) * cw + x] = static_cast<std::uint16_t>(count);
@@ -116,8 +117,8 @@ void MakePlaneBands(ImageView<const float> coarse_index, ImageView<const float> 
     const int cy = std::clamp(y / 2 - coarse_rect.y0, 0, ch - 1);
     const std::size_t row = static_cast<std::size_t>(y - rect.y0) * rect.width();
     for (int x = rect.x0; x < rect.x1; ++x) {
-      const std::size_t cell = static_cast<std::size_t>(cy) * cw +
-                               std::clamp(x / 2 - coarse_rect.x0, 0, cw - 1);
+      const std::size_t cell =
+          static_cast<std::size_t>(cy) * cw + std::clamp(x / 2 - coarse_rect.x0, 0, cw - 1);
       bands->first[row + x - rect.x0] = cell_first[cell];
       bands->count[row + x - rect.x0] = cell_count[cell];
     }

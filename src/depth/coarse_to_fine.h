@@ -14,9 +14,9 @@
 #include <cstdint>
 #include <vector>
 
+#include "depth/stages.h"
 #include "skysweep/core/image.h"
 #include "skysweep/core/roi.h"
-#include "depth/stages.h"
 #include "skysweep/depth/depth_options.h"
 
 namespace skysweep::depth {
@@ -49,7 +49,7 @@ class CoarseToFineIndex {
 struct BandLimits {
   int min_planes = 16;  // multiples of 16 keep the SIMD kernels
   int max_planes = 64;
-  int margin = 2;                      // planes beyond the 3x3 winners on either side
+  int margin = 2;                     // planes beyond the 3x3 winners on either side
   float ambiguous_confidence = 0.1f;  // coarse confidence below which the band is widest
 };
 

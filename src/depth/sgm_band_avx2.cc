@@ -6,8 +6,8 @@
 // (clamped to +-(M + 1), beyond which every loaded element is 0xFFFF): planes outside the
 // predecessor's band read as infinite. Bit-identical to SgmBandReference.
 
-#include <cstddef>
 #include <algorithm>
+#include <cstddef>
 #include <cstdint>
 #include <utility>
 
