@@ -1,6 +1,6 @@
 # module depth: selective multi-view plane-sweep depth engine.
 skysweep_add_library(depth
-  SOURCES census.cc census_avx2.cc cost.cc cost_avx2.cc cost_avx512.cc sgm.cc sgm_avx2.cc sgm_avx512.cc
+  SOURCES census.cc census_avx2.cc census_avx512.cc cost.cc cost_avx2.cc cost_avx512.cc sgm.cc sgm_avx2.cc sgm_avx512.cc
           wta.cc wta_avx2.cc median.cc median_avx2.cc simd.cc preprocess.cc domains.cc line_mask.cc
           warp_table.cc depth_conversion.cc depth_options.cc coarse_to_fine.cc sgm_band_avx2.cc
           depth_engine.cc

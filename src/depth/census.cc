@@ -12,6 +12,8 @@ namespace skysweep::depth {
 
 void CensusRowsAvx2(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out, int y0,
                     int y1, int x0, int x1, int dilation);
+void CensusRowsAvx512(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out, int y0,
+                      int y1, int x0, int x1, int dilation);
 
 namespace {
 void CheckCensusArgs(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out,
@@ -58,9 +60,11 @@ void Census(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out, co
   CheckCensusArgs(gray, out, rect);
   SKYSWEEP_CHECK(dilation == 1 || dilation == 2) << "census dilation " << dilation;
   if (rect.empty()) return;
-  const bool avx2 = SimdLevel() >= 1;
+  const int level = SimdLevel();
   ParallelFor(rect.y0, rect.y1, 16, num_threads, [&](int y0, int y1) {
-    if (avx2) {
+    if (level >= 2) {
+      CensusRowsAvx512(gray, out, y0, y1, rect.x0, rect.x1, dilation);
+    } else if (level >= 1) {
       CensusRowsAvx2(gray, out, y0, y1, rect.x0, rect.x1, dilation);
     } else {
       internal::CensusRows(gray, out, y0, y1, rect.x0, rect.x1, dilation);

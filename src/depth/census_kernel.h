@@ -1,8 +1,9 @@
 // Row kernel of the optimized Census transform: builds clamped, border-extended copies of the
-// seven source rows and shifts one comparison bit per window offset into all pixels of the row
-// (a loop the compiler vectorises; compiled twice: baseline and inside the AVX2 region of
-// census_avx2.cc). Internal linkage
-// and no std:: templates, so the AVX2 instantiation cannot leak into the baseline build (ODR).
+// seven source rows and shifts one comparison bit per window offset into bytes of all pixels of
+// the row, then assembles the words (loops the compiler vectorises; compiled three times:
+// baseline and inside the AVX2 / AVX-512 regions of census_avx2.cc / census_avx512.cc). Internal
+// linkage and no std:: templates, so the AVX2 instantiation cannot leak into the baseline build
+// (ODR).
 #pragma once
 
 #include <cstdint>
@@ -22,6 +23,7 @@ static inline void CensusRows(ImageView<const std::uint8_t> gray, ImageView<std:
   // Extended rows: ext[r][i] = row(clamp(y + (r - kRy) * dilation))[clamp(x0 + i - rx)],
   // i in [0, w + 2 rx). Small buffer per call (rows are short); once per chunk, not per pixel.
   std::uint8_t* ext_mem = new std::uint8_t[kCensusHeight * (w + 2 * rx)];
+  std::uint8_t* bytes = new std::uint8_t[8 * w];
   std::uint8_t* ext[kCensusHeight];
   for (int r = 0; r < kCensusHeight; ++r) ext[r] = ext_mem + r * (w + 2 * rx);
   for (int y = y0; y < y1; ++y) {
@@ -35,20 +37,35 @@ static inline void CensusRows(ImageView<const std::uint8_t> gray, ImageView<std:
         ext[r][i] = src[xx];
       }
     }
-    std::uint64_t* dst = out.Row(y) + x0;
+    // The 62 comparison bits in 8 bytes per pixel, 8 window offsets per byte (the first offset
+    // of a group in the byte's top bit; the last group has 6), so the comparisons run on bytes
+    // (32 / 64 pixels per vector) and only the final assembly on 64-bit words.
     const std::uint8_t* centre = ext[kRy] + rx;
-    for (int x = 0; x < w; ++x) dst[x] = 0;
+    int offset = 0;  // window offset index in raster order, the centre skipped
     for (int r = 0; r < kCensusHeight; ++r) {
       for (int dx = 0; dx < kCensusWidth; ++dx) {
         if (r == kRy && dx == kCensusWidth / 2) continue;
         const std::uint8_t* nb = ext[r] + dx * dilation;
-        for (int x = 0; x < w; ++x) {
-          dst[x] = (dst[x] << 1) | static_cast<std::uint64_t>(nb[x] < centre[x]);
+        std::uint8_t* byte = bytes + (offset / 8) * w;
+        if (offset % 8 == 0) {
+          for (int x = 0; x < w; ++x) byte[x] = static_cast<std::uint8_t>(nb[x] < centre[x]);
+        } else {
+          for (int x = 0; x < w; ++x)
+            byte[x] = static_cast<std::uint8_t>((byte[x] << 1) | (nb[x] < centre[x] ? 1 : 0));
         }
+        ++offset;
       }
     }
+    // Offset i ends up in bit 61 - i: byte g (offsets 8g .. 8g + 7) at bits 61 - 8g .. 54 - 8g,
+    // the last byte (offsets 56 .. 61) at bits 5 .. 0.
+    std::uint64_t* dst = out.Row(y) + x0;
+    for (int x = 0; x < w; ++x) {
+      std::uint64_t v = 0;
+      for (int g = 0; g < 7; ++g) v |= static_cast<std::uint64_t>(bytes[g * w + x]) << (54 - 8 * g);
+      dst[x] = v | bytes[7 * w + x];
+    }
   }
-  delete[] ext_mem;
+  delete[] bytes;
 }
 
 }  // namespace skysweep::depth::internal

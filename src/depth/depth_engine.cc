@@ -5,7 +5,9 @@
 #include "skysweep/depth/depth_engine.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <future>
 #include <utility>
 
 #include "depth/coarse_to_fine.h"
@@ -146,22 +148,32 @@ class DepthEngineImpl final : public DepthEngine {
   // The same for the coarse pass's images (empty rects when not coarse-to-fine).
   std::array<std::vector<PixelRect>, 5> CoarseCensusFootprints(
       const std::vector<SgmDomain>& domains);
-  // Census of the five images over their footprints and the LSD masks of the domains, as
-  // independent tasks (LSD is single-threaded; running it beside the Census keeps all cores busy).
-  void CensusAndLineMasks(const std::vector<SgmDomain>& domains,
-                          const std::array<std::vector<PixelRect>, 5>& footprints,
-                          const std::array<std::vector<PixelRect>, 5>& coarse_footprints);
+  // The LSD masks of the domains into line_masks_, on a thread of their own (LSD is
+  // single-threaded) so they overlap the Census and the first cost volume; WaitForLineMasks
+  // before the first SGM. One thread (use_simd off or num_threads 1): computed here.
+  void StartLineMasks(const std::vector<SgmDomain>& domains);
+  void WaitForLineMasks(StageTimings* timings);
+  // Census of the five images over their footprints (and of the coarse images), as independent
+  // tasks.
+  void CensusOfViews(const std::array<std::vector<PixelRect>, 5>& footprints,
+                     const std::array<std::vector<PixelRect>, 5>& coarse_footprints);
   // Cost volume, SGM and WTA of one domain into dom_index_ / dom_conf_ (timings: cost, sgm, wta).
   void MatchDomain(const SgmDomain& domain, int index, StageTimings* timings);
   // The coarse-to-fine version: the coarse pass of the domain (timing: coarse), its band offsets,
   // then band cost, band SGM and band WTA.
   void MatchDomainCoarseToFine(const SgmDomain& domain, int index, StageTimings* timings);
   // The coarse pass: exact sweep of the domain's coarse rect into coarse_index_ / coarse_conf_.
-  void MatchCoarse(const SgmDomain& domain, int index, const PixelRect& coarse_rect);
+  void MatchCoarse(const SgmDomain& domain, int index, const PixelRect& coarse_rect,
+                   StageTimings* timings);
   // Stage calls shared by the passes: SIMD kernels or the references (DepthOptions::use_simd).
   CostInput MakeCostInput(const std::array<Image<std::uint64_t>, 5>& census, const WarpTable& warps,
                           bool bilinear) const;
-  void ComputeCost(const CostInput& in, const PixelRect& rect, std::uint8_t* cost) const;
+  // num_threads 0 = all of them.
+  void ComputeCost(const CostInput& in, const PixelRect& rect, std::uint8_t* cost,
+                   int num_threads = 0) const;
+  // Worker threads for a short stage that runs while the LSD thread may: one fewer while it
+  // runs, so the LSD (the longest single task) keeps a core to itself.
+  int ThreadsBesideLineMasks() const;
   SgmParams Penalties() const;
 
   DepthOptions options_;
@@ -174,6 +186,7 @@ class DepthEngineImpl final : public DepthEngine {
   ScratchArray<std::uint16_t> sum_;
   SgmScratch sgm_;
   std::vector<std::vector<std::uint8_t>> line_masks_;  // per domain
+  std::future<void> line_masks_done_;                  // StartLineMasks' thread
   ImageF32 dom_index_, dom_conf_, dom_depth_, pre_median_;
   // Coarse-to-fine: the coarse pass's images, cameras, Census, line mask and winners; the plane
   // bands of the domain's pixels.
@@ -263,25 +276,45 @@ std::array<std::vector<PixelRect>, 5> DepthEngineImpl::CoarseCensusFootprints(
   return rects;
 }
 
-void DepthEngineImpl::CensusAndLineMasks(
-    const std::vector<SgmDomain>& domains, const std::array<std::vector<PixelRect>, 5>& footprints,
+void DepthEngineImpl::StartLineMasks(const std::vector<SgmDomain>& domains) {
+  const DepthOptions& o = options_;
+  if (line_masks_done_.valid()) line_masks_done_.wait();  // a failed run's thread
+  line_masks_.resize(domains.size());
+  if (!o.lsd_adaptive_p2) return;
+  auto all = [this, domains] {
+    for (std::size_t i = 0; i < domains.size(); ++i) {
+      LineMask(gray_[0].view(), domains[i].rect, options_.lsd_min_length, options_.lsd_line_width,
+               &line_masks_[i]);
+    }
+  };
+  const int threads = o.use_simd ? ResolveNumThreads(o.num_threads) : 1;
+  if (threads <= 1) {
+    all();
+  } else {
+    line_masks_done_ = std::async(std::launch::async, all);
+  }
+}
+
+void DepthEngineImpl::WaitForLineMasks(StageTimings* timings) {
+  if (!line_masks_done_.valid()) return;
+  Timer timer;
+  line_masks_done_.get();
+  timings->Add("census_lsd", timer.ElapsedMs());
+}
+
+void DepthEngineImpl::CensusOfViews(
+    const std::array<std::vector<PixelRect>, 5>& footprints,
     const std::array<std::vector<PixelRect>, 5>& coarse_footprints) {
   const DepthOptions& o = options_;
-  line_masks_.resize(domains.size());
-  // Tasks [0, num_lsd): LSD of each domain (the longest, scheduled first), then the 5 Census,
-  // then the 5 coarse Census when coarse-to-fine.
-  const int num_lsd = static_cast<int>(o.lsd_adaptive_p2 ? domains.size() : 0);
+  // Tasks 0..4: the five images; 5..9: the coarse images when coarse-to-fine.
   const int num_census = CoarseToFine() ? 10 : 5;
   auto task = [&](int t) {
-    if (t < num_lsd) {
-      LineMask(gray_[0].view(), domains[t].rect, o.lsd_min_length, o.lsd_line_width,
-               &line_masks_[t]);
-    } else if (t >= num_lsd + 5) {
-      const int i = t - num_lsd - 5;
+    if (t >= 5) {
+      const int i = t - 5;
       CensusOfGrayInRects(coarse_gray_[i], o.census_prefilter_sigma, o.use_simd,
                           coarse_footprints[i], &coarse_smooth_[i], &coarse_census_[i]);
     } else {
-      const int i = t - num_lsd;
+      const int i = t;
       if (i > 0 && o.matching_upsampling == 2) {
         UpsampledCensusInRects(gray_[i], o.census_prefilter_sigma, o.use_simd, footprints[i],
                                &smooth_[i], &upsampled_[i], &census_[i]);
@@ -291,8 +324,8 @@ void DepthEngineImpl::CensusAndLineMasks(
       }
     }
   };
-  const int threads = o.use_simd ? ResolveNumThreads(o.num_threads) : 1;
-  ParallelFor(0, num_lsd + num_census, 1, threads, [&](int t0, int t1) {
+  const int threads = o.use_simd ? ThreadsBesideLineMasks() : 1;
+  ParallelFor(0, num_census, 1, threads, [&](int t0, int t1) {
     for (int t = t0; t < t1; ++t) task(t);
   });
 }
@@ -307,10 +340,19 @@ CostInput DepthEngineImpl::MakeCostInput(const std::array<Image<std::uint64_t>, 
   return in;
 }
 
-void DepthEngineImpl::ComputeCost(const CostInput& in, const PixelRect& rect,
-                                  std::uint8_t* cost) const {
+int DepthEngineImpl::ThreadsBesideLineMasks() const {
+  const int threads = ResolveNumThreads(options_.num_threads);
+  const bool lsd_running =
+      line_masks_done_.valid() &&
+      line_masks_done_.wait_for(std::chrono::seconds(0)) != std::future_status::ready;
+  return lsd_running ? std::max(1, threads - 1) : threads;
+}
+
+void DepthEngineImpl::ComputeCost(const CostInput& in, const PixelRect& rect, std::uint8_t* cost,
+                                  int num_threads) const {
   if (options_.use_simd) {
-    CostVolume(in, rect, cost, ResolveNumThreads(options_.num_threads));
+    CostVolume(in, rect, cost,
+               num_threads > 0 ? num_threads : ResolveNumThreads(options_.num_threads));
   } else {
     CostVolumeReference(in, rect, cost);
   }
@@ -340,6 +382,7 @@ void DepthEngineImpl::MatchDomain(const SgmDomain& domain, int index, StageTimin
   ComputeCost(MakeCostInput(census_, sweep.warps, o.bilinear_sampling), rect, cost);
   timings->Add("cost", timer.ElapsedMs());
 
+  WaitForLineMasks(timings);
   timer.Restart();
   const std::uint8_t* mask = o.lsd_adaptive_p2 ? line_masks_[index].data() : nullptr;
   if (simd) {
@@ -364,7 +407,8 @@ void DepthEngineImpl::MatchDomain(const SgmDomain& domain, int index, StageTimin
   timings->Add("wta", timer.ElapsedMs());
 }
 
-void DepthEngineImpl::MatchCoarse(const SgmDomain& domain, int index, const PixelRect& crect) {
+void DepthEngineImpl::MatchCoarse(const SgmDomain& domain, int index, const PixelRect& crect,
+                                  StageTimings* timings) {
   const DepthOptions& o = options_;
   const DomainSweep& sweep = sweeps_[index];
   const int threads = ResolveNumThreads(o.num_threads);
@@ -374,9 +418,12 @@ void DepthEngineImpl::MatchCoarse(const SgmDomain& domain, int index, const Pixe
   std::uint8_t* cost = cost_.Get(volume);
   std::uint16_t* sum = sum_.Get(volume);
   // Nearest sampling at the coarse level: it only has to find the band.
-  ComputeCost(MakeCostInput(coarse_census_, sweep.coarse_warps, false), crect, cost);
+  ComputeCost(MakeCostInput(coarse_census_, sweep.coarse_warps, false), crect, cost,
+              ThreadsBesideLineMasks());
+  // The coarse SGM uses the LSD mask too (without it Tsukuba bad-1 rises by a further 15 %).
   const std::uint8_t* mask = nullptr;
   if (o.lsd_adaptive_p2) {
+    WaitForLineMasks(timings);
     CoarseLineMask(line_masks_[index], domain.rect, crect, &coarse_mask_);
     mask = coarse_mask_.data();
   }
@@ -404,7 +451,7 @@ void DepthEngineImpl::MatchDomainCoarseToFine(const SgmDomain& domain, int index
   const int D = static_cast<int>(sweep.planes.size());
   Timer timer;
   const PixelRect crect = CoarseRect(rect, coarse_gray_[0].width(), coarse_gray_[0].height());
-  MatchCoarse(domain, index, crect);
+  MatchCoarse(domain, index, crect, timings);
   BandLimits limits;
   limits.min_planes = o.band_planes;
   limits.max_planes = o.max_band_planes;
@@ -420,6 +467,7 @@ void DepthEngineImpl::MatchDomainCoarseToFine(const SgmDomain& domain, int index
   ComputeCost(in, rect, cost);
   timings->Add("cost", timer.ElapsedMs());
 
+  WaitForLineMasks(timings);
   timer.Restart();
   const std::uint8_t* mask = o.lsd_adaptive_p2 ? line_masks_[index].data() : nullptr;
   if (o.use_simd) {
@@ -493,9 +541,11 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
         result.roi_sweeps[r] = DescribeSweep(sweeps_[i], static_cast<int>(i), o);
   }
 
-  // 3. Census of the five images over the footprints of the sweeps, LSD masks of the domains.
+  // 3. LSD masks of the domains (on their own thread until the first SGM), Census of the five
+  //    images over the footprints of the sweeps.
   timer.Restart();
-  CensusAndLineMasks(domains, CensusFootprints(domains), CoarseCensusFootprints(domains));
+  StartLineMasks(domains);
+  CensusOfViews(CensusFootprints(domains), CoarseCensusFootprints(domains));
   result.timings.Add("census_lsd", timer.ElapsedMs());
 
   // 4. Per domain: matching cost, SGM, WTA, ray-plane depth with the domain's planes; fused

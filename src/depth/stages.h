@@ -128,30 +128,38 @@ void SgmReference(const std::uint8_t* cost, int width, int height, int num_plane
 
 // Growable scratch array without value-initialisation (no zeroing pass over hundreds of MB; every
 // element is written before it is read). Grows on demand, never shrinks.
-// The memory is mapped with MAP_POPULATE: the kernel provides all pages in one call instead of one
-// page fault per 4 KiB on first touch (tens of thousands of faults for the cost and SGM volumes,
-// which made the first run of an engine ~1.3x slower than the later ones). Advised as transparent
-// huge pages where the kernel offers them.
+// The mapping is advised as transparent huge pages (where the kernel offers them) and then
+// populated in one call (MADV_POPULATE_WRITE; touching a byte per page where the kernel lacks
+// it): a first run pays a few hundred 2 MiB faults instead of one page fault per 4 KiB (tens of
+// thousands for the cost and SGM volumes). Sizes are rounded up to whole 2 MiB pages so the
+// kernel can align the mapping for them.
 template <typename T>
 class ScratchArray {
  public:
   T* Get(std::size_t n) {
     if (n > size_) {
-      const std::size_t bytes = n * sizeof(T);
-      void* p = mmap(nullptr, bytes, PROT_READ | PROT_WRITE,
-                     MAP_PRIVATE | MAP_ANONYMOUS | MAP_POPULATE, -1, 0);
+      constexpr std::size_t kHugePage = std::size_t{2} << 20;
+      const std::size_t bytes = (n * sizeof(T) + kHugePage - 1) / kHugePage * kHugePage;
+      void* p = mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
       SKYSWEEP_CHECK(p != MAP_FAILED) << "cannot allocate " << bytes << " bytes of depth scratch";
 #ifdef MADV_HUGEPAGE
       madvise(p, bytes, MADV_HUGEPAGE);
 #endif
+      Populate(static_cast<char*>(p), bytes);
       data_ = std::unique_ptr<T, Unmap>(static_cast<T*>(p), Unmap{bytes});
-      size_ = n;
+      size_ = bytes / sizeof(T);
     }
     return data_.get();
   }
   std::size_t size() const { return size_; }
 
  private:
+  static void Populate(char* p, std::size_t bytes) {
+#ifdef MADV_POPULATE_WRITE
+    if (madvise(p, bytes, MADV_POPULATE_WRITE) == 0) return;
+#endif
+    for (std::size_t i = 0; i < bytes; i += 4096) p[i] = 0;
+  }
   struct Unmap {
     std::size_t bytes = 0;
     void operator()(T* p) const { munmap(p, bytes); }
