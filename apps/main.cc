@@ -12,14 +12,13 @@
 
 namespace {
 
-// The detector subcommands run in the LibTorch module, loaded only for them.
+// Training and evaluation run in the LibTorch module, loaded only for them.
 int RunInTorchModule(const char* name, int argc, char** argv) {
   return skysweep::pipeline::LoadTorchModule(std::string("skysweep ") + name)
       .run_command(name, argc, argv);
 }
 int RunTrain(int argc, char** argv) { return RunInTorchModule("train", argc, argv); }
 int RunEvalDetect(int argc, char** argv) { return RunInTorchModule("eval-detect", argc, argv); }
-int RunDetect(int argc, char** argv) { return RunInTorchModule("detect", argc, argv); }
 
 struct Command {
   const char* name;
@@ -41,7 +40,8 @@ constexpr Command kCommands[] = {
      skysweep::apps::RunDepthCommand},
     {"train", "train the Faster R-CNN building detector from a JSON config", RunTrain},
     {"eval-detect", "evaluate a detector model: AP50, COCO AP, PR curve", RunEvalDetect},
-    {"detect", "detect buildings in an image -> RoI JSON (+ overlay)", RunDetect},
+    {"detect", "detect buildings in an image -> RoI JSON (+ overlay)",
+     skysweep::apps::RunDetectCommand},
     {"plot-pr", "several precision-recall curves (eval-detect output) in one plot",
      skysweep::apps::RunPlotPrCommand},
     {"run", "the end-to-end job: detect buildings and estimate selective depth for a sequence",

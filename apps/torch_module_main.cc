@@ -1,6 +1,7 @@
-// Entry point of the LibTorch module libskysweep_torch.so (pipeline/torch_module.h): the detector
-// subcommands, the detector RoI source and the TF.js weight import, reached by the program
-// through one exported table.
+// Entry point of the LibTorch module libskysweep_torch.so (pipeline/torch_module.h): the training
+// and evaluation subcommands, the detector RoI source, the detector behind ModuleDetector
+// (`detect`, Python) and the TF.js weight import, reached by the program through one exported
+// table.
 #include <string_view>
 
 #include "commands/commands.h"
@@ -24,6 +25,12 @@ class LoadedDetector final : public skysweep::pipeline::ModuleDetector {
                                     const skysweep::detect::DetectOptions& options) const override {
     return detector_->Detect(image, options);
   }
+  std::vector<skysweep::Roi> Outlines(
+      skysweep::ImageView<const std::uint8_t> image, const std::vector<skysweep::Roi>& boxes,
+      const skysweep::detect::DetectOptions& options) const override {
+    return detector_->Outlines(image, boxes, options);
+  }
+  bool has_masks() const override { return detector_->has_masks(); }
   const skysweep::detect::DetectorConfig& config() const override { return detector_->config(); }
 
  private:
@@ -38,7 +45,6 @@ int RunCommand(const char* name, int argc, char** argv) {
   const std::string_view n = name;
   if (n == "train") return skysweep::apps::RunTrainCommand(argc, argv);
   if (n == "eval-detect") return skysweep::apps::RunEvalDetectCommand(argc, argv);
-  if (n == "detect") return skysweep::apps::RunDetectCommand(argc, argv);
   SKYSWEEP_FAIL() << "the LibTorch module has no command '" << n << "'";
   return 2;
 }

@@ -8,11 +8,11 @@ int RunInfoCommand(int argc, char** argv);
 int RunImportCommand(int argc, char** argv);
 int RunDepthCommand(int argc, char** argv);
 int RunSynthCommand(int argc, char** argv);
-// Detector commands: compiled into the LibTorch module (pipeline/torch_module.h), which the
+int RunDetectCommand(int argc, char** argv);  // its detector comes from the LibTorch module
+// Training and evaluation: compiled into the LibTorch module (pipeline/torch_module.h), which the
 // program loads to run them.
 int RunTrainCommand(int argc, char** argv);
 int RunEvalDetectCommand(int argc, char** argv);
-int RunDetectCommand(int argc, char** argv);
 int RunPlotPrCommand(int argc, char** argv);  // torch-free: PR curves of eval-detect in one plot
 int RunRunCommand(int argc, char** argv);
 int RunChangeCommand(int argc, char** argv);  // torch-free: change detection of a run folder

@@ -48,22 +48,26 @@ __all__ = [
     "HAVE_TORCH", "Camera", "ColmapCamera", "ColmapImage", "DepthEngine", "DepthOptions",
     "DepthResult", "Detector", "KeyFrameJob", "PlaneSet", "RunOptions", "SparseModel",
     "allocator_policy", "default_model_path", "depth_range_from_points", "get_num_threads", "make_run_options",
-    "read_model", "run_sequence", "set_log_level", "set_num_threads", "simd_level", "synth",
+    "read_model", "run_detect", "run_sequence", "set_log_level", "set_num_threads", "simd_level",
+    "synth",
 ]
 
 if HAVE_TORCH:
-    from ._skysweep import Detector  # noqa: F401
+    from ._skysweep import Detector, run_detect  # noqa: F401
 else:
+    _NO_TORCH = ("this skysweep was built without LibTorch (SKYSWEEP_WITH_TORCH=OFF): "
+                 "the detector is not available")
 
     class Detector:
         """Faster R-CNN building detector: not available, this skysweep was built without
         LibTorch (SKYSWEEP_WITH_TORCH=OFF). Use full-image depth or RoI files instead."""
 
         def __init__(self, *args, **kwargs):
-            raise RuntimeError(
-                "this skysweep was built without LibTorch (SKYSWEEP_WITH_TORCH=OFF): "
-                "the detector is not available"
-            )
+            raise RuntimeError(_NO_TORCH)
+
+    def run_detect(*args, **kwargs):
+        """`skysweep detect`: not available without LibTorch (see Detector)."""
+        raise RuntimeError(_NO_TORCH)
 
 
 def make_run_options(sparse_dir, images_dir, out_dir, depth=None, **options):

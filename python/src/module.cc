@@ -7,6 +7,7 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+#include <pybind11/stl/filesystem.h>
 
 #include <atomic>
 #include <chrono>
@@ -14,6 +15,7 @@
 #include <filesystem>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <thread>
 
 #include "skysweep/core/allocator.h"
@@ -22,6 +24,7 @@
 #include "skysweep/core/parallel.h"
 #include "skysweep/depth/depth_engine.h"
 #include "skysweep/io/sparse_model.h"
+#include "skysweep/pipeline/detect_job.h"
 #include "skysweep/pipeline/key_frame_job.h"
 #include "skysweep/pipeline/pipeline.h"
 #include "skysweep/synth/synth.h"
@@ -34,6 +37,7 @@ namespace py = pybind11;
 namespace skysweep::python {
 namespace {
 
+namespace fs = std::filesystem;
 using nlohmann::json;
 
 // A file could not be read or written (raised as OSError).
@@ -143,6 +147,21 @@ std::vector<Roi> RoisFromPython(const py::object& obj) {
 py::list RoisToPython(const std::vector<Roi>& rois) {
   py::list out;
   for (const Roi& r : rois) out.append(py::make_tuple(r.x0, r.y0, r.x1, r.y1, r.score));
+  return out;
+}
+
+// (x0, y0, x1, y1, score, outline) per RoI, the outline a list of polygons of (x, y).
+py::list RoisWithOutlinesToPython(const std::vector<Roi>& rois) {
+  py::list out;
+  for (const Roi& r : rois) {
+    py::list outline;
+    for (const Polygon& p : r.outline) {
+      py::list vertices;
+      for (const auto& v : p) vertices.append(py::make_tuple(v[0], v[1]));
+      outline.append(vertices);
+    }
+    out.append(py::make_tuple(r.x0, r.y0, r.x1, r.y1, r.score, outline));
+  }
   return out;
 }
 
@@ -708,6 +727,56 @@ cameras: five Camera. rois: boxes in reference-image pixels; None = the full ima
   m.def("simd_level", &depth::ActiveSimdLevel, "'avx512', 'avx2' or 'scalar'.");
 }
 
+#ifdef SKYSWEEP_HAVE_TORCH
+// pipeline::RunDetect from keyword arguments (the flags of `skysweep detect`).
+// Optional paths are None when not given (an empty path would come back from Python as ".").
+using OptionalPath = std::optional<fs::path>;
+py::dict RunDetect(const fs::path& model_path, const fs::path& image_path, const fs::path& out_path,
+                   const OptionalPath& overlay_path, const OptionalPath& mask_path,
+                   const OptionalPath& boxes_path, float score_threshold, double scale,
+                   int tile_width, int tile_height, const std::string& nms, double nms_iou,
+                   int max_proposals, int num_threads, bool masks) {
+  const auto text = [](const OptionalPath& p) { return p ? p->string() : std::string(); };
+  pipeline::DetectRequest r;
+  r.model_path = model_path.string();
+  r.image_path = image_path.string();
+  r.out_path = out_path.string();
+  r.overlay_path = text(overlay_path);
+  r.mask_path = text(mask_path);
+  r.boxes_path = text(boxes_path);
+  r.detect.score_threshold = score_threshold;
+  r.detect.scale = scale;
+  r.detect.tile_width = tile_width;
+  r.detect.tile_height = tile_height;
+  r.detect.nms.method = detect::NmsMethodFromString(nms);
+  r.detect.nms.iou_threshold = nms_iou;
+  r.detect.max_proposals = max_proposals;
+  r.detect.num_threads = num_threads;
+  r.detect.masks = masks;
+  const std::string error = r.Validate();
+  if (!error.empty()) throw py::value_error(error);
+  RequirePath(r.model_path, "detector model file");
+  RequirePath(r.image_path, "image file");
+  pipeline::DetectRunResult out;
+  {
+    py::gil_scoped_release release;
+    out = FileCall([&] { return pipeline::RunDetect(r); });
+  }
+  const auto path_or_none = [](const std::string& p) -> py::object {
+    return p.empty() ? py::object(py::none()) : py::object(py::str(p));
+  };
+  py::dict d;
+  d["num_buildings"] = out.num_buildings;
+  d["rois"] = RoisWithOutlinesToPython(out.rois.rois);
+  d["width"] = out.rois.width;
+  d["height"] = out.rois.height;
+  d["out_path"] = out.out_path;
+  d["mask_path"] = path_or_none(out.mask_path);
+  d["overlay_path"] = path_or_none(out.overlay_path);
+  return d;
+}
+#endif
+
 void BindDetect(py::module_& m) {
 #ifdef SKYSWEEP_HAVE_TORCH
   struct PyDetector {
@@ -753,17 +822,7 @@ scale 0 = the model's own input size.)doc")
       .def(
           "detect_outlines",
           [](const PyDetector& d, const py::object& image) {
-            py::list out;
-            for (const Roi& r : DetectWithoutGil(d, image)) {
-              py::list outline;
-              for (const Polygon& p : r.outline) {
-                py::list vertices;
-                for (const auto& v : p) vertices.append(py::make_tuple(v[0], v[1]));
-                outline.append(vertices);
-              }
-              out.append(py::make_tuple(r.x0, r.y0, r.x1, r.y1, r.score, outline));
-            }
-            return out;
+            return RoisWithOutlinesToPython(DetectWithoutGil(d, image));
           },
           py::arg("image"),
           "Boxes with building outlines: (x0, y0, x1, y1, score, outline), outline a list of "
@@ -776,6 +835,23 @@ scale 0 = the model's own input size.)doc")
                                return JsonToPython(json::parse(d.detector->config().ToJson()));
                              })
       .def_property_readonly("model_path", [](const PyDetector& d) { return d.path; });
+  const detect::DetectOptions defaults;  // the keyword defaults are those of DetectOptions
+  m.def("run_detect", &RunDetect, py::arg("model_path"), py::arg("image_path"), py::arg("out_path"),
+        py::kw_only(), py::arg("overlay_path") = py::none(), py::arg("mask_path") = py::none(),
+        py::arg("boxes_path") = py::none(), py::arg("score_threshold") = defaults.score_threshold,
+        py::arg("scale") = defaults.scale, py::arg("tile_width") = defaults.tile_width,
+        py::arg("tile_height") = defaults.tile_height,
+        py::arg("nms") = std::string(detect::ToString(defaults.nms.method)),
+        py::arg("nms_iou") = defaults.nms.iou_threshold,
+        py::arg("max_proposals") = defaults.max_proposals,
+        py::arg("num_threads") = defaults.num_threads, py::arg("masks") = defaults.masks,
+        R"doc(
+`skysweep detect`: detects the buildings of the image (or, with boxes_path, outlines the boxes of
+that RoI JSON) and writes out_path (RoI JSON), the mask image of a model with a mask head
+(mask_path; default: out_path with .json replaced by _mask.png) and, with overlay_path, the image
+with the boxes drawn, the same bytes as the CLI. Returns a dict: num_buildings, rois (as
+Detector.detect_outlines), width, height, and out_path, mask_path, overlay_path (None when not
+written).)doc");
   m.attr("HAVE_TORCH") = true;
 #else
   m.attr("HAVE_TORCH") = false;

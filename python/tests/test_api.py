@@ -4,13 +4,14 @@ import filecmp
 import json
 import os
 import pickle
+import subprocess
 import threading
 
 import numpy as np
 import pytest
 
 import skysweep
-from conftest import FLIGHT_ARGS, skysweep_run, synth_flight
+from conftest import FLIGHT_ARGS, skysweep_binary, skysweep_run, synth_flight
 
 W, H = 160, 96
 RENDER = dict(frames=5, width=W, height=H, render={"shadows": False, "supersampling": 1})
@@ -360,6 +361,41 @@ def test_detector_matches_pipeline(tmp_path):
         skysweep.Detector(str(tmp_path / "missing.skym"))
     with pytest.raises(ValueError, match="uint8"):
         det.detect(image.astype(np.float32))
+
+
+@pytest.mark.skipif(not skysweep.HAVE_TORCH, reason="built without LibTorch")
+def test_run_detect_writes_what_the_cli_writes(tmp_path):
+    model = shipped_model()
+    opts = dict(frames=5, width=640, height=360, render={"shadows": False, "supersampling": 1})
+    skysweep.synth.write_flight(str(tmp_path / "flight"), seed=1, **opts)
+    image = tmp_path / "flight" / "images" / "000002.png"
+    (tmp_path / "py").mkdir()
+    (tmp_path / "cli").mkdir()
+    out = skysweep.run_detect(model, image, tmp_path / "py" / "rois.json",
+                              overlay_path=tmp_path / "py" / "overlay.png", num_threads=2)
+    rois = json.loads((tmp_path / "py" / "rois.json").read_text())
+    assert out["num_buildings"] == len(out["rois"]) == len(rois["rois"]) > 0
+    assert (out["width"], out["height"]) == (rois["width"], rois["height"]) == (640, 360)
+    assert out["out_path"] == str(tmp_path / "py" / "rois.json")
+    assert out["overlay_path"] == str(tmp_path / "py" / "overlay.png")
+    mask = tmp_path / "py" / "rois_mask.png"  # models with a mask head
+    assert out["mask_path"] == (str(mask) if mask.exists() else None)
+    subprocess.run([skysweep_binary(), "detect", "--model", model, "--image", str(image),
+                    "--out", str(tmp_path / "cli" / "rois.json"),
+                    "--overlay", str(tmp_path / "cli" / "overlay.png"), "--threads", "2"],
+                   check=True, stdout=subprocess.DEVNULL)
+    written = sorted(p.name for p in (tmp_path / "py").iterdir())
+    assert written == sorted(p.name for p in (tmp_path / "cli").iterdir())
+    for name in written:
+        assert filecmp.cmp(tmp_path / "py" / name, tmp_path / "cli" / name, shallow=False), name
+    with pytest.raises(ValueError, match="boxes_path"):
+        skysweep.run_detect(model, image, tmp_path / "bad.json",
+                            boxes_path=tmp_path / "py" / "rois.json", masks=False)
+    with pytest.raises(ValueError, match="NMS method"):
+        skysweep.run_detect(model, image, tmp_path / "bad.json", nms="soft")
+    with pytest.raises(OSError, match="no such"):
+        skysweep.run_detect(tmp_path / "missing.skym", image, tmp_path / "bad.json")
+    assert not (tmp_path / "bad.json").exists()
 
 
 @pytest.mark.skipif(not skysweep.HAVE_TORCH, reason="built without LibTorch")

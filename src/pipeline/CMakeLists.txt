@@ -1,9 +1,10 @@
 skysweep_add_library(pipeline
-  SOURCES change_run.cc depth_job.cc frame_feed.cc frame_input.cc key_frame_job.cc key_frames.cc mask_filter.cc
+  SOURCES change_run.cc depth_job.cc detect_job.cc frame_feed.cc frame_input.cc key_frame_job.cc key_frames.cc mask_filter.cc
           camera_catalog.cc pipeline.cc report.cc roi_source_files.cc roi_tracker.cc run_journal.cc
           run_options.cc torch_module.cc
-  DEPS skysweep::core skysweep::io skysweep::depth skysweep::change nlohmann_json::nlohmann_json
-  PRIVATE_DEPS skysweep::detect_core ${OpenCV_LIBS} ${CMAKE_DL_LIBS})
+  DEPS skysweep::core skysweep::io skysweep::depth skysweep::change skysweep::detect_core
+       nlohmann_json::nlohmann_json
+  PRIVATE_DEPS ${OpenCV_LIBS} ${CMAKE_DL_LIBS})
 target_compile_definitions(skysweep_pipeline PRIVATE
   SKYSWEEP_SOURCE_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 if(SKYSWEEP_WITH_TORCH)
@@ -15,9 +16,13 @@ endif()
 
 skysweep_add_test(pipeline_test
   SOURCES key_frames_test.cc frame_feed_test.cc report_test.cc pipeline_test.cc key_frame_job_test.cc
-          roi_tracker_test.cc change_run_test.cc resume_test.cc
+          roi_tracker_test.cc change_run_test.cc resume_test.cc detect_job_test.cc
   DEPS skysweep::pipeline skysweep::io skysweep::synth nlohmann_json::nlohmann_json
        opencv_imgcodecs)
+if(SKYSWEEP_WITH_TORCH AND TARGET pipeline_test)
+  # detect_job_test runs the shipped detector through the LibTorch module (apps/ builds it).
+  target_compile_definitions(pipeline_test PRIVATE SKYSWEEP_WITH_TORCH=1)
+endif()
 
 # Opens the run report in headless Chromium (skips without it).
 skysweep_add_test(report_browser_test

@@ -20,12 +20,17 @@ class ModuleDetector {
   // detect::Detector::Detect.
   virtual std::vector<Roi> Detect(ImageView<const std::uint8_t> image,
                                   const detect::DetectOptions& options) const = 0;
+  // detect::Detector::Outlines.
+  virtual std::vector<Roi> Outlines(ImageView<const std::uint8_t> image,
+                                    const std::vector<Roi>& boxes,
+                                    const detect::DetectOptions& options) const = 0;
+  virtual bool has_masks() const = 0;
   virtual const detect::DetectorConfig& config() const = 0;
 };
 
 // The module's entry points (one table; the module and the program are built together).
 struct TorchModule {
-  // train | eval-detect | detect | import-tfjs-backbone: the CLI subcommand (argv[0] = its name).
+  // train | eval-detect: the CLI subcommand (argv[0] = its name).
   int (*run_command)(const char* name, int argc, char** argv) = nullptr;
   // The detector as a RoI source (InputError when the model cannot be loaded).
   std::unique_ptr<RoiSource> (*make_detector_roi_source)(const std::string& model_path,
