@@ -6,6 +6,8 @@
 // 960x540. The peer runs on the (unrectified) pair 0003/0004 - only its time is compared.
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -14,6 +16,7 @@
 #include <map>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -192,6 +195,54 @@ void BM_StereoSgbm(benchmark::State& state, const std::string& label, int mode) 
   GetResults().median_ms[label] = Median(totals);
 }
 
+void RegisterPeerBenchmarks() {
+  benchmark::RegisterBenchmark("peer/StereoSGBM_MODE_HH", BM_StereoSgbm, std::string("hh"),
+                               static_cast<int>(cv::StereoSGBM::MODE_HH))
+      ->Unit(benchmark::kMillisecond)
+      ->Iterations(3)
+      ->UseRealTime();
+  benchmark::RegisterBenchmark("peer/StereoSGBM_MODE_SGBM", BM_StereoSgbm, std::string("sgbm"),
+                               static_cast<int>(cv::StereoSGBM::MODE_SGBM))
+      ->Unit(benchmark::kMillisecond)
+      ->Iterations(3)
+      ->UseRealTime();
+}
+
+// The peer's benchmarks run in a child process with a fresh heap: StereoSGBM MODE_HH is fast only
+// when its per-call buffers come from the heap top the 256 MiB top pad leaves (core/allocator.h),
+// and whether they can depends on what the process allocated before, so after the engine's runs
+// its time varied between 0.2 and 1 s. The child sends its medians back as "label value" lines.
+void RunPeerInChild(int argc, char** argv) {
+  int fds[2];
+  if (pipe(fds) != 0) return;
+  std::fflush(stdout);
+  const pid_t pid = fork();
+  if (pid == 0) {
+    close(fds[0]);
+    RegisterPeerBenchmarks();
+    benchmark::Initialize(&argc, argv);
+    benchmark::RunSpecifiedBenchmarks();
+    benchmark::Shutdown();
+    std::string out;
+    for (const auto& [label, ms] : GetResults().median_ms) {
+      out += label + " " + std::to_string(ms) + "\n";
+    }
+    if (write(fds[1], out.data(), out.size()) < 0) _exit(1);
+    std::fflush(stdout);
+    _exit(0);
+  }
+  close(fds[1]);
+  std::string text;
+  char buf[4096];
+  for (ssize_t n; (n = read(fds[0], buf, sizeof buf)) > 0;) text.append(buf, n);
+  close(fds[0]);
+  waitpid(pid, nullptr, 0);
+  std::istringstream lines(text);
+  std::string label;
+  double ms = 0;
+  while (lines >> label >> ms) GetResults().median_ms[label] = ms;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -200,7 +251,8 @@ int main(int argc, char** argv) {
   const AllocatorPolicy policy = skysweep::TuneAllocator();
   std::printf("allocator: %s\n", policy.tuned ? "tuned (core/allocator.h), both sides"
                                               : ("glibc defaults: " + policy.reason).c_str());
-  // Ours first, so peak RSS after them is the engine's own (the peer allocates afterwards).
+  RunPeerInChild(argc, argv);
+  // The engine's runs; peak RSS after them is the engine's own (the peer ran in the child).
   benchmark::RegisterBenchmark("depth/full", BM_Depth, std::string("full"), 0, 1, false)
       ->Unit(benchmark::kMillisecond)
       ->Iterations(5)
@@ -227,16 +279,6 @@ int main(int argc, char** argv) {
                                false)
       ->Unit(benchmark::kMillisecond)
       ->Iterations(5)
-      ->UseRealTime();
-  benchmark::RegisterBenchmark("peer/StereoSGBM_MODE_HH", BM_StereoSgbm, std::string("hh"),
-                               static_cast<int>(cv::StereoSGBM::MODE_HH))
-      ->Unit(benchmark::kMillisecond)
-      ->Iterations(3)
-      ->UseRealTime();
-  benchmark::RegisterBenchmark("peer/StereoSGBM_MODE_SGBM", BM_StereoSgbm, std::string("sgbm"),
-                               static_cast<int>(cv::StereoSGBM::MODE_SGBM))
-      ->Unit(benchmark::kMillisecond)
-      ->Iterations(3)
       ->UseRealTime();
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
