@@ -175,6 +175,8 @@ class DepthEngineImpl final : public DepthEngine {
   // runs, so the LSD (the longest single task) keeps a core to itself.
   int ThreadsBesideLineMasks() const;
   SgmParams Penalties() const;
+  // dom_index_, dom_conf_, dom_depth_ at the domain's size (kept when it matches).
+  void ResizeDomainMaps(int width, int height);
 
   DepthOptions options_;
   std::array<ImageU8, 5> gray_;       // 0 = reference, 1..4 = matching 0..3
@@ -358,6 +360,13 @@ void DepthEngineImpl::ComputeCost(const CostInput& in, const PixelRect& rect, st
   }
 }
 
+void DepthEngineImpl::ResizeDomainMaps(int width, int height) {
+  if (dom_index_.width() == width && dom_index_.height() == height) return;
+  dom_index_.Reset(width, height);
+  dom_conf_.Reset(width, height);
+  dom_depth_.Reset(width, height);
+}
+
 // DepthOptions' penalties are in bits per view, the SGM kernels' in half-bits (stages.h).
 SgmParams DepthEngineImpl::Penalties() const {
   return SgmParams{static_cast<int>(std::lround(2 * options_.p1)),
@@ -393,11 +402,7 @@ void DepthEngineImpl::MatchDomain(const SgmDomain& domain, int index, StageTimin
   timings->Add("sgm", timer.ElapsedMs());
 
   timer.Restart();
-  if (dom_index_.width() != dw || dom_index_.height() != dh) {
-    dom_index_.Reset(dw, dh);
-    dom_conf_.Reset(dw, dh);
-    dom_depth_.Reset(dw, dh);
-  }
+  ResizeDomainMaps(dw, dh);
   const std::uint8_t* refinable = sweep.refinable.data();
   if (simd) {
     Wta(sum, dw, dh, D, refinable, o.refine, dom_index_.view(), dom_conf_.view(), threads);
@@ -478,11 +483,7 @@ void DepthEngineImpl::MatchDomainCoarseToFine(const SgmDomain& domain, int index
   timings->Add("sgm", timer.ElapsedMs());
 
   timer.Restart();
-  if (dom_index_.width() != dw || dom_index_.height() != dh) {
-    dom_index_.Reset(dw, dh);
-    dom_conf_.Reset(dw, dh);
-    dom_depth_.Reset(dw, dh);
-  }
+  ResizeDomainMaps(dw, dh);
   if (o.use_simd) {
     WtaBand(sum, bands_, dw, dh, sweep.refinable.data(), o.refine, dom_index_.view(),
             dom_conf_.view(), threads);

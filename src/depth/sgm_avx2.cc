@@ -12,6 +12,8 @@
 
 // Everything below is compiled for AVX2 only (simd_target.h); the headers above stay baseline.
 SKYSWEEP_TARGET_AVX2_BEGIN
+#include "depth/sgm_avx2_step.h"
+#include "depth/sgm_group_rows.h"
 
 namespace skysweep::depth {
 namespace {
@@ -20,30 +22,20 @@ namespace {
 constexpr int kPad = 16;
 inline int SlotSize(int num_planes) { return num_planes + 2 * kPad; }
 
-inline std::uint16_t HorizontalMin(__m256i v) {
-  const __m128i m = _mm_min_epu16(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1));
-  return static_cast<std::uint16_t>(_mm_cvtsi128_si32(_mm_minpos_epu16(m)) & 0xFFFF);
-}
 }  // namespace
 
 std::size_t SgmGroupBufferElements(int width, int num_planes) {
-  // 1 horizontal row + 3 x 2 rows of slots + the zero slot + 7 rows of minima.
-  return static_cast<std::size_t>(7 * width + 1) * SlotSize(num_planes) + 7 * width + 16;
+  return internal::SgmGroupRows::Elements(width, SlotSize(num_planes));
 }
 
 void SgmGroupAvx2(const std::uint8_t* cost, int width, int height, int num_planes,
                   const std::uint8_t* line_mask, const SgmParams& params, int sign, int row_begin,
                   int row_end, bool accumulate, std::uint16_t* sum, std::uint16_t* buffer) {
   const int D = num_planes, Ds = SlotSize(D), w = width, S = sign;
-  const std::size_t row = static_cast<std::size_t>(w) * Ds;
-  std::uint16_t* hrow = buffer;
-  std::uint16_t* prev[3] = {buffer + row, buffer + 2 * row, buffer + 3 * row};
-  std::uint16_t* cur[3] = {buffer + 4 * row, buffer + 5 * row, buffer + 6 * row};
-  std::uint16_t* zero = buffer + 7 * row;
-  std::uint16_t* minima = zero + Ds;
-  std::uint16_t* hmin = minima;
-  std::uint16_t* mprev[3] = {minima + w, minima + 2 * w, minima + 3 * w};
-  std::uint16_t* mcur[3] = {minima + 4 * w, minima + 5 * w, minima + 6 * w};
+  internal::SgmGroupRows rows(buffer, w, Ds);
+  std::uint16_t* const hrow = rows.hrow;
+  std::uint16_t* const zero = rows.zero;
+  std::uint16_t* const hmin = rows.hmin;
   if (row_begin == 0) {
     // Pads of every slot = 0xFFFF, the zero slot's planes = 0.
     for (std::size_t s = 0; s < static_cast<std::size_t>(7 * w + 1); ++s) {
@@ -54,12 +46,7 @@ void SgmGroupAvx2(const std::uint8_t* cost, int width, int height, int num_plane
   }
   // The previous / current row buffers alternate every row: after an odd number of rows the
   // previous row of the sweep is in cur[].
-  if (row_begin % 2 != 0) {
-    for (int j = 0; j < 3; ++j) {
-      std::swap(prev[j], cur[j]);
-      std::swap(mprev[j], mcur[j]);
-    }
-  }
+  if (row_begin % 2 != 0) rows.NextRow();
   const __m256i p1v = _mm256_set1_epi16(static_cast<short>(params.p1_half_bits));
   const std::uint16_t* zp = zero + kPad;
 
@@ -78,14 +65,14 @@ void SgmGroupAvx2(const std::uint8_t* cost, int width, int height, int num_plane
       std::uint16_t pm[4];
       pr[0] = has_back ? hrow + (x - S) * Ds + kPad : zp;
       pm[0] = has_back ? hmin[x - S] : 0;
-      pr[1] = (has_row && has_back) ? prev[0] + (x - S) * Ds + kPad : zp;
-      pm[1] = (has_row && has_back) ? mprev[0][x - S] : 0;
-      pr[2] = has_row ? prev[1] + x * Ds + kPad : zp;
-      pm[2] = has_row ? mprev[1][x] : 0;
-      pr[3] = (has_row && has_fwd) ? prev[2] + (x + S) * Ds + kPad : zp;
-      pm[3] = (has_row && has_fwd) ? mprev[2][x + S] : 0;
-      std::uint16_t* out[4] = {hrow + x * Ds + kPad, cur[0] + x * Ds + kPad, cur[1] + x * Ds + kPad,
-                               cur[2] + x * Ds + kPad};
+      pr[1] = (has_row && has_back) ? rows.prev[0] + (x - S) * Ds + kPad : zp;
+      pm[1] = (has_row && has_back) ? rows.mprev[0][x - S] : 0;
+      pr[2] = has_row ? rows.prev[1] + x * Ds + kPad : zp;
+      pm[2] = has_row ? rows.mprev[1][x] : 0;
+      pr[3] = (has_row && has_fwd) ? rows.prev[2] + (x + S) * Ds + kPad : zp;
+      pm[3] = (has_row && has_fwd) ? rows.mprev[2][x + S] : 0;
+      std::uint16_t* out[4] = {hrow + x * Ds + kPad, rows.cur[0] + x * Ds + kPad,
+                               rows.cur[1] + x * Ds + kPad, rows.cur[2] + x * Ds + kPad};
       __m256i mins[4], mp[4], mp2[4];
       for (int j = 0; j < 4; ++j) {
         mins[j] = _mm256_set1_epi16(-1);
@@ -99,29 +86,17 @@ void SgmGroupAvx2(const std::uint8_t* cost, int width, int height, int num_plane
         __m256i acc = accumulate ? _mm256_loadu_si256(reinterpret_cast<const __m256i*>(s + k))
                                  : _mm256_setzero_si256();
         for (int j = 0; j < 4; ++j) {
-          const std::uint16_t* p = pr[j] + k;
-          const __m256i a = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
-          const __m256i am = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p - 1));
-          const __m256i ap = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 1));
-          __m256i t = _mm256_min_epu16(_mm256_adds_epu16(am, p1v), _mm256_adds_epu16(ap, p1v));
-          t = _mm256_min_epu16(t, a);
-          t = _mm256_min_epu16(t, mp2[j]);
-          const __m256i l = _mm256_sub_epi16(_mm256_add_epi16(cv, t), mp[j]);
+          const __m256i l = internal::PathStep16(pr[j] + k, cv, p1v, mp[j], mp2[j]);
           _mm256_storeu_si256(reinterpret_cast<__m256i*>(out[j] + k), l);
           mins[j] = _mm256_min_epu16(mins[j], l);
           acc = _mm256_add_epi16(acc, l);
         }
         _mm256_storeu_si256(reinterpret_cast<__m256i*>(s + k), acc);
       }
-      hmin[x] = HorizontalMin(mins[0]);
-      mcur[0][x] = HorizontalMin(mins[1]);
-      mcur[1][x] = HorizontalMin(mins[2]);
-      mcur[2][x] = HorizontalMin(mins[3]);
+      hmin[x] = internal::HorizontalMin16(mins[0]);
+      for (int j = 0; j < 3; ++j) rows.mcur[j][x] = internal::HorizontalMin16(mins[j + 1]);
     }
-    for (int j = 0; j < 3; ++j) {
-      std::swap(prev[j], cur[j]);
-      std::swap(mprev[j], mcur[j]);
-    }
+    rows.NextRow();
   }
 }
 

@@ -12,6 +12,7 @@
 
 // Everything below is compiled for AVX-512 only (simd_target.h); the headers above stay baseline.
 SKYSWEEP_TARGET_AVX512_BEGIN
+#include "depth/sgm_group_rows.h"
 
 namespace skysweep::depth {
 namespace {
@@ -32,15 +33,10 @@ void SgmGroupAvx512(const std::uint8_t* cost, int width, int height, int num_pla
                     const std::uint8_t* line_mask, const SgmParams& params, int sign, int row_begin,
                     int row_end, bool accumulate, std::uint16_t* sum, std::uint16_t* buffer) {
   const int D = num_planes, Ds = SlotSize(D), w = width, S = sign;
-  const std::size_t row = static_cast<std::size_t>(w) * Ds;
-  std::uint16_t* hrow = buffer;
-  std::uint16_t* prev[3] = {buffer + row, buffer + 2 * row, buffer + 3 * row};
-  std::uint16_t* cur[3] = {buffer + 4 * row, buffer + 5 * row, buffer + 6 * row};
-  std::uint16_t* zero = buffer + 7 * row;
-  std::uint16_t* minima = zero + Ds;
-  std::uint16_t* hmin = minima;
-  std::uint16_t* mprev[3] = {minima + w, minima + 2 * w, minima + 3 * w};
-  std::uint16_t* mcur[3] = {minima + 4 * w, minima + 5 * w, minima + 6 * w};
+  internal::SgmGroupRows rows(buffer, w, Ds);
+  std::uint16_t* const hrow = rows.hrow;
+  std::uint16_t* const zero = rows.zero;
+  std::uint16_t* const hmin = rows.hmin;
   if (row_begin == 0) {
     // Pads of every slot = 0xFFFF, the zero slot's planes = 0.
     for (std::size_t s = 0; s < static_cast<std::size_t>(7 * w + 1); ++s) {
@@ -51,12 +47,7 @@ void SgmGroupAvx512(const std::uint8_t* cost, int width, int height, int num_pla
   }
   // The previous / current row buffers alternate every row: after an odd number of rows the
   // previous row of the sweep is in cur[].
-  if (row_begin % 2 != 0) {
-    for (int j = 0; j < 3; ++j) {
-      std::swap(prev[j], cur[j]);
-      std::swap(mprev[j], mcur[j]);
-    }
-  }
+  if (row_begin % 2 != 0) rows.NextRow();
   const __m512i p1v = _mm512_set1_epi16(static_cast<short>(params.p1_half_bits));
   const std::uint16_t* zp = zero + kPad;
 
@@ -75,14 +66,14 @@ void SgmGroupAvx512(const std::uint8_t* cost, int width, int height, int num_pla
       std::uint16_t pm[4];
       pr[0] = has_back ? hrow + (x - S) * Ds + kPad : zp;
       pm[0] = has_back ? hmin[x - S] : 0;
-      pr[1] = (has_row && has_back) ? prev[0] + (x - S) * Ds + kPad : zp;
-      pm[1] = (has_row && has_back) ? mprev[0][x - S] : 0;
-      pr[2] = has_row ? prev[1] + x * Ds + kPad : zp;
-      pm[2] = has_row ? mprev[1][x] : 0;
-      pr[3] = (has_row && has_fwd) ? prev[2] + (x + S) * Ds + kPad : zp;
-      pm[3] = (has_row && has_fwd) ? mprev[2][x + S] : 0;
-      std::uint16_t* out[4] = {hrow + x * Ds + kPad, cur[0] + x * Ds + kPad, cur[1] + x * Ds + kPad,
-                               cur[2] + x * Ds + kPad};
+      pr[1] = (has_row && has_back) ? rows.prev[0] + (x - S) * Ds + kPad : zp;
+      pm[1] = (has_row && has_back) ? rows.mprev[0][x - S] : 0;
+      pr[2] = has_row ? rows.prev[1] + x * Ds + kPad : zp;
+      pm[2] = has_row ? rows.mprev[1][x] : 0;
+      pr[3] = (has_row && has_fwd) ? rows.prev[2] + (x + S) * Ds + kPad : zp;
+      pm[3] = (has_row && has_fwd) ? rows.mprev[2][x + S] : 0;
+      std::uint16_t* out[4] = {hrow + x * Ds + kPad, rows.cur[0] + x * Ds + kPad,
+                               rows.cur[1] + x * Ds + kPad, rows.cur[2] + x * Ds + kPad};
       __m512i mins[4], mp[4], mp2[4];
       for (int j = 0; j < 4; ++j) {
         mins[j] = _mm512_set1_epi16(-1);
@@ -110,14 +101,9 @@ void SgmGroupAvx512(const std::uint8_t* cost, int width, int height, int num_pla
         _mm512_storeu_si512(s + k, acc);
       }
       hmin[x] = HorizontalMin(mins[0]);
-      mcur[0][x] = HorizontalMin(mins[1]);
-      mcur[1][x] = HorizontalMin(mins[2]);
-      mcur[2][x] = HorizontalMin(mins[3]);
+      for (int j = 0; j < 3; ++j) rows.mcur[j][x] = HorizontalMin(mins[j + 1]);
     }
-    for (int j = 0; j < 3; ++j) {
-      std::swap(prev[j], cur[j]);
-      std::swap(mprev[j], mcur[j]);
-    }
+    rows.NextRow();
   }
 }
 

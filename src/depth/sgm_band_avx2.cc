@@ -16,16 +16,13 @@
 
 // Everything below is compiled for AVX2 only (simd_target.h); the headers above stay baseline.
 SKYSWEEP_TARGET_AVX2_BEGIN
+#include "depth/sgm_avx2_step.h"
+#include "depth/sgm_group_rows.h"
 
 namespace skysweep::depth {
 namespace {
 inline int BandPad(int band) { return band + 16; }
 inline int BandSlotSize(int band) { return band + 2 * BandPad(band); }
-
-inline std::uint16_t HorizontalMin16(__m256i v) {
-  const __m128i m = _mm_min_epu16(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1));
-  return static_cast<std::uint16_t>(_mm_cvtsi128_si32(_mm_minpos_epu16(m)) & 0xFFFF);
-}
 
 inline int ClampShift(int shift, int band) {
   return shift < -(band + 1) ? -(band + 1) : (shift > band + 1 ? band + 1 : shift);
@@ -33,9 +30,8 @@ inline int ClampShift(int shift, int band) {
 }  // namespace
 
 std::size_t SgmBandGroupBufferElements(int width, int max_band) {
-  // 1 horizontal row + 3 x 2 rows of slots + the zero slot + 7 rows of minima + 7 rows of the
-  // slots' band sizes.
-  return static_cast<std::size_t>(7 * width + 1) * BandSlotSize(max_band) + 14 * width + 16;
+  // The group's rows (sgm_group_rows.h) + 7 rows of the slots' band sizes.
+  return internal::SgmGroupRows::Elements(width, BandSlotSize(max_band)) + 7 * width;
 }
 
 void SgmBandGroupAvx2(const std::uint8_t* cost, const PlaneBands& bands, int width, int height,
@@ -43,32 +39,25 @@ void SgmBandGroupAvx2(const std::uint8_t* cost, const PlaneBands& bands, int wid
                       int row_begin, int row_end, bool accumulate, std::uint16_t* sum,
                       std::uint16_t* buffer) {
   const int M = bands.max_count, pad = BandPad(M), Ds = BandSlotSize(M), w = width, S = sign;
-  const std::size_t row = static_cast<std::size_t>(w) * Ds;
-  std::uint16_t* hrow = buffer;
-  std::uint16_t* prev[3] = {buffer + row, buffer + 2 * row, buffer + 3 * row};
-  std::uint16_t* cur[3] = {buffer + 4 * row, buffer + 5 * row, buffer + 6 * row};
-  std::uint16_t* zero = buffer + 7 * row;
-  std::uint16_t* minima = zero + Ds;
-  std::uint16_t* hmin = minima;
-  std::uint16_t* mprev[3] = {minima + w, minima + 2 * w, minima + 3 * w};
-  std::uint16_t* mcur[3] = {minima + 4 * w, minima + 5 * w, minima + 6 * w};
-  // The band size each slot holds (its planes beyond it are 0xFFFF), same row order as above.
-  std::uint16_t* sizes = minima + 7 * w;
+  internal::SgmGroupRows rows(buffer, w, Ds);
+  std::uint16_t* const hrow = rows.hrow;
+  std::uint16_t* const zero = rows.zero;
+  std::uint16_t* const hmin = rows.hmin;
+  // The band size each slot holds (its planes beyond it are 0xFFFF), same row order as the slots.
+  std::uint16_t* sizes = rows.end;
   std::uint16_t* hsize = sizes;
   std::uint16_t* sprev[3] = {sizes + w, sizes + 2 * w, sizes + 3 * w};
   std::uint16_t* scur[3] = {sizes + 4 * w, sizes + 5 * w, sizes + 6 * w};
   if (row_begin == 0) {
-    std::fill(buffer, buffer + static_cast<std::size_t>(7 * w + 1) * Ds, std::uint16_t{0xFFFF});
+    std::fill(buffer, rows.hmin, std::uint16_t{0xFFFF});  // every slot, the zero slot too
     std::fill(zero + pad, zero + pad + M, std::uint16_t{0});
     std::fill(sizes, sizes + 7 * w, std::uint16_t{0});
   }
-  if (row_begin % 2 != 0) {
-    for (int j = 0; j < 3; ++j) {
-      std::swap(prev[j], cur[j]);
-      std::swap(mprev[j], mcur[j]);
-      std::swap(sprev[j], scur[j]);
-    }
-  }
+  const auto next_row = [&] {
+    rows.NextRow();
+    for (int j = 0; j < 3; ++j) std::swap(sprev[j], scur[j]);
+  };
+  if (row_begin % 2 != 0) next_row();
   const __m256i p1v = _mm256_set1_epi16(static_cast<short>(params.p1_half_bits));
   const __m256i infinite = _mm256_set1_epi16(-1);
   const std::uint16_t* zp = zero + pad;
@@ -96,14 +85,14 @@ void SgmBandGroupAvx2(const std::uint8_t* cost, const PlaneBands& bands, int wid
       std::uint16_t pm[4];
       pr[0] = has_back ? at(hrow, x - S, row_i + x - S) : zp;
       pm[0] = has_back ? hmin[x - S] : 0;
-      pr[1] = (has_row && has_back) ? at(prev[0], x - S, prev_row_i + x - S) : zp;
-      pm[1] = (has_row && has_back) ? mprev[0][x - S] : 0;
-      pr[2] = has_row ? at(prev[1], x, prev_row_i + x) : zp;
-      pm[2] = has_row ? mprev[1][x] : 0;
-      pr[3] = (has_row && has_fwd) ? at(prev[2], x + S, prev_row_i + x + S) : zp;
-      pm[3] = (has_row && has_fwd) ? mprev[2][x + S] : 0;
-      std::uint16_t* out[4] = {hrow + x * Ds + pad, cur[0] + x * Ds + pad, cur[1] + x * Ds + pad,
-                               cur[2] + x * Ds + pad};
+      pr[1] = (has_row && has_back) ? at(rows.prev[0], x - S, prev_row_i + x - S) : zp;
+      pm[1] = (has_row && has_back) ? rows.mprev[0][x - S] : 0;
+      pr[2] = has_row ? at(rows.prev[1], x, prev_row_i + x) : zp;
+      pm[2] = has_row ? rows.mprev[1][x] : 0;
+      pr[3] = (has_row && has_fwd) ? at(rows.prev[2], x + S, prev_row_i + x + S) : zp;
+      pm[3] = (has_row && has_fwd) ? rows.mprev[2][x + S] : 0;
+      std::uint16_t* out[4] = {hrow + x * Ds + pad, rows.cur[0] + x * Ds + pad,
+                               rows.cur[1] + x * Ds + pad, rows.cur[2] + x * Ds + pad};
       std::uint16_t* out_size[4] = {hsize + x, scur[0] + x, scur[1] + x, scur[2] + x};
       __m256i mins[4], mp[4], mp2[4];
       for (int j = 0; j < 4; ++j) {
@@ -118,14 +107,7 @@ void SgmBandGroupAvx2(const std::uint8_t* cost, const PlaneBands& bands, int wid
         __m256i acc = accumulate ? _mm256_loadu_si256(reinterpret_cast<const __m256i*>(s + k))
                                  : _mm256_setzero_si256();
         for (int j = 0; j < 4; ++j) {
-          const std::uint16_t* p = pr[j] + k;
-          const __m256i a = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
-          const __m256i am = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p - 1));
-          const __m256i ap = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 1));
-          __m256i t = _mm256_min_epu16(_mm256_adds_epu16(am, p1v), _mm256_adds_epu16(ap, p1v));
-          t = _mm256_min_epu16(t, a);
-          t = _mm256_min_epu16(t, mp2[j]);
-          const __m256i l = _mm256_sub_epi16(_mm256_add_epi16(cv, t), mp[j]);
+          const __m256i l = internal::PathStep16(pr[j] + k, cv, p1v, mp[j], mp2[j]);
           _mm256_storeu_si256(reinterpret_cast<__m256i*>(out[j] + k), l);
           mins[j] = _mm256_min_epu16(mins[j], l);
           acc = _mm256_add_epi16(acc, l);
@@ -139,16 +121,10 @@ void SgmBandGroupAvx2(const std::uint8_t* cost, const PlaneBands& bands, int wid
         }
         *out_size[j] = static_cast<std::uint16_t>(n);
       }
-      hmin[x] = HorizontalMin16(mins[0]);
-      mcur[0][x] = HorizontalMin16(mins[1]);
-      mcur[1][x] = HorizontalMin16(mins[2]);
-      mcur[2][x] = HorizontalMin16(mins[3]);
+      hmin[x] = internal::HorizontalMin16(mins[0]);
+      for (int j = 0; j < 3; ++j) rows.mcur[j][x] = internal::HorizontalMin16(mins[j + 1]);
     }
-    for (int j = 0; j < 3; ++j) {
-      std::swap(prev[j], cur[j]);
-      std::swap(mprev[j], mcur[j]);
-      std::swap(sprev[j], scur[j]);
-    }
+    next_row();
   }
 }
 
