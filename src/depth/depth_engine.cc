@@ -44,8 +44,9 @@ struct DomainSweep {
   std::vector<SweepPlane> planes;
   std::vector<std::uint8_t> refinable;
   WarpTable warps;
-  // Coarse-to-fine: the coarse pass's planes (CoarsePlaneSets) and homographies between the
-  // coarse images.
+  // Coarse-to-fine for this domain (on, and its coarse rect at least coarse_min_size on each
+  // side): the coarse pass's planes (CoarsePlaneSets) and homographies between the coarse images.
+  bool coarse_to_fine = false;
   std::vector<SweepPlane> coarse_planes;
   std::vector<std::uint8_t> coarse_refinable;
   WarpTable coarse_warps;
@@ -238,7 +239,10 @@ void DepthEngineImpl::PlanSweeps(const std::array<Camera, 5>& cams,
                         : cams[v + 1].Resized(f * cams[v + 1].width(), f * cams[v + 1].height());
     }
     BuildWarpTable(cams[0], views, s.planes, &s.warps);
-    if (CoarseToFine()) {
+    const PixelRect& r = domains[i].rect;
+    s.coarse_to_fine = CoarseToFine() && CoarseSize(r.width()) >= o.coarse_min_size &&
+                       CoarseSize(r.height()) >= o.coarse_min_size;
+    if (s.coarse_to_fine) {
       DepthOptions coarse = o;
       coarse.plane_sets = CoarsePlaneSets(o.plane_sets);
       s.coarse_planes = MakeSweepPlanes(coarse, s.range);
@@ -268,6 +272,7 @@ std::array<std::vector<PixelRect>, 5> DepthEngineImpl::CoarseCensusFootprints(
   std::array<std::vector<PixelRect>, 5> rects;
   if (!CoarseToFine()) return rects;
   for (std::size_t i = 0; i < domains.size(); ++i) {
+    if (!sweeps_[i].coarse_to_fine) continue;
     const PixelRect c =
         CoarseRect(domains[i].rect, coarse_gray_[0].width(), coarse_gray_[0].height());
     rects[0].push_back(c);
@@ -374,7 +379,7 @@ SgmParams DepthEngineImpl::Penalties() const {
 }
 
 void DepthEngineImpl::MatchDomain(const SgmDomain& domain, int index, StageTimings* timings) {
-  if (CoarseToFine()) {
+  if (sweeps_[index].coarse_to_fine) {
     MatchDomainCoarseToFine(domain, index, timings);
     return;
   }

@@ -138,6 +138,7 @@ TEST_F(DepthEngineTest, CoarseToFineIsDeterministicAndCloseToTheExactSweep) {
   const std::vector<Roi> rois = {Roi{100, 50, 250, 180}};
   DepthOptions o = SceneOptions();
   o.coarse_to_fine = true;
+  o.coarse_min_size = 0;  // the scene is below the default size
   for (const bool selective : {false, true}) {
     const std::vector<Roi> r = selective ? rois : std::vector<Roi>{};
     o.use_simd = false;
@@ -165,6 +166,50 @@ TEST_F(DepthEngineTest, CoarseToFineIsDeterministicAndCloseToTheExactSweep) {
   auto exact_engine = DepthEngine::Create(exact);
   exact_engine->Run(*bundle_, {});
   EXPECT_LT(engine->ScratchBytes(), exact_engine->ScratchBytes());
+}
+
+// Coarse-to-fine with two plane sets (the bands run over the concatenated index space) and
+// per-RoI ranges: SIMD == scalar, indices inside the planes, RoI pixels within one plane step of
+// the exact sweep on most of the box.
+TEST_F(DepthEngineTest, CoarseToFineWithTwoPlaneSetsAndRoiRanges) {
+  DepthOptions o = SceneOptions();
+  o.plane_sets = {PlaneSet{{0, 0, -1}, 64}, PlaneSet{{0, 0.4, -1}, 32}};
+  o.coarse_to_fine = true;
+  o.coarse_min_size = 0;
+  const std::vector<Roi> rois = {Roi{100, 50, 250, 180}};
+  const std::vector<DepthRange> ranges = {DepthRange{7.0, 12.0}};
+  o.use_simd = false;
+  const DepthResult ref = EstimateDepth(*bundle_, rois, o, ranges);
+  o.use_simd = true;
+  const DepthResult opt = EstimateDepth(*bundle_, rois, o, ranges);
+  EXPECT_TRUE(SameImage(ref.depth, opt.depth));
+  EXPECT_TRUE(SameImage(ref.plane_index, opt.plane_index));
+  DepthOptions exact = o;
+  exact.coarse_to_fine = false;
+  const DepthResult e = EstimateDepth(*bundle_, rois, exact, ranges);
+  // Depths (the two sets' indices of one depth differ) within one plane step of the exact sweep's.
+  const double step = PlaneStep(SceneOptions());
+  long long n = 0, close = 0;
+  for (int y = 0; y < opt.plane_index.height(); ++y) {
+    for (int x = 0; x < opt.plane_index.width(); ++x) {
+      const float p = opt.plane_index(x, y);
+      if (p < 0) continue;  // outside the RoI
+      ASSERT_LE(p, 95.0f);
+      if (!(opt.depth(x, y) > 0) || !(e.depth(x, y) > 0)) continue;
+      ++n;
+      close += std::abs(1 / opt.depth(x, y) - 1 / e.depth(x, y)) <= step;
+    }
+  }
+  ASSERT_GT(n, 0);
+  std::printf(
+      "scene: coarse-to-fine, two plane sets, RoI: within one plane step of exact on %.3f\n",
+      static_cast<double>(close) / n);
+  EXPECT_GT(static_cast<double>(close) / n, 0.9);
+  // At the default coarse_min_size the box's domain is too small: the exact sweep runs.
+  o.coarse_min_size = DepthOptions{}.coarse_min_size;
+  const DepthResult fallback = EstimateDepth(*bundle_, rois, o, ranges);
+  EXPECT_TRUE(SameImage(fallback.depth, e.depth));
+  EXPECT_EQ(fallback.timings.Get("coarse"), 0.0);
 }
 
 // Determinism: depth, plane index and confidence are bit-identical for 1, 2 and 4 threads and

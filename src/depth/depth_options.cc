@@ -50,6 +50,8 @@ std::string DepthOptions::Validate() const {
   } else if (max_band_planes < band_planes || max_band_planes > 512 || max_band_planes % 16 != 0) {
     e << "max_band_planes = " << max_band_planes
       << " must be a multiple of 16 in [band_planes, 512]";
+  } else if (coarse_min_size < 0 || coarse_min_size > 4096) {
+    e << "coarse_min_size = " << coarse_min_size << " must be in [0, 4096]";
   } else if (num_threads < 0 || num_threads > 256) {
     e << "num_threads = " << num_threads << " must be in [0, 256]";
   } else {
@@ -109,6 +111,7 @@ void to_json(nlohmann::json& j, const DepthOptions& o) {
                      {"coarse_to_fine", o.coarse_to_fine},
                      {"band_planes", o.band_planes},
                      {"max_band_planes", o.max_band_planes},
+                     {"coarse_min_size", o.coarse_min_size},
                      {"refine", o.refine},
                      {"median", o.median},
                      {"min_confidence", o.min_confidence},
@@ -191,6 +194,8 @@ void from_json(const nlohmann::json& j, DepthOptions& o) {
         o.band_planes = JsonGet<int>(v, field);
       else if (key == "max_band_planes")
         o.max_band_planes = JsonGet<int>(v, field);
+      else if (key == "coarse_min_size")
+        o.coarse_min_size = JsonGet<int>(v, field);
       else if (key == "refine")
         o.refine = v.get<bool>();
       else if (key == "median")

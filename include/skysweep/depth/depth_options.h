@@ -92,6 +92,11 @@ struct DepthOptions {
   // Narrowest and widest band, multiples of 16, 16 <= band_planes <= max_band_planes <= 512.
   int band_planes = 16;
   int max_band_planes = 64;
+  // SGM domains whose coarse image would be smaller than this on a side run the exact sweep:
+  // the half-resolution pass needs context (on a 160x120 image, coarse 80x60, the coarse-to-fine
+  // sweep keeps 0.85 of the pixels within one plane step against the exact sweep's 0.99; inside
+  // a 75x65 box 0.60 against 0.975). [0, 4096]; 0 = every domain.
+  int coarse_min_size = 96;
   // Sub-plane refinement by a parabola through the aggregated costs of the winner and its two
   // neighbours in index space (inverse distance is interpolated). Off = the paper's WTA.
   bool refine = true;
