@@ -66,6 +66,7 @@ static inline void CensusRows(ImageView<const std::uint8_t> gray, ImageView<std:
     }
   }
   delete[] bytes;
+  delete[] ext_mem;
 }
 
 }  // namespace skysweep::depth::internal
