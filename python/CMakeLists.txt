@@ -5,7 +5,15 @@
 set(SKYSWEEP_PYTHON_DIR "${PROJECT_BINARY_DIR}/python")
 set(SKYSWEEP_PYTHON_PACKAGE_DIR "${SKYSWEEP_PYTHON_DIR}/skysweep")
 
-pybind11_add_module(skysweep_python MODULE src/module.cc)
+pybind11_add_module(skysweep_python MODULE
+  src/module.cc
+  src/convert.cc
+  src/bind_core.cc
+  src/bind_io.cc
+  src/bind_depth.cc
+  src/bind_detect.cc
+  src/bind_synth.cc
+  src/bind_pipeline.cc)
 target_link_libraries(skysweep_python PRIVATE skysweep::core skysweep::io skysweep::depth
   skysweep::synth skysweep::pipeline nlohmann_json::nlohmann_json skysweep_compile_options)
 target_compile_definitions(skysweep_python PRIVATE SKYSWEEP_VERSION="${PROJECT_VERSION}")
