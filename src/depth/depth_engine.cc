@@ -314,7 +314,9 @@ void DepthEngineImpl::CensusOfViews(
     const std::array<std::vector<PixelRect>, 5>& coarse_footprints) {
   const DepthOptions& o = options_;
   // Tasks 0..4: the five images; 5..9: the coarse images when coarse-to-fine.
-  const int num_census = CoarseToFine() ? 10 : 5;
+  const bool any_coarse = std::any_of(sweeps_.begin(), sweeps_.end(),
+                                      [](const DomainSweep& d) { return d.coarse_to_fine; });
+  const int num_census = any_coarse ? 10 : 5;
   auto task = [&](int t) {
     if (t >= 5) {
       const int i = t - 5;
