@@ -1,7 +1,8 @@
-// End-to-end benchmark of the depth engine at 960x540, 128 planes, 5 views (issue 4): full image,
-// selective with RoIs covering 25% and 50%, and in the same process on the same reference image
-// OpenCV StereoSGBM MODE_HH and MODE_SGBM with 128 disparities (the peer). Prints the median time
-// per stage, total, Mpixel-planes/s, peak RSS and the ratios against the targets.
+// End-to-end benchmark of the depth engine at 960x540, 128 planes, 5 views: full image (exact and
+// coarse-to-fine sweep), selective with RoIs covering 10%, 25% and 50%, and in the same run, in a
+// child process with a fresh heap, on the same reference image OpenCV StereoSGBM MODE_HH and
+// MODE_SGBM with 128 disparities (the peer). Prints the median time per stage, total, first runs,
+// Mpixel-planes/s, peak RSS and the ratios against the targets.
 // Input: Herz-Jesu (../shared/data/herzjesu-p8) 0001..0005, centre-cropped to 16:9 and resized to
 // 960x540. The peer runs on the (unrectified) pair 0003/0004 - only its time is compared.
 #include <benchmark/benchmark.h>

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Per-key-frame latency of the end-to-end job at 960x540 (issue 6): ResNet-18 detection + selective
+# Per-key-frame latency of the end-to-end job at 960x540: ResNet-18 detection + selective
 # depth with the stage breakdown, and the full-image depth time of the same key-frames in the same
 # run (--compare-full). Target: <= 1 s per key-frame on a 2-core machine.
 #   bench/run_pipeline_benchmark.sh BUILD_DIR [extra skysweep run args]

@@ -158,7 +158,7 @@ TEST_F(PipelineTest, SelectiveRunWritesEveryKeyFrameAndAgreesWithFull) {
     EXPECT_GT(k.roi_area_share, 0.0);
     EXPECT_LT(k.roi_area_share, 1.0);
     EXPECT_GT(k.full_depth_ms, 0.0);
-    // Inside the RoIs the selective result matches the full one (issue 4: >= 95 %).
+    // Inside the RoIs the selective result matches the full one (>= 95 %).
     std::cout << k.name << ": RoI share " << k.roi_area_share << ", agreement " << k.agreement
               << ", speed-up " << k.speedup << "\n";
     EXPECT_GE(k.agreement, 0.95) << k.name;
