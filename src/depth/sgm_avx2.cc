@@ -33,7 +33,6 @@ void SgmGroupAvx2(const std::uint8_t* cost, int width, int height, int num_plane
                   int row_end, bool accumulate, std::uint16_t* sum, std::uint16_t* buffer) {
   const int D = num_planes, Ds = SlotSize(D), w = width, S = sign;
   internal::SgmGroupRows rows(buffer, w, Ds);
-  std::uint16_t* const hrow = rows.hrow;
   std::uint16_t* const zero = rows.zero;
   std::uint16_t* const hmin = rows.hmin;
   if (row_begin == 0) {
@@ -48,7 +47,6 @@ void SgmGroupAvx2(const std::uint8_t* cost, int width, int height, int num_plane
   // previous row of the sweep is in cur[].
   if (row_begin % 2 != 0) rows.NextRow();
   const __m256i p1v = _mm256_set1_epi16(static_cast<short>(params.p1_half_bits));
-  const std::uint16_t* zp = zero + kPad;
 
   for (int yi = row_begin; yi < row_end; ++yi) {
     const int y = S > 0 ? yi : height - 1 - yi;
@@ -59,20 +57,11 @@ void SgmGroupAvx2(const std::uint8_t* cost, int width, int height, int num_plane
       const std::uint8_t* c = cost + i * D;
       const int p2 =
           (line_mask != nullptr && line_mask[i] != 0) ? params.p1_half_bits : params.p2_half_bits;
-      const bool has_back = xi > 0, has_fwd = xi < w - 1;
       // Predecessors of the 4 paths: (x - S, y), (x - S, y - S), (x, y - S), (x + S, y - S).
-      const std::uint16_t* pr[4];
-      std::uint16_t pm[4];
-      pr[0] = has_back ? hrow + (x - S) * Ds + kPad : zp;
-      pm[0] = has_back ? hmin[x - S] : 0;
-      pr[1] = (has_row && has_back) ? rows.prev[0] + (x - S) * Ds + kPad : zp;
-      pm[1] = (has_row && has_back) ? rows.mprev[0][x - S] : 0;
-      pr[2] = has_row ? rows.prev[1] + x * Ds + kPad : zp;
-      pm[2] = has_row ? rows.mprev[1][x] : 0;
-      pr[3] = (has_row && has_fwd) ? rows.prev[2] + (x + S) * Ds + kPad : zp;
-      pm[3] = (has_row && has_fwd) ? rows.mprev[2][x + S] : 0;
-      std::uint16_t* out[4] = {hrow + x * Ds + kPad, rows.cur[0] + x * Ds + kPad,
-                               rows.cur[1] + x * Ds + kPad, rows.cur[2] + x * Ds + kPad};
+      const internal::SgmGroupRows::Predecessors q = rows.At(x, S, w, has_row, Ds, kPad);
+      const std::uint16_t* const* pr = q.slot;
+      const std::uint16_t* pm = q.min;
+      std::uint16_t* const* out = q.out;
       __m256i mins[4], mp[4], mp2[4];
       for (int j = 0; j < 4; ++j) {
         mins[j] = _mm256_set1_epi16(-1);

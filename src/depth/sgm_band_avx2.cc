@@ -40,7 +40,6 @@ void SgmBandGroupAvx2(const std::uint8_t* cost, const PlaneBands& bands, int wid
                       std::uint16_t* buffer) {
   const int M = bands.max_count, pad = BandPad(M), Ds = BandSlotSize(M), w = width, S = sign;
   internal::SgmGroupRows rows(buffer, w, Ds);
-  std::uint16_t* const hrow = rows.hrow;
   std::uint16_t* const zero = rows.zero;
   std::uint16_t* const hmin = rows.hmin;
   // The band size each slot holds (its planes beyond it are 0xFFFF), same row order as the slots.
@@ -60,7 +59,6 @@ void SgmBandGroupAvx2(const std::uint8_t* cost, const PlaneBands& bands, int wid
   if (row_begin % 2 != 0) next_row();
   const __m256i p1v = _mm256_set1_epi16(static_cast<short>(params.p1_half_bits));
   const __m256i infinite = _mm256_set1_epi16(-1);
-  const std::uint16_t* zp = zero + pad;
   const std::uint16_t* first = bands.first.data();
 
   for (int yi = row_begin; yi < row_end; ++yi) {
@@ -75,24 +73,17 @@ void SgmBandGroupAvx2(const std::uint8_t* cost, const PlaneBands& bands, int wid
       const std::uint8_t* c = cost + bands.start[i];
       const int p2 =
           (line_mask != nullptr && line_mask[i] != 0) ? params.p1_half_bits : params.p2_half_bits;
-      const bool has_back = xi > 0, has_fwd = xi < w - 1;
       // Predecessors of the 4 paths: (x - S, y), (x - S, y - S), (x, y - S), (x + S, y - S),
       // each read at the current band's planes (start shifted by the band difference).
-      const auto at = [&](const std::uint16_t* slots, int px, std::size_t pi) {
-        return slots + px * Ds + pad + ClampShift(o - first[pi], M);
-      };
+      const internal::SgmGroupRows::Predecessors q = rows.At(x, S, w, has_row, Ds, pad);
       const std::uint16_t* pr[4];
-      std::uint16_t pm[4];
-      pr[0] = has_back ? at(hrow, x - S, row_i + x - S) : zp;
-      pm[0] = has_back ? hmin[x - S] : 0;
-      pr[1] = (has_row && has_back) ? at(rows.prev[0], x - S, prev_row_i + x - S) : zp;
-      pm[1] = (has_row && has_back) ? rows.mprev[0][x - S] : 0;
-      pr[2] = has_row ? at(rows.prev[1], x, prev_row_i + x) : zp;
-      pm[2] = has_row ? rows.mprev[1][x] : 0;
-      pr[3] = (has_row && has_fwd) ? at(rows.prev[2], x + S, prev_row_i + x + S) : zp;
-      pm[3] = (has_row && has_fwd) ? rows.mprev[2][x + S] : 0;
-      std::uint16_t* out[4] = {hrow + x * Ds + pad, rows.cur[0] + x * Ds + pad,
-                               rows.cur[1] + x * Ds + pad, rows.cur[2] + x * Ds + pad};
+      for (int j = 0; j < 4; ++j) {
+        const int c = q.column[j];
+        pr[j] = c < 0 ? q.slot[j]
+                      : q.slot[j] + ClampShift(o - first[(j == 0 ? row_i : prev_row_i) + c], M);
+      }
+      const std::uint16_t* pm = q.min;
+      std::uint16_t* const* out = q.out;
       std::uint16_t* out_size[4] = {hsize + x, scur[0] + x, scur[1] + x, scur[2] + x};
       __m256i mins[4], mp[4], mp2[4];
       for (int j = 0; j < 4; ++j) {

@@ -43,6 +43,36 @@ struct SgmGroupRows {
     end = buffer + Elements(width, slot_size);
   }
 
+  // The 4 paths at pixel x of a row (sign 1: from left, top-left, top, top-right; -1 mirrored):
+  // the predecessor's slot (plane 0, at `pad`) or the zero slot where the path starts there, its
+  // path minimum (0 at a start), its column (-1 at a start; row: j == 0 this one, else the one
+  // before), and the slot the pixel writes.
+  struct Predecessors {
+    const std::uint16_t* slot[4];
+    std::uint16_t min[4];
+    int column[4];
+    std::uint16_t* out[4];
+  };
+  Predecessors At(int x, int sign, int width, bool has_row, int slot_size, int pad) const {
+    Predecessors p;
+    const bool has_back = sign > 0 ? x > 0 : x < width - 1;
+    const bool has_fwd = sign > 0 ? x < width - 1 : x > 0;
+    const int back = x - sign, fwd = x + sign;
+    const int columns[4] = {has_back ? back : -1, has_row && has_back ? back : -1, has_row ? x : -1,
+                            has_row && has_fwd ? fwd : -1};
+    const std::uint16_t* slots[4] = {hrow, prev[0], prev[1], prev[2]};
+    const std::uint16_t* minima[4] = {hmin, mprev[0], mprev[1], mprev[2]};
+    std::uint16_t* outs[4] = {hrow, cur[0], cur[1], cur[2]};
+    for (int j = 0; j < 4; ++j) {
+      const int c = columns[j];
+      p.column[j] = c;
+      p.slot[j] = c >= 0 ? slots[j] + static_cast<std::size_t>(c) * slot_size + pad : zero + pad;
+      p.min[j] = c >= 0 ? minima[j][c] : 0;
+      p.out[j] = outs[j] + static_cast<std::size_t>(x) * slot_size + pad;
+    }
+    return p;
+  }
+
   // The previous / current rows swap after every row of the sweep.
   void NextRow() {
     for (int j = 0; j < 3; ++j) {
