@@ -6,34 +6,16 @@ add_executable(skysweep
   commands/detect.cc
   commands/synth.cc
   commands/plot_pr.cc
-  commands/run.cc commands/change.cc)
-target_include_directories(skysweep PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
+  commands/train.cc
+  commands/eval_detect.cc
+  commands/run.cc
+  commands/change.cc)
+target_include_directories(skysweep PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(skysweep PRIVATE skysweep::core skysweep::io skysweep::depth skysweep::synth skysweep::pipeline skysweep::detect_core CLI11::CLI11
   nlohmann_json::nlohmann_json skysweep_compile_options)
 if(SKYSWEEP_WITH_TORCH)
   target_compile_definitions(skysweep PRIVATE SKYSWEEP_WITH_TORCH=1)
-  # The LibTorch module (src/pipeline/torch_module.h): training, evaluation, the detector and the
-  # detector RoI source, loaded by the program (and the Python package) only when they are used.
-  # It keeps its own copies of the skysweep libraries private (--exclude-libs) and exports one
-  # entry point.
-  add_library(skysweep_torch MODULE
-    torch_module_main.cc
-    commands/train.cc
-    commands/eval_detect.cc
-    ${PROJECT_SOURCE_DIR}/src/pipeline/roi_source_detector.cc)
-  target_include_directories(skysweep_torch PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
-    ${PROJECT_SOURCE_DIR}/src)
-  target_link_libraries(skysweep_torch PRIVATE skysweep::detect skysweep::pipeline skysweep::io
-    skysweep::core CLI11::CLI11 nlohmann_json::nlohmann_json ${TORCH_LIBRARIES}
-    skysweep_compile_options)
-  target_link_options(skysweep_torch PRIVATE -Wl,--exclude-libs,ALL -Wl,--no-undefined)
-  set_target_properties(skysweep_torch PROPERTIES
-    LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib/skysweep)
-  add_dependencies(skysweep skysweep_torch)  # `make build` / the tests get both
-  if(TARGET pipeline_test)
-    add_dependencies(pipeline_test skysweep_torch)  # detect_job_test loads it
-  endif()
-  install(TARGETS skysweep_torch LIBRARY DESTINATION lib/skysweep)
+  add_dependencies(skysweep skysweep_torch)  # `make build` / the tests get the LibTorch module
 endif()
 set_target_properties(skysweep PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 install(TARGETS skysweep RUNTIME DESTINATION bin)

@@ -16,6 +16,7 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <utility>
 
 namespace {
 
@@ -186,13 +187,18 @@ TEST(CliTest, BadArgumentsGiveOneLine) {
 }
 
 // The detector commands run in the LibTorch module; when it cannot be loaded they say so in one
-// line naming the module (or, in a build without LibTorch, that the build has none).
+// line naming the module (or, in a build without LibTorch, that the build has none). `train`
+// reads and checks its config first.
 TEST(CliTest, DetectorCommandsWithoutTheLibTorchModuleGiveOneLine) {
   TempDir tmp;
   WriteFile(tmp.path() / "not_a_module.so", "text\n");
+  WriteFile(
+      tmp.path() / "c.json",
+      R"({"datasets": [{"type": "coco", "annotations": "a.json"}], "output_model": "m.skym"})");
+  const std::string train = "train --config '" + tmp / "c.json" + "'";
   for (const std::string& module : {tmp / "missing.so", tmp / "not_a_module.so"}) {
-    for (const char* args : {"detect --model m.skym --image i.png --out o.json",
-                             "train --config c.json", "import tfjs-backbone m.json --out b.pt"}) {
+    for (const std::string& args : {std::string("detect --model m.skym --image i.png --out o.json"),
+                                    train, std::string("import tfjs-backbone m.json --out b.pt")}) {
       const Result r = RunSkysweep(args, "SKYSWEEP_TORCH_MODULE='" + module + "'");
       EXPECT_EQ(r.code, 1) << args;
       EXPECT_EQ(r.ErrLines(), 1) << args << ": " << r.err;
@@ -299,6 +305,51 @@ TEST(CliTest, PlotPrWritesOnePngOrNothing) {
   EXPECT_THAT(form.err, HasSubstr("LABEL=path"));
 }
 
+// Invalid options found by the library are reported with the flag that sets the field, in one
+// line, before any input is read.
+TEST(CliTest, InvalidOptionsNameTheirFlag) {
+  const std::string depth = "depth --sparse s --images i --ref r.png --out o ";
+  const std::string run = "run --sparse s --images i --out o ";
+  const std::string detect = "detect --model m.skym --image i.png --out o.json ";
+  const std::string change = "change --run r --city-model c.obj ";
+  const std::pair<std::string, std::string> cases[] = {
+      {depth + "--scale 2", "skysweep depth: error: --scale = 2 must be in (0, 1]"},
+      {depth + "--depth-range 0,5",
+       "skysweep depth: error: --depth-range MIN = 0 must be > 0 (or the range 0, 0: from the "
+       "sparse points)"},
+      {depth + "--depth-range 5,1",
+       "skysweep depth: error: --depth-range MAX = 1 must be finite and greater than the minimum "
+       "(5)"},
+      {depth + "--planes 600", "skysweep depth: error: --planes = 600 must be in [2, 512]"},
+      {depth + "--p1 9 --p2 4", "skysweep depth: error: --p2 = 4 must be in [9, 1000] (P2 >= P1)"},
+      {depth + "--ply-stride 0", "skysweep depth: error: --ply-stride = 0 must be in [1, 64]"},
+      {depth + "--threads 300", "skysweep depth: error: --threads = 300 must be in [0, 256]"},
+      {run + "--key-every 0", "skysweep run: error: --key-every = 0 must be >= 1"},
+      {run + "--full --compare-full",
+       "skysweep run: error: --compare-full needs RoIs to compare: it excludes depth for the whole "
+       "image"},
+      {run + "--city-transform t.json",
+       "skysweep run: error: --city-transform needs a city model (the transform registers it)"},
+      {run + "--city-model c.obj --change-min-lod 0",
+       "skysweep run: error: --change-min-lod = 0 must be in (0, 100)"},
+      {run + "--matching-upsampling 3",
+       "skysweep run: error: --matching-upsampling = 3 must be 1 or 2"},
+      {detect + "--boxes b.json --no-masks",
+       "skysweep detect: error: --boxes asks for the outlines of the given boxes: masks must be "
+       "on"},
+      {detect + "--tile 32x540",
+       "skysweep detect: error: --tile width = 32 must be >= 64 (tiles of at least 64x64)"},
+      {detect + "--nms-iou 0", "skysweep detect: error: --nms-iou = 0 must be in (0, 1]"},
+      {change + "--change-min-lod 0",
+       "skysweep change: error: --change-min-lod = 0 must be in (0, 100)"},
+  };
+  for (const auto& [args, line] : cases) {
+    const Result r = RunSkysweep(args);
+    EXPECT_EQ(r.code, 1) << args;
+    EXPECT_EQ(r.err, line + "\n") << args;
+  }
+}
+
 // A small synthetic flight and the `skysweep run` arguments for it (no detector: --full).
 std::string RunArgs(const TempDir& tmp, const std::string& out) {
   return "run --sparse '" + tmp / "f/sparse" + "' --images '" + tmp / "f/images" + "' --out '" +
@@ -357,7 +408,15 @@ TEST(CliTest, WriteLimitEndsTheRunCleanlyAndResumeCompletesIt) {
   const Result other = RunSkysweep(RunArgs(tmp, "out") + " --resume --key-every 2");
   EXPECT_EQ(other.code, 1);
   EXPECT_EQ(other.ErrLines(), 1) << other.err;
-  EXPECT_THAT(other.err, HasSubstr("cannot resume: option --key-every is 2"));
+  EXPECT_THAT(other.err,
+              HasSubstr("--key-every is 2 but was 1 in the interrupted run: cannot resume"));
+  // A field that no flag sets as such (--no-refine inverts it) keeps the library's name.
+  const Result inverted = RunSkysweep(RunArgs(tmp, "out") + " --resume --no-refine");
+  EXPECT_EQ(inverted.code, 1);
+  EXPECT_EQ(inverted.ErrLines(), 1) << inverted.err;
+  EXPECT_THAT(
+      inverted.err,
+      HasSubstr("depth.refine is false but was true in the interrupted run: cannot resume"));
 }
 
 // One writer per output folder; a killed writer leaves no stale lock.

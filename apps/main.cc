@@ -6,19 +6,10 @@
 #include <string_view>
 
 #include "commands/commands.h"
-#include "pipeline/torch_module.h"
 #include "skysweep/core/allocator.h"
 #include "skysweep/core/error.h"
 
 namespace {
-
-// Training and evaluation run in the LibTorch module, loaded only for them.
-int RunInTorchModule(const char* name, int argc, char** argv) {
-  return skysweep::pipeline::LoadTorchModule(std::string("skysweep ") + name)
-      .run_command(name, argc, argv);
-}
-int RunTrain(int argc, char** argv) { return RunInTorchModule("train", argc, argv); }
-int RunEvalDetect(int argc, char** argv) { return RunInTorchModule("eval-detect", argc, argv); }
 
 struct Command {
   const char* name;
@@ -38,8 +29,10 @@ constexpr Command kCommands[] = {
      skysweep::apps::RunSynthCommand},
     {"depth", "selective multi-view depth of one reference image (plane sweep + SGM)",
      skysweep::apps::RunDepthCommand},
-    {"train", "train the Faster R-CNN building detector from a JSON config", RunTrain},
-    {"eval-detect", "evaluate a detector model: AP50, COCO AP, PR curve", RunEvalDetect},
+    {"train", "train the Faster R-CNN building detector from a JSON config",
+     skysweep::apps::RunTrainCommand},
+    {"eval-detect", "evaluate a detector model: AP50, COCO AP, PR curve",
+     skysweep::apps::RunEvalDetectCommand},
     {"detect", "detect buildings in an image -> RoI JSON (+ overlay)",
      skysweep::apps::RunDetectCommand},
     {"plot-pr", "several precision-recall curves (eval-detect output) in one plot",

@@ -1,11 +1,13 @@
 # End-to-end benchmarks (Google Benchmark). bench/run_benchmarks.sh BUILD_DIR runs them.
 skysweep_add_benchmark(depth_benchmark
   SOURCES depth_benchmark.cc
-  DEPS skysweep::depth skysweep::io opencv_calib3d opencv_imgproc)
+  DEPS skysweep::depth skysweep::io opencv_calib3d opencv_imgproc
+  INCLUDES ${PROJECT_SOURCE_DIR}/src/io)  # the OpenCV bridge (opencv_image.h) for the peer
 # Accuracy against ground truth with the peer in the same run (eval/depth_accuracy.cc).
 skysweep_add_benchmark(depth_accuracy_eval
   SOURCES ${PROJECT_SOURCE_DIR}/eval/depth_accuracy.cc
-  DEPS skysweep::depth skysweep::synth opencv_calib3d opencv_imgcodecs opencv_imgproc)
+  DEPS skysweep::depth skysweep::synth opencv_calib3d opencv_imgcodecs opencv_imgproc
+  INCLUDES ${PROJECT_SOURCE_DIR}/src/depth)  # the Tsukuba data and peer (tsukuba_test_data.h)
 # Building masks filtering the depth, against ground truth (eval/mask_filter_eval.cc; LibTorch).
 if(SKYSWEEP_WITH_TORCH)
   skysweep_add_benchmark(mask_filter_eval

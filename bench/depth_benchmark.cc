@@ -21,7 +21,7 @@
 #include <string>
 #include <vector>
 
-#include "io/opencv_image.h"
+#include "opencv_image.h"
 #include "skysweep/core/allocator.h"
 #include "skysweep/core/parallel.h"
 #include "skysweep/depth/depth_engine.h"
@@ -244,16 +244,8 @@ void RunPeerInChild(int argc, char** argv) {
   while (lines >> label >> ms) GetResults().median_ms[label] = ms;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  // The program's allocator policy for both sides (core/allocator.h): the peer allocates its
-  // buffers per call and is fair only with the same thresholds (SKYSWEEP_MALLOC=system: defaults).
-  const AllocatorPolicy policy = skysweep::TuneAllocator();
-  std::printf("allocator: %s\n", policy.tuned ? "tuned (core/allocator.h), both sides"
-                                              : ("glibc defaults: " + policy.reason).c_str());
-  RunPeerInChild(argc, argv);
-  // The engine's runs; peak RSS after them is the engine's own (the peer ran in the child).
+// The engine's benchmarks, in the order they run.
+void RegisterDepthBenchmarks() {
   benchmark::RegisterBenchmark("depth/full", BM_Depth, std::string("full"), 0, 1, false)
       ->Unit(benchmark::kMillisecond)
       ->Iterations(5)
@@ -281,10 +273,10 @@ int main(int argc, char** argv) {
       ->Unit(benchmark::kMillisecond)
       ->Iterations(5)
       ->UseRealTime();
-  benchmark::Initialize(&argc, argv);
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
+}
 
+// The medians against the peer's and the targets, and the engine's peak RSS.
+void PrintSummary() {
   const auto& m = GetResults().median_ms;
   auto get = [&](const std::string& k) {
     auto it = m.find(k);
@@ -334,5 +326,22 @@ int main(int argc, char** argv) {
     std::printf("  peak RSS of the engine runs: %.1f MB  [target <= 512]\n", rss.at("sel50"));
   }
   std::printf("  paper (Titan X): 510 ms full / 226 ms selective at 960x540, 128 planes\n");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // The program's allocator policy for both sides (core/allocator.h): the peer allocates its
+  // buffers per call and is fair only with the same thresholds (SKYSWEEP_MALLOC=system: defaults).
+  const AllocatorPolicy policy = skysweep::TuneAllocator();
+  std::printf("allocator: %s\n", policy.tuned ? "tuned (core/allocator.h), both sides"
+                                              : ("glibc defaults: " + policy.reason).c_str());
+  RunPeerInChild(argc, argv);
+  // The engine's runs; peak RSS after them is the engine's own (the peer ran in the child).
+  RegisterDepthBenchmarks();
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  PrintSummary();
   return 0;
 }

@@ -24,8 +24,8 @@ endif()
 # skysweep_add_library(NAME SOURCES ... DEPS ...)
 #   Module library skysweep_<NAME>, public headers under include/skysweep/<NAME>/.
 #   Installed and exported as skysweep::<NAME> (cmake --install; find_package(skysweep)). Only
-#   include/ is part of the interface; src/ (private headers) is visible to the module itself and
-#   to the in-tree tests and benchmarks.
+#   include/ is part of the interface; the module's own folder src/<module> (its private headers)
+#   is visible to the module itself and to its tests and benchmarks, no other module's.
 function(skysweep_add_library name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
   add_library(skysweep_${name} ${ARG_SOURCES})
@@ -33,7 +33,7 @@ function(skysweep_add_library name)
   set_target_properties(skysweep_${name} PROPERTIES EXPORT_NAME ${name})
   target_include_directories(skysweep_${name}
     PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
-    PRIVATE ${PROJECT_SOURCE_DIR}/src)
+    PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(skysweep_${name} PUBLIC ${ARG_DEPS}
     PRIVATE $<BUILD_INTERFACE:skysweep_compile_options> ${ARG_PRIVATE_DEPS})
   install(TARGETS skysweep_${name} EXPORT skysweepTargets
@@ -49,7 +49,9 @@ function(skysweep_add_test name)
   endif()
   cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
-  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/src)
+  # The test's own module and the helpers shared by tests (src/testing).
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
+    ${PROJECT_SOURCE_DIR}/src/testing)
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} skysweep_compile_options GTest::gtest GTest::gtest_main GTest::gmock)
   target_compile_definitions(${name} PRIVATE
     SKYSWEEP_SHARED_DATA_DIR="${SKYSWEEP_SHARED_DATA_DIR}"
@@ -70,14 +72,14 @@ function(skysweep_add_test name)
     WORKING_DIRECTORY ${PROJECT_BINARY_DIR})
 endfunction()
 
-# skysweep_add_benchmark(NAME SOURCES ... DEPS ...)
+# skysweep_add_benchmark(NAME SOURCES ... DEPS ... [INCLUDES dir ...])
 function(skysweep_add_benchmark name)
   if(NOT SKYSWEEP_BUILD_BENCHMARKS)
     return()
   endif()
-  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;INCLUDES" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
-  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/src)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${ARG_INCLUDES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} skysweep_compile_options benchmark::benchmark)
   target_compile_definitions(${name} PRIVATE SKYSWEEP_SHARED_DATA_DIR="${SKYSWEEP_SHARED_DATA_DIR}")
 endfunction()

@@ -29,6 +29,7 @@
 #include "skysweep/core/timer.h"
 #include "skysweep/depth/depth_engine.h"
 #include "skysweep/synth/synth.h"
+#include "tsukuba_test_data.h"
 
 namespace {
 
@@ -63,23 +64,7 @@ const Sampling kPresets[] = {{"fast", false, 1, depth::DepthQuality::kFast},
                              {"balanced", false, 1, depth::DepthQuality::kBalanced},
                              {"accurate", false, 1, depth::DepthQuality::kAccurate}};
 
-// ---- Tsukuba ----------------------------------------------------------------------------------
-const std::string kTsukuba = std::string(SKYSWEEP_SHARED_DATA_DIR) + "/tsukuba-5view";
-constexpr double kF = 400.0, kB = 1.0;  // arbitrary focal length and grid step (z = f b / delta)
-
-BundleView TsukubaView(int col, ImageU8* image) {
-  const cv::Mat bgr = cv::imread(kTsukuba + "/scene1.row3.col" + std::to_string(col) + ".ppm");
-  cv::Mat rgb;
-  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
-  *image = ImageU8(rgb.cols, rgb.rows, 3);
-  for (int y = 0; y < rgb.rows; ++y) std::memcpy(image->Row(y), rgb.ptr(y), rgb.cols * 3);
-  BundleView v;
-  v.name = "col" + std::to_string(col);
-  v.image = image->view();
-  v.camera = Camera::FromIntrinsics(kF, kF, bgr.cols / 2.0, bgr.rows / 2.0, bgr.cols, bgr.rows,
-                                    Matrix3d::Identity(), Vector3d((col - 3) * kB, 0, 0));
-  return v;
-}
+// ---- Tsukuba (views, options and peer: src/depth/tsukuba_test_data.h) -------------------------
 
 // Sparsification of an error by confidence: keep the most confident f of the pixels, f = 5 %,
 // 10 %, ..., 100 %, and average the error rate of what is kept (the area under that curve; lower
@@ -121,18 +106,14 @@ struct BadRates {
 BadRates TsukubaBad(const cv::Mat& disp2, const cv::Mat& gt, const ImageF32* confidence) {
   long long total = 0, b05 = 0, b1 = 0;
   std::vector<std::pair<float, bool>> ranked;  // (confidence, bad-1)
-  for (int y = 10; y < gt.rows - 10; ++y) {
-    for (int x = 10; x < gt.cols - 10; ++x) {
-      const int g = gt.at<std::uint8_t>(y, x);
-      if (g == 0) continue;
-      ++total;
-      const float d = disp2.at<float>(y, x);
-      const double e = d > 0 ? std::abs(d - 2.0 * g / 16.0) : 1e9;
-      b05 += e > 0.5;
-      b1 += e > 1.0;
-      if (confidence) ranked.emplace_back(d > 0 ? (*confidence)(x, y) : -1.0f, e > 1.0);
-    }
-  }
+  depth::testing::ForEachTsukubaEvaluatedPixel(gt, [&](int x, int y, double gt_disparity) {
+    ++total;
+    const float d = disp2.at<float>(y, x);
+    const double e = d > 0 ? std::abs(d - gt_disparity) : 1e9;
+    b05 += e > 0.5;
+    b1 += e > 1.0;
+    if (confidence) ranked.emplace_back(d > 0 ? (*confidence)(x, y) : -1.0f, e > 1.0);
+  });
   BadRates r;
   r.bad05 = static_cast<double>(b05) / total;
   r.bad1 = static_cast<double>(b1) / total;
@@ -149,40 +130,20 @@ BadRates TsukubaBad(const cv::Mat& disp2, const cv::Mat& gt, const ImageF32* con
 }
 
 void EvalTsukuba(const Sampling& sampling) {
-  if (!std::filesystem::exists(kTsukuba + "/truedisp.row3.col3.pgm")) {
-    std::printf("tsukuba: shared data %s is absent, skipped\n", kTsukuba.c_str());
+  if (!std::filesystem::exists(depth::testing::TsukubaGroundTruthPath())) {
+    std::printf("tsukuba: shared data %s is absent, skipped\n",
+                depth::testing::TsukubaDir().c_str());
     return;
   }
-  const cv::Mat gt = cv::imread(kTsukuba + "/truedisp.row3.col3.pgm", cv::IMREAD_GRAYSCALE);
-  std::array<ImageU8, 5> images;
-  Bundle b;
-  b.reference = TsukubaView(3, &images[0]);
-  b.matching = {TsukubaView(1, &images[1]), TsukubaView(2, &images[2]), TsukubaView(4, &images[3]),
-                TsukubaView(5, &images[4])};
-  depth::DepthOptions o;  // as depth_tsukuba_test
-  o.scale = 1.0;
-  o.min_depth = kF * kB / 17.0;
-  o.max_depth = kF * kB / 1.0;
-  o.plane_sets = {depth::PlaneSet{{0, 0, -1}, 128}};
+  const cv::Mat gt = cv::imread(depth::testing::TsukubaGroundTruthPath(), cv::IMREAD_GRAYSCALE);
+  const depth::testing::OwnedBundle b = depth::testing::TsukubaBundle();
+  depth::DepthOptions o = depth::testing::TsukubaOptions();  // as depth_tsukuba_test
   sampling.Apply(&o);
   Timer timer;
-  const depth::DepthResult r = depth::EstimateDepth(b, {}, o);
+  const depth::DepthResult r = depth::EstimateDepth(b.bundle, {}, o);
   const double ms = timer.ElapsedMs();
-  cv::Mat ours(gt.rows, gt.cols, CV_32F);
-  for (int y = 0; y < gt.rows; ++y)
-    for (int x = 0; x < gt.cols; ++x) {
-      const float z = r.depth(x, y);
-      ours.at<float>(y, x) = z > 0 ? static_cast<float>(2.0 * kF * kB / z) : 0.0f;
-    }
-  const cv::Mat left = cv::imread(kTsukuba + "/scene1.row3.col3.ppm");
-  const cv::Mat right = cv::imread(kTsukuba + "/scene1.row3.col5.ppm");
-  const int block = 5, cn = 3;
-  cv::Ptr<cv::StereoSGBM> sgbm =
-      cv::StereoSGBM::create(0, 32, block, 8 * cn * block * block, 32 * cn * block * block, -1, 0,
-                             0, 0, 0, cv::StereoSGBM::MODE_HH);
-  cv::Mat disp16, peer;
-  sgbm->compute(left, right, disp16);
-  disp16.convertTo(peer, CV_32F, 1.0 / 16.0);
+  const cv::Mat ours = depth::testing::TsukubaWidestPairDisparity(r.depth);
+  const cv::Mat peer = depth::testing::TsukubaStereoSgbmDisparity();
   const BadRates a = TsukubaBad(ours, gt, &r.confidence);
   const BadRates p = TsukubaBad(peer, gt, nullptr);
   std::printf(

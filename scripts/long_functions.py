@@ -6,7 +6,8 @@
 How it counts, on clang-formatted code: a definition starts at a line in column 0 (not a
 comment, preprocessor line, namespace, class, struct, enum or union) whose signature ends with
 "{", and ends at the next line that is exactly "}"; its length is the number of lines from the
-signature's first line to that brace, both included. Functions defined inside a class body
+signature's first line to that brace, both included. A definition on one line (ending in "}")
+is not counted. Functions defined inside a class body
 (indented) are not counted. Files named *_test.cc and test_*.h are skipped.
 """
 import argparse
@@ -25,9 +26,10 @@ def functions(path):
         if SKIP_START.match(line) or line.rstrip().endswith(";"):
             i += 1
             continue
-        # The signature may wrap: collect until a line ending in "{" (or a ";" declaration).
+        # The signature may wrap: collect until a line ending in "{" (or a ";" declaration, or
+        # a "}" that closes a definition written on one line, which has no body to count).
         j = i
-        while j < len(lines) and not lines[j].rstrip().endswith("{") and not lines[j].rstrip().endswith(";"):
+        while j < len(lines) and not lines[j].rstrip().endswith(("{", ";", "}")):
             j += 1
             if j - i > 12:
                 break
@@ -49,7 +51,8 @@ def main():
     args = ap.parse_args()
     found = []
     for root in args.paths:
-        for d, _, files in os.walk(root):
+        walk = [(os.path.dirname(root), [], [os.path.basename(root)])] if os.path.isfile(root) else os.walk(root)
+        for d, _, files in walk:
             for f in files:
                 if not f.endswith((".cc", ".h")) or f.endswith("_test.cc") or f.startswith("test_"):
                     continue

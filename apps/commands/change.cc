@@ -28,11 +28,14 @@ int RunChangeCommand(int argc, char** argv) {
                "refine the transform first (point-to-plane ICP on the buildings that look "
                "unchanged); writes RUN/transform_refined.json");
   if (const int code = ParseCommandLine(app, argc, argv, "change"); code >= 0) return code;
-  const FieldFlags fields = {{"run_dir", "--run"},
-                             {"city_model", "--city-model"},
-                             {"change.min_lod_m", "--change-min-lod"}};
+  // The fields of ChangeRunOptions as the flags above.
+  const FieldFlags flags = {{"run_dir", "--run"},
+                            {"city_model", "--city-model"},
+                            {"city_transform", "--city-transform"},
+                            {"change.min_lod_m", "--change-min-lod"},
+                            {"refine_registration", "--refine-registration"}};
   const change::ChangeSummary s =
-      WithFlagNames(fields, [&] { return pipeline::AnalyseRunFolder(o); });
+      WithFlagNames(flags, [&] { return pipeline::AnalyseRunFolder(o); });
   using change::ChangeLabel;
   std::cout << "changes: " << s.Count(ChangeLabel::kUnchanged) << " unchanged, "
             << s.Count(ChangeLabel::kDemolished) << " demolished, "

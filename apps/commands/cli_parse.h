@@ -3,7 +3,9 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <functional>
 #include <iostream>
+#include <map>
 #include <string>
 #include <utility>
 #include <vector>
@@ -115,44 +117,54 @@ inline void AddDepthFlags(CLI::App& app, depth::DepthOptions* options, int* num_
       ->capture_default_str();
 }
 
-// Library messages name option fields; a command reports them as its flags. Each pair is
-// (text in the library's message, what the command shows instead).
-using FieldFlags = std::vector<std::pair<std::string, std::string>>;
+// A command's flags by the option field each sets, as the library names the field in
+// InputError::field() (core/error.h): nested fields with their parent, e.g. "depth.scale".
+using FieldFlags = std::map<std::string, std::string, std::less<>>;
 
-inline std::string FieldsToFlags(std::string message, const FieldFlags& fields) {
-  for (const auto& [field, flag] : fields) {
-    for (std::size_t at = message.find(field); at != std::string::npos;
-         at = message.find(field, at + flag.size())) {
-      message.replace(at, field.size(), flag);
-    }
-  }
-  return message;
+// The line a command shows for `e`: the flag of its field followed by its detail; the library's
+// message when the error names no field or the field has no flag.
+inline std::string MessageWithFlag(const InputError& e, const FieldFlags& flags) {
+  const auto it = flags.find(e.field());
+  if (e.field().empty() || it == flags.end()) return e.what();
+  return it->second + " " + std::string(e.detail());
 }
 
-// Runs `body`, rethrowing its InputError with the fields named as flags.
+// Runs `body`, rethrowing its InputError as MessageWithFlag shows it.
 template <typename F>
-auto WithFlagNames(const FieldFlags& fields, F&& body) {
+auto WithFlagNames(const FieldFlags& flags, F&& body) {
   try {
     return body();
   } catch (const InputError& e) {
-    throw InputError(FieldsToFlags(e.what(), fields));
+    throw InputError(MessageWithFlag(e, flags));
   }
 }
 
-// The depth-engine fields of DepthFlags / AddDepthFlags as their flags, longest first.
+// The flags of DepthFlags / AddDepthFlags by the fields of the commands' options (`depth` the
+// DepthOptions, min_depth / max_depth / num_threads the command's own). Flags that invert their
+// field (--no-lsd) have no entry: the library's "refine is false" reads right only as a field.
 inline const FieldFlags& DepthFieldFlags() {
-  static const FieldFlags kFields = {
-      {"set min_depth and max_depth", "give --depth-range MIN,MAX"},
-      {"min_depth, max_depth", "--depth-range MIN,MAX"},
-      {"scale = ", "--scale "},
-      {"penalties p1 = ", "--p1 "},
-      {", p2 = ", ", --p2 "},
-      {"total number of planes", "--planes"},
-      {"plane_sets[0].num_planes = ", "--planes "},
-      {"num_threads = ", "--threads "},
-      {"matching_upsampling = ", "--matching-upsampling "},
+  static const FieldFlags kFlags = {
+      {"min_depth", "--depth-range MIN"},
+      {"max_depth", "--depth-range MAX"},
+      {"num_threads", "--threads"},
+      {"depth.num_threads", "--threads"},
+      {"depth.scale", "--scale"},
+      {"depth.p1", "--p1"},
+      {"depth.p2", "--p2"},
+      {"depth.plane_sets[0].num_planes", "--planes"},
+      {"depth.matching_upsampling", "--matching-upsampling"},
+      {"depth.bilinear_sampling", "--bilinear-sampling"},
+      {"depth.coarse_to_fine", "--coarse-to-fine"},
+      {"depth.band_planes", "--band-planes"},
+      {"depth.max_band_planes", "--max-band-planes"},
   };
-  return kFields;
+  return kFlags;
+}
+
+// DepthFieldFlags() and a command's own `flags`.
+inline FieldFlags WithDepthFieldFlags(FieldFlags flags) {
+  flags.insert(DepthFieldFlags().begin(), DepthFieldFlags().end());
+  return flags;
 }
 
 }  // namespace skysweep::apps

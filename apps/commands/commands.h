@@ -9,8 +9,7 @@ int RunImportCommand(int argc, char** argv);
 int RunDepthCommand(int argc, char** argv);
 int RunSynthCommand(int argc, char** argv);
 int RunDetectCommand(int argc, char** argv);  // its detector comes from the LibTorch module
-// Training and evaluation: compiled into the LibTorch module (pipeline/torch_module.h), which the
-// program loads to run them.
+// Training and evaluation run in the LibTorch module (skysweep/pipeline/detector_module.h).
 int RunTrainCommand(int argc, char** argv);
 int RunEvalDetectCommand(int argc, char** argv);
 int RunPlotPrCommand(int argc, char** argv);  // torch-free: PR curves of eval-detect in one plot

@@ -34,11 +34,16 @@ int RunDepthCommand(int argc, char** argv) {
   if (const int code = ParseCommandLine(app, argc, argv, "depth"); code >= 0) return code;
   depth_flags.Apply(&r.depth, &r.min_depth, &r.max_depth);
 
-  FieldFlags fields = DepthFieldFlags();
-  fields.insert(fields.end(), {{"ply_stride = ", "--ply-stride "},
-                               {"views must", "--views must"},
-                               {"views needs", "--views needs"}});
-  const pipeline::DepthRunResult out = WithFlagNames(fields, [&] { return pipeline::RunDepth(r); });
+  // The fields of DepthRequest as the flags above.
+  const FieldFlags flags = WithDepthFieldFlags({{"sparse_dir", "--sparse"},
+                                                {"images_dir", "--images"},
+                                                {"reference", "--ref"},
+                                                {"views", "--views"},
+                                                {"rois_path", "--rois"},
+                                                {"mask_filter", "--mask-filter"},
+                                                {"ply_stride", "--ply-stride"},
+                                                {"out_dir", "--out"}});
+  const pipeline::DepthRunResult out = WithFlagNames(flags, [&] { return pipeline::RunDepth(r); });
 
   const depth::DepthResult& d = out.depth;
   std::cout << "depth of " << out.reference << ": " << d.depth.width() << "x" << d.depth.height()

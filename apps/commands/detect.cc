@@ -16,19 +16,24 @@ namespace skysweep::apps {
 
 namespace {
 
-// The fields of DetectRequest and DetectOptions in RunDetect's messages as the flags below.
+// The fields of DetectRequest (and its DetectOptions `detect`) as the flags below.
 const FieldFlags& DetectFieldFlags() {
-  static const FieldFlags kFields = {
-      {"boxes_path needs detect.masks (the outlines of the given boxes)",
-       "--boxes and --no-masks exclude each other"},
-      {"nms.iou_threshold must", "--nms-iou must"},
-      {"score_threshold must", "--score-threshold must"},
-      {"scale must", "--scale must"},
-      {"tile must", "--tile must"},
-      {"max_proposals must", "--proposals must"},
-      {"num_threads must", "--threads must"},
+  static const FieldFlags kFlags = {
+      {"model_path", "--model"},
+      {"image_path", "--image"},
+      {"out_path", "--out"},
+      {"overlay_path", "--overlay"},
+      {"mask_path", "--mask-out"},
+      {"boxes_path", "--boxes"},
+      {"detect.scale", "--scale"},
+      {"detect.score_threshold", "--score-threshold"},
+      {"detect.tile_width", "--tile width"},
+      {"detect.tile_height", "--tile height"},
+      {"detect.nms.iou_threshold", "--nms-iou"},
+      {"detect.num_threads", "--threads"},
+      {"detect.max_proposals", "--proposals"},
   };
-  return kFields;
+  return kFlags;
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include "skysweep/core/error.h"
 #include "skysweep/detect/training.h"
 #include "skysweep/io/image_io.h"
+#include "skysweep/pipeline/detector_module.h"
 
 namespace skysweep::apps {
 
@@ -56,7 +57,7 @@ int RunEvalDetectCommand(int argc, char** argv) {
     options.samples =
         detect::LoadDataset(detect::DatasetSpecFromJson(ReadFileToString(dataset), dataset));
   }
-  const detect::DetectionEvalResult r = detect::RunEvalDetect(options);
+  const detect::DetectionEvalResult r = pipeline::EvaluateDetector(options);
   std::cout << "AP50 " << r.ap50 << "  COCO AP " << r.coco_ap << "  (" << r.num_ground_truth
             << " boxes, " << options.samples.size() << " images) -> " << out << "/metrics.json\n";
   return 0;

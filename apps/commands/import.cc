@@ -10,10 +10,10 @@
 
 #include "commands/cli_parse.h"
 #include "commands/commands.h"
-#include "pipeline/torch_module.h"
 #include "skysweep/core/error.h"
 #include "skysweep/io/sparse_model.h"
 #include "skysweep/io/strecha.h"
+#include "skysweep/pipeline/detector_module.h"
 
 namespace skysweep::apps {
 namespace {
@@ -26,8 +26,7 @@ struct ImportOptions {
 };
 
 int ImportTfjsBackboneCommand(const ImportOptions& options) {
-  const int tensors = pipeline::LoadTorchModule("skysweep import tfjs-backbone")
-                          .import_tfjs_backbone(options.model_json, options.out_file);
+  const int tensors = pipeline::ImportTfjsBackbone(options.model_json, options.out_file);
   std::cout << "wrote " << options.out_file << " (MobileNetV3-Large x0.75, " << tensors
             << " tensors) from " << options.model_json << "\n";
   return 0;
@@ -58,22 +57,18 @@ int RunImportCommand(int argc, char** argv) {
   const SparseModel model = ImportStrecha(options.input_dir);
   WriteSparseModelText(model, options.out_dir);
 
-  double min_base = 0, max_base = 0;
   const std::vector<int> ids = model.ImageIdsInNameOrder();
-  for (std::size_t i = 1; i < ids.size(); ++i) {
-    const double b = (model.CameraOf(ids[i]).C() - model.CameraOf(ids[i - 1]).C()).norm();
-    min_base = i == 1 ? b : std::min(min_base, b);
-    max_base = i == 1 ? b : std::max(max_base, b);
-  }
+  const std::vector<double> baselines = model.ConsecutiveBaselines();
   std::cout << "imported " << model.images.size() << " images (" << model.cameras.size()
             << " PINHOLE cameras) from " << options.input_dir << "\n";
   std::cout << "wrote COLMAP text model to " << options.out_dir
             << " (cameras.txt, images.txt, points3D.txt)\n";
   std::cout << "sequence: " << model.images.at(ids.front()).name << " .. "
             << model.images.at(ids.back()).name;
-  if (ids.size() > 1) {
-    std::cout << std::fixed << std::setprecision(3) << ", consecutive baselines " << min_base
-              << " - " << max_base << " m";
+  if (!baselines.empty()) {
+    const auto [min_base, max_base] = std::minmax_element(baselines.begin(), baselines.end());
+    std::cout << std::fixed << std::setprecision(3) << ", consecutive baselines " << *min_base
+              << " - " << *max_base << " m";
   }
   std::cout << "\n";
   return 0;

@@ -112,40 +112,42 @@ bool ApplyRunFlags(const CLI::App& app, const RunFlags& f, pipeline::RunOptions*
   if (!o->city_model.empty() && app.count("--scale") == 0) o->depth.scale = 1.0;
   o->write_report = !f.no_report;
   o->background_writes = !f.serial_writes;
-  if (const std::string e = pipeline::KeyFrameOutputs::FromString(f.outputs, &o->outputs);
+  if (const FieldError e = pipeline::KeyFrameOutputs::FromString(f.outputs, &o->outputs);
       !e.empty()) {
-    std::cerr << "skysweep run: error: --" << e << "\n";
+    std::cerr << "skysweep run: error: --" << e.field << " " << e.detail << "\n";
     return false;
   }
   return true;
 }
 
-// The library's field names as the flags that set them (WithFlagNames).
+// The fields of RunOptions as the flags that set them (WithFlagNames).
 const FieldFlags& RunFieldFlags() {
-  static const FieldFlags kFields = [] {
-    FieldFlags fields = DepthFieldFlags();
-    fields.insert(fields.end(),
-                  {{"set full, or rois_dir", "use --full or --rois-dir DIR"},
-                   {"set model_path", "pass --model FILE"},
-                   {"rois_dir", "--rois-dir"},
-                   {"sparse_dir", "--sparse"},
-                   {"images_dir", "--images"},
-                   {"out_dir", "--out"},
-                   {"key_every", "--key-every"},
-                   {"detect_every", "--detect-every"},
-                   {"new_view_share", "--new-view-share"},
-                   {"score_threshold", "--score-threshold"},
-                   {"detect_scale", "--detect-scale"},
-                   {"compare_full", "--compare-full"},
-                   {"full and", "--full and"},
-                   {"follow_idle_timeout_s", "--idle-timeout"},
-                   {"follow_max_backlog", "--max-backlog"},
-                   {"decode_ahead_frames", "--decode-ahead"},
-                   {"city_transform needs city_model", "--city-transform needs --city-model"},
-                   {"change.min_lod_m", "--change-min-lod"}});
-    return fields;
-  }();
-  return kFields;
+  static const FieldFlags kFlags = WithDepthFieldFlags({
+      {"sparse_dir", "--sparse"},
+      {"images_dir", "--images"},
+      {"out_dir", "--out"},
+      {"resume", "--resume"},
+      {"model_path", "--model"},
+      {"rois_dir", "--rois-dir"},
+      {"key_every", "--key-every"},
+      {"score_threshold", "--score-threshold"},
+      {"detect_scale", "--detect-scale"},
+      {"detect_every", "--detect-every"},
+      {"new_view_share", "--new-view-share"},
+      {"full", "--full"},
+      {"compare_full", "--compare-full"},
+      {"mask_filter", "--mask-filter"},
+      {"follow", "--follow"},
+      {"follow_idle_timeout_s", "--idle-timeout"},
+      {"follow_max_backlog", "--max-backlog"},
+      {"outputs", "--outputs"},
+      {"decode_ahead_frames", "--decode-ahead"},
+      {"city_model", "--city-model"},
+      {"city_transform", "--city-transform"},
+      {"change.min_lod_m", "--change-min-lod"},
+      {"change.compare_in_plan", "--change-in-plan"},
+  });
+  return kFlags;
 }
 
 void PrintRunSummary(const pipeline::RunOptions& o, const pipeline::RunSummary& s) {

@@ -1,13 +1,12 @@
 // `skysweep synth views|flight|dataset`: synthetic oblique aerial data with exact ground truth
 // (images, COLMAP model, z-depth PFM, 16-bit instance masks, COCO boxes, scene.json).
-// Parses arguments into the synth options structs and calls RunSynthViews/Flight/Dataset.
+// Parses arguments into a SynthRequest and calls RunSynth.
 #include "skysweep/synth/synth.h"
 
 #include <CLI/CLI.hpp>
-#include <fstream>
 #include <iostream>
-#include <nlohmann/json.hpp>
-#include <sstream>
+#include <string>
+#include <utility>
 
 #include "commands/cli_parse.h"
 #include "commands/commands.h"
@@ -51,36 +50,10 @@ void AddRender(CLI::App* c, RenderOptions* r, bool* no_shadows) {
       ->capture_default_str();
 }
 
-// Loads a JSON options file: either the options object itself or a scene.json holding it.
-template <typename T>
-void LoadOptions(const std::string& path, T* options) {
-  std::ifstream in(path);
-  SKYSWEEP_REQUIRE(in.good()) << path << ": cannot open options file";
-  nlohmann::json j;
-  try {
-    in >> j;
-    if (j.contains("options") && j.contains("mode")) j = j["options"];
-    *options = j.get<T>();
-  } catch (const nlohmann::json::exception& e) {
-    SKYSWEEP_FAIL() << path << ": invalid options JSON: " << e.what();
-  } catch (const InputError& e) {  // a value out of range
-    SKYSWEEP_FAIL() << path << ": invalid options JSON: " << e.what();
-  }
-}
-
-}  // namespace
-
-int RunSynthCommand(int argc, char** argv) {
-  CLI::App app(
-      "Synthetic oblique aerial scenes with exact ground truth (depth, masks, COCO boxes).",
-      "skysweep synth");
-  app.require_subcommand(1);
-  std::uint64_t seed = 1;
-  std::string out_dir, options_file;
-  bool no_shadows = false;
-
-  ViewsOptions views;
-  CLI::App* v = app.add_subcommand(
+// `synth views`: the paper's protocol.
+CLI::App* AddViews(CLI::App* app, ViewsOptions* options, bool* no_shadows) {
+  ViewsOptions& views = *options;
+  CLI::App* v = app->add_subcommand(
       "views", "the paper's protocol: off-nadir {0,30,60} deg x distance {100..300} m per scene");
   v->add_option("--scenes", views.scenes, "number of towns (seeds SEED, SEED+1, ...)")
       ->capture_default_str();
@@ -93,10 +66,14 @@ int RunSynthCommand(int argc, char** argv) {
   v->add_option("--distances", views.distance_m, "viewing distances, metres")
       ->capture_default_str();
   AddTown(v, &views.town);
-  AddRender(v, &views.render, &no_shadows);
+  AddRender(v, &views.render, no_shadows);
+  return v;
+}
 
-  FlightOptions flight;
-  CLI::App* f = app.add_subcommand(
+// `synth flight`: a continuous flight; `format` is "png" or "jpg".
+CLI::App* AddFlight(CLI::App* app, FlightOptions* options, std::string* format, bool* no_shadows) {
+  FlightOptions& flight = *options;
+  CLI::App* f = app->add_subcommand(
       "flight", "a continuous flight (oblique strip or low orbit) for five-image bundles");
   f->add_option("--frames", flight.frames, "number of images")->capture_default_str();
   f->add_option("--width", flight.width, "image width, pixels")->capture_default_str();
@@ -119,8 +96,7 @@ int RunSynthCommand(int argc, char** argv) {
               "orbit the building nearest the town centre instead of a strip");
   f->add_option("--orbit-radius", flight.orbit_radius_m, "orbit: horizontal radius, metres")
       ->capture_default_str();
-  std::string flight_format = "png";
-  f->add_option("--format", flight_format, "frame files: png (lossless) or jpg (as camera footage)")
+  f->add_option("--format", *format, "frame files: png (lossless) or jpg (as camera footage)")
       ->check(CLI::IsMember({"png", "jpg"}))
       ->capture_default_str();
   f->add_option("--jpeg-quality", flight.format.jpeg_quality, "--format jpg: quality [1, 100]")
@@ -150,10 +126,14 @@ int RunSynthCommand(int argc, char** argv) {
                 "error of the written transform: rotation, degrees")
       ->capture_default_str();
   AddTown(f, &flight.town);
-  AddRender(f, &flight.render, &no_shadows);
+  AddRender(f, &flight.render, no_shadows);
+  return f;
+}
 
-  DatasetOptions dataset;
-  CLI::App* d = app.add_subcommand(
+// `synth dataset`: detector training data.
+CLI::App* AddDataset(CLI::App* app, DatasetOptions* options, bool* no_shadows) {
+  DatasetOptions& dataset = *options;
+  CLI::App* d = app->add_subcommand(
       "dataset", "detector training data: DIR/train and DIR/val with disjoint scene seeds");
   d->add_option("--train", dataset.train, "training images")->capture_default_str();
   d->add_option("--val", dataset.val, "validation images")->capture_default_str();
@@ -165,44 +145,38 @@ int RunSynthCommand(int argc, char** argv) {
   d->add_option("--max-distance", dataset.max_distance_m, "metres")->capture_default_str();
   d->add_option("--max-off-nadir", dataset.max_off_nadir_deg, "degrees")->capture_default_str();
   AddTown(d, &dataset.town);
-  AddRender(d, &dataset.render, &no_shadows);
+  AddRender(d, &dataset.render, no_shadows);
+  return d;
+}
 
-  v->add_flag("--previews", views.previews,
-              "also write previews/ (colourised depth, boxes overlay)");
-  f->add_flag("--previews", flight.previews,
-              "also write previews/ (colourised depth, boxes overlay)");
-  d->add_flag("--previews", dataset.previews,
-              "also write previews/ (colourised depth, boxes overlay)");
-  for (CLI::App* c : {v, f, d}) {
-    c->add_option("--seed", seed, "scene seed (same seed + options -> identical files)")
+}  // namespace
+
+int RunSynthCommand(int argc, char** argv) {
+  CLI::App app(
+      "Synthetic oblique aerial scenes with exact ground truth (depth, masks, COCO boxes).",
+      "skysweep synth");
+  app.require_subcommand(1);
+  SynthRequest r;
+  std::string flight_format = "png";
+  CLI::App* v = AddViews(&app, &r.views, &r.no_shadows);
+  CLI::App* f = AddFlight(&app, &r.flight, &flight_format, &r.no_shadows);
+  CLI::App* d = AddDataset(&app, &r.dataset, &r.no_shadows);
+  const std::pair<CLI::App*, bool*> modes[] = {
+      {v, &r.views.previews}, {f, &r.flight.previews}, {d, &r.dataset.previews}};
+  for (const auto& [c, previews] : modes) {
+    c->add_flag("--previews", *previews, "also write previews/ (colourised depth, boxes overlay)");
+    c->add_option("--seed", r.seed, "scene seed (same seed + options -> identical files)")
         ->capture_default_str();
-    c->add_option("--out", out_dir, "output folder (written atomically)")->required();
-    c->add_option("--options", options_file,
+    c->add_option("--out", r.out_dir, "output folder (written atomically)")->required();
+    c->add_option("--options", r.options_file,
                   "JSON options (or a scene.json) to repeat a run: its values replace the flags "
                   "(give --seed too)");
   }
   if (const int code = ParseCommandLine(app, argc, argv, "synth"); code >= 0) return code;
-  const int threads =
-      views.render.num_threads + flight.render.num_threads + dataset.render.num_threads;
-
-  if (v->parsed()) {
-    if (!options_file.empty()) LoadOptions(options_file, &views);
-    views.render.shadows = views.render.shadows && !no_shadows;
-    views.render.num_threads = threads;
-    RunSynthViews(views, seed, out_dir);
-  } else if (f->parsed()) {
-    flight.format.jpeg = flight_format == "jpg";
-    if (!options_file.empty()) LoadOptions(options_file, &flight);
-    flight.render.shadows = flight.render.shadows && !no_shadows;
-    flight.render.num_threads = threads;
-    RunSynthFlight(flight, seed, out_dir);
-  } else {
-    if (!options_file.empty()) LoadOptions(options_file, &dataset);
-    dataset.render.shadows = dataset.render.shadows && !no_shadows;
-    dataset.render.num_threads = threads;
-    RunSynthDataset(dataset, seed, out_dir);
-  }
-  std::cout << "wrote " << out_dir << "\n";
+  r.flight.format.jpeg = flight_format == "jpg";
+  r.mode = v->parsed() ? SynthMode::kViews : f->parsed() ? SynthMode::kFlight : SynthMode::kDataset;
+  RunSynth(r);
+  std::cout << "wrote " << r.out_dir << "\n";
   return 0;
 }
 

@@ -10,6 +10,7 @@
 #include "skysweep/core/error.h"
 #include "skysweep/detect/training.h"
 #include "skysweep/io/image_io.h"
+#include "skysweep/pipeline/detector_module.h"
 
 namespace skysweep::apps {
 
@@ -41,10 +42,9 @@ int RunTrainCommand(int argc, char** argv) {
   if (time_limit >= 0) options.time_limit_s = time_limit;
   if (!init_model.empty()) {
     options.init_model = init_model;
-    const std::string error = options.Validate();
-    SKYSWEEP_REQUIRE(error.empty()) << config_path << " with --init-model: " << error;
+    ThrowIfInvalid(options.Validate(), config_path + " with --init-model");
   }
-  const detect::TrainResult r = detect::RunTrain(options);
+  const detect::TrainResult r = pipeline::TrainDetector(options);
   std::cout << "trained " << r.iterations_done << " iterations in " << r.seconds << " s"
             << (r.stopped_by_time_limit ? " (time limit)" : "")
             << "; model: " << options.output_model << '\n';

@@ -107,9 +107,7 @@ class PyDepthEngine {
   std::unique_ptr<depth::DepthEngine> engine_;
 };
 
-}  // namespace
-
-void BindDepth(py::module_& m) {
+void BindPlaneSet(py::module_& m) {
   py::class_<depth::PlaneSet>(m, "PlaneSet",
                               "Planes sharing one normal (reference frame, facing the camera), "
                               "sampled uniformly in inverse distance.")
@@ -126,32 +124,31 @@ void BindDepth(py::module_& m) {
         json j = s;
         return "PlaneSet(" + j.dump() + ")";
       });
+}
 
-  py::class_<depth::DepthOptions> o(m, "DepthOptions", R"doc(
-Options of the selective multi-view plane-sweep depth engine. Construct with keyword arguments,
-e.g. DepthOptions(scale=0.5, min_depth=20, max_depth=200); quality='fast' | 'balanced' |
-'accurate' starts from that preset (the other arguments apply over it). Fields (units and ranges as in the
-C++ header include/skysweep/depth/depth_options.h); plane_sets is copied on access: assign a new
-list to change it.)doc");
-  o.def(py::init([](const py::kwargs& kwargs) {
-     auto opts = std::make_unique<depth::DepthOptions>();
-     py::kwargs fields = kwargs;
-     if (fields.contains("quality")) {  // the preset first, the other fields over it
-       const std::string name = py::str(fields["quality"]);
-       const std::optional<depth::DepthQuality> q = depth::DepthQualityFromString(name);
-       if (!q) {
-         throw py::value_error(
-             "DepthOptions: quality must be 'fast', 'balanced' or 'accurate', "
-             "got '" +
-             name + "'");
-       }
-       depth::ApplyQuality(*q, opts.get());
-       PyDict_DelItemString(fields.ptr(), "quality");
-     }
-     SetFields(py::cast(opts.get(), py::return_value_policy::reference), fields, "DepthOptions");
-     return opts;
-   }))
-      .def_readwrite("scale", &depth::DepthOptions::scale, "processing scale, (0, 1]")
+// DepthOptions(**kwargs): keyword arguments naming fields, and `quality` naming a preset.
+std::unique_ptr<depth::DepthOptions> DepthOptionsFromKwargs(const py::kwargs& kwargs) {
+  auto opts = std::make_unique<depth::DepthOptions>();
+  py::kwargs fields = kwargs;
+  if (fields.contains("quality")) {  // the preset first, the other fields over it
+    const std::string name = py::str(fields["quality"]);
+    const std::optional<depth::DepthQuality> q = depth::DepthQualityFromString(name);
+    if (!q) {
+      throw py::value_error(
+          "DepthOptions: quality must be 'fast', 'balanced' or 'accurate', "
+          "got '" +
+          name + "'");
+    }
+    depth::ApplyQuality(*q, opts.get());
+    PyDict_DelItemString(fields.ptr(), "quality");
+  }
+  SetFields(py::cast(opts.get(), py::return_value_policy::reference), fields, "DepthOptions");
+  return opts;
+}
+
+// The fields of DepthOptions as read-write attributes, each documented with its unit and range.
+void BindDepthOptionsFields(py::class_<depth::DepthOptions>& o) {
+  o.def_readwrite("scale", &depth::DepthOptions::scale, "processing scale, (0, 1]")
       .def_readwrite("min_depth", &depth::DepthOptions::min_depth, "metres, > 0")
       .def_readwrite("max_depth", &depth::DepthOptions::max_depth, "metres, > min_depth")
       .def_readwrite("plane_sets", &depth::DepthOptions::plane_sets,
@@ -187,10 +184,22 @@ list to change it.)doc");
                      "coarse_to_fine: widest band, a multiple of 16")
       .def_readwrite("coarse_min_size", &depth::DepthOptions::coarse_min_size,
                      "coarse_to_fine: SGM domains whose coarse image is smaller (px, a side) run "
-                     "the exact sweep, [0, 4096]")
-      .def("total_planes", &depth::DepthOptions::TotalPlanes)
-      .def("validate", &depth::DepthOptions::Validate,
-           "Empty string when valid, else one line naming the field and its range.")
+                     "the exact sweep, [0, 4096]");
+}
+
+void BindDepthOptions(py::module_& m) {
+  py::class_<depth::DepthOptions> o(m, "DepthOptions", R"doc(
+Options of the selective multi-view plane-sweep depth engine. Construct with keyword arguments,
+e.g. DepthOptions(scale=0.5, min_depth=20, max_depth=200); quality='fast' | 'balanced' |
+'accurate' starts from that preset (the other arguments apply over it). Fields (units and ranges as in the
+C++ header include/skysweep/depth/depth_options.h); plane_sets is copied on access: assign a new
+list to change it.)doc");
+  o.def(py::init([](const py::kwargs& kwargs) { return DepthOptionsFromKwargs(kwargs); }));
+  BindDepthOptionsFields(o);
+  o.def("total_planes", &depth::DepthOptions::TotalPlanes)
+      .def(
+          "validate", [](const depth::DepthOptions& d) { return d.Validate().message(); },
+          "Empty string when valid, else one line naming the field and its range.")
       .def(
           "to_json", [](const depth::DepthOptions& d) { return depth::ToJsonString(d); },
           "The options as a JSON text (every field).")
@@ -207,7 +216,9 @@ list to change it.)doc");
            })
       .def(py::pickle([](const depth::DepthOptions& d) { return depth::ToJsonString(d); },
                       [](const std::string& s) { return depth::DepthOptionsFromJsonString(s); }));
+}
 
+void BindDepthResult(py::module_& m) {
   py::class_<PyDepthResult>(m, "DepthResult",
                             "Depth of the reference view at processing scale (options.scale).")
       .def_readonly("depth", &PyDepthResult::depth, "float32 HxW z-depth in metres, 0 = invalid")
@@ -217,7 +228,9 @@ list to change it.)doc");
       .def_readonly("timings", &PyDepthResult::timings, "dict stage -> milliseconds")
       .def_readonly("roi_area_share", &PyDepthResult::roi_area_share)
       .def_readonly("camera", &PyDepthResult::camera, "reference camera at processing scale");
+}
 
+void BindDepthEngine(py::module_& m) {
   py::class_<PyDepthEngine>(m, "DepthEngine", R"doc(
 Reusable plane-sweep depth engine (its scratch buffers are sized once and reused).
 
@@ -237,7 +250,10 @@ cameras: five Camera. rois: boxes in reference-image pixels; None = the full ima
            py::arg("max_depth"))
       .def_property_readonly("options", &PyDepthEngine::options)
       .def_property_readonly("scratch_bytes", &PyDepthEngine::ScratchBytes);
+}
 
+// depth_range_from_points and simd_level.
+void BindDepthFunctions(py::module_& m) {
   m.def(
       "depth_range_from_points",
       [](const Camera& camera, const py::array_t<double>& points, double low, double high,
@@ -256,6 +272,16 @@ cameras: five Camera. rois: boxes in reference-image pixels; None = the full ima
       py::arg("high_percentile") = 98.0, py::arg("margin") = 0.1,
       "(min_depth, max_depth) of the points in front of the camera that project into it.");
   m.def("simd_level", &depth::ActiveSimdLevel, "'avx512', 'avx2' or 'scalar'.");
+}
+
+}  // namespace
+
+void BindDepth(py::module_& m) {
+  BindPlaneSet(m);
+  BindDepthOptions(m);
+  BindDepthResult(m);
+  BindDepthEngine(m);
+  BindDepthFunctions(m);
 }
 
 }  // namespace skysweep::python

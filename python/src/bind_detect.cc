@@ -10,7 +10,7 @@
 #include "bindings.h"
 #include "skysweep/pipeline/detect_job.h"
 #ifdef SKYSWEEP_HAVE_TORCH
-#include "pipeline/torch_module.h"
+#include "skysweep/pipeline/detector_module.h"
 #endif
 
 namespace skysweep::python {
@@ -67,8 +67,7 @@ py::dict RunDetect(const fs::path& model_path, const fs::path& image_path, const
   r.detect.max_proposals = max_proposals;
   r.detect.num_threads = num_threads;
   r.detect.masks = masks;
-  const std::string error = r.Validate();
-  if (!error.empty()) throw py::value_error(error);
+  ThrowIfInvalid(r.Validate());  // ValueError with .field
   RequirePath(r.model_path, "detector model file");
   RequirePath(r.image_path, "image file");
   pipeline::DetectRunResult out;
@@ -118,13 +117,10 @@ scale 0 = the model's own input size.)doc")
                  d->options.score_threshold = score_threshold;
                  d->options.scale = scale;
                  d->options.num_threads = num_threads;
-                 const std::string error = d->options.Validate();
-                 if (!error.empty()) throw py::value_error(error);
+                 ThrowIfInvalid(d->options.Validate());
                  d->path = path;
                  py::gil_scoped_release release;
-                 d->detector = FileCall([&] {
-                   return pipeline::LoadTorchModule("skysweep.Detector").load_detector(path);
-                 });
+                 d->detector = FileCall([&] { return pipeline::LoadModuleDetector(path); });
                  return d;
                }),
            py::arg("model_path"), py::arg("score_threshold") = 0.5f, py::arg("scale") = 0.0,

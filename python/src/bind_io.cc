@@ -33,15 +33,16 @@ int ImageIdOf(const SparseModel& model, const py::object& key) {
   return id;
 }
 
-}  // namespace
-
-void BindIo(py::module_& m) {
+void BindColmapCamera(py::module_& m) {
   py::class_<ColmapCamera>(m, "ColmapCamera", "A COLMAP camera (PINHOLE or SIMPLE_PINHOLE).")
       .def_readonly("id", &ColmapCamera::id)
       .def_readonly("model", &ColmapCamera::model)
       .def_readonly("width", &ColmapCamera::width)
       .def_readonly("height", &ColmapCamera::height)
       .def_readonly("params", &ColmapCamera::params);
+}
+
+void BindColmapImage(py::module_& m) {
   py::class_<ColmapImage>(m, "ColmapImage",
                           "A COLMAP image: qvec (w, x, y, z) and tvec map world to camera.")
       .def_readonly("id", &ColmapImage::id)
@@ -66,6 +67,9 @@ void BindIo(py::module_& m) {
         for (std::size_t i = 0; i < img.points2d.size(); ++i) o(i) = img.points2d[i].point3d_id;
         return out;
       });
+}
+
+void BindSparseModel(py::module_& m) {
   py::class_<SparseModel>(m, "SparseModel", "A COLMAP sparse model: cameras, images and 3D points.")
       .def(py::init<>())
       .def_readonly("cameras", &SparseModel::cameras, "dict camera id -> ColmapCamera (copy)")
@@ -109,6 +113,14 @@ void BindIo(py::module_& m) {
                std::to_string(s.images.size()) + " images, " + std::to_string(s.points3d.size()) +
                " points)";
       });
+}
+
+}  // namespace
+
+void BindIo(py::module_& m) {
+  BindColmapCamera(m);
+  BindColmapImage(m);
+  BindSparseModel(m);
   m.def(
       "read_model",
       [](const std::string& path) {

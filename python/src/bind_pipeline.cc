@@ -63,14 +63,12 @@ py::dict RunSummaryToDict(const pipeline::RunSummary& s) {
 
 pipeline::KeyFrameOutputs OutputsFromString(const std::string& list) {
   pipeline::KeyFrameOutputs outputs;
-  const std::string error = pipeline::KeyFrameOutputs::FromString(list, &outputs);
-  if (!error.empty()) throw py::value_error("outputs: " + error);
+  ThrowIfInvalid(pipeline::KeyFrameOutputs::FromString(list, &outputs));  // ValueError, .field
   return outputs;
 }
 
 void CheckRunOptions(const pipeline::RunOptions& o) {
-  const std::string error = o.Validate();
-  if (!error.empty()) throw py::value_error(error);
+  ThrowIfInvalid(o.Validate());  // ValueError with .field
   RequirePath(o.sparse_dir, "sparse model folder");
   RequirePath(o.images_dir, "images folder");
 }
@@ -113,9 +111,7 @@ py::dict RunSequence(const pipeline::RunOptions& options) {
   return RunSummaryToDict(summary);
 }
 
-}  // namespace
-
-void BindPipeline(py::module_& m) {
+void BindRunOptions(py::module_& m) {
   using pipeline::RunOptions;
   py::class_<RunOptions>(m, "RunOptions", R"doc(
 Options of run_sequence (`skysweep run`); construct with keyword arguments. Paths: sparse_dir,
@@ -169,14 +165,17 @@ interrupted run into out_dir (its finished key-frames are kept).)doc")
           [](RunOptions& o, const std::string& text) {
             o.change = nlohmann::json::parse(text).get<change::ChangeOptions>();
           })
-      .def("validate", &RunOptions::Validate)
+      .def(
+          "validate", [](const RunOptions& o) { return o.Validate().message(); },
+          "Empty string when valid, else one line naming the field at fault.")
       .def(py::pickle([](const RunOptions& o) { return py::make_tuple(nlohmann::json(o).dump()); },
                       [](const py::tuple& t) {
                         return nlohmann::json::parse(t[0].cast<std::string>()).get<RunOptions>();
                       }));
+}
 
-  m.def("_run_sequence", &RunSequence, py::arg("options"));
-
+void BindKeyFrameJob(py::module_& m) {
+  using pipeline::RunOptions;
   py::class_<pipeline::KeyFrameJob>(m, "KeyFrameJob", R"doc(
 One key-frame of run_sequence at a time (what skysweep.distributed runs as a task): plan() lists
 the key-frames, run(index) writes out_dir/<frame>/ with the same bytes run_sequence writes and
@@ -226,6 +225,14 @@ report.html. The detector is loaded once per process.)doc")
             FileCall([&] { job.WriteRunFiles(ks, total_s); });
           },
           py::arg("summaries"), py::arg("total_s"));
+}
+
+}  // namespace
+
+void BindPipeline(py::module_& m) {
+  BindRunOptions(m);
+  m.def("_run_sequence", &RunSequence, py::arg("options"));
+  BindKeyFrameJob(m);
   m.def("default_model_path", &pipeline::DefaultModelPath,
         "The shipped detector model ($SKYSWEEP_MODEL first); empty when none is found.");
 }

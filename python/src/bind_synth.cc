@@ -28,8 +28,7 @@ synth::FlightOptions FlightOptionsFrom(const py::kwargs& kwargs) {
   } catch (const json::exception& e) {
     throw py::value_error(std::string("flight options: ") + e.what());
   }
-  const std::string error = o.Validate();
-  if (!error.empty()) throw py::value_error(error);
+  ThrowIfInvalid(o.Validate());  // ValueError with .field
   return o;
 }
 

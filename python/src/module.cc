@@ -2,7 +2,9 @@
 // core, io, depth, detect, synth and pipeline. numpy in and out; images cross as views where the
 // layout allows (uint8, rows of interleaved channels), otherwise as one contiguous copy.
 // Errors: InputError -> ValueError, file problems -> OSError, other skysweep errors ->
-// RuntimeError, all with the library's one-line message. The GIL is released while computing.
+// RuntimeError, all with the library's one-line message; a ValueError from an InputError has
+// .field (the option field at fault, "" when none) and .detail (the message without the field).
+// The GIL is released while computing.
 #include <pybind11/pybind11.h>
 
 #include "bindings.h"
@@ -30,7 +32,10 @@ PYBIND11_MODULE(_skysweep, m) {
     } catch (const FileError& e) {
       PyErr_SetString(PyExc_OSError, e.what());
     } catch (const skysweep::InputError& e) {
-      PyErr_SetString(PyExc_ValueError, e.what());
+      py::object error = py::reinterpret_borrow<py::object>(PyExc_ValueError)(e.what());
+      error.attr("field") = py::str(e.field().data(), e.field().size());
+      error.attr("detail") = py::str(e.detail().data(), e.detail().size());
+      PyErr_SetObject(PyExc_ValueError, error.ptr());
     } catch (const skysweep::Error& e) {
       PyErr_SetString(PyExc_RuntimeError, e.what());
     }

@@ -113,13 +113,16 @@ def test_depth_options_fields_json_validate():
     o.min_depth, o.max_depth = 10.0, 100.0
     assert o.validate() == ""
     o.scale = 2.0
-    assert "scale" in o.validate()
-    with pytest.raises(ValueError, match="scale"):
+    assert o.validate() == "scale = 2 must be in (0, 1]"
+    with pytest.raises(ValueError, match="scale") as e:
         skysweep.DepthEngine(o)
+    assert e.value.field == "scale" and e.value.detail == "= 2 must be in (0, 1]"
+    assert str(e.value) == "scale = 2 must be in (0, 1]"
     with pytest.raises(ValueError, match="unknown field"):
         skysweep.DepthOptions(scael=0.5)
-    with pytest.raises(ValueError, match="bogus"):
+    with pytest.raises(ValueError, match="bogus") as e:
         skysweep.DepthOptions.from_json('{"bogus": 1}')
+    assert e.value.field == ""  # an error that names no option field
 
 
 def test_depth_engine_accuracy_and_outputs(frames, depth_options):
@@ -250,9 +253,14 @@ def test_run_sequence_matches_cli(flight, tmp_path):
 
 
 def test_run_sequence_errors(flight, tmp_path):
-    with pytest.raises(ValueError, match="key_every"):
+    with pytest.raises(ValueError, match="key_every") as e:
         skysweep.run_sequence(flight / "sparse", flight / "images", tmp_path, full=True,
                               key_every=0)
+    assert e.value.field == "key_every" and e.value.detail == "= 0 must be >= 1"
+    with pytest.raises(ValueError) as e:
+        skysweep.run_sequence(flight / "sparse", flight / "images", tmp_path, full=True,
+                              depth={"scale": 2.0})
+    assert e.value.field == "depth.scale"
     with pytest.raises(OSError, match="no such"):
         skysweep.run_sequence(flight / "sparse", tmp_path / "nothing", tmp_path, full=True)
     with pytest.raises(ValueError, match="unknown field"):
@@ -283,7 +291,7 @@ def test_run_sequence_resumes(flight, tmp_path):
     r = skysweep.run_sequence(flight / "sparse", flight / "images", tmp_path, full=True, resume=True)
     assert r["resumed_key_frames"] == len(s["key_frames"])
     assert (tmp_path / "000003" / "depth.pfm").read_bytes() == depth
-    with pytest.raises(OSError, match="cannot resume: option key_every is 2"):
+    with pytest.raises(OSError, match="key_every is 2 but was 1 in the interrupted run: cannot resume"):
         skysweep.run_sequence(flight / "sparse", flight / "images", tmp_path, full=True,
                               resume=True, key_every=2)
     o = pickle.loads(pickle.dumps(skysweep.RunOptions(resume=True, follow_max_backlog=8)))

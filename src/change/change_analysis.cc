@@ -9,12 +9,12 @@
 #include <set>
 #include <sstream>
 
-#include "core/json_checked.h"
 #include "lifted_box.h"
 #include "skysweep/change/change.h"
 #include "skysweep/core/error.h"
+#include "skysweep/core/json_checked.h"
 #include "skysweep/io/roi_mask.h"
-#include "synth/rasterizer.h"
+#include "skysweep/synth/rasterizer.h"
 
 namespace skysweep::change {
 
@@ -24,33 +24,35 @@ using ::skysweep::internal::RejectUnknownKeys;
 // ---------------------------------------------------------------------------------------------
 // Options and labels
 
-std::string ChangeOptions::Validate() const {
-  std::ostringstream e;
+FieldError ChangeOptions::Validate() const {
   if (!(ground_tolerance_m > 0 && ground_tolerance_m < 100))
-    e << "ground_tolerance_m must be in (0, 100), got " << ground_tolerance_m;
-  else if (!(demolished_share > 0 && demolished_share <= 1))
-    e << "demolished_share must be in (0, 1], got " << demolished_share;
-  else if (!(min_lod_m > 0 && min_lod_m < 100))
-    e << "min_lod_m must be in (0, 100), got " << min_lod_m;
-  else if (!(correlation_pixels >= 1 && correlation_pixels < 1e6))
-    e << "correlation_pixels must be in [1, 1e6), got " << correlation_pixels;
-  else if (!(min_confidence >= 0 && min_confidence < 1))
-    e << "min_confidence must be in [0, 1), got " << min_confidence;
-  else if (!(footprint_margin_m >= 0 && footprint_margin_m < 50))
-    e << "footprint_margin_m must be in [0, 50), got " << footprint_margin_m;
-  else if (min_pixels < 1)
-    e << "min_pixels must be >= 1, got " << min_pixels;
-  else if (!(new_min_height_m > 0 && new_min_height_m < 1000))
-    e << "new_min_height_m must be in (0, 1000), got " << new_min_height_m;
-  else if (!(new_min_area_m2 > 0 && new_min_area_m2 < 1e7))
-    e << "new_min_area_m2 must be in (0, 1e7), got " << new_min_area_m2;
-  else if (!(new_max_model_overlap >= 0 && new_max_model_overlap <= 1))
-    e << "new_max_model_overlap must be in [0, 1], got " << new_max_model_overlap;
-  else if (!(max_height_change_m >= 0 && max_height_change_m < 1000))
-    e << "max_height_change_m must be in [0, 1000), got " << max_height_change_m;
-  else if (num_threads < 0)
-    e << "num_threads must be >= 0, got " << num_threads;
-  return e.str();
+    return InvalidField("ground_tolerance_m")
+           << "= " << ground_tolerance_m << " must be in (0, 100)";
+  if (!(demolished_share > 0 && demolished_share <= 1))
+    return InvalidField("demolished_share") << "= " << demolished_share << " must be in (0, 1]";
+  if (!(min_lod_m > 0 && min_lod_m < 100))
+    return InvalidField("min_lod_m") << "= " << min_lod_m << " must be in (0, 100)";
+  if (!(correlation_pixels >= 1 && correlation_pixels < 1e6))
+    return InvalidField("correlation_pixels")
+           << "= " << correlation_pixels << " must be in [1, 1e6)";
+  if (!(min_confidence >= 0 && min_confidence < 1))
+    return InvalidField("min_confidence") << "= " << min_confidence << " must be in [0, 1)";
+  if (!(footprint_margin_m >= 0 && footprint_margin_m < 50))
+    return InvalidField("footprint_margin_m")
+           << "= " << footprint_margin_m << " must be in [0, 50)";
+  if (min_pixels < 1) return InvalidField("min_pixels") << "= " << min_pixels << " must be >= 1";
+  if (!(new_min_height_m > 0 && new_min_height_m < 1000))
+    return InvalidField("new_min_height_m") << "= " << new_min_height_m << " must be in (0, 1000)";
+  if (!(new_min_area_m2 > 0 && new_min_area_m2 < 1e7))
+    return InvalidField("new_min_area_m2") << "= " << new_min_area_m2 << " must be in (0, 1e7)";
+  if (!(new_max_model_overlap >= 0 && new_max_model_overlap <= 1))
+    return InvalidField("new_max_model_overlap")
+           << "= " << new_max_model_overlap << " must be in [0, 1]";
+  if (!(max_height_change_m >= 0 && max_height_change_m < 1000))
+    return InvalidField("max_height_change_m")
+           << "= " << max_height_change_m << " must be in [0, 1000)";
+  if (num_threads < 0) return InvalidField("num_threads") << "= " << num_threads << " must be >= 0";
+  return {};
 }
 
 void to_json(nlohmann::json& j, const ChangeOptions& o) {
@@ -452,8 +454,7 @@ std::vector<NewBuildingEvidence> NewBuildingCandidates(const CityModel& model,
 
 KeyFrameChange AnalyseKeyFrame(const CityModel& model, const ModelView& view,
                                const KeyFrameMeasurement& m, const ChangeOptions& options) {
-  const std::string error = options.Validate();
-  SKYSWEEP_REQUIRE(error.empty()) << error;
+  ThrowIfInvalid(options.Validate());
   SKYSWEEP_REQUIRE(m.depth.width == view.depth.width() && m.depth.height == view.depth.height())
       << m.image << ": depth map " << m.depth.width << "x" << m.depth.height
       << " does not match the model view " << view.depth.width() << "x" << view.depth.height();

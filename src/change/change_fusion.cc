@@ -15,8 +15,7 @@ using nlohmann::json;
 
 ChangeFusion::ChangeFusion(const CityModel& model, const ChangeOptions& options)
     : model_(model), options_(options), acc_(model.buildings.size()) {
-  const std::string error = options.Validate();
-  SKYSWEEP_REQUIRE(error.empty()) << error;
+  ThrowIfInvalid(options.Validate());
 }
 
 namespace {

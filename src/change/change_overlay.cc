@@ -1,9 +1,9 @@
 // change.png: the key-frame's labels over its reference image.
 #include <opencv2/imgproc.hpp>
 
-#include "io/opencv_image.h"
 #include "skysweep/change/change.h"
 #include "skysweep/core/error.h"
+#include "skysweep/io/image_io.h"
 #include "skysweep/io/roi_mask.h"
 
 namespace skysweep::change {
@@ -42,18 +42,7 @@ void Blend(ImageU8* out, int x, int y, Rgb c, double alpha) {
 ImageU8 DrawChangeOverlay(ImageView<const std::uint8_t> image, const ModelView& view,
                           const KeyFrameChange& change, const KeyFrameMeasurement& measurement) {
   const int W = view.depth.width(), H = view.depth.height();
-  ImageU8 out(W, H, 3);
-  {
-    cv::Mat src = AsMat(image), rgb;
-    if (image.channels == 1) {
-      cv::cvtColor(src, rgb, cv::COLOR_GRAY2RGB);
-    } else {
-      rgb = src;
-    }
-    if (rgb.cols != W || rgb.rows != H) cv::resize(rgb, rgb, cv::Size(W, H), 0, 0, cv::INTER_AREA);
-    cv::Mat dst = AsMat(out);
-    rgb.copyTo(dst);
-  }
+  ImageU8 out = ResizeImageArea(image, W, H, /*rgb=*/true);
   std::vector<int> slot(1, -1);
   for (std::size_t i = 0; i < change.buildings.size(); ++i) {
     const int b = change.buildings[i].building;
@@ -79,7 +68,7 @@ ImageU8 DrawChangeOverlay(ImageView<const std::uint8_t> image, const ModelView& 
           Blend(&out, x, y, {230, 0, 230}, 0.55);
   }
   // Legend, top left.
-  cv::Mat mat = AsMat(out);
+  cv::Mat mat(H, W, CV_8UC3, out.data(), static_cast<std::size_t>(out.stride()));
   const std::pair<const char*, Rgb> legend[] = {
       {"unchanged", {40, 200, 60}}, {"demolished", {230, 30, 30}}, {"raised", {255, 150, 0}},
       {"lowered", {40, 110, 255}},  {"new", {230, 0, 230}},        {"unobserved", {150, 150, 150}}};

@@ -269,7 +269,8 @@ TEST(ChangeOptionsTest, JsonRoundTripAndValidation) {
   EXPECT_EQ(back.min_lod_m, 0.9);
   EXPECT_THROW(nlohmann::json({{"min_lod", 1}}).get<ChangeOptions>(), InputError);
   o.demolished_share = 0;
-  EXPECT_NE(o.Validate().find("demolished_share"), std::string::npos);
+  EXPECT_EQ(o.Validate().field, "demolished_share");
+  EXPECT_EQ(o.Validate().message(), "demolished_share = 0 must be in (0, 1]");
 }
 
 }  // namespace

@@ -32,19 +32,20 @@ Vector3d CityTransform::FromSequence(const Vector3d& x_seq) const {
   return rotation.transpose() * (x_seq - translation) / scale + origin;
 }
 
-std::string CityTransform::Validate() const {
-  std::ostringstream e;
-  if (!origin.allFinite())
-    e << "origin must be finite";
-  else if (!(std::isfinite(scale) && scale > 0))
-    e << "scale must be finite and > 0, got " << scale;
-  else if (!rotation.allFinite() || !translation.allFinite())
-    e << "rotation and translation must be finite";
-  else if ((rotation.transpose() * rotation - Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-6 ||
-           rotation.determinant() < 0)
-    e << "rotation is not a rotation (orthonormal, det +1 within 1e-6): the transform must be a "
-         "similarity";
-  return e.str();
+FieldError CityTransform::Validate() const {
+  if (!origin.allFinite()) return {"origin", "must be finite"};
+  if (!(std::isfinite(scale) && scale > 0)) {
+    return InvalidField("scale") << "= " << scale << " must be finite and > 0";
+  }
+  if (!rotation.allFinite()) return {"rotation", "must be finite"};
+  if (!translation.allFinite()) return {"translation", "must be finite"};
+  if ((rotation.transpose() * rotation - Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-6 ||
+      rotation.determinant() < 0) {
+    return {"rotation",
+            "is not a rotation (orthonormal, det +1 within 1e-6): the transform must "
+            "be a similarity"};
+  }
+  return {};
 }
 
 namespace {
@@ -107,8 +108,7 @@ CityTransform ReadCityTransform(const std::string& path) {
         << path << ": quaternion must have unit norm, got " << quat.norm();
     t.rotation = quat.toRotationMatrix();
   }
-  const std::string error = t.Validate();
-  SKYSWEEP_REQUIRE(error.empty()) << path << ": " << error;
+  ThrowIfInvalid(t.Validate(), path);
   return t;
 }
 
@@ -163,8 +163,7 @@ double CityModel::GroundNear(const Eigen::Vector2d& xy, double radius) const {
 
 CityModel MakeCityModel(std::vector<CityBuilding> buildings, const CityTransform& transform,
                         const std::string& source) {
-  const std::string error = transform.Validate();
-  SKYSWEEP_REQUIRE(error.empty()) << "city transform: " << error;
+  ThrowIfInvalid(transform.Validate().Prefixed("transform"));
   CityModel model;
   model.source = source;
   model.transform = transform;
@@ -223,47 +222,43 @@ CityModel ReadCityModel(const std::string& path, const CityTransform& transform)
                   << "' (use .obj or .gml / .citygml)";
 }
 
-CityModel ReadCityModelObj(const std::string& path, const CityTransform& transform) {
-  // tinyobjloader reads numbers leniently ("nan" or "1e999" become values without a word), so the
-  // vertex lines are checked first: every `v` line must carry three finite numbers.
-  const std::string text = ReadFileToString(path, "city model");
-  {
-    std::istringstream lines(text);
-    std::string line;
-    int number = 0;
-    while (std::getline(lines, line)) {
-      ++number;
-      if (line.size() < 2 || line[0] != 'v' || (line[1] != ' ' && line[1] != '\t')) continue;
-      std::istringstream fields(line.substr(2));
-      for (int k = 0; k < 3; ++k) {
-        std::string token;
-        fields >> token;
-        char* end = nullptr;
-        const double value = std::strtod(token.c_str(), &end);
-        SKYSWEEP_REQUIRE(!token.empty() && end == token.c_str() + token.size() &&
-                         std::isfinite(value))
-            << path << ":" << number << ": vertex coordinate " << k << " is not a finite number"
-            << (token.empty() ? "" : " ('" + token + "')");
-      }
+namespace {
+
+// tinyobjloader reads numbers leniently ("nan" or "1e999" become values without a word), so the
+// vertex lines are checked first: every `v` line must carry three finite numbers.
+void CheckObjVertexLines(const std::string& text, const std::string& path) {
+  std::istringstream lines(text);
+  std::string line;
+  int number = 0;
+  while (std::getline(lines, line)) {
+    ++number;
+    if (line.size() < 2 || line[0] != 'v' || (line[1] != ' ' && line[1] != '\t')) continue;
+    std::istringstream fields(line.substr(2));
+    for (int k = 0; k < 3; ++k) {
+      std::string token;
+      fields >> token;
+      char* end = nullptr;
+      const double value = std::strtod(token.c_str(), &end);
+      SKYSWEEP_REQUIRE(!token.empty() && end == token.c_str() + token.size() &&
+                       std::isfinite(value))
+          << path << ":" << number << ": vertex coordinate " << k << " is not a finite number"
+          << (token.empty() ? "" : " ('" + token + "')");
     }
   }
-  tinyobj::ObjReaderConfig config;
-  config.triangulate = true;
-  config.vertex_color = false;
-  config.mtl_search_path = "";  // materials are not used
-  tinyobj::ObjReader reader;
-  const bool ok = reader.ParseFromString(text, "", config);
-  SKYSWEEP_REQUIRE(ok) << path << ": "
-                       << (reader.Error().empty() ? "not an OBJ file" : reader.Error());
+}
+
+// One building per named group of the parsed OBJ (a reopened group adds to its building), with
+// its own vertex list; *index receives group name -> building.
+std::vector<CityBuilding> ObjBuildings(const tinyobj::ObjReader& reader, const std::string& path,
+                                       std::map<std::string, int>* index) {
   const tinyobj::attrib_t& attrib = reader.GetAttrib();
   const int num_vertices = static_cast<int>(attrib.vertices.size() / 3);
-  std::map<std::string, int> index;  // group name -> building (a reopened group adds to it)
   std::vector<CityBuilding> buildings;
   for (const tinyobj::shape_t& shape : reader.GetShapes()) {
     if (shape.mesh.indices.empty()) continue;
     SKYSWEEP_REQUIRE(!shape.name.empty())
         << path << ": faces outside any 'o' or 'g' group (each building needs a named group)";
-    auto [it, inserted] = index.emplace(shape.name, static_cast<int>(buildings.size()));
+    auto [it, inserted] = index->emplace(shape.name, static_cast<int>(buildings.size()));
     if (inserted) {
       buildings.emplace_back();
       buildings.back().id = shape.name;
@@ -287,22 +282,43 @@ CityModel ReadCityModelObj(const std::string& path, const CityTransform& transfo
       b.triangles.push_back(tri);
     }
   }
-  // Groups that only hold a name (no face) are buildings without geometry.
-  {
-    std::istringstream lines(text);
-    std::string line;
-    int number = 0;
-    while (std::getline(lines, line)) {
-      ++number;
-      if (line.size() > 2 && (line[0] == 'o' || line[0] == 'g') && line[1] == ' ') {
-        std::string name = line.substr(2);
-        while (!name.empty() && std::isspace(static_cast<unsigned char>(name.back())))
-          name.pop_back();
-        SKYSWEEP_REQUIRE(index.count(name) > 0)
-            << path << ":" << number << ": building '" << name << "' is empty (no faces)";
-      }
+  return buildings;
+}
+
+// Groups that only hold a name (no face) are buildings without geometry: an error naming the line.
+void CheckNoEmptyGroups(const std::string& text, const std::string& path,
+                        const std::map<std::string, int>& index) {
+  std::istringstream lines(text);
+  std::string line;
+  int number = 0;
+  while (std::getline(lines, line)) {
+    ++number;
+    if (line.size() > 2 && (line[0] == 'o' || line[0] == 'g') && line[1] == ' ') {
+      std::string name = line.substr(2);
+      while (!name.empty() && std::isspace(static_cast<unsigned char>(name.back())))
+        name.pop_back();
+      SKYSWEEP_REQUIRE(index.count(name) > 0)
+          << path << ":" << number << ": building '" << name << "' is empty (no faces)";
     }
   }
+}
+
+}  // namespace
+
+CityModel ReadCityModelObj(const std::string& path, const CityTransform& transform) {
+  const std::string text = ReadFileToString(path, "city model");
+  CheckObjVertexLines(text, path);
+  tinyobj::ObjReaderConfig config;
+  config.triangulate = true;
+  config.vertex_color = false;
+  config.mtl_search_path = "";  // materials are not used
+  tinyobj::ObjReader reader;
+  const bool ok = reader.ParseFromString(text, "", config);
+  SKYSWEEP_REQUIRE(ok) << path << ": "
+                       << (reader.Error().empty() ? "not an OBJ file" : reader.Error());
+  std::map<std::string, int> index;  // group name -> building
+  std::vector<CityBuilding> buildings = ObjBuildings(reader, path, &index);
+  CheckNoEmptyGroups(text, path, index);
   return MakeCityModel(std::move(buildings), transform, path);
 }
 

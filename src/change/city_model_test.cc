@@ -66,7 +66,7 @@ TEST_F(CityModelTest, TransformMapsAtUtmScaleWithoutLosingPrecision) {
   t.scale = 0.5;
   t.rotation = Eigen::AngleAxisd(0.3, Vector3d(0.2, 0.1, 1).normalized()).toRotationMatrix();
   t.translation = Vector3d(1, -2, 3);
-  EXPECT_EQ(t.Validate(), "");
+  EXPECT_TRUE(t.Validate().empty());
   const Vector3d x(512346.001, 5403211.002, 251.003);
   const Vector3d seq = t.ToSequence(x);
   EXPECT_LT((t.FromSequence(seq) - x).norm(), 1e-9);
@@ -77,13 +77,16 @@ TEST_F(CityModelTest, TransformMapsAtUtmScaleWithoutLosingPrecision) {
 TEST_F(CityModelTest, TransformThatIsNotASimilarityIsRefused) {
   CityTransform t;
   t.rotation(0, 1) = 0.1;
-  EXPECT_NE(t.Validate().find("not a rotation"), std::string::npos);
+  EXPECT_EQ(t.Validate().field, "rotation");
+  EXPECT_NE(t.Validate().detail.find("is not a rotation"), std::string::npos);
   t.rotation = Matrix3d::Identity();
   t.rotation(2, 2) = -1;  // a reflection
-  EXPECT_NE(t.Validate().find("not a rotation"), std::string::npos);
+  EXPECT_EQ(t.Validate().field, "rotation");
+  EXPECT_NE(t.Validate().detail.find("is not a rotation"), std::string::npos);
   t.rotation = Matrix3d::Identity();
   t.scale = 0;
-  EXPECT_NE(t.Validate().find("scale"), std::string::npos);
+  EXPECT_EQ(t.Validate().field, "scale");
+  EXPECT_EQ(t.Validate().detail, "= 0 must be finite and > 0");
 }
 
 TEST_F(CityModelTest, TransformFileReadsQuaternionOrMatrixAndNamesBadFields) {
@@ -106,7 +109,11 @@ TEST_F(CityModelTest, TransformFileReadsQuaternionOrMatrixAndNamesBadFields) {
             std::string::npos);
   EXPECT_NE(ErrorOf([&] {
               ReadCityTransform(Write("b.json", R"({"rotation": [[1,0,0],[0,1,0],[0,0,2]]})"));
-            }).find("b.json: rotation is not a rotation"),
+            }).find("rotation is not a rotation"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([&] {
+              ReadCityTransform(Write("b.json", R"({"scale": -1})"));
+            }).find("scale = -1 must be finite and > 0 (in " + (dir_ / "b.json").string() + ")"),
             std::string::npos);
   EXPECT_NE(ErrorOf([&] {
               ReadCityTransform(Write("c.json", R"({"origin": [1, "x", 3]})"));

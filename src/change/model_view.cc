@@ -9,7 +9,7 @@
 #include "skysweep/change/change.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/parallel.h"
-#include "synth/rasterizer.h"
+#include "skysweep/synth/rasterizer.h"
 
 namespace skysweep::change {
 
@@ -77,31 +77,32 @@ void ProjectTriangle(const Camera& camera, const Vector3d (&world)[3], int id,
   }
 }
 
-}  // namespace
-
-ModelView RenderModel(const CityModel& model, const Camera& camera, int num_threads) {
-  ModelView view;
-  view.camera = camera;
-  const int W = camera.width(), H = camera.height();
-  const Vector3d up = model.transform.UpInSequence();
-  std::vector<Face> faces;
-  std::vector<ScreenTriangle> tris;
+// The faces of the buildings in the camera's frustum and their screen triangles (each one's id
+// its face's index); returns the number of those buildings.
+int ProjectModel(const CityModel& model, const Camera& camera, std::vector<Face>* faces,
+                 std::vector<ScreenTriangle>* tris) {
+  int num_culled_in = 0;
   for (std::size_t b = 0; b < model.buildings.size(); ++b) {
     const CityBuilding& building = model.buildings[b];
     if (!InFrustum(camera, building.bounds_min, building.bounds_max)) continue;
-    ++view.num_culled_in;
+    ++num_culled_in;
     for (const Eigen::Vector3i& t : building.triangles) {
       const Vector3d world[3] = {building.vertices[t[0]], building.vertices[t[1]],
                                  building.vertices[t[2]]};
       Vector3d n = (world[1] - world[0]).cross(world[2] - world[0]);
       if (!(n.norm() > 0)) continue;  // degenerate
       n.normalize();
-      faces.push_back({static_cast<int>(b), n, -n.dot(world[0])});
-      ProjectTriangle(camera, world, static_cast<int>(faces.size()) - 1, &tris);
+      faces->push_back({static_cast<int>(b), n, -n.dot(world[0])});
+      ProjectTriangle(camera, world, static_cast<int>(faces->size()) - 1, tris);
     }
   }
-  // Nearest face per pixel centre (rows in stripes, each stripe's triangles in model order, so the
-  // result does not depend on the thread count).
+  return num_culled_in;
+}
+
+// Nearest face per pixel centre of a W x H image, -1 = none (rows in stripes, each stripe's
+// triangles in model order, so the result does not depend on the thread count).
+std::vector<std::int32_t> NearestFaces(const std::vector<ScreenTriangle>& tris, int W, int H,
+                                       int num_threads) {
   std::vector<std::int32_t> face(static_cast<std::size_t>(W) * H, -1);
   std::vector<float> key(face.size(), 0.0f);
   constexpr int kStripe = 16;
@@ -125,10 +126,19 @@ ModelView RenderModel(const CityModel& model, const Camera& camera, int num_thre
       }
     }
   });
-  // Exact z-depth from each face's plane through the pixel centre.
-  view.depth.Reset(W, H, 1);
-  view.up.Reset(W, H, 1);
-  view.building.assign(face.size(), -1);
+  return face;
+}
+
+// The view's depth, up-ness and building per pixel and its visible buildings, from each pixel's
+// nearest face: exact z-depth from the face's plane through the pixel centre.
+void ShadeFaces(const CityModel& model, const std::vector<Face>& faces,
+                const std::vector<std::int32_t>& face, ModelView* view) {
+  const Camera& camera = view->camera;
+  const int W = camera.width(), H = camera.height();
+  const Vector3d up = model.transform.UpInSequence();
+  view->depth.Reset(W, H, 1);
+  view->up.Reset(W, H, 1);
+  view->building.assign(face.size(), -1);
   const Matrix3d R = camera.R();
   const Vector3d C = camera.C();
   const Vector3d r00 = R * Vector3d(-camera.cx() / camera.fx(), -camera.cy() / camera.fy(), 1.0);
@@ -142,9 +152,9 @@ ModelView RenderModel(const CityModel& model, const Camera& camera, int num_thre
       const Vector3d r = r00 + (x + 0.5) * rdx + (y + 0.5) * rdy;  // camera z component = 1
       const double t = -(f.normal.dot(C) + f.d) / f.normal.dot(r);
       if (!(t > 0 && std::isfinite(t))) continue;
-      view.depth(x, y) = static_cast<float>(t);
-      view.up(x, y) = static_cast<float>(std::abs(f.normal.dot(up)));
-      view.building[p] = f.building;
+      view->depth(x, y) = static_cast<float>(t);
+      view->up(x, y) = static_cast<float>(std::abs(f.normal.dot(up)));
+      view->building[p] = f.building;
       ModelView::Visible& v = visible[f.building];
       if (v.pixels == 0) {
         v.building = f.building;
@@ -160,7 +170,20 @@ ModelView RenderModel(const CityModel& model, const Camera& camera, int num_thre
     }
   }
   for (const ModelView::Visible& v : visible)
-    if (v.pixels > 0) view.visible.push_back(v);
+    if (v.pixels > 0) view->visible.push_back(v);
+}
+
+}  // namespace
+
+ModelView RenderModel(const CityModel& model, const Camera& camera, int num_threads) {
+  ModelView view;
+  view.camera = camera;
+  std::vector<Face> faces;
+  std::vector<ScreenTriangle> tris;
+  view.num_culled_in = ProjectModel(model, camera, &faces, &tris);
+  const std::vector<std::int32_t> face =
+      NearestFaces(tris, camera.width(), camera.height(), num_threads);
+  ShadeFaces(model, faces, face, &view);
   return view;
 }
 

@@ -11,15 +11,17 @@
 
 namespace skysweep::change {
 
-std::string RegistrationOptions::Validate() const {
-  std::ostringstream e;
-  if (iterations < 1 || iterations > 1000)
-    e << "registration iterations must be in [1, 1000], got " << iterations;
-  else if (!(huber_m > 0 && huber_m < 100))
-    e << "registration huber_m must be in (0, 100), got " << huber_m;
-  else if (!(max_distance_m > 0 && max_distance_m < 1000))
-    e << "registration max_distance_m must be in (0, 1000), got " << max_distance_m;
-  return e.str();
+FieldError RegistrationOptions::Validate() const {
+  if (iterations < 1 || iterations > 1000) {
+    return InvalidField("iterations") << "= " << iterations << " must be in [1, 1000]";
+  }
+  if (!(huber_m > 0 && huber_m < 100)) {
+    return InvalidField("huber_m") << "= " << huber_m << " must be in (0, 100)";
+  }
+  if (!(max_distance_m > 0 && max_distance_m < 1000)) {
+    return InvalidField("max_distance_m") << "= " << max_distance_m << " must be in (0, 1000)";
+  }
+  return {};
 }
 
 std::vector<BuildingPoint> BuildingPointsOfKeyFrame(const CityModel& model, const ModelView& view,
@@ -102,8 +104,7 @@ Match ClosestOnBuilding(const CityBuilding& b, const Vector3d& p) {
 RegistrationResult RefineRegistration(const CityModel& model,
                                       const std::vector<BuildingPoint>& points,
                                       const RegistrationOptions& options) {
-  const std::string error = options.Validate();
-  SKYSWEEP_REQUIRE(error.empty()) << error;
+  ThrowIfInvalid(options.Validate().Prefixed("registration"));
   // The motion (Rp, tp) that brings the measured points onto the model; the model then moves by
   // its inverse.
   Matrix3d Rp = Matrix3d::Identity();

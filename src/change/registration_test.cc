@@ -66,7 +66,7 @@ TEST(RegistrationTest, RecoversAOneMetreHalfDegreeOffset) {
   EXPECT_LT(r.median_after_m, 0.02);
   EXPECT_GT(r.median_before_m, 0.2);
   EXPECT_NEAR(r.rotation_change_deg, 0.5, 0.02);
-  EXPECT_EQ(r.transform.Validate(), "");
+  EXPECT_TRUE(r.transform.Validate().empty());
   // The model placed with it.
   const CityModel fixed = WithTransform(model, r.transform);
   EXPECT_LT((fixed.buildings[1].bounds_max - world_model.buildings[1].bounds_max).norm(), 0.05);
@@ -77,7 +77,7 @@ TEST(RegistrationTest, TooFewPointsIsAnError) {
   EXPECT_THROW(RefineRegistration(model, {{0, Vector3d(-30, 0, 12)}}), InputError);
   RegistrationOptions o;
   o.iterations = 0;
-  EXPECT_NE(o.Validate().find("iterations"), std::string::npos);
+  EXPECT_EQ(o.Validate().field, "iterations");
 }
 
 }  // namespace

@@ -28,15 +28,15 @@ BundleIndices SelectBundle(const std::vector<std::string>& sequence, const std::
   };
   const int ref = index_of(reference);
   if (views.empty()) return SelectBundle(static_cast<int>(sequence.size()), ref);
-  SKYSWEEP_REQUIRE(views.size() == Bundle::kNumMatching)
-      << "views needs 4 names (ref-2, ref-1, ref+1, ref+2), got " << views.size();
+  SKYSWEEP_REQUIRE_FIELD(views.size() == Bundle::kNumMatching, "views")
+      << "needs 4 names (ref-2, ref-1, ref+1, ref+2), got " << views.size();
   BundleIndices b;
   b.reference = ref;
   std::set<int> seen{ref};
   for (int i = 0; i < Bundle::kNumMatching; ++i) {
     b.matching[i] = index_of(views[i]);
-    SKYSWEEP_REQUIRE(seen.insert(b.matching[i]).second)
-        << "view '" << views[i] << "' is the reference or listed twice";
+    SKYSWEEP_REQUIRE_FIELD(seen.insert(b.matching[i]).second, "views")
+        << "lists '" << views[i] << "' twice or as the reference";
   }
   return b;
 }

@@ -37,6 +37,74 @@ TEST(ErrorTest, RequireThrowsPlainInputError) {
     FAIL();
   } catch (const InputError& e) {
     EXPECT_STREQ(e.what(), "images.txt:12: width 0 must be positive");
+    EXPECT_EQ(e.field(), "");
+    EXPECT_EQ(e.detail(), "images.txt:12: width 0 must be positive");
+  }
+}
+
+int RequiredField(int views) {
+  SKYSWEEP_REQUIRE_FIELD(views == 4, "views") << "must name 4 images, got " << views;
+  return views;
+}
+
+TEST(ErrorTest, InputErrorCarriesTheField) {
+  const InputError e("scale", "= 2 must be in (0, 1]");
+  EXPECT_STREQ(e.what(), "scale = 2 must be in (0, 1]");
+  EXPECT_EQ(e.field(), "scale");
+  EXPECT_EQ(e.detail(), "= 2 must be in (0, 1]");
+  const InputError copy = e;  // what() owns the field: a copy keeps both parts
+  EXPECT_EQ(copy.field(), "scale");
+  EXPECT_EQ(copy.detail(), "= 2 must be in (0, 1]");
+  const InputError unnamed("", "a detail");
+  EXPECT_STREQ(unnamed.what(), "a detail");
+  EXPECT_EQ(unnamed.field(), "");
+  EXPECT_EQ(unnamed.detail(), "a detail");
+}
+
+TEST(ErrorTest, RequireFieldThrowsInputErrorWithTheField) {
+  EXPECT_EQ(RequiredField(4), 4);
+  try {
+    RequiredField(3);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.field(), "views");
+    EXPECT_EQ(e.detail(), "must name 4 images, got 3");
+    EXPECT_STREQ(e.what(), "views must name 4 images, got 3");
+  }
+}
+
+FieldError ValidateScale(double scale) {
+  if (!(scale > 0 && scale <= 1))
+    return InvalidField("scale") << "= " << scale << " must be in (0, 1]";
+  return {};
+}
+
+TEST(ErrorTest, FieldErrorPrefixesNestedFieldsAndThrows) {
+  EXPECT_TRUE(ValidateScale(0.5).empty());
+  EXPECT_TRUE(ValidateScale(0.5).Prefixed("depth").empty());
+  EXPECT_NO_THROW(ThrowIfInvalid(ValidateScale(0.5)));
+  const FieldError e = ValidateScale(2);
+  EXPECT_FALSE(e.empty());
+  EXPECT_EQ(e.field, "scale");
+  EXPECT_EQ(e.detail, "= 2 must be in (0, 1]");
+  EXPECT_EQ(e.message(), "scale = 2 must be in (0, 1]");
+  const FieldError nested = e.Prefixed("change").Prefixed("jobs[1]");
+  EXPECT_EQ(nested.field, "jobs[1].change.scale");
+  EXPECT_EQ(nested.detail, e.detail);
+  EXPECT_EQ((FieldError{"", "needs a name"}.Prefixed("town").field), "town");
+  try {
+    ThrowIfInvalid(nested);
+    FAIL();
+  } catch (const InputError& error) {
+    EXPECT_EQ(error.field(), "jobs[1].change.scale");
+    EXPECT_STREQ(error.what(), "jobs[1].change.scale = 2 must be in (0, 1]");
+  }
+  try {
+    ThrowIfInvalid(e, "config.json");
+    FAIL();
+  } catch (const InputError& error) {
+    EXPECT_EQ(error.field(), "scale");
+    EXPECT_EQ(error.detail(), "= 2 must be in (0, 1] (in config.json)");
   }
 }
 

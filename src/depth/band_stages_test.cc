@@ -7,8 +7,8 @@
 #include <random>
 #include <vector>
 
-#include "depth/coarse_to_fine.h"
-#include "depth/stages.h"
+#include "coarse_to_fine.h"
+#include "stages.h"
 
 namespace skysweep::depth {
 

@@ -3,10 +3,10 @@
 // (replicated) neighbours; the paper does not specify its border rule.
 #include <algorithm>
 
-#include "depth/census_kernel.h"
-#include "depth/stages.h"
+#include "census_kernel.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/parallel.h"
+#include "stages.h"
 
 namespace skysweep::depth {
 

@@ -1,17 +1,14 @@
 // The Census row kernel compiled for AVX2 (see census_kernel.h); selected at run time.
 
-#include "depth/simd_target.h"
-#include "depth/stages.h"
+#include "simd_target.h"
+#include "stages.h"
 // Everything below is compiled for AVX2 only (simd_target.h); the headers above stay baseline.
 SKYSWEEP_TARGET_AVX2_BEGIN
-#include "depth/census_kernel.h"
+#include "census_kernel.h"
 
 namespace skysweep::depth {
 
-void CensusRowsAvx2(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out, int y0,
-                    int y1, int x0, int x1, int dilation) {
-  internal::CensusRows(gray, out, y0, y1, x0, x1, dilation);
-}
+SKYSWEEP_DEFINE_CENSUS_ROWS(CensusRowsAvx2)
 
 }  // namespace skysweep::depth
 

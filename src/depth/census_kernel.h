@@ -8,7 +8,7 @@
 
 #include <cstdint>
 
-#include "depth/stages.h"
+#include "stages.h"
 
 namespace skysweep::depth::internal {
 
@@ -70,3 +70,12 @@ static inline void CensusRows(ImageView<const std::uint8_t> gray, ImageView<std:
 }
 
 }  // namespace skysweep::depth::internal
+
+// Defines the entry point `name` of a kernel file (census_avx2.cc, census_avx512.cc, declared in
+// census.cc): CensusRows compiled for the target region the definition stands in. Use inside
+// namespace skysweep::depth.
+#define SKYSWEEP_DEFINE_CENSUS_ROWS(name)                                                     \
+  void name(ImageView<const std::uint8_t> gray, ImageView<std::uint64_t> out, int y0, int y1, \
+            int x0, int x1, int dilation) {                                                   \
+    internal::CensusRows(gray, out, y0, y1, x0, x1, dilation);                                \
+  }

@@ -1,6 +1,6 @@
 // Coarse-to-fine plane sweep: coarse plane sets, coarse rects and masks, band offsets
 // (coarse_to_fine.h).
-#include "depth/coarse_to_fine.h"
+#include "coarse_to_fine.h"
 
 #include <algorithm>
 #include <cmath>

@@ -14,10 +14,10 @@
 #include <cstdint>
 #include <vector>
 
-#include "depth/stages.h"
 #include "skysweep/core/image.h"
 #include "skysweep/core/roi.h"
 #include "skysweep/depth/depth_options.h"
+#include "stages.h"
 
 namespace skysweep::depth {
 

@@ -5,10 +5,10 @@
 #include <limits>
 #include <vector>
 
-#include "depth/cost_kernel.h"
-#include "depth/stages.h"
+#include "cost_kernel.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/parallel.h"
+#include "stages.h"
 
 namespace skysweep::depth {
 

@@ -4,12 +4,13 @@
 
 #include <vector>
 
-#include "depth/simd_target.h"
-#include "depth/stages.h"
+#include "simd_target.h"
+#include "stages.h"
 
 // Everything below is compiled for AVX2 only (simd_target.h); the headers above stay baseline.
 SKYSWEEP_TARGET_AVX2_BEGIN
-#include "depth/cost_kernel.h"
+#include "cost_kernel.h"
+#include "cost_simd.h"
 
 namespace skysweep::depth {
 namespace {
@@ -24,21 +25,10 @@ inline __m256i Popcount64(__m256i x) {
   return _mm256_sad_epu8(cnt, _mm256_setzero_si256());
 }
 
-// 8 view costs in the low 8 bytes (kMissing where invalid) of planes [p, p + 8).
-inline __m128i ViewCost8(const CostInput& in, int v, int p, __m256 xc, const float* rc, int stride,
-                         __m256i ref) {
-  const auto& h = in.warps->h[v];
-  const __m256 nu = _mm256_add_ps(_mm256_mul_ps(_mm256_loadu_ps(h[0].data() + p), xc),
-                                  _mm256_loadu_ps(rc + (v * 3 + 0) * stride + p));
-  const __m256 nv = _mm256_add_ps(_mm256_mul_ps(_mm256_loadu_ps(h[3].data() + p), xc),
-                                  _mm256_loadu_ps(rc + (v * 3 + 1) * stride + p));
-  const __m256 nw = _mm256_add_ps(_mm256_mul_ps(_mm256_loadu_ps(h[6].data() + p), xc),
-                                  _mm256_loadu_ps(rc + (v * 3 + 2) * stride + p));
-  const __m256 inv = _mm256_div_ps(_mm256_set1_ps(1.0f), nw);
-  const __m256 u = _mm256_mul_ps(nu, inv);
-  const __m256 vv = _mm256_mul_ps(nv, inv);
+// All bits set in the lanes whose warped point (u, vv, w: WarpPlanes) lies inside view v's image.
+inline __m256 InsideView8(const CostInput& in, int v, __m256 u, __m256 vv, __m256 w) {
   const __m256 zero = _mm256_setzero_ps();
-  __m256 valid = _mm256_cmp_ps(nw, zero, _CMP_GT_OQ);
+  __m256 valid = _mm256_cmp_ps(w, zero, _CMP_GT_OQ);
   valid = _mm256_and_ps(valid, _mm256_cmp_ps(u, zero, _CMP_GE_OQ));
   valid = _mm256_and_ps(valid, _mm256_cmp_ps(vv, zero, _CMP_GE_OQ));
   valid = _mm256_and_ps(
@@ -46,7 +36,24 @@ inline __m128i ViewCost8(const CostInput& in, int v, int p, __m256 xc, const flo
   valid = _mm256_and_ps(
       valid,
       _mm256_cmp_ps(vv, _mm256_set1_ps(static_cast<float>(in.warps->height[v])), _CMP_LT_OQ));
-  const __m256i vmask = _mm256_castps_si256(valid);
+  return valid;
+}
+
+// The 8 costs in the low 8 bytes of b, kMissing in the lanes where vmask is clear.
+inline __m128i MissingWhereInvalid8(__m128i b, __m256i vmask) {
+  const __m128i inv32 = _mm_xor_si128(
+      _mm_packs_epi32(_mm256_castsi256_si128(vmask), _mm256_extracti128_si256(vmask, 1)),
+      _mm_set1_epi32(-1));
+  const __m128i inv8 = _mm_packs_epi16(inv32, inv32);
+  return _mm_or_si128(b, inv8);
+}
+
+// 8 view costs in the low 8 bytes (kMissing where invalid) of planes [p, p + 8).
+inline __m128i ViewCost8(const CostInput& in, int v, int p, __m256 xc, const float* rc, int stride,
+                         __m256i ref) {
+  __m256 u, vv, nw;
+  internal::WarpPlanes(in, v, p, xc, rc, stride, &u, &vv, &nw);
+  const __m256i vmask = _mm256_castps_si256(InsideView8(in, v, u, vv, nw));
   const __m256i iu = _mm256_and_si256(_mm256_cvttps_epi32(u), vmask);
   const __m256i iv = _mm256_and_si256(_mm256_cvttps_epi32(vv), vmask);
   // Element index iv * stride + iu in 64 bits, as the scalar path's ptrdiff_t: above 2^31
@@ -70,12 +77,7 @@ inline __m128i ViewCost8(const CostInput& in, int v, int p, __m256 xc, const flo
   const __m128i p0 = _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(c0, even));
   const __m128i p1 = _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(c1, even));
   const __m128i w16 = _mm_packus_epi32(p0, p1);
-  const __m128i b = _mm_packus_epi16(w16, w16);
-  const __m128i inv32 = _mm_xor_si128(
-      _mm_packs_epi32(_mm256_castsi256_si128(vmask), _mm256_extracti128_si256(vmask, 1)),
-      _mm_set1_epi32(-1));
-  const __m128i inv8 = _mm_packs_epi16(inv32, inv32);
-  return _mm_or_si128(b, inv8);
+  return MissingWhereInvalid8(_mm_packus_epi16(w16, w16), vmask);
 }
 
 // Popcount of (census[idx] ^ ref) for the 8 int32 element indices `idx` (all valid), as int32.
@@ -94,24 +96,10 @@ inline __m256i GatherCost8(const long long* base, __m256i idx, __m256i ref) {
 // Bilinear sampling (stages.h): 8 view costs in the low 8 bytes (kMissing where invalid).
 inline __m128i ViewCost8Bilinear(const CostInput& in, int v, int p, __m256 xc, const float* rc,
                                  int stride, __m256i ref) {
-  const auto& h = in.warps->h[v];
-  const __m256 nu = _mm256_add_ps(_mm256_mul_ps(_mm256_loadu_ps(h[0].data() + p), xc),
-                                  _mm256_loadu_ps(rc + (v * 3 + 0) * stride + p));
-  const __m256 nv = _mm256_add_ps(_mm256_mul_ps(_mm256_loadu_ps(h[3].data() + p), xc),
-                                  _mm256_loadu_ps(rc + (v * 3 + 1) * stride + p));
-  const __m256 nw = _mm256_add_ps(_mm256_mul_ps(_mm256_loadu_ps(h[6].data() + p), xc),
-                                  _mm256_loadu_ps(rc + (v * 3 + 2) * stride + p));
-  const __m256 inv = _mm256_div_ps(_mm256_set1_ps(1.0f), nw);
-  const __m256 u = _mm256_mul_ps(nu, inv);
-  const __m256 vv = _mm256_mul_ps(nv, inv);
-  const __m256 zero = _mm256_setzero_ps();
+  __m256 u, vv, nw;
+  internal::WarpPlanes(in, v, p, xc, rc, stride, &u, &vv, &nw);
   const int w = in.warps->width[v], hgt = in.warps->height[v];
-  __m256 valid = _mm256_cmp_ps(nw, zero, _CMP_GT_OQ);
-  valid = _mm256_and_ps(valid, _mm256_cmp_ps(u, zero, _CMP_GE_OQ));
-  valid = _mm256_and_ps(valid, _mm256_cmp_ps(vv, zero, _CMP_GE_OQ));
-  valid = _mm256_and_ps(valid, _mm256_cmp_ps(u, _mm256_set1_ps(static_cast<float>(w)), _CMP_LT_OQ));
-  valid =
-      _mm256_and_ps(valid, _mm256_cmp_ps(vv, _mm256_set1_ps(static_cast<float>(hgt)), _CMP_LT_OQ));
+  const __m256 valid = InsideView8(in, v, u, vv, nw);
   const __m256i vmask = _mm256_castps_si256(valid);
   // Invalid lanes sample pixel (0, 0) (their result is replaced by kMissing).
   const __m256 half = _mm256_set1_ps(0.5f), one = _mm256_set1_ps(1.0f);
@@ -139,56 +127,27 @@ inline __m128i ViewCost8Bilinear(const CostInput& in, int v, int p, __m256 xc, c
   const __m256 c = _mm256_add_ps(top, _mm256_mul_ps(fy, _mm256_sub_ps(bottom, top)));
   const __m256i ci = _mm256_cvttps_epi32(_mm256_add_ps(c, half));
   const __m128i w16 = _mm_packus_epi32(_mm256_castsi256_si128(ci), _mm256_extracti128_si256(ci, 1));
-  const __m128i b = _mm_packus_epi16(w16, w16);
-  const __m128i inv32 = _mm_xor_si128(
-      _mm_packs_epi32(_mm256_castsi256_si128(vmask), _mm256_extracti128_si256(vmask, 1)),
-      _mm_set1_epi32(-1));
-  const __m128i inv8 = _mm_packs_epi16(inv32, inv32);
-  return _mm_or_si128(b, inv8);
-}
-
-inline __m128i Subset16(__m128i a, __m128i b) {
-  const __m128i m = _mm_set1_epi8(static_cast<char>(kMissing));
-  const __m128i ma = _mm_cmpeq_epi8(a, m), mb = _mm_cmpeq_epi8(b, m);
-  __m128i s = _mm_add_epi8(a, b);
-  const __m128i missing_view = _mm_set1_epi8(static_cast<char>(kMissingViewCost));
-  s = _mm_blendv_epi8(s, _mm_add_epi8(b, missing_view), ma);
-  s = _mm_blendv_epi8(s, _mm_add_epi8(a, missing_view), mb);
-  return _mm_or_si128(s, _mm_and_si128(ma, mb));
+  return MissingWhereInvalid8(_mm_packus_epi16(w16, w16), vmask);
 }
 
 // The row loop, instantiated per sampling mode so the view-cost function is inlined.
 template <bool kBilinear>
 void CostRows(const CostInput& in, const PixelRect& rect, int y0, int y1, std::uint8_t* cost) {
-  const int stride = static_cast<int>(in.warps->h[0][0].size());
-  std::vector<float> rc(12 * stride);
-  const __m128i m = _mm_set1_epi8(static_cast<char>(kMissing));
-  const __m128i outside = _mm_set1_epi8(static_cast<char>(kOutsideCost));
-  for (int y = y0; y < y1; ++y) {
-    internal::CostRowConstants(*in.warps, y, stride, rc.data());
-    const std::uint64_t* ref_row = in.ref_census.Row(y);
-    for (int x = rect.x0; x < rect.x1; ++x) {
-      const __m256 xc = _mm256_set1_ps(static_cast<float>(x) + 0.5f);
-      const __m256i ref = _mm256_set1_epi64x(static_cast<long long>(ref_row[x]));
-      const internal::PixelPlanes pp = internal::PixelPlanesOf(in, rect, x, y, cost);
-      std::uint8_t* out = pp.out;
-      const int first = pp.first, count = pp.count, P8 = count / 8 * 8;
-      for (int k = 0; k < P8; k += 8) {
-        const int p = first + k;
-        constexpr auto view_cost = kBilinear ? ViewCost8Bilinear : ViewCost8;
-        const __m128i c0 = view_cost(in, 0, p, xc, rc.data(), stride, ref);
-        const __m128i c1 = view_cost(in, 1, p, xc, rc.data(), stride, ref);
-        const __m128i c2 = view_cost(in, 2, p, xc, rc.data(), stride, ref);
-        const __m128i c3 = view_cost(in, 3, p, xc, rc.data(), stride, ref);
-        __m128i c = _mm_min_epu8(Subset16(c1, c0), Subset16(c2, c3));
-        c = _mm_blendv_epi8(c, outside, _mm_cmpeq_epi8(c, m));
-        _mm_storel_epi64(reinterpret_cast<__m128i*>(out + k), c);
-      }
-      if (P8 < count) {
-        internal::CostPixelScalar(in, x, y, first + P8, first + count, rc.data(), stride, out + P8);
-      }
+  const auto blocks = [&in](int x, std::uint64_t ref_bits, const float* rc, int stride, int p0,
+                            int p1, std::uint8_t* out) {
+    const __m256 xc = _mm256_set1_ps(static_cast<float>(x) + 0.5f);
+    const __m256i ref = _mm256_set1_epi64x(static_cast<long long>(ref_bits));
+    for (int p = p0; p < p1; p += 8) {
+      constexpr auto view_cost = kBilinear ? ViewCost8Bilinear : ViewCost8;
+      const __m128i c0 = view_cost(in, 0, p, xc, rc, stride, ref);
+      const __m128i c1 = view_cost(in, 1, p, xc, rc, stride, ref);
+      const __m128i c2 = view_cost(in, 2, p, xc, rc, stride, ref);
+      const __m128i c3 = view_cost(in, 3, p, xc, rc, stride, ref);
+      _mm_storel_epi64(reinterpret_cast<__m128i*>(out + (p - p0)),
+                       internal::PixelCost16(c0, c1, c2, c3));
     }
-  }
+  };
+  internal::CostRowsSimd<8>(in, rect, y0, y1, cost, blocks);
 }
 
 }  // namespace

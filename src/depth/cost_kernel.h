@@ -5,7 +5,7 @@
 
 #include <cstdint>
 
-#include "depth/stages.h"
+#include "stages.h"
 
 namespace skysweep::depth::internal {
 

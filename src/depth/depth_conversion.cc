@@ -1,5 +1,5 @@
 // Ray-plane depth of the winning planes (depth_conversion.h).
-#include "depth/depth_conversion.h"
+#include "depth_conversion.h"
 
 #include <cmath>
 

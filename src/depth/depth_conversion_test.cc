@@ -1,5 +1,5 @@
 // Ray-plane depth of the winning planes (depth_conversion.h).
-#include "depth/depth_conversion.h"
+#include "depth_conversion.h"
 
 #include <gtest/gtest.h>
 
@@ -17,7 +17,7 @@ std::vector<SweepPlane> FrontoParallel(std::initializer_list<double> distances) 
   return planes;
 }
 
-TEST(DepthConversion, IntegerAndFractionalIndices) {
+TEST(DepthConversionTest, IntegerAndFractionalIndices) {
   const Camera cam = Camera::FromIntrinsics(50, 50, 4, 3, 8, 6);
   const std::vector<SweepPlane> planes = FrontoParallel({10.0, 20.0, 40.0});
   Maps m(8, 6);
@@ -39,7 +39,7 @@ TEST(DepthConversion, IntegerAndFractionalIndices) {
   EXPECT_EQ(m.depth(5, 0), 0.0f);
 }
 
-TEST(DepthConversion, UncoveredAndUnconfidentPixelsAreInvalid) {
+TEST(DepthConversionTest, UncoveredAndUnconfidentPixelsAreInvalid) {
   const Camera cam = Camera::FromIntrinsics(50, 50, 4, 3, 8, 6);
   Maps m(8, 6);
   m.conf.Fill(0.5f);
@@ -55,7 +55,7 @@ TEST(DepthConversion, UncoveredAndUnconfidentPixelsAreInvalid) {
   EXPECT_NEAR(m.depth(3, 1), 10.0, 1e-5);
 }
 
-TEST(DepthConversion, TiltedPlaneMatchesRayPlaneDepthAndMissesAreInvalid) {
+TEST(DepthConversionTest, TiltedPlaneMatchesRayPlaneDepthAndMissesAreInvalid) {
   const Camera cam = Camera::FromIntrinsics(40, 40, 10, 8, 20, 16);
   const Vector3d n = Vector3d(0.6, 0, -0.8);  // unit; seen edge-on where x / f = 0.8 / 0.6
   std::vector<SweepPlane> planes = {SweepPlane{n, 8.0, 0}, SweepPlane{n, 9.0, 0}};

@@ -10,15 +10,15 @@
 #include <future>
 #include <utility>
 
-#include "depth/coarse_to_fine.h"
-#include "depth/depth_conversion.h"
-#include "depth/domains.h"
-#include "depth/line_mask.h"
-#include "depth/preprocess.h"
-#include "depth/stages.h"
-#include "depth/warp_table.h"
+#include "coarse_to_fine.h"
+#include "depth_conversion.h"
+#include "domains.h"
+#include "line_mask.h"
+#include "preprocess.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/parallel.h"
+#include "stages.h"
+#include "warp_table.h"
 
 namespace skysweep::depth {
 namespace {
@@ -113,8 +113,7 @@ class DepthEngineImpl final : public DepthEngine {
     DepthOptions o = options_;
     o.min_depth = min_depth;
     o.max_depth = max_depth;
-    const std::string error = o.Validate();
-    SKYSWEEP_REQUIRE(error.empty()) << "depth options: " << error;
+    ThrowIfInvalid(o.Validate());
     options_ = o;
   }
   DepthResult Run(const Bundle& bundle, const std::vector<Roi>& rois,
@@ -672,7 +671,7 @@ DepthRange DepthRangeFromPoints(const Camera& camera, const std::vector<Eigen::V
   SKYSWEEP_REQUIRE(z.size() >= 8)
       << "only " << z.size() << " of " << points.size()
       << " sparse points lie in front of the camera and inside its image (need >= 8 to derive a "
-         "depth range; set min_depth and max_depth)";
+         "depth range)";
   return PercentileRange(std::move(z), low_percentile, high_percentile, margin);
 }
 
@@ -693,8 +692,7 @@ std::vector<DepthRange> RoiDepthRangesFromPoints(const Camera& camera, const std
 }
 
 std::unique_ptr<DepthEngine> DepthEngine::Create(const DepthOptions& options) {
-  const std::string error = options.Validate();
-  SKYSWEEP_REQUIRE(error.empty()) << "depth options: " << error;
+  ThrowIfInvalid(options.Validate());
   return std::make_unique<DepthEngineImpl>(options);
 }
 

@@ -12,9 +12,9 @@
 #include <string>
 #include <vector>
 
-#include "depth/depth_test_scene.h"
-#include "depth/stages.h"
+#include "depth_test_scene.h"
 #include "skysweep/core/error.h"
+#include "stages.h"
 
 namespace skysweep::depth {
 namespace {
@@ -67,6 +67,28 @@ class DepthEngineTest : public ::testing::Test {
   static void TearDownTestSuite() {
     delete scene_;
     delete spec_;
+  }
+  // The full-image run of `o` with the SIMD kernels, checked bit-identical to the scalar run
+  // (depth and confidence).
+  static DepthResult SimdRunEqualToScalar(DepthOptions o) {
+    o.use_simd = true;
+    DepthResult simd = EstimateDepth(*bundle_, {}, o);
+    o.use_simd = false;
+    const DepthResult scalar = EstimateDepth(*bundle_, {}, o);
+    EXPECT_TRUE(SameImage(simd.depth, scalar.depth));
+    EXPECT_TRUE(SameImage(simd.confidence, scalar.confidence));
+    return simd;
+  }
+  // A selective run of `o` on one box agrees with the full run `full` inside it: the plane index
+  // within one plane on 95 % of the box's 30x30 pixels at the processing scale (0.5).
+  static void ExpectSelectiveAgreesWithFullInBox(const DepthOptions& o, const DepthResult& full) {
+    const Roi box{150, 90, 210, 150};
+    const DepthResult sel = EstimateDepth(*bundle_, {box}, o);
+    long long agree = 0;
+    for (int y = 45; y < 75; ++y)
+      for (int x = 75; x < 105; ++x)
+        agree += std::abs(sel.plane_index(x, y) - full.plane_index(x, y)) <= 1;
+    EXPECT_GE(agree, 0.95 * 30 * 30);
   }
   static SceneSpec* spec_;
   static testing::OwnedBundle* scene_;
@@ -289,27 +311,16 @@ TEST_F(DepthEngineTest, SelectiveAgreesWithFullInsideRois) {
 TEST_F(DepthEngineTest, BilinearSamplingSimdEqualsScalarAndIsAccurate) {
   DepthOptions o = SceneOptions();
   o.bilinear_sampling = true;
-  const DepthResult simd = EstimateDepth(*bundle_, {}, o);
+  const DepthResult simd = SimdRunEqualToScalar(o);
   o.num_threads = 1;
   const DepthResult one_thread = EstimateDepth(*bundle_, {}, o);
-  o.use_simd = false;
-  const DepthResult scalar = EstimateDepth(*bundle_, {}, o);
-  EXPECT_TRUE(SameImage(simd.depth, scalar.depth));
-  EXPECT_TRUE(SameImage(simd.confidence, scalar.confidence));
   EXPECT_TRUE(SameImage(simd.depth, one_thread.depth));
   const ImageF32 gt = testing::GroundTruth(*spec_, simd.camera);
   const double within1 = ShareWithin(simd.depth, gt, PlaneStep(o), 1.0, 10);
   std::printf("scene: bilinear sampling, share within 1 plane step = %.4f\n", within1);
   EXPECT_GT(within1, 0.90);
   // A selective run with bilinear sampling reads only its Census footprints: same as full inside.
-  const Roi box{150, 90, 210, 150};
-  o.use_simd = true;
-  const DepthResult sel = EstimateDepth(*bundle_, {box}, o);
-  long long agree = 0;
-  for (int y = 45; y < 75; ++y)
-    for (int x = 75; x < 105; ++x)
-      agree += std::abs(sel.plane_index(x, y) - simd.plane_index(x, y)) <= 1;
-  EXPECT_GE(agree, 0.95 * 30 * 30);
+  ExpectSelectiveAgreesWithFullInBox(o, simd);
 }
 
 // Median of |1 / est - 1 / gt| inside `rect` (pixels with a depth).
@@ -397,7 +408,7 @@ TEST_F(DepthEngineTest, MergedRoisSweepTheUnionOfTheirRanges) {
   EXPECT_EQ(one.roi_sweeps[1].range.max_depth, 14.0);
 }
 
-TEST(DepthRange, PerRoiRangesFromThePointsInsideEachBox) {
+TEST(DepthRangeTest, PerRoiRangesFromThePointsInsideEachBox) {
   const Camera cam = Camera::FromIntrinsics(100, 100, 50, 50, 100, 100);
   std::vector<Eigen::Vector3d> points;
   // 20 points at z = 10 in the left half, 20 at z = 20 in the right half, 3 at z = 40 at the top.
@@ -421,11 +432,7 @@ TEST_F(DepthEngineTest, UpsampledMatchingSimdEqualsScalarAndStaysAccurate) {
   DepthOptions o = SceneOptions();
   const DepthResult nearest = EstimateDepth(*bundle_, {}, o);
   o.matching_upsampling = 2;
-  const DepthResult simd = EstimateDepth(*bundle_, {}, o);
-  o.use_simd = false;
-  const DepthResult scalar = EstimateDepth(*bundle_, {}, o);
-  EXPECT_TRUE(SameImage(simd.depth, scalar.depth));
-  EXPECT_TRUE(SameImage(simd.confidence, scalar.confidence));
+  const DepthResult simd = SimdRunEqualToScalar(o);
   const ImageF32 gt = testing::GroundTruth(*spec_, simd.camera);
   const PixelRect inner{10, 10, 150, 110};
   const double e_nearest = MedianInverseError(nearest.depth, gt, inner);
@@ -438,14 +445,7 @@ TEST_F(DepthEngineTest, UpsampledMatchingSimdEqualsScalarAndStaysAccurate) {
   EXPECT_LT(e_up, 0.5 * PlaneStep(o));
   EXPECT_GT(ShareWithin(simd.depth, gt, PlaneStep(o), 1.0, 10), 0.90);
   // Selective with its Census footprints in the upsampled views: same as full inside the box.
-  o.use_simd = true;
-  const Roi box{150, 90, 210, 150};
-  const DepthResult sel = EstimateDepth(*bundle_, {box}, o);
-  long long agree = 0;
-  for (int y = 45; y < 75; ++y)
-    for (int x = 75; x < 105; ++x)
-      agree += std::abs(sel.plane_index(x, y) - simd.plane_index(x, y)) <= 1;
-  EXPECT_GE(agree, 0.95 * 30 * 30);
+  ExpectSelectiveAgreesWithFullInBox(o, simd);
 }
 
 TEST_F(DepthEngineTest, SetDepthRangeMatchesAFreshEngine) {
@@ -464,12 +464,14 @@ TEST_F(DepthEngineTest, SetDepthRangeMatchesAFreshEngine) {
   EXPECT_DOUBLE_EQ(engine->options().min_depth, lo);  // unchanged after the rejected call
 }
 
-TEST(DepthOptions, ValidateAndJsonRoundTrip) {
+TEST(DepthOptionsTest, ValidateAndJsonRoundTrip) {
   DepthOptions o;
-  EXPECT_NE(o.Validate().find("min_depth < max_depth"), std::string::npos);  // names the fields
+  EXPECT_EQ(o.Validate().field, "min_depth");  // the range is unset
   o.min_depth = 2;
+  EXPECT_EQ(o.Validate().field, "max_depth");
+  EXPECT_NE(o.Validate().detail.find("above min_depth = 2"), std::string::npos);
   o.max_depth = 30;
-  EXPECT_EQ(o.Validate(), "");
+  EXPECT_TRUE(o.Validate().empty());
   o.plane_sets.push_back(PlaneSet{{0, 0.7, -0.7}, 32});
   o.p1 = 7;
   o.refine = false;
@@ -478,19 +480,30 @@ TEST(DepthOptions, ValidateAndJsonRoundTrip) {
   EXPECT_EQ(back.TotalPlanes(), 160);
   DepthOptions bad = o;
   bad.scale = 0;
-  EXPECT_NE(bad.Validate().find("scale"), std::string::npos);
+  EXPECT_EQ(bad.Validate().field, "scale");
+  EXPECT_EQ(bad.Validate().detail, "= 0 must be in (0, 1]");
+  EXPECT_EQ(bad.Validate().message(), "scale = 0 must be in (0, 1]");
   bad = o;
   bad.p2 = 1;
-  EXPECT_NE(bad.Validate().find("p2"), std::string::npos);
+  EXPECT_EQ(bad.Validate().field, "p2");
+  EXPECT_EQ(bad.Validate().detail, "= 1 must be in [7, 1000] (P2 >= P1)");
+  bad = o;
+  bad.plane_sets[0].num_planes = 600;
+  EXPECT_EQ(bad.Validate().field, "plane_sets[0].num_planes");
   bad = o;
   bad.plane_sets[1].normal = {0, 1, 0};
-  EXPECT_NE(bad.Validate().find("plane_sets[1].normal"), std::string::npos);
+  EXPECT_EQ(bad.Validate().field, "plane_sets[1].normal");
   EXPECT_THROW(DepthOptionsFromJsonString("{\"scael\": 0.5}"), InputError);
-  EXPECT_THROW(DepthEngine::Create(bad), InputError);
+  try {
+    DepthEngine::Create(bad);
+    ADD_FAILURE() << "invalid options accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.field(), "plane_sets[1].normal");
+  }
 }
 
 // A preset sets its fields and nothing else; in JSON it applies before the other keys.
-TEST(DepthOptions, QualityPresets) {
+TEST(DepthOptionsTest, QualityPresets) {
   DepthOptions o;
   o.scale = 1.0;
   o.p1 = 7;
@@ -527,7 +540,7 @@ std::string InputErrorMessage(const std::function<void()>& fn) {
   return "no InputError";
 }
 
-TEST(DepthOptions, JsonIntegersAreRangeCheckedBeforeConversion) {
+TEST(DepthOptionsTest, JsonIntegersAreRangeCheckedBeforeConversion) {
   // A float that does not fit int was an undefined cast inside nlohmann's get<int>().
   EXPECT_EQ(InputErrorMessage([] { DepthOptionsFromJsonString(R"({"num_threads": 1e300})"); }),
             "depth option 'num_threads': 1e+300 is not an integer in -2147483648..2147483647");
@@ -540,7 +553,7 @@ TEST(DepthOptions, JsonIntegersAreRangeCheckedBeforeConversion) {
   EXPECT_EQ(DepthOptionsFromJsonString(R"({"roi_margin": 12.0})").roi_margin, 12);
 }
 
-TEST(DepthRange, FromPointsPercentilesAndMargin) {
+TEST(DepthRangeTest, FromPointsPercentilesAndMargin) {
   const Camera cam = Camera::FromIntrinsics(100, 100, 50, 50, 100, 100);
   std::vector<Eigen::Vector3d> pts;
   for (int i = 0; i <= 100; ++i) pts.emplace_back(0.01 * (i % 7), 0.0, 10.0 + i * 0.1);
@@ -555,7 +568,7 @@ TEST(DepthRange, FromPointsPercentilesAndMargin) {
   EXPECT_THROW(DepthRangeFromPoints(cam, {}, 2, 98, 0.1), InputError);
 }
 
-TEST(SweepPlanes, UniformInverseDepthAndTiltedSets) {
+TEST(SweepPlanesTest, UniformInverseDepthAndTiltedSets) {
   DepthOptions o;
   o.min_depth = 5;
   o.max_depth = 20;
@@ -573,7 +586,7 @@ TEST(SweepPlanes, UniformInverseDepthAndTiltedSets) {
   EXPECT_EQ(planes[5].set, 1);
 }
 
-TEST(DepthEngine, RejectsBadBundles) {
+TEST(EstimateDepthTest, RejectsBadBundles) {
   SceneSpec s;
   s.width = 40;
   s.height = 30;

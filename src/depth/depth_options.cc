@@ -6,8 +6,8 @@
 #include <set>
 #include <sstream>
 
-#include "core/json_checked.h"
 #include "skysweep/core/error.h"
+#include "skysweep/core/json_checked.h"
 #include "skysweep/depth/depth_engine.h"
 
 namespace skysweep::depth {
@@ -20,61 +20,74 @@ int DepthOptions::TotalPlanes() const {
   return n;
 }
 
-std::string DepthOptions::Validate() const {
-  std::ostringstream e;
-  if (!(scale > 0 && scale <= 1)) {
-    e << "scale = " << scale << " must be in (0, 1]";
-  } else if (!(std::isfinite(min_depth) && std::isfinite(max_depth) && min_depth > 0 &&
-               max_depth > min_depth)) {
-    e << "depth range [" << min_depth << ", " << max_depth
-      << "] must satisfy 0 < min_depth < max_depth (set them, or derive them from sparse points "
-         "with DepthRangeFromPoints)";
-  } else if (plane_sets.empty()) {
-    e << "plane_sets must not be empty";
-  } else if (!(census_prefilter_sigma >= 0 && census_prefilter_sigma <= 5)) {
-    e << "census_prefilter_sigma = " << census_prefilter_sigma << " must be in [0, 5]";
-  } else if (!(p1 >= 0 && p2 >= p1 && p2 <= 1000)) {
-    e << "penalties p1 = " << p1 << ", p2 = " << p2 << " must satisfy 0 <= p1 <= p2 <= 1000";
-  } else if (!(lsd_min_length >= 0 && lsd_min_length <= 1e4)) {
-    e << "lsd_min_length = " << lsd_min_length << " must be in [0, 1e4]";
-  } else if (lsd_line_width < 1 || lsd_line_width > 9) {
-    e << "lsd_line_width = " << lsd_line_width << " must be in [1, 9]";
-  } else if (!(min_confidence >= 0 && min_confidence <= 1)) {
-    e << "min_confidence = " << min_confidence << " must be in [0, 1]";
-  } else if (roi_margin < 0 || roi_margin > 256) {
-    e << "roi_margin = " << roi_margin << " must be in [0, 256]";
-  } else if (matching_upsampling != 1 && matching_upsampling != 2) {
-    e << "matching_upsampling = " << matching_upsampling << " must be 1 or 2";
-  } else if (band_planes < 16 || band_planes > 512 || band_planes % 16 != 0) {
-    e << "band_planes = " << band_planes << " must be a multiple of 16 in [16, 512]";
-  } else if (max_band_planes < band_planes || max_band_planes > 512 || max_band_planes % 16 != 0) {
-    e << "max_band_planes = " << max_band_planes
-      << " must be a multiple of 16 in [band_planes, 512]";
-  } else if (coarse_min_size < 0 || coarse_min_size > 4096) {
-    e << "coarse_min_size = " << coarse_min_size << " must be in [0, 4096]";
-  } else if (num_threads < 0 || num_threads > 256) {
-    e << "num_threads = " << num_threads << " must be in [0, 256]";
-  } else {
-    for (std::size_t i = 0; i < plane_sets.size(); ++i) {
-      const PlaneSet& s = plane_sets[i];
-      const double norm = std::sqrt(s.normal[0] * s.normal[0] + s.normal[1] * s.normal[1] +
-                                    s.normal[2] * s.normal[2]);
-      if (s.num_planes < 2 || s.num_planes > 512) {
-        e << "plane_sets[" << i << "].num_planes = " << s.num_planes << " must be in [2, 512]";
-        break;
-      }
-      if (!(norm > 1e-9) || !(s.normal[2] / norm < -0.05)) {
-        e << "plane_sets[" << i
-          << "].normal must be non-zero with n_z / |n| < -0.05 (facing the "
-             "camera)";
-        break;
-      }
+FieldError DepthOptions::Validate() const {
+  if (!(scale > 0 && scale <= 1))
+    return InvalidField("scale") << "= " << scale << " must be in (0, 1]";
+  if (!(std::isfinite(min_depth) && min_depth > 0)) {
+    return InvalidField("min_depth") << "= " << min_depth
+                                     << " must be > 0 (set the depth range, or derive it from "
+                                        "sparse points with DepthRangeFromPoints)";
+  }
+  if (!(std::isfinite(max_depth) && max_depth > min_depth)) {
+    return InvalidField("max_depth")
+           << "= " << max_depth << " must be finite and above min_depth = " << min_depth;
+  }
+  if (plane_sets.empty()) return {"plane_sets", "must not be empty"};
+  if (!(census_prefilter_sigma >= 0 && census_prefilter_sigma <= 5)) {
+    return InvalidField("census_prefilter_sigma")
+           << "= " << census_prefilter_sigma << " must be in [0, 5]";
+  }
+  if (!(p1 >= 0 && p1 <= 1000)) return InvalidField("p1") << "= " << p1 << " must be in [0, 1000]";
+  if (!(p2 >= p1 && p2 <= 1000)) {
+    return InvalidField("p2") << "= " << p2 << " must be in [" << p1 << ", 1000] (P2 >= P1)";
+  }
+  if (!(lsd_min_length >= 0 && lsd_min_length <= 1e4)) {
+    return InvalidField("lsd_min_length") << "= " << lsd_min_length << " must be in [0, 1e4]";
+  }
+  if (lsd_line_width < 1 || lsd_line_width > 9) {
+    return InvalidField("lsd_line_width") << "= " << lsd_line_width << " must be in [1, 9]";
+  }
+  if (!(min_confidence >= 0 && min_confidence <= 1)) {
+    return InvalidField("min_confidence") << "= " << min_confidence << " must be in [0, 1]";
+  }
+  if (roi_margin < 0 || roi_margin > 256) {
+    return InvalidField("roi_margin") << "= " << roi_margin << " must be in [0, 256]";
+  }
+  if (matching_upsampling != 1 && matching_upsampling != 2) {
+    return InvalidField("matching_upsampling") << "= " << matching_upsampling << " must be 1 or 2";
+  }
+  if (band_planes < 16 || band_planes > 512 || band_planes % 16 != 0) {
+    return InvalidField("band_planes")
+           << "= " << band_planes << " must be a multiple of 16 in [16, 512]";
+  }
+  if (max_band_planes < band_planes || max_band_planes > 512 || max_band_planes % 16 != 0) {
+    return InvalidField("max_band_planes")
+           << "= " << max_band_planes << " must be a multiple of 16 in [" << band_planes
+           << ", 512] (not below band_planes)";
+  }
+  if (coarse_min_size < 0 || coarse_min_size > 4096) {
+    return InvalidField("coarse_min_size") << "= " << coarse_min_size << " must be in [0, 4096]";
+  }
+  if (num_threads < 0 || num_threads > 256) {
+    return InvalidField("num_threads") << "= " << num_threads << " must be in [0, 256]";
+  }
+  for (std::size_t i = 0; i < plane_sets.size(); ++i) {
+    const PlaneSet& s = plane_sets[i];
+    const std::string set = "plane_sets[" + std::to_string(i) + "]";
+    if (s.num_planes < 2 || s.num_planes > 512) {
+      return InvalidField(set + ".num_planes") << "= " << s.num_planes << " must be in [2, 512]";
     }
-    if (e.str().empty() && (TotalPlanes() < 2 || TotalPlanes() > 1024)) {
-      e << "total number of planes " << TotalPlanes() << " must be in [2, 1024]";
+    const double norm = std::sqrt(s.normal[0] * s.normal[0] + s.normal[1] * s.normal[1] +
+                                  s.normal[2] * s.normal[2]);
+    if (!(norm > 1e-9) || !(s.normal[2] / norm < -0.05)) {
+      return {set + ".normal", "must be non-zero with n_z / |n| < -0.05 (facing the camera)"};
     }
   }
-  return e.str();
+  if (TotalPlanes() < 2 || TotalPlanes() > 1024) {
+    return InvalidField("plane_sets")
+           << "hold " << TotalPlanes() << " planes in all; the total must be in [2, 1024]";
+  }
+  return {};
 }
 
 void to_json(nlohmann::json& j, const PlaneSet& s) {

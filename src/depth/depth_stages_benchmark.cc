@@ -6,7 +6,7 @@
 #include <random>
 #include <vector>
 
-#include "depth/stages.h"
+#include "stages.h"
 
 namespace skysweep::depth {
 namespace {

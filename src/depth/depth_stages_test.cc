@@ -11,8 +11,8 @@
 #include <random>
 #include <vector>
 
-#include "depth/stages.h"
 #include "skysweep/core/camera.h"
+#include "stages.h"
 
 namespace skysweep::depth {
 
@@ -31,7 +31,7 @@ ImageU8 RandomGray(int w, int h, int stride, std::uint32_t seed, int levels = 25
   return img;
 }
 
-TEST(Census, HandExampleRasterIndexImage) {
+TEST(CensusTest, HandExampleRasterIndexImage) {
   // 9x7 image with value = raster index: the centre (4, 3) has value 31; the 31 offsets before it
   // are smaller (bits 61..31 set), the 31 after are larger (bits 30..0 clear).
   ImageU8 img(9, 7);
@@ -52,7 +52,7 @@ TEST(Census, HandExampleRasterIndexImage) {
     for (int x = 0; x < 5; ++x) EXPECT_EQ(o2(x, y), 0u);
 }
 
-TEST(Census, OptimizedMatchesReferenceOddSizesPaddedStrides) {
+TEST(CensusTest, OptimizedMatchesReferenceOddSizesPaddedStrides) {
   for (auto [w, h] : {std::pair{37, 23}, std::pair{3, 2}, std::pair{101, 9}}) {
     const ImageU8 img = RandomGray(w, h, w + 5, 11 + w, 6);
     Image<std::uint64_t> ref(w, h, 1, w + 3), opt(w, h, 1, w + 7);
@@ -68,7 +68,7 @@ TEST(Census, OptimizedMatchesReferenceOddSizesPaddedStrides) {
 
 // Rect-limited and 2x-dilated Census: optimized == reference; dilation 2 compares the pixels two
 // apart (checked against a direct evaluation of one descriptor).
-TEST(Census, DilatedAndRectLimitedMatchReference) {
+TEST(CensusTest, DilatedAndRectLimitedMatchReference) {
   const int w = 41, h = 27;
   const ImageU8 img = RandomGray(w, h, w + 5, 99, 6);
   const PixelRect rect{3, 1, 38, 26};
@@ -92,7 +92,7 @@ TEST(Census, DilatedAndRectLimitedMatchReference) {
   }
 }
 
-TEST(Warp, HomographyMatchesCameraProjection) {
+TEST(WarpTest, HomographyMatchesCameraProjection) {
   const Matrix3d R = Eigen::AngleAxisd(0.1, Vector3d(0.2, 1, 0.1).normalized()).toRotationMatrix();
   const Camera ref = Camera::FromIntrinsics(300, 310, 160, 120, 320, 240);
   const Camera other =
@@ -149,7 +149,30 @@ struct CostFixture {
   }
 };
 
-TEST(Cost, HandExampleSubsetRules) {
+// The optimized cost stage against the reference volume `ref` of `rect`: CostVolume on 1, 2 and 3
+// threads, and each kernel this CPU runs (AVX-512 with nearest sampling only, as CostVolume
+// dispatches). Output buffers start as 0xAB, so unwritten costs show.
+void CheckOptimizedCost(const CostInput& in, const PixelRect& rect,
+                        const std::vector<std::uint8_t>& ref, int planes) {
+  std::vector<std::uint8_t> opt(ref.size());
+  for (int threads : {1, 2, 3}) {
+    std::fill(opt.begin(), opt.end(), 0xAB);
+    CostVolume(in, rect, opt.data(), threads);
+    ASSERT_EQ(opt, ref) << "planes " << planes << " threads " << threads;
+  }
+  if (SimdLevel() >= 1) {
+    std::fill(opt.begin(), opt.end(), 0xAB);
+    CostRowsAvx2(in, rect, rect.y0, rect.y1, opt.data());
+    ASSERT_EQ(opt, ref) << "avx2 planes " << planes;
+  }
+  if (SimdLevel() >= 2 && !in.bilinear) {
+    std::fill(opt.begin(), opt.end(), 0xAB);
+    CostRowsAvx512(in, rect, rect.y0, rect.y1, opt.data());
+    ASSERT_EQ(opt, ref) << "avx512 planes " << planes;
+  }
+}
+
+TEST(CostTest, HandExampleSubsetRules) {
   // One 1x1 reference pixel, identity homographies, views with known Hamming distances.
   std::array<Image<std::uint64_t>, 5> c;
   for (auto& im : c) im.Reset(1, 1);
@@ -184,12 +207,12 @@ TEST(Cost, HandExampleSubsetRules) {
   EXPECT_EQ(out[1], kOutsideCost);
 }
 
-TEST(Cost, OptimizedMatchesReferenceOddSizes) {
+TEST(CostTest, OptimizedMatchesReferenceOddSizes) {
   for (int planes : {37, 32, 5}) {
     CostFixture f(29, 17, planes, 5 + planes);
     const PixelRect rect{3, 2, 26, 15};
     const std::size_t n = static_cast<std::size_t>(rect.area()) * planes;
-    std::vector<std::uint8_t> ref(n), opt(n);
+    std::vector<std::uint8_t> ref(n);
     CostVolumeReference(f.in, rect, ref.data());
     int missing = 0, outside = 0;
     for (auto c : ref) {
@@ -198,51 +221,28 @@ TEST(Cost, OptimizedMatchesReferenceOddSizes) {
     }
     (void)missing;
     EXPECT_GT(outside, 0);  // the fixture does create out-of-image samples
-    for (int threads : {1, 2, 3}) {
-      std::fill(opt.begin(), opt.end(), 0xAB);
-      CostVolume(f.in, rect, opt.data(), threads);
-      ASSERT_EQ(opt, ref) << "planes " << planes << " threads " << threads;
-    }
-    if (SimdLevel() >= 1) {
-      std::fill(opt.begin(), opt.end(), 0xAB);
-      CostRowsAvx2(f.in, rect, rect.y0, rect.y1, opt.data());
-      ASSERT_EQ(opt, ref) << "avx2 planes " << planes;
-    }
-    if (SimdLevel() >= 2) {
-      std::fill(opt.begin(), opt.end(), 0xAB);
-      CostRowsAvx512(f.in, rect, rect.y0, rect.y1, opt.data());
-      ASSERT_EQ(opt, ref) << "avx512 planes " << planes;
-    }
+    ASSERT_NO_FATAL_FAILURE(CheckOptimizedCost(f.in, rect, ref, planes));
   }
 }
 
-TEST(Cost, BilinearOptimizedMatchesReferenceOddSizes) {
+TEST(CostTest, BilinearOptimizedMatchesReferenceOddSizes) {
   for (int planes : {37, 32, 5}) {
     CostFixture f(29, 17, planes, 5 + planes);
     f.in.bilinear = true;
     const PixelRect rect{3, 2, 26, 15};
     const std::size_t n = static_cast<std::size_t>(rect.area()) * planes;
-    std::vector<std::uint8_t> ref(n), opt(n), nearest(n);
+    std::vector<std::uint8_t> ref(n), nearest(n);
     CostVolumeReference(f.in, rect, ref.data());
     f.in.bilinear = false;
     CostVolumeReference(f.in, rect, nearest.data());
     f.in.bilinear = true;
     EXPECT_NE(ref, nearest);
     for (auto c : ref) ASSERT_LE(c, 124);
-    for (int threads : {1, 2, 3}) {
-      std::fill(opt.begin(), opt.end(), 0xAB);
-      CostVolume(f.in, rect, opt.data(), threads);
-      ASSERT_EQ(opt, ref) << "planes " << planes << " threads " << threads;
-    }
-    if (SimdLevel() >= 1) {
-      std::fill(opt.begin(), opt.end(), 0xAB);
-      CostRowsAvx2(f.in, rect, rect.y0, rect.y1, opt.data());
-      ASSERT_EQ(opt, ref) << "avx2 planes " << planes;
-    }
+    ASSERT_NO_FATAL_FAILURE(CheckOptimizedCost(f.in, rect, ref, planes));
   }
 }
 
-TEST(Cost, BilinearHandExample) {
+TEST(CostTest, BilinearHandExample) {
   // A 2x1 view whose descriptors differ from the reference in 0 and 10 bits; the identity
   // homography shifted by dx maps reference pixel 0 (centre 0.5) to u = 0.5 + dx.
   std::array<Image<std::uint64_t>, 5> c;
@@ -277,7 +277,7 @@ TEST(Cost, BilinearHandExample) {
 // Matching views whose descriptors span more than 2^31 elements (a 512 MiB row stride, 40 rows:
 // 20 GiB of address space reserved without backing; only the touched pages are allocated). The
 // SIMD gathers must index in 64 bits like the scalar reference.
-TEST(Cost, OptimizedMatchesReferenceAbove2To31CensusElements) {
+TEST(CostTest, OptimizedMatchesReferenceAbove2To31CensusElements) {
   constexpr int kW = 12, kH = 40;
   constexpr std::ptrdiff_t kStride = std::ptrdiff_t{1} << 26;
   const std::size_t bytes = static_cast<std::size_t>(kStride) * kH * sizeof(std::uint64_t);
@@ -357,7 +357,7 @@ std::vector<std::vector<int>> BruteForcePath(const std::vector<std::vector<int>>
   return L;
 }
 
-TEST(Sgm, OneRowMatchesBruteForce) {
+TEST(SgmTest, OneRowMatchesBruteForce) {
   // A 1-row image: the 6 paths with a vertical component start at every pixel (L = C), the two
   // horizontal paths are checked against brute force over all label sequences.
   const int w = 5, D = 4, p1 = 3, p2 = 11;
@@ -388,7 +388,7 @@ TEST(Sgm, OneRowMatchesBruteForce) {
   }
 }
 
-TEST(Sgm, OptimizedMatchesReferenceAndThreadCount) {
+TEST(SgmTest, OptimizedMatchesReferenceAndThreadCount) {
   // 32 / 64: AVX-512 kernel (where available), 16 / 48: AVX2 kernel, 20: reference fallback.
   for (auto [w, h, D] : {std::tuple{13, 7, 32}, std::tuple{1, 5, 16}, std::tuple{9, 1, 48},
                          std::tuple{6, 4, 20}, std::tuple{11, 6, 64}}) {
@@ -412,7 +412,7 @@ TEST(Sgm, OptimizedMatchesReferenceAndThreadCount) {
   }
 }
 
-TEST(Wta, ParabolaRefinementAndConfidence) {
+TEST(WtaTest, ParabolaRefinementAndConfidence) {
   const int D = 16;
   std::vector<std::uint16_t> s(D);
   for (int d = 0; d < D; ++d)
@@ -448,7 +448,7 @@ TEST(Wta, ParabolaRefinementAndConfidence) {
   EXPECT_FLOAT_EQ(idx(0, 0), 5.5f);
 }
 
-TEST(Wta, OptimizedMatchesReference) {
+TEST(WtaTest, OptimizedMatchesReference) {
   for (auto [w, h, D] : {std::tuple{11, 5, 32}, std::tuple{3, 7, 21}}) {
     std::mt19937 rng(w + h + D);
     std::uniform_int_distribution<int> dist(0, 3000);
@@ -471,7 +471,7 @@ TEST(Wta, OptimizedMatchesReference) {
   }
 }
 
-TEST(Median, HandExampleAndOptimized) {
+TEST(MedianTest, HandExampleAndOptimized) {
   ImageF32 in(3, 3), out(3, 3), out2(3, 3);
   const float v[9] = {1, 2, 3, 0, 9, 4, 8, 7, 0};  // two invalid pixels
   for (int i = 0; i < 9; ++i) in(i % 3, i / 3) = v[i];

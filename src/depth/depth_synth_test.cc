@@ -85,7 +85,7 @@ bool InBoxes(const std::vector<PixelRect>& boxes, int x, int y) {
   return false;
 }
 
-TEST(SynthFlight, BuildingPixelsWithinOnePlaneStep) {
+TEST(DepthSynthTest, BuildingPixelsWithinOnePlaneStep) {
   const Flight& f = GetFlight();
   ASSERT_FALSE(f.rois.empty());
   const DepthResult r = EstimateDepth(f.bundle, {}, f.options);
@@ -105,7 +105,7 @@ TEST(SynthFlight, BuildingPixelsWithinOnePlaneStep) {
   EXPECT_GT(share, 0.60);
 }
 
-TEST(SynthFlight, LsdAdaptiveP2HelpsAtDiscontinuities) {
+TEST(DepthSynthTest, LsdAdaptiveP2HelpsAtDiscontinuities) {
   const Flight& f = GetFlight();
   // Band: pixels within 3 px of a depth discontinuity (> 3 % jump between 4-neighbours) with GT.
   const int w = f.gt.width(), h = f.gt.height();
@@ -148,7 +148,7 @@ TEST(SynthFlight, LsdAdaptiveP2HelpsAtDiscontinuities) {
   EXPECT_GT(with_lsd, constant);
 }
 
-TEST(SynthFlight, SelectiveAgreesWithFull) {
+TEST(DepthSynthTest, SelectiveAgreesWithFull) {
   // Issue target: >= 95 % within one plane step. 128 planes over 67-181 m are 0.15-0.3 px of
   // disparity apart, finer than the nearest-neighbour sampling, so cost plateaus span several
   // planes and truncated SGM paths can pick another plane of the same plateau; the 16-px domain

@@ -1,5 +1,5 @@
 // SGM domains: planning, merging and fusion (domains.h).
-#include "depth/domains.h"
+#include "domains.h"
 
 #include <algorithm>
 

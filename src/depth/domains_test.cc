@@ -1,12 +1,12 @@
 // SGM domain planning, merging and fusion (domains.h).
-#include "depth/domains.h"
+#include "domains.h"
 
 #include <gtest/gtest.h>
 
 namespace skysweep::depth {
 namespace {
 
-TEST(Domains, NoRoisIsTheFullImage) {
+TEST(DomainsTest, NoRoisIsTheFullImage) {
   const std::vector<SgmDomain> d = PlanDomains({}, 200, 100, 100, 50, 16);
   ASSERT_EQ(d.size(), 1u);
   EXPECT_EQ(d[0].rect, (PixelRect{0, 0, 100, 50}));
@@ -14,7 +14,7 @@ TEST(Domains, NoRoisIsTheFullImage) {
   EXPECT_EQ(d[0].boxes[0], d[0].rect);
 }
 
-TEST(Domains, BoxesScaledGrownAndClipped) {
+TEST(DomainsTest, BoxesScaledGrownAndClipped) {
   // Input 200x100, processing 100x50: boxes halve; the margin is in processing pixels.
   const std::vector<Roi> rois = {Roi{20, 10, 60, 30}, Roi{180, 80, 200, 100},
                                  Roi{150, 20, 150, 40}};
@@ -26,7 +26,7 @@ TEST(Domains, BoxesScaledGrownAndClipped) {
   EXPECT_EQ(d[1].rect, (PixelRect{86, 36, 100, 50}));  // clipped to the image
 }
 
-TEST(Domains, MergesOnlyWhenTheBoundingRectangleAddsLittle) {
+TEST(DomainsTest, MergesOnlyWhenTheBoundingRectangleAddsLittle) {
   // Two boxes overlapping by most of their area merge (boxes in order); two overlapping only at
   // a corner stay apart (their bounding rectangle is far larger than their union).
   std::vector<SgmDomain> d = {{{0, 0, 10, 10}, {{0, 0, 10, 10}}, {0}},
@@ -42,7 +42,7 @@ TEST(Domains, MergesOnlyWhenTheBoundingRectangleAddsLittle) {
   EXPECT_EQ(d[2].rect, (PixelRect{59, 59, 69, 69}));
 }
 
-TEST(Domains, MergingRepeatsUntilNoPairQualifies) {
+TEST(DomainsTest, MergingRepeatsUntilNoPairQualifies) {
   // A chain: 0+1 merge first; the merged rectangle then overlaps 2 enough to take it too.
   std::vector<SgmDomain> d = {{{0, 0, 10, 10}, {{0, 0, 10, 10}}, {0}},
                               {{2, 0, 12, 10}, {{2, 0, 12, 10}}, {0}},
@@ -53,7 +53,7 @@ TEST(Domains, MergingRepeatsUntilNoPairQualifies) {
   EXPECT_EQ(d[0].boxes.size(), 3u);
 }
 
-TEST(Domains, PlannedDomainsRememberTheirRois) {
+TEST(DomainsTest, PlannedDomainsRememberTheirRois) {
   // RoI 1 lies outside the image and is dropped; 0 and 2 overlap and merge.
   const std::vector<Roi> rois = {{10, 10, 50, 50}, {100, 100, 101, 101}, {12, 12, 52, 52}};
   const std::vector<SgmDomain> d = PlanDomains(rois, 100, 100, 100, 100, 0);
@@ -62,13 +62,13 @@ TEST(Domains, PlannedDomainsRememberTheirRois) {
   EXPECT_EQ(PlanDomains({}, 100, 100, 50, 50, 0)[0].rois, (std::vector<int>{-1}));
 }
 
-TEST(Domains, MergeOverlappingRectsKeepsDisjointOnesApart) {
+TEST(DomainsTest, MergeOverlappingRectsKeepsDisjointOnesApart) {
   std::vector<PixelRect> r = {{0, 0, 10, 10}, {2, 0, 12, 10}, {40, 40, 50, 50}, {5, 5, 5, 9}};
   MergeOverlappingRects(&r);
   EXPECT_EQ(r, (std::vector<PixelRect>{{0, 0, 12, 10}, {40, 40, 50, 50}}));
 }
 
-TEST(Domains, FuseKeepsTheHigherConfidenceAndTheEarlierOnTies) {
+TEST(DomainsTest, FuseKeepsTheHigherConfidenceAndTheEarlierOnTies) {
   ImageF32 index(6, 4), conf(6, 4), depth(6, 4);
   index.Fill(-1.0f);
   conf.Fill(-1.0f);

@@ -1,5 +1,5 @@
 // LSD line mask (line_mask.h).
-#include "depth/line_mask.h"
+#include "line_mask.h"
 
 #include <algorithm>
 #include <cmath>

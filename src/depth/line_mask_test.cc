@@ -1,5 +1,5 @@
 // LSD line mask (line_mask.h).
-#include "depth/line_mask.h"
+#include "line_mask.h"
 
 #include <gtest/gtest.h>
 
@@ -20,7 +20,7 @@ int Column(const std::vector<std::uint8_t>& mask, const PixelRect& r, int x) {
   return n;
 }
 
-TEST(LineMask, MarksTheEdgeInsideTheRect) {
+TEST(LineMaskTest, MarksTheEdgeInsideTheRect) {
   const ImageU8 g = StepImage();
   const PixelRect rect{20, 10, 60, 50};
   std::vector<std::uint8_t> mask = {1, 2, 3};  // overwritten
@@ -32,7 +32,7 @@ TEST(LineMask, MarksTheEdgeInsideTheRect) {
   for (std::uint8_t m : mask) EXPECT_TRUE(m == 0 || m == 255);
 }
 
-TEST(LineMask, ShortSegmentsAreIgnoredAndFlatImagesGiveNothing) {
+TEST(LineMaskTest, ShortSegmentsAreIgnoredAndFlatImagesGiveNothing) {
   const ImageU8 g = StepImage();
   const PixelRect rect{20, 10, 60, 50};
   std::vector<std::uint8_t> mask;
@@ -44,7 +44,7 @@ TEST(LineMask, ShortSegmentsAreIgnoredAndFlatImagesGiveNothing) {
   for (std::uint8_t m : mask) EXPECT_EQ(m, 0);
 }
 
-TEST(LineMask, SeesTheEdgeJustOutsideTheRectThroughTheMargin) {
+TEST(LineMaskTest, SeesTheEdgeJustOutsideTheRectThroughTheMargin) {
   // The rect is 10 rows high, so the edge inside it is shorter than the 20-pixel minimum; LSD
   // sees it in the rect grown by kLineMaskMargin (26 rows), where it is long enough to be kept.
   const ImageU8 g = StepImage();

@@ -4,9 +4,9 @@
 #include <cmath>
 #include <vector>
 
-#include "depth/stages.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/parallel.h"
+#include "stages.h"
 
 namespace skysweep::depth {
 void MedianRowsAvx2(ImageView<const float> in, ImageView<float> out, int y0, int y1);

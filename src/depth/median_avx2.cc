@@ -2,8 +2,8 @@
 // network (Paeth / Devillard opt_med9) on 8 pixels at once; other pixels take the scalar path.
 // Selection is exact, so the result equals Median3x3Reference bit for bit.
 
-#include "depth/simd_target.h"
-#include "depth/stages.h"
+#include "simd_target.h"
+#include "stages.h"
 
 // Everything below is compiled for AVX2 only (simd_target.h); the headers above stay baseline.
 SKYSWEEP_TARGET_AVX2_BEGIN

@@ -1,10 +1,10 @@
 // Gray conversion, resizing and Census of the sweep's images (preprocess.h).
-#include "depth/preprocess.h"
+#include "preprocess.h"
 
 #include <algorithm>
 #include <opencv2/imgproc.hpp>
 
-#include "depth/stages.h"
+#include "stages.h"
 
 namespace skysweep::depth {
 namespace {

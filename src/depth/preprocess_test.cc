@@ -1,9 +1,9 @@
 // Gray conversion, resizing and Census of the sweep's images (preprocess.h).
-#include "depth/preprocess.h"
+#include "preprocess.h"
 
 #include <gtest/gtest.h>
 
-#include "depth/stages.h"
+#include "stages.h"
 
 namespace skysweep::depth {
 namespace {
@@ -17,7 +17,7 @@ ImageU8 Pattern(int w, int h, int channels) {
   return im;
 }
 
-TEST(Preprocess, GrayOfRgbUsesTheStandardWeights) {
+TEST(PreprocessTest, GrayOfRgbUsesTheStandardWeights) {
   const ImageU8 rgb = Pattern(9, 7, 3);
   ImageU8 gray;
   ToGrayResized(rgb.view(), 9, 7, &gray);
@@ -31,7 +31,7 @@ TEST(Preprocess, GrayOfRgbUsesTheStandardWeights) {
   }
 }
 
-TEST(Preprocess, GrayIsCopiedAndAveragedWhenHalved) {
+TEST(PreprocessTest, GrayIsCopiedAndAveragedWhenHalved) {
   const ImageU8 g = Pattern(10, 6, 1);
   ImageU8 same, half;
   ToGrayResized(g.view(), 10, 6, &same);
@@ -48,7 +48,7 @@ TEST(Preprocess, GrayIsCopiedAndAveragedWhenHalved) {
   }
 }
 
-TEST(Preprocess, CensusWithoutPrefilterIsTheCensusOfTheGrayImage) {
+TEST(PreprocessTest, CensusWithoutPrefilterIsTheCensusOfTheGrayImage) {
   ImageU8 g(13, 11);
   for (int y = 0; y < 11; ++y)
     for (int x = 0; x < 13; ++x) g(x, y) = static_cast<std::uint8_t>((x * 37 + y * y * 11) % 251);
@@ -75,7 +75,7 @@ TEST(Preprocess, CensusWithoutPrefilterIsTheCensusOfTheGrayImage) {
 
 // Footprint Census: inside each rect the descriptors equal the whole-image ones bit for bit,
 // with and without the pre-filter, for rects at the border, inside and overlapping.
-TEST(Preprocess, CensusInRectsEqualsTheWholeImageCensusInsideThem) {
+TEST(PreprocessTest, CensusInRectsEqualsTheWholeImageCensusInsideThem) {
   ImageU8 g(61, 37);
   for (int y = 0; y < 37; ++y)
     for (int x = 0; x < 61; ++x)

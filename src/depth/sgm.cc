@@ -4,9 +4,9 @@
 #include <algorithm>
 #include <vector>
 
-#include "depth/stages.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/parallel.h"
+#include "stages.h"
 
 namespace skysweep::depth {
 
@@ -33,6 +33,29 @@ void CheckParams(int width, int height, int num_planes, const SgmParams& params)
   const int p1 = params.p1_half_bits, p2 = params.p2_half_bits;
   SKYSWEEP_CHECK(p1 >= 0 && p2 >= p1 && 8 * (124 + p2) < 65536)
       << "sgm penalties p1_half_bits=" << p1 << " p2_half_bits=" << p2;
+}
+
+// The 8 paths of the references, one after the other, each pixel after its predecessor on the
+// path: visit(i, j) with the pixel's index i (row-major) and its predecessor's j, or
+// j == kPathStart where the path starts at the pixel (its predecessor is outside the image).
+constexpr std::size_t kPathStart = static_cast<std::size_t>(-1);
+template <typename Visit>
+void ForEachPathPixel(int width, int height, const Visit& visit) {
+  for (int dy = -1; dy <= 1; ++dy) {
+    for (int dx = -1; dx <= 1; ++dx) {
+      if (dx == 0 && dy == 0) continue;
+      for (int yi = 0; yi < height; ++yi) {
+        const int y = dy >= 0 ? yi : height - 1 - yi;
+        for (int xi = 0; xi < width; ++xi) {
+          const int x = dx >= 0 ? xi : width - 1 - xi;
+          const int px = x - dx, py = y - dy;
+          const bool start = px < 0 || py < 0 || px >= width || py >= height;
+          visit(static_cast<std::size_t>(y) * width + x,
+                start ? kPathStart : static_cast<std::size_t>(py) * width + px);
+        }
+      }
+    }
+  }
 }
 
 // The forward group (4 paths from the top / left) and the backward group (the mirrored 4) run
@@ -67,39 +90,26 @@ void SgmReference(const std::uint8_t* cost, int width, int height, int num_plane
   std::fill(sum, sum + n * D, std::uint16_t{0});
   std::vector<std::uint16_t> L(n * D);
   std::vector<int> min_l(n);
-  for (int dy = -1; dy <= 1; ++dy) {
-    for (int dx = -1; dx <= 1; ++dx) {
-      if (dx == 0 && dy == 0) continue;
-      for (int yi = 0; yi < height; ++yi) {
-        const int y = dy >= 0 ? yi : height - 1 - yi;
-        for (int xi = 0; xi < width; ++xi) {
-          const int x = dx >= 0 ? xi : width - 1 - xi;
-          const std::size_t i = static_cast<std::size_t>(y) * width + x;
-          const std::uint8_t* c = cost + i * D;
-          std::uint16_t* l = L.data() + i * D;
-          const int px = x - dx, py = y - dy;
-          if (px < 0 || py < 0 || px >= width || py >= height) {
-            for (int d = 0; d < D; ++d) l[d] = c[d];
-          } else {
-            const std::size_t j = static_cast<std::size_t>(py) * width + px;
-            const std::uint16_t* prev = L.data() + j * D;
-            const int mp = min_l[j];
-            const int p2 = (line_mask != nullptr && line_mask[i] != 0) ? params.p1_half_bits
-                                                                       : params.p2_half_bits;
-            for (int d = 0; d < D; ++d) {
-              int v = std::min<int>(prev[d], mp + p2);
-              if (d > 0) v = std::min(v, prev[d - 1] + params.p1_half_bits);
-              if (d + 1 < D) v = std::min(v, prev[d + 1] + params.p1_half_bits);
-              l[d] = static_cast<std::uint16_t>(c[d] + v - mp);
-            }
-          }
-          min_l[i] = *std::min_element(l, l + D);
-          for (int d = 0; d < D; ++d)
-            sum[i * D + d] = static_cast<std::uint16_t>(sum[i * D + d] + l[d]);
-        }
+  ForEachPathPixel(width, height, [&](std::size_t i, std::size_t j) {
+    const std::uint8_t* c = cost + i * D;
+    std::uint16_t* l = L.data() + i * D;
+    if (j == kPathStart) {
+      for (int d = 0; d < D; ++d) l[d] = c[d];
+    } else {
+      const std::uint16_t* prev = L.data() + j * D;
+      const int mp = min_l[j];
+      const int p2 =
+          (line_mask != nullptr && line_mask[i] != 0) ? params.p1_half_bits : params.p2_half_bits;
+      for (int d = 0; d < D; ++d) {
+        int v = std::min<int>(prev[d], mp + p2);
+        if (d > 0) v = std::min(v, prev[d - 1] + params.p1_half_bits);
+        if (d + 1 < D) v = std::min(v, prev[d + 1] + params.p1_half_bits);
+        l[d] = static_cast<std::uint16_t>(c[d] + v - mp);
       }
     }
-  }
+    min_l[i] = *std::min_element(l, l + D);
+    for (int d = 0; d < D; ++d) sum[i * D + d] = static_cast<std::uint16_t>(sum[i * D + d] + l[d]);
+  });
 }
 
 void Sgm(const std::uint8_t* cost, int width, int height, int num_planes,
@@ -132,47 +142,35 @@ void SgmBandReference(const std::uint8_t* cost, const PlaneBands& bands, int wid
   std::fill(sum, sum + bands.total, std::uint16_t{0});
   std::vector<std::uint16_t> L(bands.total);
   std::vector<int> min_l(n);
-  for (int dy = -1; dy <= 1; ++dy) {
-    for (int dx = -1; dx <= 1; ++dx) {
-      if (dx == 0 && dy == 0) continue;
-      for (int yi = 0; yi < height; ++yi) {
-        const int y = dy >= 0 ? yi : height - 1 - yi;
-        for (int xi = 0; xi < width; ++xi) {
-          const int x = dx >= 0 ? xi : width - 1 - xi;
-          const std::size_t i = static_cast<std::size_t>(y) * width + x;
-          const int B = bands.count[i];
-          const std::uint8_t* c = cost + bands.start[i];
-          std::uint16_t* l = L.data() + bands.start[i];
-          const int px = x - dx, py = y - dy;
-          if (px < 0 || py < 0 || px >= width || py >= height) {
-            for (int b = 0; b < B; ++b) l[b] = c[b];
-          } else {
-            const std::size_t j = static_cast<std::size_t>(py) * width + px;
-            const std::uint16_t* prev = L.data() + bands.start[j];
-            const int prev_count = bands.count[j];
-            const int shift = static_cast<int>(bands.first[i]) - static_cast<int>(bands.first[j]);
-            // The predecessor's path cost at absolute plane first[i] + b + s.
-            const auto prev_at = [&](int b, int s) {
-              const int k = b + s + shift;
-              return k >= 0 && k < prev_count ? static_cast<int>(prev[k]) : kInfinite;
-            };
-            const int mp = min_l[j];
-            const int p2 = (line_mask != nullptr && line_mask[i] != 0) ? params.p1_half_bits
-                                                                       : params.p2_half_bits;
-            for (int b = 0; b < B; ++b) {
-              int v = std::min(prev_at(b, 0), mp + p2);
-              v = std::min(v, prev_at(b, -1) + params.p1_half_bits);
-              v = std::min(v, prev_at(b, 1) + params.p1_half_bits);
-              l[b] = static_cast<std::uint16_t>(c[b] + v - mp);
-            }
-          }
-          min_l[i] = *std::min_element(l, l + B);
-          std::uint16_t* s = sum + bands.start[i];
-          for (int b = 0; b < B; ++b) s[b] = static_cast<std::uint16_t>(s[b] + l[b]);
-        }
+  ForEachPathPixel(width, height, [&](std::size_t i, std::size_t j) {
+    const int B = bands.count[i];
+    const std::uint8_t* c = cost + bands.start[i];
+    std::uint16_t* l = L.data() + bands.start[i];
+    if (j == kPathStart) {
+      for (int b = 0; b < B; ++b) l[b] = c[b];
+    } else {
+      const std::uint16_t* prev = L.data() + bands.start[j];
+      const int prev_count = bands.count[j];
+      const int shift = static_cast<int>(bands.first[i]) - static_cast<int>(bands.first[j]);
+      // The predecessor's path cost at absolute plane first[i] + b + s.
+      const auto prev_at = [&](int b, int s) {
+        const int k = b + s + shift;
+        return k >= 0 && k < prev_count ? static_cast<int>(prev[k]) : kInfinite;
+      };
+      const int mp = min_l[j];
+      const int p2 =
+          (line_mask != nullptr && line_mask[i] != 0) ? params.p1_half_bits : params.p2_half_bits;
+      for (int b = 0; b < B; ++b) {
+        int v = std::min(prev_at(b, 0), mp + p2);
+        v = std::min(v, prev_at(b, -1) + params.p1_half_bits);
+        v = std::min(v, prev_at(b, 1) + params.p1_half_bits);
+        l[b] = static_cast<std::uint16_t>(c[b] + v - mp);
       }
     }
-  }
+    min_l[i] = *std::min_element(l, l + B);
+    std::uint16_t* s = sum + bands.start[i];
+    for (int b = 0; b < B; ++b) s[b] = static_cast<std::uint16_t>(s[b] + l[b]);
+  });
 }
 
 void SgmBand(const std::uint8_t* cost, const PlaneBands& bands, int width, int height,

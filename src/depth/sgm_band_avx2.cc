@@ -11,13 +11,13 @@
 #include <cstdint>
 #include <utility>
 
-#include "depth/simd_target.h"
-#include "depth/stages.h"
+#include "simd_target.h"
+#include "stages.h"
 
 // Everything below is compiled for AVX2 only (simd_target.h); the headers above stay baseline.
 SKYSWEEP_TARGET_AVX2_BEGIN
-#include "depth/sgm_avx2_step.h"
-#include "depth/sgm_group_rows.h"
+#include "sgm_avx2_step.h"
+#include "sgm_group_rows.h"
 
 namespace skysweep::depth {
 namespace {
@@ -26,6 +26,15 @@ inline int BandSlotSize(int band) { return band + 2 * BandPad(band); }
 
 inline int ClampShift(int shift, int band) {
   return shift < -(band + 1) ? -(band + 1) : (shift > band + 1 ? band + 1 : shift);
+}
+
+// At a sweep's first row: every slot from buffer to hmin 0xFFFF (infinite) except the zero
+// slot's M planes (0), and the 7 rows of band sizes 0.
+inline void ResetBandGroupBuffer(std::uint16_t* buffer, std::uint16_t* hmin, std::uint16_t* zero,
+                                 std::uint16_t* sizes, int M, int pad, int width) {
+  std::fill(buffer, hmin, std::uint16_t{0xFFFF});
+  std::fill(zero + pad, zero + pad + M, std::uint16_t{0});
+  std::fill(sizes, sizes + 7 * width, std::uint16_t{0});
 }
 }  // namespace
 
@@ -40,18 +49,13 @@ void SgmBandGroupAvx2(const std::uint8_t* cost, const PlaneBands& bands, int wid
                       std::uint16_t* buffer) {
   const int M = bands.max_count, pad = BandPad(M), Ds = BandSlotSize(M), w = width, S = sign;
   internal::SgmGroupRows rows(buffer, w, Ds);
-  std::uint16_t* const zero = rows.zero;
   std::uint16_t* const hmin = rows.hmin;
   // The band size each slot holds (its planes beyond it are 0xFFFF), same row order as the slots.
   std::uint16_t* sizes = rows.end;
   std::uint16_t* hsize = sizes;
   std::uint16_t* sprev[3] = {sizes + w, sizes + 2 * w, sizes + 3 * w};
   std::uint16_t* scur[3] = {sizes + 4 * w, sizes + 5 * w, sizes + 6 * w};
-  if (row_begin == 0) {
-    std::fill(buffer, rows.hmin, std::uint16_t{0xFFFF});  // every slot, the zero slot too
-    std::fill(zero + pad, zero + pad + M, std::uint16_t{0});
-    std::fill(sizes, sizes + 7 * w, std::uint16_t{0});
-  }
+  if (row_begin == 0) ResetBandGroupBuffer(buffer, rows.hmin, rows.zero, sizes, M, pad, w);
   const auto next_row = [&] {
     rows.NextRow();
     for (int j = 0; j < 3; ++j) std::swap(sprev[j], scur[j]);

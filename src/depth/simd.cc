@@ -7,7 +7,7 @@
 #include <cstdlib>
 #include <cstring>
 
-#include "depth/stages.h"
+#include "stages.h"
 
 namespace skysweep::depth {
 namespace {

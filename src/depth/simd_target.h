@@ -12,9 +12,9 @@
 // VEX/EVEX instruction.
 //
 //   #include <vector>
-//   #include "depth/stages.h"
+//   #include "stages.h"
 //   SKYSWEEP_TARGET_AVX2_BEGIN
-//   #include "depth/cost_kernel.h"   // static inline helpers: compiled for AVX2 here
+//   #include "cost_kernel.h"   // static inline helpers: compiled for AVX2 here
 //   ... kernels ...
 //   SKYSWEEP_TARGET_END
 #pragma once

@@ -1,5 +1,5 @@
 // Homography table of the plane sweep (warp_table.h).
-#include "depth/warp_table.h"
+#include "warp_table.h"
 
 #include <algorithm>
 #include <cmath>

@@ -7,9 +7,9 @@
 #include <cstdint>
 #include <vector>
 
-#include "depth/stages.h"
 #include "skysweep/core/camera.h"
 #include "skysweep/depth/depth_engine.h"
+#include "stages.h"
 
 namespace skysweep::depth {
 

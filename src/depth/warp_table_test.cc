@@ -1,5 +1,5 @@
 // Homography table of the sweep (warp_table.h).
-#include "depth/warp_table.h"
+#include "warp_table.h"
 
 #include <gtest/gtest.h>
 
@@ -8,7 +8,7 @@
 namespace skysweep::depth {
 namespace {
 
-TEST(WarpTable, EntriesArePlaneInducedHomographiesPaddedWithTheLastPlane) {
+TEST(WarpTableTest, EntriesArePlaneInducedHomographiesPaddedWithTheLastPlane) {
   const Camera ref = Camera::FromIntrinsics(100, 100, 32, 24, 64, 48);
   std::array<Camera, 4> views;
   for (int v = 0; v < 4; ++v) {
@@ -44,7 +44,7 @@ TEST(WarpTable, EntriesArePlaneInducedHomographiesPaddedWithTheLastPlane) {
 
 // Every sample the cost kernels can take for a pixel of the rect, over all planes, lies in the
 // footprint (checked densely with the kernels' float arithmetic, stages.h).
-TEST(WarpTable, SampleFootprintHoldsEverySampleOfTheRect) {
+TEST(WarpTableTest, SampleFootprintHoldsEverySampleOfTheRect) {
   const Camera ref = Camera::FromIntrinsics(200, 200, 80, 60, 160, 120);
   std::array<Camera, 4> views;
   for (int v = 0; v < 4; ++v) {
@@ -87,7 +87,7 @@ TEST(WarpTable, SampleFootprintHoldsEverySampleOfTheRect) {
   EXPECT_TRUE(SampleFootprint(t, 0, PixelRect{0, 0, 0, 0}).empty());
 }
 
-TEST(WarpTable, RefinablePlanesHaveBothNeighboursInTheirSet) {
+TEST(WarpTableTest, RefinablePlanesHaveBothNeighboursInTheirSet) {
   std::vector<SweepPlane> planes(7);
   for (int d = 0; d < 7; ++d) planes[d].set = d < 4 ? 0 : 1;
   const std::vector<std::uint8_t> r = RefinablePlanes(planes);

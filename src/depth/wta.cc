@@ -2,10 +2,10 @@
 // and a cost-margin confidence (Ruf et al. 2018 use plain WTA; refinement is an optional addition).
 #include <algorithm>
 
-#include "depth/stages.h"
-#include "depth/wta_kernel.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/parallel.h"
+#include "stages.h"
+#include "wta_kernel.h"
 
 namespace skysweep::depth {
 
@@ -39,22 +39,16 @@ void PlateauMinimum(const std::uint16_t* s, int D, int* first_out, int* last_out
 void WtaRowsScalar(const std::uint16_t* sum, const PlaneBands* bands, int width, int num_planes,
                    const std::uint8_t* refinable, bool refine, ImageView<float> plane_index,
                    ImageView<float> confidence, int y0, int y1) {
-  for (int y = y0; y < y1; ++y) {
-    for (int x = 0; x < width; ++x) {
-      const std::size_t i = static_cast<std::size_t>(y) * width + x;
-      const int D = bands != nullptr ? bands->count[i] : num_planes;
-      const int o = bands != nullptr ? bands->first[i] : 0;
-      const std::uint16_t* s = sum + (bands != nullptr ? bands->start[i] : i * D);
-      int first = 0, last = 0;
-      unsigned s2 = 0;
-      PlateauMinimum(s, D, &first, &last, &s2);
-      const int best = first + (last - first) / 2;
-      if (s2 == 0xFFFFFFFFu) s2 = s[best];
-      internal::WtaFinish(s, D, best, s[best], s2, refinable + o, refine, &plane_index(x, y),
-                          &confidence(x, y));
-      plane_index(x, y) += static_cast<float>(o);
-    }
-  }
+  const auto choose = [](const std::uint16_t* s, int D) {
+    int first = 0, last = 0;
+    unsigned s2 = 0;
+    PlateauMinimum(s, D, &first, &last, &s2);
+    const int best = first + (last - first) / 2;
+    if (s2 == 0xFFFFFFFFu) s2 = s[best];
+    return internal::WtaChoice{best, s[best], s2};
+  };
+  internal::WtaRowsWith(sum, bands, width, num_planes, refinable, refine, plane_index, confidence,
+                        y0, y1, choose);
 }
 
 void CheckWtaOutputs(int width, int height, ImageView<float> plane_index,

@@ -8,8 +8,24 @@ skysweep_add_library(detect_core
   PRIVATE_DEPS skysweep::io nlohmann_json::nlohmann_json pugixml::pugixml opencv_core
                opencv_imgproc)
 
-skysweep_add_test(detect_core_test
-  SOURCES detect_core_test.cc
+# One test per detect_core unit.
+skysweep_add_test(soft_nms_test
+  SOURCES soft_nms_test.cc
+  DEPS skysweep::detect_core)
+skysweep_add_test(box_coding_test
+  SOURCES box_coding_test.cc
+  DEPS skysweep::detect_core)
+skysweep_add_test(detection_eval_test
+  SOURCES detection_eval_test.cc
+  DEPS skysweep::detect_core)
+skysweep_add_test(pr_plot_test
+  SOURCES pr_plot_test.cc
+  DEPS skysweep::detect_core)
+skysweep_add_test(datasets_test
+  SOURCES datasets_test.cc
+  DEPS skysweep::detect_core)
+skysweep_add_test(training_options_test
+  SOURCES training_options_test.cc
   DEPS skysweep::detect_core)
 
 skysweep_add_test(tfjs_weights_test

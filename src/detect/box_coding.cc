@@ -10,27 +10,21 @@
 
 namespace skysweep::detect {
 
-std::string AnchorOptions::Validate() const {
-  std::ostringstream os;
-  if (stride <= 0) os << "anchors.stride must be > 0; ";
-  if (scales.empty()) os << "anchors.scales must not be empty; ";
-  if (ratios.empty()) os << "anchors.ratios must not be empty; ";
-  for (float s : scales)
-    if (!(s > 0)) {
-      os << "anchors.scales must be > 0; ";
-      break;
-    }
-  for (float r : ratios)
-    if (!(r > 0)) {
-      os << "anchors.ratios must be > 0; ";
-      break;
-    }
-  return os.str();
+FieldError AnchorOptions::Validate() const {
+  if (stride <= 0) return InvalidField("stride") << "= " << stride << " must be > 0";
+  if (scales.empty()) return {"scales", "must not be empty"};
+  if (ratios.empty()) return {"ratios", "must not be empty"};
+  for (float s : scales) {
+    if (!(s > 0)) return InvalidField("scales") << "must be > 0, has " << s;
+  }
+  for (float r : ratios) {
+    if (!(r > 0)) return InvalidField("ratios") << "must be > 0, has " << r;
+  }
+  return {};
 }
 
 std::vector<Box> GenerateAnchors(const AnchorOptions& options, int feat_w, int feat_h) {
-  const std::string error = options.Validate();
-  SKYSWEEP_REQUIRE(error.empty()) << error;
+  ThrowIfInvalid(options.Validate().Prefixed("anchors"));
   std::vector<Box> cell;
   for (float r : options.ratios) {
     for (float s : options.scales) {

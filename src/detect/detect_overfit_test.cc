@@ -93,7 +93,7 @@ fs::path TestDir(const std::string& name) {
   return dir;
 }
 
-TEST(DetectOverfit, HandfulOfSyntheticImagesReachesAp50) {
+TEST(DetectOverfitTest, HandfulOfSyntheticImagesReachesAp50) {
   const fs::path dir = TestDir("resnet");
   const std::vector<DetectionSample> samples = MakeOverfitData(dir);
   TrainOptions o;
@@ -109,7 +109,7 @@ TEST(DetectOverfit, HandfulOfSyntheticImagesReachesAp50) {
   fs::remove_all(dir);
 }
 
-TEST(DetectOverfit, MobileNetFpnFromPretrainedBackboneReachesAp50) {
+TEST(DetectOverfitTest, MobileNetFpnFromPretrainedBackboneReachesAp50) {
   const std::string model_json =
       SKYSWEEP_SOURCE_DIR "/.cache/pretrained/mobilenetv3_centernet/model.json";
   if (!fs::exists(model_json))

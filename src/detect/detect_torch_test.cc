@@ -26,7 +26,7 @@ torch::Tensor TestBoxes() {
       .view({5, 4});
 }
 
-TEST(RoiOps, MaxPoolMatchesDirectComputation) {
+TEST(RoiOpsTest, MaxPoolMatchesDirectComputation) {
   torch::manual_seed(3);
   const torch::Tensor f = torch::randn({1, 5, 11, 13});
   const torch::Tensor b = TestBoxes();
@@ -45,7 +45,7 @@ TEST(RoiOps, MaxPoolMatchesDirectComputation) {
   EXPECT_GT(g.grad().abs().sum().item<float>(), 0);
 }
 
-TEST(RoiOps, AlignOfLinearFieldIsExact) {
+TEST(RoiOpsTest, AlignOfLinearFieldIsExact) {
   // Bilinear sampling of f(x, y) = x + 2 y (feature-cell centres at i + 0.5) reproduces the
   // field at the bin centres exactly; bin centre of bin k: x0 + (k + 0.5) * w / P.
   const int h = 12, w = 15;
@@ -71,7 +71,7 @@ torch::Tensor InsideBoxes() {
       .view({6, 4});
 }
 
-TEST(RoiOps, AlignMatchesGridSampleReferenceForwardAndBackward) {
+TEST(RoiOpsTest, AlignMatchesGridSampleReferenceForwardAndBackward) {
   torch::manual_seed(5);
   for (const int sampling : {1, 2, 3}) {
     const torch::Tensor f = torch::randn({1, 19, 11, 13});
@@ -88,7 +88,7 @@ TEST(RoiOps, AlignMatchesGridSampleReferenceForwardAndBackward) {
   }
 }
 
-TEST(RoiOps, AlignGradientMatchesFiniteDifferences) {
+TEST(RoiOpsTest, AlignGradientMatchesFiniteDifferences) {
   torch::manual_seed(6);
   const torch::Tensor f = torch::randn({1, 3, 6, 7}, torch::kDouble).to(torch::kFloat);
   const torch::Tensor b = torch::tensor({5.f, 9.f, 70.f, 60.f}).view({1, 4});
@@ -106,7 +106,7 @@ TEST(RoiOps, AlignGradientMatchesFiniteDifferences) {
   }
 }
 
-TEST(RoiOps, AlignIsIndependentOfTheThreadCount) {
+TEST(RoiOpsTest, AlignIsIndependentOfTheThreadCount) {
   torch::manual_seed(7);
   const torch::Tensor f = torch::randn({1, 64, 11, 13});
   const int before = at::get_num_threads();
@@ -125,7 +125,7 @@ TEST(RoiOps, AlignIsIndependentOfTheThreadCount) {
 
 // torchvision.ops.roi_align(aligned=True) as the oracle: src/detect/roi_align_oracle.py writes
 // its inputs, outputs and input gradient (torch.save); SKYSWEEP_ROI_ALIGN_ORACLE names the file.
-TEST(RoiOps, AlignMatchesTorchvision) {
+TEST(RoiOpsTest, AlignMatchesTorchvision) {
   const char* path = std::getenv("SKYSWEEP_ROI_ALIGN_ORACLE");
   if (path == nullptr || !fs::exists(path))
     GTEST_SKIP() << "no torchvision oracle file (SKYSWEEP_ROI_ALIGN_ORACLE)";
@@ -147,7 +147,7 @@ TEST(RoiOps, AlignMatchesTorchvision) {
       << (x.grad() - get("grad_features")).abs().max().item<float>();
 }
 
-TEST(BoxTensors, MatchReference) {
+TEST(BoxTensorsTest, MatchReference) {
   const std::vector<Box> anchors = GenerateAnchors(AnchorOptions{}, 3, 2);
   const torch::Tensor a =
       torch::from_blob(const_cast<Box*>(anchors.data()), {30, 4}, torch::kFloat).clone();
@@ -171,7 +171,7 @@ TEST(BoxTensors, MatchReference) {
   EXPECT_NEAR(iou[0][1].item<float>(), BoxIoU(anchors[0], anchors[1]), 1e-6);
 }
 
-class TempDir : public ::testing::Test {
+class TempDirTest : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = fs::temp_directory_path() / ("skysweep_detect_torch_" + std::to_string(::getpid()));
@@ -181,7 +181,7 @@ class TempDir : public ::testing::Test {
   fs::path dir_;
 };
 
-TEST_F(TempDir, ModelFileRoundTripAndDetect) {
+TEST_F(TempDirTest, ModelFileRoundTripAndDetect) {
   DetectorConfig c;
   c.rpn_post_nms_test = 20;
   auto det = Detector::Create(c, 5);
@@ -217,7 +217,7 @@ TEST_F(TempDir, ModelFileRoundTripAndDetect) {
   EXPECT_THROW(Detector::Load((dir_ / "missing.skym").string()), InputError);
 }
 
-TEST(DetectorConfig, JsonRoundTripAndValidation) {
+TEST(DetectorConfigTest, JsonRoundTripAndValidation) {
   DetectorConfig c;
   c.backbone = BackboneType::kVgg16;
   c.roi_pool = RoiPoolType::kAlign;
@@ -228,7 +228,7 @@ TEST(DetectorConfig, JsonRoundTripAndValidation) {
   EXPECT_THROW(DetectorConfig::FromJson(R"({"pool_sise": 7})", "t"), InputError);
 }
 
-TEST_F(TempDir, TorchvisionCheckpointLandsInTheRightLayers) {
+TEST_F(TempDirTest, TorchvisionCheckpointLandsInTheRightLayers) {
   if (std::system("/usr/bin/python3 -c 'import torch' > /dev/null 2>&1") != 0)
     GTEST_SKIP() << "python3-torch absent";
   const std::string ckpt = (dir_ / "resnet18-test.pth").string();
@@ -283,7 +283,7 @@ TEST_F(TempDir, TorchvisionCheckpointLandsInTheRightLayers) {
 // `init_model` starts a run from a model file's weights (fine-tuning / continuing a shipped model):
 // with a vanishing learning rate the trained model keeps the initial weights, not the seed's; a
 // model of another architecture is refused by name; `pretrained` and `init_model` are exclusive.
-TEST_F(TempDir, TrainingStartsFromInitModel) {
+TEST_F(TempDirTest, TrainingStartsFromInitModel) {
   DetectorConfig c;
   c.anchors.scales = {2, 4};
   c.rpn_pre_nms_train = 200;
@@ -345,7 +345,8 @@ TEST_F(TempDir, TrainingStartsFromInitModel) {
   }
   TrainOptions both = o;
   both.pretrained = "resnet18-f37072fd.pth";
-  EXPECT_NE(both.Validate().find("exclusive"), std::string::npos);
+  EXPECT_EQ(both.Validate().field, "init_model");
+  EXPECT_NE(both.Validate().detail.find("excludes pretrained"), std::string::npos);
   TrainOptions missing = o;
   missing.init_model = (dir_ / "none.skym").string();
   missing.work_dir = (dir_ / "missing").string();
@@ -373,7 +374,7 @@ DetectorConfig MobileNetTestConfig() {
   return c;
 }
 
-TEST(MobileNetV3, TensorflowSamePaddingIsAsymmetric) {
+TEST(MobileNetV3Test, TensorflowSamePaddingIsAsymmetric) {
   // 3x3 stride 2 on an even side pads 0 before, 1 after; on an odd side 1 and 1; 5x5: 1 / 2.
   const torch::Tensor even = PadSame(torch::ones({1, 1, 6, 8}), 3, 2);
   EXPECT_EQ(even.sizes(), (std::vector<int64_t>{1, 1, 7, 9}));
@@ -385,7 +386,7 @@ TEST(MobileNetV3, TensorflowSamePaddingIsAsymmetric) {
   EXPECT_EQ(PadSame(torch::ones({1, 1, 8, 8}), 5, 2).sizes(), (std::vector<int64_t>{1, 1, 11, 11}));
 }
 
-TEST(MobileNetV3, FoldedConvReparametrisationKeepsTheFunction) {
+TEST(MobileNetV3Test, FoldedConvReparametrisationKeepsTheFunction) {
   FoldedConv conv(4, 6, 3, 2, 1);
   const torch::Tensor w =
       torch::randn({6, 4, 3, 3}) * torch::linspace(0.01, 50, 6).view({6, 1, 1, 1});
@@ -400,7 +401,7 @@ TEST(MobileNetV3, FoldedConvReparametrisationKeepsTheFunction) {
   EXPECT_TRUE(torch::allclose(conv->forward(x), ref, 1e-4, 1e-4));
 }
 
-TEST(MobileNetV3, PyramidStridesAndChannels) {
+TEST(MobileNetV3Test, PyramidStridesAndChannels) {
   torch::manual_seed(3);
   FasterRcnn net(MobileNetTestConfig());
   net->eval();
@@ -417,7 +418,7 @@ TEST(MobileNetV3, PyramidStridesAndChannels) {
   }
 }
 
-TEST(MobileNetV3, EachRoiIsPooledFromTheLevelOfItsSize) {
+TEST(MobileNetV3Test, EachRoiIsPooledFromTheLevelOfItsSize) {
   torch::manual_seed(4);
   FasterRcnn net(MobileNetTestConfig());
   torch::NoGradGuard no_grad;
@@ -434,7 +435,7 @@ TEST(MobileNetV3, EachRoiIsPooledFromTheLevelOfItsSize) {
   }
 }
 
-TEST_F(TempDir, MobileNetModelRoundTripUsesItsInputSize) {
+TEST_F(TempDirTest, MobileNetModelRoundTripUsesItsInputSize) {
   auto det = Detector::Create(MobileNetTestConfig(), 5);
   const std::string path = (dir_ / "m.skym").string();
   det->Save(path, /*float16=*/false);
@@ -473,7 +474,7 @@ TEST_F(TempDir, MobileNetModelRoundTripUsesItsInputSize) {
 
 // Determinism: the same model, image and thread count give the same boxes, bit for bit, from one
 // detector called twice and from a second detector loaded from the same file.
-TEST_F(TempDir, DetectionsAreIdenticalForTheSameThreadCount) {
+TEST_F(TempDirTest, DetectionsAreIdenticalForTheSameThreadCount) {
   const std::string path = (dir_ / "m.skym").string();
   Detector::Create(MobileNetTestConfig(), 11)->Save(path, /*float16=*/false);
   const auto a = Detector::Load(path);
@@ -504,7 +505,7 @@ TEST_F(TempDir, DetectionsAreIdenticalForTheSameThreadCount) {
   }
 }
 
-TEST(MaskHead, TargetsAreTheOutlineOnTheBoxGrid) {
+TEST(MaskHeadTest, TargetsAreTheOutlineOnTheBoxGrid) {
   // Box [10, 30) x [20, 40) on a 4 x 4 grid (cells of 5 px); the outline covers its left half.
   const std::vector<Polygon> outline = {{{10, 20}, {20, 20}, {20, 40}, {10, 40}}};
   const torch::Tensor t =
@@ -514,7 +515,7 @@ TEST(MaskHead, TargetsAreTheOutlineOnTheBoxGrid) {
     for (int x = 0; x < 4; ++x) EXPECT_EQ(t[0][y][x].item<float>(), x < 2 ? 1.f : 0.f) << x << y;
 }
 
-TEST_F(TempDir, MaskHeadTrainsAloneAndGivesOutlinesInsideTheBoxes) {
+TEST_F(TempDirTest, MaskHeadTrainsAloneAndGivesOutlinesInsideTheBoxes) {
   DetectorConfig config = MobileNetTestConfig();
   config.mask_head = true;
   config.mask_pool_size = 7;

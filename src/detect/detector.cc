@@ -466,8 +466,7 @@ void AddOutlines(FasterRcnnImpl& net, const std::vector<Tile>& tiles, double sca
 Detector::NetworkInput Detector::PrepareInput(ImageView<const std::uint8_t> image,
                                               const DetectOptions& options,
                                               const char* what) const {
-  const std::string error = options.Validate();
-  SKYSWEEP_REQUIRE(error.empty()) << "detect options: " << error;
+  ThrowIfInvalid(options.Validate());
   SKYSWEEP_REQUIRE(!image.empty()) << what << ": empty image";
   if (options.num_threads > 0) at::set_num_threads(options.num_threads);
   impl_->net->eval();

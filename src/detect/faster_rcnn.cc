@@ -316,8 +316,7 @@ torch::Tensor MaskTargets(const std::vector<const std::vector<Polygon>*>& outlin
 
 // ---- Faster R-CNN -------------------------------------------------------------------------------
 FasterRcnnImpl::FasterRcnnImpl(const DetectorConfig& config) : config_(config) {
-  const std::string error = config.Validate();
-  SKYSWEEP_REQUIRE(error.empty()) << "detector config: " << error;
+  ThrowIfInvalid(config.Validate());
   int c = 0;
   if (config.backbone == BackboneType::kMobileNetV3Large075) {
     mobilenet_ = register_module("backbone", MobileNetV3(config.hard_swish_scale));
@@ -536,24 +535,11 @@ FasterRcnnImpl::RpnOutput FasterRcnnImpl::Rpn(const FeatureMaps& f) {
   return out;
 }
 
-DetectionLosses FasterRcnnImpl::ForwardTrain(const torch::Tensor& image,
-                                             const torch::Tensor& gt_all,
-                                             const torch::Tensor& gt_ignore, std::mt19937* rng,
-                                             const std::vector<std::vector<Polygon>>& gt_outlines) {
-  const int height = static_cast<int>(image.size(2)), width = static_cast<int>(image.size(3));
-  const FeatureMaps feat = Features(image);
-  const RpnOutput rpn = Rpn(feat);
-  const torch::Tensor& logits = rpn.logits;
-  const torch::Tensor& deltas = rpn.deltas;
-  const torch::Tensor& anchors = rpn.anchors;
-
-  const torch::Tensor keep_gt = torch::nonzero(gt_ignore.logical_not()).squeeze(1);
-  const torch::Tensor gt = gt_all.index({keep_gt});
-  const torch::Tensor ign = gt_all.index({torch::nonzero(gt_ignore).squeeze(1)});
+FasterRcnnImpl::RpnTargets FasterRcnnImpl::RpnLabels(const torch::Tensor& anchors,
+                                                     const torch::Tensor& gt,
+                                                     const torch::Tensor& ignored) const {
   const int64_t g = gt.size(0);
-  DetectionLosses losses;
-
-  // RPN targets (plain index tensors, no gradient).
+  // Plain index tensors, no gradient.
   torch::Tensor labels = torch::full({anchors.size(0)}, -1, torch::kLong);
   torch::Tensor matched = torch::zeros({anchors.size(0)}, torch::kLong);
   if (g > 0) {
@@ -568,69 +554,112 @@ DetectionLosses FasterRcnnImpl::ForwardTrain(const torch::Tensor& image,
   } else {
     labels.fill_(0);
   }
-  if (ign.size(0) > 0) {
-    const torch::Tensor near_ignored = std::get<0>(BoxIouMatrix(anchors, ign).max(1)) >= 0.5;
+  if (ignored.size(0) > 0) {
+    const torch::Tensor near_ignored = std::get<0>(BoxIouMatrix(anchors, ignored).max(1)) >= 0.5;
     labels.index_put_({near_ignored & (labels == 0)}, -1);
   }
+  return {labels, matched};
+}
+
+void FasterRcnnImpl::RpnLoss(const RpnOutput& rpn, const RpnTargets& targets,
+                             const torch::Tensor& gt, std::mt19937* rng,
+                             DetectionLosses* losses) const {
+  const torch::Tensor& logits = rpn.logits;
+  const torch::Tensor& deltas = rpn.deltas;
+  const torch::Tensor& anchors = rpn.anchors;
+  const torch::Tensor& labels = targets.labels;
+  const torch::Tensor& matched = targets.matched;
   const int max_pos = static_cast<int>(config_.rpn_batch * config_.rpn_positive_fraction);
   const torch::Tensor pos = Sample(torch::nonzero(labels == 1).squeeze(1), max_pos, rng);
   const torch::Tensor neg =
       Sample(torch::nonzero(labels == 0).squeeze(1), config_.rpn_batch - pos.size(0), rng);
   const torch::Tensor sampled = torch::cat({pos, neg});
   const double num_sampled = std::max<int64_t>(1, sampled.size(0));
-  losses.rpn_cls = torch::binary_cross_entropy_with_logits(
+  losses->rpn_cls = torch::binary_cross_entropy_with_logits(
       logits.index({sampled}), labels.index({sampled}).to(torch::kFloat));
   if (pos.size(0) > 0) {
     const torch::Tensor target =
         EncodeBoxes(gt.index({matched.index({pos})}), anchors.index({pos}), {1, 1, 1, 1});
-    losses.rpn_box = SmoothL1Sum(deltas.index({pos}), target, 1.0 / 9.0) / num_sampled;
+    losses->rpn_box = SmoothL1Sum(deltas.index({pos}), target, 1.0 / 9.0) / num_sampled;
   } else {
-    losses.rpn_box = deltas.sum() * 0.0;
+    losses->rpn_box = deltas.sum() * 0.0;
   }
+}
 
+FasterRcnnImpl::RoiSample FasterRcnnImpl::SampleRois(const RpnOutput& rpn, int width, int height,
+                                                     const torch::Tensor& gt,
+                                                     const torch::Tensor& keep_gt,
+                                                     const torch::Tensor& ignored,
+                                                     std::mt19937* rng) {
+  const int64_t g = gt.size(0);
   // Proposals (no gradient) + ground truth -> sampled RoIs.
   torch::Tensor props = Proposals(rpn, width, height, true);
   if (g > 0) props = torch::cat({props, gt});
-  torch::Tensor roi_labels, roi_targets, rois, fg_gt;
-  {
-    torch::NoGradGuard no_grad;
-    torch::Tensor fg_idx, bg_idx, arg;
-    if (g > 0) {
-      const auto [max_iou, a2] = BoxIouMatrix(props, gt).max(1);
-      arg = a2;
-      torch::Tensor bg_mask = max_iou < config_.roi_foreground_iou;
-      if (ign.size(0) > 0) bg_mask &= std::get<0>(BoxIouMatrix(props, ign).max(1)) < 0.5;
-      fg_idx = torch::nonzero(max_iou >= config_.roi_foreground_iou).squeeze(1);
-      bg_idx = torch::nonzero(bg_mask).squeeze(1);
-    } else {
-      fg_idx = torch::zeros({0}, torch::kLong);
-      bg_idx = torch::arange(props.size(0), torch::kLong);
-    }
-    const int max_fg =
-        static_cast<int>(std::lround(config_.roi_batch * config_.roi_positive_fraction));
-    const torch::Tensor fg = Sample(fg_idx, max_fg, rng);
-    const torch::Tensor bg = Sample(bg_idx, config_.roi_batch - fg.size(0), rng);
-    const torch::Tensor sel = torch::cat({fg, bg});
-    rois = props.index({sel});
-    roi_labels = torch::cat(
-        {torch::ones({fg.size(0)}, torch::kLong), torch::zeros({bg.size(0)}, torch::kLong)});
-    roi_targets = fg.size(0) > 0 ? EncodeBoxes(gt.index({arg.index({fg})}), props.index({fg}),
-                                               config_.box_weights)
-                                 : torch::zeros({0, 4});
-    fg_gt = fg.size(0) > 0 ? keep_gt.index({arg.index({fg})}) : torch::zeros({0}, torch::kLong);
-  }
-  const torch::Tensor head = HeadFeatures(Pool(feat, rois));
-  const torch::Tensor cls = cls_score_(head), box = bbox_pred_(head);
-  losses.head_cls = torch::nn::functional::cross_entropy(cls, roi_labels);
-  const int64_t nfg = roi_targets.size(0);
-  if (nfg > 0) {
-    losses.head_box =
-        SmoothL1Sum(box.index({Slice(0, nfg), Slice(4, 8)}), roi_targets, config_.head_box_beta) /
-        static_cast<double>(std::max<int64_t>(1, rois.size(0)));
+  RoiSample out;
+  torch::NoGradGuard no_grad;
+  torch::Tensor fg_idx, bg_idx, arg;
+  if (g > 0) {
+    const auto [max_iou, a2] = BoxIouMatrix(props, gt).max(1);
+    arg = a2;
+    torch::Tensor bg_mask = max_iou < config_.roi_foreground_iou;
+    if (ignored.size(0) > 0) bg_mask &= std::get<0>(BoxIouMatrix(props, ignored).max(1)) < 0.5;
+    fg_idx = torch::nonzero(max_iou >= config_.roi_foreground_iou).squeeze(1);
+    bg_idx = torch::nonzero(bg_mask).squeeze(1);
   } else {
-    losses.head_box = box.sum() * 0.0;
+    fg_idx = torch::zeros({0}, torch::kLong);
+    bg_idx = torch::arange(props.size(0), torch::kLong);
   }
-  if (has_mask_head()) losses.mask = MaskLoss(feat, rois.narrow(0, 0, nfg), fg_gt, gt_outlines);
+  const int max_fg =
+      static_cast<int>(std::lround(config_.roi_batch * config_.roi_positive_fraction));
+  const torch::Tensor fg = Sample(fg_idx, max_fg, rng);
+  const torch::Tensor bg = Sample(bg_idx, config_.roi_batch - fg.size(0), rng);
+  const torch::Tensor sel = torch::cat({fg, bg});
+  out.rois = props.index({sel});
+  out.labels = torch::cat(
+      {torch::ones({fg.size(0)}, torch::kLong), torch::zeros({bg.size(0)}, torch::kLong)});
+  out.targets = fg.size(0) > 0 ? EncodeBoxes(gt.index({arg.index({fg})}), props.index({fg}),
+                                             config_.box_weights)
+                               : torch::zeros({0, 4});
+  out.fg_gt = fg.size(0) > 0 ? keep_gt.index({arg.index({fg})}) : torch::zeros({0}, torch::kLong);
+  return out;
+}
+
+void FasterRcnnImpl::HeadLoss(const FeatureMaps& features, const RoiSample& sample,
+                              DetectionLosses* losses) {
+  const torch::Tensor head = HeadFeatures(Pool(features, sample.rois));
+  const torch::Tensor cls = cls_score_(head), box = bbox_pred_(head);
+  losses->head_cls = torch::nn::functional::cross_entropy(cls, sample.labels);
+  const int64_t nfg = sample.targets.size(0);
+  if (nfg > 0) {
+    losses->head_box = SmoothL1Sum(box.index({Slice(0, nfg), Slice(4, 8)}), sample.targets,
+                                   config_.head_box_beta) /
+                       static_cast<double>(std::max<int64_t>(1, sample.rois.size(0)));
+  } else {
+    losses->head_box = box.sum() * 0.0;
+  }
+}
+
+DetectionLosses FasterRcnnImpl::ForwardTrain(const torch::Tensor& image,
+                                             const torch::Tensor& gt_all,
+                                             const torch::Tensor& gt_ignore, std::mt19937* rng,
+                                             const std::vector<std::vector<Polygon>>& gt_outlines) {
+  const int height = static_cast<int>(image.size(2)), width = static_cast<int>(image.size(3));
+  const FeatureMaps feat = Features(image);
+  const RpnOutput rpn = Rpn(feat);
+
+  const torch::Tensor keep_gt = torch::nonzero(gt_ignore.logical_not()).squeeze(1);
+  const torch::Tensor gt = gt_all.index({keep_gt});
+  const torch::Tensor ign = gt_all.index({torch::nonzero(gt_ignore).squeeze(1)});
+  DetectionLosses losses;
+  // 1. RPN labels, 2. RPN loss, 3. proposal sampling, 4. head loss, 5. mask loss.
+  const RpnTargets rpn_targets = RpnLabels(rpn.anchors, gt, ign);
+  RpnLoss(rpn, rpn_targets, gt, rng, &losses);
+  const RoiSample sample = SampleRois(rpn, width, height, gt, keep_gt, ign, rng);
+  HeadLoss(feat, sample, &losses);
+  if (has_mask_head()) {
+    const int64_t nfg = sample.targets.size(0);
+    losses.mask = MaskLoss(feat, sample.rois.narrow(0, 0, nfg), sample.fg_gt, gt_outlines);
+  }
   return losses;
 }
 

@@ -173,6 +173,30 @@ class FasterRcnnImpl : public torch::nn::Module {
   torch::Tensor Proposals(const RpnOutput& rpn, int width, int height, bool training,
                           int max_proposals = 0);
 
+  // ForwardTrain's steps, in order (they draw from its rng in that order).
+  // RPN targets per anchor: labels 1 (object), 0 (background) or -1 (not trained: between the IoU
+  // thresholds or near an ignored box), and matched, the index in gt of its best-overlapping box.
+  struct RpnTargets {
+    torch::Tensor labels, matched;
+  };
+  RpnTargets RpnLabels(const torch::Tensor& anchors, const torch::Tensor& gt,
+                       const torch::Tensor& ignored) const;
+  // Objectness and box losses over rpn_batch anchors sampled from the targets.
+  void RpnLoss(const RpnOutput& rpn, const RpnTargets& targets, const torch::Tensor& gt,
+               std::mt19937* rng, DetectionLosses* losses) const;
+  // The head's training RoIs (proposals + ground truth, roi_batch sampled, foreground first):
+  // labels [R], box targets [F, 4] of the F foreground RoIs and fg_gt [F], the index of each
+  // one's ground truth in ForwardTrain's gt (ignored boxes counted); keep_gt: the not-ignored
+  // boxes' indices there.
+  struct RoiSample {
+    torch::Tensor rois, labels, targets, fg_gt;
+  };
+  RoiSample SampleRois(const RpnOutput& rpn, int width, int height, const torch::Tensor& gt,
+                       const torch::Tensor& keep_gt, const torch::Tensor& ignored,
+                       std::mt19937* rng);
+  // Classification and box losses of the RoI head on the sampled RoIs.
+  void HeadLoss(const FeatureMaps& features, const RoiSample& sample, DetectionLosses* losses);
+
   DetectorConfig config_;
   Backbone backbone_{nullptr};
   MobileNetV3 mobilenet_{nullptr};

@@ -593,7 +593,7 @@ TEST_F(RebuiltModelTest, ConfigThatDoesNotMatchTheWeightsIsRefusedNamingTheField
   ExpectRebuiltRefused("json.skym", bad_json, "config_json: invalid JSON");
   Values bad_field = values_;
   bad_field["config_json"] = std::string("{\"pool_size\": 70}");
-  ExpectRebuiltRefused("range.skym", bad_field, "pool_size must be in [2, 32]");
+  ExpectRebuiltRefused("range.skym", bad_field, "pool_size = 70 must be in [2, 32]");
   Values no_config = values_;
   no_config["config_json"] = static_cast<int64_t>(3);
   ExpectRebuiltRefused("noconfig.skym", no_config, "no config_json");
@@ -604,7 +604,7 @@ TEST_F(RebuiltModelTest, ConfigThatDoesNotMatchTheWeightsIsRefusedNamingTheField
 
 // What the trainer writes (training.h checkpoints: a nested optimizer archive, an int, a string)
 // passes the structural checks, opens, and loads as a detector.
-TEST(PickleStructure, TrainingCheckpointsPassTheChecks) {
+TEST(PickleStructureTest, TrainingCheckpointsPassTheChecks) {
   struct TempDir {
     fs::path path =
         fs::temp_directory_path() / ("skysweep_model_checkpoint_" + std::to_string(::getpid()));
@@ -647,7 +647,7 @@ TEST(PickleStructure, TrainingCheckpointsPassTheChecks) {
   EXPECT_NO_THROW(Detector::Load(checkpoint));
 }
 
-TEST(PickleStructure, MalformedPicklesAreRefusedBeforeUnpickling) {
+TEST(PickleStructureTest, MalformedPicklesAreRefusedBeforeUnpickling) {
   const auto check = [](std::string_view pickle) { return CheckPickleStructure(pickle); };
   // {"a": 1} as LibTorch writes it, and a list in protocol 0's text opcodes.
   const char kDict[] =

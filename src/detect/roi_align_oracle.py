@@ -1,6 +1,6 @@
 #!/usr/bin/python3
 """Writes torchvision.ops.roi_align(aligned=True) inputs, output and input gradient for the RoiAlign
-test (detect_torch_test RoiOps.AlignMatchesTorchvision) as a torch.save dict.
+test (detect_torch_test RoiOpsTest.AlignMatchesTorchvision) as a torch.save dict.
 
     src/detect/roi_align_oracle.py OUT.pt
 """

@@ -31,20 +31,23 @@ NmsMethod NmsMethodFromString(std::string_view name) {
   SKYSWEEP_FAIL() << "unknown NMS method '" << name << "' (expected linear, gaussian or hard)";
 }
 
-std::string SoftNmsOptions::Validate() const {
-  std::ostringstream os;
-  if (!(iou_threshold > 0 && iou_threshold <= 1)) os << "nms.iou_threshold must be in (0, 1]; ";
-  if (!(sigma > 0)) os << "nms.sigma must be > 0; ";
-  if (!(score_threshold >= 0 && score_threshold < 1))
-    os << "nms.score_threshold must be in [0, 1); ";
-  if (max_detections < 0) os << "nms.max_detections must be >= 0; ";
-  return os.str();
+FieldError SoftNmsOptions::Validate() const {
+  if (!(iou_threshold > 0 && iou_threshold <= 1)) {
+    return InvalidField("iou_threshold") << "= " << iou_threshold << " must be in (0, 1]";
+  }
+  if (!(sigma > 0)) return InvalidField("sigma") << "= " << sigma << " must be > 0";
+  if (!(score_threshold >= 0 && score_threshold < 1)) {
+    return InvalidField("score_threshold") << "= " << score_threshold << " must be in [0, 1)";
+  }
+  if (max_detections < 0) {
+    return InvalidField("max_detections") << "= " << max_detections << " must be >= 0";
+  }
+  return {};
 }
 
 std::vector<int> SoftNmsIndices(const std::vector<Roi>& rois, const SoftNmsOptions& options,
                                 std::vector<float>* scores_out) {
-  const std::string error = options.Validate();
-  SKYSWEEP_REQUIRE(error.empty()) << error;
+  ThrowIfInvalid(options.Validate().Prefixed("nms"));
   const int n = static_cast<int>(rois.size());
   std::vector<int> order(n);
   std::iota(order.begin(), order.end(), 0);

@@ -82,13 +82,13 @@ void CompareWithOracle(const std::string& oracle_dir) {
   EXPECT_EQ(compared, 5);
 }
 
-TEST(TfjsImport, BackboneMatchesTfjsGraph512) { CompareWithOracle(SKYSWEEP_ORACLE_DIR "/512"); }
+TEST(TfjsImportTest, BackboneMatchesTfjsGraph512) { CompareWithOracle(SKYSWEEP_ORACLE_DIR "/512"); }
 // Odd sizes exercise TensorFlow's asymmetric "SAME" padding of the stride-2 convolutions.
-TEST(TfjsImport, BackboneMatchesTfjsGraphOddSize) {
+TEST(TfjsImportTest, BackboneMatchesTfjsGraphOddSize) {
   CompareWithOracle(SKYSWEEP_ORACLE_DIR "/300x400");
 }
 
-TEST(TfjsImport, BackboneFileRoundTripAndErrors) {
+TEST(TfjsImportTest, BackboneFileRoundTripAndErrors) {
   const std::string model_json = EnvOr("SKYSWEEP_PRETRAINED_MODEL", SKYSWEEP_PRETRAINED_MODEL_JSON);
   if (!fs::exists(model_json))
     GTEST_SKIP() << model_json << " absent (scripts/fetch-pretrained.sh fetches it)";

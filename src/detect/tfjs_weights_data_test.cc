@@ -21,7 +21,7 @@ std::string CenternetModelJson() {
   return (cache / "mobilenetv3_centernet" / "model.json").string();
 }
 
-TEST(TfjsWeightsData, CenternetMobilenetV3) {
+TEST(TfjsWeightsDataTest, CenternetMobilenetV3) {
   const std::string path = CenternetModelJson();
   if (!fs::is_regular_file(path)) {
     GTEST_SKIP() << path << " absent (run scripts/fetch-pretrained.sh)";

@@ -402,26 +402,15 @@ class LossWindow {
   Timer timer_;
 };
 
-}  // namespace
-
-TrainResult RunTrain(const TrainOptions& options) {
-  const std::string error = options.Validate();
-  SKYSWEEP_REQUIRE(error.empty()) << "training config: " << error;
-  at::set_num_threads(options.num_threads);
-  const std::string work_dir = options.work_dir.empty()
-                                   ? fs::absolute(options.output_model).parent_path().string()
-                                   : options.work_dir;
-  EnsureDirectory(work_dir);
-  const std::string checkpoint = (fs::path(work_dir) / "checkpoint.pt").string();
-  TrainLog log(work_dir);
-  const std::vector<std::vector<DetectionSample>> data = LoadTrainingData(options, log);
-
-  // Network: random init (seeded), then the pretrained backbone, the pyramid calibration and an
-  // initial model, each unless a checkpoint is resumed (it holds all of them).
+// The network: random init (seeded), then the pretrained backbone, the pyramid calibration and an
+// initial model, each unless a checkpoint is resumed (it holds all of them); then the frozen
+// parts and the folded backbone scales the options ask for.
+FasterRcnn MakeNetwork(const TrainOptions& options,
+                       const std::vector<std::vector<DetectionSample>>& data, bool resuming,
+                       TrainLog& log) {
   torch::manual_seed(options.seed);
   FasterRcnn net(options.model);
   if (!options.pretrained.empty()) LoadPretrainedBackbone(net, options, log);
-  const bool resuming = options.resume && fs::exists(checkpoint);
   if (!options.pretrained.empty() && net->mobilenet() && !resuming && options.init_model.empty()) {
     CalibratePyramidInputs(net, data, options, log);
   }
@@ -434,20 +423,73 @@ TrainResult RunTrain(const TrainOptions& options) {
     net->mobilenet()->MultiplyScalesIntoWeights();
     log("backbone scales multiplied into its weights (SGD steps on the plain weights)");
   }
-  // Two parameter groups: the trainable backbone blocks (backbone_lr_factor) and the rest.
+  return net;
+}
+
+torch::optim::SGDOptions SgdOptions(const TrainOptions& options, double lr) {
+  return torch::optim::SGDOptions(lr).momentum(options.momentum).weight_decay(options.weight_decay);
+}
+
+// Two parameter groups: the rest (pyramid, RPN, heads) at base_lr, then the trainable backbone
+// blocks, when there are any, at base_lr x backbone_lr_factor (*num_backbone: their tensors).
+std::vector<torch::optim::OptimizerParamGroup> ParameterGroups(FasterRcnn& net,
+                                                               const TrainOptions& options,
+                                                               std::size_t* num_backbone) {
   auto [backbone_params, head_params] = net->TrainableParameterGroups();
-  const auto sgd_options = [&](double lr) {
-    return torch::optim::SGDOptions(lr)
-        .momentum(options.momentum)
-        .weight_decay(options.weight_decay);
-  };
   std::vector<torch::optim::OptimizerParamGroup> groups;
-  groups.emplace_back(head_params,
-                      std::make_unique<torch::optim::SGDOptions>(sgd_options(options.base_lr)));
+  groups.emplace_back(head_params, std::make_unique<torch::optim::SGDOptions>(
+                                       SgdOptions(options, options.base_lr)));
   if (!backbone_params.empty())
-    groups.emplace_back(backbone_params, std::make_unique<torch::optim::SGDOptions>(sgd_options(
-                                             options.base_lr * options.backbone_lr_factor)));
-  torch::optim::SGD sgd(groups, sgd_options(options.base_lr));
+    groups.emplace_back(backbone_params,
+                        std::make_unique<torch::optim::SGDOptions>(
+                            SgdOptions(options, options.base_lr * options.backbone_lr_factor)));
+  *num_backbone = backbone_params.size();
+  return groups;
+}
+
+// One SGD step at learning rate lr (the backbone group at lr x backbone_lr_factor) on one input;
+// returns the losses and their total in *loss.
+DetectionLosses TrainStep(FasterRcnn& net, torch::optim::SGD& sgd, const TrainingInput& in,
+                          const TrainOptions& options, int it, double lr, std::mt19937* rng,
+                          torch::Tensor* loss_out) {
+  for (std::size_t g = 0; g < sgd.param_groups().size(); ++g)
+    static_cast<torch::optim::SGDOptions&>(sgd.param_groups()[g].options())
+        .lr(g == 0 ? lr : lr * options.backbone_lr_factor);
+  const DetectionLosses losses = net->ForwardTrain(in.image, in.boxes, in.ignore, rng, in.outlines);
+  const torch::Tensor loss = losses.Total();
+  SKYSWEEP_REQUIRE(std::isfinite(loss.item<double>()))
+      << "training diverged at iteration " << it << " (loss " << loss.item<double>()
+      << "); lower base_lr";
+  sgd.zero_grad();
+  // Training the mask head only, an image without a masked foreground RoI has no gradient.
+  if (loss.requires_grad()) loss.backward();
+  if (options.grad_clip > 0)
+    for (auto& group : sgd.param_groups())
+      torch::nn::utils::clip_grad_norm_(group.params(), options.grad_clip);
+  sgd.step();
+  *loss_out = loss;
+  return losses;
+}
+
+}  // namespace
+
+TrainResult RunTrain(const TrainOptions& options) {
+  ThrowIfInvalid(options.Validate());
+  at::set_num_threads(options.num_threads);
+  const std::string work_dir = options.work_dir.empty()
+                                   ? fs::absolute(options.output_model).parent_path().string()
+                                   : options.work_dir;
+  EnsureDirectory(work_dir);
+  const std::string checkpoint = (fs::path(work_dir) / "checkpoint.pt").string();
+  TrainLog log(work_dir);
+  const std::vector<std::vector<DetectionSample>> data = LoadTrainingData(options, log);
+
+  const bool resuming = options.resume && fs::exists(checkpoint);
+  FasterRcnn net = MakeNetwork(options, data, resuming, log);
+  std::size_t num_backbone = 0;
+  const std::vector<torch::optim::OptimizerParamGroup> groups =
+      ParameterGroups(net, options, &num_backbone);
+  torch::optim::SGD sgd(groups, SgdOptions(options, options.base_lr));
   std::mt19937 rng(options.seed);
   int it = 0;
   if (resuming) {
@@ -456,8 +498,8 @@ TrainResult RunTrain(const TrainOptions& options) {
       net->mobilenet()->MultiplyScalesIntoWeights();
     log("resumed from " + checkpoint + " at iteration " + std::to_string(it));
   }
-  if (!backbone_params.empty())
-    log("fine-tuning " + std::to_string(backbone_params.size()) + " backbone tensors at lr x " +
+  if (num_backbone > 0)
+    log("fine-tuning " + std::to_string(num_backbone) + " backbone tensors at lr x " +
         std::to_string(options.backbone_lr_factor));
 
   log("training " + std::string(ToString(options.model.backbone)) + " for " +
@@ -479,22 +521,8 @@ TrainResult RunTrain(const TrainOptions& options) {
     }
     const TrainingInput in = SampleTrainingInput(data, pick_set, cache, options, &rng);
     const double lr = LearningRate(options, it);
-    for (std::size_t g = 0; g < sgd.param_groups().size(); ++g)
-      static_cast<torch::optim::SGDOptions&>(sgd.param_groups()[g].options())
-          .lr(g == 0 ? lr : lr * options.backbone_lr_factor);
-    const DetectionLosses losses =
-        net->ForwardTrain(in.image, in.boxes, in.ignore, &rng, in.outlines);
-    const torch::Tensor loss = losses.Total();
-    SKYSWEEP_REQUIRE(std::isfinite(loss.item<double>()))
-        << "training diverged at iteration " << it << " (loss " << loss.item<double>()
-        << "); lower base_lr";
-    sgd.zero_grad();
-    // Training the mask head only, an image without a masked foreground RoI has no gradient.
-    if (loss.requires_grad()) loss.backward();
-    if (options.grad_clip > 0)
-      for (auto& group : sgd.param_groups())
-        torch::nn::utils::clip_grad_norm_(group.params(), options.grad_clip);
-    sgd.step();
+    torch::Tensor loss;
+    const DetectionLosses losses = TrainStep(net, sgd, in, options, it, lr, &rng, &loss);
     window.Add(losses, loss);
     if ((it + 1) % options.log_every == 0 || it + 1 == options.iterations) {
       result.mean_loss_last = window.MeanTotal();

@@ -1,9 +1,14 @@
 // TrainOptions / DatasetSpec: validation, JSON round trip, data set loading (LibTorch-free).
+#include <algorithm>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <string_view>
+#include <type_traits>
+#include <utility>
 
-#include "core/json_checked.h"
 #include "skysweep/core/error.h"
+#include "skysweep/core/json_checked.h"
 #include "skysweep/detect/training.h"
 
 namespace skysweep::detect {
@@ -33,28 +38,34 @@ DatasetType DatasetTypeFromString(std::string_view name) {
                   << "' (expected coco, voc, cityscapes or box_csv)";
 }
 
-std::string DatasetSpec::Validate() const {
-  std::ostringstream os;
-  const std::string n = "dataset '" + name + "': ";
-  if (annotations.empty()) os << n << "annotations must be set; ";
-  if (type == DatasetType::kBoxCsv && (images.empty() || regions.empty()))
-    os << n << "box_csv needs images (the image file) and regions; ";
-  if (!(min_area >= 0)) os << n << "min_area must be >= 0; ";
-  if (scales.empty()) os << n << "scales must not be empty; ";
-  for (double s : scales)
-    if (!(s > 0 && s <= 4)) {
-      os << n << "scales must be in (0, 4]; ";
-      break;
-    }
-  if (!(weight > 0)) os << n << "weight must be > 0; ";
-  if (tile_width < 0 || tile_height < 0 || (tile_width > 0) != (tile_height > 0))
-    os << n << "tile must be both > 0 or both 0; ";
-  return os.str();
+FieldError DatasetSpec::Validate() const {
+  FieldError e;
+  if (annotations.empty()) {
+    e = {"annotations", "must be set"};
+  } else if (type == DatasetType::kBoxCsv && images.empty()) {
+    e = {"images", "must name the image file (box_csv)"};
+  } else if (type == DatasetType::kBoxCsv && regions.empty()) {
+    e = {"regions", "must not be empty (box_csv)"};
+  } else if (!(min_area >= 0)) {
+    e = InvalidField("min_area") << "= " << min_area << " must be >= 0";
+  } else if (scales.empty()) {
+    e = {"scales", "must not be empty"};
+  } else if (!std::all_of(scales.begin(), scales.end(), [](double s) { return s > 0 && s <= 4; })) {
+    e = {"scales", "must be in (0, 4]"};
+  } else if (!(weight > 0)) {
+    e = InvalidField("weight") << "= " << weight << " must be > 0";
+  } else if (tile_width < 0 || (tile_width == 0) != (tile_height == 0)) {
+    e = InvalidField("tile_width") << "= " << tile_width << " and tile_height = " << tile_height
+                                   << " must be both > 0 or both 0";
+  } else if (tile_height < 0) {
+    e = InvalidField("tile_height") << "= " << tile_height << " must be >= 0";
+  }
+  if (!e.empty() && !name.empty()) e.detail += " (data set '" + name + "')";
+  return e;
 }
 
 std::vector<DetectionSample> LoadDataset(const DatasetSpec& spec) {
-  const std::string error = spec.Validate();
-  SKYSWEEP_REQUIRE(error.empty()) << error;
+  ThrowIfInvalid(spec.Validate());
   std::vector<DetectionSample> s;
   switch (spec.type) {
     case DatasetType::kCoco:
@@ -155,43 +166,64 @@ DatasetSpec DatasetSpecFromJson(const std::string& text, const std::string& sour
   SKYSWEEP_REQUIRE(j.is_object()) << source << ": a data set must be a JSON object";
   try {
     const DatasetSpec d = SpecFromJson(j, source);
-    const std::string error = d.Validate();
-    SKYSWEEP_REQUIRE(error.empty()) << source << ": " << error;
+    ThrowIfInvalid(d.Validate(), source);
     return d;
   } catch (const nlohmann::json::exception& e) {
     SKYSWEEP_FAIL() << source << ": bad data set value: " << e.what();
   }
 }
 
-std::string TrainOptions::Validate() const {
-  std::ostringstream os;
-  const std::string m = model.Validate();
-  if (!m.empty()) os << "model: " << m;
-  if (datasets.empty()) os << "datasets must not be empty; ";
-  for (const auto& d : datasets) os << d.Validate();
-  if (output_model.empty()) os << "output_model must be set; ";
-  if (iterations < 1) os << "iterations must be >= 1; ";
-  if (!(base_lr > 0)) os << "base_lr must be > 0; ";
-  if (!(momentum >= 0 && momentum < 1)) os << "momentum must be in [0, 1); ";
-  if (!(weight_decay >= 0)) os << "weight_decay must be >= 0; ";
-  if (warmup_iterations < 0) os << "warmup_iterations must be >= 0; ";
-  if (!(warmup_factor > 0 && warmup_factor <= 1)) os << "warmup_factor must be in (0, 1]; ";
-  if (!(lr_gamma > 0 && lr_gamma <= 1)) os << "lr_gamma must be in (0, 1]; ";
-  if (!(grad_clip >= 0)) os << "grad_clip must be >= 0; ";
-  if (!(backbone_lr_factor > 0 && backbone_lr_factor <= 1))
-    os << "backbone_lr_factor must be in (0, 1]; ";
-  if (max_side < 64) os << "max_side must be >= 64; ";
-  if (checkpoint_every < 1) os << "checkpoint_every must be >= 1; ";
-  if (num_threads < 1) os << "num_threads must be >= 1; ";
-  if (log_every < 1) os << "log_every must be >= 1; ";
-  if (!pretrained.empty() && !init_model.empty()) os << "pretrained and init_model are exclusive; ";
-  if (!(time_limit_s >= 0)) os << "time_limit_s must be >= 0; ";
-  if (train_mask_head_only && !model.mask_head)
-    os << "train_mask_head_only needs model.mask_head = true; ";
-  if (!(color_jitter >= 0 && color_jitter < 1)) os << "color_jitter must be in [0, 1); ";
-  if (!(gray_probability >= 0 && gray_probability <= 1))
-    os << "gray_probability must be in [0, 1]; ";
-  return os.str();
+FieldError TrainOptions::Validate() const {
+  if (FieldError e = model.Validate().Prefixed("model"); !e.empty()) return e;
+  if (datasets.empty()) return {"datasets", "must not be empty"};
+  for (std::size_t i = 0; i < datasets.size(); ++i) {
+    FieldError e = datasets[i].Validate().Prefixed("datasets[" + std::to_string(i) + "]");
+    if (!e.empty()) return e;
+  }
+  if (output_model.empty()) return {"output_model", "must be set"};
+  if (iterations < 1) return InvalidField("iterations") << "= " << iterations << " must be >= 1";
+  if (!(base_lr > 0)) return InvalidField("base_lr") << "= " << base_lr << " must be > 0";
+  if (!(momentum >= 0 && momentum < 1)) {
+    return InvalidField("momentum") << "= " << momentum << " must be in [0, 1)";
+  }
+  if (!(weight_decay >= 0)) {
+    return InvalidField("weight_decay") << "= " << weight_decay << " must be >= 0";
+  }
+  if (warmup_iterations < 0) {
+    return InvalidField("warmup_iterations") << "= " << warmup_iterations << " must be >= 0";
+  }
+  if (!(warmup_factor > 0 && warmup_factor <= 1)) {
+    return InvalidField("warmup_factor") << "= " << warmup_factor << " must be in (0, 1]";
+  }
+  if (!(lr_gamma > 0 && lr_gamma <= 1)) {
+    return InvalidField("lr_gamma") << "= " << lr_gamma << " must be in (0, 1]";
+  }
+  if (!(grad_clip >= 0)) return InvalidField("grad_clip") << "= " << grad_clip << " must be >= 0";
+  if (!(backbone_lr_factor > 0 && backbone_lr_factor <= 1)) {
+    return InvalidField("backbone_lr_factor") << "= " << backbone_lr_factor << " must be in (0, 1]";
+  }
+  if (max_side < 64) return InvalidField("max_side") << "= " << max_side << " must be >= 64";
+  if (checkpoint_every < 1) {
+    return InvalidField("checkpoint_every") << "= " << checkpoint_every << " must be >= 1";
+  }
+  if (num_threads < 1) return InvalidField("num_threads") << "= " << num_threads << " must be >= 1";
+  if (log_every < 1) return InvalidField("log_every") << "= " << log_every << " must be >= 1";
+  if (!pretrained.empty() && !init_model.empty()) {
+    return {"init_model", "excludes pretrained (the weights come from one of them)"};
+  }
+  if (!(time_limit_s >= 0)) {
+    return InvalidField("time_limit_s") << "= " << time_limit_s << " must be >= 0";
+  }
+  if (train_mask_head_only && !model.mask_head) {
+    return {"train_mask_head_only", "needs model.mask_head = true"};
+  }
+  if (!(color_jitter >= 0 && color_jitter < 1)) {
+    return InvalidField("color_jitter") << "= " << color_jitter << " must be in [0, 1)";
+  }
+  if (!(gray_probability >= 0 && gray_probability <= 1)) {
+    return InvalidField("gray_probability") << "= " << gray_probability << " must be in [0, 1]";
+  }
+  return {};
 }
 
 std::string TrainOptions::ToJson() const {
@@ -229,6 +261,65 @@ std::string TrainOptions::ToJson() const {
   return j.dump(2) + "\n";
 }
 
+namespace {
+
+// Reads one key of a training config into `o`; `field` names it in range errors ("file: key"),
+// `source` is the file, for the nested model and data sets.
+using TrainReader = void (*)(TrainOptions& o, const nlohmann::json& v, const std::string& field,
+                             const std::string& source);
+
+// A member read as JsonGet of its own type (range-checked numbers, nlohmann for the rest).
+template <auto kMember>
+void ReadMember(TrainOptions& o, const nlohmann::json& v, const std::string& field,
+                const std::string&) {
+  o.*kMember = JsonGet<std::remove_reference_t<decltype(o.*kMember)>>(v, field);
+}
+
+void ReadModel(TrainOptions& o, const nlohmann::json& v, const std::string&,
+               const std::string& source) {
+  o.model = DetectorConfig::FromJson(v.dump(), source + ":model");
+}
+
+void ReadDatasets(TrainOptions& o, const nlohmann::json& v, const std::string&,
+                  const std::string& source) {
+  for (std::size_t i = 0; i < v.size(); ++i)
+    o.datasets.push_back(SpecFromJson(v[i], source + ":datasets[" + std::to_string(i) + "]"));
+}
+
+constexpr std::pair<std::string_view, TrainReader> kTrainReaders[] = {
+    {"model", ReadModel},
+    {"datasets", ReadDatasets},
+    {"output_model", ReadMember<&TrainOptions::output_model>},
+    {"work_dir", ReadMember<&TrainOptions::work_dir>},
+    {"pretrained", ReadMember<&TrainOptions::pretrained>},
+    {"init_model", ReadMember<&TrainOptions::init_model>},
+    {"iterations", ReadMember<&TrainOptions::iterations>},
+    {"base_lr", ReadMember<&TrainOptions::base_lr>},
+    {"momentum", ReadMember<&TrainOptions::momentum>},
+    {"weight_decay", ReadMember<&TrainOptions::weight_decay>},
+    {"warmup_iterations", ReadMember<&TrainOptions::warmup_iterations>},
+    {"warmup_factor", ReadMember<&TrainOptions::warmup_factor>},
+    {"lr_steps", ReadMember<&TrainOptions::lr_steps>},
+    {"lr_gamma", ReadMember<&TrainOptions::lr_gamma>},
+    {"grad_clip", ReadMember<&TrainOptions::grad_clip>},
+    {"backbone_lr_factor", ReadMember<&TrainOptions::backbone_lr_factor>},
+    {"plain_folded_steps", ReadMember<&TrainOptions::plain_folded_steps>},
+    {"seed", ReadMember<&TrainOptions::seed>},
+    {"flip", ReadMember<&TrainOptions::flip>},
+    {"rotate90", ReadMember<&TrainOptions::rotate90>},
+    {"color_jitter", ReadMember<&TrainOptions::color_jitter>},
+    {"gray_probability", ReadMember<&TrainOptions::gray_probability>},
+    {"max_side", ReadMember<&TrainOptions::max_side>},
+    {"checkpoint_every", ReadMember<&TrainOptions::checkpoint_every>},
+    {"resume", ReadMember<&TrainOptions::resume>},
+    {"num_threads", ReadMember<&TrainOptions::num_threads>},
+    {"log_every", ReadMember<&TrainOptions::log_every>},
+    {"time_limit_s", ReadMember<&TrainOptions::time_limit_s>},
+    {"train_mask_head_only", ReadMember<&TrainOptions::train_mask_head_only>},
+};
+
+}  // namespace
+
 TrainOptions TrainOptions::FromJson(const std::string& text, const std::string& source) {
   nlohmann::json j;
   try {
@@ -241,75 +332,18 @@ TrainOptions TrainOptions::FromJson(const std::string& text, const std::string& 
   try {
     for (auto it = j.begin(); it != j.end(); ++it) {
       const std::string& k = it.key();
-      const auto& v = it.value();
       const std::string field = source + ": " + k;
-      if (k == "model")
-        o.model = DetectorConfig::FromJson(v.dump(), source + ":model");
-      else if (k == "datasets") {
-        for (std::size_t i = 0; i < v.size(); ++i)
-          o.datasets.push_back(SpecFromJson(v[i], source + ":datasets[" + std::to_string(i) + "]"));
-      } else if (k == "output_model")
-        o.output_model = v.get<std::string>();
-      else if (k == "work_dir")
-        o.work_dir = v.get<std::string>();
-      else if (k == "pretrained")
-        o.pretrained = v.get<std::string>();
-      else if (k == "init_model")
-        o.init_model = v.get<std::string>();
-      else if (k == "iterations")
-        o.iterations = JsonGet<int>(v, field);
-      else if (k == "base_lr")
-        o.base_lr = v.get<double>();
-      else if (k == "momentum")
-        o.momentum = v.get<double>();
-      else if (k == "weight_decay")
-        o.weight_decay = v.get<double>();
-      else if (k == "warmup_iterations")
-        o.warmup_iterations = JsonGet<int>(v, field);
-      else if (k == "warmup_factor")
-        o.warmup_factor = v.get<double>();
-      else if (k == "lr_steps")
-        o.lr_steps = JsonGet<std::vector<int>>(v, field);
-      else if (k == "lr_gamma")
-        o.lr_gamma = v.get<double>();
-      else if (k == "grad_clip")
-        o.grad_clip = v.get<double>();
-      else if (k == "backbone_lr_factor")
-        o.backbone_lr_factor = v.get<double>();
-      else if (k == "plain_folded_steps")
-        o.plain_folded_steps = v.get<bool>();
-      else if (k == "seed")
-        o.seed = JsonGet<unsigned>(v, field);
-      else if (k == "flip")
-        o.flip = v.get<bool>();
-      else if (k == "rotate90")
-        o.rotate90 = v.get<bool>();
-      else if (k == "color_jitter")
-        o.color_jitter = JsonGet<double>(v, field);
-      else if (k == "gray_probability")
-        o.gray_probability = JsonGet<double>(v, field);
-      else if (k == "max_side")
-        o.max_side = JsonGet<int>(v, field);
-      else if (k == "checkpoint_every")
-        o.checkpoint_every = JsonGet<int>(v, field);
-      else if (k == "resume")
-        o.resume = v.get<bool>();
-      else if (k == "num_threads")
-        o.num_threads = JsonGet<int>(v, field);
-      else if (k == "log_every")
-        o.log_every = JsonGet<int>(v, field);
-      else if (k == "time_limit_s")
-        o.time_limit_s = v.get<double>();
-      else if (k == "train_mask_head_only")
-        o.train_mask_head_only = v.get<bool>();
-      else
+      const auto* reader = std::find_if(std::begin(kTrainReaders), std::end(kTrainReaders),
+                                        [&](const auto& r) { return r.first == k; });
+      if (reader == std::end(kTrainReaders)) {
         SKYSWEEP_FAIL() << source << ": unknown training field '" << k << "'";
+      }
+      reader->second(o, it.value(), field, source);
     }
   } catch (const nlohmann::json::exception& e) {
     SKYSWEEP_FAIL() << source << ": bad training config value: " << e.what();
   }
-  const std::string error = o.Validate();
-  SKYSWEEP_REQUIRE(error.empty()) << source << ": " << error;
+  ThrowIfInvalid(o.Validate(), source);
   return o;
 }
 

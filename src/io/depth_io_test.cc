@@ -8,8 +8,8 @@
 #include <filesystem>
 #include <limits>
 
-#include "io_test_util.h"
 #include "skysweep/io/image_io.h"
+#include "test_util.h"
 
 namespace skysweep {
 namespace {

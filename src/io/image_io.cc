@@ -21,7 +21,7 @@
 #include <system_error>
 #include <vector>
 
-#include "io/opencv_image.h"
+#include "opencv_image.h"
 #include "opencv_quiet.h"
 #include "skysweep/core/error.h"
 
@@ -335,6 +335,20 @@ ImageU8 ReadImageRgbResized(const std::string& path, int width, int height) {
   cv::Mat rgb;
   cv::cvtColor(resized, rgb, cv::COLOR_BGR2RGB);
   return ImageFromMatU8(rgb);
+}
+
+ImageU8 ResizeImageArea(ImageView<const std::uint8_t> image, int width, int height, bool rgb) {
+  SKYSWEEP_REQUIRE(width > 0 && height > 0 && !image.empty())
+      << "cannot resize a " << image.width << "x" << image.height << " image to " << width << "x"
+      << height;
+  cv::Mat out;
+  if (image.width == width && image.height == height) {
+    out = AsMat(image).clone();
+  } else {
+    cv::resize(AsMat(image), out, cv::Size(width, height), 0, 0, cv::INTER_AREA);
+  }
+  if (rgb && out.channels() == 1) cv::cvtColor(out, out, cv::COLOR_GRAY2RGB);
+  return ImageFromMatU8(out);
 }
 
 ImageU8 ReadImageGray(const std::string& path) {

@@ -10,8 +10,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "io/opencv_image.h"
-#include "io_test_util.h"
+#include "opencv_image.h"
+#include "test_util.h"
 
 namespace skysweep {
 namespace {

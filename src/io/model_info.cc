@@ -12,14 +12,13 @@
 namespace skysweep {
 namespace fs = std::filesystem;
 
-std::string ModelInfoOptions::Validate() const {
-  if (sparse_dir.empty()) return "sparse_dir: the sparse model folder is required";
-  return "";
+FieldError ModelInfoOptions::Validate() const {
+  if (sparse_dir.empty()) return {"sparse_dir", "is required (the sparse model folder)"};
+  return {};
 }
 
 ModelInfo InspectSparseModel(const ModelInfoOptions& options) {
-  const std::string invalid = options.Validate();
-  SKYSWEEP_REQUIRE(invalid.empty()) << invalid;
+  ThrowIfInvalid(options.Validate());
   std::error_code ec;
   if (!options.images_dir.empty()) {
     SKYSWEEP_REQUIRE(fs::is_directory(options.images_dir, ec))

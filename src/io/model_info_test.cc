@@ -5,8 +5,8 @@
 
 #include <filesystem>
 
-#include "io_test_util.h"
 #include "skysweep/io/image_io.h"
+#include "test_util.h"
 
 namespace skysweep {
 namespace {
@@ -69,7 +69,7 @@ TEST(ModelInfoTest, ReportsOrderSizesAndInconsistencies) {
 TEST(ModelInfoTest, UnreadableModelThrows) {
   TempDir tmp;
   ModelInfoOptions options;
-  EXPECT_THAT(options.Validate(), HasSubstr("sparse_dir"));
+  EXPECT_EQ(options.Validate().field, "sparse_dir");
   EXPECT_THAT(InputErrorOf([&] { InspectSparseModel(options); }), HasSubstr("sparse_dir"));
   options.sparse_dir = tmp / "missing";
   EXPECT_THAT(InputErrorOf([&] { InspectSparseModel(options); }), HasSubstr("missing"));

@@ -1,5 +1,5 @@
 // Zero-copy cv::Mat headers over skysweep image views, and deep copies back.
-#include "io/opencv_image.h"
+#include "opencv_image.h"
 
 #include "skysweep/core/error.h"
 

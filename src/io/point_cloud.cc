@@ -8,7 +8,7 @@
 #include <fstream>
 #include <opencv2/imgproc.hpp>
 
-#include "io/opencv_image.h"
+#include "opencv_image.h"
 #include "skysweep/core/error.h"
 #include "skysweep/io/image_io.h"
 

@@ -7,7 +7,7 @@
 #include <cstring>
 #include <sstream>
 
-#include "io_test_util.h"
+#include "test_util.h"
 
 namespace skysweep {
 namespace {

@@ -12,7 +12,7 @@
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
-#include "io/opencv_image.h"
+#include "opencv_image.h"
 #include "skysweep/core/error.h"
 #include "skysweep/io/image_io.h"
 

@@ -5,7 +5,7 @@
 
 #include <filesystem>
 
-#include "io_test_util.h"
+#include "test_util.h"
 
 namespace skysweep {
 namespace {

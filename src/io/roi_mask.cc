@@ -7,7 +7,7 @@
 #include <limits>
 #include <opencv2/imgproc.hpp>
 
-#include "io/opencv_image.h"
+#include "opencv_image.h"
 #include "skysweep/core/error.h"
 
 namespace skysweep {

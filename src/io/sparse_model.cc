@@ -567,6 +567,15 @@ std::vector<int> SparseModel::ImageIdsInNameOrder() const {
   return ids;
 }
 
+std::vector<double> SparseModel::ConsecutiveBaselines() const {
+  const std::vector<int> ids = ImageIdsInNameOrder();
+  std::vector<double> baselines;
+  for (std::size_t i = 1; i < ids.size(); ++i) {
+    baselines.push_back((CameraOf(ids[i]).C() - CameraOf(ids[i - 1]).C()).norm());
+  }
+  return baselines;
+}
+
 std::vector<std::string> SparseModel::ImageNamesInOrder() const {
   std::vector<std::string> names;
   for (int id : ImageIdsInNameOrder()) names.push_back(images.at(id).name);

@@ -8,7 +8,7 @@
 #include <limits>
 #include <random>
 
-#include "io_test_util.h"
+#include "test_util.h"
 
 namespace skysweep {
 namespace {
@@ -156,6 +156,19 @@ TEST(SparseModelTest, QuaternionRoundTrip) {
   const Eigen::Matrix3d Rz = QuaternionToRotation({std::cos(a / 2), 0, 0, std::sin(a / 2)});
   EXPECT_NEAR(Rz(1, 0), std::sin(a), 1e-15);
   EXPECT_NEAR(Rz(0, 1), -std::sin(a), 1e-15);
+}
+
+TEST(SparseModelTest, ConsecutiveBaselinesFollowNameOrder) {
+  SparseModel m;
+  const Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  for (const auto& [name, x] : {std::pair{"b.jpg", 3.0}, {"a.jpg", 0.0}, {"c.jpg", 7.0}}) {
+    m.AddImage(name, Camera::FromIntrinsics(500, 500, 320, 240, 640, 480, R, {x, 0, 0}));
+  }
+  const std::vector<double> b = m.ConsecutiveBaselines();
+  ASSERT_EQ(b.size(), 2u);
+  EXPECT_NEAR(b[0], 3.0, 1e-12);
+  EXPECT_NEAR(b[1], 4.0, 1e-12);
+  EXPECT_TRUE(SparseModel().ConsecutiveBaselines().empty());
 }
 
 TEST(SparseModelTest, AddImageAndCameraOfAgreeWithCamera) {

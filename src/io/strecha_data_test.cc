@@ -7,9 +7,9 @@
 #include <filesystem>
 #include <iostream>
 
-#include "io_test_util.h"
 #include "skysweep/io/sparse_model.h"
 #include "skysweep/io/strecha.h"
+#include "test_util.h"
 
 namespace skysweep {
 namespace {

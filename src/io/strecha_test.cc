@@ -5,8 +5,8 @@
 
 #include <filesystem>
 
-#include "io_test_util.h"
 #include "skysweep/io/image_io.h"
+#include "test_util.h"
 
 namespace skysweep {
 namespace {

@@ -46,7 +46,7 @@ void CameraCatalog::ExtractEntries(const SparseModel& model) {
     try {
       e.depth_range = DepthRangeOfImage(model, dir_, id, image.name, e.camera);
     } catch (const InputError& error) {
-      e.depth_range_error = error.what();
+      e.depth_range_error = {std::string(error.field()), std::string(error.detail())};
     }
     entries_.emplace(image.name, std::move(e));
   }

@@ -25,7 +25,7 @@ class CameraCatalog {
     int image_id = 0;
     Camera camera;
     std::optional<depth::DepthRange> depth_range;  // from the points the image sees
-    std::string depth_range_error;                 // why there is none
+    FieldError depth_range_error;                  // why there is none
   };
   explicit CameraCatalog(std::string dir) : dir_(std::move(dir)) { Load(); }
   std::vector<std::string> ImageNamesInOrder() const {
@@ -47,7 +47,8 @@ class CameraCatalog {
   depth::DepthRange DepthRangeOf(const std::string& name) const {
     std::lock_guard<std::mutex> lock(mutex_);
     const Entry& e = entries_.at(name);
-    SKYSWEEP_REQUIRE(e.depth_range.has_value()) << e.depth_range_error;
+    if (!e.depth_range.has_value()) ThrowIfInvalid(e.depth_range_error);
+    SKYSWEEP_CHECK(e.depth_range.has_value()) << "no depth range and no error for " << name;
     return *e.depth_range;
   }
   // Per-RoI depth ranges (depth::RoiDepthRangesFromPoints) from the points the image sees;

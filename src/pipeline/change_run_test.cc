@@ -251,7 +251,12 @@ TEST_F(ChangeRunTest, BadCityModelEndsTheRunBeforeAnyKeyFrame) {
   EXPECT_FALSE(fs::exists(root_ / "bad" / "000002"));
   o.city_model.clear();
   o.city_transform = "t.json";
-  EXPECT_NE(o.Validate().find("city_transform needs city_model"), std::string::npos);
+  EXPECT_EQ(o.Validate().field, "city_transform");
+  EXPECT_NE(o.Validate().detail.find("needs a city model"), std::string::npos);
+  o.city_model = "city.obj";
+  o.change.min_lod_m = -1;
+  EXPECT_EQ(o.Validate().field, "change.min_lod_m");
+  EXPECT_EQ(o.Validate().detail, "= -1 must be in (0, 100)");
 }
 
 }  // namespace

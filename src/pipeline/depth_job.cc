@@ -98,105 +98,136 @@ nlohmann::json RunJson(const DepthRequest& r, const DepthRunResult& out) {
   return run;
 }
 
-}  // namespace
-
-std::string DepthRequest::Validate() const {
-  if (sparse_dir.empty()) return "sparse_dir is required";
-  if (images_dir.empty()) return "images_dir is required";
-  if (reference.empty()) return "reference is required";
-  if (out_dir.empty()) return "out_dir is required";
-  if (!views.empty() && views.size() != 4) {
-    return "views must name 4 images (ref-2, ref-1, ref+1, ref+2), got " +
-           std::to_string(views.size());
-  }
-  if (std::string e = ValidateFixedDepthRange(min_depth, max_depth); !e.empty()) return e;
-  if (ply_stride < 1 || ply_stride > 64) {
-    return "ply_stride = " + std::to_string(ply_stride) + " must be in [1, 64]";
-  }
-  return ValidateDepthOptionsWithoutRange(depth);
-}
-
-DepthRunResult RunDepth(const DepthRequest& r) {
-  const std::string error = r.Validate();
-  SKYSWEEP_REQUIRE(error.empty()) << error;
-
-  // ---- inputs.
-  const SparseModel model = ReadSparseModel(r.sparse_dir);
+// What RunDepth reads: the sparse model, the bundle (its pixels owned by `images`), the stored
+// size of the reference image and the RoIs in the pixels of the bundle's reference.
+struct DepthInputs {
+  SparseModel model;
   std::array<ImageU8, 5> images;
+  Bundle bundle;
   int stored_width = 0, stored_height = 0;
-  const Bundle bundle = LoadBundle(r, model, &images, &stored_width, &stored_height);
-  // Frames read at the depth resolution are matched at scale 1 (the same maps and camera).
-  const bool reduced = bundle.reference.image.width != stored_width;
-  DepthRunResult out;
-  out.reference = bundle.reference.name;
-  for (int v = 0; v < Bundle::kNumMatching; ++v) out.views[v] = bundle.matching[v].name;
-  out.options = r.depth;
+  std::vector<Roi> rois;
+};
+
+// What the compute step leaves for the files: the point-cloud grid (ply_stride > 1) and run.json.
+struct ComputedDepth {
+  ImageF32 ply_depth;
+  Camera ply_camera;
+  nlohmann::json run;
+};
+
+// Reads the inputs and fills the names, the options and the depth range of `out`.
+void ReadDepthInputs(const DepthRequest& r, DepthInputs* in, DepthRunResult* out) {
+  in->model = ReadSparseModel(r.sparse_dir);
+  const SparseModel& model = in->model;
+  in->bundle = LoadBundle(r, model, &in->images, &in->stored_width, &in->stored_height);
+  const Bundle& bundle = in->bundle;
+  out->reference = bundle.reference.name;
+  for (int v = 0; v < Bundle::kNumMatching; ++v) out->views[v] = bundle.matching[v].name;
+  out->options = r.depth;
   if (r.min_depth > 0) {
-    out.options.min_depth = r.min_depth;
-    out.options.max_depth = r.max_depth;
-    out.depth_range_source = "fixed";
+    out->options.min_depth = r.min_depth;
+    out->options.max_depth = r.max_depth;
+    out->depth_range_source = "fixed";
   } else {
     const ColmapImage& ref = *model.FindImage(bundle.reference.name);
     const depth::DepthRange range =
         DepthRangeOfImage(model, r.sparse_dir, ref.id, ref.name, bundle.reference.camera);
-    out.options.min_depth = range.min_depth;
-    out.options.max_depth = range.max_depth;
-    out.depth_range_source = "sparse points (2-98 percentiles, 10% margin, " +
-                             std::to_string(model.PointsSeenBy(ref.id).size()) + " points)";
+    out->options.min_depth = range.min_depth;
+    out->options.max_depth = range.max_depth;
+    out->depth_range_source = "sparse points (2-98 percentiles, 10% margin, " +
+                              std::to_string(model.PointsSeenBy(ref.id).size()) + " points)";
   }
-  const std::vector<Roi> rois = LoadRois(r, bundle.reference, stored_width, stored_height);
-  out.num_rois = static_cast<int>(rois.size());
+  in->rois = LoadRois(r, bundle.reference, in->stored_width, in->stored_height);
+  out->num_rois = static_cast<int>(in->rois.size());
+}
 
-  // ---- compute.
-  SKYSWEEP_LOG(kInfo) << "depth: " << out.reference << " (" << bundle.reference.image.width << "x"
-                      << bundle.reference.image.height << ", scale " << out.options.scale << ", "
-                      << out.options.TotalPlanes() << " planes, depth " << out.options.min_depth
-                      << " - " << out.options.max_depth << " m, " << rois.size() << " RoIs, "
+// The depth map (filtered by the RoI outlines when asked), its valid pixels and run.json.
+ComputedDepth ComputeDepth(const DepthRequest& r, const DepthInputs& in, DepthRunResult* out) {
+  const Bundle& bundle = in.bundle;
+  const std::vector<Roi>& rois = in.rois;
+  SKYSWEEP_LOG(kInfo) << "depth: " << out->reference << " (" << bundle.reference.image.width << "x"
+                      << bundle.reference.image.height << ", scale " << out->options.scale << ", "
+                      << out->options.TotalPlanes() << " planes, depth " << out->options.min_depth
+                      << " - " << out->options.max_depth << " m, " << rois.size() << " RoIs, "
                       << depth::ActiveSimdLevel() << ")";
-  const ColmapImage& ref_image = *model.FindImage(bundle.reference.name);
+  const ColmapImage& ref_image = *in.model.FindImage(bundle.reference.name);
   const std::vector<depth::DepthRange> roi_ranges =
-      out.options.per_roi_planes && !rois.empty()
+      out->options.per_roi_planes && !rois.empty()
           ? depth::RoiDepthRangesFromPoints(bundle.reference.camera, rois,
-                                            model.PointsSeenBy(ref_image.id))
+                                            in.model.PointsSeenBy(ref_image.id))
           : std::vector<depth::DepthRange>{};
-  depth::DepthOptions engine_options = out.options;
+  // Frames read at the depth resolution are matched at scale 1 (the same maps and camera).
+  const bool reduced = bundle.reference.image.width != in.stored_width;
+  depth::DepthOptions engine_options = out->options;
   if (reduced) engine_options.scale = 1.0;
-  out.depth = depth::EstimateDepth(bundle, rois, engine_options, roi_ranges);
+  out->depth = depth::EstimateDepth(bundle, rois, engine_options, roi_ranges);
   if (r.mask_filter) {
-    out.masked_out_pixels = FilterDepthByOutlines(rois, bundle.reference.image.width,
-                                                  bundle.reference.image.height, &out.depth);
+    out->masked_out_pixels = FilterDepthByOutlines(rois, bundle.reference.image.width,
+                                                   bundle.reference.image.height, &out->depth);
   }
-  const depth::DepthResult& d = out.depth;
+  const depth::DepthResult& d = out->depth;
   for (int y = 0; y < d.depth.height(); ++y)
-    for (int x = 0; x < d.depth.width(); ++x) out.valid_pixels += d.depth(x, y) > 0;
-  ImageF32 ply_depth;
-  Camera ply_cam;
-  if (r.ply_stride > 1) Subsample(d.depth, d.camera, r.ply_stride, &ply_depth, &ply_cam);
-  nlohmann::json run = RunJson(r, out);
+    for (int x = 0; x < d.depth.width(); ++x) out->valid_pixels += d.depth(x, y) > 0;
+  ComputedDepth c;
+  if (r.ply_stride > 1) Subsample(d.depth, d.camera, r.ply_stride, &c.ply_depth, &c.ply_camera);
+  c.run = RunJson(r, *out);
+  return c;
+}
 
-  // ---- outputs.
+// Writes depth.pfm, depth.png, confidence.pfm, mask.png (RoIs with outlines), depth.ply and
+// run.json to r.out_dir.
+void WriteDepthOutputs(const DepthRequest& r, const DepthInputs& in, ComputedDepth* c,
+                       DepthRunResult* out) {
+  const BundleView& reference = in.bundle.reference;
+  const depth::DepthResult& d = out->depth;
   EnsureDirectory(r.out_dir);
   const std::string dir = r.out_dir + "/";
   WritePfm(dir + "depth.pfm", d.depth.view());
   WriteColorizedDepth(dir + "depth.png", d.depth.view());
   WritePfm(dir + "confidence.pfm", d.confidence.view());
-  if (AnyOutline(rois)) {
-    const std::vector<Roi> at_depth =
-        RoisResized(rois, bundle.reference.image.width, bundle.reference.image.height,
-                    d.depth.width(), d.depth.height());
+  if (AnyOutline(in.rois)) {
+    const std::vector<Roi> at_depth = RoisResized(
+        in.rois, reference.image.width, reference.image.height, d.depth.width(), d.depth.height());
     WriteImage16(dir + "mask.png",
                  RasterizeOutlines(at_depth, d.depth.width(), d.depth.height()).view());
   }
-  out.ply_points =
+  out->ply_points =
       r.ply_stride > 1
-          ? WriteDepthPly(dir + "depth.ply", ply_depth.view(), ply_cam, bundle.reference.image)
-          : WriteDepthPly(dir + "depth.ply", d.depth.view(), d.camera, bundle.reference.image);
-  run["ply_points"] = out.ply_points;
+          ? WriteDepthPly(dir + "depth.ply", c->ply_depth.view(), c->ply_camera, reference.image)
+          : WriteDepthPly(dir + "depth.ply", d.depth.view(), d.camera, reference.image);
+  c->run["ply_points"] = out->ply_points;
   WriteFileAtomically(dir + "run.json", [&](const std::string& temp) {
     std::ofstream f(temp);
-    f << run.dump(2) << "\n";
+    f << c->run.dump(2) << "\n";
     SKYSWEEP_REQUIRE(f.good()) << "cannot write " << temp;
   });
+}
+
+}  // namespace
+
+FieldError DepthRequest::Validate() const {
+  if (sparse_dir.empty()) return {"sparse_dir", "is required"};
+  if (images_dir.empty()) return {"images_dir", "is required"};
+  if (reference.empty()) return {"reference", "is required"};
+  if (out_dir.empty()) return {"out_dir", "is required"};
+  if (!views.empty() && views.size() != 4) {
+    return InvalidField("views") << "must name 4 images (ref-2, ref-1, ref+1, ref+2), got "
+                                 << views.size();
+  }
+  if (FieldError e = ValidateFixedDepthRange(min_depth, max_depth); !e.empty()) return e;
+  if (ply_stride < 1 || ply_stride > 64) {
+    return InvalidField("ply_stride") << "= " << ply_stride << " must be in [1, 64]";
+  }
+  return ValidateDepthOptionsWithoutRange(depth).Prefixed("depth");
+}
+
+DepthRunResult RunDepth(const DepthRequest& r) {
+  ThrowIfInvalid(r.Validate());
+  DepthInputs in;
+  DepthRunResult out;
+  ReadDepthInputs(r, &in, &out);
+  ComputedDepth computed = ComputeDepth(r, in, &out);
+  WriteDepthOutputs(r, in, &computed, &out);
   return out;
 }
 

@@ -52,23 +52,21 @@ void WriteAllOrNone(const std::vector<OutputFile>& files) {
 
 }  // namespace
 
-std::string DetectRequest::Validate() const {
-  if (model_path.empty()) return "model_path is required";
-  if (image_path.empty()) return "image_path is required";
-  if (out_path.empty()) return "out_path is required";
+FieldError DetectRequest::Validate() const {
+  if (model_path.empty()) return {"model_path", "is required"};
+  if (image_path.empty()) return {"image_path", "is required"};
+  if (out_path.empty()) return {"out_path", "is required"};
   if (!boxes_path.empty() && !detect.masks) {
-    return "boxes_path needs detect.masks (the outlines of the given boxes)";
+    return {"boxes_path", "asks for the outlines of the given boxes: masks must be on"};
   }
-  return detect.Validate();
+  return detect.Validate().Prefixed("detect");
 }
 
 DetectRunResult RunDetect(const DetectRequest& r) {
-  const std::string error = r.Validate();
-  SKYSWEEP_REQUIRE(error.empty()) << error;
+  ThrowIfInvalid(r.Validate());
 
   // ---- inputs: the detector first (without the LibTorch module nothing else matters).
-  const std::unique_ptr<ModuleDetector> detector =
-      LoadTorchModule("the detector").load_detector(r.model_path);
+  const std::unique_ptr<ModuleDetector> detector = LoadModuleDetector(r.model_path);
   const ImageU8 image = ReadImageRgb(r.image_path);
   DetectRunResult out;
   out.rois.image = fs::path(r.image_path).filename().string();

@@ -147,19 +147,25 @@ TEST_F(DetectJobTest, FailedWriteLeavesNoneOfTheOutputs) {
   for (const auto& entry : fs::directory_iterator(out_)) ADD_FAILURE() << entry.path();
 }
 
-TEST(DetectRequest, ValidateNamesTheField) {
+TEST(DetectRequestTest, ValidateNamesTheField) {
   DetectRequest r;
   r.model_path = "m.skym";
   r.image_path = "i.png";
-  EXPECT_EQ(r.Validate(), "out_path is required");
+  EXPECT_EQ(r.Validate().message(), "out_path is required");
   r.out_path = "o.json";
-  EXPECT_EQ(r.Validate(), "");
+  EXPECT_TRUE(r.Validate().empty());
   r.boxes_path = "b.json";
   r.detect.masks = false;
-  EXPECT_THAT(r.Validate(), HasSubstr("boxes_path needs detect.masks"));
+  EXPECT_EQ(r.Validate().field, "boxes_path");
+  EXPECT_THAT(r.Validate().detail, HasSubstr("masks must be on"));
   r.detect.masks = true;
   r.detect.tile_width = 100;
-  EXPECT_THAT(r.Validate(), HasSubstr("tile must be WxH"));
+  EXPECT_EQ(r.Validate().field, "detect.tile_height");  // the side that is missing
+  EXPECT_THAT(r.Validate().detail, HasSubstr("must be > 0 when the other side is 100"));
+  r.detect.tile_height = 32;
+  EXPECT_EQ(r.Validate().field, "detect.tile_height");
+  EXPECT_THAT(r.Validate().detail, HasSubstr("must be >= 64"));
+  r.detect.tile_height = 0;
   // Invalid requests fail before the detector is loaded.
   r.detect.tile_width = 0;
   r.detect.score_threshold = 1.5f;
@@ -167,7 +173,8 @@ TEST(DetectRequest, ValidateNamesTheField) {
     RunDetect(r);
     FAIL() << "an invalid request ran";
   } catch (const InputError& e) {
-    EXPECT_THAT(e.what(), HasSubstr("score_threshold must be in [0, 1)"));
+    EXPECT_EQ(e.field(), "detect.score_threshold");
+    EXPECT_EQ(e.detail(), "= 1.5 must be in [0, 1)");
   }
 }
 

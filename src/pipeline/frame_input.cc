@@ -47,13 +47,21 @@ ScaledFrameImage ReadFrameImageForScale(const std::string& images_dir, const std
   return f;
 }
 
-std::string ValidateFixedDepthRange(double min_depth, double max_depth) {
-  if (min_depth == 0 && max_depth == 0) return "";
-  if (min_depth > 0 && max_depth > min_depth && std::isfinite(max_depth)) return "";
-  return "min_depth, max_depth must satisfy 0 < min_depth < max_depth (or both be 0)";
+FieldError ValidateFixedDepthRange(double min_depth, double max_depth) {
+  if (min_depth == 0 && max_depth == 0) return {};
+  if (!(std::isfinite(min_depth) && min_depth > 0)) {
+    return InvalidField("min_depth")
+           << "= " << min_depth << " must be > 0 (or the range 0, 0: from the sparse points)";
+  }
+  if (!(std::isfinite(max_depth) && max_depth > min_depth)) {
+    return InvalidField("max_depth")
+           << "= " << max_depth << " must be finite and greater than the minimum (" << min_depth
+           << ")";
+  }
+  return {};
 }
 
-std::string ValidateDepthOptionsWithoutRange(const depth::DepthOptions& options) {
+FieldError ValidateDepthOptionsWithoutRange(const depth::DepthOptions& options) {
   depth::DepthOptions o = options;
   o.min_depth = 1.0;  // any valid range: the jobs set it per image
   o.max_depth = 2.0;
@@ -66,7 +74,8 @@ depth::DepthRange DepthRangeOfImage(const SparseModel& model, const std::string&
   try {
     return depth::DepthRangeFromPoints(camera, model.PointsSeenBy(image_id));
   } catch (const InputError& e) {
-    SKYSWEEP_FAIL() << sparse_dir << ": image '" << image_name << "': " << e.what();
+    throw InputError("min_depth", "must be given (and the maximum): " + sparse_dir + ": image '" +
+                                      image_name + "': " + e.what());
   }
 }
 

@@ -36,15 +36,15 @@ ScaledFrameImage ReadFrameImageForScale(const std::string& images_dir, const std
 // True when ReadFrameImageForScale reads frames below their stored size at this depth scale.
 inline bool ReadsFramesReduced(double scale) { return scale <= 0.5; }
 
-// Validation shared by the jobs' options: a fixed depth range (both 0 = derived per image), and
-// the depth-engine options apart from their range (which the jobs set per image). Empty when
-// valid, else one line naming the field.
-std::string ValidateFixedDepthRange(double min_depth, double max_depth);
-std::string ValidateDepthOptionsWithoutRange(const depth::DepthOptions& options);
+// Validation shared by the jobs' options: a fixed depth range (fields min_depth, max_depth; both
+// 0 = derived per image), and the depth-engine options apart from their range (which the jobs set
+// per image). Empty when valid, else the field at fault.
+FieldError ValidateFixedDepthRange(double min_depth, double max_depth);
+FieldError ValidateDepthOptionsWithoutRange(const depth::DepthOptions& options);
 
 // The depth range of the model's 3D points seen by image `image_id` (DepthRangeFromPoints with its
-// default percentiles and margin). Throws InputError naming the model and the image when too few
-// points qualify.
+// default percentiles and margin). Throws InputError for field min_depth (a fixed range is then
+// needed), naming the model and the image, when too few points qualify.
 depth::DepthRange DepthRangeOfImage(const SparseModel& model, const std::string& sparse_dir,
                                     int image_id, const std::string& image_name,
                                     const Camera& camera);

@@ -62,8 +62,7 @@ std::shared_ptr<RoiSource> CachedDetector(const RunOptions& o) {
 }  // namespace
 
 KeyFrameJob::KeyFrameJob(const RunOptions& options) : options_(options) {
-  const std::string error = options_.Validate();
-  SKYSWEEP_REQUIRE(error.empty()) << error;
+  ThrowIfInvalid(options_.Validate());
   runner_ = MakeKeyFrameRunner(options_, CachedDetector(options_));
 }
 

@@ -60,11 +60,7 @@ class KeyFrameJobTest : public ::testing::Test {
   void TearDown() override { fs::remove_all(root_); }
 
   RunOptions Options(const std::string& out) const {
-    RunOptions o;
-    o.sparse_dir = (root_ / "flight" / "sparse").string();
-    o.images_dir = (root_ / "flight" / "images").string();
-    o.out_dir = (root_ / out).string();
-    o.rois_dir = (root_ / "rois").string();
+    RunOptions o = pipeline::test_support::FlightRunOptions(root_, out);
     o.compare_full = true;
     o.depth.plane_sets[0].num_planes = 64;
     return o;

@@ -5,7 +5,7 @@
 namespace skysweep {
 
 KeyFrameScheduler::KeyFrameScheduler(int key_every) : key_every_(key_every) {
-  SKYSWEEP_REQUIRE(key_every >= 1) << "key_every must be >= 1, got " << key_every;
+  SKYSWEEP_REQUIRE_FIELD(key_every >= 1, "key_every") << "= " << key_every << " must be >= 1";
 }
 
 std::optional<BundleIndices> KeyFrameScheduler::Push() {

@@ -31,9 +31,9 @@
 #include "fixed_format.h"
 #include "frame_feed.h"
 #include "frame_input.h"
-#include "io/opencv_image.h"
 #include "json_file.h"
 #include "key_frame_runner.h"
+#include "key_frame_writer.h"
 #include "mask_filter.h"
 #include "roi_source.h"
 #include "roi_tracker.h"
@@ -58,47 +58,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
-
-// A frame of the window: the image at the depth resolution when frames are read reduced
-// (ReadFrameImageForScale), with the camera of that size.
-struct Frame {
-  int index = 0;
-  std::string name;
-  int image_id = 0;
-  Camera camera;
-  ImageU8 image;
-  int stored_width = 0, stored_height = 0;  // the file's size: RoI files and rois.json use it
-  // A resumed run does not decode frames that only finished key-frames need: no image then.
-};
-
-// A computed key-frame on its way to the disk.
-struct ComputedKeyFrame {
-  Frame reference;
-  std::vector<Roi> rois;  // stored-frame pixels
-  depth::DepthResult result, full;
-  KeyFrameSummary summary;
-  // With a city model: the model's view at the depth resolution and the key-frame's evidence.
-  std::optional<change::ModelView> model_view;
-  change::KeyFrameChange change;
-  change::KeyFrameMeasurement measurement;  // its depth view points into `result`
-  std::string carried_state;  // what the run carries on after this key-frame (CarriedState)
-};
-
-// rois.json of a key-frame: the RoI list (io/roi_json.h, readable by --rois-dir) with, per box,
-// the sweep it was matched with ("depth_sweep": range, planes, steps; depth::RoiSweep).
-void WriteKeyFrameRoiJson(const std::string& path, const RoiList& list,
-                          const std::vector<depth::RoiSweep>& sweeps) {
-  ValidateRois(list.rois, list.width, list.height, path);
-  json j = json::parse(RoiListToJsonString(list));
-  if (sweeps.size() == list.rois.size()) {
-    for (std::size_t i = 0; i < sweeps.size(); ++i) j["rois"][i]["depth_sweep"] = sweeps[i];
-  }
-  WriteBytesAtomically(path, j.dump(2) + '\n');
-}
-
-constexpr int kThumbnailWidth = 320;  // px, the width the report shows the pictures at
-
-std::string FrameStem(const std::string& name) { return fs::path(name).stem().string(); }
 
 // The fused change labels per kind (null without a city model).
 json ChangeCountsJson(const change::ChangeSummary& s, bool with_model) {
@@ -157,18 +116,6 @@ std::vector<std::array<std::uint8_t, 3>> DepthColorRamp(int n) {
   std::vector<std::array<std::uint8_t, 3>> out(n);
   for (int i = 0; i < n; ++i) out[i] = {colors(i, 0, 0), colors(i, 0, 1), colors(i, 0, 2)};
   return out;
-}
-
-// A JPEG of `image` kThumbnailWidth px wide (area resize) for the report.
-void WriteThumbnail(const std::string& path, const ImageU8& image) {
-  const int w = std::min(kThumbnailWidth, image.width());
-  const int h =
-      std::max(1, static_cast<int>(std::lround(image.height() * double(w) / image.width())));
-  cv::Mat small;
-  cv::resize(AsMat(image.view()), small, cv::Size(w, h), 0, 0, cv::INTER_AREA);
-  ImageWriteOptions jpeg;
-  jpeg.jpeg_quality = 85;
-  WriteImage(path, ImageFromMatU8(small).view(), jpeg);
 }
 
 // The stages of a key-frame in the order they run, for the report's chart.
@@ -628,79 +575,11 @@ depth::DepthResult Runner::CompareWithFull(const Bundle& bundle,
 }
 
 void Runner::WriteKeyFrame(const ComputedKeyFrame& job, KeyFrameSummary* k) const {
-  // Into a temporary folder, renamed when complete.
-  Timer write_timer;
-  const Frame& ref = job.reference;
-  const KeyFrameOutputs& want = options_.outputs;
-  const std::string stem = FrameStem(ref.name);
-  const fs::path final_dir = fs::path(options_.out_dir) / stem;
-  const fs::path tmp_dir =
-      fs::path(options_.out_dir) / ("." + stem + ".tmp-" + std::to_string(::getpid()));
-  std::error_code ec;
-  fs::remove_all(tmp_dir, ec);
-  EnsureDirectory(tmp_dir.string());
-  // A picture: its file when chosen, its thumbnail for the report (ReportFrameFromFolder).
-  auto picture = [&](const char* file, const char* thumb, bool write_full, const ImageU8& image) {
-    if (write_full) WriteImage((tmp_dir / file).string(), image.view());
-    if (options_.write_report) WriteThumbnail((tmp_dir / thumb).string(), image);
-  };
-  try {
-    RoiList list;
-    list.image = ref.name;
-    list.width = ref.stored_width;
-    list.height = ref.stored_height;
-    list.rois = job.rois;
-    WriteKeyFrameRoiJson((tmp_dir / "rois.json").string(), list, job.result.roi_sweeps);
-    const std::vector<Roi> image_rois = RoisResized(job.rois, ref.stored_width, ref.stored_height,
-                                                    ref.image.width(), ref.image.height());
-    if (AnyOutline(image_rois)) {
-      // Building masks: 16-bit labels, k = the k-th box of rois.json, 0 = background.
-      WriteImage16((tmp_dir / "mask.png").string(),
-                   RasterizeOutlines(image_rois, ref.image.width(), ref.image.height()).view());
-    }
-    if (want.overlay || options_.write_report) {
-      picture("detections.png", "thumb_detections.jpg", want.overlay,
-              DrawRoiOverlay(ref.image.view(), image_rois));
-    }
-    if (want.depth) WritePfm((tmp_dir / "depth.pfm").string(), job.result.depth.view());
-    if (want.confidence) {
-      WritePfm((tmp_dir / "confidence.pfm").string(), job.result.confidence.view());
-    }
-    // One colour range for the selective and the full map so they can be compared.
-    DepthColorRange range;
-    range.min_depth = k->min_depth;
-    range.max_depth = k->max_depth;
-    if (want.png || options_.write_report) {
-      picture("depth.png", "thumb_depth.jpg", want.png,
-              ColorizeDepth(job.result.depth.view(), range));
-    }
-    if (want.ply) {
-      WriteDepthPly((tmp_dir / "points.ply").string(), job.result.depth.view(), job.result.camera,
-                    ref.image.view());
-    }
-    if (!job.full.depth.empty()) {
-      if (want.depth) WritePfm((tmp_dir / "depth_full.pfm").string(), job.full.depth.view());
-      if (want.png || options_.write_report) {
-        picture("depth_full.png", "thumb_depth_full.jpg", want.png,
-                ColorizeDepth(job.full.depth.view(), range));
-      }
-    }
-    if (job.model_view) {
-      WriteJsonFile((tmp_dir / "change.json").string(),
-                    change::KeyFrameChangeToJson(*city_, job.change));
-      picture("change.png", "thumb_change.jpg", true,
-              change::DrawChangeOverlay(ref.image.view(), *job.model_view, job.change,
-                                        job.measurement));
-    }
-    fs::remove_all(final_dir, ec);
-    fs::rename(tmp_dir, final_dir, ec);
-    SKYSWEEP_REQUIRE(!ec) << final_dir.string() << ": cannot move the key-frame folder into place ("
-                          << ec.message() << ")";
-  } catch (...) {
-    fs::remove_all(tmp_dir, ec);
-    throw;
-  }
-  k->timings.Add("write", write_timer.ElapsedMs());
+  KeyFrameWriteOptions o;
+  o.out_dir = options_.out_dir;
+  o.outputs = options_.outputs;
+  o.thumbnails = options_.write_report;
+  WriteKeyFrameFolder(job, o, city_.get(), k);
 }
 
 std::vector<std::pair<std::string, std::string>> Runner::ReportFacts(
@@ -1151,17 +1030,15 @@ class JobRunner final : public KeyFrameRunner {
 
 std::unique_ptr<KeyFrameRunner> MakeKeyFrameRunner(const RunOptions& options,
                                                    std::shared_ptr<RoiSource> roi_source) {
-  const std::string error = options.Validate();
-  SKYSWEEP_REQUIRE(error.empty()) << error;
-  SKYSWEEP_REQUIRE(options.follow == FollowMode::kOff)
-      << "key-frame jobs need a fixed sequence (follow off)";
+  ThrowIfInvalid(options.Validate());
+  SKYSWEEP_REQUIRE_FIELD(options.follow == FollowMode::kOff, "follow")
+      << "must be off for key-frame jobs (a fixed sequence)";
   return std::make_unique<JobRunner>(options, std::move(roi_source));
 }
 
 RunSummary RunPipeline(const RunOptions& options, const std::atomic<bool>* stop) {
   // Before any file is read (the Runner reads the sparse model).
-  const std::string error = options.Validate();
-  SKYSWEEP_REQUIRE(error.empty()) << error;
+  ThrowIfInvalid(options.Validate());
   Runner runner(options, stop);
   return runner.Run();
 }

@@ -60,11 +60,7 @@ class PipelineTest : public ::testing::Test {
   static void TearDownTestSuite() { fs::remove_all(root_); }
 
   RunOptions Options(const std::string& out) const {
-    RunOptions o;
-    o.sparse_dir = (root_ / "flight" / "sparse").string();
-    o.images_dir = (root_ / "flight" / "images").string();
-    o.out_dir = (root_ / out).string();
-    o.rois_dir = (root_ / "rois").string();
+    RunOptions o = pipeline::test_support::FlightRunOptions(root_, out);
     o.min_depth = min_depth_;
     o.max_depth = max_depth_;
     o.depth.scale = 1.0;
@@ -284,10 +280,12 @@ TEST_F(PipelineTest, StopDuringARunLeavesEveryListedKeyFrameComplete) {
 TEST_F(PipelineTest, OutputsChooseTheFilesPerKeyFrame) {
   KeyFrameOutputs outputs;
   EXPECT_EQ(outputs.ToString(), "depth,confidence,ply,png,overlay");
-  EXPECT_EQ(KeyFrameOutputs::FromString("ply,depth", &outputs), "");
+  EXPECT_TRUE(KeyFrameOutputs::FromString("ply,depth", &outputs).empty());
   EXPECT_EQ(outputs.ToString(), "depth,ply");
-  EXPECT_THAT(KeyFrameOutputs::FromString("depth,pngs", &outputs), ::testing::HasSubstr("'pngs'"));
-  EXPECT_THAT(KeyFrameOutputs::FromString("", &outputs), ::testing::HasSubstr("empty"));
+  const FieldError unknown = KeyFrameOutputs::FromString("depth,pngs", &outputs);
+  EXPECT_EQ(unknown.field, "outputs");
+  EXPECT_THAT(unknown.detail, ::testing::HasSubstr("'pngs'"));
+  EXPECT_THAT(KeyFrameOutputs::FromString("", &outputs).detail, ::testing::HasSubstr("empty"));
   EXPECT_EQ(outputs.ToString(), "depth,ply");  // unchanged by the failed parses
   RunOptions o = Options("out_some");
   o.outputs = outputs;
@@ -365,11 +363,18 @@ TEST_F(PipelineTest, BadInputFailsWithoutHalfWrittenFrames) {
     RunPipeline(no_range);
     FAIL() << "no depth range accepted";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("min_depth and max_depth"), std::string::npos) << e.what();
+    EXPECT_EQ(e.field(), "min_depth") << e.what();
+    EXPECT_NE(std::string(e.detail()).find("must be given (and the maximum)"), std::string::npos)
+        << e.what();
   }
   RunOptions bad = Options("out_bad");
   bad.key_every = 0;
-  EXPECT_THROW(RunPipeline(bad), InputError);
+  try {
+    RunPipeline(bad);
+    ADD_FAILURE() << "key_every 0 accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.field(), "key_every");
+  }
 }
 
 std::string FileBytes(const fs::path& p) {

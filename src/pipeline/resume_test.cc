@@ -157,7 +157,9 @@ TEST_F(ResumeTest, OtherOptionsAreRefusedNamingTheOption) {
     RunPipeline(o);
     FAIL() << "resumed with another key_every";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("cannot resume: option key_every is 2"), std::string::npos)
+    EXPECT_EQ(e.field(), "key_every");
+    EXPECT_NE(std::string(e.detail()).find("is 2 but was 1 in the interrupted run: cannot resume"),
+              std::string::npos)
         << e.what();
   }
   o.key_every = 1;
@@ -217,7 +219,7 @@ TEST(RunOptionsTest, JsonRoundTripAndErrors) {
     return std::string("no error");
   };
   EXPECT_EQ(error(R"({"key_evry": 2})"), "unknown run option 'key_evry'");
-  EXPECT_NE(error(R"({"follow": "sometimes"})").find("'follow' must be"), std::string::npos);
+  EXPECT_NE(error(R"({"follow": "sometimes"})").find("follow must be 'off'"), std::string::npos);
   EXPECT_NE(error(R"({"outputs": "depth,video"})").find("unknown output 'video'"),
             std::string::npos);
   EXPECT_NE(error(R"({"key_every": "two"})").find("key_every"), std::string::npos);

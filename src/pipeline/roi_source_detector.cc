@@ -17,8 +17,7 @@ class DetectorRoiSource final : public RoiSource {
     options_.score_threshold = threshold;
     options_.scale = scale;
     options_.num_threads = threads;
-    const std::string err = options_.Validate();
-    SKYSWEEP_REQUIRE(err.empty()) << err;
+    ThrowIfInvalid(options_.Validate());
   }
   std::vector<Roi> Find(const std::string&, ImageView<const std::uint8_t> image, int frame_width,
                         int frame_height) override {

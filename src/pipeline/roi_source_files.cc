@@ -34,7 +34,8 @@ class FileRoiSource final : public RoiSource {
 }  // namespace
 
 std::unique_ptr<RoiSource> MakeFileRoiSource(const std::string& dir, float score_threshold) {
-  SKYSWEEP_REQUIRE(std::filesystem::is_directory(dir)) << "rois_dir " << dir << " is not a folder";
+  SKYSWEEP_REQUIRE_FIELD(std::filesystem::is_directory(dir), "rois_dir")
+      << dir << " is not a folder";
   return std::make_unique<FileRoiSource>(dir, score_threshold);
 }
 

@@ -70,7 +70,7 @@ std::string FirstDifference(const json& now, const json& then, const std::string
       const std::string d = FirstDifference(a, b, prefix + k + ".", values);
       if (!d.empty()) return d;
     } else if (a != b) {
-      *values = "is " + a.dump() + ", the interrupted run used " + b.dump();
+      *values = "is " + a.dump() + " but was " + b.dump() + " in the interrupted run";
       return prefix + k;
     }
   }
@@ -217,8 +217,7 @@ RunJournal::RunJournal(const std::string& out_dir, const json& options, bool res
     }
     std::string values;
     const std::string differs = FirstDifference(options, recorded, "", &values);
-    SKYSWEEP_REQUIRE(differs.empty())
-        << out_dir << ": cannot resume: option " << differs << " " << values;
+    SKYSWEEP_REQUIRE_FIELD(differs.empty(), differs) << values << ": cannot resume " << out_dir;
     ReadJournal();
     RewriteJournal();
     return;

@@ -3,9 +3,9 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "core/json_checked.h"
 #include "frame_input.h"
 #include "skysweep/core/error.h"
+#include "skysweep/core/json_checked.h"
 #include "skysweep/pipeline/pipeline.h"
 
 namespace skysweep::pipeline {
@@ -20,7 +20,7 @@ T Get(const json& j, const char* key, const T& fallback) {
   try {
     return internal::JsonValue(j, key, fallback);
   } catch (const json::exception& e) {
-    SKYSWEEP_FAIL() << "run option '" << key << "': " << e.what();
+    throw InputError(key, std::string("is not a valid run option value: ") + e.what());
   }
 }
 
@@ -57,7 +57,7 @@ std::string KeyFrameOutputs::ToString() const {
   return list;
 }
 
-std::string KeyFrameOutputs::FromString(const std::string& list, KeyFrameOutputs* outputs) {
+FieldError KeyFrameOutputs::FromString(const std::string& list, KeyFrameOutputs* outputs) {
   KeyFrameOutputs o;
   o.depth = o.confidence = o.ply = o.png = o.overlay = false;
   std::stringstream in(list);
@@ -77,43 +77,63 @@ std::string KeyFrameOutputs::FromString(const std::string& list, KeyFrameOutputs
     } else if (name == "overlay") {
       o.overlay = true;
     } else {
-      return "outputs: unknown output '" + name +
-             "' (expected a comma-separated list of depth, confidence, ply, png, overlay, all)";
+      return {"outputs", "names an unknown output '" + name +
+                             "' (expected a comma-separated list of depth, confidence, ply, png, "
+                             "overlay, all)"};
     }
     ++count;
   }
   if (count == 0)
-    return "outputs: the list is empty (rois.json is always written; name at least one)";
+    return {"outputs", "is an empty list (rois.json is always written; name at least one)"};
   *outputs = o;
-  return "";
+  return {};
 }
 
-std::string RunOptions::Validate() const {
-  if (sparse_dir.empty()) return "sparse_dir is required";
-  if (images_dir.empty()) return "images_dir is required";
-  if (out_dir.empty()) return "out_dir is required";
-  if (key_every < 1) return "key_every must be >= 1";
-  if (detect_every < 1 || detect_every > 1000) return "detect_every must be in [1, 1000]";
-  if (!(new_view_share >= 0 && new_view_share <= 1)) return "new_view_share must be in [0, 1]";
-  if (!(score_threshold >= 0 && score_threshold < 1)) return "score_threshold must be in [0, 1)";
-  if (!(detect_scale >= 0 && detect_scale <= 8))
-    return "detect_scale must be in [0, 8] (0 = the model's input size)";
-  if (std::string e = ValidateFixedDepthRange(min_depth, max_depth); !e.empty()) return e;
-  if (full && compare_full) return "full and compare_full exclude each other";
-  if (decode_ahead_frames < 0 || decode_ahead_frames > 8) {
-    return "decode_ahead_frames must be in [0, 8]";
+FieldError RunOptions::Validate() const {
+  if (sparse_dir.empty()) return {"sparse_dir", "is required"};
+  if (images_dir.empty()) return {"images_dir", "is required"};
+  if (out_dir.empty()) return {"out_dir", "is required"};
+  if (key_every < 1) return InvalidField("key_every") << "= " << key_every << " must be >= 1";
+  if (detect_every < 1 || detect_every > 1000) {
+    return InvalidField("detect_every") << "= " << detect_every << " must be in [1, 1000]";
   }
-  if (!(follow_idle_timeout_s > 0) || !(follow_poll_s > 0)) {
-    return "follow_idle_timeout_s and follow_poll_s must be positive";
+  if (!(new_view_share >= 0 && new_view_share <= 1)) {
+    return InvalidField("new_view_share") << "= " << new_view_share << " must be in [0, 1]";
+  }
+  if (!(score_threshold >= 0 && score_threshold < 1)) {
+    return InvalidField("score_threshold") << "= " << score_threshold << " must be in [0, 1)";
+  }
+  if (!(detect_scale >= 0 && detect_scale <= 8)) {
+    return InvalidField("detect_scale")
+           << "= " << detect_scale << " must be in [0, 8] (0 = the model's input size)";
+  }
+  if (FieldError e = ValidateFixedDepthRange(min_depth, max_depth); !e.empty()) return e;
+  if (num_threads < 0 || num_threads > 256) {
+    return InvalidField("num_threads") << "= " << num_threads << " must be in [0, 256]";
+  }
+  if (full && compare_full) {
+    return {"compare_full", "needs RoIs to compare: it excludes depth for the whole image"};
+  }
+  if (decode_ahead_frames < 0 || decode_ahead_frames > 8) {
+    return InvalidField("decode_ahead_frames")
+           << "= " << decode_ahead_frames << " must be in [0, 8]";
+  }
+  if (!(follow_idle_timeout_s > 0)) {
+    return InvalidField("follow_idle_timeout_s") << "= " << follow_idle_timeout_s << " must be > 0";
+  }
+  if (!(follow_poll_s > 0)) {
+    return InvalidField("follow_poll_s") << "= " << follow_poll_s << " must be > 0";
   }
   if (follow_max_backlog < 0) {
-    return "follow_max_backlog must not be negative";
+    return InvalidField("follow_max_backlog") << "= " << follow_max_backlog << " must be >= 0";
   }
-  if (city_model.empty() && !city_transform.empty()) return "city_transform needs city_model";
+  if (city_model.empty() && !city_transform.empty()) {
+    return {"city_transform", "needs a city model (the transform registers it)"};
+  }
   if (!city_model.empty()) {
-    if (std::string e = change.Validate(); !e.empty()) return "change." + e;
+    if (FieldError e = change.Validate().Prefixed("change"); !e.empty()) return e;
   }
-  return ValidateDepthOptionsWithoutRange(depth);
+  return ValidateDepthOptionsWithoutRange(depth).Prefixed("depth");
 }
 
 void to_json(json& j, const RunOptions& o) {
@@ -168,8 +188,8 @@ void from_json(const json& j, RunOptions& o) {
   r.mask_filter = Get(j, "mask_filter", r.mask_filter);
   const std::string follow = Get(j, "follow", std::string(ToString(r.follow)));
   const std::optional<FollowMode> mode = FollowModeFromString(follow);
-  SKYSWEEP_REQUIRE(mode.has_value())
-      << "run option 'follow' must be 'off', 'dir' or 'stdin', is '" << follow << "'";
+  SKYSWEEP_REQUIRE_FIELD(mode.has_value(), "follow")
+      << "must be 'off', 'dir' or 'stdin', is '" << follow << "'";
   r.follow = *mode;
   r.follow_idle_timeout_s = Get(j, "follow_idle_timeout_s", r.follow_idle_timeout_s);
   r.follow_poll_s = Get(j, "follow_poll_s", r.follow_poll_s);
@@ -180,8 +200,7 @@ void from_json(const json& j, RunOptions& o) {
   r.num_threads = Get(j, "num_threads", r.num_threads);
   r.write_report = Get(j, "write_report", r.write_report);
   if (j.contains("outputs")) {
-    const std::string e = KeyFrameOutputs::FromString(Get(j, "outputs", std::string()), &r.outputs);
-    SKYSWEEP_REQUIRE(e.empty()) << "run option " << e;
+    ThrowIfInvalid(KeyFrameOutputs::FromString(Get(j, "outputs", std::string()), &r.outputs));
   }
   r.city_model = Get(j, "city_model", r.city_model);
   r.city_transform = Get(j, "city_transform", r.city_transform);

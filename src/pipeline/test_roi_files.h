@@ -1,15 +1,17 @@
-// Test helpers of the pipeline tests: a rendered flight written to disk, and the ground-truth boxes
+// Test helpers of the pipeline tests: a rendered flight written to disk, the ground-truth boxes
 // of rendered frames as RoI files (what a perfect detector would give), DIR/<frame stem>.json per
 // frame, ignored boxes left out; with `outlines`, each box carries its building's visible pixels as
-// outline (a perfect mask head).
+// outline (a perfect mask head); and the run options over both.
 #pragma once
 
 #include <cstdint>
 #include <filesystem>
+#include <string>
 #include <vector>
 
 #include "skysweep/io/roi_json.h"
 #include "skysweep/io/roi_mask.h"
+#include "skysweep/pipeline/pipeline.h"
 #include "skysweep/synth/synth.h"
 
 namespace skysweep::pipeline::test_support {
@@ -56,6 +58,17 @@ inline void WriteGroundTruthRoiFiles(const std::vector<synth::RenderedFrame>& fr
     }
     WriteRoiJson((dir / (std::filesystem::path(f.name).stem().string() + ".json")).string(), list);
   }
+}
+
+// Run options over a test folder `root` holding the flight of WriteTestFlight in root/flight and
+// its RoI files in root/rois; outputs go to root/<out>.
+inline RunOptions FlightRunOptions(const std::filesystem::path& root, const std::string& out) {
+  RunOptions o;
+  o.sparse_dir = (root / "flight" / "sparse").string();
+  o.images_dir = (root / "flight" / "images").string();
+  o.out_dir = (root / out).string();
+  o.rois_dir = (root / "rois").string();
+  return o;
 }
 
 }  // namespace skysweep::pipeline::test_support

@@ -105,10 +105,30 @@ namespace skysweep::pipeline {
 std::unique_ptr<RoiSource> MakeDetectorRoiSource(const std::string& model_path,
                                                  float score_threshold, double scale,
                                                  int num_threads) {
-  SKYSWEEP_REQUIRE(!model_path.empty())
-      << "no detector model: set model_path (no shipped model was found; see models/)";
-  return LoadTorchModule("the detector (or set full, or rois_dir)")
+  SKYSWEEP_REQUIRE_FIELD(!model_path.empty(), "model_path")
+      << "is required: no shipped detector model was found (see models/)";
+  return LoadTorchModule("the detector; depth of the whole image or RoIs from files need none")
       .make_detector_roi_source(model_path, score_threshold, scale, num_threads);
+}
+
+}  // namespace skysweep::pipeline
+
+namespace skysweep::pipeline {
+
+std::unique_ptr<ModuleDetector> LoadModuleDetector(const std::string& model_path) {
+  return LoadTorchModule("the detector").load_detector(model_path);
+}
+
+detect::TrainResult TrainDetector(const detect::TrainOptions& options) {
+  return LoadTorchModule("training the detector").run_train(options);
+}
+
+detect::DetectionEvalResult EvaluateDetector(const detect::EvalDetectOptions& options) {
+  return LoadTorchModule("evaluating the detector").run_eval_detect(options);
+}
+
+int ImportTfjsBackbone(const std::string& model_json, const std::string& out_path) {
+  return LoadTorchModule("importing TF.js weights").import_tfjs_backbone(model_json, out_path);
 }
 
 }  // namespace skysweep::pipeline

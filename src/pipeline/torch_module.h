@@ -1,37 +1,23 @@
-// The LibTorch half of skysweep - the detector, its training, evaluation and weight import - is a
-// separate shared module, libskysweep_torch.so, loaded on first use. A process that needs no
-// detector (`depth`, `run --full`, `synth`, ...) does not load LibTorch and its ~280 libraries:
-// about 110 MB less resident memory and about a second less at start.
+// The table of entry points of the LibTorch module (libskysweep_torch.so, built from
+// torch_module_main.cc) and its loader. Callers outside the pipeline use the functions of
+// skysweep/pipeline/detector_module.h, which go through this table.
 #pragma once
 
 #include <memory>
 #include <string>
 
 #include "roi_source.h"
-#include "skysweep/detect/detector.h"  // DetectOptions, DetectorConfig: declarations free of LibTorch
+#include "skysweep/pipeline/detector_module.h"
 
 namespace skysweep::pipeline {
 
-// A detector loaded by the module, behind an interface without LibTorch types (the Python
-// package's Detector).
-class ModuleDetector {
- public:
-  virtual ~ModuleDetector() = default;
-  // detect::Detector::Detect.
-  virtual std::vector<Roi> Detect(ImageView<const std::uint8_t> image,
-                                  const detect::DetectOptions& options) const = 0;
-  // detect::Detector::Outlines.
-  virtual std::vector<Roi> Outlines(ImageView<const std::uint8_t> image,
-                                    const std::vector<Roi>& boxes,
-                                    const detect::DetectOptions& options) const = 0;
-  virtual bool has_masks() const = 0;
-  virtual const detect::DetectorConfig& config() const = 0;
-};
-
 // The module's entry points (one table; the module and the program are built together).
 struct TorchModule {
-  // train | eval-detect: the CLI subcommand (argv[0] = its name).
-  int (*run_command)(const char* name, int argc, char** argv) = nullptr;
+  // detect::RunTrain.
+  detect::TrainResult (*run_train)(const detect::TrainOptions& options) = nullptr;
+  // detect::RunEvalDetect.
+  detect::DetectionEvalResult (*run_eval_detect)(const detect::EvalDetectOptions& options) =
+      nullptr;
   // The detector as a RoI source (InputError when the model cannot be loaded).
   std::unique_ptr<RoiSource> (*make_detector_roi_source)(const std::string& model_path,
                                                          float score_threshold, double scale,

@@ -1,6 +1,6 @@
 # module synth: procedural towns, software renderer, synthetic data set modes.
 skysweep_add_library(synth
-  SOURCES town.cc materials.cc render.cc synth.cc town_changes.cc
+  SOURCES town.cc materials.cc render.cc synth.cc synth_job.cc town_changes.cc
   DEPS skysweep::core skysweep::io nlohmann_json::nlohmann_json)
 
 skysweep_add_test(synth_test

@@ -1,12 +1,12 @@
 // Procedural albedo textures for the synth materials (value noise + regular patterns). Follows
 // no particular paper; designed so that every surface carries texture at the 5-20 cm scale that
 // dense Census matching at 100-300 m needs, and no surface is a flat colour.
-#include "synth/materials.h"
+#include "materials.h"
 
 #include <algorithm>
 #include <cmath>
 
-#include "synth/random.h"
+#include "random.h"
 
 namespace skysweep::synth::internal {
 namespace {

@@ -11,12 +11,12 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "core/json_checked.h"
+#include "materials.h"
+#include "random.h"
 #include "skysweep/core/error.h"
+#include "skysweep/core/json_checked.h"
 #include "skysweep/core/parallel.h"
-#include "synth/materials.h"
-#include "synth/random.h"
-#include "synth/rasterizer.h"
+#include "skysweep/synth/rasterizer.h"
 
 namespace skysweep::synth {
 
@@ -26,55 +26,69 @@ using ::skysweep::internal::RejectUnknownKeys;
 // ---------------------------------------------------------------------------------------------
 // Options
 
-std::string SensorOptions::Validate() const {
-  std::ostringstream e;
-  if (!(exposure > 0 && exposure <= 8))
-    e << "sensor.exposure must be in (0, 8], got " << exposure;
-  else if (!(white_balance_r > 0 && white_balance_r <= 4))
-    e << "sensor.white_balance_r must be in (0, 4], got " << white_balance_r;
-  else if (!(white_balance_b > 0 && white_balance_b <= 4))
-    e << "sensor.white_balance_b must be in (0, 4], got " << white_balance_b;
-  else if (!(noise_sigma >= 0 && noise_sigma <= 50))
-    e << "sensor.noise_sigma must be in [0, 50], got " << noise_sigma;
-  else if (!(blur_sigma_px >= 0 && blur_sigma_px <= 10))
-    e << "sensor.blur_sigma_px must be in [0, 10], got " << blur_sigma_px;
-  return e.str();
+FieldError SensorOptions::Validate() const {
+  if (!(exposure > 0 && exposure <= 8)) {
+    return InvalidField("exposure") << "= " << exposure << " must be in (0, 8]";
+  }
+  if (!(white_balance_r > 0 && white_balance_r <= 4)) {
+    return InvalidField("white_balance_r") << "= " << white_balance_r << " must be in (0, 4]";
+  }
+  if (!(white_balance_b > 0 && white_balance_b <= 4)) {
+    return InvalidField("white_balance_b") << "= " << white_balance_b << " must be in (0, 4]";
+  }
+  if (!(noise_sigma >= 0 && noise_sigma <= 50)) {
+    return InvalidField("noise_sigma") << "= " << noise_sigma << " must be in [0, 50]";
+  }
+  if (!(blur_sigma_px >= 0 && blur_sigma_px <= 10)) {
+    return InvalidField("blur_sigma_px") << "= " << blur_sigma_px << " must be in [0, 10]";
+  }
+  return {};
 }
 
-std::string RenderOptions::Validate() const {
-  std::ostringstream e;
-  if (supersampling < 1 || supersampling > 4)
-    e << "render.supersampling must be in [1, 4], got " << supersampling;
-  else if (!(sun_azimuth_deg >= 0 && sun_azimuth_deg < 360))
-    e << "render.sun_azimuth_deg must be in [0, 360), got " << sun_azimuth_deg;
-  else if (!(sun_elevation_deg >= 5 && sun_elevation_deg <= 90))
-    e << "render.sun_elevation_deg must be in [5, 90], got " << sun_elevation_deg;
-  else if (!(sun_intensity >= 0 && sun_intensity <= 4))
-    e << "render.sun_intensity must be in [0, 4], got " << sun_intensity;
-  else if (!(sky_intensity >= 0 && sky_intensity <= 2))
-    e << "render.sky_intensity must be in [0, 2], got " << sky_intensity;
-  else if (shadow_map_size < 256 || shadow_map_size > 8192)
-    e << "render.shadow_map_size must be in [256, 8192], got " << shadow_map_size;
-  else if (!(near_m > 0 && near_m < 1000))
-    e << "render.near_m must be in (0, 1000), got " << near_m;
-  else if (num_threads < 0)
-    e << "render.num_threads must be >= 0, got " << num_threads;
-  else
-    return sensor.Validate();
-  return e.str();
+FieldError RenderOptions::Validate() const {
+  if (supersampling < 1 || supersampling > 4) {
+    return InvalidField("supersampling") << "= " << supersampling << " must be in [1, 4]";
+  }
+  if (!(sun_azimuth_deg >= 0 && sun_azimuth_deg < 360)) {
+    return InvalidField("sun_azimuth_deg") << "= " << sun_azimuth_deg << " must be in [0, 360)";
+  }
+  if (!(sun_elevation_deg >= 5 && sun_elevation_deg <= 90)) {
+    return InvalidField("sun_elevation_deg") << "= " << sun_elevation_deg << " must be in [5, 90]";
+  }
+  if (!(sun_intensity >= 0 && sun_intensity <= 4)) {
+    return InvalidField("sun_intensity") << "= " << sun_intensity << " must be in [0, 4]";
+  }
+  if (!(sky_intensity >= 0 && sky_intensity <= 2)) {
+    return InvalidField("sky_intensity") << "= " << sky_intensity << " must be in [0, 2]";
+  }
+  if (shadow_map_size < 256 || shadow_map_size > 8192) {
+    return InvalidField("shadow_map_size") << "= " << shadow_map_size << " must be in [256, 8192]";
+  }
+  if (!(near_m > 0 && near_m < 1000)) {
+    return InvalidField("near_m") << "= " << near_m << " must be in (0, 1000)";
+  }
+  if (num_threads < 0) {
+    return InvalidField("num_threads") << "= " << num_threads << " must be >= 0";
+  }
+  return sensor.Validate().Prefixed("sensor");
 }
 
-std::string AnnotationRules::Validate() const {
-  std::ostringstream e;
-  if (min_visible_pixels < 1)
-    e << "rules.min_visible_pixels must be >= 1";
-  else if (min_box_side_px < 1)
-    e << "rules.min_box_side_px must be >= 1";
-  else if (!(min_visible_fraction >= 0 && min_visible_fraction <= 1))
-    e << "rules.min_visible_fraction must be in [0, 1]";
-  else if (!(min_in_image_fraction >= 0 && min_in_image_fraction <= 1))
-    e << "rules.min_in_image_fraction must be in [0, 1]";
-  return e.str();
+FieldError AnnotationRules::Validate() const {
+  if (min_visible_pixels < 1) {
+    return InvalidField("min_visible_pixels") << "= " << min_visible_pixels << " must be >= 1";
+  }
+  if (min_box_side_px < 1) {
+    return InvalidField("min_box_side_px") << "= " << min_box_side_px << " must be >= 1";
+  }
+  if (!(min_visible_fraction >= 0 && min_visible_fraction <= 1)) {
+    return InvalidField("min_visible_fraction")
+           << "= " << min_visible_fraction << " must be in [0, 1]";
+  }
+  if (!(min_in_image_fraction >= 0 && min_in_image_fraction <= 1)) {
+    return InvalidField("min_in_image_fraction")
+           << "= " << min_in_image_fraction << " must be in [0, 1]";
+  }
+  return {};
 }
 
 void to_json(nlohmann::json& j, const SensorOptions& o) {
@@ -215,8 +229,7 @@ inline float SrgbEncode(float x) {
 class RendererImpl final : public Renderer {
  public:
   RendererImpl(const Town& town, const RenderOptions& options) : town_(town), o_(options) {
-    const std::string error = options.Validate();
-    SKYSWEEP_REQUIRE(error.empty()) << error;
+    ThrowIfInvalid(options.Validate().Prefixed("render"));
     tris_ = town.triangles;
     num_town_tris_ = static_cast<int>(tris_.size());
     // Ground: one square (two triangles) at z = 0; material looked up per point.
@@ -256,10 +269,8 @@ class RendererImpl final : public Renderer {
 
   RenderedFrame Render(const Camera& camera, const AnnotationRules& rules,
                        const SensorOptions& sensor) const override {
-    std::string error = rules.Validate();
-    SKYSWEEP_REQUIRE(error.empty()) << error;
-    error = sensor.Validate();
-    SKYSWEEP_REQUIRE(error.empty()) << error;
+    ThrowIfInvalid(rules.Validate().Prefixed("rules"));
+    ThrowIfInvalid(sensor.Validate().Prefixed("sensor"));
     RenderedFrame f;
     f.camera = camera;
     const int W = camera.width(), H = camera.height();

@@ -17,15 +17,15 @@
 #include <set>
 #include <sstream>
 
-#include "core/json_checked.h"
+#include "random.h"
 #include "skysweep/core/error.h"
+#include "skysweep/core/json_checked.h"
 #include "skysweep/core/logging.h"
 #include "skysweep/core/timer.h"
 #include "skysweep/io/depth_io.h"
 #include "skysweep/io/image_io.h"
 #include "skysweep/io/roi_mask.h"
 #include "skysweep/io/sparse_model.h"
-#include "synth/random.h"
 
 namespace skysweep::synth {
 
@@ -38,19 +38,20 @@ using internal::Rng;
 namespace {
 constexpr double kDeg = M_PI / 180.0;
 
-std::string SizeError(const char* what, int w, int h) {
-  std::ostringstream e;
-  if (w < 16 || h < 16 || w > 8192 || h > 8192)
-    e << what << " image size must be within [16, 8192] x [16, 8192], got " << w << "x" << h;
-  return e.str();
+FieldError SizeError(int w, int h) {
+  for (const auto& [name, side] : {std::pair{"width", w}, std::pair{"height", h}}) {
+    if (side < 16 || side > 8192)
+      return InvalidField(name) << "= " << side << " must be in [16, 8192]";
+  }
+  return {};
 }
-std::string FovError(double hfov) {
-  std::ostringstream e;
-  if (!(hfov > 5 && hfov < 150)) e << "hfov_deg must be in (5, 150), got " << hfov;
-  return e.str();
+FieldError FovError(double hfov) {
+  if (!(hfov > 5 && hfov < 150))
+    return InvalidField("hfov_deg") << "= " << hfov << " must be in (5, 150)";
+  return {};
 }
-std::string FirstError(std::initializer_list<std::string> errors) {
-  for (const std::string& e : errors)
+FieldError FirstError(std::initializer_list<FieldError> errors) {
+  for (const FieldError& e : errors)
     if (!e.empty()) return e;
   return {};
 }
@@ -96,65 +97,82 @@ Camera LookAtCamera(int width, int height, double hfov_deg, const Vector3d& targ
 // ---------------------------------------------------------------------------------------------
 // Options
 
-std::string FrameFileFormat::Validate() const {
+FieldError FrameFileFormat::Validate() const {
   if (jpeg_quality < 1 || jpeg_quality > 100) {
-    return "format.jpeg_quality must be in [1, 100], got " + std::to_string(jpeg_quality);
+    return InvalidField("jpeg_quality") << "= " << jpeg_quality << " must be in [1, 100]";
   }
-  return "";
+  return {};
 }
 
-std::string FlightOptions::Validate() const {
-  std::ostringstream e;
-  if (frames < 1 || frames > 100000)
-    e << "frames must be in [1, 100000], got " << frames;
-  else if (!(altitude_m > 2 && altitude_m <= 5000))
-    e << "altitude_m must be in (2, 5000], got " << altitude_m;
-  else if (!(off_nadir_deg >= 0 && off_nadir_deg <= 80))
-    e << "off_nadir_deg must be in [0, 80], got " << off_nadir_deg;
-  else if (!(speed_m_per_frame > 0 && speed_m_per_frame < 1000))
-    e << "speed_m_per_frame must be in (0, 1000), got " << speed_m_per_frame;
-  else if (!(orbit_radius_m > 0 && orbit_radius_m < 5000))
-    e << "orbit_radius_m must be in (0, 5000), got " << orbit_radius_m;
-  else if (!std::isfinite(heading_deg) || !std::isfinite(look_offset_deg))
-    e << "heading_deg / look_offset_deg must be finite";
-  if (!e.str().empty()) return e.str();
-  return FirstError({SizeError("flight", width, height), FovError(hfov_deg), format.Validate(),
-                     town.Validate(), render.Validate(), rules.Validate(),
-                     changes_seed != 0 ? changes.Validate() : std::string()});
+FieldError FlightOptions::Validate() const {
+  if (frames < 1 || frames > 100000) {
+    return InvalidField("frames") << "= " << frames << " must be in [1, 100000]";
+  }
+  if (!(altitude_m > 2 && altitude_m <= 5000)) {
+    return InvalidField("altitude_m") << "= " << altitude_m << " must be in (2, 5000]";
+  }
+  if (!(off_nadir_deg >= 0 && off_nadir_deg <= 80)) {
+    return InvalidField("off_nadir_deg") << "= " << off_nadir_deg << " must be in [0, 80]";
+  }
+  if (!(speed_m_per_frame > 0 && speed_m_per_frame < 1000)) {
+    return InvalidField("speed_m_per_frame")
+           << "= " << speed_m_per_frame << " must be in (0, 1000)";
+  }
+  if (!(orbit_radius_m > 0 && orbit_radius_m < 5000)) {
+    return InvalidField("orbit_radius_m") << "= " << orbit_radius_m << " must be in (0, 5000)";
+  }
+  if (!std::isfinite(heading_deg)) return {"heading_deg", "must be finite"};
+  if (!std::isfinite(look_offset_deg)) return {"look_offset_deg", "must be finite"};
+  return FirstError({SizeError(width, height), FovError(hfov_deg),
+                     format.Validate().Prefixed("format"), town.Validate().Prefixed("town"),
+                     render.Validate().Prefixed("render"), rules.Validate().Prefixed("rules"),
+                     changes_seed != 0 ? changes.Validate().Prefixed("changes") : FieldError{}});
 }
 
-std::string ViewsOptions::Validate() const {
-  std::ostringstream e;
-  if (scenes < 1 || scenes > 10000)
-    e << "scenes must be in [1, 10000], got " << scenes;
-  else if (off_nadir_deg.empty() || distance_m.empty())
-    e << "views need at least one off-nadir angle and distance";
-  for (double a : off_nadir_deg)
-    if (e.str().empty() && !(a >= 0 && a <= 80))
-      e << "off_nadir_deg values must be in [0, 80], got " << a;
-  for (double d : distance_m)
-    if (e.str().empty() && !(d > 1 && d <= 5000))
-      e << "distance_m values must be in (1, 5000], got " << d;
-  if (!e.str().empty()) return e.str();
-  return FirstError({SizeError("views", width, height), FovError(hfov_deg), town.Validate(),
-                     render.Validate(), rules.Validate()});
+FieldError ViewsOptions::Validate() const {
+  if (scenes < 1 || scenes > 10000) {
+    return InvalidField("scenes") << "= " << scenes << " must be in [1, 10000]";
+  }
+  if (off_nadir_deg.empty()) return {"off_nadir_deg", "must name at least one angle"};
+  if (distance_m.empty()) return {"distance_m", "must name at least one distance"};
+  for (double a : off_nadir_deg) {
+    if (!(a >= 0 && a <= 80))
+      return InvalidField("off_nadir_deg") << "values must be in [0, 80], got " << a;
+  }
+  for (double d : distance_m) {
+    if (!(d > 1 && d <= 5000))
+      return InvalidField("distance_m") << "values must be in (1, 5000], got " << d;
+  }
+  return FirstError({SizeError(width, height), FovError(hfov_deg), town.Validate().Prefixed("town"),
+                     render.Validate().Prefixed("render"), rules.Validate().Prefixed("rules")});
 }
 
-std::string DatasetOptions::Validate() const {
-  std::ostringstream e;
-  if (train < 0 || val < 0 || train + val < 1)
-    e << "dataset needs train >= 0, val >= 0 and train + val >= 1";
-  else if (images_per_scene < 1)
-    e << "images_per_scene must be >= 1, got " << images_per_scene;
-  else if (!(min_distance_m > 1 && min_distance_m <= max_distance_m && max_distance_m <= 5000))
-    e << "distances must satisfy 1 < min_distance_m <= max_distance_m <= 5000";
-  else if (!(max_off_nadir_deg >= 0 && max_off_nadir_deg <= 80))
-    e << "max_off_nadir_deg must be in [0, 80]";
-  else if (!(min_hfov_deg > 5 && min_hfov_deg <= max_hfov_deg && max_hfov_deg < 150))
-    e << "fields of view must satisfy 5 < min_hfov_deg <= max_hfov_deg < 150";
-  if (!e.str().empty()) return e.str();
-  return FirstError(
-      {SizeError("dataset", width, height), town.Validate(), render.Validate(), rules.Validate()});
+FieldError DatasetOptions::Validate() const {
+  if (train < 0) return InvalidField("train") << "= " << train << " must be >= 0";
+  if (val < 0) return InvalidField("val") << "= " << val << " must be >= 0";
+  if (train + val < 1) return {"train", "= 0 needs val >= 1 (a data set of at least one image)"};
+  if (images_per_scene < 1) {
+    return InvalidField("images_per_scene") << "= " << images_per_scene << " must be >= 1";
+  }
+  if (!(min_distance_m > 1 && min_distance_m <= 5000)) {
+    return InvalidField("min_distance_m") << "= " << min_distance_m << " must be in (1, 5000]";
+  }
+  if (!(max_distance_m >= min_distance_m && max_distance_m <= 5000)) {
+    return InvalidField("max_distance_m") << "= " << max_distance_m << " must be in ["
+                                          << min_distance_m << ", 5000] (not below min_distance_m)";
+  }
+  if (!(max_off_nadir_deg >= 0 && max_off_nadir_deg <= 80)) {
+    return InvalidField("max_off_nadir_deg") << "= " << max_off_nadir_deg << " must be in [0, 80]";
+  }
+  if (!(min_hfov_deg > 5 && min_hfov_deg < 150)) {
+    return InvalidField("min_hfov_deg") << "= " << min_hfov_deg << " must be in (5, 150)";
+  }
+  if (!(max_hfov_deg >= min_hfov_deg && max_hfov_deg < 150)) {
+    return InvalidField("max_hfov_deg") << "= " << max_hfov_deg << " must be in [" << min_hfov_deg
+                                        << ", 150) (not below min_hfov_deg)";
+  }
+  return FirstError({SizeError(width, height), town.Validate().Prefixed("town"),
+                     render.Validate().Prefixed("render"), rules.Validate().Prefixed("rules")});
 }
 
 void to_json(nlohmann::json& j, const FlightOptions& o) {
@@ -289,8 +307,7 @@ const Building* NearestBuilding(const Town& town, double x, double y) {
 }  // namespace
 
 std::vector<Camera> FlightCameras(const Town& town, const FlightOptions& o) {
-  const std::string error = o.Validate();
-  SKYSWEEP_REQUIRE(error.empty()) << error;
+  ThrowIfInvalid(o.Validate());
   std::vector<Camera> cams;
   cams.reserve(o.frames);
   const double mid = 0.5 * (o.frames - 1);
@@ -357,6 +374,13 @@ struct SynthFolderWriter::State {
   // depth map (every kCoarseStep-th pixel) to decide in which other frames a point is visible.
   std::vector<std::vector<Eigen::Vector3d>> sampled_points;
   std::vector<ImageF32> coarse_depth;
+
+  // Finish()'s steps. The frames' cameras with the sampled points and their tracks.
+  SparseModel TrackedSparseModel(const SceneInfo& info) const;
+  // annotations.json: the COCO images and annotations (box and outline) of every frame.
+  nlohmann::json CocoAnnotations(const SceneInfo& info) const;
+  // Renames tmp_dir to out_dir; an existing out_dir is moved aside and removed only after.
+  void SwapIntoPlace() const;
 };
 
 namespace {
@@ -452,14 +476,101 @@ nlohmann::json CocoSegmentation(const std::vector<Polygon>& outline) {
   return polygons;
 }
 
+// scene.json: generator, mode, seeds, frame count, frame scenes and options.
+nlohmann::json SceneJson(const SceneInfo& info, int num_frames) {
+  nlohmann::json scene;
+  scene["generator"] = "skysweep synth";
+  scene["mode"] = info.mode;
+  scene["seeds"] = info.seeds;
+  scene["frames"] = num_frames;
+  if (!info.frame_scene.empty()) scene["frame_scene"] = info.frame_scene;
+  scene["options"] = info.options_json.empty() ? nlohmann::json::object()
+                                               : nlohmann::json::parse(info.options_json);
+  return scene;
+}
+
 }  // namespace
+
+SparseModel SynthFolderWriter::State::TrackedSparseModel(const SceneInfo& info) const {
+  const int num_frames = static_cast<int>(cameras.size());
+  SparseModel model;
+  for (int k = 0; k < num_frames; ++k)
+    model.AddImage(FrameName(k) + format.Extension(), cameras[k]);
+  // Sparse points with tracks, as structure from motion would give them (the depth range of
+  // `skysweep run` / `depth` comes from them). Tracks stay within the frame's own scene.
+  std::int64_t next_id = 1;
+  for (int k = 0; k < num_frames; ++k) {
+    const int scene = info.frame_scene.empty() ? 0 : info.frame_scene[k];
+    int first = k, last = k + 1;
+    while (first > 0 && (info.frame_scene.empty() ? 0 : info.frame_scene[first - 1]) == scene)
+      --first;
+    while (last < num_frames && (info.frame_scene.empty() ? 0 : info.frame_scene[last]) == scene)
+      ++last;
+    // Long flights: a point is looked for in the neighbouring frames only (bundles span +-2).
+    first = std::max(first, k - kTrackFrames);
+    last = std::min(last, k + kTrackFrames + 1);
+    for (const Eigen::Vector3d& X : sampled_points[k]) {
+      AddTrack(X, next_id++, first, last, cameras, coarse_depth, &model);
+    }
+  }
+  return model;
+}
+
+nlohmann::json SynthFolderWriter::State::CocoAnnotations(const SceneInfo& info) const {
+  const int num_frames = static_cast<int>(cameras.size());
+  nlohmann::json coco;
+  coco["info"] = {{"description", "skysweep synthetic oblique aerial images (" + info.mode + ")"},
+                  {"version", "1"}};
+  coco["categories"] =
+      nlohmann::json::array({{{"id", 1}, {"name", "building"}, {"supercategory", "structure"}}});
+  nlohmann::json images = nlohmann::json::array(), anns = nlohmann::json::array();
+  long long ann_id = 1;
+  for (int k = 0; k < num_frames; ++k) {
+    const int image_id = k + 1;
+    images.push_back({{"id", image_id},
+                      {"file_name", FrameName(k) + format.Extension()},
+                      {"width", sizes[k].first},
+                      {"height", sizes[k].second}});
+    for (std::size_t i = 0; i < boxes[k].size(); ++i) {
+      const BuildingBox& b = boxes[k][i];
+      anns.push_back({{"id", ann_id++},
+                      {"image_id", image_id},
+                      {"category_id", 1},
+                      {"bbox", {b.x0, b.y0, b.x1 - b.x0, b.y1 - b.y0}},
+                      {"area", b.visible_pixels},
+                      {"segmentation", CocoSegmentation(outlines[k][i])},
+                      {"iscrowd", b.ignore ? 1 : 0},
+                      {"ignore", b.ignore ? 1 : 0},
+                      {"instance_id", b.instance},
+                      {"visible_fraction", std::round(b.visible_fraction * 1e4) / 1e4},
+                      {"in_image_fraction", std::round(b.in_image_fraction * 1e4) / 1e4},
+                      {"truncated", b.truncated}});
+    }
+  }
+  coco["images"] = std::move(images);
+  coco["annotations"] = std::move(anns);
+  return coco;
+}
+
+void SynthFolderWriter::State::SwapIntoPlace() const {
+  std::error_code ec;
+  const std::string old = out_dir + ".old-" + std::to_string(::getpid());
+  const bool had_old = fs::exists(out_dir);
+  if (had_old) {
+    fs::rename(out_dir, old, ec);
+    SKYSWEEP_REQUIRE(!ec) << out_dir << ": cannot move the existing folder aside: " << ec.message();
+  }
+  fs::rename(tmp_dir, out_dir, ec);
+  SKYSWEEP_REQUIRE(!ec) << out_dir << ": cannot rename " << tmp_dir << ": " << ec.message();
+  if (had_old) fs::remove_all(old, ec);
+}
 
 SynthFolderWriter::SynthFolderWriter(const std::string& out_dir, bool previews,
                                      FrameFileFormat format)
     : state_(std::make_unique<State>()) {
   state_->previews = previews;
   state_->format = format;
-  SKYSWEEP_REQUIRE(!out_dir.empty()) << "out_dir must name a folder";
+  SKYSWEEP_REQUIRE_FIELD(!out_dir.empty(), "out_dir") << "must name a folder";
   fs::path out = fs::path(out_dir).lexically_normal();
   if (out.filename().empty()) out = out.parent_path();
   state_->out_dir = out.string();
@@ -519,91 +630,11 @@ void SynthFolderWriter::Add(const RenderedFrame& frame) {
 void SynthFolderWriter::Finish(const SceneInfo& info) {
   SKYSWEEP_CHECK(!state_->finished) << "Finish() twice";
   State& s = *state_;
-  SparseModel model;
-  for (int k = 0; k < num_frames(); ++k)
-    model.AddImage(FrameName(k) + s.format.Extension(), s.cameras[k]);
-  // Sparse points with tracks, as structure from motion would give them (the depth range of
-  // `skysweep run` / `depth` comes from them). Tracks stay within the frame's own scene.
-  std::int64_t next_id = 1;
-  for (int k = 0; k < num_frames(); ++k) {
-    const int scene = info.frame_scene.empty() ? 0 : info.frame_scene[k];
-    int first = k, last = k + 1;
-    while (first > 0 && (info.frame_scene.empty() ? 0 : info.frame_scene[first - 1]) == scene)
-      --first;
-    while (last < num_frames() && (info.frame_scene.empty() ? 0 : info.frame_scene[last]) == scene)
-      ++last;
-    // Long flights: a point is looked for in the neighbouring frames only (bundles span +-2).
-    first = std::max(first, k - kTrackFrames);
-    last = std::min(last, k + kTrackFrames + 1);
-    for (const Eigen::Vector3d& X : s.sampled_points[k]) {
-      AddTrack(X, next_id++, first, last, s.cameras, s.coarse_depth, &model);
-    }
-  }
-  WriteSparseModelText(model, s.tmp_dir + "/sparse");
-
-  nlohmann::json coco;
-  coco["info"] = {{"description", "skysweep synthetic oblique aerial images (" + info.mode + ")"},
-                  {"version", "1"}};
-  coco["categories"] =
-      nlohmann::json::array({{{"id", 1}, {"name", "building"}, {"supercategory", "structure"}}});
-  nlohmann::json images = nlohmann::json::array(), anns = nlohmann::json::array();
-  long long ann_id = 1;
-  for (int k = 0; k < num_frames(); ++k) {
-    const int image_id = k + 1;
-    images.push_back({{"id", image_id},
-                      {"file_name", FrameName(k) + s.format.Extension()},
-                      {"width", s.sizes[k].first},
-                      {"height", s.sizes[k].second}});
-    for (std::size_t i = 0; i < s.boxes[k].size(); ++i) {
-      const BuildingBox& b = s.boxes[k][i];
-      anns.push_back({{"id", ann_id++},
-                      {"image_id", image_id},
-                      {"category_id", 1},
-                      {"bbox", {b.x0, b.y0, b.x1 - b.x0, b.y1 - b.y0}},
-                      {"area", b.visible_pixels},
-                      {"segmentation", CocoSegmentation(s.outlines[k][i])},
-                      {"iscrowd", b.ignore ? 1 : 0},
-                      {"ignore", b.ignore ? 1 : 0},
-                      {"instance_id", b.instance},
-                      {"visible_fraction", std::round(b.visible_fraction * 1e4) / 1e4},
-                      {"in_image_fraction", std::round(b.in_image_fraction * 1e4) / 1e4},
-                      {"truncated", b.truncated}});
-    }
-  }
-  coco["images"] = std::move(images);
-  coco["annotations"] = std::move(anns);
-  auto write_text = [](const std::string& path, const std::string& text) {
-    WriteFileAtomically(path, [&](const std::string& temp) {
-      std::ofstream out(temp, std::ios::binary | std::ios::trunc);
-      SKYSWEEP_REQUIRE(out.good()) << path << ": cannot open for writing";
-      out << text;
-      SKYSWEEP_REQUIRE(out.good()) << path << ": write failed";
-    });
-  };
-  write_text(s.tmp_dir + "/annotations.json", coco.dump(1) + "\n");
-
-  nlohmann::json scene;
-  scene["generator"] = "skysweep synth";
-  scene["mode"] = info.mode;
-  scene["seeds"] = info.seeds;
-  scene["frames"] = num_frames();
-  if (!info.frame_scene.empty()) scene["frame_scene"] = info.frame_scene;
-  scene["options"] = info.options_json.empty() ? nlohmann::json::object()
-                                               : nlohmann::json::parse(info.options_json);
-  write_text(s.tmp_dir + "/scene.json", scene.dump(2) + "\n");
-
+  WriteSparseModelText(s.TrackedSparseModel(info), s.tmp_dir + "/sparse");
+  WriteBytesAtomically(s.tmp_dir + "/annotations.json", s.CocoAnnotations(info).dump(1) + "\n");
+  WriteBytesAtomically(s.tmp_dir + "/scene.json", SceneJson(info, num_frames()).dump(2) + "\n");
   // Swap into place: the old folder (if any) is removed only after the new one is complete.
-  std::error_code ec;
-  const std::string old = s.out_dir + ".old-" + std::to_string(::getpid());
-  const bool had_old = fs::exists(s.out_dir);
-  if (had_old) {
-    fs::rename(s.out_dir, old, ec);
-    SKYSWEEP_REQUIRE(!ec) << s.out_dir
-                          << ": cannot move the existing folder aside: " << ec.message();
-  }
-  fs::rename(s.tmp_dir, s.out_dir, ec);
-  SKYSWEEP_REQUIRE(!ec) << s.out_dir << ": cannot rename " << s.tmp_dir << ": " << ec.message();
-  if (had_old) fs::remove_all(old, ec);
+  s.SwapIntoPlace();
   s.finished = true;
 }
 
@@ -681,8 +712,7 @@ void WriteChangeFiles(const Town& original, const FlightOptions& o, TownEdit* ed
 }  // namespace
 
 void RunSynthFlight(const FlightOptions& options, std::uint64_t seed, const std::string& out_dir) {
-  const std::string error = options.Validate();
-  SKYSWEEP_REQUIRE(error.empty()) << error;
+  ThrowIfInvalid(options.Validate());
   Timer timer;
   const Town town = GenerateTown(options.town, seed);
   const std::vector<Camera> cams = FlightCameras(town, options);
@@ -712,8 +742,7 @@ void RunSynthFlight(const FlightOptions& options, std::uint64_t seed, const std:
 }
 
 void RunSynthViews(const ViewsOptions& options, std::uint64_t seed, const std::string& out_dir) {
-  const std::string error = options.Validate();
-  SKYSWEEP_REQUIRE(error.empty()) << error;
+  ThrowIfInvalid(options.Validate());
   Timer timer;
   SynthFolderWriter writer(out_dir, options.previews);
   SceneInfo info;
@@ -808,8 +837,7 @@ void DatasetSplit(const DatasetOptions& o, const std::vector<std::uint64_t>& sce
 
 void RunSynthDataset(const DatasetOptions& options, std::uint64_t seed,
                      const std::string& out_dir) {
-  const std::string error = options.Validate();
-  SKYSWEEP_REQUIRE(error.empty()) << error;
+  ThrowIfInvalid(options.Validate());
   // Disjoint scene seeds: two independent streams, collisions (never seen) skipped explicitly.
   const int per = options.images_per_scene;
   const int n_train = (options.train + per - 1) / per, n_val = (options.val + per - 1) / per;

@@ -1,6 +1,6 @@
 // Renderer speed: a 1920x1080 frame (target <= 2 s on one core), with its stage parts
 // (town generation, renderer setup with the shadow map). Peer: OpenCV has no rasteriser to
-// compare with, so the ratio printed is against the 2 s budget.
+// compare with, so the ratio printed is against the 2 s budget.
 #include <benchmark/benchmark.h>
 
 #include <chrono>

@@ -1,4 +1,4 @@
-// The end-to-end check: `synth flight` of 7 frames at 640x360 into a complete folder,
+// End to end: `synth flight` of 7 frames at 640x360 into a complete folder,
 // well within a minute on 2 cores (enforced by the ctest TIMEOUT of this test, not by a clock).
 #include <gtest/gtest.h>
 
@@ -12,7 +12,7 @@
 namespace skysweep::synth {
 namespace {
 
-TEST(SynthFlight, SevenFramesAt640x360MakeACompleteFolder) {
+TEST(SynthFlightTest, SevenFramesAt640x360MakeACompleteFolder) {
   namespace fs = std::filesystem;
   const fs::path out = fs::path(SKYSWEEP_BINARY_DIR) / "synth_flight_test_out";
   fs::remove_all(out);

@@ -84,7 +84,7 @@ double ReprojectionMedian(const RenderedFrame& ref, const RenderedFrame& other, 
   return Median(diffs);
 }
 
-TEST(SynthGroundTruth, ReprojectedColoursAgreeAndFivePercentDepthErrorDoesNot) {
+TEST(SynthGroundTruthTest, ReprojectedColoursAgreeAndFivePercentDepthErrorDoesNot) {
   // A five-image bundle: reference = middle frame, outer frames 2 baselines (7 m, ~6 % of the
   // 113 m viewing distance) away; a 5 % depth error moves the re-projection by ~1.7 px there.
   const std::vector<RenderedFrame> frames = RenderFlight(SmallFlight(5), 11);
@@ -104,7 +104,7 @@ TEST(SynthGroundTruth, ReprojectedColoursAgreeAndFivePercentDepthErrorDoesNot) {
   }
 }
 
-TEST(SynthGroundTruth, NadirDepthOverOpenFieldsEqualsAltitude) {
+TEST(SynthGroundTruthTest, NadirDepthOverOpenFieldsEqualsAltitude) {
   TownOptions to;
   to.size_m = 200;
   const Town town = GenerateTown(to, 3);
@@ -134,7 +134,7 @@ TEST(SynthGroundTruth, NadirDepthOverOpenFieldsEqualsAltitude) {
   EXPECT_TRUE(f.boxes.empty());
 }
 
-TEST(SynthBoxes, EveryBoxEnclosesExactlyTheVisibleMaskPixels) {
+TEST(SynthBoxesTest, EveryBoxEnclosesExactlyTheVisibleMaskPixels) {
   ViewsOptions vo;  // reuse the view protocol at a small size
   const Town town = GenerateTown(vo.town, 5);
   RenderOptions ro;
@@ -187,7 +187,7 @@ TEST(SynthBoxes, EveryBoxEnclosesExactlyTheVisibleMaskPixels) {
   EXPECT_GT(ignored, 0);  // border-truncated / tiny / hidden ones are flagged, not dropped
 }
 
-TEST(SynthDeterminism, SameSeedSameBytesOnAnyThreadCountDifferentSeedDiffers) {
+TEST(SynthDeterminismTest, SameSeedSameBytesOnAnyThreadCountDifferentSeedDiffers) {
   FlightOptions one = SmallFlight(2), two = SmallFlight(2);
   one.render.num_threads = 1;
   two.render.num_threads = 2;
@@ -215,7 +215,7 @@ std::string ReadBytes(const fs::path& p) {
   return s.str();
 }
 
-TEST(SynthFolder, CompleteReadableAndByteIdenticalAcrossThreadCounts) {
+TEST(SynthFolderTest, CompleteReadableAndByteIdenticalAcrossThreadCounts) {
   const fs::path root = fs::path(SKYSWEEP_BINARY_DIR) / "synth_test_out";
   fs::remove_all(root);
   FlightOptions o = SmallFlight(2);
@@ -297,7 +297,39 @@ TEST(SynthFolder, CompleteReadableAndByteIdenticalAcrossThreadCounts) {
   fs::remove_all(root);
 }
 
-TEST(SynthFolder, WriterWithoutFinishLeavesNothing) {
+// RunSynth with a scene.json repeats its run: the file's options replace the request's (here a
+// different size and town), only the thread count stays the request's.
+TEST(SynthRequestTest, OptionsFileRepeatsTheRun) {
+  const fs::path root = fs::path(SKYSWEEP_BINARY_DIR) / "synth_request_test";
+  fs::remove_all(root);
+  SynthRequest first;
+  first.mode = SynthMode::kFlight;
+  first.flight = SmallFlight(2);
+  first.flight.width = 160;
+  first.flight.height = 96;
+  first.seed = 5;
+  first.out_dir = (root / "a").string();
+  RunSynth(first);
+  SynthRequest again;
+  again.mode = SynthMode::kFlight;
+  again.flight = SmallFlight(3);
+  again.flight.town.density = 0.2;
+  again.flight.render.num_threads = 2;
+  again.seed = 5;
+  again.options_file = (root / "a" / "scene.json").string();
+  again.out_dir = (root / "b").string();
+  RunSynth(again);
+  for (const char* f : {"images/000000.png", "images/000001.png", "sparse/images.txt"})
+    EXPECT_EQ(ReadBytes(root / "a" / f), ReadBytes(root / "b" / f)) << f;
+  EXPECT_FALSE(fs::exists(root / "b" / "images" / "000002.png"));
+  again.options_file = (root / "missing.json").string();
+  again.out_dir = (root / "c").string();
+  EXPECT_THROW(RunSynth(again), InputError);
+  EXPECT_FALSE(fs::exists(root / "c"));
+  fs::remove_all(root);
+}
+
+TEST(SynthFolderTest, WriterWithoutFinishLeavesNothing) {
   const fs::path out = fs::path(SKYSWEEP_BINARY_DIR) / "synth_test_unfinished";
   fs::remove_all(out);
   {
@@ -310,7 +342,7 @@ TEST(SynthFolder, WriterWithoutFinishLeavesNothing) {
         << e.path();
 }
 
-TEST(SynthDataset, DisjointSplitsWithCompleteFolders) {
+TEST(SynthDatasetTest, DisjointSplitsWithCompleteFolders) {
   const fs::path root = fs::path(SKYSWEEP_BINARY_DIR) / "synth_test_dataset";
   fs::remove_all(root);
   DatasetOptions o;
@@ -336,17 +368,25 @@ TEST(SynthDataset, DisjointSplitsWithCompleteFolders) {
   fs::remove_all(root);
 }
 
-TEST(SynthOptions, ValidationNamesTheField) {
+TEST(SynthOptionsTest, ValidationNamesTheField) {
   FlightOptions o;
   o.off_nadir_deg = 95;
-  EXPECT_NE(o.Validate().find("off_nadir_deg"), std::string::npos);
+  EXPECT_EQ(o.Validate().message(), "off_nadir_deg = 95 must be in [0, 80]");
   o = FlightOptions();
   o.render.supersampling = 9;
-  EXPECT_NE(o.Validate().find("supersampling"), std::string::npos);
+  EXPECT_EQ(o.Validate().field, "render.supersampling");
+  o = FlightOptions();
+  o.render.sensor.exposure = 0;
+  EXPECT_EQ(o.Validate().field, "render.sensor.exposure");
   o = FlightOptions();
   o.town.max_storeys = 30;
-  EXPECT_NE(o.Validate().find("storeys"), std::string::npos);
-  EXPECT_THROW(RenderFlight(o, 1), InputError);
+  EXPECT_EQ(o.Validate().field, "town.max_storeys");
+  try {
+    RenderFlight(o, 1);
+    ADD_FAILURE() << "max_storeys 30 accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.field(), "town.max_storeys");
+  }
   EXPECT_TRUE(FlightOptions().Validate().empty());
   EXPECT_TRUE(ViewsOptions().Validate().empty());
   EXPECT_TRUE(DatasetOptions().Validate().empty());
@@ -377,7 +417,7 @@ TEST(SynthOptions, ValidationNamesTheField) {
   EXPECT_EQ(error_of(R"({"rules": {"min_pixels": 2}})"), "unknown annotation rule 'min_pixels'");
 }
 
-TEST(SynthTown, VariedBuildingsAndContent) {
+TEST(SynthTownTest, VariedBuildingsAndContent) {
   const Town town = GenerateTown({}, 7);
   std::set<int> kinds, roofs, shapes;
   int max_storeys = 0;
@@ -406,7 +446,7 @@ TEST(SynthTown, VariedBuildingsAndContent) {
 namespace skysweep::synth {
 namespace {
 
-TEST(SynthCameras, StripLooksAtTheTownCentreAndOrbitAtItsBuilding) {
+TEST(SynthCamerasTest, StripLooksAtTheTownCentreAndOrbitAtItsBuilding) {
   const Town town = GenerateTown({}, 2);
   FlightOptions o;
   o.frames = 5;
@@ -439,7 +479,7 @@ TEST(SynthCameras, StripLooksAtTheTownCentreAndOrbitAtItsBuilding) {
   EXPECT_NEAR((orbit[1].C() - orbit[0].C()).norm(), 2.0, 0.01);
 }
 
-TEST(SynthCameras, LookAtCameraConvention) {
+TEST(SynthCamerasTest, LookAtCameraConvention) {
   // Nadir, azimuth 0: image x = east, image y = south, principal point at the image centre.
   const Camera c = LookAtCamera(200, 100, 90, Vector3d(10, 20, 0), 50, 0, 0);
   EXPECT_LT((c.C() - Vector3d(10, 20, 50)).norm(), 1e-12);
@@ -458,7 +498,7 @@ TEST(SynthCameras, LookAtCameraConvention) {
 namespace skysweep::synth {
 namespace {
 
-TEST(SynthSensor, EffectsChangeOnlyTheImage) {
+TEST(SynthSensorTest, EffectsChangeOnlyTheImage) {
   const Town town = GenerateTown({}, 8);
   RenderOptions ro;
   ro.shadow_map_size = 1024;

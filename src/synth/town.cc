@@ -10,9 +10,9 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "core/json_checked.h"
+#include "random.h"
 #include "skysweep/core/error.h"
-#include "synth/random.h"
+#include "skysweep/core/json_checked.h"
 
 namespace skysweep::synth {
 
@@ -24,22 +24,31 @@ using internal::Rng;
 // ---------------------------------------------------------------------------------------------
 // Options
 
-std::string TownOptions::Validate() const {
-  std::ostringstream e;
-  if (!(size_m >= 100 && size_m <= 3000))
-    e << "town.size_m must be in [100, 3000], got " << size_m;
-  else if (!(density >= 0 && density <= 1))
-    e << "town.density must be in [0, 1], got " << density;
-  else if (min_storeys < 1 || max_storeys > 20 || min_storeys > max_storeys)
-    e << "town storeys must satisfy 1 <= min_storeys <= max_storeys <= 20, got " << min_storeys
-      << ".." << max_storeys;
-  else if (!(vegetation >= 0 && vegetation <= 1))
-    e << "town.vegetation must be in [0, 1], got " << vegetation;
-  else if (!(cars_per_100m >= 0 && cars_per_100m <= 40))
-    e << "town.cars_per_100m must be in [0, 40], got " << cars_per_100m;
-  else if (!(ground_extent_m >= size_m && ground_extent_m <= 100000))
-    e << "town.ground_extent_m must be in [size_m, 100000], got " << ground_extent_m;
-  return e.str();
+FieldError TownOptions::Validate() const {
+  if (!(size_m >= 100 && size_m <= 3000)) {
+    return InvalidField("size_m") << "= " << size_m << " must be in [100, 3000]";
+  }
+  if (!(density >= 0 && density <= 1)) {
+    return InvalidField("density") << "= " << density << " must be in [0, 1]";
+  }
+  if (min_storeys < 1 || min_storeys > 20) {
+    return InvalidField("min_storeys") << "= " << min_storeys << " must be in [1, 20]";
+  }
+  if (max_storeys < min_storeys || max_storeys > 20) {
+    return InvalidField("max_storeys") << "= " << max_storeys << " must be in [" << min_storeys
+                                       << ", 20] (storeys: not below min_storeys)";
+  }
+  if (!(vegetation >= 0 && vegetation <= 1)) {
+    return InvalidField("vegetation") << "= " << vegetation << " must be in [0, 1]";
+  }
+  if (!(cars_per_100m >= 0 && cars_per_100m <= 40)) {
+    return InvalidField("cars_per_100m") << "= " << cars_per_100m << " must be in [0, 40]";
+  }
+  if (!(ground_extent_m >= size_m && ground_extent_m <= 100000)) {
+    return InvalidField("ground_extent_m") << "= " << ground_extent_m << " must be in [" << size_m
+                                           << ", 100000] (not below size_m)";
+  }
+  return {};
 }
 
 void to_json(nlohmann::json& j, const TownOptions& o) {
@@ -536,8 +545,8 @@ class TownGenerator {
   }
 
   Building& NewBuilding(BuildingKind kind) {
-    SKYSWEEP_REQUIRE(town_->buildings.size() < 65535)
-        << "too many buildings (> 65535): reduce town.size_m";
+    SKYSWEEP_REQUIRE_FIELD(town_->buildings.size() < 65535, "town.size_m")
+        << "= " << o_.size_m << " makes too many buildings (> 65535): reduce it";
     town_->buildings.emplace_back();
     Building& bd = town_->buildings.back();
     bd.id = static_cast<std::uint16_t>(town_->buildings.size());
@@ -884,8 +893,7 @@ class TownGenerator {
 }  // namespace
 
 Town GenerateTown(const TownOptions& options, std::uint64_t seed) {
-  const std::string error = options.Validate();
-  SKYSWEEP_REQUIRE(error.empty()) << error;
+  ThrowIfInvalid(options.Validate().Prefixed("town"));
   Town town;
   town.seed = seed;
   town.options = options;

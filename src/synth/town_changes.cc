@@ -11,10 +11,10 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "core/json_checked.h"
+#include "random.h"
 #include "skysweep/core/error.h"
+#include "skysweep/core/json_checked.h"
 #include "skysweep/io/image_io.h"
-#include "synth/random.h"
 
 namespace skysweep::synth {
 
@@ -23,25 +23,35 @@ using nlohmann::json;
 using ::skysweep::internal::JsonValue;
 using ::skysweep::internal::RejectUnknownKeys;
 
-std::string TownChangeOptions::Validate() const {
-  std::ostringstream e;
-  if (!(demolished_share >= 0 && demolished_share <= 1))
-    e << "changes.demolished_share must be in [0, 1], got " << demolished_share;
-  else if (!(height_changed_share >= 0 && height_changed_share <= 1))
-    e << "changes.height_changed_share must be in [0, 1], got " << height_changed_share;
-  else if (demolished_share + height_changed_share > 1)
-    e << "changes.demolished_share + height_changed_share must be <= 1";
-  else if (!(min_abs_dh_m > 0 && min_abs_dh_m <= max_abs_dh_m && max_abs_dh_m <= 50))
-    e << "changes.min_abs_dh_m / max_abs_dh_m must satisfy 0 < min <= max <= 50";
-  else if (new_buildings < 0 || new_buildings > 100)
-    e << "changes.new_buildings must be in [0, 100], got " << new_buildings;
-  else if (!(registration_error_m >= 0 && registration_error_m < 1000))
-    e << "changes.registration_error_m must be in [0, 1000), got " << registration_error_m;
-  else if (!(registration_error_deg >= 0 && registration_error_deg < 90))
-    e << "changes.registration_error_deg must be in [0, 90), got " << registration_error_deg;
-  else if (!origin.allFinite())
-    e << "changes.origin must be finite";
-  return e.str();
+FieldError TownChangeOptions::Validate() const {
+  if (!(demolished_share >= 0 && demolished_share <= 1)) {
+    return InvalidField("demolished_share") << "= " << demolished_share << " must be in [0, 1]";
+  }
+  if (!(height_changed_share >= 0 && height_changed_share <= 1 - demolished_share)) {
+    return InvalidField("height_changed_share")
+           << "= " << height_changed_share << " must be in [0, " << 1 - demolished_share
+           << "] (at most 1 - demolished_share)";
+  }
+  if (!(min_abs_dh_m > 0 && min_abs_dh_m <= 50)) {
+    return InvalidField("min_abs_dh_m") << "= " << min_abs_dh_m << " must be in (0, 50]";
+  }
+  if (!(max_abs_dh_m >= min_abs_dh_m && max_abs_dh_m <= 50)) {
+    return InvalidField("max_abs_dh_m") << "= " << max_abs_dh_m << " must be in [" << min_abs_dh_m
+                                        << ", 50] (not below min_abs_dh_m)";
+  }
+  if (new_buildings < 0 || new_buildings > 100) {
+    return InvalidField("new_buildings") << "= " << new_buildings << " must be in [0, 100]";
+  }
+  if (!(registration_error_m >= 0 && registration_error_m < 1000)) {
+    return InvalidField("registration_error_m")
+           << "= " << registration_error_m << " must be in [0, 1000)";
+  }
+  if (!(registration_error_deg >= 0 && registration_error_deg < 90)) {
+    return InvalidField("registration_error_deg")
+           << "= " << registration_error_deg << " must be in [0, 90)";
+  }
+  if (!origin.allFinite()) return {"origin", "must be finite"};
+  return {};
 }
 
 void to_json(json& j, const TownChangeOptions& o) {
@@ -69,7 +79,7 @@ void from_json(const json& j, TownChangeOptions& o) {
   o.registration_error_deg = JsonValue(j, "registration_error_deg", d.registration_error_deg);
   const auto origin =
       JsonValue(j, "origin", std::vector<double>{d.origin.x(), d.origin.y(), d.origin.z()});
-  SKYSWEEP_REQUIRE(origin.size() == 3) << "changes.origin must have 3 numbers";
+  SKYSWEEP_REQUIRE_FIELD(origin.size() == 3, "changes.origin") << "must have 3 numbers";
   o.origin = Eigen::Vector3d(origin[0], origin[1], origin[2]);
 }
 
@@ -161,18 +171,9 @@ bool Overlaps(const Rect2& a, const Rect2& b, double margin) {
          b.y0 - margin < a.y1;
 }
 
-}  // namespace
-
-TownEdit EditTown(const Town& original, const std::vector<Camera>& cameras,
-                  const TownChangeOptions& o, std::uint64_t seed) {
-  const std::string error = o.Validate();
-  SKYSWEEP_REQUIRE(error.empty()) << error;
-  SKYSWEEP_REQUIRE(!cameras.empty()) << "EditTown needs the flight's cameras";
-  TownEdit edit;
-  edit.edited = original;
-  Town& town = edit.edited;
-  Rng rng(seed * 0x2545f4914f6cdd1dULL + 17);
-  // Candidates: buildings whose roof centre a camera sees, in a seeded order.
+// The buildings whose roof centre a camera sees (indices into town.buildings), in a seeded order.
+std::vector<int> SeenBuildingsShuffled(const Town& town, const std::vector<Camera>& cameras,
+                                       Rng* rng) {
   std::vector<int> seen;
   for (std::size_t i = 0; i < town.buildings.size(); ++i) {
     const Building& b = town.buildings[i];
@@ -181,19 +182,20 @@ TownEdit EditTown(const Town& original, const std::vector<Camera>& cameras,
     if (SeenBy(cameras, top)) seen.push_back(static_cast<int>(i));
   }
   for (std::size_t i = seen.size(); i > 1; --i)
-    std::swap(seen[i - 1], seen[rng.UniformInt(0, static_cast<int>(i) - 1)]);
+    std::swap(seen[i - 1], seen[rng->UniformInt(0, static_cast<int>(i) - 1)]);
+  return seen;
+}
+
+// Demolishes the first demolished_share of the candidates and raises or lowers the next
+// height_changed_share of them, recording each change in edit->truth (one entry per building).
+void DemolishAndChangeHeights(const TownChangeOptions& o, const std::vector<int>& seen, Rng* rng,
+                              TownEdit* edit) {
+  Town& town = edit->edited;
   const int n_demolish = static_cast<int>(std::lround(o.demolished_share * seen.size()));
   const int n_height = static_cast<int>(std::lround(o.height_changed_share * seen.size()));
-  for (const Building& b : town.buildings) {
-    BuildingChangeTruth t;
-    t.id = ModelId(b.id);
-    t.label = "unchanged";
-    t.instance = b.id;
-    edit.truth.push_back(t);
-  }
   for (int k = 0; k < static_cast<int>(seen.size()) && k < n_demolish + n_height; ++k) {
     Building& b = town.buildings[seen[k]];
-    BuildingChangeTruth& t = edit.truth[seen[k]];
+    BuildingChangeTruth& t = edit->truth[seen[k]];
     if (k < n_demolish) {
       const std::uint16_t id = b.id;
       town.triangles.erase(std::remove_if(town.triangles.begin(), town.triangles.end(),
@@ -203,47 +205,62 @@ TownEdit EditTown(const Town& original, const std::vector<Camera>& cameras,
       t.instance = 0;
       continue;
     }
-    double dh = rng.Uniform(o.min_abs_dh_m, o.max_abs_dh_m);
-    const bool lower = rng.Bernoulli(0.5) && b.eave_height_m - dh >= 3.0;
+    double dh = rng->Uniform(o.min_abs_dh_m, o.max_abs_dh_m);
+    const bool lower = rng->Bernoulli(0.5) && b.eave_height_m - dh >= 3.0;
     if (lower) dh = -dh;
     ChangeHeight(&town, &b, dh);
     t.label = "height_changed";
     t.dh_m = dh;
   }
-  // New buildings: boxes on free ground that a camera sees (not on roads, clear of buildings).
+}
+
+// Whether the plot r (w x d m) is clear of buildings (4 m apart) and of roads.
+bool PlotIsFree(const Town& town, const Rect2& r, double w, double d) {
+  bool free = true;
+  for (const Building& b : town.buildings) {
+    const Rect2 bb{b.bounds_min.x(), b.bounds_min.y(), b.bounds_max.x(), b.bounds_max.y()};
+    if (Overlaps(r, bb, 4.0)) free = false;
+  }
+  for (double fx : {0.0, 0.5, 1.0})
+    for (double fy : {0.0, 0.5, 1.0}) {
+      const Material m = town.GroundAt(r.x0 + fx * w, r.y0 + fy * d).material;
+      if (m == Material::kRoad || m == Material::kAsphalt) free = false;
+    }
+  return free;
+}
+
+// Removes the trees, hedges and cars (instance 0) with a vertex on the plot r grown by 1 m.
+void ClearPlot(Town* town, const Rect2& r) {
+  const Rect2 plot{r.x0 - 1, r.y0 - 1, r.x1 + 1, r.y1 + 1};
+  town->triangles.erase(std::remove_if(town->triangles.begin(), town->triangles.end(),
+                                       [&](const SceneTriangle& s) {
+                                         if (s.instance != 0) return false;
+                                         for (const V3f& v : s.v)
+                                           if (plot.Contains(v.x(), v.y())) return true;
+                                         return false;
+                                       }),
+                        town->triangles.end());
+}
+
+// New buildings: boxes on free ground that a camera sees (not on roads, clear of buildings), each
+// with a "new" entry in edit->truth.
+void AddNewBuildings(const std::vector<Camera>& cameras, const TownChangeOptions& o, Rng* rng,
+                     TownEdit* edit) {
+  Town& town = edit->edited;
   int added = 0;
   for (int attempt = 0; attempt < 400 && added < o.new_buildings; ++attempt) {
-    const Camera& cam = cameras[rng.UniformInt(0, static_cast<int>(cameras.size()) - 1)];
-    const Eigen::Vector2d px(rng.Uniform(0.15, 0.85) * cam.width(),
-                             rng.Uniform(0.3, 0.9) * cam.height());
+    const Camera& cam = cameras[rng->UniformInt(0, static_cast<int>(cameras.size()) - 1)];
+    const Eigen::Vector2d px(rng->Uniform(0.15, 0.85) * cam.width(),
+                             rng->Uniform(0.3, 0.9) * cam.height());
     const Eigen::Vector3d ray = cam.RayDirection(px);
     if (!(ray.z() < -1e-3)) continue;
     const Eigen::Vector3d g = cam.C() - cam.C().z() / ray.z() * ray;
-    const double w = rng.Uniform(10, 18), d = rng.Uniform(10, 18), h = rng.Uniform(6, 18);
+    const double w = rng->Uniform(10, 18), d = rng->Uniform(10, 18), h = rng->Uniform(6, 18);
     const Rect2 r{g.x() - w / 2, g.y() - d / 2, g.x() + w / 2, g.y() + d / 2};
-    bool free = true;
-    for (const Building& b : town.buildings) {
-      const Rect2 bb{b.bounds_min.x(), b.bounds_min.y(), b.bounds_max.x(), b.bounds_max.y()};
-      if (Overlaps(r, bb, 4.0)) free = false;
-    }
-    for (double fx : {0.0, 0.5, 1.0})
-      for (double fy : {0.0, 0.5, 1.0}) {
-        const Material m = town.GroundAt(r.x0 + fx * w, r.y0 + fy * d).material;
-        if (m == Material::kRoad || m == Material::kAsphalt) free = false;
-      }
-    if (!free || town.buildings.size() >= 65535) continue;
-    // Clear trees, hedges and cars on the plot.
-    const Rect2 plot{r.x0 - 1, r.y0 - 1, r.x1 + 1, r.y1 + 1};
-    town.triangles.erase(std::remove_if(town.triangles.begin(), town.triangles.end(),
-                                        [&](const SceneTriangle& s) {
-                                          if (s.instance != 0) return false;
-                                          for (const V3f& v : s.v)
-                                            if (plot.Contains(v.x(), v.y())) return true;
-                                          return false;
-                                        }),
-                         town.triangles.end());
+    if (!PlotIsFree(town, r, w, d) || town.buildings.size() >= 65535) continue;
+    ClearPlot(&town, r);
     const auto inst = static_cast<std::uint16_t>(town.buildings.size() + 1);
-    AddBoxBuilding(&town, r, h, inst, rng.Seed32());
+    AddBoxBuilding(&town, r, h, inst, rng->Seed32());
     ++added;
     BuildingChangeTruth t;
     t.id = "n" + std::to_string(added);
@@ -254,8 +271,31 @@ TownEdit EditTown(const Town& original, const std::vector<Camera>& cameras,
       const double x = (c == 1 || c == 2) ? r.x1 : r.x0, y = c >= 2 ? r.y1 : r.y0;
       t.footprint.emplace_back(x + o.origin.x(), y + o.origin.y());
     }
+    edit->truth.push_back(t);
+  }
+}
+
+}  // namespace
+
+TownEdit EditTown(const Town& original, const std::vector<Camera>& cameras,
+                  const TownChangeOptions& o, std::uint64_t seed) {
+  ThrowIfInvalid(o.Validate().Prefixed("changes"));
+  SKYSWEEP_REQUIRE(!cameras.empty()) << "EditTown needs the flight's cameras";
+  TownEdit edit;
+  edit.edited = original;
+  Town& town = edit.edited;
+  Rng rng(seed * 0x2545f4914f6cdd1dULL + 17);
+  // Candidates: buildings whose roof centre a camera sees, in a seeded order.
+  const std::vector<int> seen = SeenBuildingsShuffled(town, cameras, &rng);
+  for (const Building& b : town.buildings) {
+    BuildingChangeTruth t;
+    t.id = ModelId(b.id);
+    t.label = "unchanged";
+    t.instance = b.id;
     edit.truth.push_back(t);
   }
+  DemolishAndChangeHeights(o, seen, &rng, &edit);
+  AddNewBuildings(cameras, o, &rng, &edit);
   return edit;
 }
 

@@ -37,6 +37,7 @@
 
 #include "skysweep/change/city_model.h"
 #include "skysweep/core/camera.h"
+#include "skysweep/core/error.h"
 #include "skysweep/core/image.h"
 #include "skysweep/core/roi.h"
 
@@ -73,7 +74,7 @@ struct ChangeOptions {
   double max_height_change_m = 8.0;
   int num_threads = 0;
 
-  std::string Validate() const;  // empty when valid, else one line naming the field
+  FieldError Validate() const;  // empty when valid, else the first field at fault
 };
 void to_json(nlohmann::json& j, const ChangeOptions& o);
 void from_json(const nlohmann::json& j, ChangeOptions& o);

@@ -17,6 +17,8 @@
 #include <string>
 #include <vector>
 
+#include "skysweep/core/error.h"
+
 namespace skysweep::change {
 
 using Eigen::Matrix3d;
@@ -32,9 +34,9 @@ struct CityTransform {
   Vector3d ToSequence(const Vector3d& x_file) const;
   Vector3d FromSequence(const Vector3d& x_seq) const;        // inverse (model file coordinates)
   Vector3d UpInSequence() const { return rotation.col(2); }  // the model's z axis, unit
-  // Empty when valid (finite, scale > 0, rotation orthonormal with det +1 within 1e-6), else one
-  // line naming the field.
-  std::string Validate() const;
+  // Empty when valid (finite, scale > 0, rotation orthonormal with det +1 within 1e-6), else the
+  // field at fault.
+  FieldError Validate() const;
 };
 
 // Reads transform.json: {"origin": [x, y, z], "scale": s, "rotation": [[3x3 row-major]] or

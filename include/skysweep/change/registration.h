@@ -9,6 +9,7 @@
 
 #include "skysweep/change/change.h"
 #include "skysweep/change/city_model.h"
+#include "skysweep/core/error.h"
 
 namespace skysweep::change {
 
@@ -29,7 +30,7 @@ struct RegistrationOptions {
   int iterations = 20;
   double huber_m = 0.3;         // residuals beyond this weigh 1 / |r|
   double max_distance_m = 3.0;  // points farther than this from their building are left out
-  std::string Validate() const;
+  FieldError Validate() const;
 };
 
 struct RegistrationResult {

@@ -15,6 +15,8 @@
 #include <string>
 #include <vector>
 
+#include "skysweep/core/error.h"
+
 namespace skysweep::depth {
 
 // A set of planes sharing one normal, their distances sampled uniformly in inverse distance.
@@ -112,8 +114,8 @@ struct DepthOptions {
   bool use_simd = true;
 
   int TotalPlanes() const;
-  // Empty when valid, else one line naming the field and the accepted range.
-  std::string Validate() const;
+  // Empty when valid, else the first field at fault and its accepted range.
+  FieldError Validate() const;
 };
 
 // Named trade-offs between accuracy and time (`--quality`, the options JSON's "quality", Python

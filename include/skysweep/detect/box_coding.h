@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "skysweep/core/error.h"
+
 namespace skysweep::detect {
 
 using Box = std::array<float, 4>;    // x0, y0, x1, y1
@@ -27,7 +29,7 @@ struct AnchorOptions {
   std::vector<float> ratios = {0.5f, 1.0f, 2.0f};
 
   int NumAnchorsPerCell() const { return static_cast<int>(scales.size() * ratios.size()); }
-  std::string Validate() const;
+  FieldError Validate() const;
 };
 
 // The A = |scales| x |ratios| anchors of every cell, ordered (row y, column x, ratio, scale):

@@ -17,6 +17,7 @@
 #include <string_view>
 #include <vector>
 
+#include "skysweep/core/error.h"
 #include "skysweep/core/image.h"
 #include "skysweep/core/roi.h"
 #include "skysweep/detect/box_coding.h"
@@ -91,7 +92,7 @@ struct DetectorConfig {
   std::array<float, 3> mean = {0.485f, 0.456f, 0.406f};
   std::array<float, 3> std = {0.229f, 0.224f, 0.225f};
 
-  std::string Validate() const;  // empty when valid
+  FieldError Validate() const;  // empty when valid, else the first field at fault
   std::string ToJson() const;
   static DetectorConfig FromJson(const std::string& text, const std::string& source_name);
 };
@@ -119,7 +120,7 @@ struct DetectOptions {
   bool masks = true;
   float mask_threshold = 0.5f;
 
-  std::string Validate() const;
+  FieldError Validate() const;
 };
 
 class Detector {

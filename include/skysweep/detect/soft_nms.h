@@ -8,6 +8,7 @@
 #include <string_view>
 #include <vector>
 
+#include "skysweep/core/error.h"
 #include "skysweep/core/roi.h"
 
 namespace skysweep::detect {
@@ -31,8 +32,8 @@ struct SoftNmsOptions {
   // At most this many boxes are returned (highest scores first). 0 = no limit.
   int max_detections = 0;
 
-  // Empty string when valid, otherwise a message naming the field.
-  std::string Validate() const;
+  // Empty when valid, else the first field at fault.
+  FieldError Validate() const;
 };
 
 // Returns the kept indices into `rois`, in selection order, and writes the decayed scores into

@@ -9,6 +9,7 @@
 #include <string_view>
 #include <vector>
 
+#include "skysweep/core/error.h"
 #include "skysweep/detect/datasets.h"
 #include "skysweep/detect/detection_eval.h"
 #include "skysweep/detect/detector.h"
@@ -37,7 +38,7 @@ struct DatasetSpec {
   // images). 0 = TrainOptions::max_side.
   int tile_width = 0, tile_height = 0;
 
-  std::string Validate() const;
+  FieldError Validate() const;
 };
 std::vector<DetectionSample> LoadDataset(const DatasetSpec& spec);
 // One data set as a JSON object (the entries of TrainOptions' "datasets").
@@ -91,7 +92,7 @@ struct TrainOptions {
   // (Roi::outline) contribute nothing to the mask loss.
   bool train_mask_head_only = false;
 
-  std::string Validate() const;
+  FieldError Validate() const;
   std::string ToJson() const;
   static TrainOptions FromJson(const std::string& text, const std::string& source_name);
 };

@@ -36,6 +36,10 @@ ImageU8 ReadImageRgbResized(const std::string& path, int width, int height);
 // The DCT reduction (1, 2, 4 or 8) ReadImageRgbResized uses for a stored_width x stored_height
 // JPEG read at width x height.
 int JpegReductionFor(int stored_width, int stored_height, int width, int height);
+// `image` (1 or 3 channels) resized to width x height by pixel-area averaging (a copy when the
+// size is the same); with `rgb`, a gray image comes back as three equal channels.
+ImageU8 ResizeImageArea(ImageView<const std::uint8_t> image, int width, int height,
+                        bool rgb = false);
 
 // Encoder settings of WriteImage. PNG is lossless at every level; a lower level is faster and
 // larger (zlib level 1 = fastest, 9 = smallest).

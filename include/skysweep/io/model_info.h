@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "skysweep/core/error.h"
 #include "skysweep/io/sparse_model.h"
 
 namespace skysweep {
@@ -18,8 +19,8 @@ struct ModelInfoOptions {
   std::string sparse_dir;
   // Folder holding the image files named in the model; empty = do not look at image files.
   std::string images_dir;
-  // Empty when the options are usable, otherwise a one-line message naming the field.
-  std::string Validate() const;
+  // Empty when the options are usable, else the field at fault.
+  FieldError Validate() const;
 };
 
 struct ModelImageInfo {

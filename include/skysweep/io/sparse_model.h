@@ -58,6 +58,8 @@ struct SparseModel {
   // Image ids sorted by name: the default sequence (acquisition) order.
   std::vector<int> ImageIdsInNameOrder() const;
   std::vector<std::string> ImageNamesInOrder() const;
+  // |C_i - C_(i-1)| of consecutive images in name order (metres); one fewer than the images.
+  std::vector<double> ConsecutiveBaselines() const;
   // World positions of the 3D points observed by `image_id` (via its points2d and the tracks).
   std::vector<Eigen::Vector3d> PointsSeenBy(int image_id) const;
 

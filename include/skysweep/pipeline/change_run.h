@@ -10,6 +10,7 @@
 #include <string>
 
 #include "skysweep/change/change.h"
+#include "skysweep/core/error.h"
 
 namespace skysweep::pipeline {
 
@@ -22,7 +23,7 @@ struct ChangeRunOptions {
   // the model (change/registration.h); the analysis runs again with the refined transform, which
   // is written to RUN/transform_refined.json (and its figures to changes.json "registration").
   bool refine_registration = false;
-  std::string Validate() const;  // empty when valid, else one line naming the field
+  FieldError Validate() const;  // empty when valid, else the first field at fault
 };
 
 // Throws InputError naming the file for a missing summary.json, key-frame folder or depth.pfm.

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "skysweep/core/error.h"
 #include "skysweep/depth/depth_engine.h"
 #include "skysweep/depth/depth_options.h"
 
@@ -37,7 +38,7 @@ struct DepthRequest {
   std::string out_dir;  // created when missing
   depth::DepthOptions depth;  // min_depth / max_depth of it are set from the range above
 
-  std::string Validate() const;  // empty when valid, else one line naming the field
+  FieldError Validate() const;  // empty when valid, else the first field at fault
 };
 
 struct DepthRunResult {

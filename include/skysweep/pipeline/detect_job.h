@@ -12,6 +12,7 @@
 
 #include <string>
 
+#include "skysweep/core/error.h"
 #include "skysweep/detect/detector.h"
 #include "skysweep/io/roi_json.h"
 
@@ -29,7 +30,7 @@ struct DetectRequest {
   std::string boxes_path;
   detect::DetectOptions detect;
 
-  std::string Validate() const;  // empty when valid, else one line naming the field
+  FieldError Validate() const;  // empty when valid, else the first field at fault
 };
 
 struct DetectRunResult {

@@ -42,6 +42,7 @@
 #include <vector>
 
 #include "skysweep/change/change.h"
+#include "skysweep/core/error.h"
 #include "skysweep/core/timer.h"
 #include "skysweep/depth/depth_engine.h"
 #include "skysweep/depth/depth_options.h"
@@ -68,7 +69,7 @@ struct KeyFrameOutputs {
   // Comma-separated names of the chosen outputs, e.g. "depth,confidence,ply,png,overlay".
   std::string ToString() const;
   // Parses such a list (at least one name; "all" = everything); empty when valid, else one line.
-  static std::string FromString(const std::string& list, KeyFrameOutputs* outputs);
+  static FieldError FromString(const std::string& list, KeyFrameOutputs* outputs);
 };
 
 struct RunOptions {
@@ -139,7 +140,7 @@ struct RunOptions {
   // one finished key-frame waits to be written); false = write before going on.
   bool background_writes = true;
 
-  std::string Validate() const;  // empty when valid, else one line naming the field
+  FieldError Validate() const;  // empty when valid, else the first field at fault
 };
 
 struct KeyFrameSummary {

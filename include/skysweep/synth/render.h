@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "skysweep/core/camera.h"
+#include "skysweep/core/error.h"
 #include "skysweep/core/image.h"
 #include "skysweep/synth/town.h"
 
@@ -29,7 +30,7 @@ struct SensorOptions {
   double blur_sigma_px = 0.0;    // Gaussian blur of the final image, pixels, [0, 10] (0 = off)
   std::uint64_t noise_seed = 0;  // noise pattern (hashed per pixel: thread-count independent)
 
-  std::string Validate() const;
+  FieldError Validate() const;
 };
 
 struct RenderOptions {
@@ -46,7 +47,7 @@ struct RenderOptions {
   SensorOptions sensor;
   int num_threads = 0;  // 0 = DefaultNumThreads(); results do not depend on it
 
-  std::string Validate() const;
+  FieldError Validate() const;
 };
 
 // A building's annotation in one frame (from the instance mask at pixel resolution).
@@ -80,7 +81,7 @@ struct AnnotationRules {
   // buildings that a low oblique flight cuts at the border are the ones a detector must find.
   double min_in_image_fraction = 0.0;
 
-  std::string Validate() const;
+  FieldError Validate() const;
 };
 
 // A reusable renderer for one town and one lighting setup (owns the shadow map).

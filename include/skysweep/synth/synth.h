@@ -35,6 +35,7 @@
 
 #include "skysweep/core/bundle.h"
 #include "skysweep/core/camera.h"
+#include "skysweep/core/error.h"
 #include "skysweep/synth/render.h"
 #include "skysweep/synth/town.h"
 #include "skysweep/synth/town_changes.h"
@@ -56,7 +57,7 @@ struct FrameFileFormat {
   int jpeg_quality = 95;  // JPEG quality, [1, 100]
 
   std::string Extension() const { return jpeg ? ".jpg" : ".png"; }
-  std::string Validate() const;
+  FieldError Validate() const;
 };
 
 struct FlightOptions {
@@ -87,7 +88,7 @@ struct FlightOptions {
   std::uint64_t changes_seed = 0;
   TownChangeOptions changes;
 
-  std::string Validate() const;
+  FieldError Validate() const;
 };
 
 // The cameras of a flight over `town` (deterministic, no rendering).
@@ -109,7 +110,7 @@ struct ViewsOptions {
   RenderOptions render;
   AnnotationRules rules;
 
-  std::string Validate() const;
+  FieldError Validate() const;
 };
 
 struct DatasetOptions {
@@ -126,7 +127,7 @@ struct DatasetOptions {
   RenderOptions render;
   AnnotationRules rules;
 
-  std::string Validate() const;
+  FieldError Validate() const;
 };
 
 // What a folder was made from (written to scene.json).
@@ -174,6 +175,23 @@ void WriteSynthFolder(const std::vector<RenderedFrame>& frames, const SceneInfo&
 void RunSynthViews(const ViewsOptions& options, std::uint64_t seed, const std::string& out_dir);
 void RunSynthFlight(const FlightOptions& options, std::uint64_t seed, const std::string& out_dir);
 void RunSynthDataset(const DatasetOptions& options, std::uint64_t seed, const std::string& out_dir);
+
+// One `skysweep synth` run: its mode and that mode's options, seed and output folder.
+enum class SynthMode { kViews, kFlight, kDataset };
+struct SynthRequest {
+  SynthMode mode = SynthMode::kFlight;
+  ViewsOptions views;      // kViews
+  FlightOptions flight;    // kFlight
+  DatasetOptions dataset;  // kDataset
+  std::uint64_t seed = 1;
+  std::string out_dir;
+  // JSON options of the mode, or a scene.json holding them, to repeat a run: its values replace
+  // the mode's options except render.num_threads (the files do not depend on it).
+  std::string options_file;
+  bool no_shadows = false;  // no cast shadows, also over an options file
+};
+// Runs the request's mode (RunSynthViews / RunSynthFlight / RunSynthDataset).
+void RunSynth(const SynthRequest& request);
 
 void to_json(nlohmann::json& j, const FlightOptions& o);
 void from_json(const nlohmann::json& j, FlightOptions& o);

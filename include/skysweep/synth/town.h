@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "skysweep/core/error.h"
+
 namespace skysweep::synth {
 
 using Vector3f = Eigen::Vector3f;
@@ -31,8 +33,8 @@ struct TownOptions {
   // Side length of the surrounding ground square (fields, woods), metres, >= size_m.
   double ground_extent_m = 6000.0;
 
-  // Empty when valid, else a message naming the field.
-  std::string Validate() const;
+  // Empty when valid, else the first field at fault.
+  FieldError Validate() const;
 };
 void to_json(nlohmann::json& j, const TownOptions& o);
 void from_json(const nlohmann::json& j, TownOptions& o);

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "skysweep/core/camera.h"
+#include "skysweep/core/error.h"
 #include "skysweep/synth/town.h"
 
 namespace skysweep::synth {
@@ -30,7 +31,7 @@ struct TownChangeOptions {
   // Model file origin (added to every model vertex; the transform removes it again).
   Eigen::Vector3d origin{500000.0, 5400000.0, 100.0};
 
-  std::string Validate() const;
+  FieldError Validate() const;
 };
 void to_json(nlohmann::json& j, const TownChangeOptions& o);
 void from_json(const nlohmann::json& j, TownChangeOptions& o);

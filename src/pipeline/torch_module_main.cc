@@ -1,13 +1,9 @@
-// Entry point of the LibTorch module libskysweep_torch.so (pipeline/torch_module.h): the training
-// and evaluation subcommands, the detector RoI source, the detector behind ModuleDetector
-// (`detect`, Python) and the TF.js weight import, reached by the program through one exported
-// table.
-#include <string_view>
-
-#include "commands/commands.h"
-#include "pipeline/torch_module.h"
-#include "skysweep/core/error.h"
+// Entry point of the LibTorch module libskysweep_torch.so (torch_module.h): training, evaluation,
+// the detector RoI source, the detector behind ModuleDetector and the TF.js weight import,
+// reached through one exported table.
 #include "skysweep/detect/detector.h"
+#include "skysweep/detect/training.h"
+#include "torch_module.h"
 
 namespace skysweep::pipeline {
 std::unique_ptr<RoiSource> MakeTorchDetectorRoiSource(const std::string& model_path,
@@ -41,21 +37,14 @@ std::unique_ptr<skysweep::pipeline::ModuleDetector> LoadDetector(const std::stri
   return std::make_unique<LoadedDetector>(path);
 }
 
-int RunCommand(const char* name, int argc, char** argv) {
-  const std::string_view n = name;
-  if (n == "train") return skysweep::apps::RunTrainCommand(argc, argv);
-  if (n == "eval-detect") return skysweep::apps::RunEvalDetectCommand(argc, argv);
-  SKYSWEEP_FAIL() << "the LibTorch module has no command '" << n << "'";
-  return 2;
-}
-
 }  // namespace
 
 extern "C" __attribute__((visibility("default"))) const skysweep::pipeline::TorchModule*
 skysweep_torch_module() {
   static const skysweep::pipeline::TorchModule module = [] {
     skysweep::pipeline::TorchModule m;
-    m.run_command = RunCommand;
+    m.run_train = skysweep::detect::RunTrain;
+    m.run_eval_detect = skysweep::detect::RunEvalDetect;
     m.make_detector_roi_source = skysweep::pipeline::MakeTorchDetectorRoiSource;
     m.load_detector = LoadDetector;
     m.import_tfjs_backbone = skysweep::detect::ImportTfjsBackbone;

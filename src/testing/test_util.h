@@ -1,4 +1,4 @@
-// Helpers shared by the io tests: a self-deleting temporary folder and error-message capture.
+// Helpers shared by the tests: a self-deleting temporary folder and error-message capture.
 #pragma once
 
 #include <gtest/gtest.h>
