@@ -20,7 +20,7 @@ target_compile_definitions(skysweep_python PRIVATE SKYSWEEP_VERSION="${PROJECT_V
 # The detector comes from the LibTorch module (src/pipeline/torch_module.h), loaded when a
 # Detector is made or a run uses it: `import skysweep` does not load LibTorch.
 target_link_libraries(skysweep_python PRIVATE skysweep::detect_core)
-target_include_directories(skysweep_python PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_include_directories(skysweep_python PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 if(SKYSWEEP_WITH_TORCH)
   target_compile_definitions(skysweep_python PRIVATE SKYSWEEP_HAVE_TORCH=1)
   add_dependencies(skysweep_python skysweep_torch)
@@ -60,7 +60,7 @@ if(SKYSWEEP_BUILD_TESTS)
     set_tests_properties(python_${suite}_test PROPERTIES
       ENVIRONMENT "PYTHONPATH=${SKYSWEEP_PYTHON_DIR};SKYSWEEP_BINARY=$<TARGET_FILE:skysweep>;SKYSWEEP_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
       WORKING_DIRECTORY ${PROJECT_BINARY_DIR}
-      TIMEOUT 900)
+      TIMEOUT 300)  # minutes above their time on a loaded 2-core host: a hang fails fast
   endforeach()
   set_tests_properties(python_api_test PROPERTIES LABELS unit)
   set_tests_properties(python_distributed_test PROPERTIES LABELS slow)

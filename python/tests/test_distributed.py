@@ -1,19 +1,22 @@
 """skysweep.distributed on a LocalCluster of two worker processes over two small flights:
-byte-identical to `skysweep run`, a worker dying mid-task loses nothing, a re-run does nothing."""
+byte-identical to `skysweep run`, a worker dying mid-task loses nothing (its replacement is
+forked as `--local` forks its workers), a re-run does nothing and starts no cluster."""
 
+import functools
 import json
 import os
 import re
 import shutil
 import subprocess
 import sys
+import threading
 
 import pytest
 
 distributed = pytest.importorskip("distributed")
 
 import skysweep  # noqa: E402
-from skysweep.distributed import STATE_DIR, find_flights, run_flights  # noqa: E402
+from skysweep.distributed import STATE_DIR, find_flights, local_cluster, run_flights  # noqa: E402
 from conftest import skysweep_run, synth_flight  # noqa: E402
 
 FLIGHTS = ("north", "south")
@@ -36,23 +39,39 @@ def reference(flights, tmp_path_factory):
     return ref
 
 
+def _crash_once(marker):
+    """When this attempt claims `marker` (rename), its worker exits `delay` seconds (the file's
+    content) into the task."""
+    claimed = f"{marker}.claimed-{os.getpid()}"
+    try:
+        os.rename(marker, claimed)
+    except OSError:
+        return
+    with open(claimed) as f:
+        delay = float(f.read().strip() or 0)
+    threading.Timer(delay, lambda: os._exit(3)).start()
+
+
+def _arm_fault(marker):
+    """Runs in each worker (Client.run): every task first tries to claim the marker."""
+    import skysweep.distributed as d
+    d._TASK_HOOKS.append(functools.partial(_crash_once, marker))
+
+
 @pytest.fixture(scope="module")
 def fault_marker(tmp_path_factory):
-    # Armed before the workers start (they inherit the environment); claimed by one attempt.
-    path = tmp_path_factory.mktemp("fault") / "crash-once"
-    os.environ["SKYSWEEP_DISTRIBUTED_FAULT"] = str(path)
-    yield path
-    os.environ.pop("SKYSWEEP_DISTRIBUTED_FAULT", None)
+    return tmp_path_factory.mktemp("fault") / "crash-once"  # claimed by one attempt
 
 
 @pytest.fixture(scope="module")
 def client(fault_marker):
-    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                       dashboard_address=None)
-    c = distributed.Client(cluster)
-    yield c
-    c.close()
-    cluster.close()
+    # The cluster `--local 2` starts (workers forked from a fork server on Linux, so is the
+    # restart of a dead one).
+    with local_cluster(2, dashboard_address=None) as cluster:
+        c = distributed.Client(cluster)
+        c.run(_arm_fault, str(fault_marker))
+        yield c
+        c.close()
 
 
 def report_images(path):
@@ -119,9 +138,8 @@ def test_identical_to_skysweep_run_despite_a_dying_worker(client, flights, refer
     assert_same_as_reference(out, reference)
 
 
-def test_cli_local_cluster(flights, reference, tmp_path):
+def test_cli_local_cluster(flights, reference, tmp_path, monkeypatch):
     env = dict(os.environ)
-    env.pop("SKYSWEEP_DISTRIBUTED_FAULT", None)
     out = tmp_path / "cli"
     p = subprocess.run([sys.executable, "-m", "skysweep.distributed", "--local", "2",
                         str(flights / "north"), str(flights / "south"), "--out", str(out),
@@ -130,6 +148,16 @@ def test_cli_local_cluster(flights, reference, tmp_path):
     assert "6 key-frames (6 run, 0 already done)" in p.stdout
     assert "key-frames" in p.stderr  # the progress bar
     assert_same_as_reference(out, reference)
+    # Nothing left to do: no cluster is started and nothing is rewritten.
+    stamps = {p: os.stat(p).st_mtime_ns for p in out.rglob("*")}
+
+    def no_cluster(*args, **kwargs):
+        raise AssertionError("a cluster was started with nothing to do")
+
+    monkeypatch.setattr(skysweep.distributed, "local_cluster", no_cluster)
+    r = run_flights([flights], out, local=2, full=True, progress=False)
+    assert r.key_frames_run == 0 and r.key_frames_skipped == 6
+    assert {p: os.stat(p).st_mtime_ns for p in out.rglob("*")} == stamps
     bad = subprocess.run([sys.executable, "-m", "skysweep.distributed", "--local", "1",
                           str(tmp_path / "none"), "--out", str(out)], env=env,
                          capture_output=True, text=True, timeout=600)

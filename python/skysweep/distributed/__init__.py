@@ -18,11 +18,15 @@ key-frames of a flight are done, OUT/<flight>/summary.json and report.html are w
   another worker and the outputs are the same bytes.
 - Threads: each task's library threads = the host's cores / the Dask threads of the workers on
   that host (at least 1), so workers do not oversubscribe the cores.
-- The detector is loaded once per worker process (the library caches it per model).
+- The detector is loaded once per worker process (the library caches it per model); the client
+  only checks that the model is there, so it loads no LibTorch.
+- Start-up: the workers of a LocalCluster are forked from a fork server (Linux; `start_method`)
+  that has skysweep and Dask imported, and a re-run with nothing to do starts no cluster.
 
 Shared storage: the workers read the flights and write OUT at the same paths as the client.
 """
 
+import contextlib
 import json
 import os
 import shutil
@@ -36,6 +40,17 @@ import skysweep
 from .progress import ProgressBar
 
 STATE_DIR = ".skysweep-distributed"
+
+# How the worker processes of local_cluster() start. On Linux they are forked from a fork server:
+# a fresh interpreter, started once, that imports Dask, numpy and skysweep and holds no threads,
+# so each worker (and each replacement of a dead one) is up in a fraction of a second with those
+# imports done. Forking the client itself would be faster still but is unsafe: the client runs
+# the cluster's event-loop thread and may have run the library (TBB, OpenMP threads), whose
+# locks and thread pools a forked child inherits broken, and such a worker can hang.
+DEFAULT_START_METHOD = "forkserver" if sys.platform.startswith("linux") else "spawn"
+
+# What the fork server imports before it forks the workers.
+_FORKSERVER_PRELOAD = ("distributed", "dask", "numpy", "skysweep", "skysweep.distributed")
 
 # Fields of RunOptions a flight run may set (paths are per flight).
 _RUN_FIELDS = (
@@ -175,65 +190,68 @@ def _make_run_options(d, depth_json):
 
 # --- worker side ------------------------------------------------------------------------------
 
-_JOBS = {}  # per process: options key -> KeyFrameJob (the detector is cached by the library)
+# Per process: options key -> (KeyFrameJob, its lock); the detector is cached by the library. A
+# KeyFrameJob is not thread-safe: with several Dask threads per worker, the tasks of one job take
+# turns (its lock), those of different jobs run side by side.
+_JOBS = {}
 _JOBS_LOCK = threading.Lock()
 _MAX_JOBS = 8
 
 
 def _job(options, depth_json):
+    """The cached (KeyFrameJob, lock) of these options."""
     key = json.dumps([options, depth_json], sort_keys=True)
     with _JOBS_LOCK:
-        job = _JOBS.pop(key, None)
-        if job is None:
-            job = skysweep.KeyFrameJob(_make_run_options(options, depth_json))
-        _JOBS[key] = job  # most recently used last
+        entry = _JOBS.pop(key, None)
+        if entry is None:
+            entry = (skysweep.KeyFrameJob(_make_run_options(options, depth_json)),
+                     threading.Lock())
+        _JOBS[key] = entry  # most recently used last
         while len(_JOBS) > _MAX_JOBS:
             _JOBS.pop(next(iter(_JOBS)))
-    return job
+    return entry
 
 
-def _threads_here(threads_by_worker):
+def _worker_address():
+    """The address of the Dask worker running this task, or None outside one."""
     try:
         from distributed import get_worker
 
-        return threads_by_worker.get(get_worker().address, 1)
+        return get_worker().address
     except (ImportError, ValueError):
-        return 1
+        return None
 
 
-def _maybe_fault():
-    """Test hook: when $SKYSWEEP_DISTRIBUTED_FAULT names a file that this attempt manages to
-    claim (rename), the process exits `delay` seconds (the file's content) into the task."""
-    marker = os.environ.get("SKYSWEEP_DISTRIBUTED_FAULT")
-    if not marker:
-        return
-    claimed = f"{marker}.claimed-{os.getpid()}"
-    try:
-        os.rename(marker, claimed)
-    except OSError:
-        return
-    with open(claimed) as f:
-        delay = float(f.read().strip() or 0)
-    threading.Timer(delay, lambda: os._exit(3)).start()
+def _threads_here(threads_by_worker):
+    return threads_by_worker.get(_worker_address(), 1)
+
+
+# Functions every task calls first, in its worker. Empty in use: a seam for the tests, which
+# install one in the running workers with Client.run (a worker that replaces a dead one starts
+# without it).
+_TASK_HOOKS = []
 
 
 def run_key_frame(options, depth_json, index, threads_by_worker=None):
     """Dask task: process key-frame `index` of one flight (KeyFrameJob.run) and return its
-    record (summary JSON text, timings)."""
+    record (summary JSON text, timings) and the worker's address."""
     t0 = time.perf_counter()
     if threads_by_worker is not None and "num_threads" not in options:
         options = dict(options, num_threads=_threads_here(threads_by_worker))
-    job = _job(options, depth_json)
-    _maybe_fault()
-    t1, c1 = time.perf_counter(), time.thread_time()
-    summary = job.run(index)
-    t2, c2 = time.perf_counter(), time.thread_time()
+    job, lock = _job(options, depth_json)
+    for hook in _TASK_HOOKS:
+        hook()
+    with lock:
+        t1, c1 = time.perf_counter(), time.thread_time()
+        summary = job.run(index)
+        t2, c2 = time.perf_counter(), time.thread_time()
     return {
         "summary": summary,
         "compute_s": t2 - t1,
         "cpu_s": c2 - c1,  # this thread's CPU time (all of it with num_threads = 1)
         "task_s": t2 - t0,
         "pid": os.getpid(),
+        "worker": _worker_address(),
     }
 
 
@@ -248,17 +266,40 @@ def finish_flight(options, depth_json, summaries, total_s, threads_by_worker=Non
         if entry.startswith(".") and ".tmp-" in entry:
             shutil.rmtree(os.path.join(out_dir, entry), ignore_errors=True)
     opts = dict(options)
-    job = _job(opts, depth_json)
-    job.write_run_files(summaries, total_s)
+    job, lock = _job(opts, depth_json)
+    with lock:
+        job.write_run_files(summaries, total_s)
     return out_dir
 
 
 # --- client side ------------------------------------------------------------------------------
 
 
+def _planning_options(d, depth_json):
+    """RunOptions that list the key-frames of `d` (they depend only on the images and
+    key_every) without loading the detector: checks the model file the tasks will load and
+    turns detection off (the job validates the rest, which full=True leaves as it is)."""
+    o = _make_run_options(d, depth_json)
+    if o.full or o.rois_dir:
+        return o
+    if not skysweep.HAVE_TORCH:
+        raise RuntimeError("this skysweep was built without LibTorch (SKYSWEEP_WITH_TORCH=OFF): "
+                           "the detector is unavailable; full-image depth or RoI files need none")
+    model = o.model_path or skysweep.default_model_path()
+    if not model:
+        raise ValueError(
+            "model_path is required: no shipped detector model was found (see models/)")
+    if not os.path.isfile(model):
+        raise FileNotFoundError(f"{model}: cannot open model file")
+    o.full = True
+    o.compare_full = False
+    return o
+
+
 def plan_flights(flights, out_dir, rois_subdir="", **options):
     """Flights with their key-frames and the records of those already done."""
     out_dir = os.path.abspath(str(out_dir))
+    depth_json = options.get("depth_json", "")
     plans = []
     for name, path in find_flights(flights):
         f = Flight(
@@ -269,9 +310,7 @@ def plan_flights(flights, out_dir, rois_subdir="", **options):
             out_dir=os.path.join(out_dir, name),
             rois_dir=os.path.join(path, rois_subdir) if rois_subdir else "",
         )
-        job = skysweep.KeyFrameJob(
-            _make_run_options(_options_dict(f, options, None), options.get("depth_json", ""))
-        )
+        job = skysweep.KeyFrameJob(_planning_options(_options_dict(f, options, None), depth_json))
         for t in job.plan():
             k = KeyFrame(flight=name, name=t["name"], index=t["index"], out_subdir=t["out_subdir"])
             f.key_frames.append(k)
@@ -298,6 +337,67 @@ def _threads_by_worker(client):
     return out
 
 
+@contextlib.contextmanager
+def local_cluster(n_workers=1, threads_per_worker=1, dashboard_address=":8787", start_method=None):
+    """A LocalCluster of `n_workers` worker processes, each under a nanny that restarts it when
+    it dies, as run_flights(local=N) and `--local N` use it; closed when the block ends.
+    dashboard_address: Dask's dashboard (when bokeh is installed); None for none.
+
+    start_method: how the worker processes start ('forkserver', 'spawn' or 'fork'); the
+    default on Linux forks them from a fork server that has skysweep and Dask imported (a worker
+    is up in a fraction of a second) and spawns them elsewhere. 'fork' copies this process and is
+    safe only while it has run no library threads (TBB, OpenMP) and holds no locks. The method
+    stays in force while the block runs, so restarted workers start the same way.
+    """
+    import dask
+    from distributed import LocalCluster
+
+    method = start_method or DEFAULT_START_METHOD
+    with dask.config.set({"distributed.worker.multiprocessing-method": method}):
+        start_fork_server(method)
+        cluster = LocalCluster(
+            n_workers=int(n_workers),
+            threads_per_worker=threads_per_worker,
+            processes=True,
+            dashboard_address=dashboard_address,
+        )
+        try:
+            yield cluster
+        finally:
+            cluster.close()
+
+
+def start_fork_server(start_method=None):
+    """Starts the fork server of local_cluster's workers now, in the background, when they are
+    to be forked from one (the default on Linux): it imports Dask, numpy and skysweep while this
+    process goes on, so the workers fork from it at once when the cluster starts. Its modules are
+    fixed when it starts (once per process); Dask's own list would lack skysweep. No-op for the
+    other start methods or when the server runs."""
+    import multiprocessing
+    import multiprocessing.forkserver
+
+    if (start_method or DEFAULT_START_METHOD) != "forkserver":
+        return
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload([m for m in _FORKSERVER_PRELOAD if _importable(m)])
+    multiprocessing.forkserver.ensure_running()
+
+
+def _importable(module):
+    import importlib.util
+
+    return importlib.util.find_spec(module.split(".")[0]) is not None
+
+
+def _nothing_to_do(plans):
+    """True when every key-frame is done and every flight's run files are written."""
+    return all(
+        not f.todo() and _finished_matches(
+            _finished_path(os.path.dirname(f.out_dir), f.name), f)
+        for f in plans
+    )
+
+
 def run_flights(
     flights,
     out_dir,
@@ -309,6 +409,7 @@ def run_flights(
     depth=None,
     progress=True,
     dashboard_address=":8787",
+    start_method=None,
     **options,
 ):
     """Processes every key-frame of `flights` (flight folders or folders of them) into
@@ -319,10 +420,9 @@ def run_flights(
     detect_scale, compare_full, min_depth, max_depth, write_report; num_threads fixes the
     library threads per task instead of the automatic share). rois_subdir: RoI files in
     <flight>/<rois_subdir>/ instead of the detector. depth: DepthOptions or a dict of its fields.
-    Returns a RunReport.
+    dashboard_address and start_method: the LocalCluster of `local` (see local_cluster). Starts
+    no cluster when there is nothing to do. Returns a RunReport.
     """
-    from distributed import Client, LocalCluster
-
     if depth is not None and not isinstance(depth, skysweep.DepthOptions):
         depth = skysweep.DepthOptions(**depth)
     depth_json = depth.to_json() if depth is not None else ""
@@ -340,29 +440,30 @@ def run_flights(
     total = sum(len(f.key_frames) for f in plans)
     skipped = sum(len(f.done) for f in plans)
 
-    own_cluster = own_client = None
-    if client is None:
-        if scheduler:
-            client = own_client = Client(scheduler)
-        else:
-            own_cluster = LocalCluster(
-                n_workers=int(local or 1),
-                threads_per_worker=threads_per_worker,
-                processes=True,
-                dashboard_address=dashboard_address,
-            )
-            client = own_client = Client(own_cluster)
-        if progress and client.dashboard_link:
-            print(f"Dask dashboard: {client.dashboard_link}", file=sys.stderr)
-    try:
+    if client is None and _nothing_to_do(plans):
+        return RunReport(
+            flights=[f.name for f in plans], key_frames_total=total, key_frames_run=0,
+            key_frames_skipped=skipped, wall_s=time.perf_counter() - t_start, compute_s=0.0,
+            cpu_s=0.0, task_s=0.0, retried=0, plan_s=plan_s,
+        )
+    if client is None and not scheduler:
+        start_fork_server(start_method)  # its imports overlap Dask's import and scheduler start
+    from distributed import Client
+
+    with contextlib.ExitStack() as own:
+        if client is None:
+            if scheduler:
+                client = Client(scheduler)
+            else:
+                cluster = own.enter_context(local_cluster(
+                    local or 1, threads_per_worker, dashboard_address, start_method))
+                client = Client(cluster)
+            own.callback(client.close)  # before the cluster closes
+            if progress and client.dashboard_link:
+                print(f"Dask dashboard: {client.dashboard_link}", file=sys.stderr)
         report = _run(client, plans, depth_json, options, total, skipped, t_start, progress)
         report.plan_s = plan_s
         return report
-    finally:
-        if own_client is not None:
-            own_client.close()
-        if own_cluster is not None:
-            own_cluster.close()
 
 
 def _run(client, plans, depth_json, options, total, skipped, t_start, progress):
@@ -386,7 +487,7 @@ def _run(client, plans, depth_json, options, total, skipped, t_start, progress):
     pending_finish = {f.name for f in plans}
     ran = {f.name for f in plans if f.todo()}
 
-    def maybe_finish(f):
+    def maybe_finish(f, worker=None):
         if f.name not in pending_finish or f.todo():
             return
         pending_finish.discard(f.name)
@@ -396,8 +497,10 @@ def _run(client, plans, depth_json, options, total, skipped, t_start, progress):
         summaries = [f.done[k.out_subdir]["summary"] for k in f.key_frames]
         total_s = time.perf_counter() - t_start
         opts = _options_dict(f, options, None)
+        # On the worker of the flight's last key-frame, whose job and detector are loaded.
         fut = client.submit(finish_flight, opts, depth_json, summaries, total_s, threads,
-                            pure=False)
+                            pure=False, workers=[worker] if worker else None,
+                            allow_other_workers=True)
         finish.append((fut, f, marker))
 
     for f in plans:
@@ -414,6 +517,7 @@ def _run(client, plans, depth_json, options, total, skipped, t_start, progress):
             failures.append(f"{f.name}/{k.name}: {e}")
             pending_finish.discard(f.name)
             continue
+        worker = rec.pop("worker", None)
         rec["name"] = k.name
         _write_atomically(_record_path(out_root, f.name, k.out_subdir), json.dumps(rec))
         f.done[k.out_subdir] = rec
@@ -422,7 +526,7 @@ def _run(client, plans, depth_json, options, total, skipped, t_start, progress):
         task_s += rec["task_s"]
         done += 1
         bar.update(done, f"{f.name}/{k.out_subdir}")
-        maybe_finish(by_name[f.name])
+        maybe_finish(by_name[f.name], worker)
         t_last = time.perf_counter()
     for fut, f, marker in finish:
         fut.result()

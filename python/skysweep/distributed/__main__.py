@@ -5,6 +5,7 @@ DIR/<flight>/. A re-run skips the key-frames that are done.
 """
 
 import argparse
+import os
 import sys
 
 import skysweep
@@ -23,6 +24,9 @@ def main(argv=None):
     p.add_argument("flights", nargs="+", help="flight folders (sparse/ + images/) or folders of them")
     p.add_argument("--out", required=True, help="output folder; each flight goes to OUT/<flight>/")
     p.add_argument("--threads-per-worker", type=int, default=1, help="--local: Dask threads per worker")
+    p.add_argument("--start-method", choices=("fork", "spawn", "forkserver"), default=None,
+                   help="--local: how worker processes start "
+                        "(default: forkserver on Linux, else spawn)")
     p.add_argument("--threads-per-task", type=int, default=0,
                    help="library threads per key-frame; 0 = the host's cores / its Dask threads")
     p.add_argument("--model", default="", help="detector model (default: the shipped model)")
@@ -66,7 +70,7 @@ def main(argv=None):
         r = run_flights(
             a.flights, a.out, scheduler=a.scheduler, local=a.local,
             threads_per_worker=a.threads_per_worker, rois_subdir=a.rois_subdir, depth=depth,
-            progress=not a.no_progress, **options,
+            progress=not a.no_progress, start_method=a.start_method, **options,
         )
     except (ValueError, OSError, RuntimeError) as e:
         print(f"skysweep.distributed: {e}", file=sys.stderr)
@@ -81,4 +85,9 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    code = main()
+    # Everything is written and the cluster is closed: leave without the interpreter's teardown
+    # of the Dask and skysweep modules, which alone takes longer than starting the workers.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
