@@ -203,7 +203,9 @@ TEST(CliTest, DetectorCommandsWithoutTheLibTorchModuleGiveOneLine) {
       EXPECT_EQ(r.code, 1) << args;
       EXPECT_EQ(r.ErrLines(), 1) << args << ": " << r.err;
       const bool without_torch = r.err.find("built without LibTorch") != std::string::npos;
-      if (!without_torch) EXPECT_THAT(r.err, HasSubstr(module)) << args;
+      if (!without_torch) {
+        EXPECT_THAT(r.err, HasSubstr(module)) << args;
+      }
     }
   }
 }
@@ -417,6 +419,31 @@ TEST(CliTest, WriteLimitEndsTheRunCleanlyAndResumeCompletesIt) {
   EXPECT_THAT(
       inverted.err,
       HasSubstr("depth.refine is false but was true in the interrupted run: cannot resume"));
+}
+
+// The coarse-to-fine sweep is the default (--coarse-to-fine says so explicitly); --exact-sweep
+// matches every plane at full resolution and gives other depth maps.
+TEST(CliTest, ExactSweepFlagTurnsTheDefaultCoarseToFineSweepOff) {
+  TempDir tmp;
+  const Result synth = RunSkysweep(
+      "synth flight --seed 3 --frames 5 --width 384 --height 216 "
+      "--out '" +
+      tmp / "f" + "'");
+  ASSERT_EQ(synth.code, 0) << synth.err;
+  // 192x108 coarse pass, 64 planes: above coarse_min_size and band_planes.
+  auto run = [&](const std::string& out, const std::string& flags) {
+    const Result r = RunSkysweep(
+        "run --sparse '" + tmp / "f/sparse" + "' --images '" + tmp / "f/images" + "' --out '" +
+        tmp / out + "' --full --scale 1 --planes 64 --outputs depth --no-report " + flags);
+    EXPECT_EQ(r.code, 0) << r.err;
+    return DepthMaps(tmp.path() / out);
+  };
+  const auto by_default = run("default", "");
+  ASSERT_EQ(by_default.size(), 1u);
+  EXPECT_EQ(run("c2f", "--coarse-to-fine"), by_default);
+  const auto exact = run("exact", "--exact-sweep");
+  ASSERT_EQ(exact.size(), 1u);
+  EXPECT_NE(exact.begin()->second, by_default.begin()->second);
 }
 
 // One writer per output folder; a killed writer leaves no stale lock.

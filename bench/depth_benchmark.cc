@@ -1,5 +1,6 @@
-// End-to-end benchmark of the depth engine at 960x540, 128 planes, 5 views: full image (exact and
-// coarse-to-fine sweep), selective with RoIs covering 10%, 25% and 50%, and in the same run, in a
+// End-to-end benchmark of the depth engine at 960x540, 128 planes, 5 views: full image
+// (coarse-to-fine sweep, the default, and the exact sweep), selective with RoIs covering 10%, 25%
+// and 50% (default sweep), and in the same run, in a
 // child process with a fresh heap, on the same reference image OpenCV StereoSGBM MODE_HH and
 // MODE_SGBM with 128 disparities (the peer). Prints the median time per stage, total, first runs,
 // Mpixel-planes/s, peak RSS and the ratios against the targets.
@@ -246,12 +247,13 @@ void RunPeerInChild(int argc, char** argv) {
 
 // The engine's benchmarks, in the order they run.
 void RegisterDepthBenchmarks() {
-  benchmark::RegisterBenchmark("depth/full", BM_Depth, std::string("full"), 0, 1, false)
+  // The default sweep (coarse-to-fine) and the exact one (--exact-sweep).
+  benchmark::RegisterBenchmark("depth/full", BM_Depth, std::string("full"), 0, 1, true)
       ->Unit(benchmark::kMillisecond)
       ->Iterations(5)
       ->UseRealTime();
-  benchmark::RegisterBenchmark("depth/full_coarse_to_fine", BM_Depth, std::string("full_c2f"), 0, 1,
-                               true)
+  benchmark::RegisterBenchmark("depth/full_exact_sweep", BM_Depth, std::string("full_exact"), 0, 1,
+                               false)
       ->Unit(benchmark::kMillisecond)
       ->Iterations(5)
       ->UseRealTime();
@@ -269,7 +271,7 @@ void RegisterDepthBenchmarks() {
       ->UseRealTime();
   // After the RSS-measured runs: its 4x matching Census is larger.
   benchmark::RegisterBenchmark("depth/full_upsampled2x", BM_Depth, std::string("full_up2"), 0, 2,
-                               false)
+                               true)
       ->Unit(benchmark::kMillisecond)
       ->Iterations(5)
       ->UseRealTime();
@@ -282,32 +284,24 @@ void PrintSummary() {
     auto it = m.find(k);
     return it == m.end() ? 0.0 : it->second;
   };
-  const double full = get("full"), hh = get("hh"), sgbm = get("sgbm"), c2f = get("full_c2f");
+  const double full = get("full"), hh = get("hh"), sgbm = get("sgbm"), exact = get("full_exact");
   std::printf("\nsummary (%dx%d, %d planes, 5 views, %d threads, simd %s; medians):\n", kWidth,
               kHeight, kPlanes, ResolveNumThreads(0), depth::ActiveSimdLevel());
-  if (full > 0 && hh > 0) {
+  // One line pair per sweep: steady state against the peer's, the first run of a fresh engine
+  // against its own steady state and the peer's first call.
+  auto print_sweep = [&](const char* name, const std::string& label, double steady) {
+    std::printf("  %-34s %7.1f ms = %.3f x StereoSGBM MODE_HH (%.1f ms)  [target <= 0.5]\n", name,
+                steady, steady / hh, hh);
+    std::printf("  %-34s = %.3f x StereoSGBM MODE_SGBM (%.1f ms)\n", "", steady / sgbm, sgbm);
+    const double first = get(label + "_first");
     std::printf(
-        "  full           %8.1f ms   = %.3f x StereoSGBM MODE_HH (%.1f ms)  [target <= 0.5]\n",
-        full, full / hh, hh);
-    std::printf("                              = %.3f x StereoSGBM MODE_SGBM (%.1f ms)\n",
-                full / sgbm, sgbm);
-    std::printf(
-        "  full, first run of a fresh engine %8.1f ms = %.3f x steady state  [target <= 1.3]\n",
-        get("full_first"), get("full_first") / full);
-    std::printf(
-        "                              = %.3f x StereoSGBM MODE_HH's first call (%.1f ms)  "
-        "[target <= 0.75]\n",
-        get("full_first") / get("hh_first"), get("hh_first"));
-  }
-  if (c2f > 0 && hh > 0) {
-    std::printf("  full, coarse_to_fine %8.1f ms = %.3f x StereoSGBM MODE_HH  [target <= 0.5]\n",
-                c2f, c2f / hh);
-    std::printf(
-        "                       first run %.1f ms = %.3f x steady state  [target <= 1.3], "
-        "%.3f x MODE_HH's first call  [target <= 0.75]\n",
-        get("full_c2f_first"), get("full_c2f_first") / c2f,
-        get("full_c2f_first") / get("hh_first"));
-  }
+        "  %-34s %7.1f ms = %.3f x steady state  [target <= 1.3], %.3f x MODE_HH's first call "
+        "(%.1f ms)  [target <= 0.75]\n",
+        "  first run of a fresh engine", first, first / steady, first / get("hh_first"),
+        get("hh_first"));
+  };
+  if (full > 0 && hh > 0) print_sweep("full (coarse-to-fine, the default)", "full", full);
+  if (exact > 0 && hh > 0) print_sweep("full, exact sweep (--exact-sweep)", "full_exact", exact);
   if (get("full_up2") > 0 && full > 0) {
     std::printf("  full, matching_upsampling 2: %8.1f ms = %.3f x full\n", get("full_up2"),
                 get("full_up2") / full);

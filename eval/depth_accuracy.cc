@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <iterator>
@@ -39,6 +40,17 @@ using namespace skysweep;
 nlohmann::json& ExtraOptions() {
   static nlohmann::json extra = nlohmann::json::object();
   return extra;
+}
+
+// --flight-seeds / --flight-scale: the synthetic flights rendered (seed 7 is the one the defaults
+// were chosen on; others are held out) and their processing scale.
+struct FlightSetup {
+  std::vector<std::uint64_t> seeds{7};
+  double scale = 1.0;
+};
+FlightSetup& FlightSettings() {
+  static FlightSetup setup;
+  return setup;
 }
 
 // Sampling of the matching images (depth_options.h): nearest, bilinear costs, 2x upsampling; or
@@ -170,13 +182,13 @@ struct Flight {
   ImageU8 building;                     // 1 = building pixel of a box, eroded 2 px
 };
 
-Flight MakeFlight() {
+Flight MakeFlight(std::uint64_t seed) {
   Flight f;
   synth::FlightOptions o;
   o.frames = 5;
   o.width = 960;
   o.height = 540;
-  f.frames = synth::RenderFlight(o, 7);
+  f.frames = synth::RenderFlight(o, seed);
   const synth::RenderedFrame& ref = f.frames[2];
   f.bundle = synth::FrameBundle(f.frames, 2);
   for (int y = 12; y < ref.depth.height(); y += 24)
@@ -207,28 +219,36 @@ Flight MakeFlight() {
   return f;
 }
 
-void EvalFlightRun(const Flight& f, bool per_roi, const Sampling& sampling) {
+// full: the whole image as one domain (no RoIs), as `--full` runs it; else the boxes as RoIs,
+// with or without their own plane ranges (per_roi).
+void EvalFlightRun(const Flight& f, bool full, bool per_roi, const Sampling& sampling) {
   const synth::RenderedFrame& ref = f.frames[2];
   depth::DepthOptions o;
-  o.scale = 1.0;
+  o.scale = FlightSettings().scale;
   const depth::DepthRange range = depth::DepthRangeFromPoints(ref.camera, f.points);
   o.min_depth = range.min_depth;
   o.max_depth = range.max_depth;
   o.per_roi_planes = per_roi;
   sampling.Apply(&o);
+  const std::vector<Roi> rois = full ? std::vector<Roi>{} : f.rois;
   const std::vector<depth::DepthRange> roi_ranges =
-      depth::RoiDepthRangesFromPoints(ref.camera, f.rois, f.points);
+      depth::RoiDepthRangesFromPoints(ref.camera, rois, f.points);
   Timer timer;
-  const depth::DepthResult r = depth::EstimateDepth(f.bundle, f.rois, o, roi_ranges);
+  const depth::DepthResult r = depth::EstimateDepth(f.bundle, rois, o, roi_ranges);
   const double ms = timer.ElapsedMs();
   long long n = 0, w05 = 0, w1 = 0;
   std::vector<std::pair<float, bool>> ranked;
   std::vector<double> rel;
-  for (int y = 0; y < ref.depth.height(); ++y) {
-    for (int x = 0; x < ref.depth.width(); ++x) {
-      if (!f.building(x, y)) continue;
+  // The result is at the processing scale: each of its pixels is scored against the ground-truth
+  // pixel under its centre.
+  const double to_full = double(ref.depth.width()) / r.depth.width();
+  for (int y = 0; y < r.depth.height(); ++y) {
+    for (int x = 0; x < r.depth.width(); ++x) {
+      const int gx = std::min(int((x + 0.5) * to_full), ref.depth.width() - 1);
+      const int gy = std::min(int((y + 0.5) * to_full), ref.depth.height() - 1);
+      if (!f.building(gx, gy)) continue;
       ++n;
-      const double g = ref.depth(x, y), z = r.depth(x, y);
+      const double g = ref.depth(gx, gy), z = r.depth(x, y);
       const double e = z > 0 ? std::abs(z - g) / g : 1e9;
       w05 += e <= 0.005;
       w1 += e <= 0.01;
@@ -248,13 +268,16 @@ void EvalFlightRun(const Flight& f, bool per_roi, const Sampling& sampling) {
     mean_step += s.inverse_depth_step / r.roi_sweeps.size();
   }
   std::printf(
-      "  per_roi_planes %-3s sampling %-11s  within 0.5 %% %.3f [target >= 0.85]  within 1 %% %.3f "
+      "  %-19s sampling %-11s  within 0.5 %% %.3f [target >= 0.85]  within 1 %% %.3f "
       "[target >= "
       "0.95]  median rel. error %.4f  (%lld building px, %d/%zu RoIs with their own range, mean "
       "inverse-depth step %.3g 1/m; image step %.3g; %.0f ms one-shot)\n",
-      per_roi ? "on" : "off", sampling.name, double(w05) / n, double(w1) / n, rel[rel.size() / 2],
-      n, own, r.roi_sweeps.size(), mean_step,
-      (1 / o.min_depth - 1 / o.max_depth) / (o.TotalPlanes() - 1), ms);
+      full      ? "full image"
+      : per_roi ? "RoIs, own planes"
+                : "RoIs",
+      sampling.name, double(w05) / n, double(w1) / n, rel[rel.size() / 2], n, own,
+      r.roi_sweeps.size(), mean_step, (1 / o.min_depth - 1 / o.max_depth) / (o.TotalPlanes() - 1),
+      ms);
   std::printf(
       "                      within 1 %% of the most confident 50 %% of building px: %.3f\n",
       double(good_half) / (ranked.size() / 2));
@@ -268,12 +291,15 @@ void EvalFlightRun(const Flight& f, bool per_roi, const Sampling& sampling) {
 }
 
 void EvalFlight(const Sampling* samplings, std::size_t count) {
-  const Flight f = MakeFlight();
-  std::printf("synthetic flight 960x540 seed 7, ref frame 2, GT boxes (%zu), scale 1:\n",
-              f.rois.size());
-  for (std::size_t i = 0; i < count; ++i) {
-    EvalFlightRun(f, false, samplings[i]);
-    EvalFlightRun(f, true, samplings[i]);
+  for (const std::uint64_t seed : FlightSettings().seeds) {
+    const Flight f = MakeFlight(seed);
+    std::printf("synthetic flight 960x540 seed %llu, ref frame 2, GT boxes (%zu), scale %g:\n",
+                static_cast<unsigned long long>(seed), f.rois.size(), FlightSettings().scale);
+    for (std::size_t i = 0; i < count; ++i) {
+      EvalFlightRun(f, true, false, samplings[i]);
+      EvalFlightRun(f, false, false, samplings[i]);
+      EvalFlightRun(f, false, true, samplings[i]);
+    }
   }
 }
 
@@ -282,21 +308,36 @@ void EvalFlight(const Sampling* samplings, std::size_t count) {
 // depth_accuracy_eval            the three samplings of the matching images
 // depth_accuracy_eval --presets  the depth presets fast, balanced, accurate (DepthQuality)
 // ... --options JSON             depth options set on top, e.g. '{"coarse_to_fine": false}'
+// ... --flight-seeds 7,31,57     the synthetic flights (default 7; other seeds are held out)
+// ... --flight-scale 0.5         their processing scale (default 1; the CLI's default is 0.5)
+// ... --flights-only             no Tsukuba
 int main(int argc, char** argv) {
-  bool presets = false;
+  bool presets = false, tsukuba = true;
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--presets") == 0) {
       presets = true;
     } else if (std::strcmp(argv[i], "--options") == 0 && i + 1 < argc) {
       ExtraOptions() = nlohmann::json::parse(argv[++i]);
+    } else if (std::strcmp(argv[i], "--flight-seeds") == 0 && i + 1 < argc) {
+      FlightSettings().seeds.clear();
+      for (char* p = argv[++i]; *p;) {
+        FlightSettings().seeds.push_back(std::strtoull(p, &p, 10));
+        if (*p == ',') ++p;
+      }
+    } else if (std::strcmp(argv[i], "--flight-scale") == 0 && i + 1 < argc) {
+      FlightSettings().scale = std::atof(argv[++i]);
+    } else if (std::strcmp(argv[i], "--flights-only") == 0) {
+      tsukuba = false;
     } else {
-      std::fprintf(stderr, "usage: depth_accuracy_eval [--presets] [--options JSON]\n");
+      std::fprintf(stderr,
+                   "usage: depth_accuracy_eval [--presets] [--options JSON] [--flight-seeds "
+                   "LIST] [--flight-scale S] [--flights-only]\n");
       return 2;
     }
   }
   const Sampling* samplings = presets ? kPresets : kSamplings;
   const std::size_t count = presets ? std::size(kPresets) : std::size(kSamplings);
-  for (std::size_t i = 0; i < count; ++i) EvalTsukuba(samplings[i]);
+  for (std::size_t i = 0; tsukuba && i < count; ++i) EvalTsukuba(samplings[i]);
   EvalFlight(samplings, count);
   return 0;
 }

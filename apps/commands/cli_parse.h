@@ -104,9 +104,10 @@ inline void AddDepthFlags(CLI::App& app, depth::DepthOptions* options, int* num_
           ->capture_default_str();
   flags->bilinear_option = app.add_flag("--bilinear-sampling", options->bilinear_sampling,
                                         "interpolate the view costs bilinearly between pixels");
-  app.add_flag("--coarse-to-fine", options->coarse_to_fine,
+  app.add_flag("--coarse-to-fine,!--exact-sweep", options->coarse_to_fine,
                "sweep all planes at half resolution, then only a band of planes per pixel at "
-               "full resolution (~1.6x faster at 960x540, 128 planes; docs/depth.md)");
+               "full resolution (the default: ~1.6x faster at 960x540, 128 planes); "
+               "--exact-sweep matches every plane at full resolution (docs/depth.md)");
   app.add_option("--band-planes", options->band_planes,
                  "--coarse-to-fine: narrowest band (a multiple of 16)")
       ->capture_default_str();

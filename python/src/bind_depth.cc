@@ -177,7 +177,8 @@ void BindDepthOptionsFields(py::class_<depth::DepthOptions>& o) {
       .def_readwrite("matching_upsampling", &depth::DepthOptions::matching_upsampling,
                      "1 or 2: matching images upsampled before Census (half-pixel samples)")
       .def_readwrite("coarse_to_fine", &depth::DepthOptions::coarse_to_fine,
-                     "half-resolution sweep of all planes, then a band of planes per pixel")
+                     "half-resolution sweep of all planes, then a band of planes per pixel (the "
+                     "default); False = the exact sweep, every plane at full resolution")
       .def_readwrite("band_planes", &depth::DepthOptions::band_planes,
                      "coarse_to_fine: narrowest band, a multiple of 16")
       .def_readwrite("max_band_planes", &depth::DepthOptions::max_band_planes,

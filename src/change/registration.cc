@@ -168,6 +168,12 @@ RegistrationResult RefineRegistration(const CityModel& model,
   }
   double final_cost = 0;
   result.points = residuals(Rp, tp, nullptr, nullptr, &result.median_after_m, &final_cost);
+  if (result.median_after_m > result.median_before_m) {  // not better where it counts: keep it
+    Rp = Matrix3d::Identity();
+    tp = Vector3d::Zero();
+    result.points = residuals(Rp, tp, nullptr, nullptr, &result.median_after_m, &final_cost);
+    result.refined = false;
+  }
   // The model moves by the inverse motion: X' = Rp^T (X - tp).
   CityTransform t = model.transform;
   t.rotation = Rp.transpose() * model.transform.rotation;

@@ -35,6 +35,8 @@ double BadRate(const cv::Mat& disp2, const cv::Mat& gt_gray, double* coverage = 
   return static_cast<double>(bad) / total;
 }
 
+// The default (coarse-to-fine) sweep and the exact one both beat StereoSGBM MODE_HH, and the
+// default loses at most 10 % relative bad-1 against the exact sweep.
 TEST(DepthTsukubaTest, BetterThanStereoSgbmHhOnWidestPair) {
   if (!std::filesystem::exists(testing::TsukubaGroundTruthPath())) {
     GTEST_SKIP() << "shared data " << testing::TsukubaDir() << " is absent";
@@ -42,19 +44,28 @@ TEST(DepthTsukubaTest, BetterThanStereoSgbmHhOnWidestPair) {
   const cv::Mat gt = cv::imread(testing::TsukubaGroundTruthPath(), cv::IMREAD_GRAYSCALE);
   ASSERT_FALSE(gt.empty());
   const testing::OwnedBundle b = testing::TsukubaBundle();
+  DepthOptions exact_options = testing::TsukubaOptions();
+  ASSERT_TRUE(exact_options.coarse_to_fine);  // the default
+  exact_options.coarse_to_fine = false;
   const DepthResult r = EstimateDepth(b.bundle, {}, testing::TsukubaOptions());
+  const DepthResult exact = EstimateDepth(b.bundle, {}, exact_options);
   const cv::Mat ours = testing::TsukubaWidestPairDisparity(r.depth);
+  const cv::Mat ours_exact = testing::TsukubaWidestPairDisparity(exact.depth);
   const cv::Mat peer = testing::TsukubaStereoSgbmDisparity();
 
-  double cov_ours = 0, cov_peer = 0;
+  double cov_ours = 0, cov_exact = 0, cov_peer = 0;
   const double bad_ours = BadRate(ours, gt, &cov_ours);
+  const double bad_exact = BadRate(ours_exact, gt, &cov_exact);
   const double bad_peer = BadRate(peer, gt, &cov_peer);
   std::printf(
       "tsukuba bad-pixel rate (>1 px of col3-col5 disparity, missing = bad): skysweep %.4f "
-      "(coverage %.3f), StereoSGBM MODE_HH %.4f (coverage %.3f)\n",
-      bad_ours, cov_ours, bad_peer, cov_peer);
+      "(coverage %.3f), exact sweep %.4f (coverage %.3f), StereoSGBM MODE_HH %.4f (coverage "
+      "%.3f)\n",
+      bad_ours, cov_ours, bad_exact, cov_exact, bad_peer, cov_peer);
+  EXPECT_LT(bad_exact, bad_peer);
+  EXPECT_LT(bad_exact, 0.15);  // measured 0.123; a broken engine is far above this
   EXPECT_LT(bad_ours, bad_peer);
-  EXPECT_LT(bad_ours, 0.15);  // measured 0.123; a broken engine is far above this
+  EXPECT_LE(bad_ours, 1.10 * bad_exact);  // measured 0.130
 }
 
 }  // namespace

@@ -14,8 +14,8 @@
 
 namespace skysweep::detect {
 
-using ::skysweep::internal::JsonGet;
 using ::skysweep::internal::JsonValue;
+using ::skysweep::internal::ReadMember;
 
 std::string_view ToString(BackboneType type) {
   switch (type) {
@@ -221,12 +221,6 @@ namespace {
 
 // Reads one key of a detector config into `c`; `field` names it in range errors ("file: key").
 using ConfigReader = void (*)(DetectorConfig& c, const nlohmann::json& v, const std::string& field);
-
-// A member read as JsonGet of its own type (range-checked numbers, nlohmann for the rest).
-template <auto kMember>
-void ReadMember(DetectorConfig& c, const nlohmann::json& v, const std::string& field) {
-  c.*kMember = JsonGet<std::remove_reference_t<decltype(c.*kMember)>>(v, field);
-}
 
 void ReadBackbone(DetectorConfig& c, const nlohmann::json& v, const std::string&) {
   c.backbone = BackboneTypeFromString(v.get<std::string>());

@@ -14,6 +14,7 @@
 namespace skysweep::detect {
 
 using ::skysweep::internal::JsonGet;
+using ::skysweep::internal::ReadMember;
 
 std::string_view ToString(DatasetType type) {
   switch (type) {
@@ -267,13 +268,6 @@ namespace {
 // `source` is the file, for the nested model and data sets.
 using TrainReader = void (*)(TrainOptions& o, const nlohmann::json& v, const std::string& field,
                              const std::string& source);
-
-// A member read as JsonGet of its own type (range-checked numbers, nlohmann for the rest).
-template <auto kMember>
-void ReadMember(TrainOptions& o, const nlohmann::json& v, const std::string& field,
-                const std::string&) {
-  o.*kMember = JsonGet<std::remove_reference_t<decltype(o.*kMember)>>(v, field);
-}
 
 void ReadModel(TrainOptions& o, const nlohmann::json& v, const std::string&,
                const std::string& source) {

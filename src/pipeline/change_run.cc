@@ -137,10 +137,17 @@ change::CityModel RefineRegistrationPass(const RunFolder& in, const ChangeRunOpt
            {"median_residual_after_m", r.median_after_m},
            {"translation_change_m",
             {r.translation_change.x(), r.translation_change.y(), r.translation_change.z()}},
-           {"rotation_change_deg", r.rotation_change_deg}};
-  SKYSWEEP_LOG(kInfo) << "change: registration refined on " << r.points << " points: median "
-                      << r.median_before_m << " -> " << r.median_after_m << " m, moved "
-                      << r.translation_change.norm() << " m / " << r.rotation_change_deg << " deg";
+           {"rotation_change_deg", r.rotation_change_deg},
+           {"refined", r.refined}};
+  if (r.refined) {
+    SKYSWEEP_LOG(kInfo) << "change: registration refined on " << r.points << " points: median "
+                        << r.median_before_m << " -> " << r.median_after_m << " m, moved "
+                        << r.translation_change.norm() << " m / " << r.rotation_change_deg
+                        << " deg";
+  } else {
+    SKYSWEEP_LOG(kInfo) << "change: registration kept: no refinement lowers the median residual ("
+                        << r.median_before_m << " m on " << r.points << " points)";
+  }
   return refined;
 }
 

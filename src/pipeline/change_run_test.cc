@@ -172,12 +172,14 @@ TEST_F(ChangeRunTest, LabelsMatchTheGroundTruth) {
   ASSERT_EQ(again.buildings.size(), result["buildings"].size());
   for (std::size_t i = 0; i < again.buildings.size(); ++i) {
     const std::string label = result["buildings"][i]["label"];
-    if (label == "demolished" || label == "height_changed")
+    if (label == "demolished" || label == "height_changed") {
       EXPECT_EQ(change::ToString(again.buildings[i].label), label) << again.buildings[i].id;
+    }
   }
   EXPECT_EQ(again.new_buildings.size(), result["new"].size());
 
-  // With a correct registration the refinement keeps it (within the depth's own error).
+  // With a correct registration the refinement keeps it (within the depth's own error): the
+  // median residual does not grow, the transform moves by less than the depth error.
   c.refine_registration = true;
   AnalyseRunFolder(c);
   const json refined = ReadJson(root_ / "out" / "changes.json");

@@ -38,11 +38,15 @@ struct RegistrationResult {
   int points = 0;           // points used in the last iteration
   // Median |point-to-plane residual| of the used points before and after.
   double median_before_m = 0, median_after_m = 0;
+  // False when the Huber-optimal motion did not lower the median residual (a registration that
+  // is right already, within the depth's own error): the given transform is kept.
+  bool refined = true;
   Vector3d translation_change = Vector3d::Zero();  // of the model, sequence frame, metres
   double rotation_change_deg = 0;
 };
 
-// Refines model.transform so that the points lie on their buildings. Throws InputError with
+// Refines model.transform so that the points lie on their buildings: minimises their Huber cost
+// and keeps the result only when it lowers the median residual too. Throws InputError with
 // fewer than 50 usable points.
 RegistrationResult RefineRegistration(const CityModel& model,
                                       const std::vector<BuildingPoint>& points,

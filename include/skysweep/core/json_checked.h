@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <string>
 #include <string_view>
 #include <tuple>
 #include <type_traits>
@@ -95,6 +96,16 @@ T JsonValue(const nlohmann::json& j, const char* key, const T& fallback) {
   const auto it = j.find(key);
   if (it == j.end()) return fallback;
   return JsonGet<T>(*it, key);
+}
+
+// One entry of a table of JSON key readers: the member kMember of the struct read as JsonGet of
+// its own type; `field` names it in range errors. Further arguments of the table's reader type
+// (a source file name, say) are accepted and unused, so one template serves every table:
+//   constexpr std::pair<std::string_view, void (*)(Opts&, const json&, const std::string&)>
+//       kReaders[] = {{"threads", ReadMember<&Opts::threads>}};
+template <auto kMember, typename Struct, typename... Unused>
+void ReadMember(Struct& s, const nlohmann::json& v, const std::string& field, const Unused&...) {
+  s.*kMember = JsonGet<std::remove_reference_t<decltype(s.*kMember)>>(v, field);
 }
 
 // Throws InputError naming the first key of the object `j` that `known` lacks; `known` is the

@@ -87,10 +87,11 @@ struct DepthOptions {
   // set, then at full resolution only a band of consecutive planes per pixel around its coarse
   // depth, matched and aggregated by a band-limited SGM (src/depth/coarse_to_fine.h). A band spans
   // the coarse depths of the pixel's neighbourhood, band_planes wide at least (smooth surfaces)
-  // and max_band_planes at most (depth edges, ambiguous coarse costs). Off = every plane at full
-  // resolution (the paper's scheme, the reference). Runs the exact sweep when the total plane
-  // count is not above band_planes. Accuracy and time of both: docs/depth.md.
-  bool coarse_to_fine = false;
+  // and max_band_planes at most (depth edges, ambiguous coarse costs). Off = the exact sweep,
+  // every plane at full resolution (the paper's scheme, the reference and the oracle of the
+  // tests). Runs the exact sweep when the total plane count is not above band_planes, and in SGM
+  // domains below coarse_min_size. Accuracy and time of both: docs/depth.md.
+  bool coarse_to_fine = true;
   // Narrowest and widest band, multiples of 16, 16 <= band_planes <= max_band_planes <= 512.
   int band_planes = 16;
   int max_band_planes = 64;
