@@ -20,11 +20,20 @@ for alt in 50 70 90 60 80 100 55 75; do
   [ -d $D/flight3_$i ] || $B synth flight --seed $((2000 + i)) --frames 13 --width 768 --height 432 \
     --altitude $alt --off-nadir $tilt --speed 6 --heading $((i * 40)) --out $D/flight3_$i >/dev/null
 done
-# 3. fine-tuning (models/building_mobilenetv3_v3_train.json), resumable: the checkpoint committed in
-#    models/v3_training/ (in 20 MB parts) continues when build-detect/v3 has none (a fresh clone)
-C=models/v3_training/checkpoint.pt.part00
-if [ ! -f build-detect/v3/checkpoint.pt ] && [ -f $C ]; then
-  mkdir -p build-detect/v3 && cat models/v3_training/checkpoint.pt.part* > build-detect/v3/checkpoint.pt
-  [ -f models/v3_training/train_log.txt ] && cp models/v3_training/train_log.txt build-detect/v3/
-fi
+# 3. fine-tuning from the v2 model (models/building_mobilenetv3_v3_train.json: init_model
+#    models/building_mobilenetv3_v2.skym), resumable from build-detect/v3/checkpoint.pt
 $B train --config models/building_mobilenetv3_v3_train.json --resume --time-limit "${TIME_LIMIT:-0}"
+M=build-detect/v3/building_mobilenetv3.skym
+grep -q "^trained 12000 iterations\|after 12000 iterations" build-detect/v3/train_log.txt 2>/dev/null || exit 0
+# 4. evaluation against the v2 model, on the held-out sets (synthetic val of other scene seeds,
+#    Inria BR quadrant, EPFL rooftop test split), and selective depth on two synthetic flights
+for m in models/building_mobilenetv3_v2.skym $M; do
+  t=$(basename $m .skym)
+  $B eval-detect --model $m --coco $D/synth3/val/annotations.json --images $D/synth3/val/images \
+    --out build-detect/eval/$t/synth --title "$t synth val"
+  $B eval-detect --model $m --dataset models/inria_val_br.json --out build-detect/eval/$t/inria
+  $B eval-detect --model $m --dataset models/epfl_test.json --out build-detect/eval/$t/epfl
+  for seed in 11 12; do python3 bench/selective_pays.py --seed $seed build -- --model $m; done
+done
+# 5. shipping: cp $M models/building_mobilenetv3.skym (and its log to
+#    models/building_mobilenetv3_v3_train_log.txt) when the figures above are better
