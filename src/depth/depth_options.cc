@@ -251,12 +251,7 @@ void from_json(const nlohmann::json& j, RoiSweep& s) {
 std::string ToJsonString(const DepthOptions& o) { return nlohmann::json(o).dump(2); }
 
 DepthOptions DepthOptionsFromJsonString(const std::string& text) {
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::exception& ex) {
-    SKYSWEEP_FAIL() << "depth options: invalid JSON: " << ex.what();
-  }
+  const nlohmann::json j = ::skysweep::internal::ParseJson(text, "depth options");
   DepthOptions o;
   from_json(j, o);
   return o;

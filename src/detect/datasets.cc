@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "skysweep/core/error.h"
+#include "skysweep/core/json_checked.h"
 #include "skysweep/io/image_io.h"
 
 namespace skysweep::detect {
@@ -24,12 +25,7 @@ namespace {
 std::string ReadText(const std::string& path) { return ReadFileToString(path); }
 
 nlohmann::json ReadJson(const std::string& path) {
-  const std::string text = ReadText(path);
-  try {
-    return nlohmann::json::parse(text);
-  } catch (const nlohmann::json::exception& e) {  // parse_error, or out_of_range for 1e999
-    SKYSWEEP_FAIL() << path << ": invalid JSON: " << e.what();
-  }
+  return ::skysweep::internal::ParseJson(ReadText(path), path);
 }
 
 bool Wanted(const std::vector<std::string>& filter, const std::string& name) {

@@ -15,6 +15,7 @@
 namespace skysweep::detect {
 
 using ::skysweep::internal::JsonValue;
+using ::skysweep::internal::ParseJson;
 using ::skysweep::internal::ReadMember;
 
 std::string_view ToString(BackboneType type) {
@@ -275,12 +276,7 @@ constexpr std::pair<std::string_view, ConfigReader> kConfigReaders[] = {
 }  // namespace
 
 DetectorConfig DetectorConfig::FromJson(const std::string& text, const std::string& source) {
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::exception& e) {
-    SKYSWEEP_FAIL() << source << ": invalid JSON: " << e.what();
-  }
+  const nlohmann::json j = ParseJson(text, source);
   SKYSWEEP_REQUIRE(j.is_object()) << source << ": detector config must be a JSON object";
   DetectorConfig c;
   try {

@@ -14,6 +14,7 @@
 #include <unordered_set>
 
 #include "skysweep/core/error.h"
+#include "skysweep/core/json_checked.h"
 #include "skysweep/io/image_io.h"
 
 namespace skysweep::detect {
@@ -23,12 +24,7 @@ namespace {
 using Json = nlohmann::json;
 
 Json ReadJsonFile(const std::string& path) {
-  const std::string text = ReadFileToString(path, "TF.js model file");
-  try {
-    return Json::parse(text);
-  } catch (const Json::parse_error& e) {
-    SKYSWEEP_FAIL() << path << ": invalid JSON: " << e.what();
-  }
+  return ::skysweep::internal::ParseJson(ReadFileToString(path, "TF.js model file"), path);
 }
 
 // How one weight's elements are stored in the shard bytes.

@@ -14,6 +14,7 @@
 namespace skysweep::detect {
 
 using ::skysweep::internal::JsonGet;
+using ::skysweep::internal::ParseJson;
 using ::skysweep::internal::ReadMember;
 
 std::string_view ToString(DatasetType type) {
@@ -158,12 +159,7 @@ DatasetSpec SpecFromJson(const nlohmann::json& j, const std::string& where) {
 }  // namespace
 
 DatasetSpec DatasetSpecFromJson(const std::string& text, const std::string& source) {
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::exception& e) {
-    SKYSWEEP_FAIL() << source << ": invalid JSON: " << e.what();
-  }
+  const nlohmann::json j = ParseJson(text, source);
   SKYSWEEP_REQUIRE(j.is_object()) << source << ": a data set must be a JSON object";
   try {
     const DatasetSpec d = SpecFromJson(j, source);
@@ -315,12 +311,7 @@ constexpr std::pair<std::string_view, TrainReader> kTrainReaders[] = {
 }  // namespace
 
 TrainOptions TrainOptions::FromJson(const std::string& text, const std::string& source) {
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::exception& e) {
-    SKYSWEEP_FAIL() << source << ": invalid JSON: " << e.what();
-  }
+  const nlohmann::json j = ParseJson(text, source);
   SKYSWEEP_REQUIRE(j.is_object()) << source << ": training config must be a JSON object";
   TrainOptions o;
   try {

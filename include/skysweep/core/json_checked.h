@@ -98,6 +98,16 @@ T JsonValue(const nlohmann::json& j, const char* key, const T& fallback) {
   return JsonGet<T>(*it, key);
 }
 
+// nlohmann::json::parse(text), its errors (bad syntax, or out_of_range for a number such as 1e999)
+// as an InputError "<source>: invalid JSON: <what>".
+inline nlohmann::json ParseJson(const std::string& text, std::string_view source) {
+  try {
+    return nlohmann::json::parse(text);
+  } catch (const nlohmann::json::exception& e) {
+    SKYSWEEP_FAIL() << source << ": invalid JSON: " << e.what();
+  }
+}
+
 // One entry of a table of JSON key readers: the member kMember of the struct read as JsonGet of
 // its own type; `field` names it in range errors. Further arguments of the table's reader type
 // (a source file name, say) are accepted and unused, so one template serves every table:
