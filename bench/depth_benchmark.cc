@@ -328,8 +328,12 @@ int main(int argc, char** argv) {
   // The program's allocator policy for both sides (core/allocator.h): the peer allocates its
   // buffers per call and is fair only with the same thresholds (SKYSWEEP_MALLOC=system: defaults).
   const AllocatorPolicy policy = skysweep::TuneAllocator();
-  std::printf("allocator: %s\n", policy.tuned ? "tuned (core/allocator.h), both sides"
-                                              : ("glibc defaults: " + policy.reason).c_str());
+  if (policy.tuned) {
+    std::printf("allocator: tuned (core/allocator.h), heap huge pages %.0f MB, both sides\n",
+                policy.heap_huge_page_bytes / 1048576.0);
+  } else {
+    std::printf("allocator: glibc defaults: %s\n", policy.reason.c_str());
+  }
   RunPeerInChild(argc, argv);
   // The engine's runs; peak RSS after them is the engine's own (the peer ran in the child).
   RegisterDepthBenchmarks();

@@ -23,8 +23,9 @@ import subprocess
 import sys
 import time
 
+# core/allocator.h's policy as glibc tunables: thresholds, top pad, one arena, huge-page heap.
 TUNABLES = ("glibc.malloc.mmap_threshold=33554432:glibc.malloc.trim_threshold=1073741824:"
-            "glibc.malloc.top_pad=67108864")
+            "glibc.malloc.top_pad=268435456:glibc.malloc.arena_max=1:glibc.malloc.hugetlb=1")
 SIZES = {"model_size": (432, 768), "full_size": (540, 960)}
 
 

@@ -22,9 +22,11 @@ PYBIND11_MODULE(_skysweep, m) {
         py::dict d;
         d["tuned"] = policy.tuned;
         d["reason"] = policy.reason;
+        d["heap_huge_page_bytes"] = policy.heap_huge_page_bytes;
         return d;
       },
-      "Whether importing skysweep raised glibc's malloc thresholds (and why not, when not); "
+      "Whether importing skysweep raised glibc's malloc thresholds (and why not, when not) and how "
+      "much of the heap it advised as transparent huge pages; "
       "set SKYSWEEP_MALLOC=system before the import to keep glibc's defaults.");
   py::register_exception_translator([](std::exception_ptr p) {
     try {

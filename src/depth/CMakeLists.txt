@@ -1,7 +1,7 @@
 # module depth: selective multi-view plane-sweep depth engine.
 skysweep_add_library(depth
   SOURCES census.cc census_avx2.cc census_avx512.cc cost.cc cost_avx2.cc cost_avx512.cc sgm.cc sgm_avx2.cc sgm_avx512.cc
-          wta.cc wta_avx2.cc median.cc median_avx2.cc simd.cc preprocess.cc domains.cc line_mask.cc
+          wta.cc wta_avx2.cc median.cc median_avx2.cc simd.cc preprocess.cc domains.cc line_mask.cc line_segments.cc
           warp_table.cc depth_conversion.cc depth_options.cc coarse_to_fine.cc sgm_band_avx2.cc
           depth_engine.cc
   DEPS skysweep::core nlohmann_json::nlohmann_json
@@ -31,6 +31,11 @@ skysweep_add_test(depth_engine_test
   SOURCES depth_engine_test.cc
   DEPS skysweep::depth nlohmann_json::nlohmann_json
   LABELS unit)
+# LSD against OpenCV's detector on the shared data's images.
+skysweep_add_test(line_segments_test
+  SOURCES line_segments_test.cc
+  DEPS skysweep::depth opencv_imgproc opencv_imgcodecs
+  LABELS data)
 skysweep_add_test(depth_tsukuba_test
   SOURCES depth_tsukuba_test.cc
   DEPS skysweep::depth opencv_calib3d opencv_imgcodecs

@@ -511,12 +511,14 @@ TEST(DepthOptionsTest, QualityPresets) {
   EXPECT_EQ(o.matching_upsampling, 2);
   EXPECT_TRUE(o.bilinear_sampling);
   EXPECT_EQ(o.TotalPlanes(), 128);
+  EXPECT_EQ(o.max_band_planes, 128);
   EXPECT_EQ(o.scale, 1.0);
   EXPECT_EQ(o.p1, 7);
   ApplyQuality(DepthQuality::kFast, &o);
   EXPECT_EQ(o.TotalPlanes(), 64);
   EXPECT_EQ(o.matching_upsampling, 1);
   EXPECT_FALSE(o.bilinear_sampling);
+  EXPECT_EQ(o.max_band_planes, 64);
   DepthOptions balanced;
   ApplyQuality(DepthQuality::kBalanced, &balanced);
   EXPECT_EQ(ToJsonString(balanced), ToJsonString(DepthOptions{}));  // the defaults

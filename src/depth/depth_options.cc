@@ -156,6 +156,8 @@ void ApplyQuality(DepthQuality quality, DepthOptions* options) {
   options->plane_sets = {PlaneSet{{0, 0, -1}, quality == DepthQuality::kFast ? 64 : 128}};
   options->matching_upsampling = accurate ? 2 : 1;
   options->bilinear_sampling = accurate;
+  // Coarse-to-fine: where the coarse winner is ambiguous the accurate band spans every plane.
+  options->max_band_planes = accurate ? 128 : 64;
 }
 
 void from_json(const nlohmann::json& j, DepthOptions& o) {

@@ -119,7 +119,9 @@ struct CostFixture {
   std::array<Image<std::uint64_t>, 5> census;
   WarpTable table;
   CostInput in;
-  CostFixture(int w, int h, int planes, std::uint32_t seed) {
+  // shift_x / shift_y: pixels per plane the samples move along x / y (the epipolar direction).
+  CostFixture(int w, int h, int planes, std::uint32_t seed, float shift_x = 0.4f,
+              float shift_y = 0.0f) {
     std::mt19937_64 rng(seed);
     const int sizes[5][2] = {{w, h}, {w + 3, h - 1}, {w, h}, {w - 2, h + 1}, {w + 1, h}};
     for (int i = 0; i < 5; ++i) {
@@ -136,10 +138,11 @@ struct CostFixture {
       table.height[v] = sizes[v + 1][1];
       for (int k = 0; k < 9; ++k) table.h[v][k].resize(padded);
       for (int p = 0; p < padded; ++p) {
-        const float shift = (v < 2 ? -1.0f : 1.0f) * (v == 0 || v == 3 ? 2.0f : 1.0f) * 0.4f * p;
-        const float hm[9] = {1 + jitter(rng),     jitter(rng),         shift,
-                             jitter(rng),         1 + jitter(rng),     0.3f * jitter(rng) * p,
-                             1e-4f * jitter(rng), 1e-4f * jitter(rng), 1};
+        const float side = (v < 2 ? -1.0f : 1.0f) * (v == 0 || v == 3 ? 2.0f : 1.0f) * p;
+        const float hm[9] = {
+            1 + jitter(rng),     jitter(rng),         shift_x * side,
+            jitter(rng),         1 + jitter(rng),     shift_y * side + 0.3f * jitter(rng) * p,
+            1e-4f * jitter(rng), 1e-4f * jitter(rng), 1};
         for (int k = 0; k < 9; ++k) table.h[v][k][p] = hm[k];
       }
     }
@@ -222,6 +225,23 @@ TEST(CostTest, OptimizedMatchesReferenceOddSizes) {
     (void)missing;
     EXPECT_GT(outside, 0);  // the fixture does create out-of-image samples
     ASSERT_NO_FATAL_FAILURE(CheckOptimizedCost(f.in, rect, ref, planes));
+  }
+}
+
+// The AVX-512 kernel fetches the 16 samples of a block from a window of 16 consecutive
+// descriptors where they fit (nearly horizontal epipolar lines) and gathers them otherwise
+// (steep lines, long steps, blocks at the end of the descriptor array): every case against the
+// reference.
+TEST(CostTest, OptimizedMatchesReferenceAlongAnyEpipolarDirection) {
+  const float shifts[][2] = {{0.05f, 0.0f}, {0.4f, 0.0f}, {1.3f, 0.0f},
+                             {0.0f, 0.7f},  {0.3f, 0.3f}, {0.9f, 0.05f}};
+  for (const auto& s : shifts) {
+    CostFixture f(61, 23, 48, 11, s[0], s[1]);
+    const PixelRect rect{0, 0, 61, 23};
+    std::vector<std::uint8_t> ref(static_cast<std::size_t>(rect.area()) * 48);
+    CostVolumeReference(f.in, rect, ref.data());
+    ASSERT_NO_FATAL_FAILURE(CheckOptimizedCost(f.in, rect, ref, 48))
+        << "shift " << s[0] << ", " << s[1];
   }
 }
 

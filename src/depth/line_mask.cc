@@ -5,6 +5,7 @@
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 
+#include "line_segments.h"
 #include "skysweep/core/error.h"
 #include "skysweep/core/logging.h"
 
@@ -20,21 +21,17 @@ void LineMask(ImageView<const std::uint8_t> gray, const PixelRect& rect, double 
   const int y0 = std::max(0, rect.y0 - kLineMaskMargin);
   const int x1 = std::min(gray.width, rect.x1 + kLineMaskMargin);
   const int y1 = std::min(gray.height, rect.y1 + kLineMaskMargin);
-  const cv::Mat image(gray.height, gray.width, CV_8UC1, const_cast<std::uint8_t*>(gray.data),
-                      static_cast<std::size_t>(gray.stride));
-  const cv::Mat crop = image(cv::Rect(x0, y0, x1 - x0, y1 - y0)).clone();
-  cv::Ptr<cv::LineSegmentDetector> lsd = cv::createLineSegmentDetector(cv::LSD_REFINE_STD);
-  std::vector<cv::Vec4f> lines;
-  lsd->detect(crop, lines);
+  const ImageView<const std::uint8_t> crop(gray.Row(y0) + x0, x1 - x0, y1 - y0, 1, gray.stride);
+  const std::vector<LineSegment> lines = DetectLineSegments(crop);
   // Segment coordinates are in the crop's pixel-index frame (centre of pixel i at i).
   cv::Mat m(rect.height(), rect.width(), CV_8UC1, mask->data());
   const cv::Point shift(x0 - rect.x0, y0 - rect.y0);
   int used = 0;
-  for (const cv::Vec4f& l : lines) {
-    const double length = std::hypot(l[2] - l[0], l[3] - l[1]);
+  for (const LineSegment& l : lines) {
+    const double length = std::hypot(l.x2 - l.x1, l.y2 - l.y1);
     if (length < min_length) continue;
-    cv::line(m, cv::Point(cvRound(l[0]), cvRound(l[1])) + shift,
-             cv::Point(cvRound(l[2]), cvRound(l[3])) + shift, cv::Scalar(255), line_width,
+    cv::line(m, cv::Point(cvRound(l.x1), cvRound(l.y1)) + shift,
+             cv::Point(cvRound(l.x2), cvRound(l.y2)) + shift, cv::Scalar(255), line_width,
              cv::LINE_8);
     ++used;
   }

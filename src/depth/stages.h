@@ -128,32 +128,41 @@ void SgmReference(const std::uint8_t* cost, int width, int height, int num_plane
 
 // Growable scratch array without value-initialisation (no zeroing pass over hundreds of MB; every
 // element is written before it is read). Grows on demand, never shrinks.
-// The mapping is advised as transparent huge pages (where the kernel offers them) and then
-// populated in one call (MADV_POPULATE_WRITE; touching a byte per page where the kernel lacks
-// it): a first run pays a few hundred 2 MiB faults instead of one page fault per 4 KiB (tens of
-// thousands for the cost and SGM volumes). Sizes are rounded up to whole 2 MiB pages so the
-// kernel can align the mapping for them.
+// It reserves address space for twice what is asked (whole 2 MiB pages, so the kernel can align
+// the mapping for them), advises it as transparent huge pages (where the kernel offers them) and
+// populates only the elements asked for so far, in one call per growth (MADV_POPULATE_WRITE;
+// touching a byte per page where the kernel lacks it). A first run thus pays a few hundred 2 MiB
+// faults instead of one fault per 4 KiB, and a request that grows within the reservation (the
+// coarse pass's volume, then the larger band volume) keeps the pages it already has.
 template <typename T>
 class ScratchArray {
  public:
   T* Get(std::size_t n) {
-    if (n > size_) {
-      constexpr std::size_t kHugePage = std::size_t{2} << 20;
-      const std::size_t bytes = (n * sizeof(T) + kHugePage - 1) / kHugePage * kHugePage;
-      void* p = mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
-      SKYSWEEP_CHECK(p != MAP_FAILED) << "cannot allocate " << bytes << " bytes of depth scratch";
-#ifdef MADV_HUGEPAGE
-      madvise(p, bytes, MADV_HUGEPAGE);
-#endif
-      Populate(static_cast<char*>(p), bytes);
-      data_ = std::unique_ptr<T, Unmap>(static_cast<T*>(p), Unmap{bytes});
-      size_ = bytes / sizeof(T);
+    const std::size_t bytes = RoundUpToHugePage(n * sizeof(T));
+    if (bytes > reserved_) Reserve(2 * bytes);
+    if (bytes > populated_) {
+      Populate(reinterpret_cast<char*>(data_.get()) + populated_, bytes - populated_);
+      populated_ = bytes;
     }
     return data_.get();
   }
-  std::size_t size() const { return size_; }
+  std::size_t size() const { return populated_ / sizeof(T); }
 
  private:
+  static constexpr std::size_t kHugePage = std::size_t{2} << 20;
+  static std::size_t RoundUpToHugePage(std::size_t bytes) {
+    return (bytes + kHugePage - 1) / kHugePage * kHugePage;
+  }
+  void Reserve(std::size_t bytes) {
+    void* p = mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    SKYSWEEP_CHECK(p != MAP_FAILED) << "cannot allocate " << bytes << " bytes of depth scratch";
+#ifdef MADV_HUGEPAGE
+    madvise(p, bytes, MADV_HUGEPAGE);
+#endif
+    data_ = std::unique_ptr<T, Unmap>(static_cast<T*>(p), Unmap{bytes});
+    reserved_ = bytes;
+    populated_ = 0;
+  }
   static void Populate(char* p, std::size_t bytes) {
 #ifdef MADV_POPULATE_WRITE
     if (madvise(p, bytes, MADV_POPULATE_WRITE) == 0) return;
@@ -165,7 +174,7 @@ class ScratchArray {
     void operator()(T* p) const { munmap(p, bytes); }
   };
   std::unique_ptr<T, Unmap> data_;
-  std::size_t size_ = 0;
+  std::size_t reserved_ = 0, populated_ = 0;
 };
 
 // Optimized SGM: scratch for the path buffers (a few rows per path group) is owned by the caller

@@ -124,7 +124,8 @@ struct DepthOptions {
 // Their accuracy and time, measured, are in docs/depth.md.
 //   fast      64 fronto-parallel planes (half the cost volume), nearest sampling
 //   balanced  128 planes, nearest sampling (the defaults)
-//   accurate  128 planes, matching_upsampling 2 and bilinear_sampling (sub-pixel matching)
+//   accurate  128 planes, matching_upsampling 2 and bilinear_sampling (sub-pixel matching),
+//             max_band_planes 128 (fast and balanced: 64)
 enum class DepthQuality { kFast, kBalanced, kAccurate };
 const char* ToString(DepthQuality quality);
 std::optional<DepthQuality> DepthQualityFromString(const std::string& name);
