@@ -26,6 +26,11 @@ int ResolveNumThreads(int num_threads) {
 
 void ParallelFor(int begin, int end, int grain, int num_threads,
                  const std::function<void(int, int)>& fn) {
+  ParallelFor(begin, end, grain, num_threads, fn, {});
+}
+
+void ParallelFor(int begin, int end, int grain, int num_threads,
+                 const std::function<void(int, int)>& fn, const std::function<void()>& until_free) {
   if (end <= begin) return;
   grain = std::max(1, grain);
   const int num_chunks = (end - begin + grain - 1) / grain;
@@ -38,7 +43,14 @@ void ParallelFor(int begin, int end, int grain, int num_threads,
   std::atomic<int> next{0};
   std::exception_ptr error;
   std::mutex error_mutex;
-  auto worker = [&] {
+  auto worker = [&](bool late) {
+    if (late && until_free) {
+      try {
+        until_free();
+      } catch (...) {
+        return;  // the caller's own wait reports the failure
+      }
+    }
     for (;;) {
       const int c = next.fetch_add(1);
       if (c >= num_chunks) return;
@@ -53,8 +65,8 @@ void ParallelFor(int begin, int end, int grain, int num_threads,
   };
   std::vector<std::thread> pool;
   pool.reserve(threads - 1);
-  for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
-  worker();
+  for (int t = 1; t < threads; ++t) pool.emplace_back(worker, true);
+  worker(false);
   for (auto& t : pool) t.join();
   if (error) std::rethrow_exception(error);
 }

@@ -5,6 +5,7 @@
 #include <atomic>
 #include <numeric>
 #include <stdexcept>
+#include <thread>
 #include <vector>
 
 namespace skysweep {
@@ -33,6 +34,33 @@ TEST(ParallelTest, PropagatesExceptions) {
                              if (b == 37) throw std::runtime_error("boom");
                            }),
                std::runtime_error);
+}
+
+// Late workers: the caller starts alone; the others wait in until_free (here until the caller
+// has done some chunks) and take what is left. Every index once, same chunks; a throwing
+// until_free only keeps its worker out.
+TEST(ParallelTest, LateWorkersJoinWhenFreeAndCoverTheRest) {
+  for (int threads : {1, 2, 4}) {
+    std::vector<int> hits(997, 0);
+    std::atomic<int> done{0}, waits{0};
+    ParallelFor(
+        0, 997, 8, threads,
+        [&](int b, int e) {
+          for (int i = b; i < e; ++i) hits[i]++;
+          done.fetch_add(1);
+        },
+        [&] {
+          waits.fetch_add(1);
+          while (done.load() < 10) std::this_thread::yield();
+        });
+    for (int i = 0; i < 997; ++i) EXPECT_EQ(hits[i], 1) << i;
+    EXPECT_EQ(waits.load(), threads - 1);
+  }
+  std::vector<int> hits(100, 0);
+  ParallelFor(
+      0, 100, 1, 3, [&](int b, int) { hits[b]++; },
+      [] { throw std::runtime_error("core never frees"); });
+  for (int h : hits) EXPECT_EQ(h, 1);
 }
 
 TEST(ParallelTest, EmptyRangeDoesNothing) {

@@ -31,10 +31,15 @@ static inline void CensusRows(ImageView<const std::uint8_t> gray, ImageView<std:
       int yy = y + (r - kRy) * dilation;
       yy = yy < 0 ? 0 : (yy > h - 1 ? h - 1 : yy);
       const std::uint8_t* src = gray.Row(yy);
-      for (int i = 0; i < w + 2 * rx; ++i) {
-        int xx = x0 + i - rx;
-        xx = xx < 0 ? 0 : (xx > last ? last : xx);
-        ext[r][i] = src[xx];
+      // The columns inside the image as one copy, the clamped ones around it one by one.
+      const int n = w + 2 * rx, first = x0 - rx;
+      const int in0 = first < 0 ? -first : 0;
+      const int in1 = first + n - 1 > last ? last - first + 1 : n;
+      for (int i = 0; i < in0; ++i) ext[r][i] = src[0];
+      if (in1 > in0) __builtin_memcpy(ext[r] + in0, src + first + in0, in1 - in0);
+      for (int i = in1 > in0 ? in1 : in0; i < n; ++i) {
+        const int xx = first + i;
+        ext[r][i] = src[xx < 0 ? 0 : (xx > last ? last : xx)];
       }
     }
     // The 62 comparison bits in 8 bytes per pixel, 8 window offsets per byte (the first offset

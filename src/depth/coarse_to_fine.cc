@@ -61,6 +61,16 @@ float CoarseToFineIndex::operator()(float coarse_index) const {
 
 namespace {
 int RoundUpTo16(int n) { return (n + 15) / 16 * 16; }
+// std::ceil / std::lround of a float without the library calls (the baseline build has no
+// SSE4.1 rounding); exact, as double holds v + 0.5 exactly.
+int Ceil(float v) {
+  const int i = static_cast<int>(v);
+  return i + (static_cast<float>(i) < v);
+}
+int RoundHalfAway(float v) {
+  const double d = v;
+  return d >= 0 ? static_cast<int>(d + 0.5) : -static_cast<int>(-d + 0.5);
+}
 }  // namespace
 
 void MakePlaneBands(ImageView<const float> coarse_index, ImageView<const float> coarse_confidence,
@@ -73,28 +83,33 @@ void MakePlaneBands(ImageView<const float> coarse_index, ImageView<const float> 
                  coarse_confidence.height == coarse_index.height)
       << "plane bands: coarse map sizes";
   const int cw = coarse_rect.width(), ch = coarse_rect.height();
-  // The fine-index winner of every coarse cell, then per cell its band (3x3 rule).
-  std::vector<float> fine(static_cast<std::size_t>(cw) * ch);
-  for (int y = 0; y < ch; ++y)
-    for (int x = 0; x < cw; ++x)
-      fine[static_cast<std::size_t>(y) * cw + x] = to_fine(coarse_index(x, y));
+  const std::size_t cells = static_cast<std::size_t>(cw) * ch;
+  // The fine-index winner of every coarse cell, and its 3x3 minimum and maximum (borders
+  // clamped), separably: first along each row, then across rows.
+  std::vector<float> fine(cells), row_lo(cells), row_hi(cells);
+  for (int y = 0; y < ch; ++y) {
+    float* f = fine.data() + static_cast<std::size_t>(y) * cw;
+    for (int x = 0; x < cw; ++x) f[x] = to_fine(coarse_index(x, y));
+    float* lo = row_lo.data() + static_cast<std::size_t>(y) * cw;
+    float* hi = row_hi.data() + static_cast<std::size_t>(y) * cw;
+    for (int x = 0; x < cw; ++x) {
+      const float a = f[x > 0 ? x - 1 : 0], b = f[x], c = f[x + 1 < cw ? x + 1 : cw - 1];
+      lo[x] = std::min(a, std::min(b, c));
+      hi[x] = std::max(a, std::max(b, c));
+    }
+  }
   const int max_planes = std::min(limits.max_planes, num_planes);
   const int min_planes = std::min(limits.min_planes, max_planes);
-  std::vector<std::uint16_t> cell_first(fine.size()), cell_count(fine.size());
+  std::vector<std::uint16_t> cell_first(cells), cell_count(cells);
   for (int y = 0; y < ch; ++y) {
+    const std::size_t r = static_cast<std::size_t>(y) * cw;
+    const std::size_t up = static_cast<std::size_t>(y > 0 ? y - 1 : 0) * cw;
+    const std::size_t down = static_cast<std::size_t>(y + 1 < ch ? y + 1 : ch - 1) * cw;
     for (int x = 0; x < cw; ++x) {
-      const float own = fine[static_cast<std::size_t>(y) * cw + x];
-      float lo = own, hi = own;
-      for (int dy = -1; dy <= 1; ++dy) {
-        const int yy = std::clamp(y + dy, 0, ch - 1);
-        for (int dx = -1; dx <= 1; ++dx) {
-          const float v = fine[static_cast<std::size_t>(yy) * cw + std::clamp(x + dx, 0, cw - 1)];
-          lo = std::min(lo, v);
-          hi = std::max(hi, v);
-        }
-      }
-      const int span = static_cast<int>(std::ceil(hi)) - static_cast<int>(std::floor(lo)) + 1 +
-                       2 * limits.margin;
+      const float own = fine[r + x];
+      const float lo = std::min(row_lo[up + x], std::min(row_lo[r + x], row_lo[down + x]));
+      const float hi = std::max(row_hi[up + x], std::max(row_hi[r + x], row_hi[down + x]));
+      const int span = Ceil(hi) - static_cast<int>(lo) + 1 + 2 * limits.margin;  // lo >= 0
       int count = RoundUpTo16(std::max(span, min_planes));
       float centre = 0.5f * (lo + hi);
       if (coarse_confidence(x, y) < limits.ambiguous_confidence) count = max_planes;
@@ -103,24 +118,29 @@ void MakePlaneBands(ImageView<const float> coarse_index, ImageView<const float> 
         if (span > max_planes) centre = own;
       }
       count = std::min(count, num_planes);
-      const int first =
-          static_cast<int>(std::lround(centre - 0.5f * static_cast<float>(count - 1)));
-      cell_first[static_cast<std::size_t>(y) * cw + x] =
-          static_cast<std::uint16_t>(std::clamp(first, 0, num_planes - count));
-      cell_count[static_cast<std::size_t>(y) * cw + x] = static_cast<std::uint16_t>(count);
+      const int first = RoundHalfAway(centre - 0.5f * static_cast<float>(count - 1));
+      cell_first[r + x] = static_cast<std::uint16_t>(std::clamp(first, 0, num_planes - count));
+      cell_count[r + x] = static_cast<std::uint16_t>(count);
     }
   }
-  const std::size_t n = static_cast<std::size_t>(rect.width()) * rect.height();
+  // Every pixel takes the band of its coarse cell (x / 2, y / 2, clamped into the coarse rect).
+  const int w = rect.width();
+  const std::size_t n = static_cast<std::size_t>(w) * rect.height();
   bands->first.resize(n);
   bands->count.resize(n);
+  std::vector<int> cell_of_column(w);
+  for (int x = rect.x0; x < rect.x1; ++x)
+    cell_of_column[x - rect.x0] = std::clamp(x / 2 - coarse_rect.x0, 0, cw - 1);
   for (int y = rect.y0; y < rect.y1; ++y) {
-    const int cy = std::clamp(y / 2 - coarse_rect.y0, 0, ch - 1);
-    const std::size_t row = static_cast<std::size_t>(y - rect.y0) * rect.width();
-    for (int x = rect.x0; x < rect.x1; ++x) {
-      const std::size_t cell =
-          static_cast<std::size_t>(cy) * cw + std::clamp(x / 2 - coarse_rect.x0, 0, cw - 1);
-      bands->first[row + x - rect.x0] = cell_first[cell];
-      bands->count[row + x - rect.x0] = cell_count[cell];
+    const std::size_t cell_row =
+        static_cast<std::size_t>(std::clamp(y / 2 - coarse_rect.y0, 0, ch - 1)) * cw;
+    const std::uint16_t* cf = cell_first.data() + cell_row;
+    const std::uint16_t* cc = cell_count.data() + cell_row;
+    std::uint16_t* first = bands->first.data() + static_cast<std::size_t>(y - rect.y0) * w;
+    std::uint16_t* count = bands->count.data() + static_cast<std::size_t>(y - rect.y0) * w;
+    for (int i = 0; i < w; ++i) {
+      first[i] = cf[cell_of_column[i]];
+      count[i] = cc[cell_of_column[i]];
     }
   }
   bands->Pack();

@@ -67,10 +67,11 @@ void CostVolumeReference(const CostInput& in, const PixelRect& rect, std::uint8_
 }
 
 // Bilinear sampling runs the AVX2 kernel on AVX-512 CPUs too.
-void CostVolume(const CostInput& in, const PixelRect& rect, std::uint8_t* cost, int num_threads) {
+void CostVolume(const CostInput& in, const PixelRect& rect, std::uint8_t* cost, int num_threads,
+                const std::function<void()>& until_free) {
   CheckInput(in, rect);
   const int level = SimdLevel();
-  ParallelFor(rect.y0, rect.y1, 4, num_threads, [&](int y0, int y1) {
+  const auto rows = [&](int y0, int y1) {
     if (level >= 2 && !in.bilinear) {
       CostRowsAvx512(in, rect, y0, y1, cost);
     } else if (level >= 1) {
@@ -78,7 +79,8 @@ void CostVolume(const CostInput& in, const PixelRect& rect, std::uint8_t* cost, 
     } else {
       CostRowsScalar(in, rect, y0, y1, cost);
     }
-  });
+  };
+  ParallelFor(rect.y0, rect.y1, 4, num_threads, rows, until_free);
 }
 
 }  // namespace skysweep::depth

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "skysweep/core/error.h"
+#include "skysweep/core/parallel.h"
 
 namespace skysweep::depth {
 namespace {
@@ -36,20 +37,23 @@ std::vector<double> InverseDistances(const std::vector<SweepPlane>& planes) {
 void DomainPlaneIndexToDepth(const Camera& reference, const std::vector<SweepPlane>& planes,
                              double min_confidence, const PixelRect& rect,
                              ImageView<const float> plane_index, ImageView<const float> confidence,
-                             ImageView<float> depth) {
+                             ImageView<float> depth, int num_threads) {
   SKYSWEEP_CHECK(plane_index.width == rect.width() && plane_index.height == rect.height() &&
                  confidence.width == rect.width() && confidence.height == rect.height() &&
                  depth.width == rect.width() && depth.height == rect.height() && !planes.empty())
       << "domain depth conversion: map sizes differ from the rect";
   const std::vector<double> inv_distance = InverseDistances(planes);
-  for (int y = 0; y < rect.height(); ++y) {
-    for (int x = 0; x < rect.width(); ++x) {
-      const float index = plane_index(x, y);
-      depth(x, y) = confidence(x, y) >= min_confidence && index >= 0.0f
-                        ? DepthAt(reference, planes, inv_distance, rect.x0 + x, rect.y0 + y, index)
-                        : 0.0f;
+  ParallelFor(0, rect.height(), 16, num_threads, [&](int y0, int y1) {
+    for (int y = y0; y < y1; ++y) {
+      for (int x = 0; x < rect.width(); ++x) {
+        const float index = plane_index(x, y);
+        depth(x, y) =
+            confidence(x, y) >= min_confidence && index >= 0.0f
+                ? DepthAt(reference, planes, inv_distance, rect.x0 + x, rect.y0 + y, index)
+                : 0.0f;
+      }
     }
-  }
+  });
 }
 
 long long PlaneIndexToDepth(const Camera& reference, const std::vector<SweepPlane>& planes,

@@ -25,10 +25,10 @@ long long PlaneIndexToDepth(const Camera& reference, const std::vector<SweepPlan
 
 // The same conversion for the rect-sized maps of one SGM domain (pixel (x, y) of the maps is
 // pixel (rect.x0 + x, rect.y0 + y) of `reference`), with that domain's own planes; every pixel is
-// covered (confidence >= 0).
+// covered (confidence >= 0). Rows in parallel on num_threads (the same result).
 void DomainPlaneIndexToDepth(const Camera& reference, const std::vector<SweepPlane>& planes,
                              double min_confidence, const PixelRect& rect,
                              ImageView<const float> plane_index, ImageView<const float> confidence,
-                             ImageView<float> depth);
+                             ImageView<float> depth, int num_threads = 1);
 
 }  // namespace skysweep::depth

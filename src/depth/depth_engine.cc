@@ -169,8 +169,10 @@ class DepthEngineImpl final : public DepthEngine {
   CostInput MakeCostInput(const std::array<Image<std::uint64_t>, 5>& census, const WarpTable& warps,
                           bool bilinear) const;
   // num_threads 0 = all of them.
-  void ComputeCost(const CostInput& in, const PixelRect& rect, std::uint8_t* cost,
-                   int num_threads = 0) const;
+  void ComputeCost(const CostInput& in, const PixelRect& rect, std::uint8_t* cost) const;
+  // The same while the LSD thread may still run: all workers, those beyond the first joining
+  // when it ends (at 960x540 the LSD outlasts the Census).
+  void ComputeCostBesideLineMasks(const CostInput& in, const PixelRect& rect, std::uint8_t* cost);
   // Worker threads for a short stage that runs while the LSD thread may: one fewer while it
   // runs, so the LSD (the longest single task) keeps a core to itself.
   int ThreadsBesideLineMasks() const;
@@ -356,14 +358,25 @@ int DepthEngineImpl::ThreadsBesideLineMasks() const {
   return lsd_running ? std::max(1, threads - 1) : threads;
 }
 
-void DepthEngineImpl::ComputeCost(const CostInput& in, const PixelRect& rect, std::uint8_t* cost,
-                                  int num_threads) const {
+void DepthEngineImpl::ComputeCost(const CostInput& in, const PixelRect& rect,
+                                  std::uint8_t* cost) const {
   if (options_.use_simd) {
-    CostVolume(in, rect, cost,
-               num_threads > 0 ? num_threads : ResolveNumThreads(options_.num_threads));
+    CostVolume(in, rect, cost, ResolveNumThreads(options_.num_threads));
   } else {
     CostVolumeReference(in, rect, cost);
   }
+}
+
+void DepthEngineImpl::ComputeCostBesideLineMasks(const CostInput& in, const PixelRect& rect,
+                                                 std::uint8_t* cost) {
+  if (!options_.use_simd || !line_masks_done_.valid()) {
+    ComputeCost(in, rect, cost);
+    return;
+  }
+  // Until CostVolume returns only its late workers touch the future (wait() never throws);
+  // WaitForLineMasks then gets its result or its exception.
+  CostVolume(in, rect, cost, ResolveNumThreads(options_.num_threads),
+             [this] { line_masks_done_.wait(); });
 }
 
 void DepthEngineImpl::ResizeDomainMaps(int width, int height) {
@@ -429,8 +442,7 @@ void DepthEngineImpl::MatchCoarse(const SgmDomain& domain, int index, const Pixe
   std::uint8_t* cost = cost_.Get(volume);
   std::uint16_t* sum = sum_.Get(volume);
   // Nearest sampling at the coarse level: it only has to find the band.
-  ComputeCost(MakeCostInput(coarse_census_, sweep.coarse_warps, false), crect, cost,
-              ThreadsBesideLineMasks());
+  ComputeCostBesideLineMasks(MakeCostInput(coarse_census_, sweep.coarse_warps, false), crect, cost);
   // The coarse SGM uses the LSD mask too (without it Tsukuba bad-1 rises by a further 15 %).
   const std::uint8_t* mask = nullptr;
   if (o.lsd_adaptive_p2) {
@@ -568,7 +580,8 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
     MatchDomain(domains[i], static_cast<int>(i), &result.timings);
     timer.Restart();
     DomainPlaneIndexToDepth(ref_cam, sweeps_[i].planes, o.min_confidence, domains[i].rect,
-                            dom_index_.view(), dom_conf_.view(), dom_depth_.view());
+                            dom_index_.view(), dom_conf_.view(), dom_depth_.view(),
+                            o.use_simd ? ResolveNumThreads(o.num_threads) : 1);
     result.timings.Add("depth", timer.ElapsedMs());
     timer.Restart();
     FuseDomain(domains[i], {dom_index_.view(), dom_conf_.view(), dom_depth_.view()}, out);

@@ -72,6 +72,16 @@ TEST(CensusTest, DilatedAndRectLimitedMatchReference) {
   const int w = 41, h = 27;
   const ImageU8 img = RandomGray(w, h, w + 5, 99, 6);
   const PixelRect rect{3, 1, 38, 26};
+  // Rects whose windows reach past both image borders, one border, and neither (dilation 1).
+  for (const PixelRect& r : {rect, PixelRect{0, 0, 12, 27}, PixelRect{5, 2, 36, 20}}) {
+    for (const int dilation : {1, 2}) {
+      Image<std::uint64_t> ref(w, h, 1, w + 3), opt(w, h, 1, w + 7);
+      CensusReference(img.view(), ref.view(), r, dilation);
+      Census(img.view(), opt.view(), r, 2, dilation);
+      for (int y = r.y0; y < r.y1; ++y)
+        for (int x = r.x0; x < r.x1; ++x) ASSERT_EQ(opt(x, y), ref(x, y)) << x << "," << y;
+    }
+  }
   for (const int dilation : {1, 2}) {
     Image<std::uint64_t> ref(w, h, 1, w + 3), opt(w, h, 1, w + 7);
     ref.Fill(7);

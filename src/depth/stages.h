@@ -14,6 +14,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -110,7 +111,9 @@ struct CostInput {
 // volume: cost[start[i] + b] = the cost of plane first[i] + b of pixel i. A band's costs equal the
 // full volume's at its planes.
 void CostVolumeReference(const CostInput& in, const PixelRect& rect, std::uint8_t* cost);
-void CostVolume(const CostInput& in, const PixelRect& rect, std::uint8_t* cost, int num_threads);
+// `until_free`: the worker threads but the caller's join once it returns (ParallelFor).
+void CostVolume(const CostInput& in, const PixelRect& rect, std::uint8_t* cost, int num_threads,
+                const std::function<void()>& until_free = {});
 
 // ---- SGM, 8 paths ----------------------------------------------------------------------------
 // L_r(p, d) = C(p, d) + min(L_r(p - r, d), L_r(p - r, d +- 1) + P1, min_k L_r(p - r, k) + P2(p))

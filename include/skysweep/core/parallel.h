@@ -20,5 +20,11 @@ int ResolveNumThreads(int num_threads);
 // one).
 void ParallelFor(int begin, int end, int grain, int num_threads,
                  const std::function<void(int, int)>& fn);
+// The same, but only the calling thread starts at once: the other workers first call
+// `until_free()` (which blocks until their core is free, e.g. until a concurrent task ends) and
+// then take the chunks that are left. Same chunks, so the same results. Returns once every
+// worker is done, the late ones included.
+void ParallelFor(int begin, int end, int grain, int num_threads,
+                 const std::function<void(int, int)>& fn, const std::function<void()>& until_free);
 
 }  // namespace skysweep
