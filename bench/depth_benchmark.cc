@@ -257,15 +257,15 @@ void RegisterDepthBenchmarks() {
       ->Unit(benchmark::kMillisecond)
       ->Iterations(5)
       ->UseRealTime();
-  benchmark::RegisterBenchmark("depth/selective_10", BM_Depth, std::string("sel10"), -1, 1, false)
+  benchmark::RegisterBenchmark("depth/selective_10", BM_Depth, std::string("sel10"), -1, 1, true)
       ->Unit(benchmark::kMillisecond)
       ->Iterations(5)
       ->UseRealTime();
-  benchmark::RegisterBenchmark("depth/selective_25", BM_Depth, std::string("sel25"), 2, 1, false)
+  benchmark::RegisterBenchmark("depth/selective_25", BM_Depth, std::string("sel25"), 2, 1, true)
       ->Unit(benchmark::kMillisecond)
       ->Iterations(5)
       ->UseRealTime();
-  benchmark::RegisterBenchmark("depth/selective_50", BM_Depth, std::string("sel50"), 4, 1, false)
+  benchmark::RegisterBenchmark("depth/selective_50", BM_Depth, std::string("sel50"), 4, 1, true)
       ->Unit(benchmark::kMillisecond)
       ->Iterations(5)
       ->UseRealTime();

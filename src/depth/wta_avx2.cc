@@ -22,8 +22,7 @@ inline unsigned HorizontalMin(__m256i v) {
 void WtaRowsAvx2(const std::uint16_t* sum, const PlaneBands* bands, int width, int num_planes,
                  const std::uint8_t* refinable, bool refine, ImageView<float> plane_index,
                  ImageView<float> confidence, int y0, int y1) {
-  alignas(32) std::uint16_t tmp[1024];
-  const auto choose = [&tmp](const std::uint16_t* s, int D) {
+  const auto choose = [](const std::uint16_t* s, int D) {
     __m256i m = _mm256_set1_epi16(-1);
     for (int k = 0; k < D; k += 16) {
       m = _mm256_min_epu16(m, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(s + k)));
@@ -45,16 +44,20 @@ void WtaRowsAvx2(const std::uint16_t* sum, const PlaneBands* bands, int width, i
     const int best = first + (last - first) / 2;
     unsigned s2;
     if (first - 1 > 0 || last + 1 < D - 1) {
-      for (int k = 0; k < D; k += 16) {
-        _mm256_store_si256(reinterpret_cast<__m256i*>(tmp + k),
-                           _mm256_loadu_si256(reinterpret_cast<const __m256i*>(s + k)));
-      }
-      for (int d = first - 1; d <= last + 1; ++d) {
-        if (d >= 0 && d < D) tmp[d] = 0xFFFF;
-      }
+      // The minimum outside [first - 1, last + 1]: lanes inside it are masked to 0xFFFF by an
+      // unsigned range compare of their plane index (d - lo <= hi - lo).
+      const __m256i lanes = _mm256_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+      const __m256i bias = _mm256_set1_epi16(static_cast<short>(0x8000));
+      const __m256i span = _mm256_set1_epi16(static_cast<short>((last - first + 2) ^ 0x8000));
       __m256i m2 = _mm256_set1_epi16(-1);
       for (int k = 0; k < D; k += 16) {
-        m2 = _mm256_min_epu16(m2, _mm256_load_si256(reinterpret_cast<const __m256i*>(tmp + k)));
+        const __m256i d =
+            _mm256_add_epi16(lanes, _mm256_set1_epi16(static_cast<short>(k - first + 1)));
+        // d - (first - 1) > last - first + 2 (unsigned, via the sign bias): outside the plateau.
+        const __m256i outside = _mm256_cmpgt_epi16(_mm256_xor_si256(d, bias), span);
+        const __m256i v = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(s + k));
+        m2 = _mm256_min_epu16(
+            m2, _mm256_or_si256(v, _mm256_andnot_si256(outside, _mm256_set1_epi16(-1))));
       }
       s2 = HorizontalMin(m2);
     } else {
