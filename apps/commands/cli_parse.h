@@ -112,7 +112,10 @@ inline void AddDepthFlags(CLI::App& app, depth::DepthOptions* options, int* num_
                  "--coarse-to-fine: narrowest band (a multiple of 16)")
       ->capture_default_str();
   app.add_option("--max-band-planes", options->max_band_planes,
-                 "--coarse-to-fine: widest band, at depth edges and ambiguous coarse costs")
+                 "--coarse-to-fine: widest band, at depth edges")
+      ->capture_default_str();
+  app.add_option("--ambiguous-band-planes", options->ambiguous_band_planes,
+                 "--coarse-to-fine: band where the coarse cost is ambiguous")
       ->capture_default_str();
   app.add_option("--threads", *num_threads, "worker threads (0 = all cores)")
       ->capture_default_str();
@@ -158,6 +161,7 @@ inline const FieldFlags& DepthFieldFlags() {
       {"depth.coarse_to_fine", "--coarse-to-fine"},
       {"depth.band_planes", "--band-planes"},
       {"depth.max_band_planes", "--max-band-planes"},
+      {"depth.ambiguous_band_planes", "--ambiguous-band-planes"},
   };
   return kFlags;
 }

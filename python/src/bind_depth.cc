@@ -182,7 +182,10 @@ void BindDepthOptionsFields(py::class_<depth::DepthOptions>& o) {
       .def_readwrite("band_planes", &depth::DepthOptions::band_planes,
                      "coarse_to_fine: narrowest band, a multiple of 16")
       .def_readwrite("max_band_planes", &depth::DepthOptions::max_band_planes,
-                     "coarse_to_fine: widest band, a multiple of 16")
+                     "coarse_to_fine: widest band (depth edges), a multiple of 16")
+      .def_readwrite("ambiguous_band_planes", &depth::DepthOptions::ambiguous_band_planes,
+                     "coarse_to_fine: band where the coarse cost is ambiguous, a multiple of 16 "
+                     "in [band_planes, max_band_planes]")
       .def_readwrite("coarse_min_size", &depth::DepthOptions::coarse_min_size,
                      "coarse_to_fine: SGM domains whose coarse image is smaller (px, a side) run "
                      "the exact sweep, [0, 4096]");

@@ -230,7 +230,7 @@ TEST(CoarseToFineTest, BandsSpanTheNeighbourhoodAndWidenWhereAmbiguous) {
     }
   confidence(3, 1) = 0.01f;
   const PixelRect crect{0, 0, 4, 2}, rect{0, 0, 8, 4};
-  BandLimits limits;  // 16..64, margin 2, ambiguous below 0.1
+  BandLimits limits;  // 16..64, 48 where ambiguous (below 0.1), margin 2
   PlaneBands bands;
   MakePlaneBands(index.view(), confidence.view(), crect, rect, CoarseToFineIndex(sets), limits, 128,
                  &bands);
@@ -245,8 +245,9 @@ TEST(CoarseToFineTest, BandsSpanTheNeighbourhoodAndWidenWhereAmbiguous) {
   EXPECT_EQ(bands.count[at(2, 0)], 64);
   EXPECT_LE(bands.first[at(2, 0)], f11);
   EXPECT_GE(bands.first[at(2, 0)] + 64, f11 + 1);
-  // The ambiguous cell (3, 1): the widest band. Pixels of one cell share its band.
-  EXPECT_EQ(bands.count[at(6, 2)], 64);
+  // The ambiguous cell (3, 1), in a smooth neighbourhood: the ambiguous width. Pixels of one cell
+  // share its band.
+  EXPECT_EQ(bands.count[at(6, 2)], 48);
   EXPECT_EQ(bands.first[at(7, 3)], bands.first[at(6, 2)]);
   EXPECT_LE(bands.first[at(6, 2)], f40);
   for (std::size_t i = 0; i < bands.first.size(); ++i) {

@@ -100,6 +100,7 @@ void MakePlaneBands(ImageView<const float> coarse_index, ImageView<const float> 
   }
   const int max_planes = std::min(limits.max_planes, num_planes);
   const int min_planes = std::min(limits.min_planes, max_planes);
+  const int ambiguous_planes = std::clamp(limits.ambiguous_planes, min_planes, max_planes);
   std::vector<std::uint16_t> cell_first(cells), cell_count(cells);
   for (int y = 0; y < ch; ++y) {
     const std::size_t r = static_cast<std::size_t>(y) * cw;
@@ -112,7 +113,8 @@ void MakePlaneBands(ImageView<const float> coarse_index, ImageView<const float> 
       const int span = Ceil(hi) - static_cast<int>(lo) + 1 + 2 * limits.margin;  // lo >= 0
       int count = RoundUpTo16(std::max(span, min_planes));
       float centre = 0.5f * (lo + hi);
-      if (coarse_confidence(x, y) < limits.ambiguous_confidence) count = max_planes;
+      if (coarse_confidence(x, y) < limits.ambiguous_confidence)
+        count = std::max(count, ambiguous_planes);
       if (count > max_planes) {
         count = max_planes;
         if (span > max_planes) centre = own;

@@ -6,9 +6,9 @@
 // found, as narrow as the coarse pass allows: it spans the coarse winners of the 3x3 cells around
 // it (so the fine pass can still choose any of them near an edge) plus a margin, at least
 // min_planes and at most max_planes wide; where the coarse winner is ambiguous (coarse confidence
-// below ambiguous_confidence) it is max_planes wide. Where even max_planes cannot span the 3x3
-// winners (a large depth discontinuity) it is centred on the cell's own winner. Planes outside a
-// pixel's band are never matched nor aggregated.
+// below ambiguous_confidence) at least ambiguous_planes wide. Where even max_planes cannot span the
+// 3x3 winners (a large depth discontinuity) it is centred on the cell's own winner. Planes outside
+// a pixel's band are never matched nor aggregated.
 #pragma once
 
 #include <cstdint>
@@ -49,8 +49,9 @@ class CoarseToFineIndex {
 struct BandLimits {
   int min_planes = 16;  // multiples of 16 keep the SIMD kernels
   int max_planes = 64;
+  int ambiguous_planes = 48;          // at least this wide where the coarse winner is ambiguous
   int margin = 2;                     // planes beyond the 3x3 winners on either side
-  float ambiguous_confidence = 0.1f;  // coarse confidence below which the band is widest
+  float ambiguous_confidence = 0.1f;  // coarse confidence below which a winner is ambiguous
 };
 
 // The bands of the full-resolution pixels of `rect` (row-major, rect-sized, packed) among the

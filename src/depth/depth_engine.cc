@@ -478,6 +478,7 @@ void DepthEngineImpl::MatchDomainCoarseToFine(const SgmDomain& domain, int index
   BandLimits limits;
   limits.min_planes = o.band_planes;
   limits.max_planes = o.max_band_planes;
+  limits.ambiguous_planes = o.ambiguous_band_planes;
   MakePlaneBands(coarse_index_.view(), coarse_conf_.view(), crect, rect,
                  CoarseToFineIndex(o.plane_sets), limits, D, &bands_);
   timings->Add("coarse", timer.ElapsedMs());

@@ -512,6 +512,7 @@ TEST(DepthOptionsTest, QualityPresets) {
   EXPECT_TRUE(o.bilinear_sampling);
   EXPECT_EQ(o.TotalPlanes(), 128);
   EXPECT_EQ(o.max_band_planes, 128);
+  EXPECT_EQ(o.ambiguous_band_planes, 128);
   EXPECT_EQ(o.scale, 1.0);
   EXPECT_EQ(o.p1, 7);
   ApplyQuality(DepthQuality::kFast, &o);
@@ -519,6 +520,7 @@ TEST(DepthOptionsTest, QualityPresets) {
   EXPECT_EQ(o.matching_upsampling, 1);
   EXPECT_FALSE(o.bilinear_sampling);
   EXPECT_EQ(o.max_band_planes, 64);
+  EXPECT_EQ(o.ambiguous_band_planes, 48);
   DepthOptions balanced;
   ApplyQuality(DepthQuality::kBalanced, &balanced);
   EXPECT_EQ(ToJsonString(balanced), ToJsonString(DepthOptions{}));  // the defaults

@@ -65,6 +65,12 @@ FieldError DepthOptions::Validate() const {
            << "= " << max_band_planes << " must be a multiple of 16 in [" << band_planes
            << ", 512] (not below band_planes)";
   }
+  if (ambiguous_band_planes < band_planes || ambiguous_band_planes > max_band_planes ||
+      ambiguous_band_planes % 16 != 0) {
+    return InvalidField("ambiguous_band_planes")
+           << "= " << ambiguous_band_planes << " must be a multiple of 16 in [" << band_planes
+           << ", " << max_band_planes << "] (band_planes to max_band_planes)";
+  }
   if (coarse_min_size < 0 || coarse_min_size > 4096) {
     return InvalidField("coarse_min_size") << "= " << coarse_min_size << " must be in [0, 4096]";
   }
@@ -124,6 +130,7 @@ void to_json(nlohmann::json& j, const DepthOptions& o) {
                      {"coarse_to_fine", o.coarse_to_fine},
                      {"band_planes", o.band_planes},
                      {"max_band_planes", o.max_band_planes},
+                     {"ambiguous_band_planes", o.ambiguous_band_planes},
                      {"coarse_min_size", o.coarse_min_size},
                      {"refine", o.refine},
                      {"median", o.median},
@@ -158,6 +165,7 @@ void ApplyQuality(DepthQuality quality, DepthOptions* options) {
   options->bilinear_sampling = accurate;
   // Coarse-to-fine: where the coarse winner is ambiguous the accurate band spans every plane.
   options->max_band_planes = accurate ? 128 : 64;
+  options->ambiguous_band_planes = accurate ? 128 : 48;
 }
 
 void from_json(const nlohmann::json& j, DepthOptions& o) {
@@ -209,6 +217,8 @@ void from_json(const nlohmann::json& j, DepthOptions& o) {
         o.band_planes = JsonGet<int>(v, field);
       else if (key == "max_band_planes")
         o.max_band_planes = JsonGet<int>(v, field);
+      else if (key == "ambiguous_band_planes")
+        o.ambiguous_band_planes = JsonGet<int>(v, field);
       else if (key == "coarse_min_size")
         o.coarse_min_size = JsonGet<int>(v, field);
       else if (key == "refine")

@@ -87,7 +87,8 @@ struct DepthOptions {
   // set, then at full resolution only a band of consecutive planes per pixel around its coarse
   // depth, matched and aggregated by a band-limited SGM (src/depth/coarse_to_fine.h). A band spans
   // the coarse depths of the pixel's neighbourhood, band_planes wide at least (smooth surfaces)
-  // and max_band_planes at most (depth edges, ambiguous coarse costs). Off = the exact sweep,
+  // and max_band_planes at most (depth edges), ambiguous_band_planes at least where the coarse cost
+  // is ambiguous. Off = the exact sweep,
   // every plane at full resolution (the paper's scheme, the reference and the oracle of the
   // tests). Runs the exact sweep when the total plane count is not above band_planes, and in SGM
   // domains below coarse_min_size. Accuracy and time of both: docs/depth.md.
@@ -95,6 +96,9 @@ struct DepthOptions {
   // Narrowest and widest band, multiples of 16, 16 <= band_planes <= max_band_planes <= 512.
   int band_planes = 16;
   int max_band_planes = 64;
+  // Band of the pixels whose coarse winner is ambiguous (coarse confidence below 0.1), a multiple
+  // of 16 in [band_planes, max_band_planes].
+  int ambiguous_band_planes = 48;
   // SGM domains whose coarse image would be smaller than this on a side run the exact sweep:
   // the half-resolution pass needs context (on a 160x120 image, coarse 80x60, the coarse-to-fine
   // sweep keeps 0.85 of the pixels within one plane step against the exact sweep's 0.99; inside
@@ -125,7 +129,7 @@ struct DepthOptions {
 //   fast      64 fronto-parallel planes (half the cost volume), nearest sampling
 //   balanced  128 planes, nearest sampling (the defaults)
 //   accurate  128 planes, matching_upsampling 2 and bilinear_sampling (sub-pixel matching),
-//             max_band_planes 128 (fast and balanced: 64)
+//             max_band_planes and ambiguous_band_planes 128 (fast and balanced: 64, 48)
 enum class DepthQuality { kFast, kBalanced, kAccurate };
 const char* ToString(DepthQuality quality);
 std::optional<DepthQuality> DepthQualityFromString(const std::string& name);
