@@ -99,6 +99,19 @@ Match ClosestOnBuilding(const CityBuilding& b, const Vector3d& p) {
   return best;
 }
 
+// The model's transform after the points moved by (Rp, tp): the model moves by the inverse
+// motion, X' = Rp^T (X - tp), re-orthonormalised (the composition of rotations drifts by
+// rounding).
+CityTransform MovedByInverse(const CityTransform& transform, const Matrix3d& Rp,
+                             const Vector3d& tp) {
+  CityTransform t = transform;
+  t.rotation = Rp.transpose() * transform.rotation;
+  t.translation = Rp.transpose() * (transform.translation - tp);
+  const Eigen::JacobiSVD<Matrix3d> svd(t.rotation, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  t.rotation = svd.matrixU() * svd.matrixV().transpose();
+  return t;
+}
+
 }  // namespace
 
 RegistrationResult RefineRegistration(const CityModel& model,
@@ -174,13 +187,7 @@ RegistrationResult RefineRegistration(const CityModel& model,
     result.points = residuals(Rp, tp, nullptr, nullptr, &result.median_after_m, &final_cost);
     result.refined = false;
   }
-  // The model moves by the inverse motion: X' = Rp^T (X - tp).
-  CityTransform t = model.transform;
-  t.rotation = Rp.transpose() * model.transform.rotation;
-  t.translation = Rp.transpose() * (model.transform.translation - tp);
-  // Re-orthonormalise (the composition of rotations drifts by rounding).
-  const Eigen::JacobiSVD<Matrix3d> svd(t.rotation, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  t.rotation = svd.matrixU() * svd.matrixV().transpose();
+  const CityTransform t = MovedByInverse(model.transform, Rp, tp);
   result.transform = t;
   result.translation_change = t.translation - model.transform.translation;
   result.rotation_change_deg = Eigen::AngleAxisd(Rp).angle() * 180.0 / M_PI;
