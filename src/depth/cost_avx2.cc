@@ -1,5 +1,5 @@
-// AVX2 warp + cost kernel: 8 planes of one pixel per iteration, 64-bit gathers (64-bit indices),
-// Hamming distance
+// AVX2 warp + cost kernel: 8 planes of one pixel per iteration, 64-bit gathers (32-bit indices
+// where the descriptor array allows, else 64-bit), Hamming distance
 // by the nibble-LUT popcount. Bit-identical to CostVolumeReference (same float operations).
 
 #include <vector>
@@ -50,27 +50,38 @@ inline __m128i MissingWhereInvalid8(__m128i b, __m256i vmask) {
 
 // 8 view costs in the low 8 bytes (kMissing where invalid) of planes [p, p + 8).
 inline __m128i ViewCost8(const CostInput& in, int v, int p, __m256 xc, const float* rc, int stride,
-                         __m256i ref) {
+                         __m256i ref, bool int32_index) {
   __m256 u, vv, nw;
   internal::WarpPlanes(in, v, p, xc, rc, stride, &u, &vv, &nw);
   const __m256i vmask = _mm256_castps_si256(InsideView8(in, v, u, vv, nw));
   const __m256i iu = _mm256_and_si256(_mm256_cvttps_epi32(u), vmask);
   const __m256i iv = _mm256_and_si256(_mm256_cvttps_epi32(vv), vmask);
-  // Element index iv * stride + iu in 64 bits, as the scalar path's ptrdiff_t: above 2^31
-  // descriptors an int32 index would wrap. iu, iv and the stride are non-negative int32, so the
-  // unsigned 32 x 32 -> 64 multiply is exact.
-  const __m256i stride64 = _mm256_set1_epi64x(static_cast<long long>(in.census[v].stride));
-  const auto index64 = [&](__m128i iu4, __m128i iv4) {
-    return _mm256_add_epi64(_mm256_mul_epu32(_mm256_cvtepu32_epi64(iv4), stride64),
-                            _mm256_cvtepu32_epi64(iu4));
-  };
-  const __m256i idx0 = index64(_mm256_castsi256_si128(iu), _mm256_castsi256_si128(iv));
-  const __m256i idx1 = index64(_mm256_extracti128_si256(iu, 1), _mm256_extracti128_si256(iv, 1));
   const long long* base = reinterpret_cast<const long long*>(in.census[v].data);
   const __m256i m0 = _mm256_cvtepi32_epi64(_mm256_castsi256_si128(vmask));
   const __m256i m1 = _mm256_cvtepi32_epi64(_mm256_extracti128_si256(vmask, 1));
-  const __m256i g0 = _mm256_mask_i64gather_epi64(_mm256_setzero_si256(), base, idx0, m0, 8);
-  const __m256i g1 = _mm256_mask_i64gather_epi64(_mm256_setzero_si256(), base, idx1, m1, 8);
+  __m256i g0, g1;
+  if (int32_index) {
+    // iv * stride + iu fits in int32 (the whole array does): one multiply, 32-bit gathers.
+    const __m256i idx = _mm256_add_epi32(
+        _mm256_mullo_epi32(iv, _mm256_set1_epi32(static_cast<int>(in.census[v].stride))), iu);
+    g0 = _mm256_mask_i32gather_epi64(_mm256_setzero_si256(), base, _mm256_castsi256_si128(idx), m0,
+                                     8);
+    g1 = _mm256_mask_i32gather_epi64(_mm256_setzero_si256(), base, _mm256_extracti128_si256(idx, 1),
+                                     m1, 8);
+  } else {
+    // Element index iv * stride + iu in 64 bits, as the scalar path's ptrdiff_t: above 2^31
+    // descriptors an int32 index would wrap. iu, iv and the stride are non-negative int32, so
+    // the unsigned 32 x 32 -> 64 multiply is exact.
+    const __m256i stride64 = _mm256_set1_epi64x(static_cast<long long>(in.census[v].stride));
+    const auto index64 = [&](__m128i iu4, __m128i iv4) {
+      return _mm256_add_epi64(_mm256_mul_epu32(_mm256_cvtepu32_epi64(iv4), stride64),
+                              _mm256_cvtepu32_epi64(iu4));
+    };
+    const __m256i idx0 = index64(_mm256_castsi256_si128(iu), _mm256_castsi256_si128(iv));
+    const __m256i idx1 = index64(_mm256_extracti128_si256(iu, 1), _mm256_extracti128_si256(iv, 1));
+    g0 = _mm256_mask_i64gather_epi64(_mm256_setzero_si256(), base, idx0, m0, 8);
+    g1 = _mm256_mask_i64gather_epi64(_mm256_setzero_si256(), base, idx1, m1, 8);
+  }
   const __m256i c0 = Popcount64(_mm256_xor_si256(g0, ref));
   const __m256i c1 = Popcount64(_mm256_xor_si256(g1, ref));
   const __m256i even = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);
@@ -95,7 +106,7 @@ inline __m256i GatherCost8(const long long* base, __m256i idx, __m256i ref) {
 
 // Bilinear sampling (stages.h): 8 view costs in the low 8 bytes (kMissing where invalid).
 inline __m128i ViewCost8Bilinear(const CostInput& in, int v, int p, __m256 xc, const float* rc,
-                                 int stride, __m256i ref) {
+                                 int stride, __m256i ref, bool /*int32_index: always*/) {
   __m256 u, vv, nw;
   internal::WarpPlanes(in, v, p, xc, rc, stride, &u, &vv, &nw);
   const int w = in.warps->width[v], hgt = in.warps->height[v];
@@ -133,16 +144,20 @@ inline __m128i ViewCost8Bilinear(const CostInput& in, int v, int p, __m256 xc, c
 // The row loop, instantiated per sampling mode so the view-cost function is inlined.
 template <bool kBilinear>
 void CostRows(const CostInput& in, const PixelRect& rect, int y0, int y1, std::uint8_t* cost) {
-  const auto blocks = [&in](int x, std::uint64_t ref_bits, const float* rc, int stride, int p0,
-                            int p1, std::uint8_t* out) {
+  // Every view's descriptors int32-indexable (CostVolume checks this for bilinear sampling).
+  bool int32_index = true;
+  for (int v = 0; v < 4; ++v)
+    int32_index &= static_cast<long long>(in.census[v].stride) * in.census[v].height <= 0x7FFFFFFF;
+  const auto blocks = [&in, int32_index](int x, std::uint64_t ref_bits, const float* rc, int stride,
+                                         int p0, int p1, std::uint8_t* out) {
     const __m256 xc = _mm256_set1_ps(static_cast<float>(x) + 0.5f);
     const __m256i ref = _mm256_set1_epi64x(static_cast<long long>(ref_bits));
     for (int p = p0; p < p1; p += 8) {
       constexpr auto view_cost = kBilinear ? ViewCost8Bilinear : ViewCost8;
-      const __m128i c0 = view_cost(in, 0, p, xc, rc, stride, ref);
-      const __m128i c1 = view_cost(in, 1, p, xc, rc, stride, ref);
-      const __m128i c2 = view_cost(in, 2, p, xc, rc, stride, ref);
-      const __m128i c3 = view_cost(in, 3, p, xc, rc, stride, ref);
+      const __m128i c0 = view_cost(in, 0, p, xc, rc, stride, ref, int32_index);
+      const __m128i c1 = view_cost(in, 1, p, xc, rc, stride, ref, int32_index);
+      const __m128i c2 = view_cost(in, 2, p, xc, rc, stride, ref, int32_index);
+      const __m128i c3 = view_cost(in, 3, p, xc, rc, stride, ref, int32_index);
       _mm_storel_epi64(reinterpret_cast<__m128i*>(out + (p - p0)),
                        internal::PixelCost16(c0, c1, c2, c3));
     }
