@@ -3,5 +3,5 @@ skysweep_add_library(core
   DEPS Eigen3::Eigen Threads::Threads nlohmann_json::nlohmann_json)  # json_checked.h
 
 skysweep_add_test(core_test
-  SOURCES camera_test.cc roi_test.cc bundle_test.cc error_test.cc parallel_test.cc
+  SOURCES camera_test.cc roi_test.cc bundle_test.cc error_test.cc parallel_test.cc allocator_test.cc
   DEPS skysweep::core)
