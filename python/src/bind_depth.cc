@@ -185,7 +185,7 @@ void BindDepthOptionsFields(py::class_<depth::DepthOptions>& o) {
                      "coarse_to_fine: widest band (depth edges), a multiple of 16")
       .def_readwrite("ambiguous_band_planes", &depth::DepthOptions::ambiguous_band_planes,
                      "coarse_to_fine: band where the coarse cost is ambiguous, a multiple of 16 "
-                     "in [band_planes, max_band_planes]")
+                     "(used clamped into [band_planes, max_band_planes])")
       .def_readwrite("coarse_min_size", &depth::DepthOptions::coarse_min_size,
                      "coarse_to_fine: SGM domains whose coarse image is smaller (px, a side) run "
                      "the exact sweep, [0, 4096]");

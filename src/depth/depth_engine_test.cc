@@ -491,6 +491,14 @@ TEST(DepthOptionsTest, ValidateAndJsonRoundTrip) {
   bad.plane_sets[0].num_planes = 600;
   EXPECT_EQ(bad.Validate().field, "plane_sets[0].num_planes");
   bad = o;
+  bad.ambiguous_band_planes = 20;
+  EXPECT_EQ(bad.Validate().field, "ambiguous_band_planes");
+  // Outside [band_planes, max_band_planes] it is clamped, so presets and flags combine freely.
+  DepthOptions accurate_narrow = o;
+  ApplyQuality(DepthQuality::kAccurate, &accurate_narrow);
+  accurate_narrow.max_band_planes = 64;
+  EXPECT_TRUE(accurate_narrow.Validate().empty());
+  bad = o;
   bad.plane_sets[1].normal = {0, 1, 0};
   EXPECT_EQ(bad.Validate().field, "plane_sets[1].normal");
   EXPECT_THROW(DepthOptionsFromJsonString("{\"scael\": 0.5}"), InputError);

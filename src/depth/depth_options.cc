@@ -65,11 +65,10 @@ FieldError DepthOptions::Validate() const {
            << "= " << max_band_planes << " must be a multiple of 16 in [" << band_planes
            << ", 512] (not below band_planes)";
   }
-  if (ambiguous_band_planes < band_planes || ambiguous_band_planes > max_band_planes ||
+  if (ambiguous_band_planes < 16 || ambiguous_band_planes > 512 ||
       ambiguous_band_planes % 16 != 0) {
     return InvalidField("ambiguous_band_planes")
-           << "= " << ambiguous_band_planes << " must be a multiple of 16 in [" << band_planes
-           << ", " << max_band_planes << "] (band_planes to max_band_planes)";
+           << "= " << ambiguous_band_planes << " must be a multiple of 16 in [16, 512]";
   }
   if (coarse_min_size < 0 || coarse_min_size > 4096) {
     return InvalidField("coarse_min_size") << "= " << coarse_min_size << " must be in [0, 4096]";

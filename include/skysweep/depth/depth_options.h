@@ -97,7 +97,7 @@ struct DepthOptions {
   int band_planes = 16;
   int max_band_planes = 64;
   // Band of the pixels whose coarse winner is ambiguous (coarse confidence below 0.1), a multiple
-  // of 16 in [band_planes, max_band_planes].
+  // of 16 in [16, 512]; used clamped into [band_planes, max_band_planes].
   int ambiguous_band_planes = 48;
   // SGM domains whose coarse image would be smaller than this on a side run the exact sweep:
   // the half-resolution pass needs context (on a 160x120 image, coarse 80x60, the coarse-to-fine
