@@ -1,6 +1,7 @@
 // AVX-512 (F, BW, VL, VPOPCNTDQ) warp + cost kernel: 16 planes of one pixel per iteration, the
 // matching descriptors fetched from a 16-descriptor window by permutes where the 16 samples fit
-// in one, else by 64-bit gathers (64-bit indices); Hamming distance by vpopcntq.
+// in one, else by 64-bit gathers (32-bit indices where the array allows); Hamming distance by
+// vpopcntq.
 // Bit-identical to CostVolumeReference (same float operations in the same order, no FMA).
 // GCC 12 false positive inside avx512fintrin.h (_mm512_undefined_* in the gather / convert).
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
@@ -24,7 +25,7 @@ struct ViewConst {
   __m512i stride;  // 8 x int64
   const long long* base;
   // The descriptors as one int32-indexable array of `elements` (stride * height below 2^31):
-  // the window path below may be used. Otherwise only the 64-bit gathers.
+  // the window path and 32-bit gather indices. Otherwise 64-bit gather indices.
   bool int32_index = false;
   int stride32 = 0;
   long long elements = 0;
@@ -33,7 +34,8 @@ struct ViewConst {
 // The descriptors at 16 element indices (valid lanes; the others are don't-care).
 // The 16 samples of a pixel's consecutive planes lie on a short piece of its epipolar line; where
 // they fall within 16 consecutive descriptors (the same row, mostly), two loads and two
-// cross-lane permutes fetch them instead of two 8-element gathers (half the cost stage's time).
+// cross-lane permutes fetch them instead of two 8-element gathers (a third less time for the
+// stage benchmark's cost volume).
 // Full (unmasked) loads inside the array only: masked loads of unmapped lanes are slow on some
 // CPUs even when suppressed.
 inline void FetchDescriptors(const ViewConst& vc, __mmask16 valid, __m512i iu, __m512i iv,
@@ -57,6 +59,11 @@ inline void FetchDescriptors(const ViewConst& vc, __mmask16 valid, __m512i iu, _
                                       w1);
       return;
     }
+    *g0 = _mm512_mask_i32gather_epi64(_mm512_setzero_si512(), valid & 0xFF,
+                                      _mm512_castsi512_si256(idx), vc.base, 8);
+    *g1 = _mm512_mask_i32gather_epi64(_mm512_setzero_si512(), valid >> 8,
+                                      _mm512_extracti64x4_epi64(idx, 1), vc.base, 8);
+    return;
   }
   // Element index iv * stride + iu in 64 bits, as the scalar path's ptrdiff_t: above 2^31
   // descriptors an int32 index would wrap. iu, iv and the stride are non-negative int32, so the

@@ -168,7 +168,7 @@ class DepthEngineImpl final : public DepthEngine {
   // Stage calls shared by the passes: SIMD kernels or the references (DepthOptions::use_simd).
   CostInput MakeCostInput(const std::array<Image<std::uint64_t>, 5>& census, const WarpTable& warps,
                           bool bilinear) const;
-  // num_threads 0 = all of them.
+  // On options_.num_threads workers (the reference on one when use_simd is off).
   void ComputeCost(const CostInput& in, const PixelRect& rect, std::uint8_t* cost) const;
   // The same while the LSD thread may still run: all workers, those beyond the first joining
   // when it ends (at 960x540 the LSD outlasts the Census).

@@ -111,7 +111,8 @@ struct CostInput {
 // volume: cost[start[i] + b] = the cost of plane first[i] + b of pixel i. A band's costs equal the
 // full volume's at its planes.
 void CostVolumeReference(const CostInput& in, const PixelRect& rect, std::uint8_t* cost);
-// `until_free`: the worker threads but the caller's join once it returns (ParallelFor).
+// `until_free`: the workers other than the calling thread start once it returns (ParallelFor's
+// late workers); the result is the same.
 void CostVolume(const CostInput& in, const PixelRect& rect, std::uint8_t* cost, int num_threads,
                 const std::function<void()>& until_free = {});
 
