@@ -217,6 +217,44 @@ TEST(CoarseToFineTest, CoarsePlaneSetsAndIndexMapping) {
   EXPECT_EQ(CoarseRect(PixelRect{3, 2, 11, 9}, 50, 50), (PixelRect{1, 1, 6, 5}));
 }
 
+// A coarse pass over a wider range than the fine planes': the same depth maps to the same fine
+// index, depths outside the fine range clamp to its ends.
+TEST(CoarseToFineTest, IndexMappingBetweenRanges) {
+  const std::vector<PlaneSet> fine = {PlaneSet{{0, 0, -1}, 128}};
+  const DepthRange coarse_range{10, 100}, fine_range{20, 40};
+  const CoarseToFineIndex to_fine(fine, coarse_range, fine_range);
+  // Coarse index of depth z over 64 planes: 63 * (1/10 - 1/z) / (1/10 - 1/100).
+  auto coarse_index = [](double z) { return 63.0 * (0.1 - 1 / z) / (0.1 - 0.01); };
+  auto fine_index = [](double z) { return 127.0 * (0.05 - 1 / z) / (0.05 - 0.025); };
+  for (const double z : {20.0, 25.0, 30.0, 40.0})
+    EXPECT_NEAR(to_fine(static_cast<float>(coarse_index(z))), fine_index(z), 1e-3) << z;
+  EXPECT_FLOAT_EQ(to_fine(0.0f), 0.0f);     // 10 m: before the fine range
+  EXPECT_FLOAT_EQ(to_fine(63.0f), 127.0f);  // 100 m: beyond it
+}
+
+// Coarse passes: grown to the minimum size around their domains, clipped, overlapping ones merged.
+TEST(CoarseToFineTest, CoarseDomainsGrowToTheMinimumSizeAndMerge) {
+  // 400x300 image, coarse 200x150.
+  const std::vector<CoarseDomain> one =
+      PlanCoarseDomains({PixelRect{100, 100, 140, 120}}, 400, 300, 32);
+  ASSERT_EQ(one.size(), 1u);
+  EXPECT_EQ(one[0].rect, (PixelRect{44, 39, 76, 71}));  // centre (60, 55), 32 a side
+  EXPECT_EQ(one[0].domains, std::vector<int>{0});
+  // At the image corner the grown rect is shifted inside; larger than the image: the whole image.
+  EXPECT_EQ(PlanCoarseDomains({PixelRect{0, 0, 10, 10}}, 400, 300, 32)[0].rect,
+            (PixelRect{0, 0, 32, 32}));
+  EXPECT_EQ(PlanCoarseDomains({PixelRect{0, 0, 10, 10}}, 40, 30, 32)[0].rect,
+            (PixelRect{0, 0, 20, 15}));
+  // Two neighbours whose grown rects overlap mostly merge (indices ascending); a far one stays.
+  const std::vector<CoarseDomain> three = PlanCoarseDomains(
+      {PixelRect{300, 200, 340, 240}, PixelRect{100, 100, 140, 120}, PixelRect{110, 104, 150, 124}},
+      400, 300, 32);
+  ASSERT_EQ(three.size(), 2u);
+  EXPECT_EQ(three[0].domains, std::vector<int>{0});
+  EXPECT_EQ(three[1].domains, (std::vector<int>{1, 2}));
+  EXPECT_EQ(FineRect(PixelRect{44, 39, 76, 71}, 100, 100), (PixelRect{88, 78, 100, 100}));
+}
+
 TEST(CoarseToFineTest, BandsSpanTheNeighbourhoodAndWidenWhereAmbiguous) {
   // Coarse 4x2 cells: a smooth left part (winners 10, 11), a step to 40 on the right, one
   // ambiguous cell. Fine planes = coarse index * 127 / 63 (one set of 128).

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "domains.h"
 #include "skysweep/core/error.h"
 
 namespace skysweep::depth {
@@ -21,6 +22,46 @@ PixelRect CoarseRect(const PixelRect& rect, int coarse_width, int coarse_height)
                    std::min(CoarseSize(rect.y1), coarse_height)};
 }
 
+PixelRect FineRect(const PixelRect& coarse_rect, int width, int height) {
+  return PixelRect{std::min(2 * coarse_rect.x0, width), std::min(2 * coarse_rect.y0, height),
+                   std::min(2 * coarse_rect.x1, width), std::min(2 * coarse_rect.y1, height)};
+}
+
+namespace {
+// [lo, hi) grown around its centre to at least `size` (when the limit allows), inside [0, limit).
+void GrowToSize(int size, int limit, int* lo, int* hi) {
+  if (*hi - *lo >= size) return;
+  if (size >= limit) {
+    *lo = 0;
+    *hi = limit;
+    return;
+  }
+  const int start = std::clamp((*lo + *hi - size) / 2, 0, limit - size);
+  *lo = start;
+  *hi = start + size;
+}
+}  // namespace
+
+std::vector<CoarseDomain> PlanCoarseDomains(const std::vector<PixelRect>& domain_rects, int width,
+                                            int height, int min_size) {
+  const int cw = CoarseSize(width), ch = CoarseSize(height);
+  // SgmDomain carries the merge rule; its `rois` hold the indices of the SGM domains here.
+  std::vector<SgmDomain> merged;
+  for (std::size_t i = 0; i < domain_rects.size(); ++i) {
+    PixelRect c = CoarseRect(domain_rects[i], cw, ch);
+    GrowToSize(min_size, cw, &c.x0, &c.x1);
+    GrowToSize(min_size, ch, &c.y0, &c.y1);
+    merged.push_back(SgmDomain{c, {}, {static_cast<int>(i)}});
+  }
+  MergeOverlappingDomains(&merged);
+  std::vector<CoarseDomain> out;
+  for (SgmDomain& d : merged) {
+    std::sort(d.rois.begin(), d.rois.end());
+    out.push_back(CoarseDomain{d.rect, d.rois});
+  }
+  return out;
+}
+
 void CoarseLineMask(const std::vector<std::uint8_t>& mask, const PixelRect& rect,
                     const PixelRect& coarse_rect, std::vector<std::uint8_t>* out) {
   const int cw = coarse_rect.width(), ch = coarse_rect.height();
@@ -35,14 +76,33 @@ void CoarseLineMask(const std::vector<std::uint8_t>& mask, const PixelRect& rect
   }
 }
 
-CoarseToFineIndex::CoarseToFineIndex(const std::vector<PlaneSet>& fine) {
+CoarseToFineIndex::CoarseToFineIndex(const std::vector<PlaneSet>& fine)
+    : CoarseToFineIndex(fine, DepthRange{1, 2}, DepthRange{1, 2}) {}
+
+CoarseToFineIndex::CoarseToFineIndex(const std::vector<PlaneSet>& fine,
+                                     const DepthRange& coarse_range, const DepthRange& fine_range) {
   const std::vector<PlaneSet> coarse = CoarsePlaneSets(fine);
+  // Inverse depth runs from 1 / min_depth (index 0) to 1 / max_depth (the last index) in both.
+  const double c_near = 1.0 / coarse_range.min_depth, c_far = 1.0 / coarse_range.max_depth;
+  const double f_near = 1.0 / fine_range.min_depth, f_far = 1.0 / fine_range.max_depth;
+  const bool same = coarse_range.min_depth == fine_range.min_depth &&
+                    coarse_range.max_depth == fine_range.max_depth;
   int cs = 0, fs = 0;
   for (std::size_t s = 0; s < fine.size(); ++s) {
     coarse_start_.push_back(cs);
     fine_start_.push_back(fs);
     coarse_count_.push_back(coarse[s].num_planes);
     fine_count_.push_back(fine[s].num_planes);
+    const double steps = static_cast<double>(fine[s].num_planes - 1) / (coarse[s].num_planes - 1);
+    if (same) {  // exactly the single-range formula
+      scale_.push_back(static_cast<float>(fine[s].num_planes - 1) /
+                       static_cast<float>(coarse[s].num_planes - 1));
+      offset_.push_back(0.0f);
+    } else {
+      scale_.push_back(static_cast<float>((c_far - c_near) / (f_far - f_near) * steps));
+      offset_.push_back(
+          static_cast<float>((c_near - f_near) / (f_far - f_near) * (fine[s].num_planes - 1)));
+    }
     cs += coarse[s].num_planes;
     fs += fine[s].num_planes;
   }
@@ -52,9 +112,7 @@ float CoarseToFineIndex::operator()(float coarse_index) const {
   std::size_t s = 0;
   while (s + 1 < coarse_start_.size() && coarse_index >= coarse_start_[s + 1] - 0.5f) ++s;
   const float local = coarse_index - static_cast<float>(coarse_start_[s]);
-  const float scale =
-      static_cast<float>(fine_count_[s] - 1) / static_cast<float>(coarse_count_[s] - 1);
-  const float fine = local * scale;
+  const float fine = local * scale_[s] + offset_[s];
   return static_cast<float>(fine_start_[s]) +
          std::clamp(fine, 0.0f, static_cast<float>(fine_count_[s] - 1));
 }

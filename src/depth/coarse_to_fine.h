@@ -16,6 +16,7 @@
 
 #include "skysweep/core/image.h"
 #include "skysweep/core/roi.h"
+#include "skysweep/depth/depth_engine.h"
 #include "skysweep/depth/depth_options.h"
 #include "stages.h"
 
@@ -30,20 +31,45 @@ inline int CoarseSize(int size) { return (size + 1) / 2; }
 // The coarse pixels covering the full-resolution `rect` (clipped to coarse_width x coarse_height).
 PixelRect CoarseRect(const PixelRect& rect, int coarse_width, int coarse_height);
 
+// The full-resolution pixels of `coarse_rect` (clipped to width x height).
+PixelRect FineRect(const PixelRect& coarse_rect, int width, int height);
+
+// One coarse pass of a key-frame: a coarse rect (coarse-image pixels) and the SGM domains whose
+// plane bands come from its winners (indices into the domain list, ascending).
+struct CoarseDomain {
+  PixelRect rect;
+  std::vector<int> domains;
+};
+
+// The coarse passes of SGM domains (full-resolution rects of a width x height image): each
+// domain's CoarseRect grown around its centre to at least min_size coarse pixels a side (clipped to
+// the coarse image), so SGM's paths reach its pixels with context, then merged by the domain merge
+// rule (domains.h: MergeOverlappingDomains), so overlapping context is matched once.
+std::vector<CoarseDomain> PlanCoarseDomains(const std::vector<PixelRect>& domain_rects, int width,
+                                            int height, int min_size);
+
 // 2x2 maximum of a rect-sized mask (full resolution, `rect`) onto the coarse rect's pixels: a
 // coarse pixel is on a line when any of its full-resolution pixels inside `rect` is.
 void CoarseLineMask(const std::vector<std::uint8_t>& mask, const PixelRect& rect,
                     const PixelRect& coarse_rect, std::vector<std::uint8_t>* out);
 
 // Maps a coarse plane index (continuous, index space of CoarsePlaneSets(fine)) to the fine index
-// space of the same depth along the same set (inverse depth is linear in the index in both).
+// space of the same depth along the same set (inverse depth is linear in the index in both),
+// clamped to the set's fine planes. The coarse planes may sweep a wider range than the fine ones
+// (a coarse pass shared by several SGM domains sweeps the union of their ranges).
 class CoarseToFineIndex {
  public:
+  // Both over the same depth range.
   explicit CoarseToFineIndex(const std::vector<PlaneSet>& fine);
+  // The coarse planes over `coarse_range`, the fine ones over `fine_range`.
+  CoarseToFineIndex(const std::vector<PlaneSet>& fine, const DepthRange& coarse_range,
+                    const DepthRange& fine_range);
   float operator()(float coarse_index) const;
 
  private:
   std::vector<int> coarse_start_, fine_start_, coarse_count_, fine_count_;
+  // fine local index = scale_[s] * coarse local index + offset_[s]
+  std::vector<float> scale_, offset_;
 };
 
 struct BandLimits {

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <future>
+#include <limits>
 #include <utility>
 
 #include "coarse_to_fine.h"
@@ -44,12 +45,18 @@ struct DomainSweep {
   std::vector<SweepPlane> planes;
   std::vector<std::uint8_t> refinable;
   WarpTable warps;
-  // Coarse-to-fine for this domain (on, and its coarse rect at least coarse_min_size on each
-  // side): the coarse pass's planes (CoarsePlaneSets) and homographies between the coarse images.
-  bool coarse_to_fine = false;
-  std::vector<SweepPlane> coarse_planes;
-  std::vector<std::uint8_t> coarse_refinable;
-  WarpTable coarse_warps;
+};
+
+// A coarse pass of the coarse-to-fine sweep (CoarseDomain): its rect in the coarse images, the SGM
+// domains it gives plane bands to, the union of their depth ranges, its planes (CoarsePlaneSets)
+// and homographies between the coarse images, and the full-resolution rect of its LSD mask.
+struct CoarseSweep {
+  CoarseDomain domain;
+  DepthRange range;
+  std::vector<SweepPlane> planes;
+  std::vector<std::uint8_t> refinable;
+  WarpTable warps;
+  PixelRect line_rect;
 };
 
 void CheckRoiRanges(const std::vector<DepthRange>& ranges, std::size_t num_rois) {
@@ -142,29 +149,51 @@ class DepthEngineImpl final : public DepthEngine {
   // Depth range, planes and homographies of each domain into sweeps_.
   void PlanSweeps(const std::array<Camera, 5>& cams, const std::vector<SgmDomain>& domains,
                   const std::vector<DepthRange>& roi_ranges);
+  // Coarse-to-fine: the coarse passes of the domains (PlanCoarseDomains) into coarse_sweeps_,
+  // each with the union of its domains' ranges; empty otherwise.
+  void PlanCoarseSweeps(const std::vector<SgmDomain>& domains, int width, int height);
   // Per image, the rects whose Census the domains' sweeps read: the domain rects in the
   // reference, their sample footprints (SampleFootprint) in the matching views.
   std::array<std::vector<PixelRect>, 5> CensusFootprints(const std::vector<SgmDomain>& domains);
-  // The same for the coarse pass's images (empty rects when not coarse-to-fine).
-  std::array<std::vector<PixelRect>, 5> CoarseCensusFootprints(
-      const std::vector<SgmDomain>& domains);
-  // The LSD masks of the domains into line_masks_, on a thread of their own (LSD is
-  // single-threaded) so they overlap the Census and the first cost volume; WaitForLineMasks
-  // before the first SGM. One thread (use_simd off or num_threads 1): computed here.
+  // The same for the coarse passes' images (empty rects when not coarse-to-fine).
+  std::array<std::vector<PixelRect>, 5> CoarseCensusFootprints() const;
+  // The LSD masks into line_masks_, on a thread of their own (LSD is single-threaded) so they
+  // overlap the Census and the first cost volume; WaitForLineMasks before the first SGM. One
+  // thread (use_simd off or num_threads 1): computed here. One mask per coarse pass (its
+  // line_rect) when coarse-to-fine, the domains' masks are parts of them; else one per domain.
   void StartLineMasks(const std::vector<SgmDomain>& domains);
   void WaitForLineMasks(StageTimings* timings);
   // Census of the five images over their footprints (and of the coarse images), as independent
-  // tasks.
+  // tasks. With BandLimitedCensus() the matching views' footprints are left to
+  // CensusOfBandFootprints.
   void CensusOfViews(const std::array<std::vector<PixelRect>, 5>& footprints,
                      const std::array<std::vector<PixelRect>, 5>& coarse_footprints);
+  // Coarse-to-fine without matching_upsampling: the fine pass of a domain samples the matching
+  // views only at the planes of its bands, so their Census is computed per domain after its coarse
+  // pass, over the footprint of those planes (a building's few metres of depth instead of the
+  // whole depth range: at 960x540 the footprint of a 10 % box over the whole range is the whole of
+  // the outer views).
+  bool BandLimitedCensus() const {
+    return !coarse_sweeps_.empty() && options_.matching_upsampling == 1;
+  }
+  // The matching views' Census over the footprints of domain `index`'s bands (bands_), skipping
+  // what an earlier domain of the run computed (band_census_done_).
+  void CensusOfBandFootprints(const SgmDomain& domain, int index);
   // Cost volume, SGM and WTA of one domain into dom_index_ / dom_conf_ (timings: cost, sgm, wta).
   void MatchDomain(const SgmDomain& domain, int index, StageTimings* timings);
-  // The coarse-to-fine version: the coarse pass of the domain (timing: coarse), its band offsets,
-  // then band cost, band SGM and band WTA.
-  void MatchDomainCoarseToFine(const SgmDomain& domain, int index, StageTimings* timings);
-  // The coarse pass: exact sweep of the domain's coarse rect into coarse_index_ / coarse_conf_.
-  void MatchCoarse(const SgmDomain& domain, int index, const PixelRect& coarse_rect,
-                   StageTimings* timings);
+  // The coarse-to-fine version: the domain's band offsets from the winners of its coarse pass
+  // (coarse_index_ / coarse_conf_ of coarse_sweeps_[coarse]; timing: coarse), then band cost,
+  // band SGM and band WTA.
+  void MatchDomainBands(const SgmDomain& domain, int index, int coarse, StageTimings* timings);
+  // A coarse pass: the exact sweep of its rect in the coarse images into coarse_index_ /
+  // coarse_conf_ (timing: coarse).
+  void MatchCoarse(int coarse, StageTimings* timings);
+  // The LSD mask of domain `index` (rect-sized), or nullptr without the adaptive P2; when
+  // coarse-to-fine, copied out of its coarse pass's mask.
+  const std::uint8_t* DomainLineMask(const SgmDomain& domain, int index, int coarse);
+  // Ray-plane depth of the domain's winners, fused into `out` (timings: depth, wta).
+  void DepthAndFuse(const Camera& ref_cam, const SgmDomain& domain, int index, const DepthMaps& out,
+                    StageTimings* timings);
   // Stage calls shared by the passes: SIMD kernels or the references (DepthOptions::use_simd).
   CostInput MakeCostInput(const std::array<Image<std::uint64_t>, 5>& census, const WarpTable& warps,
                           bool bilinear) const;
@@ -189,8 +218,11 @@ class DepthEngineImpl final : public DepthEngine {
   ScratchArray<std::uint8_t> cost_;
   ScratchArray<std::uint16_t> sum_;
   SgmScratch sgm_;
-  std::vector<std::vector<std::uint8_t>> line_masks_;  // per domain
-  std::future<void> line_masks_done_;                  // StartLineMasks' thread
+  std::vector<CoarseSweep> coarse_sweeps_;                  // coarse-to-fine: the coarse passes
+  std::vector<std::vector<std::uint8_t>> line_masks_;       // per coarse pass, or per domain
+  std::vector<std::uint8_t> domain_mask_;                   // DomainLineMask's copy
+  std::array<std::vector<PixelRect>, 4> band_census_done_;  // CensusOfBandFootprints' rects
+  std::future<void> line_masks_done_;                       // StartLineMasks' thread
   ImageF32 dom_index_, dom_conf_, dom_depth_, pre_median_;
   // Coarse-to-fine: the coarse pass's images, cameras, Census, line mask and winners; the plane
   // bands of the domain's pixels.
@@ -240,18 +272,35 @@ void DepthEngineImpl::PlanSweeps(const std::array<Camera, 5>& cams,
                         : cams[v + 1].Resized(f * cams[v + 1].width(), f * cams[v + 1].height());
     }
     BuildWarpTable(cams[0], views, s.planes, &s.warps);
-    const PixelRect& r = domains[i].rect;
-    s.coarse_to_fine = CoarseToFine() && CoarseSize(r.width()) >= o.coarse_min_size &&
-                       CoarseSize(r.height()) >= o.coarse_min_size;
-    if (s.coarse_to_fine) {
-      DepthOptions coarse = o;
-      coarse.plane_sets = CoarsePlaneSets(o.plane_sets);
-      s.coarse_planes = MakeSweepPlanes(coarse, s.range);
-      s.coarse_refinable = RefinablePlanes(s.coarse_planes);
-      const std::array<Camera, 4> coarse_views = {coarse_cams_[1], coarse_cams_[2], coarse_cams_[3],
-                                                  coarse_cams_[4]};
-      BuildWarpTable(coarse_cams_[0], coarse_views, s.coarse_planes, &s.coarse_warps);
+  }
+}
+
+void DepthEngineImpl::PlanCoarseSweeps(const std::vector<SgmDomain>& domains, int width,
+                                       int height) {
+  coarse_sweeps_.clear();
+  // An image whose coarse version is below coarse_min_size gives the coarse pass too little
+  // context anywhere: the exact sweep runs.
+  const int min_size = options_.coarse_min_size;
+  if (!CoarseToFine() || CoarseSize(width) < min_size || CoarseSize(height) < min_size) return;
+  std::vector<PixelRect> rects;
+  for (const SgmDomain& d : domains) rects.push_back(d.rect);
+  DepthOptions coarse = options_;
+  coarse.plane_sets = CoarsePlaneSets(options_.plane_sets);
+  const std::array<Camera, 4> coarse_views = {coarse_cams_[1], coarse_cams_[2], coarse_cams_[3],
+                                              coarse_cams_[4]};
+  for (CoarseDomain& c : PlanCoarseDomains(rects, width, height, min_size)) {
+    CoarseSweep s;
+    s.range = sweeps_[c.domains.front()].range;
+    for (const int i : c.domains) {
+      s.range.min_depth = std::min(s.range.min_depth, sweeps_[i].range.min_depth);
+      s.range.max_depth = std::max(s.range.max_depth, sweeps_[i].range.max_depth);
     }
+    s.planes = MakeSweepPlanes(coarse, s.range);
+    s.refinable = RefinablePlanes(s.planes);
+    BuildWarpTable(coarse_cams_[0], coarse_views, s.planes, &s.warps);
+    s.line_rect = FineRect(c.rect, width, height);
+    s.domain = std::move(c);
+    coarse_sweeps_.push_back(std::move(s));
   }
 }
 
@@ -268,17 +317,11 @@ std::array<std::vector<PixelRect>, 5> DepthEngineImpl::CensusFootprints(
   return rects;
 }
 
-std::array<std::vector<PixelRect>, 5> DepthEngineImpl::CoarseCensusFootprints(
-    const std::vector<SgmDomain>& domains) {
+std::array<std::vector<PixelRect>, 5> DepthEngineImpl::CoarseCensusFootprints() const {
   std::array<std::vector<PixelRect>, 5> rects;
-  if (!CoarseToFine()) return rects;
-  for (std::size_t i = 0; i < domains.size(); ++i) {
-    if (!sweeps_[i].coarse_to_fine) continue;
-    const PixelRect c =
-        CoarseRect(domains[i].rect, coarse_gray_[0].width(), coarse_gray_[0].height());
-    rects[0].push_back(c);
-    for (int v = 0; v < 4; ++v)
-      rects[v + 1].push_back(SampleFootprint(sweeps_[i].coarse_warps, v, c));
+  for (const CoarseSweep& s : coarse_sweeps_) {
+    rects[0].push_back(s.domain.rect);
+    for (int v = 0; v < 4; ++v) rects[v + 1].push_back(SampleFootprint(s.warps, v, s.domain.rect));
   }
   for (auto& r : rects) MergeOverlappingRects(&r);
   return rects;
@@ -287,11 +330,17 @@ std::array<std::vector<PixelRect>, 5> DepthEngineImpl::CoarseCensusFootprints(
 void DepthEngineImpl::StartLineMasks(const std::vector<SgmDomain>& domains) {
   const DepthOptions& o = options_;
   if (line_masks_done_.valid()) line_masks_done_.wait();  // a failed run's thread
-  line_masks_.resize(domains.size());
+  std::vector<PixelRect> rects;
+  if (coarse_sweeps_.empty()) {
+    for (const SgmDomain& d : domains) rects.push_back(d.rect);
+  } else {
+    for (const CoarseSweep& s : coarse_sweeps_) rects.push_back(s.line_rect);
+  }
+  line_masks_.resize(rects.size());
   if (!o.lsd_adaptive_p2) return;
-  auto all = [this, domains] {
-    for (std::size_t i = 0; i < domains.size(); ++i) {
-      LineMask(gray_[0].view(), domains[i].rect, options_.lsd_min_length, options_.lsd_line_width,
+  auto all = [this, rects] {
+    for (std::size_t i = 0; i < rects.size(); ++i) {
+      LineMask(gray_[0].view(), rects[i], options_.lsd_min_length, options_.lsd_line_width,
                &line_masks_[i]);
     }
   };
@@ -315,9 +364,7 @@ void DepthEngineImpl::CensusOfViews(
     const std::array<std::vector<PixelRect>, 5>& coarse_footprints) {
   const DepthOptions& o = options_;
   // Tasks 0..4: the five images; 5..9: the coarse images when coarse-to-fine.
-  const bool any_coarse = std::any_of(sweeps_.begin(), sweeps_.end(),
-                                      [](const DomainSweep& d) { return d.coarse_to_fine; });
-  const int num_census = any_coarse ? 10 : 5;
+  const int num_census = coarse_sweeps_.empty() ? 5 : 10;
   auto task = [&](int t) {
     if (t >= 5) {
       const int i = t - 5;
@@ -325,6 +372,7 @@ void DepthEngineImpl::CensusOfViews(
                           coarse_footprints[i], &coarse_smooth_[i], &coarse_census_[i]);
     } else {
       const int i = t;
+      if (i > 0 && BandLimitedCensus()) return;
       if (i > 0 && o.matching_upsampling == 2) {
         UpsampledCensusInRects(gray_[i], o.census_prefilter_sigma, o.use_simd, footprints[i],
                                &smooth_[i], &upsampled_[i], &census_[i]);
@@ -337,6 +385,33 @@ void DepthEngineImpl::CensusOfViews(
   const int threads = o.use_simd ? ThreadsBesideLineMasks() : 1;
   ParallelFor(0, num_census, 1, threads, [&](int t0, int t1) {
     for (int t = t0; t < t1; ++t) task(t);
+  });
+}
+
+void DepthEngineImpl::CensusOfBandFootprints(const SgmDomain& domain, int index) {
+  const DepthOptions& o = options_;
+  int lo = std::numeric_limits<int>::max(), hi = 0;
+  for (std::size_t p = 0; p < bands_.first.size(); ++p) {
+    lo = std::min<int>(lo, bands_.first[p]);
+    hi = std::max<int>(hi, bands_.first[p] + bands_.count[p]);
+  }
+  std::array<PixelRect, 4> rects;
+  for (int v = 0; v < 4; ++v) {
+    rects[v] = SampleFootprint(sweeps_[index].warps, v, domain.rect, lo, hi);
+    for (const PixelRect& done : band_census_done_[v]) {
+      if (rects[v].x0 >= done.x0 && rects[v].y0 >= done.y0 && rects[v].x1 <= done.x1 &&
+          rects[v].y1 <= done.y1)
+        rects[v] = PixelRect{};
+    }
+    if (!rects[v].empty()) band_census_done_[v].push_back(rects[v]);
+  }
+  const int threads = o.use_simd ? ThreadsBesideLineMasks() : 1;
+  ParallelFor(0, 4, 1, threads, [&](int v0, int v1) {
+    for (int v = v0; v < v1; ++v) {
+      if (rects[v].empty()) continue;
+      CensusOfGrayInRects(gray_[v + 1], o.census_prefilter_sigma, o.use_simd, {rects[v]},
+                          &smooth_[v + 1], &census_[v + 1]);
+    }
   });
 }
 
@@ -393,10 +468,6 @@ SgmParams DepthEngineImpl::Penalties() const {
 }
 
 void DepthEngineImpl::MatchDomain(const SgmDomain& domain, int index, StageTimings* timings) {
-  if (sweeps_[index].coarse_to_fine) {
-    MatchDomainCoarseToFine(domain, index, timings);
-    return;
-  }
   const DepthOptions& o = options_;
   const DomainSweep& sweep = sweeps_[index];
   const bool simd = o.use_simd;
@@ -412,7 +483,7 @@ void DepthEngineImpl::MatchDomain(const SgmDomain& domain, int index, StageTimin
 
   WaitForLineMasks(timings);
   timer.Restart();
-  const std::uint8_t* mask = o.lsd_adaptive_p2 ? line_masks_[index].data() : nullptr;
+  const std::uint8_t* mask = DomainLineMask(domain, index, -1);
   if (simd) {
     Sgm(cost, dw, dh, D, mask, Penalties(), sum, &sgm_, threads);
   } else {
@@ -431,30 +502,31 @@ void DepthEngineImpl::MatchDomain(const SgmDomain& domain, int index, StageTimin
   timings->Add("wta", timer.ElapsedMs());
 }
 
-void DepthEngineImpl::MatchCoarse(const SgmDomain& domain, int index, const PixelRect& crect,
-                                  StageTimings* timings) {
+void DepthEngineImpl::MatchCoarse(int coarse, StageTimings* timings) {
   const DepthOptions& o = options_;
-  const DomainSweep& sweep = sweeps_[index];
+  const CoarseSweep& sweep = coarse_sweeps_[coarse];
+  const PixelRect& crect = sweep.domain.rect;
   const int threads = ResolveNumThreads(o.num_threads);
   const int cw = crect.width(), ch = crect.height();
-  const int D = static_cast<int>(sweep.coarse_planes.size());
+  const int D = static_cast<int>(sweep.planes.size());
   const std::size_t volume = static_cast<std::size_t>(cw) * ch * D;
+  Timer timer;
   std::uint8_t* cost = cost_.Get(volume);
   std::uint16_t* sum = sum_.Get(volume);
   // Nearest sampling at the coarse level: it only has to find the band.
-  ComputeCostBesideLineMasks(MakeCostInput(coarse_census_, sweep.coarse_warps, false), crect, cost);
+  ComputeCostBesideLineMasks(MakeCostInput(coarse_census_, sweep.warps, false), crect, cost);
   // The coarse SGM uses the LSD mask too (without it Tsukuba bad-1 rises by a further 15 %).
   const std::uint8_t* mask = nullptr;
   if (o.lsd_adaptive_p2) {
     WaitForLineMasks(timings);
-    CoarseLineMask(line_masks_[index], domain.rect, crect, &coarse_mask_);
+    CoarseLineMask(line_masks_[coarse], sweep.line_rect, crect, &coarse_mask_);
     mask = coarse_mask_.data();
   }
   if (coarse_index_.width() != cw || coarse_index_.height() != ch) {
     coarse_index_.Reset(cw, ch);
     coarse_conf_.Reset(cw, ch);
   }
-  const std::uint8_t* refinable = sweep.coarse_refinable.data();
+  const std::uint8_t* refinable = sweep.refinable.data();
   if (o.use_simd) {
     Sgm(cost, cw, ch, D, mask, Penalties(), sum, &sgm_, threads);
     Wta(sum, cw, ch, D, refinable, true, coarse_index_.view(), coarse_conf_.view(), threads);
@@ -462,26 +534,59 @@ void DepthEngineImpl::MatchCoarse(const SgmDomain& domain, int index, const Pixe
     SgmReference(cost, cw, ch, D, mask, Penalties(), sum);
     WtaReference(sum, cw, ch, D, refinable, true, coarse_index_.view(), coarse_conf_.view());
   }
+  timings->Add("coarse", timer.ElapsedMs());
 }
 
-void DepthEngineImpl::MatchDomainCoarseToFine(const SgmDomain& domain, int index,
-                                              StageTimings* timings) {
+const std::uint8_t* DepthEngineImpl::DomainLineMask(const SgmDomain& domain, int index,
+                                                    int coarse) {
+  if (!options_.lsd_adaptive_p2) return nullptr;
+  if (coarse < 0) return line_masks_[index].data();
+  const PixelRect& from = coarse_sweeps_[coarse].line_rect;
+  const PixelRect& r = domain.rect;
+  const std::vector<std::uint8_t>& mask = line_masks_[coarse];
+  if (r == from) return mask.data();
+  domain_mask_.resize(static_cast<std::size_t>(r.width()) * r.height());
+  for (int y = r.y0; y < r.y1; ++y) {
+    const std::uint8_t* src =
+        mask.data() + static_cast<std::size_t>(y - from.y0) * from.width() + (r.x0 - from.x0);
+    std::copy_n(src, r.width(),
+                domain_mask_.data() + static_cast<std::size_t>(y - r.y0) * r.width());
+  }
+  return domain_mask_.data();
+}
+
+void DepthEngineImpl::MatchDomainBands(const SgmDomain& domain, int index, int coarse,
+                                       StageTimings* timings) {
   const DepthOptions& o = options_;
   const DomainSweep& sweep = sweeps_[index];
+  const CoarseSweep& coarse_sweep = coarse_sweeps_[coarse];
   const int threads = ResolveNumThreads(o.num_threads);
   const PixelRect& rect = domain.rect;
   const int dw = rect.width(), dh = rect.height();
   const int D = static_cast<int>(sweep.planes.size());
   Timer timer;
-  const PixelRect crect = CoarseRect(rect, coarse_gray_[0].width(), coarse_gray_[0].height());
-  MatchCoarse(domain, index, crect, timings);
+  // The coarse cells of the domain and one around them (the 3x3 spans of its border cells).
+  const PixelRect& crect = coarse_sweep.domain.rect;
+  const PixelRect own = CoarseRect(rect, coarse_gray_[0].width(), coarse_gray_[0].height());
+  const PixelRect cells{std::max(crect.x0, own.x0 - 1), std::max(crect.y0, own.y0 - 1),
+                        std::min(crect.x1, own.x1 + 1), std::min(crect.y1, own.y1 + 1)};
+  auto part = [&](const ImageF32& map) {
+    return ImageView<const float>(map.view().Row(cells.y0 - crect.y0) + (cells.x0 - crect.x0),
+                                  cells.width(), cells.height(), 1, map.view().stride);
+  };
   BandLimits limits;
   limits.min_planes = o.band_planes;
   limits.max_planes = o.max_band_planes;
   limits.ambiguous_planes = o.ambiguous_band_planes;
-  MakePlaneBands(coarse_index_.view(), coarse_conf_.view(), crect, rect,
-                 CoarseToFineIndex(o.plane_sets), limits, D, &bands_);
+  MakePlaneBands(part(coarse_index_), part(coarse_conf_), cells, rect,
+                 CoarseToFineIndex(o.plane_sets, coarse_sweep.range, sweep.range), limits, D,
+                 &bands_);
   timings->Add("coarse", timer.ElapsedMs());
+  if (BandLimitedCensus()) {
+    timer.Restart();
+    CensusOfBandFootprints(domain, index);
+    timings->Add("census_lsd", timer.ElapsedMs());
+  }
 
   timer.Restart();
   std::uint8_t* cost = cost_.Get(bands_.total);
@@ -493,7 +598,7 @@ void DepthEngineImpl::MatchDomainCoarseToFine(const SgmDomain& domain, int index
 
   WaitForLineMasks(timings);
   timer.Restart();
-  const std::uint8_t* mask = o.lsd_adaptive_p2 ? line_masks_[index].data() : nullptr;
+  const std::uint8_t* mask = DomainLineMask(domain, index, coarse);
   if (o.use_simd) {
     SgmBand(cost, bands_, dw, dh, mask, Penalties(), sum, &sgm_, threads);
   } else {
@@ -511,6 +616,19 @@ void DepthEngineImpl::MatchDomainCoarseToFine(const SgmDomain& domain, int index
                      dom_conf_.view());
   }
   timings->Add("wta", timer.ElapsedMs());
+}
+
+void DepthEngineImpl::DepthAndFuse(const Camera& ref_cam, const SgmDomain& domain, int index,
+                                   const DepthMaps& out, StageTimings* timings) {
+  const DepthOptions& o = options_;
+  Timer timer;
+  DomainPlaneIndexToDepth(ref_cam, sweeps_[index].planes, o.min_confidence, domain.rect,
+                          dom_index_.view(), dom_conf_.view(), dom_depth_.view(),
+                          o.use_simd ? ResolveNumThreads(o.num_threads) : 1);
+  timings->Add("depth", timer.ElapsedMs());
+  timer.Restart();
+  FuseDomain(domain, {dom_index_.view(), dom_conf_.view(), dom_depth_.view()}, out);
+  timings->Add("wta", timer.ElapsedMs());  // the fusion counts as part of WTA
 }
 
 // Pixels no domain reached (confidence -1) become confidence 0, depth 0; returns the number of
@@ -554,6 +672,7 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
   //    sweep of each: depth range, planes and homographies into the matching views.
   const std::vector<SgmDomain> domains = PlanDomains(rois, W, H, w, h, o.roi_margin);
   PlanSweeps(cams, domains, roi_ranges);
+  PlanCoarseSweeps(domains, w, h);
   if (!rois.empty()) {
     result.roi_sweeps.assign(rois.size(), RoiSweep{});
     for (std::size_t i = 0; i < domains.size(); ++i)
@@ -564,12 +683,13 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
   // 3. LSD masks of the domains (on their own thread until the first SGM), Census of the five
   //    images over the footprints of the sweeps.
   timer.Restart();
+  for (auto& done : band_census_done_) done.clear();
   StartLineMasks(domains);
-  CensusOfViews(CensusFootprints(domains), CoarseCensusFootprints(domains));
+  CensusOfViews(CensusFootprints(domains), CoarseCensusFootprints());
   result.timings.Add("census_lsd", timer.ElapsedMs());
 
   // 4. Per domain: matching cost, SGM, WTA, ray-plane depth with the domain's planes; fused
-  //    into the output maps.
+  //    into the output maps. Coarse-to-fine: per coarse pass, then per domain it holds.
   result.plane_index.Reset(w, h);
   result.plane_index.Fill(-1.0f);
   result.confidence.Reset(w, h);
@@ -577,16 +697,18 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
   if (pre_median_.width() != w || pre_median_.height() != h) pre_median_.Reset(w, h);
   pre_median_.Fill(0.0f);
   const DepthMaps out{result.plane_index.view(), result.confidence.view(), pre_median_.view()};
-  for (std::size_t i = 0; i < domains.size(); ++i) {
-    MatchDomain(domains[i], static_cast<int>(i), &result.timings);
-    timer.Restart();
-    DomainPlaneIndexToDepth(ref_cam, sweeps_[i].planes, o.min_confidence, domains[i].rect,
-                            dom_index_.view(), dom_conf_.view(), dom_depth_.view(),
-                            o.use_simd ? ResolveNumThreads(o.num_threads) : 1);
-    result.timings.Add("depth", timer.ElapsedMs());
-    timer.Restart();
-    FuseDomain(domains[i], {dom_index_.view(), dom_conf_.view(), dom_depth_.view()}, out);
-    result.timings.Add("wta", timer.ElapsedMs());  // the fusion counts as part of WTA
+  if (coarse_sweeps_.empty()) {
+    for (std::size_t i = 0; i < domains.size(); ++i) {
+      MatchDomain(domains[i], static_cast<int>(i), &result.timings);
+      DepthAndFuse(ref_cam, domains[i], static_cast<int>(i), out, &result.timings);
+    }
+  }
+  for (std::size_t c = 0; c < coarse_sweeps_.size(); ++c) {
+    MatchCoarse(static_cast<int>(c), &result.timings);
+    for (const int i : coarse_sweeps_[c].domain.domains) {
+      MatchDomainBands(domains[i], i, static_cast<int>(c), &result.timings);
+      DepthAndFuse(ref_cam, domains[i], i, out, &result.timings);
+    }
   }
   const long long covered = FinishFusion(result.confidence.view());
   result.roi_area_share = static_cast<double>(covered) / (static_cast<double>(w) * h);

@@ -227,11 +227,56 @@ TEST_F(DepthEngineTest, CoarseToFineWithTwoPlaneSetsAndRoiRanges) {
       "scene: coarse-to-fine, two plane sets, RoI: within one plane step of exact on %.3f\n",
       static_cast<double>(close) / n);
   EXPECT_GT(static_cast<double>(close) / n, 0.9);
-  // At the default coarse_min_size the box's domain is too small: the exact sweep runs.
+  // At the default coarse_min_size the scene's coarse image (80x60) is too small: the exact sweep
+  // runs.
   o.coarse_min_size = DepthOptions{}.coarse_min_size;
   const DepthResult fallback = EstimateDepth(*bundle_, rois, o, ranges);
   EXPECT_TRUE(SameImage(fallback.depth, e.depth));
   EXPECT_EQ(fallback.timings.Get("coarse"), 0.0);
+}
+
+// Coarse-to-fine with RoIs: one coarse pass around the boxes, and the matching views' Census
+// only over the footprints of each domain's bands. An engine whose Census buffers hold another
+// image's descriptors (an earlier run on the inverted images) gives bit-identical results to a
+// fresh engine, so no sample the fine pass reads lies outside the footprints it computed.
+TEST_F(DepthEngineTest, CoarseToFineRoisReadOnlyTheCensusTheyCompute) {
+  DepthOptions o = SceneOptions();
+  o.coarse_min_size = 32;  // the scene's coarse image is 80x60
+  const std::vector<Roi> rois = {Roi{40, 30, 120, 100}, Roi{200, 120, 300, 230}};
+  const DepthResult fresh = EstimateDepth(*bundle_, rois, o);
+  EXPECT_GT(fresh.timings.Get("coarse"), 0.0);
+  std::array<ImageU8, 5> inverted;
+  Bundle other = *bundle_;
+  for (int v = 0; v < 5; ++v) {
+    BundleView& view = v == 0 ? other.reference : other.matching[v - 1];
+    const ImageView<const std::uint8_t> in = view.image;
+    inverted[v].Reset(in.width, in.height, in.channels);
+    for (int y = 0; y < in.height; ++y)
+      for (int x = 0; x < in.width * in.channels; ++x)
+        inverted[v].view().Row(y)[x] = static_cast<std::uint8_t>(255 - in.Row(y)[x]);
+    view.image = inverted[v].view();
+  }
+  auto engine = DepthEngine::Create(o);
+  engine->Run(other, {});
+  const DepthResult reused = engine->Run(*bundle_, rois);
+  EXPECT_TRUE(SameImage(reused.depth, fresh.depth));
+  EXPECT_TRUE(SameImage(reused.confidence, fresh.confidence));
+  EXPECT_TRUE(SameImage(reused.plane_index, fresh.plane_index));
+  // And close to the exact sweep inside the boxes.
+  DepthOptions exact = o;
+  exact.coarse_to_fine = false;
+  const DepthResult e = EstimateDepth(*bundle_, rois, exact);
+  long long n = 0, close = 0;
+  for (int y = 0; y < fresh.plane_index.height(); ++y)
+    for (int x = 0; x < fresh.plane_index.width(); ++x) {
+      if (fresh.plane_index(x, y) < 0) continue;
+      ++n;
+      close += std::abs(fresh.plane_index(x, y) - e.plane_index(x, y)) <= 1.0f;
+    }
+  ASSERT_GT(n, 0);
+  std::printf("scene: coarse-to-fine RoIs within one plane of the exact sweep on %.3f\n",
+              static_cast<double>(close) / n);
+  EXPECT_GT(static_cast<double>(close) / n, 0.8);
 }
 
 // Determinism: depth, plane index and confidence are bit-identical for 1, 2 and 4 threads and

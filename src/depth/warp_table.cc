@@ -25,13 +25,21 @@ void BuildWarpTable(const Camera& ref, const std::array<Camera, 4>& views,
 }
 
 PixelRect SampleFootprint(const WarpTable& table, int view, const PixelRect& rect) {
+  return SampleFootprint(table, view, rect, 0, table.num_planes);
+}
+
+PixelRect SampleFootprint(const WarpTable& table, int view, const PixelRect& rect, int first_plane,
+                          int end_plane) {
   const int w = table.width[view], h = table.height[view];
   const PixelRect whole{0, 0, w, h};
   if (rect.empty()) return {};
   const auto& H = table.h[view];
   const double xs[2] = {rect.x0 + 0.5, rect.x1 - 0.5}, ys[2] = {rect.y0 + 0.5, rect.y1 - 0.5};
   double u0 = std::numeric_limits<double>::infinity(), v0 = u0, u1 = -u0, v1 = -u0;
-  for (int p = 0; p < table.num_planes; ++p) {
+  first_plane = std::max(first_plane, 0);
+  end_plane = std::min(end_plane, table.num_planes);
+  if (first_plane >= end_plane) return {};
+  for (int p = first_plane; p < end_plane; ++p) {
     for (const double y : ys) {
       for (const double x : xs) {
         const double nw = H[6][p] * x + H[7][p] * y + H[8][p];

@@ -27,6 +27,9 @@ void BuildWarpTable(const Camera& ref, const std::array<Camera, 4>& views,
 // clipped to the view, holds every valid sample. The whole view when a corner maps behind the
 // view's camera (w' <= 0) for some plane; empty when no sample can fall into the view.
 PixelRect SampleFootprint(const WarpTable& table, int view, const PixelRect& rect);
+// The same over the planes [first_plane, end_plane) only (a band-limited sweep's planes).
+PixelRect SampleFootprint(const WarpTable& table, int view, const PixelRect& rect, int first_plane,
+                          int end_plane);
 
 // refinable[d] != 0 when plane d and its two neighbours in the cost volume belong to the same
 // plane set, so a parabola through their costs is meaningful (WTA sub-plane refinement).

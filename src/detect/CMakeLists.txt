@@ -107,4 +107,4 @@ endif()
 
 skysweep_add_benchmark(detector_benchmark
   SOURCES detector_benchmark.cc
-  DEPS skysweep::detect ${TORCH_LIBRARIES} opencv_core opencv_imgproc)
+  DEPS skysweep::detect skysweep::io ${TORCH_LIBRARIES} opencv_core opencv_imgproc)

@@ -8,16 +8,22 @@
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <opencv2/imgproc.hpp>
 #include <random>
+#include <string>
+#include <vector>
 
 #include "detector_impl.h"
 #include "faster_rcnn.h"
 #include "skysweep/core/allocator.h"
 #include "skysweep/core/timer.h"
 #include "skysweep/detect/detector.h"
+#include "skysweep/io/image_io.h"
 
 namespace skysweep::detect {
 namespace {
@@ -174,6 +180,48 @@ BENCHMARK_CAPTURE(BM_Detect, vgg16_960x540, BackboneType::kVgg16, 0)
     ->Unit(benchmark::kMillisecond)
     ->Iterations(2);
 BENCHMARK(BM_Ratio)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+// The per-call cost in a run: a fresh detector (SKYSWEEP_DETECT_MODEL, masks on, the run's
+// defaults) on the frames of SKYSWEEP_DETECT_FRAMES (a folder of images, e.g. a synthetic flight's
+// images/, every other one as `run --key-every 2` takes them), then the same frames again. The
+// second pass is the steady state of each frame; the first pass's calls are printed against it.
+void BM_SequenceCalls(benchmark::State& state) {
+  const char* dir = std::getenv("SKYSWEEP_DETECT_FRAMES");
+  const char* model = std::getenv("SKYSWEEP_DETECT_MODEL");
+  if (dir == nullptr || model == nullptr) {
+    state.SkipWithError(
+        "set SKYSWEEP_DETECT_FRAMES (a folder of frames) and SKYSWEEP_DETECT_MODEL");
+    return;
+  }
+  std::vector<std::string> paths;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) paths.push_back(e.path().string());
+  std::sort(paths.begin(), paths.end());
+  std::vector<ImageU8> frames;
+  for (std::size_t i = 0; i < paths.size() && frames.size() < 12; i += 2)
+    frames.push_back(ReadImageRgb(paths[i]));
+  DetectOptions o;
+  o.num_threads = 2;
+  std::vector<double> first, again;
+  for (auto _ : state) {
+    Timer load;
+    const std::unique_ptr<Detector> d = Detector::Load(model);
+    state.counters["load_ms"] = load.ElapsedMs();
+    for (const ImageU8& f : frames) first.push_back(1e3 * RunOnce(*d, f, o));
+    for (const ImageU8& f : frames) again.push_back(1e3 * RunOnce(*d, f, o));
+  }
+  std::printf("call  first pass ms  steady ms  ratio\n");
+  for (std::size_t i = 0; i < first.size(); ++i)
+    std::printf("%4zu  %13.1f  %9.1f  %5.2f\n", i, first[i], again[i], first[i] / again[i]);
+  std::vector<double> s = again;
+  std::sort(s.begin(), s.end());
+  state.counters["steady_median_ms"] = s[s.size() / 2];
+  state.counters["first_call_ms"] = first[0];
+  double worst = 0;
+  for (std::size_t i = 1; i < first.size(); ++i)
+    worst = std::max(worst, first[i] / s[s.size() / 2]);
+  state.counters["worst_later_call_over_steady"] = worst;
+}
+BENCHMARK(BM_SequenceCalls)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 }  // namespace
 }  // namespace skysweep::detect

@@ -691,7 +691,20 @@ torch::Tensor FasterRcnnImpl::MaskProbabilities(const FeatureMaps& features,
     const int s = 2 * config_.mask_pool_size;
     return torch::zeros({0, s, s});
   }
-  return torch::sigmoid(mask_head_(Pool(features, boxes, config_.mask_pool_size)));
+  const torch::Tensor pooled = Pool(features, boxes, config_.mask_pool_size);
+  const int64_t n = pooled.size(0), bucket = MaskBatchBucket(n);
+  if (bucket == n) return torch::sigmoid(mask_head_(pooled));
+  const torch::Tensor padded =
+      torch::cat({pooled, torch::zeros({bucket - n, pooled.size(1), pooled.size(2), pooled.size(3)},
+                                       pooled.options())})
+          .contiguous(pooled.suggest_memory_format());
+  return torch::sigmoid(mask_head_(padded).narrow(0, 0, n));
+}
+
+int64_t MaskBatchBucket(int64_t n) {
+  int64_t bucket = 8;
+  while (bucket < n) bucket *= 2;
+  return bucket;
 }
 
 std::pair<torch::Tensor, torch::Tensor> FasterRcnnImpl::ForwardTest(const torch::Tensor& image,

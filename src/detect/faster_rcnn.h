@@ -113,6 +113,12 @@ TORCH_MODULE(MaskHead);
 
 // Mask targets of the mask branch: the outline rasterised (pixel centres inside, roi_mask.h) on
 // the size x size grid that divides each box, 1 inside, 0 outside. boxes [R, 4] -> [R, size, size].
+// The batch size the mask head runs at for n boxes: the next of 8, 16, 32, ... (rows beyond n are
+// zeros, and dropped). oneDNN creates the kernels of a convolution per input shape, which costs
+// the six layers of the mask head tens of ms; with the kept-box count changing from frame to frame
+// a run would pay that on most calls. Rows are independent, so the padding changes no result.
+int64_t MaskBatchBucket(int64_t n);
+
 torch::Tensor MaskTargets(const std::vector<const std::vector<Polygon>*>& outlines,
                           const torch::Tensor& boxes, int size);
 

@@ -88,10 +88,11 @@ struct DepthOptions {
   // depth, matched and aggregated by a band-limited SGM (src/depth/coarse_to_fine.h). A band spans
   // the coarse depths of the pixel's neighbourhood, band_planes wide at least (smooth surfaces)
   // and max_band_planes at most (depth edges), ambiguous_band_planes at least where the coarse cost
-  // is ambiguous. Off = the exact sweep,
-  // every plane at full resolution (the paper's scheme, the reference and the oracle of the
-  // tests). Runs the exact sweep when the total plane count is not above band_planes, and in SGM
-  // domains below coarse_min_size. Accuracy and time of both: docs/depth.md.
+  // is ambiguous. With RoIs the coarse pass runs around the SGM domains only (coarse_min_size).
+  // Off = the exact sweep, every plane at full resolution (the paper's scheme, the reference and
+  // the oracle of the tests). Runs the exact sweep when the total plane count is not above
+  // band_planes, and on images whose coarse image is below coarse_min_size. Accuracy and time of
+  // both: docs/depth.md.
   bool coarse_to_fine = true;
   // Narrowest and widest band, multiples of 16, 16 <= band_planes <= max_band_planes <= 512.
   int band_planes = 16;
@@ -99,10 +100,12 @@ struct DepthOptions {
   // Band of the pixels whose coarse winner is ambiguous (coarse confidence below 0.1), a multiple
   // of 16 in [16, 512]; used clamped into [band_planes, max_band_planes].
   int ambiguous_band_planes = 48;
-  // SGM domains whose coarse image would be smaller than this on a side run the exact sweep:
-  // the half-resolution pass needs context (on a 160x120 image, coarse 80x60, the coarse-to-fine
-  // sweep keeps 0.85 of the pixels within one plane step against the exact sweep's 0.99; inside
-  // a 75x65 box 0.60 against 0.975). [0, 4096]; 0 = every domain.
+  // Context of the coarse pass, in coarse-image pixels: the coarse pass of an SGM domain covers at
+  // least this much on each side (the domain's coarse rect grown around its centre; overlapping
+  // ones merged, coarse_to_fine.h: PlanCoarseDomains), so SGM's paths reach a small box's pixels
+  // with context. Images whose coarse image is smaller than this on a side run the exact sweep (on
+  // a 160x120 image, coarse 80x60, the coarse-to-fine sweep keeps 0.85 of the pixels within one
+  // plane step against the exact sweep's 0.99). [0, 4096]; 0 = no context beyond the domains.
   int coarse_min_size = 96;
   // Sub-plane refinement by a parabola through the aggregated costs of the winner and its two
   // neighbours in index space (inverse distance is interpolated). Off = the paper's WTA.
