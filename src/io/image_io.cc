@@ -475,6 +475,15 @@ void SyncToDisk(const std::string& path) {
   SKYSWEEP_REQUIRE(rc == 0) << path << ": cannot sync to disk (" << std::strerror(error) << ")";
 }
 
+void SyncFileSystemToDisk(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  SKYSWEEP_REQUIRE(fd >= 0) << path << ": cannot sync to disk (" << std::strerror(errno) << ")";
+  const int rc = ::syncfs(fd);
+  const int error = errno;
+  ::close(fd);
+  SKYSWEEP_REQUIRE(rc == 0) << path << ": cannot sync to disk (" << std::strerror(error) << ")";
+}
+
 void EnsureDirectory(const std::string& dir) {
   SKYSWEEP_REQUIRE(!dir.empty()) << "output folder name is empty";
   std::error_code ec;

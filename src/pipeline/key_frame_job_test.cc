@@ -101,7 +101,7 @@ TEST_F(KeyFrameJobTest, AnyOrderGivesTheBytesOfRunPipeline) {
       EXPECT_EQ(ReadFile(entry.path()), ReadFile(b / entry.path().filename()))
           << t.out_subdir << "/" << entry.path().filename();
     }
-    EXPECT_EQ(files, 11);  // with depth_full.pfm / .png and the three report thumbnails
+    EXPECT_EQ(files, 10);  // with depth_full.pfm / .png and the three report thumbnails
     EXPECT_EQ(std::distance(fs::directory_iterator(b), fs::directory_iterator{}), files);
   }
   const auto sa = nlohmann::json::parse(ReadFile(root_ / "ref" / "summary.json"));
@@ -115,9 +115,10 @@ TEST_F(KeyFrameJobTest, AnyOrderGivesTheBytesOfRunPipeline) {
   }
   EXPECT_EQ(sb["frames_seen"], 7);
   EXPECT_EQ(sb["totals"]["wall_s"], 1.5);
-  // Thumbnail and full-size file of the detections, full and selective depth per key-frame.
+  // Thumbnail and full-size file of full and selective depth, the detections' thumbnail (their
+  // full-size overlay is opt-in) per key-frame.
   const auto ua = PictureRefs(ReadFile(root_ / "ref" / "report.html"));
-  EXPECT_EQ(ua.size(), 18u);
+  EXPECT_EQ(ua.size(), 15u);
   EXPECT_EQ(ua, PictureRefs(ReadFile(root_ / "jobs" / "report.html")));
 }
 

@@ -62,10 +62,19 @@ void WriteKeyFrameFolder(const ComputedKeyFrame& job, const KeyFrameWriteOptions
   std::error_code ec;
   fs::remove_all(tmp_dir, ec);
   EnsureDirectory(tmp_dir.string());
+  // Each output's time (drawing and encoding included) as "write.<file>".
+  auto timed = [&](const std::string& file, const auto& write) {
+    Timer t;
+    write();
+    k->timings.Add("write." + file, t.ElapsedMs());
+  };
   // A picture: its file when chosen, its thumbnail for the report (ReportFrameFromFolder).
-  auto picture = [&](const char* file, const char* thumb, bool write_full, const ImageU8& image) {
-    if (write_full) WriteImage((tmp_dir / file).string(), image.view());
-    if (options.thumbnails) WriteThumbnail((tmp_dir / thumb).string(), image);
+  auto picture = [&](const char* file, const char* thumb, bool write_full, const auto& draw) {
+    timed(write_full ? file : thumb, [&] {
+      const ImageU8 image = draw();
+      if (write_full) WriteImage((tmp_dir / file).string(), image.view());
+      if (options.thumbnails) WriteThumbnail((tmp_dir / thumb).string(), image);
+    });
   };
   try {
     RoiList list;
@@ -73,21 +82,29 @@ void WriteKeyFrameFolder(const ComputedKeyFrame& job, const KeyFrameWriteOptions
     list.width = ref.stored_width;
     list.height = ref.stored_height;
     list.rois = job.rois;
-    WriteKeyFrameRoiJson((tmp_dir / "rois.json").string(), list, job.result.roi_sweeps);
+    timed("rois.json", [&] {
+      WriteKeyFrameRoiJson((tmp_dir / "rois.json").string(), list, job.result.roi_sweeps);
+    });
     const std::vector<Roi> image_rois = RoisResized(job.rois, ref.stored_width, ref.stored_height,
                                                     ref.image.width(), ref.image.height());
     if (AnyOutline(image_rois)) {
       // Building masks: 16-bit labels, k = the k-th box of rois.json, 0 = background.
-      WriteImage16((tmp_dir / "mask.png").string(),
-                   RasterizeOutlines(image_rois, ref.image.width(), ref.image.height()).view());
+      timed("mask.png", [&] {
+        WriteImage16((tmp_dir / "mask.png").string(),
+                     RasterizeOutlines(image_rois, ref.image.width(), ref.image.height()).view());
+      });
     }
     if (want.overlay || options.thumbnails) {
       picture("detections.png", "thumb_detections.jpg", want.overlay,
-              DrawRoiOverlay(ref.image.view(), image_rois));
+              [&] { return DrawRoiOverlay(ref.image.view(), image_rois); });
     }
-    if (want.depth) WritePfm((tmp_dir / "depth.pfm").string(), job.result.depth.view());
+    if (want.depth) {
+      timed("depth.pfm",
+            [&] { WritePfm((tmp_dir / "depth.pfm").string(), job.result.depth.view()); });
+    }
     if (want.confidence) {
-      WritePfm((tmp_dir / "confidence.pfm").string(), job.result.confidence.view());
+      timed("confidence.pfm",
+            [&] { WritePfm((tmp_dir / "confidence.pfm").string(), job.result.confidence.view()); });
     }
     // One colour range for the selective and the full map so they can be compared.
     DepthColorRange range;
@@ -95,25 +112,31 @@ void WriteKeyFrameFolder(const ComputedKeyFrame& job, const KeyFrameWriteOptions
     range.max_depth = k->max_depth;
     if (want.png || options.thumbnails) {
       picture("depth.png", "thumb_depth.jpg", want.png,
-              ColorizeDepth(job.result.depth.view(), range));
+              [&] { return ColorizeDepth(job.result.depth.view(), range); });
     }
     if (want.ply) {
-      WriteDepthPly((tmp_dir / "points.ply").string(), job.result.depth.view(), job.result.camera,
-                    ref.image.view());
+      timed("points.ply", [&] {
+        WriteDepthPly((tmp_dir / "points.ply").string(), job.result.depth.view(), job.result.camera,
+                      ref.image.view());
+      });
     }
     if (!job.full.depth.empty()) {
-      if (want.depth) WritePfm((tmp_dir / "depth_full.pfm").string(), job.full.depth.view());
+      if (want.depth) {
+        timed("depth_full.pfm",
+              [&] { WritePfm((tmp_dir / "depth_full.pfm").string(), job.full.depth.view()); });
+      }
       if (want.png || options.thumbnails) {
         picture("depth_full.png", "thumb_depth_full.jpg", want.png,
-                ColorizeDepth(job.full.depth.view(), range));
+                [&] { return ColorizeDepth(job.full.depth.view(), range); });
       }
     }
     if (job.model_view) {
       WriteJsonFile((tmp_dir / "change.json").string(),
                     change::KeyFrameChangeToJson(*city, job.change));
-      picture("change.png", "thumb_change.jpg", true,
-              change::DrawChangeOverlay(ref.image.view(), *job.model_view, job.change,
-                                        job.measurement));
+      picture("change.png", "thumb_change.jpg", true, [&] {
+        return change::DrawChangeOverlay(ref.image.view(), *job.model_view, job.change,
+                                         job.measurement);
+      });
     }
     fs::remove_all(final_dir, ec);
     fs::rename(tmp_dir, final_dir, ec);

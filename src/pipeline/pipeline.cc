@@ -122,7 +122,8 @@ std::vector<std::array<std::uint8_t, 3>> DepthColorRamp(int n) {
 std::vector<std::pair<std::string, double>> ChartStages(const KeyFrameSummary& k) {
   std::vector<std::pair<std::string, double>> stages;
   for (const auto& [name, ms] : k.timings.stages) {
-    if (name != "depth") stages.push_back({name, ms});
+    // "depth" is the sum of its "depth.*" stages; "write.*" are the parts of "write".
+    if (name != "depth" && name.rfind("write.", 0) != 0) stages.push_back({name, ms});
   }
   if (k.full_depth_ms > 0) stages.push_back({"full depth (comparison)", k.full_depth_ms});
   return stages;

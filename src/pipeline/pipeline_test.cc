@@ -146,8 +146,8 @@ TEST_F(PipelineTest, SelectiveRunWritesEveryKeyFrameAndAgreesWithFull) {
   EXPECT_FALSE(s.interrupted);
   for (const auto& k : s.key_frames) {
     const fs::path dir = root_ / "out" / fs::path(k.name).stem();
-    for (const char* f : {"rois.json", "detections.png", "depth.pfm", "depth.png", "confidence.pfm",
-                          "points.ply", "depth_full.pfm", "depth_full.png"}) {
+    for (const char* f : {"rois.json", "thumb_detections.jpg", "depth.pfm", "depth.png",
+                          "confidence.pfm", "points.ply", "depth_full.pfm", "depth_full.png"}) {
       EXPECT_TRUE(fs::is_regular_file(dir / f)) << dir / f;
     }
     EXPECT_GT(k.num_rois, 0);
@@ -230,7 +230,7 @@ TEST_F(PipelineTest, BackgroundDecodeAndWritesAreByteIdenticalToTheSerialPath) {
   ASSERT_EQ(b.key_frames.size(), 2u);
   const auto files_a = KeyFrameFiles(root_ / "out_serial");
   const auto files_b = KeyFrameFiles(root_ / "out_overlapped");
-  EXPECT_EQ(files_a.size(), 2u * 11);  // 7 outputs, 3 thumbnails and rois.json per key-frame
+  EXPECT_EQ(files_a.size(), 2u * 10);  // 6 outputs, 3 thumbnails and rois.json per key-frame
   ASSERT_EQ(files_a.size(), files_b.size());
   for (const auto& [name, bytes] : files_a) {
     ASSERT_TRUE(files_b.count(name)) << name;
@@ -264,8 +264,8 @@ TEST_F(PipelineTest, StopDuringARunLeavesEveryListedKeyFrameComplete) {
   EXPECT_EQ(j["key_frames"].size(), s.key_frames.size());
   for (const auto& k : j["key_frames"]) {
     const fs::path dir = root_ / "out_stop_mid" / fs::path(k["name"].get<std::string>()).stem();
-    for (const char* f : {"rois.json", "detections.png", "depth.pfm", "depth.png", "confidence.pfm",
-                          "points.ply", "thumb_depth.jpg"}) {
+    for (const char* f : {"rois.json", "thumb_detections.jpg", "depth.pfm", "depth.png",
+                          "confidence.pfm", "points.ply", "thumb_depth.jpg"}) {
       EXPECT_TRUE(fs::is_regular_file(dir / f)) << dir / f;
     }
   }
@@ -279,6 +279,8 @@ TEST_F(PipelineTest, StopDuringARunLeavesEveryListedKeyFrameComplete) {
 
 TEST_F(PipelineTest, OutputsChooseTheFilesPerKeyFrame) {
   KeyFrameOutputs outputs;
+  EXPECT_EQ(outputs.ToString(), "depth,confidence,ply,png");  // the full-size overlay is opt-in
+  EXPECT_TRUE(KeyFrameOutputs::FromString("all", &outputs).empty());
   EXPECT_EQ(outputs.ToString(), "depth,confidence,ply,png,overlay");
   EXPECT_TRUE(KeyFrameOutputs::FromString("ply,depth", &outputs).empty());
   EXPECT_EQ(outputs.ToString(), "depth,ply");

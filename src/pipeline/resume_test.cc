@@ -209,7 +209,7 @@ TEST(RunOptionsTest, JsonRoundTripAndErrors) {
   EXPECT_EQ(nlohmann::json(back), j);
   EXPECT_EQ(back.score_threshold, 0.37f);
   EXPECT_EQ(back.follow, FollowMode::kDirectory);
-  EXPECT_EQ(back.outputs.ToString(), "depth,confidence,png,overlay");
+  EXPECT_EQ(back.outputs.ToString(), "depth,confidence,png");
   const auto error = [](const char* text) {
     try {
       nlohmann::json::parse(text).get<RunOptions>();

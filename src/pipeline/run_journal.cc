@@ -277,19 +277,15 @@ std::string RunJournal::LastState() const {
 
 void RunJournal::Record(const KeyFrameSummary& k, const std::string& folder,
                         const std::string& state) {
-  // The folder first: its files, its entries, its name in OUT.
+  // The folder (its files, its entries, its name in OUT) and the state file on the disk first, in
+  // one flush of the file system that holds them; then the line that names them.
   const json files = FolderFiles(folder);
-  for (const auto& [name, size] : files.items()) SyncToDisk((fs::path(folder) / name).string());
-  SyncToDisk(folder);
-  SyncToDisk(out_dir_);
   std::string state_file;
   if (!state.empty()) {
     state_file = "state-" + std::to_string(++sequence_) + ".bin";
-    const std::string path = (fs::path(dir_) / state_file).string();
-    WriteBytesAtomically(path, state);
-    SyncToDisk(path);
-    SyncToDisk(dir_);
+    WriteBytesAtomically((fs::path(dir_) / state_file).string(), state);
   }
+  SyncFileSystemToDisk(out_dir_);
   const json line{{"key_frame", SummaryToJson(k, true)}, {"files", files}, {"state", state_file}};
   AppendDurably((fs::path(dir_) / "journal.jsonl").string(), line.dump() + "\n");
   if (!last_state_file_.empty() && last_state_file_ != state_file) {

@@ -65,7 +65,7 @@ FieldError KeyFrameOutputs::FromString(const std::string& list, KeyFrameOutputs*
   int count = 0;
   while (std::getline(in, name, ',')) {
     if (name == "all") {
-      o = KeyFrameOutputs{};
+      o.depth = o.confidence = o.ply = o.png = o.overlay = true;
     } else if (name == "depth") {
       o.depth = true;
     } else if (name == "confidence") {

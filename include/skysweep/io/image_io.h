@@ -71,6 +71,10 @@ void WriteBytesAtomically(const std::string& path, std::string_view bytes);
 // Forces a file or folder (its entries: renames, new files) to the disk (fsync); InputError
 // "<path>: cannot sync to disk (<reason>)" when the system reports a failure.
 void SyncToDisk(const std::string& path);
+// Forces everything written to the file system that holds `path` (files, folder entries,
+// renames) to the disk in one flush (syncfs): a batch of files costs one flush instead of an fsync
+// each. Same error as SyncToDisk.
+void SyncFileSystemToDisk(const std::string& path);
 
 // The whole file as bytes. InputError "<path>: <what> not found" when it is not a
 // regular file, "<path>: cannot open <what>" / "<path>: read error" otherwise.

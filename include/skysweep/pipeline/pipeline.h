@@ -64,7 +64,10 @@ struct KeyFrameOutputs {
   bool confidence = true;  // confidence.pfm
   bool ply = true;         // points.ply
   bool png = true;         // depth.png (and depth_full.png), colourised
-  bool overlay = true;     // detections.png
+  // detections.png: boxes and outlines drawn on the frame at its full size (the report's
+  // thumbnail is written either way). Off by default: its PNG costs more than the other outputs
+  // together (docs/sequences.md: the cost of each output).
+  bool overlay = false;
 
   // Comma-separated names of the chosen outputs, e.g. "depth,confidence,ply,png,overlay".
   std::string ToString() const;
