@@ -515,6 +515,64 @@ TEST(MaskHeadTest, TargetsAreTheOutlineOnTheBoxGrid) {
     for (int x = 0; x < 4; ++x) EXPECT_EQ(t[0][y][x].item<float>(), x < 2 ? 1.f : 0.f) << x << y;
 }
 
+// The mask head runs at fixed batch sizes (MaskBatchBucket): a box's probabilities do not depend
+// on how many boxes share its batch, nor on the zero rows that fill it.
+TEST(MaskHeadTest, PaddedBatchesGiveEachBoxItsOwnProbabilities) {
+  EXPECT_EQ(MaskBatchBucket(1), 8);
+  EXPECT_EQ(MaskBatchBucket(8), 8);
+  EXPECT_EQ(MaskBatchBucket(9), 16);
+  EXPECT_EQ(MaskBatchBucket(100), 128);
+  DetectorConfig config = MobileNetTestConfig();
+  config.mask_head = true;
+  config.mask_pool_size = 7;
+  FasterRcnn net(config);
+  net->eval();
+  torch::NoGradGuard no_grad;
+  ImageU8 image(160, 120, 3);
+  for (int y = 0; y < 120; ++y)
+    for (int x = 0; x < 160; ++x)
+      for (int c = 0; c < 3; ++c) image(x, y, c) = static_cast<std::uint8_t>((7 * x + 3 * y) & 255);
+  const FeatureMaps f = net->Features(ImageToTensor(image.view(), config));
+  std::vector<float> coords;
+  for (int i = 0; i < 9; ++i) {
+    const float x0 = 5.0f * i, y0 = 3.0f * i;
+    coords.insert(coords.end(), {x0, y0, x0 + 30 + 10 * i, y0 + 25 + 8 * i});
+  }
+  const torch::Tensor nine = torch::from_blob(coords.data(), {9, 4}, torch::kFloat).clone();
+  const torch::Tensor all = net->MaskProbabilities(f, nine);                    // padded to 16
+  const torch::Tensor three = net->MaskProbabilities(f, nine.narrow(0, 0, 3));  // to 8
+  ASSERT_EQ(all.sizes(), (std::vector<int64_t>{9, 14, 14}));
+  ASSERT_EQ(three.sizes(), (std::vector<int64_t>{3, 14, 14}));
+  EXPECT_TRUE(torch::allclose(all.narrow(0, 0, 3), three, 1e-5, 1e-6));
+  EXPECT_GT((all[0] - all[8]).abs().max().item<float>(), 0.0f);  // boxes do differ
+}
+
+// A detector warmed up for a size detects exactly as before.
+TEST(DetectorTest, WarmUpChangesNoResult) {
+  DetectorConfig config = MobileNetTestConfig();
+  config.mask_head = true;
+  config.mask_pool_size = 7;
+  const auto detector = Detector::Create(config, 5);
+  ImageU8 image(200, 150, 3);
+  for (int y = 0; y < 150; ++y)
+    for (int x = 0; x < 200; ++x)
+      for (int c = 0; c < 3; ++c)
+        image(x, y, c) = static_cast<std::uint8_t>(((x / 25 + y / 20) % 3) * 80 + c * 10);
+  DetectOptions o;
+  o.score_threshold = 0.0f;
+  o.max_detections = 20;
+  const std::vector<Roi> before = detector->Detect(image.view(), o);
+  detector->WarmUp(200, 150, o);
+  const std::vector<Roi> after = detector->Detect(image.view(), o);
+  ASSERT_EQ(before.size(), after.size());
+  for (std::size_t i = 0; i < before.size(); ++i) {
+    EXPECT_EQ(before[i].x0, after[i].x0);
+    EXPECT_EQ(before[i].score, after[i].score);
+    EXPECT_EQ(before[i].outline, after[i].outline);
+  }
+  EXPECT_THROW(detector->WarmUp(0, 150, o), InputError);
+}
+
 TEST_F(TempDirTest, MaskHeadTrainsAloneAndGivesOutlinesInsideTheBoxes) {
   DetectorConfig config = MobileNetTestConfig();
   config.mask_head = true;

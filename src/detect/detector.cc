@@ -518,6 +518,36 @@ std::vector<Roi> Detector::Detect(ImageView<const std::uint8_t> image,
 
 bool Detector::has_masks() const { return impl_->net->has_mask_head(); }
 
+void Detector::WarmUp(int width, int height, const DetectOptions& options) const {
+  SKYSWEEP_REQUIRE(width > 0 && height > 0)
+      << "warm-up: image size " << width << "x" << height << " must be positive";
+  // The network's shapes depend on the image size only; a ramp gives the RPN something to rank.
+  ImageU8 image(width, height, 3);
+  for (int y = 0; y < height; ++y)
+    for (int x = 0; x < width; ++x)
+      for (int c = 0; c < 3; ++c) image(x, y, c) = static_cast<std::uint8_t>((x + 2 * y + c) & 255);
+  const NetworkInput in = PrepareInput(image.view(), options, "warm-up");
+  const ImageView<const std::uint8_t> view = in.view();
+  if (Tiles(view.width, view.height, options).size() > 1) {
+    Detect(image.view(), options);  // tiles of several sizes: Detect warms up each
+    return;
+  }
+  const bool masks = options.masks && has_masks();
+  FeatureMaps features;
+  impl_->DetectRaw(view, 0.01f, options.max_proposals, masks ? &features : nullptr);
+  if (!masks) return;
+  torch::NoGradGuard no_grad;
+  for (const int n : {8, 16}) {  // MaskBatchBucket's first sizes
+    // Boxes of 32 to 256 px, so every pyramid level pools some.
+    std::vector<float> coords;
+    for (int i = 0; i < n; ++i) {
+      const float size = std::min<float>(32 << (i % 4), std::min(view.width, view.height));
+      coords.insert(coords.end(), {0.0f, 0.0f, size, size});
+    }
+    impl_->net->MaskProbabilities(features, torch::from_blob(coords.data(), {n, 4}, torch::kFloat));
+  }
+}
+
 std::vector<Roi> Detector::Outlines(ImageView<const std::uint8_t> image,
                                     const std::vector<Roi>& boxes,
                                     const DetectOptions& options) const {

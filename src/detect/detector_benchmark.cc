@@ -183,8 +183,10 @@ BENCHMARK(BM_Ratio)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 // The per-call cost in a run: a fresh detector (SKYSWEEP_DETECT_MODEL, masks on, the run's
 // defaults) on the frames of SKYSWEEP_DETECT_FRAMES (a folder of images, e.g. a synthetic flight's
-// images/, every other one as `run --key-every 2` takes them), then the same frames again. The
-// second pass is the steady state of each frame; the first pass's calls are printed against it.
+// images/, every other one as `run --key-every 2` takes them), warmed up for their size
+// (Detector::WarmUp, as `run` does while the first frames decode; SKYSWEEP_DETECT_NO_WARM_UP=1:
+// not), then the same frames again. The second pass is the steady state of each frame; the first
+// pass's calls are printed against it.
 void BM_SequenceCalls(benchmark::State& state) {
   const char* dir = std::getenv("SKYSWEEP_DETECT_FRAMES");
   const char* model = std::getenv("SKYSWEEP_DETECT_MODEL");
@@ -206,6 +208,11 @@ void BM_SequenceCalls(benchmark::State& state) {
     Timer load;
     const std::unique_ptr<Detector> d = Detector::Load(model);
     state.counters["load_ms"] = load.ElapsedMs();
+    if (std::getenv("SKYSWEEP_DETECT_NO_WARM_UP") == nullptr) {
+      Timer warm;
+      d->WarmUp(frames[0].width(), frames[0].height(), o);
+      state.counters["warm_up_ms"] = warm.ElapsedMs();
+    }
     for (const ImageU8& f : frames) first.push_back(1e3 * RunOnce(*d, f, o));
     for (const ImageU8& f : frames) again.push_back(1e3 * RunOnce(*d, f, o));
   }

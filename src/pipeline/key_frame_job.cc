@@ -30,6 +30,10 @@ class SharedRoiSource final : public RoiSource {
     return source_->Find(name, image, frame_width, frame_height);
   }
   std::string Describe() const override { return source_->Describe(); }
+  void Prepare(int width, int height, int frame_width, int frame_height) override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    source_->Prepare(width, height, frame_width, frame_height);
+  }
   int NeededLongSide(int stored_width, int stored_height) const override {
     return source_->NeededLongSide(stored_width, stored_height);
   }

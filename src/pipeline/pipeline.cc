@@ -16,6 +16,7 @@
 #include <deque>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <iostream>
 #include <map>
 #include <mutex>
@@ -164,6 +165,9 @@ class Runner {
   void WriteChanges() const;
   // How frames are read (ReadsReducedFrames) and the engine's scale; after the RoI source exists.
   void ChooseFrameResolution();
+  // The RoI source readied (RoiSource::Prepare) for the size the first frame is read at, on a
+  // thread of its own while the first frames decode; FindRois waits for it.
+  void StartPreparingRoiSource();
   bool Stopped() const { return stop_ != nullptr && stop_->load(); }
   Frame LoadFrame(int index, const std::string& name);
   // Online mode: the frame, or nullopt after reporting why it is skipped.
@@ -224,7 +228,8 @@ class Runner {
   // Frames are read at the depth resolution (ReadsReducedFrames); the engine then applies scale 1.
   bool read_reduced_ = false;
   double engine_scale_ = 1.0;
-  mutable std::mutex summary_mutex_;  // guards summary_
+  std::future<void> roi_source_ready_;  // StartPreparingRoiSource
+  mutable std::mutex summary_mutex_;    // guards summary_
   RunSummary summary_;
   std::set<std::string> arrived_;        // online mode: names seen so far (used or skipped)
   std::unique_ptr<OutputLock> lock_;     // a sequence run: one writer per output folder
@@ -492,6 +497,7 @@ std::vector<Roi> Runner::FindRois(const Frame& ref, const depth::DepthRange& ran
     std::vector<Roi> detected;
     if (reason != DetectReason::kNone) {
       Timer d;
+      if (roi_source_ready_.valid()) roi_source_ready_.get();  // the rest of its warm-up
       detected = roi_source_->Find(ref.name, ref.image.view(), ref.stored_width, ref.stored_height);
       k->timings.Add("detect", d.ElapsedMs());
       tracker_->DetectorRan(stored);
@@ -500,6 +506,7 @@ std::vector<Roi> Runner::FindRois(const Frame& ref, const depth::DepthRange& ran
     k->rois_from = ToString(reason);
   } else if (roi_source_) {
     Timer t;
+    if (roi_source_ready_.valid()) roi_source_ready_.get();
     rois = roi_source_->Find(ref.name, ref.image.view(), ref.stored_width, ref.stored_height);
     k->timings.Add("detect", t.ElapsedMs());
     k->rois_from = "detector";
@@ -847,6 +854,20 @@ void Runner::CreateRoiSource() {
   }
 }
 
+void Runner::StartPreparingRoiSource() {
+  if (!roi_source_) return;
+  const std::vector<std::string> names = catalog_.ImageNamesInOrder();
+  if (names.empty()) return;  // online mode without a model yet: the first Find pays
+  const Camera camera = catalog_.Find(names.front())->camera;
+  const int sw = camera.width(), sh = camera.height();
+  const double scale = read_reduced_ ? options_.depth.scale : 1.0;
+  const int w = read_reduced_ ? DepthScaledSize(sw, scale) : sw;
+  const int h = read_reduced_ ? DepthScaledSize(sh, scale) : sh;
+  RoiSource* source = roi_source_.get();
+  roi_source_ready_ =
+      std::async(std::launch::async, [source, w, h, sw, sh] { source->Prepare(w, h, sw, sh); });
+}
+
 void Runner::ChooseFrameResolution() {
   read_reduced_ = ReadsReducedFrames();
   engine_scale_ = read_reduced_ ? 1.0 : options_.depth.scale;
@@ -958,6 +979,7 @@ RunSummary Runner::Run() {
     tracker_ = std::make_unique<RoiTracker>(t);
   }
   ChooseFrameResolution();
+  StartPreparingRoiSource();
   LoadCityModel();
   EnsureDirectory(options_.out_dir);
   OpenJournal();

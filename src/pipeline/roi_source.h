@@ -18,6 +18,15 @@ class RoiSource {
   virtual std::vector<Roi> Find(const std::string& image_name, ImageView<const std::uint8_t> image,
                                 int frame_width, int frame_height) = 0;
   virtual std::string Describe() const = 0;
+  // Readies the source for images of width x height taken from frames of frame_width x
+  // frame_height (as Find will get them): the detector creates its network's kernels for that
+  // input shape. Runs on a thread of its own while no other call is made to the source.
+  virtual void Prepare(int width, int height, int frame_width, int frame_height) {
+    (void)width;
+    (void)height;
+    (void)frame_width;
+    (void)frame_height;
+  }
   // The long side (px) the source needs a stored_width x stored_height frame at to find its boxes
   // as well as at the stored size; 0 = any size (the boxes do not come from the pixels).
   virtual int NeededLongSide(int stored_width, int stored_height) const {

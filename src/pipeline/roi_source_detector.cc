@@ -24,14 +24,20 @@ class DetectorRoiSource final : public RoiSource {
     if (image.width == frame_width && image.height == frame_height) {
       return detector_->Detect(image, options_);
     }
-    // The scale is relative to the stored frame; `image` is the frame reduced.
-    detect::DetectOptions o = options_;
-    if (o.scale > 0) o.scale *= static_cast<double>(frame_width) / image.width;
-    std::vector<Roi> rois = detector_->Detect(image, o);
+    std::vector<Roi> rois = detector_->Detect(image, OptionsFor(image.width, frame_width));
     for (Roi& r : rois) r = RoiResized(r, image.width, image.height, frame_width, frame_height);
     return rois;
   }
+  void Prepare(int width, int height, int frame_width, int) override {
+    detector_->WarmUp(width, height, OptionsFor(width, frame_width));
+  }
   std::string Describe() const override { return "detector " + path_; }
+  // The scale is relative to the stored frame; an image `width` px wide is the frame reduced.
+  detect::DetectOptions OptionsFor(int width, int frame_width) const {
+    detect::DetectOptions o = options_;
+    if (o.scale > 0 && width != frame_width) o.scale *= static_cast<double>(frame_width) / width;
+    return o;
+  }
   int NeededLongSide(int stored_width, int stored_height) const override {
     const int long_side = std::max(stored_width, stored_height);
     if (options_.scale > 0) {

@@ -144,6 +144,11 @@ class Detector {
   std::vector<Roi> Outlines(ImageView<const std::uint8_t> image, const std::vector<Roi>& boxes,
                             const DetectOptions& options) const;
   bool has_masks() const;
+  // Runs the network once on a synthetic image of width x height under `options` (and the mask
+  // head at its two smallest batch sizes), so that the first Detect() on images of that size does
+  // not pay for creating the network's kernels (oneDNN builds them per input shape: ~3x a steady
+  // call). Results of later calls are unchanged.
+  void WarmUp(int width, int height, const DetectOptions& options) const;
   // Writes the model file atomically; float16 storage halves the size (converted back on load).
   void Save(const std::string& model_path, bool float16 = true) const;
 
