@@ -53,7 +53,14 @@ std::vector<CoarseDomain> PlanCoarseDomains(const std::vector<PixelRect>& domain
     GrowToSize(min_size, ch, &c.y0, &c.y1);
     merged.push_back(SgmDomain{c, {}, {static_cast<int>(i)}});
   }
-  MergeOverlappingDomains(&merged);
+  MergeOverlappingDomains(&merged, kCoarseMergeSlack);
+  long long covered = 0;
+  for (const SgmDomain& d : merged) covered += d.rect.area();
+  if (covered >= kWholeCoarseImageShare * cw * ch) {
+    std::vector<int> all(domain_rects.size());
+    for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+    return {CoarseDomain{PixelRect{0, 0, cw, ch}, all}};
+  }
   std::vector<CoarseDomain> out;
   for (SgmDomain& d : merged) {
     std::sort(d.rois.begin(), d.rois.end());

@@ -288,7 +288,7 @@ void DepthEngineImpl::PlanCoarseSweeps(const std::vector<SgmDomain>& domains, in
   coarse.plane_sets = CoarsePlaneSets(options_.plane_sets);
   const std::array<Camera, 4> coarse_views = {coarse_cams_[1], coarse_cams_[2], coarse_cams_[3],
                                               coarse_cams_[4]};
-  for (CoarseDomain& c : PlanCoarseDomains(rects, width, height, min_size)) {
+  for (CoarseDomain& c : PlanCoarseDomains(rects, width, height, min_size / 2)) {
     CoarseSweep s;
     s.range = sweeps_[c.domains.front()].range;
     for (const int i : c.domains) {

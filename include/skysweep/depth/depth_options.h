@@ -100,12 +100,13 @@ struct DepthOptions {
   // Band of the pixels whose coarse winner is ambiguous (coarse confidence below 0.1), a multiple
   // of 16 in [16, 512]; used clamped into [band_planes, max_band_planes].
   int ambiguous_band_planes = 48;
-  // Context of the coarse pass, in coarse-image pixels: the coarse pass of an SGM domain covers at
-  // least this much on each side (the domain's coarse rect grown around its centre; overlapping
-  // ones merged, coarse_to_fine.h: PlanCoarseDomains), so SGM's paths reach a small box's pixels
-  // with context. Images whose coarse image is smaller than this on a side run the exact sweep (on
-  // a 160x120 image, coarse 80x60, the coarse-to-fine sweep keeps 0.85 of the pixels within one
-  // plane step against the exact sweep's 0.99). [0, 4096]; 0 = no context beyond the domains.
+  // Context of the coarse pass, in coarse-image pixels. Images whose coarse image is smaller than
+  // this on a side run the exact sweep (on a 160x120 image, coarse 80x60, the coarse-to-fine sweep
+  // keeps 0.85 of the pixels within one plane step against the exact sweep's 0.99). With RoIs the
+  // coarse pass of an SGM domain covers at least half of it on each side (the domain's coarse rect
+  // grown around its centre; overlapping ones merged, coarse_to_fine.h: PlanCoarseDomains), so
+  // SGM's paths reach a small box's pixels with context. [0, 4096]; 0 = every image, no context
+  // beyond the domains.
   int coarse_min_size = 96;
   // Sub-plane refinement by a parabola through the aggregated costs of the winner and its two
   // neighbours in index space (inverse distance is interpolated). Off = the paper's WTA.
