@@ -82,6 +82,11 @@ double OverlapOfSmaller(const Roi& a, const Roi& b) {
   return smaller > 0 ? inter / smaller : 0.0;
 }
 
+// Share of `a` inside `b`.
+double ShareInside(const Roi& a, const Roi& b) {
+  return a.area() > 0 ? Intersection(a, b).area() / a.area() : 0.0;
+}
+
 }  // namespace
 
 std::vector<Roi> RoiTracker::Predict(const Camera& camera) const {
@@ -174,13 +179,14 @@ std::vector<Roi> RoiTracker::Merge(const std::vector<Roi>& detected,
   }
   std::stable_sort(out.begin(), out.end(),
                    [](const Roi& a, const Roi& b) { return a.score > b.score; });
+  // A carried box that lies mostly inside an unmatched detection is that detection's part; carried
+  // boxes never remove each other (a large building's box holds its small neighbours' in an
+  // oblique view).
+  const std::size_t num_detected = out.size();
   for (std::size_t c = 0; c < carried.size(); ++c) {
     if (carried_used[c]) continue;
-    // A carried box mostly inside a box already kept (another building's) is that one's part.
-    const auto holds_it = [&](const Roi& kept) {
-      return OverlapOfSmaller(carried[c], kept) >= 0.7;
-    };
-    if (std::none_of(out.begin(), out.end(), holds_it)) out.push_back(carried[c]);
+    const auto holds_it = [&](const Roi& kept) { return ShareInside(carried[c], kept) >= 0.7; };
+    if (std::none_of(out.begin(), out.begin() + num_detected, holds_it)) out.push_back(carried[c]);
   }
   return out;
 }

@@ -79,6 +79,25 @@ TEST(RoiTrackerTest, DetectionOverlappingACarriedBuildingTakesItsId) {
   EXPECT_EQ(rois[1].building_id, 1);
 }
 
+// Carried boxes never remove each other: a large building's box holding a small neighbour's keeps
+// both, in either order; a carried box mostly inside a new detection is that detection's part.
+TEST(RoiTrackerTest, NestedCarriedBoxesBothStay) {
+  Roi big(0, 0, 300, 480, 0.9f), small(100, 100, 150, 150, 0.8f);
+  big.carried = small.carried = true;
+  big.building_id = 1;
+  small.building_id = 2;
+  for (const bool big_first : {true, false}) {
+    RoiTracker tracker{RoiTrackerOptions{}};
+    const std::vector<Roi> carried =
+        big_first ? std::vector<Roi>{big, small} : std::vector<Roi>{small, big};
+    EXPECT_EQ(tracker.Merge({}, carried).size(), 2u) << big_first;
+  }
+  RoiTracker tracker{RoiTrackerOptions{}};
+  const std::vector<Roi> merged = tracker.Merge({Roi(90, 90, 400, 400, 0.95f)}, {small});
+  ASSERT_EQ(merged.size(), 1u);  // `small` matched (its box lies in the detection's)
+  EXPECT_EQ(merged[0].building_id, 2);
+}
+
 TEST(RoiTrackerTest, BuildingLeavingTheViewIsDropped) {
   RoiTracker tracker{RoiTrackerOptions{}};
   const Roi box(10, 150, 60, 230, 0.9f);
