@@ -147,7 +147,9 @@ class Runner {
   Runner(const RunOptions& options, const std::atomic<bool>* stop)
       : options_(options), stop_(stop), catalog_(options.sparse_dir) {}
 
-  RunSummary Run();
+  // `loading`: the RoI source (MakeRoiSource) loading on another thread since before the sparse
+  // model was read; nullptr = created here.
+  RunSummary Run(std::future<std::shared_ptr<RoiSource>>* loading = nullptr);
   // Key-frame jobs (key_frame_job.h): one key-frame per call, the run files written on request.
   void PrepareJob(std::shared_ptr<RoiSource> roi_source);
   std::vector<std::string> SequenceNames() const { return catalog_.ImageNamesInOrder(); }
@@ -842,17 +844,17 @@ bool Runner::ReadsReducedFrames() {
   return reduced >= roi_source_->NeededLongSide(camera.width(), camera.height());
 }
 
-void Runner::CreateRoiSource() {
-  if (options_.full) return;
-  if (!options_.rois_dir.empty()) {
-    roi_source_ = MakeFileRoiSource(options_.rois_dir, options_.score_threshold);
-  } else {
-    const std::string model =
-        options_.model_path.empty() ? DefaultModelPath() : options_.model_path;
-    roi_source_ = MakeDetectorRoiSource(model, options_.score_threshold, options_.detect_scale,
-                                        ResolveNumThreads(options_.num_threads));
-  }
+// The RoI source of a run's options: none (--full), RoI files, or the detector.
+std::shared_ptr<RoiSource> MakeRoiSource(const RunOptions& options) {
+  if (options.full) return nullptr;
+  if (!options.rois_dir.empty())
+    return MakeFileRoiSource(options.rois_dir, options.score_threshold);
+  const std::string model = options.model_path.empty() ? DefaultModelPath() : options.model_path;
+  return MakeDetectorRoiSource(model, options.score_threshold, options.detect_scale,
+                               ResolveNumThreads(options.num_threads));
 }
+
+void Runner::CreateRoiSource() { roi_source_ = MakeRoiSource(options_); }
 
 void Runner::StartPreparingRoiSource() {
   if (!roi_source_) return;
@@ -968,8 +970,12 @@ std::unique_ptr<FrameFeed> Runner::MakeFeed(std::vector<std::string>* names) {
   return nullptr;
 }
 
-RunSummary Runner::Run() {
-  CreateRoiSource();
+RunSummary Runner::Run(std::future<std::shared_ptr<RoiSource>>* loading) {
+  if (loading != nullptr) {
+    roi_source_ = loading->get();
+  } else {
+    CreateRoiSource();
+  }
   // A sequence run carries RoIs between the detector's key-frames (key-frame jobs run in any
   // order and detect on each).
   if (roi_source_ && options_.rois_dir.empty() && options_.detect_every > 1) {
@@ -1062,8 +1068,12 @@ std::unique_ptr<KeyFrameRunner> MakeKeyFrameRunner(const RunOptions& options,
 RunSummary RunPipeline(const RunOptions& options, const std::atomic<bool>* stop) {
   // Before any file is read (the Runner reads the sparse model).
   ThrowIfInvalid(options.Validate());
+  // The detector (LibTorch and the model: about half a second) loads while the sparse model is
+  // read.
+  std::future<std::shared_ptr<RoiSource>> loading =
+      std::async(std::launch::async, [&options] { return MakeRoiSource(options); });
   Runner runner(options, stop);
-  return runner.Run();
+  return runner.Run(&loading);
 }
 
 std::string DefaultModelPath() {
