@@ -631,6 +631,19 @@ void DepthEngineImpl::DepthAndFuse(const Camera& ref_cam, const SgmDomain& domai
   timings->Add("wta", timer.ElapsedMs());  // the fusion counts as part of WTA
 }
 
+// The bounding rect of the domains' boxes (empty without any).
+PixelRect BoxesBoundingRect(const std::vector<SgmDomain>& domains) {
+  PixelRect r;
+  for (const SgmDomain& d : domains)
+    for (const PixelRect& b : d.boxes) {
+      if (b.empty()) continue;
+      r = r.empty() ? b
+                    : PixelRect{std::min(r.x0, b.x0), std::min(r.y0, b.y0), std::max(r.x1, b.x1),
+                                std::max(r.y1, b.y1)};
+    }
+  return r;
+}
+
 // Pixels no domain reached (confidence -1) become confidence 0, depth 0; returns the number of
 // covered pixels.
 long long FinishFusion(ImageView<float> confidence) {
@@ -713,15 +726,22 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
   const long long covered = FinishFusion(result.confidence.view());
   result.roi_area_share = static_cast<double>(covered) / (static_cast<double>(w) * h);
 
-  // 5. 3x3 median.
+  // 5. 3x3 median, over the boxes' bounding rect: only box pixels have a depth, the median keeps
+  //    an invalid pixel invalid (depth 0, as Reset leaves it), and the pixels beyond the rect that
+  //    its windows miss are invalid, so the result equals the whole image's median.
   timer.Restart();
   result.depth.Reset(w, h);
+  const PixelRect m = BoxesBoundingRect(domains);
+  const ImageView<const float> in(pre_median_.view().Row(m.y0) + m.x0, m.width(), m.height(), 1,
+                                  pre_median_.view().stride);
+  const ImageView<float> depth_out(result.depth.view().Row(m.y0) + m.x0, m.width(), m.height(), 1,
+                                   result.depth.view().stride);
   if (!o.median) {
     for (int y = 0; y < h; ++y) std::copy_n(pre_median_.Row(y), w, result.depth.Row(y));
-  } else if (o.use_simd) {
-    Median3x3(pre_median_.view(), result.depth.view(), ResolveNumThreads(o.num_threads));
-  } else {
-    Median3x3Reference(pre_median_.view(), result.depth.view());
+  } else if (!m.empty() && o.use_simd) {
+    Median3x3(in, depth_out, ResolveNumThreads(o.num_threads));
+  } else if (!m.empty()) {
+    Median3x3Reference(in, depth_out);
   }
   result.timings.Add("median", timer.ElapsedMs());
   return result;

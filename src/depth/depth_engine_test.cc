@@ -279,6 +279,19 @@ TEST_F(DepthEngineTest, CoarseToFineRoisReadOnlyTheCensusTheyCompute) {
   EXPECT_GT(static_cast<double>(close) / n, 0.8);
 }
 
+// With RoIs the median runs over the boxes' bounding rect only: the same map as the whole image's
+// median of the same unfiltered depth.
+TEST_F(DepthEngineTest, SelectiveMedianEqualsTheWholeImageMedian) {
+  DepthOptions o = SceneOptions();
+  const std::vector<Roi> rois = {Roi{40, 30, 120, 100}, Roi{180, 120, 250, 200}};
+  const DepthResult filtered = EstimateDepth(*bundle_, rois, o);
+  o.median = false;
+  const DepthResult raw = EstimateDepth(*bundle_, rois, o);
+  ImageF32 whole(raw.depth.width(), raw.depth.height());
+  Median3x3Reference(raw.depth.view(), whole.view());
+  EXPECT_TRUE(SameImage(filtered.depth, whole));
+}
+
 // Determinism: depth, plane index and confidence are bit-identical for 1, 2 and 4 threads and
 // for every kernel set this CPU runs (scalar reference, AVX2, AVX-512), full and selective.
 TEST_F(DepthEngineTest, BitIdenticalForThreadCountsAndInstructionSets) {
