@@ -253,6 +253,17 @@ TEST(CoarseToFineTest, CoarseDomainsGrowToTheMinimumSizeAndMerge) {
   EXPECT_EQ(three[0].domains, std::vector<int>{0});
   EXPECT_EQ(three[1].domains, (std::vector<int>{1, 2}));
   EXPECT_EQ(FineRect(PixelRect{44, 39, 76, 71}, 100, 100), (PixelRect{88, 78, 100, 100}));
+  // Corners overlapping only: their bounding rect would match more pixels than the two, no merge.
+  EXPECT_EQ(
+      PlanCoarseDomains({PixelRect{0, 0, 80, 80}, PixelRect{76, 76, 156, 156}}, 400, 300, 0).size(),
+      2u);
+  // Passes that would match at least the whole coarse image: one pass over it.
+  const std::vector<CoarseDomain> whole = PlanCoarseDomains(
+      {PixelRect{0, 0, 220, 300}, PixelRect{190, 0, 400, 160}, PixelRect{190, 150, 400, 300}}, 400,
+      300, 0);
+  ASSERT_EQ(whole.size(), 1u);
+  EXPECT_EQ(whole[0].rect, (PixelRect{0, 0, 200, 150}));
+  EXPECT_EQ(whole[0].domains, (std::vector<int>{0, 1, 2}));
 }
 
 TEST(CoarseToFineTest, BandsSpanTheNeighbourhoodAndWidenWhereAmbiguous) {

@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cmath>
 
-#include "domains.h"
 #include "skysweep/core/error.h"
 
 namespace skysweep::depth {
@@ -45,28 +44,43 @@ void GrowToSize(int size, int limit, int* lo, int* hi) {
 std::vector<CoarseDomain> PlanCoarseDomains(const std::vector<PixelRect>& domain_rects, int width,
                                             int height, int min_size) {
   const int cw = CoarseSize(width), ch = CoarseSize(height);
-  // SgmDomain carries the merge rule; its `rois` hold the indices of the SGM domains here.
-  std::vector<SgmDomain> merged;
+  std::vector<CoarseDomain> passes;
   for (std::size_t i = 0; i < domain_rects.size(); ++i) {
     PixelRect c = CoarseRect(domain_rects[i], cw, ch);
     GrowToSize(min_size, cw, &c.x0, &c.x1);
     GrowToSize(min_size, ch, &c.y0, &c.y1);
-    merged.push_back(SgmDomain{c, {}, {static_cast<int>(i)}});
+    passes.push_back(CoarseDomain{c, {static_cast<int>(i)}});
   }
-  MergeOverlappingDomains(&merged, kCoarseMergeSlack);
-  long long covered = 0;
-  for (const SgmDomain& d : merged) covered += d.rect.area();
-  if (covered >= kWholeCoarseImageShare * cw * ch) {
+  for (bool merged = true; merged;) {
+    merged = false;
+    for (std::size_t i = 0; i < passes.size() && !merged; ++i) {
+      for (std::size_t j = i + 1; j < passes.size() && !merged; ++j) {
+        const PixelRect& a = passes[i].rect;
+        const PixelRect& b = passes[j].rect;
+        const PixelRect overlap{std::max(a.x0, b.x0), std::max(a.y0, b.y0), std::min(a.x1, b.x1),
+                                std::min(a.y1, b.y1)};
+        const PixelRect bound{std::min(a.x0, b.x0), std::min(a.y0, b.y0), std::max(a.x1, b.x1),
+                              std::max(a.y1, b.y1)};
+        if (overlap.empty() || bound.area() > a.area() + b.area()) continue;
+        passes[i].rect = bound;
+        passes[i].domains.insert(passes[i].domains.end(), passes[j].domains.begin(),
+                                 passes[j].domains.end());
+        passes.erase(passes.begin() + j);
+        merged = true;
+      }
+    }
+  }
+  long long matched = 0;
+  for (CoarseDomain& p : passes) {
+    std::sort(p.domains.begin(), p.domains.end());
+    matched += p.rect.area();
+  }
+  if (passes.size() > 1 && matched >= static_cast<long long>(cw) * ch) {
     std::vector<int> all(domain_rects.size());
     for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
     return {CoarseDomain{PixelRect{0, 0, cw, ch}, all}};
   }
-  std::vector<CoarseDomain> out;
-  for (SgmDomain& d : merged) {
-    std::sort(d.rois.begin(), d.rois.end());
-    out.push_back(CoarseDomain{d.rect, d.rois});
-  }
-  return out;
+  return passes;
 }
 
 void CoarseLineMask(const std::vector<std::uint8_t>& mask, const PixelRect& rect,

@@ -41,19 +41,12 @@ struct CoarseDomain {
   std::vector<int> domains;
 };
 
-// Overlapping coarse passes merge while their bounding rect is at most this many times the area
-// they cover (the SGM domains' rule with more slack: a coarse pixel costs about a quarter of a fine
-// one, and a pixel matched by two passes costs twice).
-constexpr double kCoarseMergeSlack = 2.0;
-// Coarse passes that would cover at least this share of the coarse image together become one pass
-// over the whole image.
-constexpr double kWholeCoarseImageShare = 0.7;
-
 // The coarse passes of SGM domains (full-resolution rects of a width x height image): each
 // domain's CoarseRect grown around its centre to at least min_size coarse pixels a side (clipped to
-// the coarse image), so SGM's paths reach its pixels with context, then merged (domains.h:
-// MergeOverlappingDomains with kCoarseMergeSlack), so overlapping context is matched once; one
-// pass over the whole coarse image when they cover kWholeCoarseImageShare of it.
+// the coarse image), so SGM's paths reach its pixels with context. Two overlapping passes merge
+// into their bounding rect when it is no larger than the two together (the merged pass matches no
+// more pixels, and its overlap once), and all of them become one pass over the whole coarse image
+// when they would match at least as many pixels.
 std::vector<CoarseDomain> PlanCoarseDomains(const std::vector<PixelRect>& domain_rects, int width,
                                             int height, int min_size);
 

@@ -41,7 +41,7 @@ std::vector<SgmDomain> PlanDomains(const std::vector<Roi>& rois, int input_width
   return domains;
 }
 
-void MergeOverlappingDomains(std::vector<SgmDomain>* domains, double slack) {
+void MergeOverlappingDomains(std::vector<SgmDomain>* domains) {
   bool merged = true;
   while (merged) {
     merged = false;
@@ -53,7 +53,7 @@ void MergeOverlappingDomains(std::vector<SgmDomain>* domains, double slack) {
         if (inter.empty()) continue;
         const PixelRect bound = Bounding(a, b);
         const long long covered = a.area() + b.area() - inter.area();
-        if (bound.area() > slack * covered) continue;
+        if (bound.area() > kDomainMergeSlack * covered) continue;
         SgmDomain& into = (*domains)[i];
         into.rect = bound;
         const std::vector<PixelRect>& from = (*domains)[j].boxes;

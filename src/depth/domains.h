@@ -35,8 +35,7 @@ std::vector<SgmDomain> PlanDomains(const std::vector<Roi>& rois, int input_width
 // Repeatedly merges the first pair (i < j, in order) of overlapping domains whose bounding
 // rectangle is <= kDomainMergeSlack x their union: domain i becomes the bounding rectangle with
 // the boxes of i then j, domain j is removed; until no pair qualifies.
-// `slack` replaces kDomainMergeSlack (the coarse passes merge more freely: coarse_to_fine.h).
-void MergeOverlappingDomains(std::vector<SgmDomain>* domains, double slack = kDomainMergeSlack);
+void MergeOverlappingDomains(std::vector<SgmDomain>* domains);
 
 // The same merge rule for plain rectangles (the Census footprints of the domains in one view):
 // overlapping rects are replaced by their bounding rect while it is <= kDomainMergeSlack x their
