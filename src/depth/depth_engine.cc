@@ -98,6 +98,9 @@ DepthRange DomainRange(const SgmDomain& domain, const std::vector<DepthRange>& r
   return u;
 }
 
+// 1 / min_depth - 1 / max_depth.
+double InverseDepthExtent(const DepthRange& r) { return 1.0 / r.min_depth - 1.0 / r.max_depth; }
+
 RoiSweep DescribeSweep(const DomainSweep& sweep, int domain, const DepthOptions& o) {
   RoiSweep s;
   s.domain = domain;
@@ -574,10 +577,21 @@ void DepthEngineImpl::MatchDomainBands(const SgmDomain& domain, int index, int c
     return ImageView<const float>(map.view().Row(cells.y0 - crect.y0) + (cells.x0 - crect.x0),
                                   cells.width(), cells.height(), 1, map.view().stride);
   };
+  // The band widths are set for planes over the image's range. A domain sweeping a narrower range
+  // of its own (per-RoI planes) has finer steps than the pixels resolve, and a coarse pass over a
+  // wider range than the domain's coarser ones: its bands widen by the ratio of the inverse-depth
+  // extents, so they span the same depths.
+  const double extent = InverseDepthExtent(sweep.range);
+  const double ratio = std::max(InverseDepthExtent(coarse_sweep.range),
+                                InverseDepthExtent({o.min_depth, o.max_depth})) /
+                       extent;
+  const auto widened = [&](int planes) {
+    return std::min(D, (static_cast<int>(std::ceil(planes * std::max(1.0, ratio))) + 15) / 16 * 16);
+  };
   BandLimits limits;
-  limits.min_planes = o.band_planes;
-  limits.max_planes = o.max_band_planes;
-  limits.ambiguous_planes = o.ambiguous_band_planes;
+  limits.min_planes = widened(o.band_planes);
+  limits.max_planes = widened(o.max_band_planes);
+  limits.ambiguous_planes = widened(o.ambiguous_band_planes);
   MakePlaneBands(part(coarse_index_), part(coarse_conf_), cells, rect,
                  CoarseToFineIndex(o.plane_sets, coarse_sweep.range, sweep.range), limits, D,
                  &bands_);
