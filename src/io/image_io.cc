@@ -403,10 +403,17 @@ std::string ReadFileToString(const std::string& path, const std::string& what) {
   SKYSWEEP_REQUIRE(fs::is_regular_file(path, ec)) << path << ": " << what << " not found";
   std::ifstream in(path, std::ios::binary);
   SKYSWEEP_REQUIRE(in.good()) << path << ": cannot open " << what;
-  std::ostringstream bytes;
-  bytes << in.rdbuf();
+  // One allocation of the size the file has when opened, then whatever it grew by since.
+  const std::uintmax_t size = fs::file_size(path, ec);
+  std::string bytes(ec ? 0 : static_cast<std::size_t>(size), '\0');
+  in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  bytes.resize(static_cast<std::size_t>(in.gcount()));
+  char chunk[1 << 16];
+  while (in.read(chunk, sizeof(chunk)) || in.gcount() > 0) {
+    bytes.append(chunk, static_cast<std::size_t>(in.gcount()));
+  }
   SKYSWEEP_REQUIRE(!in.bad()) << path << ": read error";
-  return bytes.str();
+  return bytes;
 }
 
 void WriteFileAtomically(const std::string& path,
