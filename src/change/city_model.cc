@@ -3,7 +3,9 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <charconv>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -13,6 +15,7 @@
 #define TINYOBJLOADER_USE_DOUBLE 1
 #include <tiny_obj_loader.h>
 
+#include "city_model_input.h"
 #include "skysweep/core/error.h"
 #include "skysweep/io/image_io.h"
 
@@ -64,7 +67,15 @@ Vector3d JsonVector3(const json& j, const std::string& path, const char* field) 
 }  // namespace
 
 CityTransform ReadCityTransform(const std::string& path) {
+  std::error_code ec;
+  const std::uintmax_t size = fs::is_regular_file(path, ec) ? fs::file_size(path, ec) : 0;
+  SKYSWEEP_REQUIRE(size <= kMaxCityTransformBytes)
+      << path << ": " << size << " bytes, more than the " << (kMaxCityTransformBytes >> 10)
+      << " KiB a city transform may have (it holds a few hundred)";
   const std::string text = ReadFileToString(path, "city transform");
+  SKYSWEEP_REQUIRE(text.size() <= kMaxCityTransformBytes)
+      << path << ": more than the " << (kMaxCityTransformBytes >> 10)
+      << " KiB a city transform may have (it holds a few hundred)";
   json j;
   try {
     j = json::parse(text);
@@ -128,6 +139,64 @@ void WriteCityTransform(const std::string& path, const CityTransform& t) {
     SKYSWEEP_REQUIRE(f.good()) << temp << ": write error";
   });
 }
+
+// ---------------------------------------------------------------------------------------------
+// Limits
+
+namespace {
+
+// A positive integer from environment variable `name`, or `fallback` when it is unset or empty.
+std::int64_t PositiveFromEnvironment(const char* name, std::int64_t fallback) {
+  const char* text = std::getenv(name);
+  if (text == nullptr || *text == '\0') return fallback;
+  std::int64_t value = 0;
+  const char* end = text + std::char_traits<char>::length(text);
+  const auto [ptr, error] = std::from_chars(text, end, value);
+  SKYSWEEP_REQUIRE(error == std::errc() && ptr == end && value > 0)
+      << "environment variable " << name << "='" << text << "' is not a positive integer";
+  return value;
+}
+
+}  // namespace
+
+CityModelLimits CityModelLimits::FromEnvironment() {
+  CityModelLimits l;
+  constexpr std::int64_t kMaxMiB = std::int64_t{1} << 40;  // keeps the bytes within 64 bits
+  const std::int64_t mib = PositiveFromEnvironment(
+      "SKYSWEEP_CITY_MODEL_MAX_MB", static_cast<std::int64_t>(l.max_file_bytes >> 20));
+  l.max_file_bytes = static_cast<std::uint64_t>(std::min(mib, kMaxMiB)) << 20;
+  l.max_buildings = PositiveFromEnvironment("SKYSWEEP_CITY_MODEL_MAX_BUILDINGS", l.max_buildings);
+  l.max_vertices = PositiveFromEnvironment("SKYSWEEP_CITY_MODEL_MAX_VERTICES", l.max_vertices);
+  l.max_faces = PositiveFromEnvironment("SKYSWEEP_CITY_MODEL_MAX_FACES", l.max_faces);
+  l.max_xml_depth = PositiveFromEnvironment("SKYSWEEP_CITY_MODEL_MAX_XML_DEPTH", l.max_xml_depth);
+  return l;
+}
+
+namespace internal {
+
+void CheckCityModelLimit(const std::string& where, long long count, long long limit,
+                         const char* what, const char* variable) {
+  SKYSWEEP_REQUIRE(count <= limit)
+      << where << ": " << count << " " << what << ", more than the limit of " << limit << " (set "
+      << variable << " to raise it)";
+}
+
+std::string ReadCityModelFile(const std::string& path, const CityModelLimits& limits) {
+  std::error_code ec;
+  SKYSWEEP_REQUIRE(fs::is_regular_file(path, ec)) << path << ": city model not found";
+  const auto too_large = [&](std::uintmax_t bytes) {
+    SKYSWEEP_FAIL() << path << ": " << bytes << " bytes, more than the limit of "
+                    << limits.max_file_bytes << " bytes (" << (limits.max_file_bytes >> 20)
+                    << " MiB; set SKYSWEEP_CITY_MODEL_MAX_MB to raise it)";
+  };
+  const std::uintmax_t size = fs::file_size(path, ec);
+  if (!ec && size > limits.max_file_bytes) too_large(size);
+  std::string text = ReadFileToString(path, "city model");
+  if (text.size() > limits.max_file_bytes) too_large(text.size());  // it grew while read
+  return text;
+}
+
+}  // namespace internal
 
 // ---------------------------------------------------------------------------------------------
 // Model
@@ -212,11 +281,12 @@ std::string Lower(std::string s) {
 }
 }  // namespace
 
-CityModel ReadCityModel(const std::string& path, const CityTransform& transform) {
+CityModel ReadCityModel(const std::string& path, const CityTransform& transform,
+                        const CityModelLimits& limits) {
   const std::string ext = Lower(fs::path(path).extension().string());
-  if (ext == ".obj") return ReadCityModelObj(path, transform);
+  if (ext == ".obj") return ReadCityModelObj(path, transform, limits);
   if (ext == ".gml" || ext == ".xml" || ext == ".citygml") {
-    return ReadCityModelCityGml(path, transform);
+    return ReadCityModelCityGml(path, transform, limits);
   }
   SKYSWEEP_FAIL() << path << ": unknown city model format '" << ext
                   << "' (use .obj or .gml / .citygml)";
@@ -225,14 +295,28 @@ CityModel ReadCityModel(const std::string& path, const CityTransform& transform)
 namespace {
 
 // tinyobjloader reads numbers leniently ("nan" or "1e999" become values without a word), so the
-// vertex lines are checked first: every `v` line must carry three finite numbers.
-void CheckObjVertexLines(const std::string& text, const std::string& path) {
+// vertex lines are checked first: every `v` line must carry three finite numbers. The vertex,
+// face and group lines are counted against `limits` on the way, before tinyobjloader allocates.
+void CheckObjLines(const std::string& text, const std::string& path,
+                   const CityModelLimits& limits) {
   std::istringstream lines(text);
   std::string line;
   int number = 0;
+  long long vertices = 0, faces = 0, groups = 0;
   while (std::getline(lines, line)) {
     ++number;
-    if (line.size() < 2 || line[0] != 'v' || (line[1] != ' ' && line[1] != '\t')) continue;
+    if (line.size() < 2 || (line[1] != ' ' && line[1] != '\t')) continue;
+    if (line[0] == 'f') {
+      internal::CheckCityModelLimit(path, ++faces, limits.max_faces, "faces",
+                                    "SKYSWEEP_CITY_MODEL_MAX_FACES");
+    }
+    if (line[0] == 'o' || line[0] == 'g') {
+      internal::CheckCityModelLimit(path, ++groups, limits.max_buildings, "groups (buildings)",
+                                    "SKYSWEEP_CITY_MODEL_MAX_BUILDINGS");
+    }
+    if (line[0] != 'v') continue;
+    internal::CheckCityModelLimit(path, ++vertices, limits.max_vertices, "vertices",
+                                  "SKYSWEEP_CITY_MODEL_MAX_VERTICES");
     std::istringstream fields(line.substr(2));
     for (int k = 0; k < 3; ++k) {
       std::string token;
@@ -305,9 +389,10 @@ void CheckNoEmptyGroups(const std::string& text, const std::string& path,
 
 }  // namespace
 
-CityModel ReadCityModelObj(const std::string& path, const CityTransform& transform) {
-  const std::string text = ReadFileToString(path, "city model");
-  CheckObjVertexLines(text, path);
+CityModel ReadCityModelObj(const std::string& path, const CityTransform& transform,
+                           const CityModelLimits& limits) {
+  const std::string text = internal::ReadCityModelFile(path, limits);
+  CheckObjLines(text, path, limits);
   tinyobj::ObjReaderConfig config;
   config.triangulate = true;
   config.vertex_color = false;

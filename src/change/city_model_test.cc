@@ -3,9 +3,11 @@
 #include "skysweep/change/city_model.h"
 
 #include <gtest/gtest.h>
+#include <sys/inotify.h>
 #include <unistd.h>
 
 #include <Eigen/Geometry>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 
@@ -217,6 +219,202 @@ TEST_F(CityModelTest, BadCityGmlFilesAreRefusedWithOneLine) {
                                    t);
             }).find("no bldg:Building"),
             std::string::npos);
+}
+
+// kCityGml with `prolog` between its XML declaration and its root element.
+std::string CityGmlWithProlog(const std::string& prolog) {
+  std::string text = kCityGml;
+  text.insert(text.find('\n') + 1, prolog);
+  return text;
+}
+
+// Counts the opens of one file (inotify IN_OPEN) from construction to Opens().
+class OpenWatch {
+ public:
+  explicit OpenWatch(const std::string& path) : fd_(inotify_init1(IN_NONBLOCK | IN_CLOEXEC)) {
+    EXPECT_GE(fd_, 0);
+    EXPECT_GE(inotify_add_watch(fd_, path.c_str(), IN_OPEN), 0) << path;
+  }
+  ~OpenWatch() { ::close(fd_); }
+  int Opens() {
+    alignas(inotify_event) char buffer[4096];
+    int opens = 0;
+    for (ssize_t n; (n = ::read(fd_, buffer, sizeof(buffer))) > 0;) {
+      for (ssize_t at = 0; at < n;) {
+        const auto* e = reinterpret_cast<const inotify_event*>(buffer + at);
+        opens += (e->mask & IN_OPEN) != 0;
+        at += static_cast<ssize_t>(sizeof(inotify_event) + e->len);
+      }
+    }
+    return opens;
+  }
+
+ private:
+  int fd_;
+};
+
+TEST_F(CityModelTest, CityGmlWithAnExternalEntityIsRefusedAndTheEntityFileNeverOpened) {
+  const CityTransform t;
+  const std::string secret = Write("secret.txt", "password");
+  OpenWatch watch(secret);
+  std::string xxe = CityGmlWithProlog("<!DOCTYPE core:CityModel [\n  <!ENTITY x SYSTEM \"file://" +
+                                      secret + "\">\n]>\n");
+  xxe.insert(xxe.find("<bldg:lod2MultiSurface>"), "<gml:name>&x;</gml:name>");
+  EXPECT_EQ(ErrorOf([&] { ReadCityModel(Write("xxe.gml", xxe), t); }),
+            (dir_ / "xxe.gml").string() +
+                ":2: a DTD declaration (<!DOCTYPE) is not allowed in a city model (its entities "
+                "could read other files or expand without bound)");
+  // The same behind a UTF-8 byte order mark, a comment and a processing instruction, as a lone
+  // ENTITY, as a parameter entity, over several lines.
+  const std::string prologs[] = {
+      "<!-- a comment -->\n<?pi data?>\n<!DOCTYPE a SYSTEM \"file://" + secret + "\">\n",
+      "<!ENTITY x SYSTEM \"file://" + secret + "\">\n",
+      "<!DOCTYPE a [<!ENTITY % p SYSTEM \"file://" + secret + "\"> %p;]>\n",
+      "<!DOCTYPE\n a\n SYSTEM\n \"" + secret + "\">\n"};
+  for (const std::string& prolog : prologs) {
+    const std::string message = ErrorOf(
+        [&] { ReadCityModel(Write("p.gml", "\xEF\xBB\xBF" + CityGmlWithProlog(prolog)), t); });
+    EXPECT_NE(message.find("p.gml:"), std::string::npos) << prolog;
+    EXPECT_NE(message.find("a DTD declaration (<!"), std::string::npos) << message;
+  }
+  // Encodings the scan cannot read are refused rather than handed on: UTF-16 (with and without
+  // a byte order mark) and a declared encoding that is not ASCII-compatible.
+  std::string utf16 = "\xFF\xFE";
+  for (char c : CityGmlWithProlog("<!DOCTYPE a SYSTEM \"" + secret + "\">\n")) {
+    utf16 += c;
+    utf16 += '\0';
+  }
+  EXPECT_NE(ErrorOf([&] {
+              ReadCityModel(Write("u16.gml", utf16), t);
+            }).find("u16.gml: not UTF-8 (UTF-16, UTF-32 or EBCDIC)"),
+            std::string::npos);
+  EXPECT_NE(
+      ErrorOf([&] { ReadCityModel(Write("u16b.gml", utf16.substr(2)), t); }).find("not UTF-8"),
+      std::string::npos);
+  std::string declared = kCityGml;
+  declared.replace(declared.find("UTF-8"), 5, "UTF-16");
+  EXPECT_NE(ErrorOf([&] {
+              ReadCityModel(Write("d.gml", declared), t);
+            }).find("d.gml:1: encoding 'UTF-16' is not read"),
+            std::string::npos);
+  EXPECT_EQ(watch.Opens(), 0) << "a city model reader opened the entity's file";
+  // The watch sees an open when there is one.
+  { std::ifstream(secret).get(); }
+  EXPECT_EQ(watch.Opens(), 1);
+  // A DOCTYPE in a comment or a CDATA section is text, not a declaration: the file reads.
+  std::string commented = CityGmlWithProlog("<!-- <!DOCTYPE a> -->\n");
+  commented.insert(commented.find("<bldg:lod2MultiSurface>"),
+                   "<gml:name><![CDATA[<!DOCTYPE a> <b>]]></gml:name>");
+  EXPECT_EQ(ReadCityModel(Write("c.gml", commented), t).buildings.size(), 2u);
+}
+
+TEST_F(CityModelTest, EntityExpansionFileIsRefusedBeforeParsing) {
+  // The classic "billion laughs": ten levels of ten references, 10^9 copies of "lol".
+  std::string laughs = "<!DOCTYPE lolz [\n <!ENTITY lol \"lol\">\n";
+  for (int i = 1; i <= 9; ++i) {
+    laughs += " <!ENTITY lol" + std::to_string(i) + " \"";
+    for (int k = 0; k < 10; ++k)
+      laughs += "&lol" + (i == 1 ? std::string() : std::to_string(i - 1)) + ";";
+    laughs += "\">\n";
+  }
+  laughs += "]>\n";
+  std::string text = CityGmlWithProlog(laughs);
+  text.insert(text.find("<bldg:lod2MultiSurface>"), "<gml:name>&lol9;</gml:name>");
+  const std::string message = ErrorOf([&] { ReadCityModel(Write("lol.gml", text), {}); });
+  EXPECT_NE(message.find("lol.gml:2: a DTD declaration (<!DOCTYPE) is not allowed"),
+            std::string::npos)
+      << message;
+}
+
+TEST_F(CityModelTest, FilesBeyondTheLimitsAreRefusedNamingTheLimit) {
+  const CityTransform t;
+  const std::string gml = Write("city.gml", kCityGml), obj = Write("city.obj", kTwoBoxesObj);
+  CityModelLimits small;
+  small.max_file_bytes = 100;
+  for (const std::string& path : {gml, obj}) {
+    const std::string message = ErrorOf([&] { ReadCityModel(path, t, small); });
+    EXPECT_EQ(message, path + ": " + std::to_string(fs::file_size(path)) +
+                           " bytes, more than the limit of 100 bytes (0 MiB; set "
+                           "SKYSWEEP_CITY_MODEL_MAX_MB to raise it)");
+  }
+  small = CityModelLimits{};
+  small.max_buildings = 1;
+  EXPECT_EQ(ErrorOf([&] { ReadCityModel(gml, t, small); }),
+            gml +
+                ": 2 buildings, more than the limit of 1 (set "
+                "SKYSWEEP_CITY_MODEL_MAX_BUILDINGS to raise it)");
+  EXPECT_EQ(ErrorOf([&] { ReadCityModel(obj, t, small); }),
+            obj +
+                ": 2 groups (buildings), more than the limit of 1 (set "
+                "SKYSWEEP_CITY_MODEL_MAX_BUILDINGS to raise it)");
+  small = CityModelLimits{};
+  small.max_vertices = 7;
+  EXPECT_NE(ErrorOf([&] {
+              ReadCityModel(obj, t, small);
+            }).find(": 8 vertices, more than the limit of 7 (set SKYSWEEP_CITY_MODEL_MAX_VERTICES"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([&] {
+              ReadCityModel(gml, t, small);
+            }).find(": 10 vertices, more than the limit of 7"),
+            std::string::npos);
+  small = CityModelLimits{};
+  small.max_faces = 2;
+  EXPECT_NE(ErrorOf([&] {
+              ReadCityModel(obj, t, small);
+            }).find(": 3 faces, more than the limit of 2 (set SKYSWEEP_CITY_MODEL_MAX_FACES"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([&] {
+              ReadCityModel(gml, t, small);
+            }).find(": 4 triangles, more than the limit of 2"),
+            std::string::npos);
+  // Nesting: the line of the element that goes too deep. kCityGml nests 10 levels (posList).
+  small = CityModelLimits{};
+  small.max_xml_depth = 9;
+  EXPECT_EQ(ErrorOf([&] { ReadCityModel(gml, t, small); }),
+            gml +
+                ":6: 10 levels of nested elements, more than the limit of 9 (set "
+                "SKYSWEEP_CITY_MODEL_MAX_XML_DEPTH to raise it)");
+  small.max_xml_depth = 10;
+  EXPECT_EQ(ReadCityModel(gml, t, small).buildings.size(), 2u);
+  // 10^6 nested elements (a 7 MB file) are refused by the default limit, not parsed.
+  std::string deep = "<?xml version=\"1.0\"?>\n";
+  for (int i = 0; i < 1000000; ++i) deep += "<a>";
+  EXPECT_NE(ErrorOf([&] {
+              ReadCityModel(Write("deep.gml", deep), t);
+            }).find("deep.gml:2: 257 levels of nested elements, more than the limit of 256"),
+            std::string::npos);
+  // A transform file far beyond what a transform needs is refused unread.
+  const std::string big = Write("transform.json", std::string(kMaxCityTransformBytes + 1, ' '));
+  EXPECT_EQ(ErrorOf([&] { ReadCityTransform(big); }),
+            big +
+                ": 1048577 bytes, more than the 1024 KiB a city transform may have (it holds a "
+                "few hundred)");
+}
+
+TEST_F(CityModelTest, LimitsComeFromTheEnvironment) {
+  ::setenv("SKYSWEEP_CITY_MODEL_MAX_MB", "3", 1);
+  ::setenv("SKYSWEEP_CITY_MODEL_MAX_BUILDINGS", "1", 1);
+  ::setenv("SKYSWEEP_CITY_MODEL_MAX_XML_DEPTH", "12", 1);
+  const CityModelLimits l = CityModelLimits::FromEnvironment();
+  EXPECT_EQ(l.max_file_bytes, 3u << 20);
+  EXPECT_EQ(l.max_buildings, 1);
+  EXPECT_EQ(l.max_xml_depth, 12);
+  EXPECT_EQ(l.max_vertices, CityModelLimits{}.max_vertices);
+  // The readers' default is the environment's.
+  EXPECT_NE(ErrorOf([&] {
+              ReadCityModel(Write("city.gml", kCityGml), {});
+            }).find("2 buildings, more than the limit of 1"),
+            std::string::npos);
+  ::setenv("SKYSWEEP_CITY_MODEL_MAX_BUILDINGS", "1e6", 1);
+  EXPECT_EQ(ErrorOf([] { CityModelLimits::FromEnvironment(); }),
+            "environment variable SKYSWEEP_CITY_MODEL_MAX_BUILDINGS='1e6' is not a positive "
+            "integer");
+  ::setenv("SKYSWEEP_CITY_MODEL_MAX_BUILDINGS", "-4", 1);
+  EXPECT_NE(ErrorOf([] { CityModelLimits::FromEnvironment(); }), "");
+  ::unsetenv("SKYSWEEP_CITY_MODEL_MAX_MB");
+  ::unsetenv("SKYSWEEP_CITY_MODEL_MAX_BUILDINGS");
+  ::unsetenv("SKYSWEEP_CITY_MODEL_MAX_XML_DEPTH");
+  EXPECT_EQ(CityModelLimits::FromEnvironment().max_file_bytes, CityModelLimits{}.max_file_bytes);
 }
 
 TEST_F(CityModelTest, SyntheticTownModelReadsTheSameFromObjAndCityGml) {

@@ -14,6 +14,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -39,10 +40,13 @@ struct CityTransform {
   FieldError Validate() const;
 };
 
-// Reads transform.json: {"origin": [x, y, z], "scale": s, "rotation": [[3x3 row-major]] or
-// "quaternion": [w, x, y, z], "translation": [x, y, z]} (origin, rotation and translation
-// optional). Refuses a transform that is not a similarity, naming the file and field.
+// Reads transform.json (at most kMaxCityTransformBytes): {"origin": [x, y, z], "scale": s,
+// "rotation": [[3x3 row-major]] or "quaternion": [w, x, y, z], "translation": [x, y, z]} (origin,
+// rotation and translation optional). Refuses a transform that is not a similarity, naming the file
+// and field.
 CityTransform ReadCityTransform(const std::string& path);
+// A transform.json holds a few hundred bytes; a larger file than this is refused unread.
+inline constexpr std::uint64_t kMaxCityTransformBytes = 1 << 20;
 void WriteCityTransform(const std::string& path, const CityTransform& transform);
 
 struct CityBuilding {
@@ -73,13 +77,44 @@ struct CityModel {
   double GroundNear(const Eigen::Vector2d& xy, double radius = 150.0) const;
 };
 
+// The budgets of the city model readers. A file beyond one is refused before its parser
+// allocates anything from it, with one line naming the limit and the environment variable that
+// raises it. Counts are those of the file's text: OBJ `v` / `f` lines and named groups, CityGML
+// start tags named Building (any prefix, BuildingParts not counted) and element nesting; the
+// CityGML vertex and triangle counts are checked after libcitygml's parse (the file size bounds
+// that parse: about 5 bytes of memory per byte of file).
+struct CityModelLimits {
+  // Largest file, bytes, > 0. SKYSWEEP_CITY_MODEL_MAX_MB (MiB).
+  std::uint64_t max_file_bytes = std::uint64_t{256} << 20;
+  // Most buildings, > 0. SKYSWEEP_CITY_MODEL_MAX_BUILDINGS.
+  std::int64_t max_buildings = 1'000'000;
+  // Most vertices (OBJ `v` lines; CityGML polygon vertices), > 0. SKYSWEEP_CITY_MODEL_MAX_VERTICES.
+  std::int64_t max_vertices = 20'000'000;
+  // Most faces (OBJ `f` lines; CityGML triangles after tessellation), > 0.
+  // SKYSWEEP_CITY_MODEL_MAX_FACES.
+  std::int64_t max_faces = 40'000'000;
+  // Deepest CityGML element nesting, > 0 (CityGML files nest about 15-25 levels).
+  // SKYSWEEP_CITY_MODEL_MAX_XML_DEPTH.
+  std::int64_t max_xml_depth = 256;
+
+  // The defaults above, each replaced by its environment variable when that is set. InputError
+  // naming the variable when one is not a positive integer.
+  static CityModelLimits FromEnvironment();
+};
+
 // Reads an OBJ or CityGML city model (chosen by the extension: .obj, .gml / .xml / .citygml) and
 // places it with `transform`. Throws InputError naming the file and the element for: no
 // building, a building without triangles, non-finite vertices, faces referring to missing
-// vertices, duplicate building ids.
-CityModel ReadCityModel(const std::string& path, const CityTransform& transform);
-CityModel ReadCityModelObj(const std::string& path, const CityTransform& transform);
-CityModel ReadCityModelCityGml(const std::string& path, const CityTransform& transform);
+// vertices, duplicate building ids, a file beyond `limits`. A CityGML file must be UTF-8 (or
+// ASCII, ISO-8859-x, windows-125x) and hold no DTD (`<!DOCTYPE`, `<!ENTITY`): the reader refuses
+// one, naming its line, before the XML parser sees the file, so no entity is ever expanded or
+// resolved and no file other than `path` is opened.
+CityModel ReadCityModel(const std::string& path, const CityTransform& transform,
+                        const CityModelLimits& limits = CityModelLimits::FromEnvironment());
+CityModel ReadCityModelObj(const std::string& path, const CityTransform& transform,
+                           const CityModelLimits& limits = CityModelLimits::FromEnvironment());
+CityModel ReadCityModelCityGml(const std::string& path, const CityTransform& transform,
+                               const CityModelLimits& limits = CityModelLimits::FromEnvironment());
 
 // Builds a model from meshes already in model file coordinates (tests, synthetic towns).
 CityModel MakeCityModel(std::vector<CityBuilding> buildings_in_file_frame,
