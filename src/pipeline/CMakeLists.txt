@@ -1,10 +1,11 @@
+find_package(ZLIB REQUIRED)
 skysweep_add_library(pipeline
   SOURCES change_run.cc depth_job.cc detect_job.cc frame_feed.cc frame_input.cc key_frame_job.cc key_frames.cc mask_filter.cc
           camera_catalog.cc key_frame_writer.cc pipeline.cc report.cc roi_source_files.cc roi_tracker.cc run_journal.cc
           run_options.cc torch_module.cc
   DEPS skysweep::core skysweep::io skysweep::depth skysweep::change skysweep::detect_core
        nlohmann_json::nlohmann_json
-  PRIVATE_DEPS ${OpenCV_LIBS} ${CMAKE_DL_LIBS})
+  PRIVATE_DEPS ${OpenCV_LIBS} ${CMAKE_DL_LIBS} ZLIB::ZLIB)  # ZLIB: CRC-32 of the state files
 target_compile_definitions(skysweep_pipeline PRIVATE
   SKYSWEEP_SOURCE_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 if(SKYSWEEP_WITH_TORCH)

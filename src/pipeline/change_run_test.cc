@@ -236,6 +236,51 @@ TEST_F(ChangeRunTest, ResumeAfterAStopFusesTheSameChanges) {
   }
 }
 
+// The carried state (the fused change evidence) cut short or with a flipped bit: nothing after
+// it can be continued, so every key-frame is computed again, to the uninterrupted run's result.
+TEST_F(ChangeRunTest, DamagedStateFileIsComputedAgainFromTheStart) {
+  RunOptions o;
+  o.sparse_dir = (root_ / "flight" / "sparse").string();
+  o.images_dir = (root_ / "flight" / "images").string();
+  o.rois_dir = (root_ / "rois").string();
+  o.city_model = (root_ / "flight" / "city_model" / "city.obj").string();
+  o.city_transform = (root_ / "flight" / "city_model" / "transform.json").string();
+  o.depth.scale = 1.0;
+  o.key_every = 4;
+  o.num_threads = 2;
+  o.write_report = false;
+  o.out_dir = (root_ / "state_ref").string();
+  const RunSummary reference = RunPipeline(o);
+  ASSERT_GE(reference.key_frames.size(), 2u);
+  const auto state_file = [](const fs::path& out) {
+    for (const auto& e : fs::directory_iterator(out / ".skysweep"))
+      if (e.path().filename().string().rfind("state-", 0) == 0) return e.path();
+    return fs::path();
+  };
+  ASSERT_FALSE(state_file(root_ / "state_ref").empty());
+  for (const std::string damage : {"cut", "flip"}) {
+    const fs::path out = root_ / ("state_" + damage);
+    fs::remove_all(out);
+    fs::copy(root_ / "state_ref", out, fs::copy_options::recursive);
+    fs::remove(out / "changes.json");
+    const fs::path state = state_file(out);
+    if (damage == "cut") {
+      fs::resize_file(state, fs::file_size(state) - 3);
+    } else {
+      std::string bytes = ReadFileToString(state.string());
+      bytes[bytes.size() / 2] ^= 0x10;
+      std::ofstream(state, std::ios::binary | std::ios::trunc) << bytes;
+    }
+    o.out_dir = out.string();
+    o.resume = true;
+    const RunSummary s = RunPipeline(o);
+    EXPECT_EQ(s.resumed_key_frames, 0) << damage;
+    EXPECT_EQ(s.key_frames.size(), reference.key_frames.size()) << damage;
+    EXPECT_EQ(ReadJson(out / "changes.json"), ReadJson(root_ / "state_ref" / "changes.json"))
+        << damage;
+  }
+}
+
 TEST_F(ChangeRunTest, BadCityModelEndsTheRunBeforeAnyKeyFrame) {
   RunOptions o;
   o.sparse_dir = (root_ / "flight" / "sparse").string();

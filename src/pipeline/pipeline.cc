@@ -751,8 +751,17 @@ void Runner::RestoreCarriedState(const std::string& bytes) {
   std::string tracker, fusion;
   r.GetString(&tracker);
   r.GetString(&fusion);
-  if (tracker_ && !tracker.empty()) tracker_->LoadState(tracker, source);
-  if (fusion_ && !fusion.empty()) fusion_->LoadState(fusion, source);
+  SKYSWEEP_REQUIRE(r.AtEnd()) << source << ": unexpected bytes after the carried state";
+  // Both parts are read into copies first: a part that fails leaves neither restored.
+  std::optional<RoiTracker> restored_tracker;
+  std::optional<change::ChangeFusion> restored_fusion;
+  if (tracker_ && !tracker.empty()) restored_tracker.emplace(*tracker_);
+  if (restored_tracker) restored_tracker->LoadState(tracker, source);
+  if (fusion_ && !fusion.empty()) restored_fusion.emplace(*fusion_);
+  if (restored_fusion) restored_fusion->LoadState(fusion, source);
+  if (restored_tracker) *tracker_ = std::move(*restored_tracker);
+  if (restored_fusion)
+    fusion_ = std::make_unique<change::ChangeFusion>(std::move(*restored_fusion));
 }
 
 void Runner::OpenJournal() {
@@ -761,7 +770,15 @@ void Runner::OpenJournal() {
   journal_ = std::make_unique<RunJournal>(options_.out_dir, OptionsJson(), options_.resume);
   const std::vector<RunJournal::Entry>& done = journal_->completed();
   if (done.empty()) return;
-  RestoreCarriedState(journal_->LastState());
+  try {
+    RestoreCarriedState(journal_->LastState());
+  } catch (const InputError& e) {
+    // The state matched its size and CRC-32 but does not fit this run (a city model file
+    // rewritten under the same name): nothing finished can be continued.
+    SKYSWEEP_LOG(kWarning) << e.what() << "; computing every key-frame again";
+    journal_->Restart();
+    return;
+  }
   // The next key-frame's bundle starts two frames before its reference.
   if (options_.follow == FollowMode::kOff) {
     first_decoded_frame_ = done.back().summary.index + options_.key_every - 2;

@@ -148,6 +148,61 @@ TEST_F(ResumeTest, DamagedKeyFrameAndWhatFollowsAreRedone) {
   EXPECT_EQ(KeyFrameFiles(out), reference_);
 }
 
+std::vector<std::string> JournalLines(const fs::path& out) {
+  std::istringstream in(ReadFileToString((out / ".skysweep" / "journal.jsonl").string()));
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  return lines;
+}
+
+void WriteJournal(const fs::path& out, const std::vector<std::string>& lines) {
+  std::ofstream f(out / ".skysweep" / "journal.jsonl", std::ios::trunc);
+  for (const std::string& line : lines) f << line << "\n";
+}
+
+TEST_F(ResumeTest, JournalLineOfAnotherRunOrOutOfOrderAndWhatFollowsAreRedone) {
+  // A second run with the same options writes the same files, but it is another run.
+  RunPipeline(Options("second"));
+  const std::vector<std::string> second = JournalLines(root_ / "second");
+  ASSERT_EQ(second.size(), 5u);
+  const fs::path out = Interrupted("mixed", 4);
+  std::vector<std::string> lines = JournalLines(out);
+  ASSERT_GE(lines.size(), 4u);
+  lines.resize(4);
+  EXPECT_NE(lines[2], second[2]);  // the run's id differs
+  lines[2] = second[2];
+  WriteJournal(out, lines);
+  RunOptions o = Options("mixed");
+  o.resume = true;
+  EXPECT_EQ(RunPipeline(o).resumed_key_frames, 2);
+  EXPECT_EQ(KeyFrameFiles(out), reference_);
+  // A line repeated (out of sequence order): the key-frames before it are kept.
+  const fs::path repeated = Interrupted("repeated", 4);
+  lines = JournalLines(repeated);
+  lines.resize(4);
+  lines[3] = lines[1];
+  WriteJournal(repeated, lines);
+  o = Options("repeated");
+  o.resume = true;
+  EXPECT_EQ(RunPipeline(o).resumed_key_frames, 3);
+  EXPECT_EQ(KeyFrameFiles(repeated), reference_);
+  // A line naming a file outside its folder, or a state file elsewhere, is not taken.
+  const fs::path escaping = Interrupted("escaping", 4);
+  lines = JournalLines(escaping);
+  lines.resize(4);
+  nlohmann::json j = nlohmann::json::parse(lines[1]);
+  j["files"]["../summary.json"] = fs::file_size(escaping / "summary.json");
+  lines[1] = j.dump();
+  j = nlohmann::json::parse(lines[2]);
+  j["state"] = "../../secret";
+  lines[2] = j.dump();
+  WriteJournal(escaping, lines);
+  o = Options("escaping");
+  o.resume = true;
+  EXPECT_EQ(RunPipeline(o).resumed_key_frames, 1);
+  EXPECT_EQ(KeyFrameFiles(escaping), reference_);
+}
+
 TEST_F(ResumeTest, OtherOptionsAreRefusedNamingTheOption) {
   Interrupted("other", 2);
   RunOptions o = Options("other");

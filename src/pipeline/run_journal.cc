@@ -3,14 +3,19 @@
 #include <fcntl.h>
 #include <sys/file.h>
 #include <unistd.h>
+#include <zlib.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <limits>
+#include <random>
 #include <set>
 #include <sstream>
+#include <string_view>
 
 #include "skysweep/core/error.h"
 #include "skysweep/io/image_io.h"
@@ -44,10 +49,41 @@ json FolderFiles(const std::string& folder) {
   return files;
 }
 
+// A name the run gives the files it writes into a folder: no path, no "." or "..".
+bool PlainFileName(const std::string& name) {
+  return !name.empty() && name != "." && name != ".." && name.find('/') == std::string::npos &&
+         name.find('\0') == std::string::npos;
+}
+
+// A state file name the journal writes: state-<n>.bin.
+bool StateFileName(const std::string& name) {
+  const std::string_view s(name);
+  if (s.size() <= 10 || s.substr(0, 6) != "state-" || s.substr(s.size() - 4) != ".bin")
+    return false;
+  const std::string_view digits = s.substr(6, s.size() - 10);
+  return digits.size() <= 9 &&
+         std::all_of(digits.begin(), digits.end(), [](char c) { return c >= '0' && c <= '9'; });
+}
+
+std::uint32_t Crc32(std::string_view bytes) {
+  return static_cast<std::uint32_t>(
+      crc32_z(crc32_z(0, nullptr, 0), reinterpret_cast<const Bytef*>(bytes.data()), bytes.size()));
+}
+
+// 16 hex digits from the system's entropy.
+std::string NewRunId() {
+  std::random_device entropy;
+  const std::uint64_t id = (std::uint64_t{entropy()} << 32) ^ entropy();
+  char text[17];
+  std::snprintf(text, sizeof(text), "%016llx", static_cast<unsigned long long>(id));
+  return text;
+}
+
 bool FolderHolds(const std::string& folder, const json& files) {
   std::error_code ec;
-  if (!fs::is_directory(folder, ec)) return false;
+  if (!files.is_object() || !fs::is_directory(folder, ec)) return false;
   for (const auto& [name, size] : files.items()) {
+    if (!PlainFileName(name)) return false;
     const fs::path p = fs::path(folder) / name;
     if (!fs::is_regular_file(p, ec) || fs::file_size(p, ec) != size.get<std::uintmax_t>()) {
       return false;
@@ -215,6 +251,12 @@ RunJournal::RunJournal(const std::string& out_dir, const json& options, bool res
     } catch (const json::exception& e) {
       SKYSWEEP_FAIL() << options_path << ": not valid JSON (" << e.what() << ")";
     }
+    SKYSWEEP_REQUIRE(recorded.is_object()) << options_path << ": not a JSON object";
+    if (const auto id = recorded.find("run_id"); id != recorded.end()) {
+      SKYSWEEP_REQUIRE(id->is_string()) << options_path << ": run_id must be a string";
+      run_id_ = id->get<std::string>();
+      recorded.erase(id);
+    }
     std::string values;
     const std::string differs = FirstDifference(options, recorded, "", &values);
     SKYSWEEP_REQUIRE_FIELD(differs.empty(), differs) << values << ": cannot resume " << out_dir;
@@ -226,7 +268,10 @@ RunJournal::RunJournal(const std::string& out_dir, const json& options, bool res
     const std::string name = e.path().filename().string();
     if (name == "journal.jsonl" || name.rfind("state-", 0) == 0) fs::remove(e.path(), ec);
   }
-  WriteBytesAtomically(options_path, options.dump(2) + "\n");
+  run_id_ = NewRunId();
+  json recorded = options;
+  recorded["run_id"] = run_id_;
+  WriteBytesAtomically(options_path, recorded.dump(2) + "\n");
   SyncToDisk(options_path);
   SyncToDisk(dir_);
 }
@@ -237,13 +282,21 @@ void RunJournal::ReadJournal() {
   if (!fs::is_regular_file(path, ec)) return;
   std::istringstream lines(ReadFileToString(path, "run journal"));
   std::string line;
-  // A line cut short by a kill has no newline or does not parse: it and what follows are redone.
+  // A line cut short by a kill has no newline or does not parse: it and what follows are redone,
+  // as from a line of another run, one out of sequence order or one whose folder changed.
   while (std::getline(lines, line) && !lines.eof()) {
     Entry entry;
     try {
       const json j = json::parse(line);
+      if (j.at("run").get<std::string>() != run_id_) break;
       entry.summary = SummaryFromJson(j.at("key_frame"), path);
+      if (!completed_.empty() && entry.summary.index <= completed_.back().summary.index) break;
       entry.state_file = j.at("state").get<std::string>();
+      if (!entry.state_file.empty()) {
+        if (!StateFileName(entry.state_file)) break;
+        entry.state_size = j.at("state_size").get<std::uint64_t>();
+        entry.state_crc32 = j.at("state_crc32").get<std::uint32_t>();
+      }
       if (!FolderHolds(FolderOf(out_dir_, entry.summary.name), j.at("files"))) break;
     } catch (const std::exception&) {
       break;
@@ -251,14 +304,31 @@ void RunJournal::ReadJournal() {
     completed_.push_back(std::move(entry));
     journal_lines_.push_back(line);
   }
-  // Only the last finished key-frame's state is kept; without it, nothing can be continued.
-  while (!completed_.empty() && !completed_.back().state_file.empty() &&
-         !fs::is_regular_file(fs::path(dir_) / completed_.back().state_file, ec)) {
-    completed_.clear();
-    journal_lines_.clear();
+  // Only the last finished key-frame's state is kept; without it intact, nothing can be
+  // continued.
+  if (!completed_.empty() && !completed_.back().state_file.empty()) {
+    const Entry& last = completed_.back();
+    const fs::path state = fs::path(dir_) / last.state_file;
+    std::string bytes;
+    if (fs::is_regular_file(state, ec) && fs::file_size(state, ec) == last.state_size) {
+      bytes = ReadFileToString(state.string(), "run state");
+    }
+    if (bytes.size() == last.state_size && Crc32(bytes) == last.state_crc32) {
+      last_state_ = std::move(bytes);
+    } else {
+      completed_.clear();
+      journal_lines_.clear();
+    }
   }
   if (!completed_.empty()) last_state_file_ = completed_.back().state_file;
   sequence_ = static_cast<int>(completed_.size());
+}
+
+void RunJournal::Restart() {
+  completed_.clear();
+  journal_lines_.clear();
+  last_state_.clear();
+  RewriteJournal();
 }
 
 void RunJournal::RewriteJournal() const {
@@ -268,11 +338,6 @@ void RunJournal::RewriteJournal() const {
   WriteBytesAtomically(path, text);
   SyncToDisk(path);
   SyncToDisk(dir_);
-}
-
-std::string RunJournal::LastState() const {
-  if (last_state_file_.empty()) return "";
-  return ReadFileToString((fs::path(dir_) / last_state_file_).string(), "run state");
 }
 
 void RunJournal::Record(const KeyFrameSummary& k, const std::string& folder,
@@ -290,7 +355,14 @@ void RunJournal::Record(const KeyFrameSummary& k, const std::string& folder,
     SyncToDisk(path);
     SyncToDisk(dir_);
   }
-  const json line{{"key_frame", SummaryToJson(k, true)}, {"files", files}, {"state", state_file}};
+  json line{{"run", run_id_},
+            {"key_frame", SummaryToJson(k, true)},
+            {"files", files},
+            {"state", state_file}};
+  if (!state_file.empty()) {
+    line["state_size"] = state.size();
+    line["state_crc32"] = Crc32(state);
+  }
   AppendDurably((fs::path(dir_) / "journal.jsonl").string(), line.dump() + "\n");
   if (!last_state_file_.empty() && last_state_file_ != state_file) {
     std::error_code ec;

@@ -1,15 +1,21 @@
 // What lets `skysweep run --resume` continue an interrupted run, in OUT/.skysweep/:
-//   options.json   the options that decide the outputs, recorded when the run starts
+//   options.json   the options that decide the outputs, recorded when the run starts, and the
+//                  run's id ("run_id", random, drawn then)
 //   journal.jsonl  one line per finished key-frame, appended and synced after its folder is in
-//                  place and synced: its summary, the sizes of its files, its state file
+//                  place and synced: the run's id, its summary, the sizes of its files, its state
+//                  file with that file's size and CRC-32
 //   state-<n>.bin  what the run carries to the next key-frame (RoI tracker, change fusion) after
 //                  the journal's last key-frame (core/state_bytes.h)
 //   lock           flock()ed by the run writing into OUT (released by the kernel when it dies)
-// A key-frame counts as finished only when its journal line is complete and its folder still
-// holds the recorded files at their recorded sizes; a resumed run keeps the finished key-frames
-// in sequence order up to the first that is not, and computes the rest.
+// A key-frame counts as finished only when its journal line is complete, names this run, comes
+// after the line before it in the sequence, and its folder still holds the recorded files at
+// their recorded sizes; a resumed run keeps the finished key-frames in sequence order up to the
+// first that is not, and computes the rest. Only the last finished key-frame's state is kept:
+// when it is missing or differs from its recorded size and CRC-32, every key-frame is computed
+// again (a run whose key-frames carry nothing resumes after the last finished one).
 #pragma once
 
+#include <cstdint>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -45,7 +51,9 @@ class RunJournal {
  public:
   struct Entry {
     KeyFrameSummary summary;
-    std::string state_file;  // file name in OUT/.skysweep, "" = nothing carried
+    std::string state_file;  // file name in OUT/.skysweep (state-<n>.bin), "" = nothing carried
+    std::uint64_t state_size = 0;
+    std::uint32_t state_crc32 = 0;
   };
 
   // resume: `options` must equal the recorded ones (InputError naming the first option that
@@ -55,8 +63,12 @@ class RunJournal {
   RunJournal(const std::string& out_dir, const nlohmann::json& options, bool resume);
 
   const std::vector<Entry>& completed() const { return completed_; }
-  // The state after the last completed key-frame ("" when none or nothing was carried).
-  std::string LastState() const;
+  // The state after the last completed key-frame ("" when none or nothing was carried), as read
+  // and checked against its size and CRC-32 when the journal was opened.
+  const std::string& LastState() const { return last_state_; }
+  // Forgets the completed key-frames (a state that the journal's checks passed but its reader
+  // refused): the run computes every key-frame again.
+  void Restart();
   // After key-frame `k`'s folder is in place: makes `state` (may be empty) and a journal line
   // naming the folder's files durable, then drops the previous state file.
   void Record(const KeyFrameSummary& k, const std::string& folder, const std::string& state);
@@ -69,7 +81,9 @@ class RunJournal {
   std::vector<Entry> completed_;
   std::vector<std::string> journal_lines_;  // of completed_
   std::string last_state_file_;
-  int sequence_ = 0;  // numbers the state files
+  std::string last_state_;
+  std::string run_id_;  // of the run that writes the journal (options.json "run_id")
+  int sequence_ = 0;    // numbers the state files
 };
 
 }  // namespace skysweep::pipeline
