@@ -25,3 +25,8 @@ skysweep_add_fuzzer(fuzz_cityscapes DEPS skysweep::detect_core)
 skysweep_add_fuzzer(fuzz_box_csv DEPS skysweep::detect_core)
 skysweep_add_fuzzer(fuzz_options_json
   DEPS skysweep::depth skysweep::detect_core skysweep::synth nlohmann_json::nlohmann_json)
+skysweep_add_fuzzer(fuzz_city_obj DEPS skysweep::change)
+skysweep_add_fuzzer(fuzz_city_gml DEPS skysweep::change)
+skysweep_add_fuzzer(fuzz_city_transform DEPS skysweep::change)
+skysweep_add_fuzzer(fuzz_run_journal DEPS skysweep::pipeline nlohmann_json::nlohmann_json)
+skysweep_add_fuzzer(fuzz_run_state DEPS skysweep::pipeline skysweep::change)

@@ -32,6 +32,7 @@ for t in "${targets[@]}"; do
   log="$build/fuzz-$t.log"
   ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:allocator_may_return_null=0} \
   UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1} \
+  LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$src/lsan.supp} \
     "$build/fuzz/$t" "$corpus" "$src/corpus/$t" -max_total_time="$seconds" -print_final_stats=1 \
       -rss_limit_mb=2048 -timeout=25 -artifact_prefix="$crashes/" > "$log" 2>&1
   rc=$?
