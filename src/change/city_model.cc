@@ -79,7 +79,7 @@ CityTransform ReadCityTransform(const std::string& path) {
   json j;
   try {
     j = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, or out_of_range for a number like 1e999
     SKYSWEEP_FAIL() << path << ": not JSON (" << e.what() << ")";
   }
   SKYSWEEP_REQUIRE(j.is_object()) << path << ": must be a JSON object";

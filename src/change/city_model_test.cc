@@ -123,6 +123,11 @@ TEST_F(CityModelTest, TransformFileReadsQuaternionOrMatrixAndNamesBadFields) {
             std::string::npos);
   EXPECT_NE(ErrorOf([&] { ReadCityTransform(Write("d.json", "{")); }).find("d.json: not JSON"),
             std::string::npos);
+  // A number beyond double range is nlohmann's out_of_range, not a parse error: the same line.
+  EXPECT_NE(ErrorOf([&] {
+              ReadCityTransform(Write("e.json", R"({"scale": 333333333e3333})"));
+            }).find("e.json: not JSON ("),
+            std::string::npos);
 }
 
 TEST_F(CityModelTest, ObjGroupsAreBuildingsPlacedByTheTransform) {
