@@ -30,13 +30,31 @@ for t in "${targets[@]}"; do
   crashes="$build/crashes/$t"
   mkdir -p "$corpus" "$crashes"
   log="$build/fuzz-$t.log"
-  ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:allocator_may_return_null=0} \
-  UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1} \
-  LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$src/lsan.supp} \
-    "$build/fuzz/$t" "$corpus" "$src/corpus/$t" -max_total_time="$seconds" -print_final_stats=1 \
-      -rss_limit_mb=2048 -timeout=25 -artifact_prefix="$crashes/" > "$log" 2>&1
-  rc=$?
-  execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
+  extra=()
+  slice=$seconds
+  # libcitygml leaks what it built of a document whose parse fails (about 40 KB an input; it is
+  # suppressed in lsan.supp): libFuzzer's leak check after such inputs would stop the process for
+  # most of them (5 inputs/s), and the leaked memory would reach -rss_limit_mb within a minute.
+  # So this target runs in slices of 5 s, continuing from the corpus, with LeakSanitizer's check
+  # at the end of each slice instead.
+  if [[ $t == fuzz_city_gml ]]; then extra=(-detect_leaks=0); slice=5; fi
+  : > "$log"
+  rc=0
+  left=$seconds
+  total_execs=0
+  while [[ $rc -eq 0 && $left -gt 0 ]]; do
+    run=$(( left < slice ? left : slice ))
+    ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:allocator_may_return_null=0} \
+    UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1} \
+    LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$src/lsan.supp} \
+      "$build/fuzz/$t" "$corpus" "$src/corpus/$t" -max_total_time="$run" -print_final_stats=1 \
+        -rss_limit_mb=2048 -timeout=25 -artifact_prefix="$crashes/" "${extra[@]}" >> "$log" 2>&1
+    rc=$?
+    n=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
+    total_execs=$(( total_execs + ${n:-0} ))
+    left=$(( left - run ))
+  done
+  execs=$total_execs
   cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1 | cut -d' ' -f2)
   ft=$(grep -o 'ft: [0-9]*' "$log" | tail -1 | cut -d' ' -f2)
   found=$(find "$crashes" -type f | wc -l)
