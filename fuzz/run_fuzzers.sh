@@ -32,12 +32,13 @@ for t in "${targets[@]}"; do
   log="$build/fuzz-$t.log"
   extra=()
   slice=$seconds
+  rss=2048
   # libcitygml leaks what it built of a document whose parse fails (about 40 KB an input; it is
   # suppressed in lsan.supp): libFuzzer's leak check after such inputs would stop the process for
   # most of them (5 inputs/s), and the leaked memory would reach -rss_limit_mb within a minute.
   # So this target runs in slices of 5 s, continuing from the corpus, with LeakSanitizer's check
-  # at the end of each slice instead.
-  if [[ $t == fuzz_city_gml ]]; then extra=(-detect_leaks=0); slice=5; fi
+  # at the end of each slice instead, and room for a slice's leaks (1772 MB seen).
+  if [[ $t == fuzz_city_gml ]]; then extra=(-detect_leaks=0); slice=5; rss=4096; fi
   : > "$log"
   rc=0
   left=$seconds
@@ -48,7 +49,7 @@ for t in "${targets[@]}"; do
     UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1} \
     LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$src/lsan.supp} \
       "$build/fuzz/$t" "$corpus" "$src/corpus/$t" -max_total_time="$run" -print_final_stats=1 \
-        -rss_limit_mb=2048 -timeout=25 -artifact_prefix="$crashes/" "${extra[@]}" >> "$log" 2>&1
+        -rss_limit_mb="$rss" -timeout=25 -artifact_prefix="$crashes/" "${extra[@]}" >> "$log" 2>&1
     rc=$?
     n=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
     total_execs=$(( total_execs + ${n:-0} ))
