@@ -93,7 +93,7 @@ struct CityModelLimits {
   // Most faces (OBJ `f` lines; CityGML triangles after tessellation), > 0.
   // SKYSWEEP_CITY_MODEL_MAX_FACES.
   std::int64_t max_faces = 40'000'000;
-  // Deepest CityGML element nesting, > 0 (CityGML files nest about 15-25 levels).
+  // Deepest CityGML element nesting, > 0 (CityGML buildings nest well under 100 levels).
   // SKYSWEEP_CITY_MODEL_MAX_XML_DEPTH.
   std::int64_t max_xml_depth = 256;
 
