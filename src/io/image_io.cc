@@ -473,23 +473,21 @@ void WriteBytesAtomically(const std::string& path, std::string_view bytes) {
   });
 }
 
-void SyncToDisk(const std::string& path) {
+namespace {
+// `sync` (fsync or syncfs) on `path` opened read-only; InputError naming the path on failure.
+void SyncPath(const std::string& path, int (*sync)(int)) {
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   SKYSWEEP_REQUIRE(fd >= 0) << path << ": cannot sync to disk (" << std::strerror(errno) << ")";
-  const int rc = ::fsync(fd);
+  const int rc = sync(fd);
   const int error = errno;
   ::close(fd);
   SKYSWEEP_REQUIRE(rc == 0) << path << ": cannot sync to disk (" << std::strerror(error) << ")";
 }
+}  // namespace
 
-void SyncFileSystemToDisk(const std::string& path) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  SKYSWEEP_REQUIRE(fd >= 0) << path << ": cannot sync to disk (" << std::strerror(errno) << ")";
-  const int rc = ::syncfs(fd);
-  const int error = errno;
-  ::close(fd);
-  SKYSWEEP_REQUIRE(rc == 0) << path << ": cannot sync to disk (" << std::strerror(error) << ")";
-}
+void SyncToDisk(const std::string& path) { SyncPath(path, ::fsync); }
+
+void SyncFileSystemToDisk(const std::string& path) { SyncPath(path, ::syncfs); }
 
 void EnsureDirectory(const std::string& dir) {
   SKYSWEEP_REQUIRE(!dir.empty()) << "output folder name is empty";
