@@ -187,8 +187,9 @@ void BindDepthOptionsFields(py::class_<depth::DepthOptions>& o) {
                      "coarse_to_fine: band where the coarse cost is ambiguous, a multiple of 16 "
                      "(used clamped into [band_planes, max_band_planes])")
       .def_readwrite("coarse_min_size", &depth::DepthOptions::coarse_min_size,
-                     "coarse_to_fine: SGM domains whose coarse image is smaller (px, a side) run "
-                     "the exact sweep, [0, 4096]");
+                     "coarse_to_fine: images whose coarse image is smaller (px, a side) run the "
+                     "exact sweep; with RoIs each coarse pass covers at least half of it a side, "
+                     "[0, 4096]");
 }
 
 void BindDepthOptions(py::module_& m) {
