@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -161,46 +162,49 @@ void WriteJournal(const fs::path& out, const std::vector<std::string>& lines) {
 }
 
 TEST_F(ResumeTest, JournalLineOfAnotherRunOrOutOfOrderAndWhatFollowsAreRedone) {
+  // An interrupted run whose first four journal lines `edit` changes, resumed: the key-frames it
+  // takes over; its files must be the uninterrupted run's.
+  const auto resumed_after = [&](const std::string& name,
+                                 const std::function<void(std::vector<std::string>*)>& edit) {
+    const fs::path out = Interrupted(name, 4);
+    std::vector<std::string> lines = JournalLines(out);
+    EXPECT_GE(lines.size(), 4u);
+    lines.resize(4);
+    edit(&lines);
+    WriteJournal(out, lines);
+    RunOptions o = Options(name);
+    o.resume = true;
+    const int resumed = RunPipeline(o).resumed_key_frames;
+    EXPECT_EQ(KeyFrameFiles(out), reference_) << name;
+    return resumed;
+  };
   // A second run with the same options writes the same files, but it is another run.
   RunPipeline(Options("second"));
   const std::vector<std::string> second = JournalLines(root_ / "second");
   ASSERT_EQ(second.size(), 5u);
-  const fs::path out = Interrupted("mixed", 4);
-  std::vector<std::string> lines = JournalLines(out);
-  ASSERT_GE(lines.size(), 4u);
-  lines.resize(4);
-  EXPECT_NE(lines[2], second[2]);  // the run's id differs
-  lines[2] = second[2];
-  WriteJournal(out, lines);
-  RunOptions o = Options("mixed");
-  o.resume = true;
-  EXPECT_EQ(RunPipeline(o).resumed_key_frames, 2);
-  EXPECT_EQ(KeyFrameFiles(out), reference_);
+  EXPECT_EQ(resumed_after("mixed",
+                          [&](std::vector<std::string>* lines) {
+                            EXPECT_NE((*lines)[2], second[2]);  // the run's id differs
+                            (*lines)[2] = second[2];
+                          }),
+            2);
   // A line repeated (out of sequence order): the key-frames before it are kept.
-  const fs::path repeated = Interrupted("repeated", 4);
-  lines = JournalLines(repeated);
-  lines.resize(4);
-  lines[3] = lines[1];
-  WriteJournal(repeated, lines);
-  o = Options("repeated");
-  o.resume = true;
-  EXPECT_EQ(RunPipeline(o).resumed_key_frames, 3);
-  EXPECT_EQ(KeyFrameFiles(repeated), reference_);
+  EXPECT_EQ(
+      resumed_after("repeated", [](std::vector<std::string>* lines) { (*lines)[3] = (*lines)[1]; }),
+      3);
   // A line naming a file outside its folder, or a state file elsewhere, is not taken.
-  const fs::path escaping = Interrupted("escaping", 4);
-  lines = JournalLines(escaping);
-  lines.resize(4);
-  nlohmann::json j = nlohmann::json::parse(lines[1]);
-  j["files"]["../summary.json"] = fs::file_size(escaping / "summary.json");
-  lines[1] = j.dump();
-  j = nlohmann::json::parse(lines[2]);
-  j["state"] = "../../secret";
-  lines[2] = j.dump();
-  WriteJournal(escaping, lines);
-  o = Options("escaping");
-  o.resume = true;
-  EXPECT_EQ(RunPipeline(o).resumed_key_frames, 1);
-  EXPECT_EQ(KeyFrameFiles(escaping), reference_);
+  const fs::path escaping = root_ / "escaping";
+  EXPECT_EQ(resumed_after("escaping",
+                          [&](std::vector<std::string>* lines) {
+                            nlohmann::json j = nlohmann::json::parse((*lines)[1]);
+                            j["files"]["../summary.json"] =
+                                fs::file_size(escaping / "summary.json");
+                            (*lines)[1] = j.dump();
+                            j = nlohmann::json::parse((*lines)[2]);
+                            j["state"] = "../../secret";
+                            (*lines)[2] = j.dump();
+                          }),
+            1);
 }
 
 TEST_F(ResumeTest, OtherOptionsAreRefusedNamingTheOption) {
