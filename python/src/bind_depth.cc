@@ -40,6 +40,7 @@ struct PyDepthResult {
   py::array depth, confidence, plane_index;
   py::dict timings;
   double roi_area_share = 1;
+  bool matched_whole_image = true;
   Camera camera;
 };
 
@@ -91,6 +92,7 @@ class PyDepthEngine {
     out.plane_index = ToNumpy(std::move(result.plane_index));
     out.timings = TimingsToDict(result.timings);
     out.roi_area_share = result.roi_area_share;
+    out.matched_whole_image = result.matched_whole_image;
     out.camera = result.camera;
     return out;
   }
@@ -232,6 +234,9 @@ void BindDepthResult(py::module_& m) {
                     "float32 HxW winning plane (fractional), -1 outside the RoIs")
       .def_readonly("timings", &PyDepthResult::timings, "dict stage -> milliseconds")
       .def_readonly("roi_area_share", &PyDepthResult::roi_area_share)
+      .def_readonly("matched_whole_image", &PyDepthResult::matched_whole_image,
+                    "the whole image was matched (no RoIs, or their SGM domains would have "
+                    "matched more cost-volume cells); depth is kept inside the boxes")
       .def_readonly("camera", &PyDepthResult::camera, "reference camera at processing scale");
 }
 

@@ -149,6 +149,21 @@ class DepthEngineImpl final : public DepthEngine {
   // Gray images at processing scale into gray_ (and their half-size copies into coarse_gray_,
   // cameras into coarse_cams_, when coarse-to-fine); returns their cameras (0 = reference).
   std::array<Camera, 5> Preprocess(const Bundle& bundle);
+  // SGM domains of the RoIs (PlanDomains) with their sweeps and coarse passes planned, or one
+  // domain over the whole image holding every box when that matches fewer cost-volume cells
+  // (PlannedCells): small images' margins and merges can make the boxes' domains nearly the
+  // whole image, and per-RoI ranges widen their bands (DomainBandLimits), so they would cost
+  // more than the full image. Sets *whole_image when it chose the latter.
+  std::vector<SgmDomain> PlanMatching(const std::array<Camera, 5>& cams,
+                                      const std::vector<Roi>& rois,
+                                      const std::vector<DepthRange>& roi_ranges, int input_width,
+                                      int input_height, bool* whole_image);
+  // Cost-volume cells (pixels x planes; the cost, SGM and WTA stages all scale with them) the
+  // planned sweeps of `domains` match: the coarse passes' cells and each domain's pixels times its
+  // narrowest band, or times all its planes for the exact sweep.
+  double PlannedCells(const std::vector<SgmDomain>& domains) const;
+  // The band limits of domain `index` fed by coarse pass `coarse`, widened for its range.
+  BandLimits DomainBandLimits(int index, int coarse) const;
   // Depth range, planes and homographies of each domain into sweeps_.
   void PlanSweeps(const std::array<Camera, 5>& cams, const std::vector<SgmDomain>& domains,
                   const std::vector<DepthRange>& roi_ranges);
@@ -305,6 +320,54 @@ void DepthEngineImpl::PlanCoarseSweeps(const std::vector<SgmDomain>& domains, in
     s.domain = std::move(c);
     coarse_sweeps_.push_back(std::move(s));
   }
+}
+
+double DepthEngineImpl::PlannedCells(const std::vector<SgmDomain>& domains) const {
+  double cells = 0;
+  if (coarse_sweeps_.empty()) {
+    for (std::size_t i = 0; i < domains.size(); ++i)
+      cells += static_cast<double>(domains[i].rect.area()) * sweeps_[i].planes.size();
+    return cells;
+  }
+  for (std::size_t c = 0; c < coarse_sweeps_.size(); ++c) {
+    const CoarseSweep& s = coarse_sweeps_[c];
+    cells += static_cast<double>(s.domain.rect.area()) * s.planes.size();
+    for (const int i : s.domain.domains) {
+      cells += static_cast<double>(domains[i].rect.area()) *
+               DomainBandLimits(i, static_cast<int>(c)).min_planes;
+    }
+  }
+  return cells;
+}
+
+std::vector<SgmDomain> DepthEngineImpl::PlanMatching(const std::array<Camera, 5>& cams,
+                                                     const std::vector<Roi>& rois,
+                                                     const std::vector<DepthRange>& roi_ranges,
+                                                     int input_width, int input_height,
+                                                     bool* whole_image) {
+  const int w = cams[0].width(), h = cams[0].height();
+  *whole_image = rois.empty();
+  std::vector<SgmDomain> domains =
+      PlanDomains(rois, input_width, input_height, w, h, options_.roi_margin);
+  PlanSweeps(cams, domains, roi_ranges);
+  PlanCoarseSweeps(domains, w, h);
+  if (rois.empty()) return domains;
+  const double selective = PlannedCells(domains);
+  SgmDomain all{PixelRect{0, 0, w, h}, {}, {}};
+  for (const SgmDomain& d : domains) {
+    all.boxes.insert(all.boxes.end(), d.boxes.begin(), d.boxes.end());
+    all.rois.insert(all.rois.end(), d.rois.begin(), d.rois.end());
+  }
+  std::vector<SgmDomain> whole{all};
+  PlanSweeps(cams, whole, {});  // the image's range: the planes of a full-image run
+  PlanCoarseSweeps(whole, w, h);
+  if (PlannedCells(whole) < selective) {
+    *whole_image = true;
+    return whole;
+  }
+  PlanSweeps(cams, domains, roi_ranges);
+  PlanCoarseSweeps(domains, w, h);
+  return domains;
 }
 
 std::array<std::vector<PixelRect>, 5> DepthEngineImpl::CensusFootprints(
@@ -558,6 +621,28 @@ const std::uint8_t* DepthEngineImpl::DomainLineMask(const SgmDomain& domain, int
   return domain_mask_.data();
 }
 
+BandLimits DepthEngineImpl::DomainBandLimits(int index, int coarse) const {
+  const DepthOptions& o = options_;
+  const DomainSweep& sweep = sweeps_[index];
+  const int D = static_cast<int>(sweep.planes.size());
+  // The band widths are set for planes over the image's range. A domain sweeping a narrower range
+  // of its own (per-RoI planes) has finer steps than the pixels resolve, and a coarse pass over a
+  // wider range than the domain's coarser ones: its bands widen by the ratio of the inverse-depth
+  // extents, so they span the same depths.
+  const double extent = InverseDepthExtent(sweep.range);
+  const double ratio = std::max(InverseDepthExtent(coarse_sweeps_[coarse].range),
+                                InverseDepthExtent({o.min_depth, o.max_depth})) /
+                       extent;
+  const auto widened = [&](int planes) {
+    return std::min(D, (static_cast<int>(std::ceil(planes * std::max(1.0, ratio))) + 15) / 16 * 16);
+  };
+  BandLimits limits;
+  limits.min_planes = widened(o.band_planes);
+  limits.max_planes = widened(o.max_band_planes);
+  limits.ambiguous_planes = widened(o.ambiguous_band_planes);
+  return limits;
+}
+
 void DepthEngineImpl::MatchDomainBands(const SgmDomain& domain, int index, int coarse,
                                        StageTimings* timings) {
   const DepthOptions& o = options_;
@@ -577,24 +662,9 @@ void DepthEngineImpl::MatchDomainBands(const SgmDomain& domain, int index, int c
     return ImageView<const float>(map.view().Row(cells.y0 - crect.y0) + (cells.x0 - crect.x0),
                                   cells.width(), cells.height(), 1, map.view().stride);
   };
-  // The band widths are set for planes over the image's range. A domain sweeping a narrower range
-  // of its own (per-RoI planes) has finer steps than the pixels resolve, and a coarse pass over a
-  // wider range than the domain's coarser ones: its bands widen by the ratio of the inverse-depth
-  // extents, so they span the same depths.
-  const double extent = InverseDepthExtent(sweep.range);
-  const double ratio = std::max(InverseDepthExtent(coarse_sweep.range),
-                                InverseDepthExtent({o.min_depth, o.max_depth})) /
-                       extent;
-  const auto widened = [&](int planes) {
-    return std::min(D, (static_cast<int>(std::ceil(planes * std::max(1.0, ratio))) + 15) / 16 * 16);
-  };
-  BandLimits limits;
-  limits.min_planes = widened(o.band_planes);
-  limits.max_planes = widened(o.max_band_planes);
-  limits.ambiguous_planes = widened(o.ambiguous_band_planes);
   MakePlaneBands(part(coarse_index_), part(coarse_conf_), cells, rect,
-                 CoarseToFineIndex(o.plane_sets, coarse_sweep.range, sweep.range), limits, D,
-                 &bands_);
+                 CoarseToFineIndex(o.plane_sets, coarse_sweep.range, sweep.range),
+                 DomainBandLimits(index, coarse), D, &bands_);
   timings->Add("coarse", timer.ElapsedMs());
   if (BandLimitedCensus()) {
     timer.Restart();
@@ -695,11 +765,11 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
   result.camera = ref_cam;
   result.timings.Add("preprocess", timer.ElapsedMs());
 
-  // 2. SGM domains (the full image, or the RoI boxes grown by roi_margin and merged) and the
-  //    sweep of each: depth range, planes and homographies into the matching views.
-  const std::vector<SgmDomain> domains = PlanDomains(rois, W, H, w, h, o.roi_margin);
-  PlanSweeps(cams, domains, roi_ranges);
-  PlanCoarseSweeps(domains, w, h);
+  // 2. SGM domains (the full image, the RoI boxes grown by roi_margin and merged, or the whole
+  //    image with the boxes when it matches fewer cells) and the sweep of each: depth range,
+  //    planes and homographies into the matching views.
+  const std::vector<SgmDomain> domains =
+      PlanMatching(cams, rois, roi_ranges, W, H, &result.matched_whole_image);
   if (!rois.empty()) {
     result.roi_sweeps.assign(rois.size(), RoiSweep{});
     for (std::size_t i = 0; i < domains.size(); ++i)

@@ -452,6 +452,46 @@ TEST_F(DepthEngineTest, PerRoiPlanesSweepTheRoiRangeWithAFinerStep) {
   EXPECT_THROW(EstimateDepth(*bundle_, {box}, o, {DepthRange{9, 8}}), InputError);
 }
 
+// Boxes whose SGM domains would match more cost-volume cells than the whole image (here: four
+// boxes over most of it, each sweeping a narrow range of its own, so its bands widen 6x) take the
+// whole image's plan: the full run's winners inside the boxes, nothing outside them.
+TEST_F(DepthEngineTest, BoxesThatWouldCostMoreThanTheImageMatchTheWholeImage) {
+  DepthOptions o = SceneOptions();
+  o.coarse_min_size = 32;  // coarse-to-fine on the scene's 80x60 coarse image
+  const std::vector<Roi> rois = {Roi{10, 10, 150, 110}, Roi{170, 10, 310, 110},
+                                 Roi{10, 130, 150, 230}, Roi{170, 130, 310, 230}};
+  const std::vector<DepthRange> ranges(4, DepthRange{7.5, 8.5});
+  const DepthResult sel = EstimateDepth(*bundle_, rois, o, ranges);
+  const DepthResult full = EstimateDepth(*bundle_, {}, o);
+  EXPECT_TRUE(sel.matched_whole_image);
+  EXPECT_TRUE(full.matched_whole_image);
+  ASSERT_EQ(sel.roi_sweeps.size(), 4u);
+  for (const RoiSweep& s : sel.roi_sweeps) {
+    EXPECT_EQ(s.domain, 0);
+    EXPECT_FALSE(s.own_range);
+  }
+  long long inside = 0;
+  for (int y = 0; y < sel.plane_index.height(); ++y) {
+    for (int x = 0; x < sel.plane_index.width(); ++x) {
+      const bool in_box = std::any_of(rois.begin(), rois.end(), [&](const Roi& r) {
+        return 2 * x + 1 > r.x0 && 2 * x + 1 < r.x1 && 2 * y + 1 > r.y0 && 2 * y + 1 < r.y1;
+      });
+      if (!in_box) {
+        ASSERT_EQ(sel.depth(x, y), 0.0f) << x << " " << y;
+        continue;
+      }
+      ++inside;
+      ASSERT_EQ(sel.plane_index(x, y), full.plane_index(x, y)) << x << " " << y;
+      ASSERT_EQ(sel.confidence(x, y), full.confidence(x, y)) << x << " " << y;
+    }
+  }
+  EXPECT_GT(inside, 0.7 * sel.plane_index.width() * sel.plane_index.height());
+  // One small box with the same narrow range keeps its own domain and planes.
+  const DepthResult one = EstimateDepth(*bundle_, {Roi{150, 90, 210, 150}}, o, {ranges[0]});
+  EXPECT_FALSE(one.matched_whole_image);
+  EXPECT_TRUE(one.roi_sweeps[0].own_range);
+}
+
 TEST_F(DepthEngineTest, MergedRoisSweepTheUnionOfTheirRanges) {
   const DepthOptions o = SceneOptions();
   // Two overlapping boxes merge into one domain; one has no range: the union with the image's.

@@ -84,6 +84,7 @@ nlohmann::json RunJson(const DepthRequest& r, const DepthRunResult& out) {
   run["rois"] = r.rois_path;
   run["num_rois"] = out.num_rois;
   run["roi_area_share"] = out.depth.roi_area_share;
+  run["matched_whole_image"] = out.depth.matched_whole_image;
   run["roi_sweeps"] = out.depth.roi_sweeps;
   run["depth_range_source"] = out.depth_range_source;
   run["options"] = out.options;

@@ -563,6 +563,7 @@ depth::DepthResult Runner::SelectiveDepth(const Frame& ref, const Bundle& bundle
     result = EmptyDepth(bundle.reference.camera, engine_scale_);
   }
   k->roi_area_share = result.roi_area_share;
+  k->matched_whole_image = !k->roi_sweeps.empty() && result.matched_whole_image;
   k->timings.Add("depth", ms);
   k->latency_ms = k->timings.Get("detect") + ms;
   return result;

@@ -141,6 +141,7 @@ json SummaryToJson(const KeyFrameSummary& k, bool with_stage_order) {
          {"index", k.index},
          {"num_rois", k.num_rois},
          {"roi_area_share", k.roi_area_share},
+         {"matched_whole_image", k.matched_whole_image},
          {"depth_range", {k.min_depth, k.max_depth}},
          {"timings_ms", timings},
          {"latency_ms", k.latency_ms},
@@ -170,6 +171,7 @@ KeyFrameSummary SummaryFromJson(const json& j, const std::string& source) {
     k.index = j.at("index").get<int>();
     k.num_rois = j.at("num_rois").get<int>();
     k.roi_area_share = Number(j.at("roi_area_share"));
+    k.matched_whole_image = j.value("matched_whole_image", false);
     k.min_depth = Number(j.at("depth_range").at(0));
     k.max_depth = Number(j.at("depth_range").at(1));
     // In stage order when written by the journal ([name, ms] pairs), else by name.

@@ -63,6 +63,11 @@ struct DepthResult {
   double roi_area_share = 1.0;       // pixels inside >= 1 box / all pixels (1 for the full image)
   Camera camera;                     // reference camera at processing scale (matches depth's size)
   std::vector<RoiSweep> roi_sweeps;  // one per input RoI (empty for the full image)
+  // The whole image was matched: no RoIs, or their SGM domains (boxes grown by roi_margin,
+  // merged, with bands widened for their own ranges) would have matched more cost-volume cells
+  // than the whole image. The depth is still kept inside the boxes only; their sweeps are the
+  // image's (roi_sweeps: domain 0, own_range false).
+  bool matched_whole_image = true;
 };
 
 // z-depth range of the points in front of `camera` that project into its image: the

@@ -151,6 +151,9 @@ struct KeyFrameSummary {
   int index = 0;  // position in the sequence
   int num_rois = 0;
   double roi_area_share = 0;  // share of the image's pixels inside >= 1 box
+  // The RoIs' domains would have matched more cells than the whole image, so it was matched
+  // (depth::DepthResult::matched_whole_image); false for --full runs.
+  bool matched_whole_image = false;
   double min_depth = 0, max_depth = 0;
   // read (main thread: decoding, or waiting for the decode-ahead, since the previous key-frame),
   // detect, depth stages (prefixed "depth."), depth (their sum), write; ms
