@@ -97,6 +97,9 @@ inline void AddDepthFlags(CLI::App& app, depth::DepthOptions* options, int* num_
   app.add_flag("--no-per-roi-planes", flags->no_per_roi_planes,
                "every RoI sweeps the image's depth range (default: each RoI its own, from the "
                "sparse points inside its box)");
+  app.add_flag("--roi-fine-step", options->roi_fine_step,
+               "a RoI's own range is swept with all planes, a finer step (default: the image's "
+               "planes inside it, the image's step)");
   flags->upsampling_option =
       app.add_option("--matching-upsampling", options->matching_upsampling,
                      "1 or 2: upsample the matching images 2x before their Census (half-pixel "

@@ -174,6 +174,9 @@ void BindDepthOptionsFields(py::class_<depth::DepthOptions>& o) {
       .def_readwrite("use_simd", &depth::DepthOptions::use_simd, "AVX2 / AVX-512 kernels")
       .def_readwrite("per_roi_planes", &depth::DepthOptions::per_roi_planes,
                      "each RoI domain sweeps its own depth range (given as roi_ranges)")
+      .def_readwrite("roi_fine_step", &depth::DepthOptions::roi_fine_step,
+                     "per_roi_planes: all planes over the own range (a finer step) instead of "
+                     "the image's planes inside it")
       .def_readwrite("bilinear_sampling", &depth::DepthOptions::bilinear_sampling,
                      "bilinear interpolation of the matching costs between pixels")
       .def_readwrite("matching_upsampling", &depth::DepthOptions::matching_upsampling,

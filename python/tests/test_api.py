@@ -101,6 +101,7 @@ def test_depth_options_fields_json_validate():
     fields = ["scale", "min_depth", "max_depth", "plane_sets", "census_prefilter_sigma", "p1",
               "p2", "lsd_adaptive_p2", "lsd_min_length", "lsd_line_width", "roi_margin",
               "refine", "median", "min_confidence", "num_threads", "use_simd", "per_roi_planes",
+              "roi_fine_step",
               "bilinear_sampling", "matching_upsampling", "coarse_to_fine", "band_planes",
               "max_band_planes", "ambiguous_band_planes", "coarse_min_size"]
     assert set(j) == set(fields)

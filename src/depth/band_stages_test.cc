@@ -232,6 +232,64 @@ TEST(CoarseToFineTest, IndexMappingBetweenRanges) {
   EXPECT_FLOAT_EQ(to_fine(63.0f), 127.0f);  // 100 m: beyond it
 }
 
+// Coarse sets with plane counts of their own (a coarse pass over a range swept at the image step).
+TEST(CoarseToFineTest, IndexMappingWithCoarseSetsOfTheirOwn) {
+  const std::vector<PlaneSet> coarse = {PlaneSet{{0, 0, -1}, 20}};
+  const std::vector<PlaneSet> fine = {PlaneSet{{0, 0, -1}, 50}};
+  const DepthRange coarse_range{10, 100}, fine_range{20, 40};
+  const CoarseToFineIndex to_fine(coarse, coarse_range, fine, fine_range);
+  auto coarse_index = [](double z) { return 19.0 * (0.1 - 1 / z) / (0.1 - 0.01); };
+  auto fine_index = [](double z) { return 49.0 * (0.05 - 1 / z) / (0.05 - 0.025); };
+  for (const double z : {20.0, 25.0, 30.0, 40.0})
+    EXPECT_NEAR(to_fine(static_cast<float>(coarse_index(z))), fine_index(z), 1e-3) << z;
+  EXPECT_FLOAT_EQ(to_fine(19.0f), 49.0f);
+}
+
+// A range swept at the image step: exactly the image sweep's planes that hold it.
+TEST(CoarseToFineTest, PlaneSetsAtImageStepAreTheImagePlanesInsideTheRange) {
+  const std::vector<PlaneSet> sets = {PlaneSet{{0, 0, -1}, 128}, PlaneSet{{0, 0.5, -1}, 64}};
+  const DepthRange image{50, 200};
+  const double step = (1.0 / 50 - 1.0 / 200) / 127;
+  DepthRange snapped;
+  const std::vector<PlaneSet> own = PlaneSetsAtImageStep(sets, image, {80, 120}, 32, 1, &snapped);
+  // Image plane i at inverse depth 1/50 - i step: 80 m lies between planes 45 and 46, 120 m
+  // between 78 and 79: planes 45..79.
+  const int i0 = static_cast<int>(std::floor((1.0 / 50 - 1.0 / 80) / step));
+  const int i1 = static_cast<int>(std::ceil((1.0 / 50 - 1.0 / 120) / step));
+  ASSERT_EQ(own[0].num_planes, i1 - i0 + 1);
+  EXPECT_NEAR(1 / snapped.min_depth, 1.0 / 50 - i0 * step, 1e-12);
+  EXPECT_NEAR(1 / snapped.max_depth, 1.0 / 50 - i1 * step, 1e-12);
+  EXPECT_LE(snapped.min_depth, 80);
+  EXPECT_GE(snapped.max_depth, 120);
+  EXPECT_EQ(own[1].num_planes, std::lround((i1 - i0) * 63.0 / 127) + 1);
+  // Rounded up to a multiple: grown symmetrically, the same step.
+  const std::vector<PlaneSet> whole16 =
+      PlaneSetsAtImageStep(sets, image, {80, 120}, 32, 16, &snapped);
+  EXPECT_EQ(whole16[0].num_planes % 16, 0);
+  EXPECT_GE(whole16[0].num_planes, i1 - i0 + 1);
+  EXPECT_EQ(whole16[1].num_planes % 16, 0);
+  EXPECT_NEAR((1 / snapped.min_depth - 1 / snapped.max_depth) / (whole16[0].num_planes - 1), step,
+              1e-12);
+  EXPECT_LE(snapped.min_depth, 80);
+  EXPECT_GE(snapped.max_depth, 120);
+  // A narrow range grows to the minimum number of planes around it.
+  const std::vector<PlaneSet> narrow =
+      PlaneSetsAtImageStep(sets, image, {99.9, 100.1}, 32, 1, &snapped);
+  EXPECT_EQ(narrow[0].num_planes, 32);
+  EXPECT_NEAR((1 / snapped.min_depth - 1 / snapped.max_depth) / 31, step, 1e-12);
+  EXPECT_LT(snapped.min_depth, 99.9);
+  EXPECT_GT(snapped.max_depth, 100.1);
+  // The image range itself, or a wider one, keeps all planes.
+  EXPECT_EQ(PlaneSetsAtImageStep(sets, image, image, 32, 1, &snapped)[0].num_planes, 128);
+  EXPECT_EQ(snapped.min_depth, 50);
+  EXPECT_EQ(PlaneSetsAtImageStep(sets, image, {10, 1000}, 32, 1, &snapped)[0].num_planes, 128);
+  EXPECT_EQ(snapped.max_depth, 1000);
+  // Past the image range on the near side: still the image step.
+  PlaneSetsAtImageStep(sets, image, {40, 60}, 32, 1, &snapped);
+  EXPECT_LE(snapped.min_depth, 40);
+  EXPECT_GE(snapped.max_depth, 60);
+}
+
 // Coarse passes: grown to the minimum size around their domains, clipped, overlapping ones merged.
 TEST(CoarseToFineTest, CoarseDomainsGrowToTheMinimumSizeAndMerge) {
   // 400x300 image, coarse 200x150.

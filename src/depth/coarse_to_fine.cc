@@ -15,6 +15,43 @@ std::vector<PlaneSet> CoarsePlaneSets(const std::vector<PlaneSet>& fine) {
   return coarse;
 }
 
+std::vector<PlaneSet> PlaneSetsAtImageStep(const std::vector<PlaneSet>& sets,
+                                           const DepthRange& image, const DepthRange& range,
+                                           int min_planes, int multiple, DepthRange* snapped) {
+  *snapped = range;
+  const int n = sets.front().num_planes;
+  if (n < 2) return sets;
+  // Set 0's image plane i has inverse depth u(i) = u_near - i * step.
+  const double u_near = 1.0 / image.min_depth;
+  const double step = (u_near - 1.0 / image.max_depth) / (n - 1);
+  const double position_near = (u_near - 1.0 / range.min_depth) / step;
+  const double position_far = (u_near - 1.0 / range.max_depth) / step;
+  if (!(position_far - position_near + 1 < n)) return sets;
+  long long i0 = static_cast<long long>(std::floor(position_near + 1e-9));
+  long long i1 = static_cast<long long>(std::ceil(position_far - 1e-9));
+  const long long span_planes = i1 - i0 + 1;
+  const long long want = std::max<long long>(std::min(min_planes, n),
+                                             (span_planes + multiple - 1) / multiple * multiple);
+  if (span_planes < want) {
+    const long long grow = want - span_planes;
+    i0 -= grow / 2;
+    i1 += grow - grow / 2;
+  }
+  // Fewer planes than the sets have, and the far end in front of the camera (u > 0).
+  if (!(i1 - i0 + 1 < n) || !(u_near - static_cast<double>(i1) * step > 0)) return sets;
+  snapped->min_depth = 1.0 / (u_near - static_cast<double>(i0) * step);
+  snapped->max_depth = 1.0 / (u_near - static_cast<double>(i1) * step);
+  std::vector<PlaneSet> out = sets;
+  const long long span = i1 - i0;
+  out.front().num_planes = static_cast<int>(span + 1);
+  for (std::size_t s = 1; s < out.size(); ++s) {
+    const double scaled = static_cast<double>(span) * (sets[s].num_planes - 1) / (n - 1);
+    const int count = std::max(2, static_cast<int>(std::lround(scaled)) + 1);
+    out[s].num_planes = std::min(sets[s].num_planes, (count + multiple - 1) / multiple * multiple);
+  }
+  return out;
+}
+
 PixelRect CoarseRect(const PixelRect& rect, int coarse_width, int coarse_height) {
   return PixelRect{std::min(rect.x0 / 2, coarse_width), std::min(rect.y0 / 2, coarse_height),
                    std::min(CoarseSize(rect.x1), coarse_width),
@@ -87,10 +124,13 @@ void CoarseLineMask(const std::vector<std::uint8_t>& mask, const PixelRect& rect
                     const PixelRect& coarse_rect, std::vector<std::uint8_t>* out) {
   const int cw = coarse_rect.width(), ch = coarse_rect.height();
   out->assign(static_cast<std::size_t>(cw) * ch, 0);
-  for (int y = rect.y0; y < rect.y1; ++y) {
+  // The part of `rect` that the coarse rect's pixels cover.
+  const int x0 = std::max(rect.x0, 2 * coarse_rect.x0), x1 = std::min(rect.x1, 2 * coarse_rect.x1);
+  const int y0 = std::max(rect.y0, 2 * coarse_rect.y0), y1 = std::min(rect.y1, 2 * coarse_rect.y1);
+  for (int y = y0; y < y1; ++y) {
     const std::uint8_t* row = mask.data() + static_cast<std::size_t>(y - rect.y0) * rect.width();
     std::uint8_t* crow = out->data() + static_cast<std::size_t>(y / 2 - coarse_rect.y0) * cw;
-    for (int x = rect.x0; x < rect.x1; ++x) {
+    for (int x = x0; x < x1; ++x) {
       std::uint8_t& c = crow[x / 2 - coarse_rect.x0];
       c = std::max(c, row[x - rect.x0]);
     }
@@ -101,8 +141,14 @@ CoarseToFineIndex::CoarseToFineIndex(const std::vector<PlaneSet>& fine)
     : CoarseToFineIndex(fine, DepthRange{1, 2}, DepthRange{1, 2}) {}
 
 CoarseToFineIndex::CoarseToFineIndex(const std::vector<PlaneSet>& fine,
-                                     const DepthRange& coarse_range, const DepthRange& fine_range) {
-  const std::vector<PlaneSet> coarse = CoarsePlaneSets(fine);
+                                     const DepthRange& coarse_range, const DepthRange& fine_range)
+    : CoarseToFineIndex(CoarsePlaneSets(fine), coarse_range, fine, fine_range) {}
+
+CoarseToFineIndex::CoarseToFineIndex(const std::vector<PlaneSet>& coarse,
+                                     const DepthRange& coarse_range,
+                                     const std::vector<PlaneSet>& fine,
+                                     const DepthRange& fine_range) {
+  SKYSWEEP_CHECK(coarse.size() == fine.size()) << coarse.size() << " vs " << fine.size();
   // Inverse depth runs from 1 / min_depth (index 0) to 1 / max_depth (the last index) in both.
   const double c_near = 1.0 / coarse_range.min_depth, c_far = 1.0 / coarse_range.max_depth;
   const double f_near = 1.0 / fine_range.min_depth, f_far = 1.0 / fine_range.max_depth;

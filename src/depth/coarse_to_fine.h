@@ -25,6 +25,19 @@ namespace skysweep::depth {
 // The plane sets of the coarse pass: each set with half its planes (at least 2), same normals.
 std::vector<PlaneSet> CoarsePlaneSets(const std::vector<PlaneSet>& fine);
 
+// The plane sets that sweep `range` at the step of a sweep of `sets` over `image` (DepthOptions::
+// roi_fine_step off): the span [i0, i1] of set 0's image planes (uniform in inverse depth) that
+// holds `range`, grown symmetrically to at least min(min_planes, set 0's planes) planes and to a
+// multiple of `multiple` (16 keeps the coarse-to-fine bands, and so the SIMD kernels, in whole
+// vectors); the other sets scaled to the same span (and rounded up to the multiple). *snapped
+// becomes the span's depth range, so the returned sets over *snapped are exactly set 0's image
+// planes i0..i1. A span beyond the image's planes is allowed (an own range reaching past the image
+// range) while its far end stays in front of the camera; when it would need at least as many planes
+// as `sets` have, `sets` and `range` are returned unchanged.
+std::vector<PlaneSet> PlaneSetsAtImageStep(const std::vector<PlaneSet>& sets,
+                                           const DepthRange& image, const DepthRange& range,
+                                           int min_planes, int multiple, DepthRange* snapped);
+
 // Size of the coarse image of a width x height image: half, rounded up.
 inline int CoarseSize(int size) { return (size + 1) / 2; }
 
@@ -51,7 +64,8 @@ std::vector<CoarseDomain> PlanCoarseDomains(const std::vector<PixelRect>& domain
                                             int height, int min_size);
 
 // 2x2 maximum of a rect-sized mask (full resolution, `rect`) onto the coarse rect's pixels: a
-// coarse pixel is on a line when any of its full-resolution pixels inside `rect` is.
+// coarse pixel is on a line when any of its full-resolution pixels inside `rect` is (the mask's
+// rect may be larger than the coarse rect's pixels: the part outside is not read).
 void CoarseLineMask(const std::vector<std::uint8_t>& mask, const PixelRect& rect,
                     const PixelRect& coarse_rect, std::vector<std::uint8_t>* out);
 
@@ -63,9 +77,14 @@ class CoarseToFineIndex {
  public:
   // Both over the same depth range.
   explicit CoarseToFineIndex(const std::vector<PlaneSet>& fine);
-  // The coarse planes over `coarse_range`, the fine ones over `fine_range`.
+  // The coarse planes (CoarsePlaneSets(fine)) over `coarse_range`, the fine ones over
+  // `fine_range`.
   CoarseToFineIndex(const std::vector<PlaneSet>& fine, const DepthRange& coarse_range,
                     const DepthRange& fine_range);
+  // Coarse sets over `coarse_range` (any plane counts; the same sets and normals in the same
+  // order as `fine`), fine sets over `fine_range`.
+  CoarseToFineIndex(const std::vector<PlaneSet>& coarse, const DepthRange& coarse_range,
+                    const std::vector<PlaneSet>& fine, const DepthRange& fine_range);
   float operator()(float coarse_index) const;
 
  private:

@@ -42,6 +42,7 @@ int ScaledSize(int size, double scale) {
 struct DomainSweep {
   DepthRange range;
   bool own_range = false;
+  std::vector<PlaneSet> sets;  // the options' plane sets, or fewer planes (PlaneSetsAtImageStep)
   std::vector<SweepPlane> planes;
   std::vector<std::uint8_t> refinable;
   WarpTable warps;
@@ -49,14 +50,18 @@ struct DomainSweep {
 
 // A coarse pass of the coarse-to-fine sweep (CoarseDomain): its rect in the coarse images, the SGM
 // domains it gives plane bands to, the union of their depth ranges, its planes (CoarsePlaneSets)
-// and homographies between the coarse images, and the full-resolution rect of its LSD mask.
+// and homographies between the coarse images, and its LSD mask: the index of the mask and the
+// mask's full-resolution rect, which holds the pass (overlapping passes share one mask).
 struct CoarseSweep {
   CoarseDomain domain;
   DepthRange range;
+  std::vector<PlaneSet> fine_sets;  // the sets of a full-resolution sweep of `range`
+  std::vector<PlaneSet> sets;       // CoarsePlaneSets(fine_sets)
   std::vector<SweepPlane> planes;
   std::vector<std::uint8_t> refinable;
   WarpTable warps;
   PixelRect line_rect;
+  int line_mask = 0;
 };
 
 void CheckRoiRanges(const std::vector<DepthRange>& ranges, std::size_t num_rois) {
@@ -101,13 +106,26 @@ DepthRange DomainRange(const SgmDomain& domain, const std::vector<DepthRange>& r
 // 1 / min_depth - 1 / max_depth.
 double InverseDepthExtent(const DepthRange& r) { return 1.0 / r.min_depth - 1.0 / r.max_depth; }
 
-RoiSweep DescribeSweep(const DomainSweep& sweep, int domain, const DepthOptions& o) {
+// The inverse-depth step of set 0 of `sets` over `r`.
+double InverseDepthStep(const DepthRange& r, const std::vector<PlaneSet>& sets) {
+  return InverseDepthExtent(r) / std::max(1, sets.front().num_planes - 1);
+}
+
+// MakeSweepPlanes of `sets` (instead of the options' sets) over `range`.
+std::vector<SweepPlane> PlanesOf(const DepthOptions& options, const std::vector<PlaneSet>& sets,
+                                 const DepthRange& range) {
+  DepthOptions o = options;
+  o.plane_sets = sets;
+  return MakeSweepPlanes(o, range);
+}
+
+RoiSweep DescribeSweep(const DomainSweep& sweep, int domain) {
   RoiSweep s;
   s.domain = domain;
   s.range = sweep.range;
   s.own_range = sweep.own_range;
   s.num_planes = static_cast<int>(sweep.planes.size());
-  const int n0 = o.plane_sets.front().num_planes;
+  const int n0 = sweep.sets.front().num_planes;
   s.inverse_depth_step = (1.0 / s.range.min_depth - 1.0 / s.range.max_depth) / (n0 - 1);
   s.depth_step_near = 1.0 / (1.0 / s.range.min_depth - s.inverse_depth_step) - s.range.min_depth;
   s.depth_step_far = s.range.max_depth - 1.0 / (1.0 / s.range.max_depth + s.inverse_depth_step);
@@ -164,6 +182,10 @@ class DepthEngineImpl final : public DepthEngine {
   double PlannedCells(const std::vector<SgmDomain>& domains) const;
   // The band limits of domain `index` fed by coarse pass `coarse`, widened for its range.
   BandLimits DomainBandLimits(int index, int coarse) const;
+  // The plane sets that sweep `range` and the range they sweep (*swept): at the image sweep's
+  // step (PlaneSetsAtImageStep, at least 2 x band_planes planes), or the options' sets over
+  // `range` itself with roi_fine_step.
+  std::vector<PlaneSet> SweepSets(const DepthRange& range, DepthRange* swept) const;
   // Depth range, planes and homographies of each domain into sweeps_.
   void PlanSweeps(const std::array<Camera, 5>& cams, const std::vector<SgmDomain>& domains,
                   const std::vector<DepthRange>& roi_ranges);
@@ -177,8 +199,9 @@ class DepthEngineImpl final : public DepthEngine {
   std::array<std::vector<PixelRect>, 5> CoarseCensusFootprints() const;
   // The LSD masks into line_masks_, on a thread of their own (LSD is single-threaded) so they
   // overlap the Census and the first cost volume; WaitForLineMasks before the first SGM. One
-  // thread (use_simd off or num_threads 1): computed here. One mask per coarse pass (its
-  // line_rect) when coarse-to-fine, the domains' masks are parts of them; else one per domain.
+  // thread (use_simd off or num_threads 1): computed here. One mask per line rect (line_rects_:
+  // groups of overlapping coarse passes) when coarse-to-fine, the passes' and domains' masks are
+  // parts of them; else one per domain.
   void StartLineMasks(const std::vector<SgmDomain>& domains);
   void WaitForLineMasks(StageTimings* timings);
   // Census of the five images over their footprints (and of the coarse images), as independent
@@ -236,9 +259,10 @@ class DepthEngineImpl final : public DepthEngine {
   ScratchArray<std::uint8_t> cost_;
   ScratchArray<std::uint16_t> sum_;
   SgmScratch sgm_;
-  std::vector<CoarseSweep> coarse_sweeps_;                  // coarse-to-fine: the coarse passes
-  std::vector<std::vector<std::uint8_t>> line_masks_;       // per coarse pass, or per domain
-  std::vector<std::uint8_t> domain_mask_;                   // DomainLineMask's copy
+  std::vector<CoarseSweep> coarse_sweeps_;             // coarse-to-fine: the coarse passes
+  std::vector<std::vector<std::uint8_t>> line_masks_;  // per line rect, or per domain
+  std::vector<PixelRect> line_rects_;                  // coarse-to-fine: the rects of line_masks_
+  std::vector<std::uint8_t> domain_mask_;              // DomainLineMask's copy
   std::array<std::vector<PixelRect>, 4> band_census_done_;  // CensusOfBandFootprints' rects
   std::future<void> line_masks_done_;                       // StartLineMasks' thread
   ImageF32 dom_index_, dom_conf_, dom_depth_, pre_median_;
@@ -269,6 +293,16 @@ std::array<Camera, 5> DepthEngineImpl::Preprocess(const Bundle& bundle) {
   return cams;
 }
 
+std::vector<PlaneSet> DepthEngineImpl::SweepSets(const DepthRange& range, DepthRange* swept) const {
+  const DepthOptions& o = options_;
+  if (o.roi_fine_step) {
+    *swept = range;
+    return o.plane_sets;
+  }
+  return PlaneSetsAtImageStep(o.plane_sets, DepthRange{o.min_depth, o.max_depth}, range,
+                              2 * o.band_planes, 32, swept);
+}
+
 void DepthEngineImpl::PlanSweeps(const std::array<Camera, 5>& cams,
                                  const std::vector<SgmDomain>& domains,
                                  const std::vector<DepthRange>& roi_ranges) {
@@ -279,8 +313,8 @@ void DepthEngineImpl::PlanSweeps(const std::array<Camera, 5>& cams,
   sweeps_.resize(domains.size());
   for (std::size_t i = 0; i < domains.size(); ++i) {
     DomainSweep& s = sweeps_[i];
-    s.range = DomainRange(domains[i], ranges, image, &s.own_range);
-    s.planes = MakeSweepPlanes(o, s.range);
+    s.sets = SweepSets(DomainRange(domains[i], ranges, image, &s.own_range), &s.range);
+    s.planes = PlanesOf(o, s.sets, s.range);
     s.refinable = RefinablePlanes(s.planes);
     // With matching_upsampling the homographies map into the upsampled matching images.
     std::array<Camera, 4> views;
@@ -302,23 +336,39 @@ void DepthEngineImpl::PlanCoarseSweeps(const std::vector<SgmDomain>& domains, in
   if (!CoarseToFine() || CoarseSize(width) < min_size || CoarseSize(height) < min_size) return;
   std::vector<PixelRect> rects;
   for (const SgmDomain& d : domains) rects.push_back(d.rect);
-  DepthOptions coarse = options_;
-  coarse.plane_sets = CoarsePlaneSets(options_.plane_sets);
   const std::array<Camera, 4> coarse_views = {coarse_cams_[1], coarse_cams_[2], coarse_cams_[3],
                                               coarse_cams_[4]};
   for (CoarseDomain& c : PlanCoarseDomains(rects, width, height, min_size / 2)) {
     CoarseSweep s;
-    s.range = sweeps_[c.domains.front()].range;
+    DepthRange u = sweeps_[c.domains.front()].range;
     for (const int i : c.domains) {
-      s.range.min_depth = std::min(s.range.min_depth, sweeps_[i].range.min_depth);
-      s.range.max_depth = std::max(s.range.max_depth, sweeps_[i].range.max_depth);
+      u.min_depth = std::min(u.min_depth, sweeps_[i].range.min_depth);
+      u.max_depth = std::max(u.max_depth, sweeps_[i].range.max_depth);
     }
-    s.planes = MakeSweepPlanes(coarse, s.range);
+    s.fine_sets = SweepSets(u, &s.range);
+    s.sets = CoarsePlaneSets(s.fine_sets);
+    s.planes = PlanesOf(options_, s.sets, s.range);
     s.refinable = RefinablePlanes(s.planes);
     BuildWarpTable(coarse_cams_[0], coarse_views, s.planes, &s.warps);
     s.line_rect = FineRect(c.rect, width, height);
     s.domain = std::move(c);
     coarse_sweeps_.push_back(std::move(s));
+  }
+  // One LSD mask per group of overlapping passes (MergeOverlappingRects): the LSD of a pixel is
+  // then computed once, not once per pass that covers it.
+  line_rects_.clear();
+  for (const CoarseSweep& s : coarse_sweeps_) line_rects_.push_back(s.line_rect);
+  MergeOverlappingRects(&line_rects_);
+  for (CoarseSweep& s : coarse_sweeps_) {
+    for (std::size_t m = 0; m < line_rects_.size(); ++m) {
+      const PixelRect& r = line_rects_[m];
+      if (r.x0 <= s.line_rect.x0 && r.y0 <= s.line_rect.y0 && r.x1 >= s.line_rect.x1 &&
+          r.y1 >= s.line_rect.y1) {
+        s.line_mask = static_cast<int>(m);
+        s.line_rect = r;
+        break;
+      }
+    }
   }
 }
 
@@ -400,7 +450,7 @@ void DepthEngineImpl::StartLineMasks(const std::vector<SgmDomain>& domains) {
   if (coarse_sweeps_.empty()) {
     for (const SgmDomain& d : domains) rects.push_back(d.rect);
   } else {
-    for (const CoarseSweep& s : coarse_sweeps_) rects.push_back(s.line_rect);
+    rects = line_rects_;
   }
   line_masks_.resize(rects.size());
   if (!o.lsd_adaptive_p2) return;
@@ -585,7 +635,7 @@ void DepthEngineImpl::MatchCoarse(int coarse, StageTimings* timings) {
   const std::uint8_t* mask = nullptr;
   if (o.lsd_adaptive_p2) {
     WaitForLineMasks(timings);
-    CoarseLineMask(line_masks_[coarse], sweep.line_rect, crect, &coarse_mask_);
+    CoarseLineMask(line_masks_[sweep.line_mask], sweep.line_rect, crect, &coarse_mask_);
     mask = coarse_mask_.data();
   }
   if (coarse_index_.width() != cw || coarse_index_.height() != ch) {
@@ -609,7 +659,7 @@ const std::uint8_t* DepthEngineImpl::DomainLineMask(const SgmDomain& domain, int
   if (coarse < 0) return line_masks_[index].data();
   const PixelRect& from = coarse_sweeps_[coarse].line_rect;
   const PixelRect& r = domain.rect;
-  const std::vector<std::uint8_t>& mask = line_masks_[coarse];
+  const std::vector<std::uint8_t>& mask = line_masks_[coarse_sweeps_[coarse].line_mask];
   if (r == from) return mask.data();
   domain_mask_.resize(static_cast<std::size_t>(r.width()) * r.height());
   for (int y = r.y0; y < r.y1; ++y) {
@@ -625,14 +675,14 @@ BandLimits DepthEngineImpl::DomainBandLimits(int index, int coarse) const {
   const DepthOptions& o = options_;
   const DomainSweep& sweep = sweeps_[index];
   const int D = static_cast<int>(sweep.planes.size());
-  // The band widths are set for planes over the image's range. A domain sweeping a narrower range
-  // of its own (per-RoI planes) has finer steps than the pixels resolve, and a coarse pass over a
-  // wider range than the domain's coarser ones: its bands widen by the ratio of the inverse-depth
-  // extents, so they span the same depths.
-  const double extent = InverseDepthExtent(sweep.range);
-  const double ratio = std::max(InverseDepthExtent(coarse_sweeps_[coarse].range),
-                                InverseDepthExtent({o.min_depth, o.max_depth})) /
-                       extent;
+  // The band widths are set for planes at the image sweep's step. A domain sweeping a range of
+  // its own with all planes (roi_fine_step) has finer steps than the pixels resolve, and a
+  // coarse pass over a wider range than the domain's coarser ones: its bands widen by the ratio
+  // of the steps, so they span the same depths.
+  const CoarseSweep& c = coarse_sweeps_[coarse];
+  const double ratio = std::max(InverseDepthStep(c.range, c.fine_sets),
+                                InverseDepthStep({o.min_depth, o.max_depth}, o.plane_sets)) /
+                       InverseDepthStep(sweep.range, sweep.sets);
   const auto widened = [&](int planes) {
     return std::min(D, (static_cast<int>(std::ceil(planes * std::max(1.0, ratio))) + 15) / 16 * 16);
   };
@@ -663,7 +713,7 @@ void DepthEngineImpl::MatchDomainBands(const SgmDomain& domain, int index, int c
                                   cells.width(), cells.height(), 1, map.view().stride);
   };
   MakePlaneBands(part(coarse_index_), part(coarse_conf_), cells, rect,
-                 CoarseToFineIndex(o.plane_sets, coarse_sweep.range, sweep.range),
+                 CoarseToFineIndex(coarse_sweep.sets, coarse_sweep.range, sweep.sets, sweep.range),
                  DomainBandLimits(index, coarse), D, &bands_);
   timings->Add("coarse", timer.ElapsedMs());
   if (BandLimitedCensus()) {
@@ -774,7 +824,7 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
     result.roi_sweeps.assign(rois.size(), RoiSweep{});
     for (std::size_t i = 0; i < domains.size(); ++i)
       for (const int r : domains[i].rois)
-        result.roi_sweeps[r] = DescribeSweep(sweeps_[i], static_cast<int>(i), o);
+        result.roi_sweeps[r] = DescribeSweep(sweeps_[i], static_cast<int>(i));
   }
 
   // 3. LSD masks of the domains (on their own thread until the first SGM), Census of the five

@@ -397,6 +397,7 @@ TEST_F(DepthEngineTest, PerRoiPlanesSweepTheRoiRangeWithAFinerStep) {
   // the RoI's own range a fraction of it.
   DepthOptions o = SceneOptions();
   o.plane_sets[0].num_planes = 16;
+  o.roi_fine_step = true;
   // A box on the front square only (input pixels 320x240; the square is at z = 8 m): its own
   // range 7.5 - 8.5 m instead of the image's 6 - 14 m.
   const Roi box{150, 90, 210, 150};
@@ -453,11 +454,13 @@ TEST_F(DepthEngineTest, PerRoiPlanesSweepTheRoiRangeWithAFinerStep) {
 }
 
 // Boxes whose SGM domains would match more cost-volume cells than the whole image (here: four
-// boxes over most of it, each sweeping a narrow range of its own, so its bands widen 6x) take the
-// whole image's plan: the full run's winners inside the boxes, nothing outside them.
+// boxes over most of it, each sweeping a narrow range of its own with all planes, so its bands
+// widen 6x) take the whole image's plan: the full run's winners inside the boxes, nothing
+// outside them.
 TEST_F(DepthEngineTest, BoxesThatWouldCostMoreThanTheImageMatchTheWholeImage) {
   DepthOptions o = SceneOptions();
   o.coarse_min_size = 32;  // coarse-to-fine on the scene's 80x60 coarse image
+  o.roi_fine_step = true;
   const std::vector<Roi> rois = {Roi{10, 10, 150, 110}, Roi{170, 10, 310, 110},
                                  Roi{10, 130, 150, 230}, Roi{170, 130, 310, 230}};
   const std::vector<DepthRange> ranges(4, DepthRange{7.5, 8.5});
@@ -493,7 +496,8 @@ TEST_F(DepthEngineTest, BoxesThatWouldCostMoreThanTheImageMatchTheWholeImage) {
 }
 
 TEST_F(DepthEngineTest, MergedRoisSweepTheUnionOfTheirRanges) {
-  const DepthOptions o = SceneOptions();
+  DepthOptions o = SceneOptions();
+  o.roi_fine_step = true;
   // Two overlapping boxes merge into one domain; one has no range: the union with the image's.
   const Roi a{100, 50, 250, 180}, b{200, 120, 300, 230};
   const DepthResult both = EstimateDepth(*bundle_, {a, b}, o, {{7.0, 9.0}, {8.0, 11.0}});
@@ -504,6 +508,37 @@ TEST_F(DepthEngineTest, MergedRoisSweepTheUnionOfTheirRanges) {
   const DepthResult one = EstimateDepth(*bundle_, {a, b}, o, {{7.0, 9.0}, {}});
   EXPECT_EQ(one.roi_sweeps[1].range.min_depth, 6.0);
   EXPECT_EQ(one.roi_sweeps[1].range.max_depth, 14.0);
+}
+
+// By default a range of its own is swept at the image's step: the image sweep's planes that hold
+// the range (at least 2 x band_planes of them), so the RoI's depths agree with the image range's.
+TEST_F(DepthEngineTest, OwnRangesAreSweptAtTheImageStep) {
+  DepthOptions o = SceneOptions();
+  o.plane_sets[0].num_planes = 128;  // over 6 - 14 m
+  const Roi a{100, 50, 250, 180}, b{200, 120, 300, 230};
+  const DepthResult own = EstimateDepth(*bundle_, {a, b}, o, {{7.0, 9.0}, {8.0, 11.0}});
+  const DepthResult image = EstimateDepth(*bundle_, {a, b}, o);
+  const RoiSweep& s = own.roi_sweeps[0];
+  EXPECT_TRUE(s.own_range);
+  EXPECT_LE(s.range.min_depth, 7.0);
+  EXPECT_GE(s.range.max_depth, 11.0);
+  EXPECT_NEAR(s.inverse_depth_step, PlaneStep(o), 1e-12);
+  EXPECT_LT(s.num_planes, 128);
+  EXPECT_GE(s.num_planes, 32);
+  // The image planes over 7 - 11 m, rounded up to a multiple of 32 (whole SIMD vectors in the
+  // fine and the coarse pass).
+  EXPECT_EQ(s.num_planes % 32, 0);
+  EXPECT_LT(s.num_planes, 127 * (1 / 7.0 - 1 / 11.0) / (1 / 6.0 - 1 / 14.0) + 2 + 32);
+  // The same planes as the image sweep's inside the range: the depths agree within one step.
+  long long n = 0, close = 0;
+  for (int y = 0; y < own.depth.height(); ++y)
+    for (int x = 0; x < own.depth.width(); ++x) {
+      if (own.depth(x, y) <= 0 || image.depth(x, y) <= 0) continue;
+      ++n;
+      close += std::abs(1 / own.depth(x, y) - 1 / image.depth(x, y)) <= PlaneStep(o);
+    }
+  ASSERT_GT(n, 1000);
+  EXPECT_GT(static_cast<double>(close) / n, 0.97);
 }
 
 TEST(DepthRangeTest, PerRoiRangesFromThePointsInsideEachBox) {

@@ -124,6 +124,7 @@ void to_json(nlohmann::json& j, const DepthOptions& o) {
                      {"lsd_line_width", o.lsd_line_width},
                      {"roi_margin", o.roi_margin},
                      {"per_roi_planes", o.per_roi_planes},
+                     {"roi_fine_step", o.roi_fine_step},
                      {"bilinear_sampling", o.bilinear_sampling},
                      {"matching_upsampling", o.matching_upsampling},
                      {"coarse_to_fine", o.coarse_to_fine},
@@ -206,6 +207,8 @@ void from_json(const nlohmann::json& j, DepthOptions& o) {
         o.roi_margin = JsonGet<int>(v, field);
       else if (key == "per_roi_planes")
         o.per_roi_planes = v.get<bool>();
+      else if (key == "roi_fine_step")
+        o.roi_fine_step = v.get<bool>();
       else if (key == "bilinear_sampling")
         o.bilinear_sampling = v.get<bool>();
       else if (key == "matching_upsampling")

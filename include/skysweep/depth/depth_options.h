@@ -72,6 +72,12 @@ struct DepthOptions {
   // without a range of its own uses min_depth..max_depth. Only matters when RoIs and their ranges
   // are given. Off = every domain sweeps min_depth..max_depth (the paper's single plane set).
   bool per_roi_planes = true;
+  // How a domain sweeps a range of its own (per_roi_planes): false = at the image sweep's step,
+  // the image's planes inside the range (at least 2 x band_planes): a building's sweep costs its
+  // share of the depth range, and coarse-to-fine bands stay as wide as the image's; true = all
+  // planes of the plane sets over the own range, a finer step (its bands widen to span the same
+  // depths, so it costs more than the image's planes).
+  bool roi_fine_step = false;
   // Sampling of the matching images through the homographies: false = nearest neighbour (the
   // descriptor of the pixel containing the mapped point, the paper's scheme); true = the bilinear
   // interpolation of the Hamming costs of the four pixels around it (stages.h), so the cost
