@@ -71,4 +71,58 @@ void ParallelFor(int begin, int end, int grain, int num_threads,
   if (error) std::rethrow_exception(error);
 }
 
+void OrderedTasks::Start(int n, std::function<void(int)> task, bool background) {
+  Join();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    n_ = std::max(0, n);
+    done_ = 0;
+    failed_ = -1;
+    error_ = nullptr;
+  }
+  auto run = [this, task = std::move(task)] {
+    for (int k = 0; k < n_; ++k) {
+      try {
+        task(k);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        failed_ = k;
+        error_ = std::current_exception();
+        changed_.notify_all();
+        return;
+      }
+      std::lock_guard<std::mutex> lock(mutex_);
+      done_ = k + 1;
+      changed_.notify_all();
+    }
+  };
+  if (background && n_ > 0) {
+    thread_ = std::thread(run);
+  } else {
+    run();
+  }
+}
+
+void OrderedTasks::WaitFor(int k) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  k = std::min(k, n_ - 1);
+  if (k < 0) return;
+  changed_.wait(lock, [&] { return done_ > k || failed_ >= 0; });
+  if (failed_ >= 0 && failed_ <= k) std::rethrow_exception(error_);
+}
+
+void OrderedTasks::WaitUntilIdle() noexcept {
+  std::unique_lock<std::mutex> lock(mutex_);
+  changed_.wait(lock, [&] { return done_ == n_ || failed_ >= 0; });
+}
+
+bool OrderedTasks::Running() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return done_ < n_ && failed_ < 0;
+}
+
+void OrderedTasks::Join() noexcept {
+  if (thread_.joinable()) thread_.join();
+}
+
 }  // namespace skysweep

@@ -63,6 +63,57 @@ TEST(ParallelTest, LateWorkersJoinWhenFreeAndCoverTheRest) {
   for (int h : hits) EXPECT_EQ(h, 1);
 }
 
+// A consumer waits for the first tasks only: task 1 is held back until the consumer has seen
+// task 0's result.
+TEST(OrderedTasksTest, WaitForReturnsOnceTheFirstTasksAreDone) {
+  OrderedTasks tasks;
+  std::vector<int> out(4, 0);
+  std::atomic<bool> release{false};
+  tasks.Start(
+      4,
+      [&](int k) {
+        if (k == 1)
+          while (!release.load()) std::this_thread::yield();
+        out[k] = k + 10;
+      },
+      true);
+  tasks.WaitFor(0);
+  EXPECT_EQ(out[0], 10);
+  EXPECT_TRUE(tasks.Running());
+  release.store(true);
+  tasks.WaitForAll();
+  EXPECT_FALSE(tasks.Running());
+  EXPECT_EQ(out, (std::vector<int>{10, 11, 12, 13}));
+  tasks.WaitFor(-1);  // no-op
+  tasks.WaitFor(99);  // clamped to the last task
+}
+
+TEST(OrderedTasksTest, AFailedTaskStopsTheRestAndIsRethrownWhereNeeded) {
+  for (const bool background : {true, false}) {
+    OrderedTasks tasks;
+    std::vector<int> ran;
+    tasks.Start(
+        5,
+        [&](int k) {
+          if (k == 2) throw std::runtime_error("task 2");
+          ran.push_back(k);
+        },
+        background);
+    tasks.WaitFor(1);
+    EXPECT_THROW(tasks.WaitFor(2), std::runtime_error);
+    EXPECT_THROW(tasks.WaitForAll(), std::runtime_error);
+    tasks.WaitUntilIdle();
+    EXPECT_FALSE(tasks.Running());
+    EXPECT_EQ(ran, (std::vector<int>{0, 1}));
+    // Restartable after a failure.
+    int count = 0;
+    tasks.Start(
+        3, [&](int) { ++count; }, background);
+    tasks.WaitForAll();
+    EXPECT_EQ(count, 3);
+  }
+}
+
 TEST(ParallelTest, EmptyRangeDoesNothing) {
   int calls = 0;
   ParallelFor(5, 5, 1, 2, [&](int, int) { ++calls; });

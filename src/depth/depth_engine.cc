@@ -5,9 +5,7 @@
 #include "skysweep/depth/depth_engine.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <future>
 #include <limits>
 #include <utility>
 
@@ -197,13 +195,13 @@ class DepthEngineImpl final : public DepthEngine {
   std::array<std::vector<PixelRect>, 5> CensusFootprints(const std::vector<SgmDomain>& domains);
   // The same for the coarse passes' images (empty rects when not coarse-to-fine).
   std::array<std::vector<PixelRect>, 5> CoarseCensusFootprints() const;
-  // The LSD masks into line_masks_, on a thread of their own (LSD is single-threaded) so they
-  // overlap the Census and the first cost volume; WaitForLineMasks before the first SGM. One
-  // thread (use_simd off or num_threads 1): computed here. One mask per line rect (line_rects_:
+  // The LSD masks into line_masks_, in order on a thread of their own (LSD is single-threaded) so
+  // they overlap the Census and the matching; each SGM waits for its own mask (WaitForLineMask).
+  // One thread (use_simd off or num_threads 1): computed here. One mask per line rect (line_rects_:
   // groups of overlapping coarse passes) when coarse-to-fine, the passes' and domains' masks are
   // parts of them; else one per domain.
   void StartLineMasks(const std::vector<SgmDomain>& domains);
-  void WaitForLineMasks(StageTimings* timings);
+  void WaitForLineMask(int mask, StageTimings* timings);
   // Census of the five images over their footprints (and of the coarse images), as independent
   // tasks. With BandLimitedCensus() the matching views' footprints are left to
   // CensusOfBandFootprints.
@@ -264,7 +262,6 @@ class DepthEngineImpl final : public DepthEngine {
   std::vector<PixelRect> line_rects_;                  // coarse-to-fine: the rects of line_masks_
   std::vector<std::uint8_t> domain_mask_;              // DomainLineMask's copy
   std::array<std::vector<PixelRect>, 4> band_census_done_;  // CensusOfBandFootprints' rects
-  std::future<void> line_masks_done_;                       // StartLineMasks' thread
   ImageF32 dom_index_, dom_conf_, dom_depth_, pre_median_;
   // Coarse-to-fine: the coarse pass's images, cameras, Census, line mask and winners; the plane
   // bands of the domain's pixels.
@@ -274,6 +271,8 @@ class DepthEngineImpl final : public DepthEngine {
   std::vector<std::uint8_t> coarse_mask_;
   ImageF32 coarse_index_, coarse_conf_;
   PlaneBands bands_;
+  OrderedTasks
+      line_tasks_;  // StartLineMasks' thread (last: joined before the buffers it writes go)
 };
 
 std::array<Camera, 5> DepthEngineImpl::Preprocess(const Bundle& bundle) {
@@ -445,33 +444,28 @@ std::array<std::vector<PixelRect>, 5> DepthEngineImpl::CoarseCensusFootprints() 
 
 void DepthEngineImpl::StartLineMasks(const std::vector<SgmDomain>& domains) {
   const DepthOptions& o = options_;
-  if (line_masks_done_.valid()) line_masks_done_.wait();  // a failed run's thread
   std::vector<PixelRect> rects;
   if (coarse_sweeps_.empty()) {
     for (const SgmDomain& d : domains) rects.push_back(d.rect);
   } else {
     rects = line_rects_;
   }
+  line_tasks_.WaitUntilIdle();  // a failed run's thread
   line_masks_.resize(rects.size());
-  if (!o.lsd_adaptive_p2) return;
-  auto all = [this, rects] {
-    for (std::size_t i = 0; i < rects.size(); ++i) {
-      LineMask(gray_[0].view(), rects[i], options_.lsd_min_length, options_.lsd_line_width,
-               &line_masks_[i]);
-    }
-  };
+  const int n = o.lsd_adaptive_p2 ? static_cast<int>(rects.size()) : 0;
   const int threads = o.use_simd ? ResolveNumThreads(o.num_threads) : 1;
-  if (threads <= 1) {
-    all();
-  } else {
-    line_masks_done_ = std::async(std::launch::async, all);
-  }
+  line_tasks_.Start(
+      n,
+      [this, rects](int i) {
+        LineMask(gray_[0].view(), rects[i], options_.lsd_min_length, options_.lsd_line_width,
+                 &line_masks_[i]);
+      },
+      threads > 1);
 }
 
-void DepthEngineImpl::WaitForLineMasks(StageTimings* timings) {
-  if (!line_masks_done_.valid()) return;
+void DepthEngineImpl::WaitForLineMask(int mask, StageTimings* timings) {
   Timer timer;
-  line_masks_done_.get();
+  line_tasks_.WaitFor(mask);
   timings->Add("census_lsd", timer.ElapsedMs());
 }
 
@@ -543,10 +537,7 @@ CostInput DepthEngineImpl::MakeCostInput(const std::array<Image<std::uint64_t>, 
 
 int DepthEngineImpl::ThreadsBesideLineMasks() const {
   const int threads = ResolveNumThreads(options_.num_threads);
-  const bool lsd_running =
-      line_masks_done_.valid() &&
-      line_masks_done_.wait_for(std::chrono::seconds(0)) != std::future_status::ready;
-  return lsd_running ? std::max(1, threads - 1) : threads;
+  return line_tasks_.Running() ? std::max(1, threads - 1) : threads;
 }
 
 void DepthEngineImpl::ComputeCost(const CostInput& in, const PixelRect& rect,
@@ -560,14 +551,14 @@ void DepthEngineImpl::ComputeCost(const CostInput& in, const PixelRect& rect,
 
 void DepthEngineImpl::ComputeCostBesideLineMasks(const CostInput& in, const PixelRect& rect,
                                                  std::uint8_t* cost) {
-  if (!options_.use_simd || !line_masks_done_.valid()) {
+  if (!options_.use_simd || !line_tasks_.Running()) {
     ComputeCost(in, rect, cost);
     return;
   }
-  // Until CostVolume returns only its late workers touch the future (wait() never throws);
-  // WaitForLineMasks then gets its result or its exception.
+  // The late workers wait until the LSD thread is idle (never throwing); WaitForLineMask then
+  // gets the masks or the exception.
   CostVolume(in, rect, cost, ResolveNumThreads(options_.num_threads),
-             [this] { line_masks_done_.wait(); });
+             [this] { line_tasks_.WaitUntilIdle(); });
 }
 
 void DepthEngineImpl::ResizeDomainMaps(int width, int height) {
@@ -597,7 +588,7 @@ void DepthEngineImpl::MatchDomain(const SgmDomain& domain, int index, StageTimin
   ComputeCost(MakeCostInput(census_, sweep.warps, o.bilinear_sampling), rect, cost);
   timings->Add("cost", timer.ElapsedMs());
 
-  WaitForLineMasks(timings);
+  WaitForLineMask(index, timings);
   timer.Restart();
   const std::uint8_t* mask = DomainLineMask(domain, index, -1);
   if (simd) {
@@ -634,7 +625,7 @@ void DepthEngineImpl::MatchCoarse(int coarse, StageTimings* timings) {
   // The coarse SGM uses the LSD mask too (without it Tsukuba bad-1 rises by a further 15 %).
   const std::uint8_t* mask = nullptr;
   if (o.lsd_adaptive_p2) {
-    WaitForLineMasks(timings);
+    WaitForLineMask(sweep.line_mask, timings);
     CoarseLineMask(line_masks_[sweep.line_mask], sweep.line_rect, crect, &coarse_mask_);
     mask = coarse_mask_.data();
   }
@@ -684,7 +675,10 @@ BandLimits DepthEngineImpl::DomainBandLimits(int index, int coarse) const {
                                 InverseDepthStep({o.min_depth, o.max_depth}, o.plane_sets)) /
                        InverseDepthStep(sweep.range, sweep.sets);
   const auto widened = [&](int planes) {
-    return std::min(D, (static_cast<int>(std::ceil(planes * std::max(1.0, ratio))) + 15) / 16 * 16);
+    // (less a rounding tolerance: equal steps computed over different ranges differ in the last
+    // bits, and 16 * 1.0000001 must stay 16)
+    const double wide = std::ceil(planes * std::max(1.0, ratio) - 1e-6);
+    return std::min(D, (static_cast<int>(wide) + 15) / 16 * 16);
   };
   BandLimits limits;
   limits.min_planes = widened(o.band_planes);
@@ -730,7 +724,7 @@ void DepthEngineImpl::MatchDomainBands(const SgmDomain& domain, int index, int c
   ComputeCost(in, rect, cost);
   timings->Add("cost", timer.ElapsedMs());
 
-  WaitForLineMasks(timings);
+  WaitForLineMask(coarse_sweep.line_mask, timings);
   timer.Restart();
   const std::uint8_t* mask = DomainLineMask(domain, index, coarse);
   if (o.use_simd) {
@@ -857,6 +851,7 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
       DepthAndFuse(ref_cam, domains[i], i, out, &result.timings);
     }
   }
+  line_tasks_.WaitForAll();  // every mask was consumed; this only rethrows a failure
   const long long covered = FinishFusion(result.confidence.view());
   result.roi_area_share = static_cast<double>(covered) / (static_cast<double>(w) * h);
 

@@ -516,6 +516,11 @@ TEST(MedianTest, HandExampleAndOptimized) {
   ImageF32 big(31, 17, 1, 35), r(31, 17), o(31, 17, 1, 33);
   for (int y = 0; y < 17; ++y)
     for (int x = 0; x < 31; ++x) big(x, y) = y < 8 ? dist(rng) + 2.0f : std::max(0.0f, dist(rng));
+  // An invalid region (outside the RoIs of a selective map) with one valid pixel in it: blocks
+  // of eight invalid centres next to valid neighbours.
+  for (int y = 11; y < 17; ++y)
+    for (int x = 2; x < 27; ++x) big(x, y) = 0.0f;
+  big(14, 14) = 5.0f;
   big(20, 3) = std::numeric_limits<float>::quiet_NaN();
   big(5, 2) = std::numeric_limits<float>::infinity();
   Median3x3Reference(big.view(), r.view());

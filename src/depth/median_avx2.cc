@@ -41,6 +41,13 @@ void MedianRowsAvx2(ImageView<const float> in, ImageView<float> out, int y0, int
           _mm256_loadu_ps(r0 + x - 1), _mm256_loadu_ps(r0 + x), _mm256_loadu_ps(r0 + x + 1),
           _mm256_loadu_ps(r1 + x - 1), _mm256_loadu_ps(r1 + x), _mm256_loadu_ps(r1 + x + 1),
           _mm256_loadu_ps(r2 + x - 1), _mm256_loadu_ps(r2 + x), _mm256_loadu_ps(r2 + x + 1)};
+      // Eight invalid centres (outside the RoIs of a selective map): eight invalid outputs.
+      const __m256 centre = _mm256_and_ps(_mm256_cmp_ps(p[4], zero, _CMP_GT_OQ),
+                                          _mm256_cmp_ps(p[4], inf, _CMP_LT_OQ));
+      if (_mm256_movemask_ps(centre) == 0) {
+        _mm256_storeu_ps(o + x, zero);
+        continue;
+      }
       __m256 valid = _mm256_and_ps(_mm256_cmp_ps(p[0], zero, _CMP_GT_OQ),
                                    _mm256_cmp_ps(p[0], inf, _CMP_LT_OQ));
       for (int k = 1; k < 9; ++k) {
