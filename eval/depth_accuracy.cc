@@ -271,13 +271,13 @@ void EvalFlightRun(const Flight& f, bool full, bool per_roi, const Sampling& sam
       "  %-19s sampling %-11s  within 0.5 %% %.3f [target >= 0.85]  within 1 %% %.3f "
       "[target >= "
       "0.95]  median rel. error %.4f  (%lld building px, %d/%zu RoIs with their own range, mean "
-      "inverse-depth step %.3g 1/m; image step %.3g; %.0f ms one-shot)\n",
+      "inverse-depth step %.3g 1/m; image step %.3g;%s %.0f ms one-shot)\n",
       full      ? "full image"
       : per_roi ? "RoIs, own planes"
                 : "RoIs",
       sampling.name, double(w05) / n, double(w1) / n, rel[rel.size() / 2], n, own,
       r.roi_sweeps.size(), mean_step, (1 / o.min_depth - 1 / o.max_depth) / (o.TotalPlanes() - 1),
-      ms);
+      !full && r.matched_whole_image ? " the whole image matched (cheaper);" : "", ms);
   std::printf(
       "                      within 1 %% of the most confident 50 %% of building px: %.3f\n",
       double(good_half) / (ranked.size() / 2));
