@@ -6,8 +6,9 @@ skysweep_add_benchmark(depth_benchmark
 # Accuracy against ground truth with the peer in the same run (eval/depth_accuracy.cc).
 skysweep_add_benchmark(depth_accuracy_eval
   SOURCES ${PROJECT_SOURCE_DIR}/eval/depth_accuracy.cc
-  DEPS skysweep::depth skysweep::synth opencv_calib3d opencv_imgcodecs opencv_imgproc
-  INCLUDES ${PROJECT_SOURCE_DIR}/src/depth)  # the Tsukuba data and peer (tsukuba_test_data.h)
+  DEPS skysweep::depth skysweep::io skysweep::synth opencv_calib3d opencv_imgcodecs opencv_imgproc
+  # the Tsukuba data and peer (tsukuba_test_data.h), the test scene, the OpenCV bridge
+  INCLUDES ${PROJECT_SOURCE_DIR}/src/depth ${PROJECT_SOURCE_DIR}/src/io)
 # Building masks filtering the depth, against ground truth (eval/mask_filter_eval.cc; LibTorch).
 if(SKYSWEEP_WITH_TORCH)
   skysweep_add_benchmark(mask_filter_eval

@@ -8,6 +8,13 @@
 //    0.5 % / 1 % relative depth error, missing = bad; depth ranges from "sparse points" (ground
 //    truth surface points every 24 px, as the synthetic COLMAP model has), per-RoI plane sweeps
 //    off and on; and within-1 % of the most confident 50 % of building pixels.
+//  * (--coarse-check) the coarse-to-fine sweep against the exact sweep where the coarse pass is
+//    weakest: the rendered two-plane scene of depth_engine_test at 640x480, matched at scale 0.5
+//    (fine texture; share of pixels within one plane step of the ground truth, 10-px border
+//    excluded) and Herz-Jesu
+//    (0003 with 0001, 0002, 0004, 0005, cropped to 16:9 and resized to 960x540 as make bench
+//    does, 2.5-25 m; share of the pixels with a depth in both whose plane is within one of the
+//    exact sweep's).
 //  * Whether the confidence ranks the errors: the sparsification AUC (mean error rate of the
 //    most confident 5 %, 10 %, ..., 100 % of the pixels) against the oracle's (ranked by the
 //    error) and an uninformative ranking's (the overall rate), on both.
@@ -27,8 +34,12 @@
 #include <string>
 #include <vector>
 
+#include "depth_test_scene.h"
+#include "opencv_image.h"
 #include "skysweep/core/timer.h"
 #include "skysweep/depth/depth_engine.h"
+#include "skysweep/io/image_io.h"
+#include "skysweep/io/strecha.h"
 #include "skysweep/synth/synth.h"
 #include "tsukuba_test_data.h"
 
@@ -303,6 +314,102 @@ void EvalFlight(const Sampling* samplings, std::size_t count) {
   }
 }
 
+// ---- Coarse-pass checks ------------------------------------------------------------------------
+
+// The options of `sampling` with the coarse-to-fine sweep on or off.
+depth::DepthOptions SweepOptions(const Sampling& sampling, bool coarse_to_fine,
+                                 depth::DepthOptions o) {
+  sampling.Apply(&o);
+  o.coarse_to_fine = coarse_to_fine;
+  return o;
+}
+
+// The scene at `f` px focal length, rendered at 640x480 and matched at scale 0.5: f 800 is the
+// engine test's camera at 320x240 (texture cells of ~3 px there), f 400 a wider view of the same
+// scene whose texture is twice as fine (~1.4 px: at the coarse level below a pixel).
+void EvalFineTexture(const Sampling& sampling, double f) {
+  depth::testing::SceneSpec spec;
+  spec.width = 640;
+  spec.height = 480;
+  spec.f = f;
+  const depth::testing::OwnedBundle scene = depth::testing::RenderBundle(spec);
+  depth::DepthOptions base;
+  base.min_depth = 6.0;
+  base.max_depth = 14.0;
+  base.scale = 0.5;
+  double within[2] = {0, 0};
+  for (const bool c2f : {false, true}) {
+    const depth::DepthOptions o = SweepOptions(sampling, c2f, base);
+    const depth::DepthResult r = depth::EstimateDepth(scene.bundle, {}, o);
+    const ImageF32 gt = depth::testing::GroundTruth(spec, r.camera);
+    const double step = (1.0 / o.min_depth - 1.0 / o.max_depth) / (o.TotalPlanes() - 1);
+    long long good = 0, total = 0;
+    for (int y = 10; y < gt.height() - 10; ++y)
+      for (int x = 10; x < gt.width() - 10; ++x) {
+        ++total;
+        const float e = r.depth(x, y);
+        good += e > 0 && std::abs(1.0 / e - 1.0 / gt(x, y)) <= step;
+      }
+    within[c2f] = double(good) / total;
+  }
+  std::printf(
+      "two-plane scene 640x480 (f %.0f) at scale 0.5, %s: within one plane step of the ground "
+      "truth: exact %.4f, coarse-to-fine %.4f; bad %.4f vs %.4f = %+.0f %% [target <= +5 %%]\n",
+      f, sampling.name, within[0], within[1], 1 - within[0], 1 - within[1],
+      100 * ((1 - within[1]) / std::max(1e-9, 1 - within[0]) - 1));
+}
+
+const std::string kHerzJesu = std::string(SKYSWEEP_SHARED_DATA_DIR) + "/herzjesu-p8";
+
+// A Herz-Jesu view centre-cropped to 16:9 and resized to 960x540, with its camera.
+BundleView HerzJesuView(const SparseModel& model, const std::string& name, ImageU8* image) {
+  const ColmapImage* im = model.FindImage(name);
+  BundleView v;
+  v.name = name;
+  const ImageU8 full = ReadImageRgb(kHerzJesu + "/images/" + name);
+  const Camera cam = model.CameraOf(im->id);
+  const int crop_h = full.width() * 9 / 16, y0 = (full.height() - crop_h) / 2;
+  const cv::Mat roi = AsMat(full.view())(cv::Rect(0, y0, full.width(), crop_h));
+  cv::Mat small;
+  cv::resize(roi, small, cv::Size(960, 540), 0, 0, cv::INTER_AREA);
+  *image = ImageFromMatU8(small);
+  v.image = image->view();
+  const Camera cropped = Camera::FromIntrinsics(cam.fx(), cam.fy(), cam.cx(), cam.cy() - y0,
+                                                full.width(), crop_h, cam.R(), cam.C());
+  v.camera = cropped.Resized(960, 540);
+  return v;
+}
+
+void EvalHerzJesu(const Sampling& sampling) {
+  if (!std::filesystem::exists(kHerzJesu + "/images/0003.jpg")) {
+    std::printf("herz-jesu: shared data %s is absent, skipped\n", kHerzJesu.c_str());
+    return;
+  }
+  const SparseModel model = ImportStrecha(kHerzJesu);
+  std::array<ImageU8, 5> images;
+  Bundle b;
+  b.reference = HerzJesuView(model, "0003.jpg", &images[0]);
+  const char* names[4] = {"0001.jpg", "0002.jpg", "0004.jpg", "0005.jpg"};
+  for (int v = 0; v < 4; ++v) b.matching[v] = HerzJesuView(model, names[v], &images[v + 1]);
+  depth::DepthOptions base;
+  base.min_depth = 2.5;
+  base.max_depth = 25.0;
+  base.scale = 1.0;
+  const depth::DepthResult exact = depth::EstimateDepth(b, {}, SweepOptions(sampling, false, base));
+  const depth::DepthResult c2f = depth::EstimateDepth(b, {}, SweepOptions(sampling, true, base));
+  long long same = 0, total = 0;
+  for (int y = 0; y < exact.depth.height(); ++y)
+    for (int x = 0; x < exact.depth.width(); ++x) {
+      if (!(exact.depth(x, y) > 0) || !(c2f.depth(x, y) > 0)) continue;
+      ++total;
+      same += std::abs(exact.plane_index(x, y) - c2f.plane_index(x, y)) <= 1.0f;
+    }
+  std::printf(
+      "herz-jesu 960x540, %s: coarse-to-fine plane within one of the exact sweep's on %.4f of "
+      "%lld pixels [target >= 0.97]\n",
+      sampling.name, double(same) / std::max(1LL, total), total);
+}
+
 }  // namespace
 
 // depth_accuracy_eval            the three samplings of the matching images
@@ -311,8 +418,9 @@ void EvalFlight(const Sampling* samplings, std::size_t count) {
 // ... --flight-seeds 7,31,57     the synthetic flights (default 7; other seeds are held out)
 // ... --flight-scale 0.5         their processing scale (default 1; the CLI's default is 0.5)
 // ... --flights-only             no Tsukuba
+// ... --coarse-check             only the coarse-pass checks (fine texture, Herz-Jesu)
 int main(int argc, char** argv) {
-  bool presets = false, tsukuba = true;
+  bool presets = false, tsukuba = true, coarse_check = false;
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--presets") == 0) {
       presets = true;
@@ -328,15 +436,23 @@ int main(int argc, char** argv) {
       FlightSettings().scale = std::atof(argv[++i]);
     } else if (std::strcmp(argv[i], "--flights-only") == 0) {
       tsukuba = false;
+    } else if (std::strcmp(argv[i], "--coarse-check") == 0) {
+      coarse_check = true;
     } else {
       std::fprintf(stderr,
                    "usage: depth_accuracy_eval [--presets] [--options JSON] [--flight-seeds "
-                   "LIST] [--flight-scale S] [--flights-only]\n");
+                   "LIST] [--flight-scale S] [--flights-only] [--coarse-check]\n");
       return 2;
     }
   }
   const Sampling* samplings = presets ? kPresets : kSamplings;
   const std::size_t count = presets ? std::size(kPresets) : std::size(kSamplings);
+  if (coarse_check) {
+    for (const double f : {800.0, 400.0})
+      for (std::size_t i = 0; i < count; ++i) EvalFineTexture(samplings[i], f);
+    for (std::size_t i = 0; i < count; ++i) EvalHerzJesu(samplings[i]);
+    return 0;
+  }
   for (std::size_t i = 0; tsukuba && i < count; ++i) EvalTsukuba(samplings[i]);
   EvalFlight(samplings, count);
   return 0;
