@@ -92,9 +92,9 @@ inline OwnedBundle RenderBundle(const SceneSpec& s) {
   OwnedBundle b;
   b.bundle.reference = RenderView(s, 0.0, "ref", &b.images[0]);
   const double offsets[4] = {-2, -1, 1, 2};
+  const char* names[4] = {"m0", "m1", "m2", "m3"};
   for (int v = 0; v < 4; ++v) {
-    b.bundle.matching[v] =
-        RenderView(s, offsets[v] * s.baseline, "m" + std::to_string(v), &b.images[v + 1]);
+    b.bundle.matching[v] = RenderView(s, offsets[v] * s.baseline, names[v], &b.images[v + 1]);
   }
   return b;
 }
