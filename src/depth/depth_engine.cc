@@ -450,7 +450,6 @@ void DepthEngineImpl::StartLineMasks(const std::vector<SgmDomain>& domains) {
   } else {
     rects = line_rects_;
   }
-  line_tasks_.WaitUntilIdle();  // a failed run's thread
   line_masks_.resize(rects.size());
   const int n = o.lsd_adaptive_p2 ? static_cast<int>(rects.size()) : 0;
   const int threads = o.use_simd ? ResolveNumThreads(o.num_threads) : 1;
@@ -802,7 +801,9 @@ DepthResult DepthEngineImpl::Run(const Bundle& bundle, const std::vector<Roi>& r
   ValidateRois(rois, W, H, "rois");
   CheckRoiRanges(roi_ranges, rois.size());
 
-  // 1. Gray images and cameras at processing scale.
+  // 1. Gray images and cameras at processing scale (once a failed run's LSD thread, which reads
+  //    the reference image, is idle).
+  line_tasks_.WaitUntilIdle();
   const std::array<Camera, 5> cams = Preprocess(bundle);
   const Camera& ref_cam = cams[0];
   const int w = ref_cam.width(), h = ref_cam.height();
