@@ -2,7 +2,8 @@
 skysweep_add_benchmark(depth_benchmark
   SOURCES depth_benchmark.cc
   DEPS skysweep::depth skysweep::io opencv_calib3d opencv_imgproc
-  INCLUDES ${PROJECT_SOURCE_DIR}/src/io)  # the OpenCV bridge (opencv_image.h) for the peer
+  # the OpenCV bridge (opencv_image.h) for the peer, the Herz-Jesu bundle (herzjesu_test_data.h)
+  INCLUDES ${PROJECT_SOURCE_DIR}/src/io ${PROJECT_SOURCE_DIR}/src/depth)
 # Accuracy against ground truth with the peer in the same run (eval/depth_accuracy.cc).
 skysweep_add_benchmark(depth_accuracy_eval
   SOURCES ${PROJECT_SOURCE_DIR}/eval/depth_accuracy.cc

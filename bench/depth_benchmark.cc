@@ -22,19 +22,18 @@
 #include <string>
 #include <vector>
 
+#include "herzjesu_test_data.h"
 #include "opencv_image.h"
 #include "skysweep/core/allocator.h"
 #include "skysweep/core/parallel.h"
 #include "skysweep/depth/depth_engine.h"
-#include "skysweep/io/image_io.h"
-#include "skysweep/io/strecha.h"
 
 namespace {
 
 using namespace skysweep;
 
 constexpr int kWidth = 960, kHeight = 540, kPlanes = 128;
-const std::string kDir = std::string(SKYSWEEP_SHARED_DATA_DIR) + "/herzjesu-p8";
+const std::string kDir = depth::testing::HerzJesuDir();
 
 struct Results {
   std::map<std::string, double> median_ms;
@@ -56,38 +55,16 @@ double Median(std::vector<double> v) {
   return v.empty() ? 0.0 : v[(v.size() - 1) / 2];
 }
 
-// A view centre-cropped to 16:9 and resized to 960x540, with its exact camera.
-BundleView LoadView(const SparseModel& model, const std::string& name, ImageU8* image) {
-  const ColmapImage* im = model.FindImage(name);
-  BundleView v;
-  v.name = name;
-  const ImageU8 full = ReadImageRgb(kDir + "/images/" + name);
-  const Camera cam = model.CameraOf(im->id);
-  const int crop_h = full.width() * 9 / 16, y0 = (full.height() - crop_h) / 2;
-  const cv::Mat roi = AsMat(full.view())(cv::Rect(0, y0, full.width(), crop_h));
-  cv::Mat small;
-  cv::resize(roi, small, cv::Size(kWidth, kHeight), 0, 0, cv::INTER_AREA);
-  *image = ImageFromMatU8(small);
-  v.image = image->view();
-  const Camera cropped = Camera::FromIntrinsics(cam.fx(), cam.fy(), cam.cx(), cam.cy() - y0,
-                                                full.width(), crop_h, cam.R(), cam.C());
-  v.camera = cropped.Resized(kWidth, kHeight);
-  return v;
-}
-
 const Bundle* GetBundle() {
-  static std::unique_ptr<Bundle> bundle = [] {
-    std::unique_ptr<Bundle> b;
-    if (!std::filesystem::exists(kDir + "/images/0003.jpg")) return b;
-    const SparseModel model = ImportStrecha(kDir);
-    b = std::make_unique<Bundle>();
-    static std::array<ImageU8, 5> images;  // the pixels of the bundle's views
-    b->reference = LoadView(model, "0003.jpg", &images[0]);
-    const char* names[4] = {"0001.jpg", "0002.jpg", "0004.jpg", "0005.jpg"};
-    for (int v = 0; v < 4; ++v) b->matching[v] = LoadView(model, names[v], &images[v + 1]);
+  static std::unique_ptr<depth::testing::OwnedBundle> scene = [] {
+    std::unique_ptr<depth::testing::OwnedBundle> b;
+    if (depth::testing::HerzJesuAvailable()) {
+      b = std::make_unique<depth::testing::OwnedBundle>(
+          depth::testing::HerzJesuBundle(kWidth, kHeight));
+    }
     return b;
   }();
-  return bundle.get();
+  return scene ? &scene->bundle : nullptr;
 }
 
 // Building-like boxes of 240x270 px (12.5% each): 2 for ~25%, 4 for ~50%; one 216x240 box for

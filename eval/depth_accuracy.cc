@@ -35,11 +35,9 @@
 #include <vector>
 
 #include "depth_test_scene.h"
-#include "opencv_image.h"
+#include "herzjesu_test_data.h"
 #include "skysweep/core/timer.h"
 #include "skysweep/depth/depth_engine.h"
-#include "skysweep/io/image_io.h"
-#include "skysweep/io/strecha.h"
 #include "skysweep/synth/synth.h"
 #include "tsukuba_test_data.h"
 
@@ -359,38 +357,14 @@ void EvalFineTexture(const Sampling& sampling, double f) {
       100 * ((1 - within[1]) / std::max(1e-9, 1 - within[0]) - 1));
 }
 
-const std::string kHerzJesu = std::string(SKYSWEEP_SHARED_DATA_DIR) + "/herzjesu-p8";
-
-// A Herz-Jesu view centre-cropped to 16:9 and resized to 960x540, with its camera.
-BundleView HerzJesuView(const SparseModel& model, const std::string& name, ImageU8* image) {
-  const ColmapImage* im = model.FindImage(name);
-  BundleView v;
-  v.name = name;
-  const ImageU8 full = ReadImageRgb(kHerzJesu + "/images/" + name);
-  const Camera cam = model.CameraOf(im->id);
-  const int crop_h = full.width() * 9 / 16, y0 = (full.height() - crop_h) / 2;
-  const cv::Mat roi = AsMat(full.view())(cv::Rect(0, y0, full.width(), crop_h));
-  cv::Mat small;
-  cv::resize(roi, small, cv::Size(960, 540), 0, 0, cv::INTER_AREA);
-  *image = ImageFromMatU8(small);
-  v.image = image->view();
-  const Camera cropped = Camera::FromIntrinsics(cam.fx(), cam.fy(), cam.cx(), cam.cy() - y0,
-                                                full.width(), crop_h, cam.R(), cam.C());
-  v.camera = cropped.Resized(960, 540);
-  return v;
-}
-
 void EvalHerzJesu(const Sampling& sampling) {
-  if (!std::filesystem::exists(kHerzJesu + "/images/0003.jpg")) {
-    std::printf("herz-jesu: shared data %s is absent, skipped\n", kHerzJesu.c_str());
+  if (!depth::testing::HerzJesuAvailable()) {
+    std::printf("herz-jesu: shared data %s is absent, skipped\n",
+                depth::testing::HerzJesuDir().c_str());
     return;
   }
-  const SparseModel model = ImportStrecha(kHerzJesu);
-  std::array<ImageU8, 5> images;
-  Bundle b;
-  b.reference = HerzJesuView(model, "0003.jpg", &images[0]);
-  const char* names[4] = {"0001.jpg", "0002.jpg", "0004.jpg", "0005.jpg"};
-  for (int v = 0; v < 4; ++v) b.matching[v] = HerzJesuView(model, names[v], &images[v + 1]);
+  const depth::testing::OwnedBundle scene = depth::testing::HerzJesuBundle();
+  const Bundle& b = scene.bundle;
   depth::DepthOptions base;
   base.min_depth = 2.5;
   base.max_depth = 25.0;
