@@ -271,8 +271,9 @@ class DepthEngineImpl final : public DepthEngine {
   std::vector<std::uint8_t> coarse_mask_;
   ImageF32 coarse_index_, coarse_conf_;
   PlaneBands bands_;
-  OrderedTasks
-      line_tasks_;  // StartLineMasks' thread (last: joined before the buffers it writes go)
+  // StartLineMasks' thread; the last member, so it is joined before the buffers it reads and
+  // writes are destroyed.
+  OrderedTasks line_tasks_;
 };
 
 std::array<Camera, 5> DepthEngineImpl::Preprocess(const Bundle& bundle) {
