@@ -335,26 +335,34 @@ void EvalFineTexture(const Sampling& sampling, double f) {
   base.min_depth = 6.0;
   base.max_depth = 14.0;
   base.scale = 0.5;
-  double within[2] = {0, 0};
+  double within[2] = {0, 0}, bias[2] = {0, 0};
   for (const bool c2f : {false, true}) {
     const depth::DepthOptions o = SweepOptions(sampling, c2f, base);
     const depth::DepthResult r = depth::EstimateDepth(scene.bundle, {}, o);
     const ImageF32 gt = depth::testing::GroundTruth(spec, r.camera);
     const double step = (1.0 / o.min_depth - 1.0 / o.max_depth) / (o.TotalPlanes() - 1);
     long long good = 0, total = 0;
+    std::vector<double> signed_steps;  // (1 / depth - 1 / truth) / step: > 0 = too near
     for (int y = 10; y < gt.height() - 10; ++y)
       for (int x = 10; x < gt.width() - 10; ++x) {
         ++total;
         const float e = r.depth(x, y);
         good += e > 0 && std::abs(1.0 / e - 1.0 / gt(x, y)) <= step;
+        if (e > 0) signed_steps.push_back((1.0 / e - 1.0 / gt(x, y)) / step);
       }
     within[c2f] = double(good) / total;
+    if (!signed_steps.empty()) {
+      std::nth_element(signed_steps.begin(), signed_steps.begin() + signed_steps.size() / 2,
+                       signed_steps.end());
+      bias[c2f] = signed_steps[signed_steps.size() / 2];
+    }
   }
   std::printf(
       "two-plane scene 640x480 (f %.0f) at scale 0.5, %s: within one plane step of the ground "
-      "truth: exact %.4f, coarse-to-fine %.4f; bad %.4f vs %.4f = %+.0f %% [target <= +5 %%]\n",
+      "truth: exact %.4f, coarse-to-fine %.4f; bad %.4f vs %.4f = %+.0f %% [target <= +5 %%]; "
+      "median signed error %+.2f / %+.2f plane steps (> 0: too near)\n",
       f, sampling.name, within[0], within[1], 1 - within[0], 1 - within[1],
-      100 * ((1 - within[1]) / std::max(1e-9, 1 - within[0]) - 1));
+      100 * ((1 - within[1]) / std::max(1e-9, 1 - within[0]) - 1), bias[0], bias[1]);
 }
 
 void EvalHerzJesu(const Sampling& sampling) {
