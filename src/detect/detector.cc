@@ -270,6 +270,8 @@ std::unique_ptr<Detector> Detector::Load(const std::string& path) {
     return std::unique_ptr<Detector>(new Detector(std::move(impl)));
   } catch (const InputError& e) {
     throw InputError(OneLineNaming(path, e.what()));
+  } catch (const InternalError&) {
+    throw;  // a bug, whatever the file holds: not the file's fault
   } catch (const c10::Error& e) {
     throw InputError(OneLineNaming(path, FirstLine(e.what_without_backtrace())));
   } catch (const std::exception& e) {
