@@ -106,10 +106,9 @@ void AddRunFlags(CLI::App& app, pipeline::RunOptions* o, RunFlags* f) {
 bool ApplyRunFlags(const CLI::App& app, const RunFlags& f, pipeline::RunOptions* o) {
   if (!f.follow.empty()) o->follow = *pipeline::FollowModeFromString(f.follow);  // checked by CLI11
   f.depth.Apply(&o->depth, &o->min_depth, &o->max_depth);
-  // Change detection compares roofs to the model within decimetres: at half resolution the
-  // sweep flattens untextured roofs (about 1 m too low on the synthetic towns), so a city model
-  // brings full-resolution depth unless --scale says otherwise.
-  if (!o->city_model.empty() && app.count("--scale") == 0) o->depth.scale = 1.0;
+  // A city model brings full-resolution depth (RunOptions::city_model_depth_scale) unless --scale
+  // says otherwise.
+  if (app.count("--scale") > 0) o->city_model_depth_scale = 0;
   o->write_report = !f.no_report;
   o->background_writes = !f.serial_writes;
   if (const FieldError e = pipeline::KeyFrameOutputs::FromString(f.outputs, &o->outputs);

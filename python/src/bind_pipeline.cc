@@ -160,6 +160,8 @@ interrupted run into out_dir (its finished key-frames are kept).)doc")
       .def_readwrite("background_writes", &RunOptions::background_writes)
       .def_readwrite("city_model", &RunOptions::city_model)
       .def_readwrite("city_transform", &RunOptions::city_transform)
+      .def_readwrite("city_model_depth_scale", &RunOptions::city_model_depth_scale,
+                     "depth scale of a run with a city model, (0, 1]; 0 = depth.scale")
       .def_property(
           "change_options", [](const RunOptions& o) { return nlohmann::json(o.change).dump(); },
           [](RunOptions& o, const std::string& text) {

@@ -90,8 +90,7 @@ TEST_F(ChangeRunTest, LabelsMatchTheGroundTruth) {
   o.rois_dir = (root_ / "rois").string();
   o.city_model = (root_ / "flight" / "city_model" / "city.gml").string();
   o.city_transform = (root_ / "flight" / "city_model" / "transform.json").string();
-  o.depth.scale = 1.0;
-  o.num_threads = 2;
+  o.num_threads = 2;  // depth.scale stays at its 0.5: the city model brings scale 1
   const RunSummary s = RunPipeline(o);
   ASSERT_EQ(s.key_frames.size(), 9u);
   const json truth = ReadJson(root_ / "flight" / "city_model" / "changes_gt.json");
@@ -159,6 +158,7 @@ TEST_F(ChangeRunTest, LabelsMatchTheGroundTruth) {
   }
   const json summary = ReadJson(root_ / "out" / "summary.json");
   EXPECT_EQ(summary["changes"]["new"], result["counts"]["new"]);
+  EXPECT_EQ(summary["options"]["depth"]["scale"], 1.0);
   std::ifstream html(root_ / "out" / "report.html");
   const std::string report((std::istreambuf_iterator<char>(html)), {});
   EXPECT_NE(report.find("Changes against the city model"), std::string::npos);
@@ -304,6 +304,34 @@ TEST_F(ChangeRunTest, BadCityModelEndsTheRunBeforeAnyKeyFrame) {
   o.change.min_lod_m = -1;
   EXPECT_EQ(o.Validate().field, "change.min_lod_m");
   EXPECT_EQ(o.Validate().detail, "= -1 must be in (0, 100)");
+}
+
+// A city model brings full-resolution depth wherever the run starts (CLI, Python, JSON, key-frame
+// jobs): RunOptions::Resolved applies city_model_depth_scale; 0 keeps depth.scale.
+TEST(RunOptionsTest, ACityModelBringsFullResolutionDepth) {
+  RunOptions o;
+  o.sparse_dir = "sparse";
+  o.images_dir = "images";
+  o.out_dir = "out";
+  o.depth.scale = 0.5;
+  EXPECT_EQ(o.Resolved().depth.scale, 0.5);  // no city model
+  o.city_model = "city.obj";
+  EXPECT_EQ(o.Resolved().depth.scale, 1.0);
+  o.city_model_depth_scale = 0.75;
+  EXPECT_EQ(o.Resolved().depth.scale, 0.75);
+  o.city_model_depth_scale = 0;
+  EXPECT_EQ(o.Resolved().depth.scale, 0.5);
+  o.city_model_depth_scale = 1.5;
+  EXPECT_EQ(o.Validate().field, "city_model_depth_scale");
+  o.city_model_depth_scale = -1;
+  EXPECT_EQ(o.Validate().field, "city_model_depth_scale");
+  o.city_model_depth_scale = 0.75;
+  json j;
+  to_json(j, o);
+  RunOptions back;
+  from_json(j, back);
+  EXPECT_EQ(back.city_model_depth_scale, 0.75);
+  EXPECT_EQ(back.Resolved().depth.scale, 0.75);
 }
 
 }  // namespace

@@ -1080,12 +1080,13 @@ std::unique_ptr<KeyFrameRunner> MakeKeyFrameRunner(const RunOptions& options,
   ThrowIfInvalid(options.Validate());
   SKYSWEEP_REQUIRE_FIELD(options.follow == FollowMode::kOff, "follow")
       << "must be off for key-frame jobs (a fixed sequence)";
-  return std::make_unique<JobRunner>(options, std::move(roi_source));
+  return std::make_unique<JobRunner>(options.Resolved(), std::move(roi_source));
 }
 
-RunSummary RunPipeline(const RunOptions& options, const std::atomic<bool>* stop) {
+RunSummary RunPipeline(const RunOptions& given, const std::atomic<bool>* stop) {
   // Before any file is read (the Runner reads the sparse model).
-  ThrowIfInvalid(options.Validate());
+  ThrowIfInvalid(given.Validate());
+  const RunOptions options = given.Resolved();
   // The detector (LibTorch and the model: about half a second) loads while the sparse model is
   // read.
   std::future<std::shared_ptr<RoiSource>> loading =

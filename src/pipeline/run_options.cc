@@ -133,7 +133,19 @@ FieldError RunOptions::Validate() const {
   if (!city_model.empty()) {
     if (FieldError e = change.Validate().Prefixed("change"); !e.empty()) return e;
   }
+  if (!(city_model_depth_scale >= 0 && city_model_depth_scale <= 1)) {
+    return InvalidField("city_model_depth_scale")
+           << "= " << city_model_depth_scale << " must be in (0, 1], or 0 for depth.scale";
+  }
   return ValidateDepthOptionsWithoutRange(depth).Prefixed("depth");
+}
+
+RunOptions RunOptions::Resolved() const {
+  RunOptions r = *this;
+  if (!r.city_model.empty() && r.city_model_depth_scale > 0) {
+    r.depth.scale = r.city_model_depth_scale;
+  }
+  return r;
 }
 
 void to_json(json& j, const RunOptions& o) {
@@ -164,6 +176,7 @@ void to_json(json& j, const RunOptions& o) {
            {"city_model", o.city_model},
            {"city_transform", o.city_transform},
            {"change", o.change},
+           {"city_model_depth_scale", o.city_model_depth_scale},
            {"decode_ahead_frames", o.decode_ahead_frames},
            {"background_writes", o.background_writes}};
 }
@@ -205,6 +218,7 @@ void from_json(const json& j, RunOptions& o) {
   r.city_model = Get(j, "city_model", r.city_model);
   r.city_transform = Get(j, "city_transform", r.city_transform);
   if (j.contains("change")) change::from_json(j.at("change"), r.change);
+  r.city_model_depth_scale = Get(j, "city_model_depth_scale", r.city_model_depth_scale);
   r.decode_ahead_frames = Get(j, "decode_ahead_frames", r.decode_ahead_frames);
   r.background_writes = Get(j, "background_writes", r.background_writes);
   o = std::move(r);

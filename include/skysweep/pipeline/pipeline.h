@@ -135,6 +135,11 @@ struct RunOptions {
   std::string city_model;
   std::string city_transform;
   change::ChangeOptions change;
+  // Depth processing scale of a run with a city model, (0, 1]; 0 = depth.scale as given. Change
+  // detection compares roofs to the model within decimetres, and at half resolution the sweep
+  // flattens untextured roofs (on the synthetic towns about 1 m too low), so a city model brings
+  // full-resolution depth by default.
+  double city_model_depth_scale = 1.0;
   // Fixed sequence (follow = kOff): frames decoded ahead on a background thread while a
   // key-frame computes, [0, 8]; 0 = each frame is decoded when the window needs it. Online
   // modes always decode a frame when it arrives (at most five frames held).
@@ -144,6 +149,9 @@ struct RunOptions {
   bool background_writes = true;
 
   FieldError Validate() const;  // empty when valid, else the first field at fault
+  // The options as a run applies them (RunPipeline, MakeKeyFrameRunner): with a city model and
+  // city_model_depth_scale > 0, depth.scale = city_model_depth_scale.
+  RunOptions Resolved() const;
 };
 
 struct KeyFrameSummary {
