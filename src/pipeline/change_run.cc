@@ -10,6 +10,7 @@
 #include "roi_source.h"
 #include "skysweep/change/registration.h"
 #include "skysweep/core/error.h"
+#include "skysweep/core/json_checked.h"
 #include "skysweep/core/logging.h"
 #include "skysweep/io/depth_io.h"
 #include "skysweep/io/image_io.h"
@@ -29,15 +30,6 @@ FieldError ChangeRunOptions::Validate() const {
 
 namespace {
 
-json ReadJsonFile(const std::string& path) {
-  const std::string text = ReadFileToString(path, "run summary");
-  try {
-    return json::parse(text);
-  } catch (const json::parse_error& e) {
-    SKYSWEEP_FAIL() << path << ": not JSON (" << e.what() << ")";
-  }
-}
-
 // What the change analysis reads of a run folder and the options.
 struct RunFolder {
   fs::path run;
@@ -51,7 +43,7 @@ struct RunFolder {
 void ReadRunFolder(const ChangeRunOptions& o, RunFolder* f) {
   f->run = fs::path(o.run_dir);
   const std::string summary_path = (f->run / "summary.json").string();
-  f->summary = ReadJsonFile(summary_path);
+  f->summary = internal::ParseJson(ReadFileToString(summary_path, "run summary"), summary_path);
   const json& summary = f->summary;
   SKYSWEEP_REQUIRE(summary.contains("options") && summary["options"].contains("sparse_dir") &&
                    summary.contains("key_frames") && summary["key_frames"].is_array())
