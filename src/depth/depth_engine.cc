@@ -408,6 +408,13 @@ std::vector<SgmDomain> DepthEngineImpl::PlanMatching(const std::array<Camera, 5>
     all.boxes.insert(all.boxes.end(), d.boxes.begin(), d.boxes.end());
     all.rois.insert(all.rois.end(), d.rois.begin(), d.rois.end());
   }
+  // The boxes' plan is kept aside while the whole image's is made, and restored when it wins.
+  std::vector<DomainSweep> box_sweeps = std::move(sweeps_);
+  std::vector<CoarseSweep> box_coarse_sweeps = std::move(coarse_sweeps_);
+  std::vector<PixelRect> box_line_rects = std::move(line_rects_);
+  sweeps_.clear();  // moved-from: made empty before the whole image's plan fills them
+  coarse_sweeps_.clear();
+  line_rects_.clear();
   std::vector<SgmDomain> whole{all};
   PlanSweeps(cams, whole, {});  // the image's range: the planes of a full-image run
   PlanCoarseSweeps(whole, w, h);
@@ -415,8 +422,9 @@ std::vector<SgmDomain> DepthEngineImpl::PlanMatching(const std::array<Camera, 5>
     *whole_image = true;
     return whole;
   }
-  PlanSweeps(cams, domains, roi_ranges);
-  PlanCoarseSweeps(domains, w, h);
+  sweeps_ = std::move(box_sweeps);
+  coarse_sweeps_ = std::move(box_coarse_sweeps);
+  line_rects_ = std::move(box_line_rects);
   return domains;
 }
 
